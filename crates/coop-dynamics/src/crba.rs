@@ -1,7 +1,7 @@
 use crate::{Chain, DynamicsError, Workspace};
 
-///  &[f64]:Composite rigid-body algorithm: full symmetric M(q) into `ws.mass_matrix`.
-pub fn crba(chain: &Chain, ws: &mut Workspace, q) -> Result<(), DynamicsError> {
+/// Composite rigid-body algorithm: full symmetric M(q) into `ws.mass_matrix`.
+pub fn crba(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
     let _ = (chain, ws, q);
     todo!()
 }

@@ -1,7 +1,7 @@
 use crate::{Chain, DynamicsError, Workspace};
 
-///  &[f64]:Forward kinematics: fills `ws.body_poses` and `ws.tip_pose`.
-pub fn forward_kinematics(chain: &Chain, ws: &mut Workspace, q) -> Result<(), DynamicsError> {
+/// Forward kinematics: fills `ws.body_poses` and `ws.tip_pose`.
+pub fn forward_kinematics(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
     let _ = (chain, ws, q);
     todo!()
 }

@@ -1,7 +1,7 @@
 use crate::{Chain, DynamicsError, Workspace};
 
-///  &[f64]:Tip Jacobian (LOCAL_WORLD_ALIGNED, linear rows first); also runs forward kinematics.
-pub fn jacobian(chain: &Chain, ws: &mut Workspace, q) -> Result<(), DynamicsError> {
+/// Tip Jacobian (LOCAL_WORLD_ALIGNED, linear rows first); also runs forward kinematics.
+pub fn jacobian(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
     let _ = (chain, ws, q);
     todo!()
 }
