@@ -1,1 +1,20 @@
-//! coop-sim.
+//! coop-sim: scenarios, plants, integrators, disturbances, faults, the run loop and its metrics.
+//!
+//! - [`scenario`]: TOML scenario files with includes and line-accurate errors.
+//! - [`integrator`]: fixed-step RK4 (substeps per control period, zero-order hold on the joint
+//!   torques) and adaptive Dormand–Prince 5(4), allocation-free per step.
+//! - [`disturbance`]: the environment wrench F_d(t) (constants, sinusoids, steps, seeded noise).
+//! - [`faults`]: actuator effectiveness loss / lock-in-place, torque limits, sensor noise.
+//! - [`rng`]: counter-based deterministic random numbers.
+
+// Numerical kernels index several equally long buffers in one loop; iterator chains hide that.
+#![allow(clippy::needless_range_loop)]
+
+pub mod disturbance;
+mod error;
+pub mod faults;
+pub mod integrator;
+pub mod rng;
+pub mod scenario;
+
+pub use error::{ScenarioError, SimError};

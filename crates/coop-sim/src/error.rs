@@ -1,0 +1,122 @@
+//! Typed errors of the simulator.
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// Errors raised while reading a scenario file.
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    /// A file (scenario, include, URDF, object) could not be read.
+    #[error("cannot read {what} `{}`: {source}", path.display())]
+    Io {
+        /// What the file is ("scenario", "include", "URDF", ...).
+        what: &'static str,
+        /// The path as resolved.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// TOML syntax error, unknown key or wrong type, with its place in the file.
+    #[error("{}:{line}:{column}: key `{key}`: {message}", file.display())]
+    Toml {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Dotted key at that place (table header plus key).
+        key: String,
+        /// What went wrong (the toml crate's message).
+        message: String,
+    },
+    /// A required key is missing after all includes are merged.
+    #[error("{}: missing key `{key}` (also not in any included file)", file.display())]
+    Missing {
+        /// The top scenario file.
+        file: PathBuf,
+        /// The dotted key.
+        key: String,
+    },
+    /// A value is present and well-typed but impossible (negative duration, unknown arm, ...).
+    #[error("{}: `{key}`: {message}", file.display())]
+    Invalid {
+        /// The file the value comes from.
+        file: PathBuf,
+        /// The dotted key.
+        key: String,
+        /// Why it is rejected.
+        message: String,
+    },
+    /// Includes form a cycle.
+    #[error("{}: include cycle through `{}`", file.display(), again.display())]
+    IncludeCycle {
+        /// The including file.
+        file: PathBuf,
+        /// The file included twice.
+        again: PathBuf,
+    },
+}
+
+/// Errors of setting up or running a simulation.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// The scenario file is bad.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A configuration value is impossible (found while building the simulation).
+    #[error("configuration: {0}")]
+    Config(String),
+    /// A URDF could not be loaded into a chain.
+    #[error("arm `{arm}`: URDF `{}`: {source}", path.display())]
+    Urdf {
+        /// Arm name.
+        arm: String,
+        /// URDF path.
+        path: PathBuf,
+        /// The dynamics crate's error.
+        #[source]
+        source: coop_dynamics::UrdfError,
+    },
+    /// A dynamics algorithm rejected its input (non-finite state, ...).
+    #[error("dynamics of arm `{arm}`: {source}")]
+    Dynamics {
+        /// Arm name.
+        arm: String,
+        /// The dynamics crate's error.
+        #[source]
+        source: coop_dynamics::DynamicsError,
+    },
+    /// Inverse kinematics found no configuration placing an arm on its grasp.
+    #[error("arm `{arm}` cannot reach its grasp `{grasp}` at the start pose: {detail}")]
+    Unreachable {
+        /// Arm name.
+        arm: String,
+        /// Grasp name.
+        grasp: String,
+        /// Residual or reason.
+        detail: String,
+    },
+    /// An arm is at (or numerically near) a singular configuration.
+    #[error("arm `{arm}` is singular at t = {t:.4} s (smallest singular value {sigma_min:.3e} < {threshold:.1e})")]
+    Singular {
+        /// Arm name.
+        arm: String,
+        /// Time.
+        t: f64,
+        /// Smallest singular value of its grasp Jacobian rows.
+        sigma_min: f64,
+        /// Configured bound.
+        threshold: f64,
+    },
+    /// The simulated state became non-finite or exceeded the divergence bound.
+    #[error("diverged: {0}")]
+    Diverged(String),
+    /// The controller failed.
+    #[error("controller: {0}")]
+    Control(String),
+    /// Writing the log or the summary failed.
+    #[error("output: {0}")]
+    Output(String),
+}

@@ -1,0 +1,641 @@
+//! Scenario files (TOML): what to simulate. See docs/scenario.md for every key.
+//!
+//! Loading: each file is deserialized on its own (serde, `deny_unknown_fields` everywhere), so a
+//! syntax error, unknown key or wrong type is reported with that file's path, line, column and
+//! dotted key. `include = "common.toml"` (or a list) pulls in other files, relative to the
+//! including file; includes are read first, in order, and the including file wins. Sections
+//! replace the included section as a whole, except `[simulation]`, `[logging]` and
+//! `[controllers.NAME]` entries, which merge key by key (controllers by name). Relative paths
+//! (URDFs, object files) are resolved against the file that names them.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::disturbance::{DisturbanceSpec, Sinusoid};
+use crate::faults::FaultSpec;
+use crate::integrator::IntegratorKind;
+use crate::ScenarioError;
+
+/// `include = "a.toml"` or `include = ["a.toml", "b.toml"]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(untagged)]
+enum Includes {
+    #[default]
+    None,
+    One(String),
+    Many(Vec<String>),
+}
+
+/// One arm (`[[arms]]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSpec {
+    /// Unique name of the arm (used in logs, faults and mismatch).
+    pub name: String,
+    /// URDF file, relative to the scenario file that names it (made absolute on load).
+    pub urdf: PathBuf,
+    /// Base link of the chain in the URDF.
+    pub base_link: String,
+    /// Tip link (the end effector that holds the grasp).
+    pub tip_link: String,
+    /// Position of the base link in the world, m.
+    #[serde(default)]
+    pub base_position: [f64; 3],
+    /// Orientation of the base link in the world, roll-pitch-yaw in rad.
+    #[serde(default)]
+    pub base_rpy: [f64; 3],
+    /// Name of the grasp on the object this arm holds (from the object file).
+    pub grasp: String,
+    /// Initial joint guess for inverse kinematics (length = the chain's dof; default zeros).
+    #[serde(default)]
+    pub initial_joints: Option<Vec<f64>>,
+}
+
+/// Which object dynamics the plant and the nominal model use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectModelKind {
+    /// M0 = diag(m, m, I) (planar) or the Newton–Euler rigid body (spatial), from the object file.
+    #[default]
+    Physical,
+    /// The paper's printed Section 6 matrices M0 = C0 = [[1,0,0],[0,1,1],[0,0,1]], g0 = [0,−9.8,0]
+    /// (planar only; not symmetric, not physical — PAPER_NOTES "Object and coupled dynamics").
+    Paper,
+}
+
+/// `[object]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Object config file (`objects/*.toml`), relative to the scenario file.
+    pub file: PathBuf,
+    /// Object dynamics model.
+    #[serde(default)]
+    pub model: ObjectModelKind,
+    /// Start pose in object coordinates (planar `[x, y, θ]`); default: the reference at t = 0.
+    #[serde(default)]
+    pub initial_pose: Option<Vec<f64>>,
+    /// Added to the start pose (the initial tracking error e(0) = this).
+    #[serde(default)]
+    pub initial_pose_error: Option<Vec<f64>>,
+    /// Start velocity; default: the reference velocity at t = 0.
+    #[serde(default)]
+    pub initial_velocity: Option<Vec<f64>>,
+}
+
+/// `[reference]`: x0d(t) = offset + Σ amplitude ⊙ sin(ω t + φ), with analytic ẋ0d, ẍ0d.
+/// The paper's circle (52) is one sinusoid with amplitude [0.2, 0.2, 0], ω = 0.1, φ = [π/2, 0, 0].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Constant part (length d; default zeros).
+    #[serde(default)]
+    pub offset: Option<Vec<f64>>,
+    /// Sinusoids (same form as the disturbance's).
+    #[serde(default)]
+    pub sinusoids: Vec<Sinusoid>,
+}
+
+/// `[mismatch]`: how the TRUE plant differs from the controller's nominal model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MismatchSpec {
+    /// True object mass = nominal × this.
+    #[serde(default = "one")]
+    pub object_mass_scale: f64,
+    /// True object rotational inertia = nominal × this.
+    #[serde(default = "one")]
+    pub object_inertia_scale: f64,
+    /// Per arm (by name): true link masses and inertias = nominal × this.
+    #[serde(default)]
+    pub link_mass_scale: BTreeMap<String, f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for MismatchSpec {
+    fn default() -> Self {
+        MismatchSpec {
+            object_mass_scale: 1.0,
+            object_inertia_scale: 1.0,
+            link_mass_scale: BTreeMap::new(),
+        }
+    }
+}
+
+/// Which plant integrates the motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// Arms and object as one constrained multibody system (joint torques in, grasp forces out).
+    #[default]
+    Constrained,
+    /// The coupled object-space model Ω v̇0 + Ψ v0 + Γ = u − F_d integrated directly.
+    Reduced,
+}
+
+/// `[simulation]` as written (all keys optional; merged key by key over includes).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpecFile {
+    /// Run length in s.
+    pub duration: Option<f64>,
+    /// Control period in s.
+    pub control_period: Option<f64>,
+    /// Plant.
+    pub plant: Option<PlantKind>,
+    /// Integrator.
+    pub integrator: Option<IntegratorKind>,
+    /// RK4 steps per control period.
+    pub substeps: Option<usize>,
+    /// Dormand–Prince relative tolerance.
+    pub rtol: Option<f64>,
+    /// Dormand–Prince absolute tolerance.
+    pub atol: Option<f64>,
+    /// Position-error-norm tolerance for `settling_time_s`, m.
+    pub settling_tolerance: Option<f64>,
+    /// Smallest singular value of an arm's grasp Jacobian rows below which the arm is singular.
+    pub singularity_threshold: Option<f64>,
+    /// Tracking error norm beyond which the run is declared diverged (m or rad).
+    pub divergence_bound: Option<f64>,
+    /// Internal (squeeze) force f_int added in the null space of G_graspᵀ, stacked over the grasps.
+    pub internal_force: Option<Vec<f64>>,
+    /// Baumgarte gains [α, β] of the constrained plant's constraint stabilisation.
+    pub baumgarte: Option<[f64; 2]>,
+}
+
+/// `[simulation]` resolved with defaults.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimulationSpec {
+    /// Run length in s (required).
+    pub duration: f64,
+    /// Control period in s (default 0.001).
+    pub control_period: f64,
+    /// Plant (default constrained).
+    pub plant: PlantKind,
+    /// Integrator (default rk4).
+    pub integrator: IntegratorKind,
+    /// RK4 steps per control period (default 1).
+    pub substeps: usize,
+    /// Dormand–Prince relative tolerance (default 1e-9).
+    pub rtol: f64,
+    /// Dormand–Prince absolute tolerance (default 1e-12).
+    pub atol: f64,
+    /// Settling tolerance on the position error norm, m (default 1e-3).
+    pub settling_tolerance: f64,
+    /// Singularity bound on σ_min of each arm's grasp Jacobian rows (default 1e-3).
+    pub singularity_threshold: f64,
+    /// Divergence bound on the tracking error norm (default 10).
+    pub divergence_bound: f64,
+    /// Internal force f_int, stacked (default zeros).
+    pub internal_force: Option<Vec<f64>>,
+    /// Baumgarte gains [α, β] (default [20, 100]).
+    pub baumgarte: [f64; 2],
+}
+
+/// `[logging]` as written.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoggingSpecFile {
+    /// Log rate in Hz (0 = no MCAP file).
+    pub rate: Option<f64>,
+    /// Write `foxglove.FrameTransforms` for every link and the object.
+    pub frame_transforms: Option<bool>,
+}
+
+/// `[logging]` resolved.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoggingSpec {
+    /// Log rate in Hz (default 100; 0 disables the MCAP file).
+    pub rate: f64,
+    /// Frame transforms on (default true).
+    pub frame_transforms: bool,
+}
+
+/// One `[controllers.NAME]` entry: its `kind` and the rest of its keys, decoded by the
+/// controller factory (coop-control's gain structs) at build time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerEntry {
+    /// Name of the entry (the table key).
+    pub name: String,
+    /// `kind = "ftismc" | "ctc" | "pdg"`.
+    pub kind: String,
+    /// The other keys of the table.
+    pub params: toml::Table,
+    /// File the entry comes from.
+    pub file: PathBuf,
+    /// 1-based line of the entry's header.
+    pub line: usize,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    #[serde(default)]
+    include: Includes,
+    name: Option<String>,
+    description: Option<String>,
+    gravity: Option<[f64; 3]>,
+    object: Option<ObjectSpec>,
+    arms: Option<Vec<ArmSpec>>,
+    reference: Option<ReferenceSpec>,
+    controller: Option<String>,
+    controllers: Option<BTreeMap<String, toml::Spanned<toml::Table>>>,
+    disturbance: Option<DisturbanceSpec>,
+    mismatch: Option<MismatchSpec>,
+    faults: Option<FaultSpec>,
+    simulation: Option<SimulationSpecFile>,
+    logging: Option<LoggingSpecFile>,
+}
+
+/// A fully loaded scenario: every section resolved, paths absolute.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The top file.
+    pub path: PathBuf,
+    /// Every file read (top file last), for attachments.
+    pub files: Vec<PathBuf>,
+    /// Name (default: the file stem).
+    pub name: String,
+    /// Free text.
+    pub description: Option<String>,
+    /// Gravity in the world frame, m/s² (default [0, −9.81, 0]).
+    pub gravity: [f64; 3],
+    /// Object.
+    pub object: ObjectSpec,
+    /// Arms.
+    pub arms: Vec<ArmSpec>,
+    /// Reference trajectory.
+    pub reference: ReferenceSpec,
+    /// Name of the selected controller entry.
+    pub controller: String,
+    /// All controller entries by name.
+    pub controllers: BTreeMap<String, ControllerEntry>,
+    /// Disturbance F_d(t) (default none).
+    pub disturbance: DisturbanceSpec,
+    /// Plant mismatch (default none).
+    pub mismatch: MismatchSpec,
+    /// Faults (default none).
+    pub faults: FaultSpec,
+    /// Simulation settings.
+    pub simulation: SimulationSpec,
+    /// Logging settings.
+    pub logging: LoggingSpec,
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
+    (line, col)
+}
+
+/// The dotted key at byte `offset`: the last table header above it plus the key on its line.
+fn key_at(text: &str, offset: usize) -> String {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |p| p + 1);
+    let line_end = text[offset..].find('\n').map_or(text.len(), |p| offset + p);
+    let line = text[line_start..line_end].trim();
+    let header = |l: &str| -> Option<String> {
+        let l = l.trim();
+        if l.starts_with('[') {
+            let inner = l.trim_start_matches('[');
+            let end = inner.find(']')?;
+            Some(inner[..end].trim().to_string())
+        } else {
+            None
+        }
+    };
+    if let Some(h) = header(line) {
+        return h;
+    }
+    let key = line.split('=').next().unwrap_or("").trim().to_string();
+    let table = text[..line_start].lines().rev().find_map(header);
+    match (table, key.is_empty() || !line.contains('=')) {
+        (Some(t), false) => format!("{t}.{key}"),
+        (None, false) => key,
+        (Some(t), true) => t,
+        (None, true) => String::new(),
+    }
+}
+
+fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> ScenarioError {
+    let (line, column, key) = match e.span() {
+        Some(s) => {
+            let (l, c) = line_col(text, s.start);
+            (l, c, key_at(text, s.start))
+        }
+        None => (1, 1, String::new()),
+    };
+    ScenarioError::Toml {
+        file: file.to_path_buf(),
+        line,
+        column,
+        key,
+        message: e.message().trim().to_string(),
+    }
+}
+
+fn resolve(base: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.join(p)
+    }
+}
+
+struct Loaded {
+    file: ScenarioFile,
+    path: PathBuf,
+    text: String,
+}
+
+fn read_file(
+    path: &Path,
+    what: &'static str,
+    stack: &mut Vec<PathBuf>,
+    out: &mut Vec<Loaded>,
+) -> Result<(), ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        what,
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let canon = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    if stack.contains(&canon) {
+        return Err(ScenarioError::IncludeCycle {
+            file: stack.last().cloned().unwrap_or_default(),
+            again: path.to_path_buf(),
+        });
+    }
+    let mut file: ScenarioFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    if let Some(o) = &mut file.object {
+        o.file = resolve(&dir, &o.file);
+    }
+    if let Some(arms) = &mut file.arms {
+        for a in arms {
+            a.urdf = resolve(&dir, &a.urdf);
+        }
+    }
+    let includes = match std::mem::take(&mut file.include) {
+        Includes::None => vec![],
+        Includes::One(s) => vec![s],
+        Includes::Many(v) => v,
+    };
+    stack.push(canon);
+    for inc in includes {
+        read_file(&resolve(&dir, Path::new(&inc)), "include", stack, out)?;
+    }
+    stack.pop();
+    out.push(Loaded {
+        file,
+        path: path.to_path_buf(),
+        text,
+    });
+    Ok(())
+}
+
+macro_rules! merge_fields {
+    ($dst:expr, $src:expr; $($f:ident),*) => { $( if $src.$f.is_some() { $dst.$f = $src.$f.clone(); } )* };
+}
+
+impl Scenario {
+    /// Reads a scenario file and its includes. `controller_override` (the CLI's `--controller`)
+    /// replaces the file's `controller` key.
+    pub fn load(
+        path: impl AsRef<Path>,
+        controller_override: Option<&str>,
+    ) -> Result<Scenario, ScenarioError> {
+        let path = path.as_ref();
+        let mut loaded = Vec::new();
+        read_file(path, "scenario", &mut Vec::new(), &mut loaded)?;
+        let top = path.to_path_buf();
+        let mut m = ScenarioFile::default();
+        let mut sim = SimulationSpecFile::default();
+        let mut log = LoggingSpecFile::default();
+        let mut controllers: BTreeMap<String, ControllerEntry> = BTreeMap::new();
+        for l in &loaded {
+            let f = &l.file;
+            merge_fields!(m, f; name, description, gravity, object, arms, reference, controller, disturbance, mismatch, faults);
+            if let Some(s) = &f.simulation {
+                merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
+                    settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte);
+            }
+            if let Some(s) = &f.logging {
+                merge_fields!(log, s; rate, frame_transforms);
+            }
+            for (name, t) in f.controllers.iter().flatten() {
+                let (line, _) = line_col(&l.text, t.span().start);
+                let mut params = t.get_ref().clone();
+                let kind = params.remove("kind");
+                let entry = controllers
+                    .entry(name.clone())
+                    .or_insert_with(|| ControllerEntry {
+                        name: name.clone(),
+                        kind: String::new(),
+                        params: toml::Table::new(),
+                        file: l.path.clone(),
+                        line,
+                    });
+                entry.file = l.path.clone();
+                entry.line = line;
+                match kind {
+                    Some(toml::Value::String(k)) => entry.kind = k,
+                    Some(other) => {
+                        return Err(ScenarioError::Toml {
+                            file: l.path.clone(),
+                            line,
+                            column: 1,
+                            key: format!("controllers.{name}.kind"),
+                            message: format!("expected a string, found {}", other.type_str()),
+                        })
+                    }
+                    None => {}
+                }
+                for (k, v) in params {
+                    entry.params.insert(k, v);
+                }
+            }
+        }
+        let missing = |key: &str| ScenarioError::Missing {
+            file: top.clone(),
+            key: key.to_string(),
+        };
+        let invalid = |key: &str, message: String| ScenarioError::Invalid {
+            file: top.clone(),
+            key: key.to_string(),
+            message,
+        };
+        for (name, c) in &controllers {
+            if c.kind.is_empty() {
+                return Err(ScenarioError::Missing {
+                    file: c.file.clone(),
+                    key: format!("controllers.{name}.kind"),
+                });
+            }
+        }
+        let mut controller = m.controller.clone().ok_or_else(|| missing("controller"))?;
+        if let Some(o) = controller_override {
+            controller = o.to_string();
+        }
+        if !controllers.contains_key(&controller) {
+            let names: Vec<_> = controllers.keys().cloned().collect();
+            return Err(invalid(
+                "controller",
+                format!(
+                    "no entry [controllers.{controller}] (entries: {})",
+                    names.join(", ")
+                ),
+            ));
+        }
+        let object = m.object.clone().ok_or_else(|| missing("object"))?;
+        let arms = m.arms.clone().ok_or_else(|| missing("arms"))?;
+        if arms.is_empty() {
+            return Err(invalid("arms", "at least one arm is needed".into()));
+        }
+        for (i, a) in arms.iter().enumerate() {
+            if arms[..i].iter().any(|b| b.name == a.name) {
+                return Err(invalid(
+                    &format!("arms[{i}].name"),
+                    format!("duplicate arm name \"{}\"", a.name),
+                ));
+            }
+        }
+        let mismatch = m.mismatch.clone().unwrap_or_default();
+        for (k, v) in [
+            ("mismatch.object_mass_scale", mismatch.object_mass_scale),
+            (
+                "mismatch.object_inertia_scale",
+                mismatch.object_inertia_scale,
+            ),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(k, format!("must be > 0, got {v}")));
+            }
+        }
+        for (arm, v) in &mismatch.link_mass_scale {
+            if !arms.iter().any(|a| &a.name == arm) {
+                return Err(invalid(
+                    &format!("mismatch.link_mass_scale.{arm}"),
+                    "names no arm".into(),
+                ));
+            }
+            if !(v.is_finite() && *v > 0.0) {
+                return Err(invalid(
+                    &format!("mismatch.link_mass_scale.{arm}"),
+                    format!("must be > 0, got {v}"),
+                ));
+            }
+        }
+        let duration = sim.duration.ok_or_else(|| missing("simulation.duration"))?;
+        let simulation = SimulationSpec {
+            duration,
+            control_period: sim.control_period.unwrap_or(1e-3),
+            plant: sim.plant.unwrap_or_default(),
+            integrator: sim.integrator.unwrap_or_default(),
+            substeps: sim.substeps.unwrap_or(1),
+            rtol: sim.rtol.unwrap_or(1e-9),
+            atol: sim.atol.unwrap_or(1e-12),
+            settling_tolerance: sim.settling_tolerance.unwrap_or(1e-3),
+            singularity_threshold: sim.singularity_threshold.unwrap_or(1e-3),
+            divergence_bound: sim.divergence_bound.unwrap_or(10.0),
+            internal_force: sim.internal_force.clone(),
+            baumgarte: sim.baumgarte.unwrap_or([20.0, 100.0]),
+        };
+        let positive = [
+            ("simulation.duration", simulation.duration),
+            ("simulation.control_period", simulation.control_period),
+            ("simulation.rtol", simulation.rtol),
+            ("simulation.atol", simulation.atol),
+            (
+                "simulation.settling_tolerance",
+                simulation.settling_tolerance,
+            ),
+            ("simulation.divergence_bound", simulation.divergence_bound),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(k, format!("must be a finite number > 0, got {v}")));
+            }
+        }
+        if simulation.substeps == 0 {
+            return Err(invalid("simulation.substeps", "must be >= 1".into()));
+        }
+        if !(simulation.singularity_threshold.is_finite()
+            && simulation.singularity_threshold >= 0.0)
+        {
+            return Err(invalid(
+                "simulation.singularity_threshold",
+                "must be >= 0".into(),
+            ));
+        }
+        if simulation.control_period > simulation.duration {
+            return Err(invalid(
+                "simulation.control_period",
+                "is longer than the duration".into(),
+            ));
+        }
+        let logging = LoggingSpec {
+            rate: log.rate.unwrap_or(100.0),
+            frame_transforms: log.frame_transforms.unwrap_or(true),
+        };
+        if !(logging.rate.is_finite() && logging.rate >= 0.0) {
+            return Err(invalid(
+                "logging.rate",
+                format!("must be >= 0, got {}", logging.rate),
+            ));
+        }
+        let gravity = m.gravity.unwrap_or([0.0, -9.81, 0.0]);
+        if gravity.iter().any(|g| !g.is_finite()) {
+            return Err(invalid("gravity", "must be finite".into()));
+        }
+        let reference = m.reference.clone().ok_or_else(|| missing("reference"))?;
+        let name = m.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        Ok(Scenario {
+            path: top.clone(),
+            files: loaded.iter().map(|l| l.path.clone()).collect(),
+            name,
+            description: m.description.clone(),
+            gravity,
+            object,
+            arms,
+            reference,
+            controller,
+            controllers,
+            disturbance: m.disturbance.clone().unwrap_or_default(),
+            mismatch,
+            faults: m.faults.clone().unwrap_or_default(),
+            simulation,
+            logging,
+        })
+    }
+
+    /// The selected controller entry.
+    pub fn controller_entry(&self) -> &ControllerEntry {
+        &self.controllers[&self.controller]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_at_finds_table_and_key() {
+        let t = "a = 1\n[simulation]\nduration = \"x\"\n";
+        let off = t.find("\"x\"").unwrap();
+        assert_eq!(key_at(t, off), "simulation.duration");
+        assert_eq!(line_col(t, off), (3, 12));
+        assert_eq!(key_at(t, 0), "a");
+    }
+}
