@@ -1,0 +1,204 @@
+//! Task-space dynamics of one arm at its grasp (eqs. 9–10 corrected; dynamically consistent
+//! operational-space form for redundant arms).
+
+use coop_dynamics::Workspace;
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::SystemError;
+use crate::linalg;
+
+/// Task-space model of one arm, `M_i ẍ_i + C_i ẋ_i + g_i = f_ee_i + F_i` (eq. 9), filled by
+/// [`crate::CooperativeSystem::update`].
+///
+/// * Square arm (t_i = n_i), eq. 10 as corrected in PAPER_NOTES: `M_i = J⁻ᵀ M_r J⁻¹`,
+///   `C_i = J⁻ᵀ (C_r − M_r J⁻¹ J̇) J⁻¹`, `g_i = J⁻ᵀ g_r`; joint torque `J_iᵀ f_ee_i` gives the model
+///   exactly.
+/// * Redundant arm (n_i > t_i), not in the paper: operational-space inertia `Λ = (J M_r⁻¹ Jᵀ)⁻¹`,
+///   dynamically consistent inverse `J̄ = M_r⁻¹ Jᵀ Λ`, `μ = J̄ᵀ C_r q̇ − Λ J̇ q̇`, `p = J̄ᵀ g_r`; the model is
+///   exact for any joint torque `Jᵀ f_ee + (I − Jᵀ J̄ᵀ) τ_posture`.
+#[derive(Debug, Clone)]
+pub struct ArmTaskModel {
+    /// Task dimension t_i.
+    pub task_dim: usize,
+    /// Joint count n_i.
+    pub dof: usize,
+    /// True when n_i > t_i (operational-space form).
+    pub redundant: bool,
+    /// Task Jacobian J_i (t×n): the grasp's rows of the world-aligned tip Jacobian.
+    pub jacobian: DMatrix<f64>,
+    /// Its time derivative J̇_i (t×n).
+    pub jacobian_dot: DMatrix<f64>,
+    /// J̇_i q̇_i (t).
+    pub jdot_qdot: DVector<f64>,
+    /// Task-space inertia M_i (t×t) (Λ for redundant arms), symmetric positive definite.
+    pub mass: DMatrix<f64>,
+    /// Task-space Coriolis matrix C_i (t×t). Square arms: eq. 10, with Ṁ_i − 2C_i skew-symmetric.
+    /// Redundant arms: `J̄ᵀ C_r J̄ − Λ J̇ J̄`, which gives μ only when the null-space velocity is zero.
+    pub coriolis: DMatrix<f64>,
+    /// Velocity-product force C_i ẋ_i (t), exact from the actual q̇ (μ for redundant arms).
+    pub bias: DVector<f64>,
+    /// Gravity force g_i (t) (p for redundant arms).
+    pub gravity: DVector<f64>,
+    /// J⁻¹ (square) or J̄ (redundant), n×t.
+    pub jacobian_inverse: DMatrix<f64>,
+    /// Null-space torque projector `I − Jᵀ J̄ᵀ` (n×n); zero for square arms.
+    pub null_projector: DMatrix<f64>,
+    /// Smallest singular value of the task Jacobian.
+    pub sigma_min: f64,
+    // scratch
+    pub(crate) lu: DMatrix<f64>,
+    pub(crate) piv: Vec<usize>,
+    nn: DMatrix<f64>,
+    nn2: DMatrix<f64>,
+    nt: DMatrix<f64>,
+    tt: DMatrix<f64>,
+    vn: DVector<f64>,
+    vn2: DVector<f64>,
+}
+
+impl ArmTaskModel {
+    /// Allocates a model for an arm with `dof` joints and a `task_dim`-dimensional task space.
+    pub fn new(dof: usize, task_dim: usize) -> ArmTaskModel {
+        let (n, t) = (dof, task_dim);
+        ArmTaskModel {
+            task_dim: t,
+            dof: n,
+            redundant: n > t,
+            jacobian: DMatrix::zeros(t, n),
+            jacobian_dot: DMatrix::zeros(t, n),
+            jdot_qdot: DVector::zeros(t),
+            mass: DMatrix::zeros(t, t),
+            coriolis: DMatrix::zeros(t, t),
+            bias: DVector::zeros(t),
+            gravity: DVector::zeros(t),
+            jacobian_inverse: DMatrix::zeros(n, t),
+            null_projector: DMatrix::zeros(n, n),
+            sigma_min: 0.0,
+            lu: DMatrix::zeros(n, n),
+            piv: vec![0; n],
+            nn: DMatrix::zeros(n, n),
+            nn2: DMatrix::zeros(n, n),
+            nt: DMatrix::zeros(n, t),
+            tt: DMatrix::zeros(t, t),
+            vn: DVector::zeros(n),
+            vn2: DVector::zeros(n),
+        }
+    }
+
+    /// Copies the task rows of the workspace's Jacobian, J̇ and J̇q̇ and checks the smallest singular
+    /// value against `bound`. Needs `jacobian_dot` to have run on `ws`.
+    pub(crate) fn load_jacobian(
+        &mut self,
+        ws: &Workspace,
+        rows: &[usize],
+        arm: usize,
+        bound: f64,
+    ) -> Result<(), SystemError> {
+        for (r, &src) in rows.iter().enumerate() {
+            for c in 0..self.dof {
+                self.jacobian[(r, c)] = ws.jacobian[(src, c)];
+                self.jacobian_dot[(r, c)] = ws.jacobian_dot[(src, c)];
+            }
+            self.jdot_qdot[r] = ws.jdot_qdot[src];
+        }
+        self.check_singularity(arm, bound)
+    }
+
+    /// σ_min(J) from the smallest eigenvalue of J Jᵀ; error when below `bound` or not finite.
+    pub(crate) fn check_singularity(&mut self, arm: usize, bound: f64) -> Result<(), SystemError> {
+        let t = self.task_dim;
+        for i in 0..t {
+            for j in 0..=i {
+                let mut s = 0.0;
+                for k in 0..self.dof {
+                    s += self.jacobian[(i, k)] * self.jacobian[(j, k)];
+                }
+                self.tt[(i, j)] = s;
+                self.tt[(j, i)] = s;
+            }
+        }
+        let lmin = linalg::symmetric_min_eigenvalue(&mut self.tt);
+        let sigma = if lmin.is_nan() { f64::NAN } else { lmin.max(0.0).sqrt() };
+        self.sigma_min = sigma;
+        if sigma.is_nan() || sigma < bound {
+            return Err(SystemError::SingularArm {
+                arm,
+                sigma_min: sigma,
+                bound,
+            });
+        }
+        Ok(())
+    }
+
+    /// Computes M_i, C_i, C_i ẋ_i, g_i from the joint-space terms in `ws` (after `crba`,
+    /// `coriolis_matrix`, `gravity`) and the Jacobian loaded by [`Self::load_jacobian`].
+    pub(crate) fn compute(&mut self, ws: &Workspace, qd: &[f64]) -> Result<(), SystemError> {
+        let n = self.dof;
+        let qd = nalgebra::DVectorView::from_slice(qd, n);
+        if !self.redundant {
+            // J⁻¹ by LU.
+            self.lu.copy_from(&self.jacobian);
+            if !linalg::lu_in_place(&mut self.lu, &mut self.piv) {
+                return Err(SystemError::SingularMatrix { what: "task Jacobian" });
+            }
+            self.jacobian_inverse.fill_with_identity();
+            linalg::lu_solve_columns(&self.lu, &self.piv, &mut self.jacobian_inverse);
+            let jinv = &self.jacobian_inverse;
+            // M_i = J⁻ᵀ M_r J⁻¹
+            self.nn.gemm(1.0, &ws.mass_matrix, jinv, 0.0);
+            self.mass.gemm_tr(1.0, jinv, &self.nn, 0.0);
+            // C_i = J⁻ᵀ (C_r − M_r J⁻¹ J̇) J⁻¹
+            self.nn2.gemm(1.0, jinv, &self.jacobian_dot, 0.0); // J⁻¹ J̇
+            self.nn.copy_from(&ws.coriolis);
+            self.nn.gemm(-1.0, &ws.mass_matrix, &self.nn2, 1.0); // C_r − M_r J⁻¹ J̇
+            self.nn2.gemm(1.0, &self.nn, jinv, 0.0);
+            self.coriolis.gemm_tr(1.0, jinv, &self.nn2, 0.0);
+            // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇)
+            self.vn.gemv(1.0, jinv, &self.jdot_qdot, 0.0);
+            self.vn2.gemv(1.0, &ws.coriolis, &qd, 0.0);
+            self.vn2.gemv(-1.0, &ws.mass_matrix, &self.vn, 1.0);
+            self.bias.gemv_tr(1.0, jinv, &self.vn2, 0.0);
+            // g_i = J⁻ᵀ g_r
+            self.gravity.gemv_tr(1.0, jinv, &ws.gravity_torque, 0.0);
+            self.null_projector.fill(0.0);
+        } else {
+            // M_r = L Lᵀ; X = M_r⁻¹ Jᵀ.
+            self.lu.copy_from(&ws.mass_matrix);
+            if !linalg::cholesky_in_place(&mut self.lu) {
+                return Err(SystemError::SingularMatrix { what: "joint-space mass matrix" });
+            }
+            self.nt.tr_copy_from(&self.jacobian);
+            linalg::cholesky_solve_columns(&self.lu, &mut self.nt);
+            // Λ = (J X)⁻¹
+            self.tt.gemm(1.0, &self.jacobian, &self.nt, 0.0);
+            if !linalg::cholesky_in_place(&mut self.tt) {
+                return Err(SystemError::SingularMatrix { what: "J M⁻¹ Jᵀ" });
+            }
+            self.mass.fill_with_identity();
+            linalg::cholesky_solve_columns(&self.tt, &mut self.mass);
+            // J̄ = X Λ
+            self.jacobian_inverse.gemm(1.0, &self.nt, &self.mass, 0.0);
+            let jbar = &self.jacobian_inverse;
+            // μ = J̄ᵀ C_r q̇ − Λ J̇ q̇
+            self.vn.gemv(1.0, &ws.coriolis, &qd, 0.0);
+            self.bias.gemv_tr(1.0, jbar, &self.vn, 0.0);
+            self.bias.gemv(-1.0, &self.mass, &self.jdot_qdot, 1.0);
+            // p = J̄ᵀ g_r
+            self.gravity.gemv_tr(1.0, jbar, &ws.gravity_torque, 0.0);
+            // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄
+            self.nt.gemm(1.0, &ws.coriolis, jbar, 0.0);
+            self.coriolis.gemm_tr(1.0, jbar, &self.nt, 0.0);
+            self.tt.gemm(1.0, &self.jacobian_dot, jbar, 0.0);
+            self.coriolis.gemm(-1.0, &self.mass, &self.tt, 1.0);
+            // I − Jᵀ J̄ᵀ
+            self.nn.gemm(1.0, jbar, &self.jacobian, 0.0); // J̄ J
+            for i in 0..n {
+                for j in 0..n {
+                    let id = if i == j { 1.0 } else { 0.0 };
+                    self.null_projector[(i, j)] = id - self.nn[(j, i)];
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,313 @@
+//! Arms + object + grasps, validated; shared by the coupled model and the constrained plant.
+//! Also inverse kinematics and velocity projection onto the grasps.
+
+use coop_dynamics::{jacobian, Chain, Workspace};
+use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
+
+use crate::error::{check_vector, SystemError};
+use crate::grasp::{attachment_jacobian, grasp_error, grasp_world_pose, task_dimension, task_rows, GraspSpec};
+use crate::linalg;
+use crate::object::{Object, ObjectPose};
+
+/// One arm of an assembly: its chain and where it holds the object.
+#[derive(Debug, Clone)]
+pub struct ArmSlot {
+    /// The arm's kinematic chain (base pose and gravity set).
+    pub chain: Chain,
+    /// Grasp frame name and kind.
+    pub grasp: GraspSpec,
+    /// `object_T_grasp` of the grasp frame.
+    pub grasp_frame: Isometry3<f64>,
+    /// Joint count n_i.
+    pub dof: usize,
+    /// Task dimension t_i.
+    pub task_dim: usize,
+    /// Offset of this arm's joints in the flat joint vector.
+    pub joint_offset: usize,
+    /// Offset of this arm's rows in G_grasp and in the stacked grasp forces.
+    pub task_offset: usize,
+    /// Rows of the 6×n tip Jacobian forming the task Jacobian.
+    pub rows: &'static [usize],
+}
+
+/// Options of [`Assembly::inverse_kinematics`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkOptions {
+    /// Stop when the task-space error norm (m, rad) falls below this.
+    pub tolerance: f64,
+    /// Give up (OutOfReach) after this many iterations.
+    pub max_iterations: usize,
+    /// Initial damping of the damped least-squares step (adapted Levenberg–Marquardt style).
+    pub initial_damping: f64,
+}
+
+impl Default for IkOptions {
+    fn default() -> IkOptions {
+        IkOptions {
+            tolerance: 1e-12,
+            max_iterations: 300,
+            initial_damping: 1e-2,
+        }
+    }
+}
+
+/// Validated arms + object + grasps.
+#[derive(Debug, Clone)]
+pub struct Assembly {
+    /// The arms, in order.
+    pub arms: Vec<ArmSlot>,
+    /// The object.
+    pub object: Object,
+    /// Σ n_i.
+    pub total_dof: usize,
+    /// n̄ = Σ t_i.
+    pub total_task: usize,
+    /// Object dimension d.
+    pub dim: usize,
+}
+
+impl Assembly {
+    /// Checks and assembles; sets every chain's gravity to `gravity` (world).
+    pub fn new(
+        chains: Vec<Chain>,
+        object: Object,
+        grasps: Vec<GraspSpec>,
+        gravity: Vector3<f64>,
+    ) -> Result<Assembly, SystemError> {
+        object.validate()?;
+        if chains.is_empty() {
+            return Err(SystemError::CountMismatch {
+                what: "number of arms",
+                got: 0,
+                expected: 1,
+            });
+        }
+        if grasps.len() != chains.len() {
+            return Err(SystemError::CountMismatch {
+                what: "number of grasps (one per arm)",
+                got: grasps.len(),
+                expected: chains.len(),
+            });
+        }
+        if gravity.iter().any(|v| !v.is_finite()) {
+            return Err(SystemError::NotFinite {
+                what: "gravity",
+                index: 0,
+                value: gravity.norm(),
+            });
+        }
+        let mut arms = Vec::with_capacity(chains.len());
+        let (mut joff, mut toff) = (0, 0);
+        for (i, (mut chain, grasp)) in chains.into_iter().zip(grasps).enumerate() {
+            let frame = object.grasp(&grasp.frame).ok_or_else(|| SystemError::UnknownGrasp {
+                arm: i,
+                grasp: grasp.frame.clone(),
+                object: object.name.clone(),
+                available: object.grasp_names(),
+            })?;
+            let t = task_dimension(object.kind, grasp.kind);
+            let n = chain.dof();
+            if t > n {
+                return Err(SystemError::TaskSpaceTooLarge {
+                    arm: i,
+                    tip: chain.tip_link().to_string(),
+                    grasp: grasp.frame.clone(),
+                    task_dim: t,
+                    dof: n,
+                });
+            }
+            chain.set_gravity(gravity);
+            arms.push(ArmSlot {
+                chain,
+                grasp_frame: frame.pose,
+                rows: task_rows(object.kind, grasp.kind),
+                grasp,
+                dof: n,
+                task_dim: t,
+                joint_offset: joff,
+                task_offset: toff,
+            });
+            joff += n;
+            toff += t;
+        }
+        let dim = object.dimension();
+        let asm = Assembly {
+            arms,
+            object,
+            total_dof: joff,
+            total_task: toff,
+            dim,
+        };
+        asm.check_grasp_rank()?;
+        Ok(asm)
+    }
+
+    /// G_grasp must have full column rank d (checked at the identity pose; the rank does not depend on
+    /// the pose).
+    fn check_grasp_rank(&self) -> Result<(), SystemError> {
+        let (nb, d) = (self.total_task, self.dim);
+        let mut g = DMatrix::zeros(nb, d);
+        let mut gd = DMatrix::zeros(nb, d);
+        let x0 = match self.object.kind {
+            crate::ObjectKind::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
+            crate::ObjectKind::Spatial => ObjectPose::Spatial(Isometry3::identity()),
+        };
+        let v0 = DVector::zeros(d);
+        self.grasp_jacobian(&x0, &v0, &mut g, &mut gd);
+        let sv = g.singular_values();
+        let smax = sv.max().max(1.0);
+        let rank = sv.iter().filter(|&&s| s > 1e-9 * smax).count();
+        if rank < d {
+            return Err(SystemError::GraspRankDeficient { rows: nb, cols: d, rank });
+        }
+        Ok(())
+    }
+
+    /// Fills the stacked G_grasp and Ġ_grasp (n̄×d).
+    pub fn grasp_jacobian(&self, x0: &ObjectPose, v0: &DVector<f64>, g: &mut DMatrix<f64>, gdot: &mut DMatrix<f64>) {
+        for a in &self.arms {
+            attachment_jacobian(self.object.kind, a.grasp.kind, x0, &a.grasp_frame, v0, g, gdot, a.task_offset);
+        }
+    }
+
+    /// Checks lengths, finiteness and pose kind of a state.
+    pub fn check_state(&self, q: &[f64], qd: &[f64], x0: &ObjectPose, v0: &[f64]) -> Result<(), SystemError> {
+        check_vector("q", q, self.total_dof)?;
+        check_vector("qd", qd, self.total_dof)?;
+        check_vector("v0", v0, self.dim)?;
+        if x0.kind() != self.object.kind {
+            return Err(SystemError::WrongPoseKind {
+                object: self.object.name.clone(),
+                expected: self.object.kind.name(),
+                got: x0.kind().name(),
+            });
+        }
+        x0.check_finite()
+    }
+
+    /// Inverse kinematics: joint angles (flat, Σ n_i) that put every arm's tip on its grasp frame for
+    /// the object pose `x0` (point grasps: position; rigid: full pose), by damped least squares
+    /// (Levenberg–Marquardt damping) from `q_guess`. Joint limits are not enforced.
+    /// Errors: [`SystemError::OutOfReach`] naming the arm and grasp when an arm cannot get there.
+    pub fn inverse_kinematics(
+        &self,
+        ws: &mut [Workspace],
+        x0: &ObjectPose,
+        q_guess: &[f64],
+        opts: &IkOptions,
+    ) -> Result<Vec<f64>, SystemError> {
+        check_vector("q_guess", q_guess, self.total_dof)?;
+        if x0.kind() != self.object.kind {
+            return Err(SystemError::WrongPoseKind {
+                object: self.object.name.clone(),
+                expected: self.object.kind.name(),
+                got: x0.kind().name(),
+            });
+        }
+        x0.check_finite()?;
+        let mut q = q_guess.to_vec();
+        for (i, a) in self.arms.iter().enumerate() {
+            let target = grasp_world_pose(x0, &a.grasp_frame);
+            let (n, t) = (a.dof, a.task_dim);
+            let qi = &mut q[a.joint_offset..a.joint_offset + n];
+            let mut e = vec![0.0; t];
+            let mut e_new = vec![0.0; t];
+            let mut trial = vec![0.0; n];
+            let err = |ws: &mut Workspace, qv: &[f64], out: &mut [f64]| -> Result<f64, SystemError> {
+                jacobian(&a.chain, ws, qv).map_err(|source| SystemError::Dynamics { arm: i, source })?;
+                grasp_error(self.object.kind, a.grasp.kind, &ws.tip_pose, &target, out);
+                Ok(out.iter().map(|v| v * v).sum::<f64>().sqrt())
+            };
+            let mut norm = err(&mut ws[i], qi, &mut e)?;
+            let mut lambda = opts.initial_damping;
+            let mut iterations = 0;
+            let mut jt = DMatrix::zeros(t, n);
+            while norm > opts.tolerance && iterations < opts.max_iterations {
+                iterations += 1;
+                // ws[i] holds the Jacobian at qi (err evaluated it last at qi or at an accepted trial).
+                for (r, &src) in a.rows.iter().enumerate() {
+                    for c in 0..n {
+                        jt[(r, c)] = ws[i].jacobian[(src, c)];
+                    }
+                }
+                let mut improved = false;
+                for _ in 0..30 {
+                    let mut a_mat = &jt * jt.transpose();
+                    for k in 0..t {
+                        a_mat[(k, k)] += lambda * lambda;
+                    }
+                    let mut y = DVector::from_column_slice(&e);
+                    if !linalg::cholesky_in_place(&mut a_mat) {
+                        lambda = (lambda * 10.0).max(1e-6);
+                        continue;
+                    }
+                    linalg::cholesky_solve_vector(&a_mat, &mut y);
+                    let dq = jt.transpose() * y;
+                    for k in 0..n {
+                        trial[k] = qi[k] - dq[k];
+                    }
+                    let nn = err(&mut ws[i], &trial, &mut e_new)?;
+                    if nn < norm {
+                        qi.copy_from_slice(&trial);
+                        e.copy_from_slice(&e_new);
+                        norm = nn;
+                        lambda = (lambda * 0.3).max(1e-12);
+                        improved = true;
+                        break;
+                    }
+                    lambda = (lambda * 10.0).max(1e-6);
+                }
+                if !improved {
+                    break;
+                }
+                // Re-evaluate the Jacobian at the accepted point (err already did).
+            }
+            if norm > opts.tolerance.max(1e-9) || !norm.is_finite() {
+                return Err(SystemError::OutOfReach {
+                    arm: i,
+                    grasp: a.grasp.frame.clone(),
+                    residual: norm,
+                    iterations,
+                });
+            }
+        }
+        Ok(q)
+    }
+
+    /// Joint velocities consistent with the object velocity: for each arm the least-norm solution of
+    /// `J_i q̇_i = G_i v0` (`q̇_i = J_iᵀ (J_i J_iᵀ)⁻¹ G_i v0`).
+    pub fn consistent_velocities(
+        &self,
+        ws: &mut [Workspace],
+        q: &[f64],
+        x0: &ObjectPose,
+        v0: &[f64],
+    ) -> Result<Vec<f64>, SystemError> {
+        self.check_state(q, q, x0, v0)?;
+        let v0 = DVector::from_column_slice(v0);
+        let mut g = DMatrix::zeros(self.total_task, self.dim);
+        let mut gd = g.clone();
+        self.grasp_jacobian(x0, &v0, &mut g, &mut gd);
+        let xd = &g * &v0;
+        let mut qd = vec![0.0; self.total_dof];
+        for (i, a) in self.arms.iter().enumerate() {
+            let (n, t) = (a.dof, a.task_dim);
+            jacobian(&a.chain, &mut ws[i], &q[a.joint_offset..a.joint_offset + n])
+                .map_err(|source| SystemError::Dynamics { arm: i, source })?;
+            let jt = DMatrix::from_fn(t, n, |r, c| ws[i].jacobian[(a.rows[r], c)]);
+            let mut a_mat = &jt * jt.transpose();
+            if !linalg::cholesky_in_place(&mut a_mat) {
+                return Err(SystemError::SingularArm {
+                    arm: i,
+                    sigma_min: 0.0,
+                    bound: 0.0,
+                });
+            }
+            let mut y = DVector::from_fn(t, |r, _| xd[a.task_offset + r]);
+            linalg::cholesky_solve_vector(&a_mat, &mut y);
+            let qdi = jt.transpose() * y;
+            qd[a.joint_offset..a.joint_offset + n].copy_from_slice(qdi.as_slice());
+        }
+        Ok(qd)
+    }
+}

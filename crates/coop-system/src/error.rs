@@ -1,0 +1,162 @@
+//! Typed errors of the cooperative system.
+use coop_dynamics::DynamicsError;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Everything that can go wrong while building or evaluating a cooperative system.
+#[derive(Debug, Error)]
+pub enum SystemError {
+    /// The object file could not be read.
+    #[error("cannot read object file {path}: {source}")]
+    ObjectFileIo {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The object file is not valid TOML or has unknown / missing keys (the message names key and line).
+    #[error("object file {path}: {message}")]
+    ObjectFileParse {
+        /// The file (or `<string>`).
+        path: PathBuf,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A value in an object description is impossible (non-positive mass, indefinite inertia, ...).
+    #[error("object `{object}`: {what}")]
+    InvalidObject {
+        /// Object name.
+        object: String,
+        /// What is wrong, naming the key.
+        what: String,
+    },
+    /// An arm is attached to a grasp frame the object does not have.
+    #[error("arm {arm}: object `{object}` has no grasp frame `{grasp}` (it has: {available})")]
+    UnknownGrasp {
+        /// Index of the arm.
+        arm: usize,
+        /// The requested grasp name.
+        grasp: String,
+        /// Object name.
+        object: String,
+        /// Comma-separated names the object does have.
+        available: String,
+    },
+    /// An arm has fewer joints than its grasp's task space needs.
+    #[error("arm {arm} (`{tip}`): grasp `{grasp}` needs a {task_dim}-dimensional task space but the arm has only {dof} joints")]
+    TaskSpaceTooLarge {
+        /// Index of the arm.
+        arm: usize,
+        /// The arm's tip link.
+        tip: String,
+        /// The grasp name.
+        grasp: String,
+        /// Task-space dimension t_i.
+        task_dim: usize,
+        /// Joint count n_i.
+        dof: usize,
+    },
+    /// The grasps together do not constrain every object degree of freedom (G_grasp lacks full column rank).
+    #[error("the grasps do not determine the object's motion: G_grasp ({rows}×{cols}) has rank {rank} < {cols}")]
+    GraspRankDeficient {
+        /// Rows of G_grasp (Σ t_i).
+        rows: usize,
+        /// Columns (object dimension d).
+        cols: usize,
+        /// Numerical rank found.
+        rank: usize,
+    },
+    /// Numbers of arms, grasps or per-arm options disagree.
+    #[error("{what}: got {got}, expected {expected}")]
+    CountMismatch {
+        /// What was counted.
+        what: &'static str,
+        /// Given count.
+        got: usize,
+        /// Expected count.
+        expected: usize,
+    },
+    /// An input vector has the wrong length.
+    #[error("{what} has length {got}, expected {expected}")]
+    WrongLength {
+        /// Which input.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// Expected length.
+        expected: usize,
+    },
+    /// An input holds NaN or an infinite value.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NotFinite {
+        /// Which input.
+        what: &'static str,
+        /// Index of the bad entry.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The object pose is of the other kind (planar pose for a spatial object or vice versa).
+    #[error("object `{object}` is {expected}, but a {got} pose was given")]
+    WrongPoseKind {
+        /// Object name.
+        object: String,
+        /// The object's kind.
+        expected: &'static str,
+        /// The pose's kind.
+        got: &'static str,
+    },
+    /// An arm's task Jacobian is singular or nearly so (smallest singular value below the bound).
+    #[error("arm {arm}: task Jacobian is near-singular (smallest singular value {sigma_min:.3e} < bound {bound:.3e})")]
+    SingularArm {
+        /// Index of the arm.
+        arm: usize,
+        /// Smallest singular value of the t_i × n_i task Jacobian.
+        sigma_min: f64,
+        /// The configured bound.
+        bound: f64,
+    },
+    /// A matrix that must be invertible is not (Ω, Gᵀ W G, the plant's constraint system, ...).
+    #[error("{what} is singular or not positive definite")]
+    SingularMatrix {
+        /// Which matrix.
+        what: &'static str,
+    },
+    /// Inverse kinematics found no joint configuration putting the arm's tip on its grasp.
+    #[error("arm {arm}: grasp `{grasp}` is out of reach (inverse kinematics stopped {residual:.3e} from it after {iterations} iterations)")]
+    OutOfReach {
+        /// Index of the arm.
+        arm: usize,
+        /// The grasp name.
+        grasp: String,
+        /// Remaining task-space error norm (m, rad).
+        residual: f64,
+        /// Iterations spent.
+        iterations: usize,
+    },
+    /// A dynamics algorithm refused its input.
+    #[error("arm {arm}: {source}")]
+    Dynamics {
+        /// Index of the arm.
+        arm: usize,
+        /// The dynamics crate's error.
+        source: DynamicsError,
+    },
+}
+
+/// Checks a slice's length and finiteness.
+pub(crate) fn check_vector(what: &'static str, v: &[f64], expected: usize) -> Result<(), SystemError> {
+    if v.len() != expected {
+        return Err(SystemError::WrongLength {
+            what,
+            got: v.len(),
+            expected,
+        });
+    }
+    for (index, &value) in v.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(SystemError::NotFinite { what, index, value });
+        }
+    }
+    Ok(())
+}

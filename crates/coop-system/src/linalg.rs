@@ -1,0 +1,321 @@
+//! Small dense factorisations that work in place on preallocated storage.
+//!
+//! nalgebra's decompositions take their matrix by value (and drop it on failure), which does not fit a
+//! preallocated per-step workspace; the matrices here are small (≤ 20), so plain loops are as fast.
+//! All routines are allocation-free.
+
+use nalgebra::{DMatrix, DVector};
+
+/// In-place Cholesky factorisation `A = L Lᵀ` of the symmetric matrix `a` (only the lower triangle is
+/// read). On success the lower triangle holds `L` and the strict upper triangle is zeroed.
+/// Returns `false` when `a` is not (numerically) positive definite.
+pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    debug_assert_eq!(n, a.ncols());
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let ljj = d.sqrt();
+        a[(j, j)] = ljj;
+        for i in (j + 1)..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / ljj;
+        }
+        for i in 0..j {
+            a[(i, j)] = 0.0;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky_in_place`].
+pub(crate) fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    let n = l.nrows();
+    for c in 0..b.ncols() {
+        for i in 0..n {
+            let mut s = b[(i, c)];
+            for k in 0..i {
+                s -= l[(i, k)] * b[(k, c)];
+            }
+            b[(i, c)] = s / l[(i, i)];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[(i, c)];
+            for k in (i + 1)..n {
+                s -= l[(k, i)] * b[(k, c)];
+            }
+            b[(i, c)] = s / l[(i, i)];
+        }
+    }
+}
+
+/// Solves `L Lᵀ x = b` in place for a vector `b`.
+pub(crate) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in (i + 1)..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// In-place LU factorisation with partial pivoting, `P A = L U` (unit lower `L` below the diagonal,
+/// `U` on and above it); `piv[k]` is the row swapped with row `k` at step `k`.
+/// Returns `false` when a pivot is zero or not finite (singular matrix).
+pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
+    let n = a.nrows();
+    debug_assert_eq!(n, a.ncols());
+    debug_assert!(piv.len() >= n);
+    // Scale for a relative singularity test.
+    let mut scale = 0.0f64;
+    for v in a.iter() {
+        scale = scale.max(v.abs());
+    }
+    if !scale.is_finite() {
+        return false;
+    }
+    let tiny = scale * (n as f64) * f64::EPSILON;
+    for k in 0..n {
+        let mut p = k;
+        let mut best = a[(k, k)].abs();
+        for i in (k + 1)..n {
+            let v = a[(i, k)].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if best.is_nan() || best <= tiny {
+            return false;
+        }
+        if p != k {
+            a.swap_rows(k, p);
+        }
+        let akk = a[(k, k)];
+        for i in (k + 1)..n {
+            let f = a[(i, k)] / akk;
+            a[(i, k)] = f;
+            if f != 0.0 {
+                for j in (k + 1)..n {
+                    let v = a[(k, j)];
+                    a[(i, j)] -= f * v;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Solves `A x = b` in place for every column of `b`, with `lu`, `piv` from [`lu_in_place`].
+pub(crate) fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix<f64>) {
+    let n = lu.nrows();
+    for c in 0..b.ncols() {
+        for k in 0..n {
+            let p = piv[k];
+            if p != k {
+                let t = b[(k, c)];
+                b[(k, c)] = b[(p, c)];
+                b[(p, c)] = t;
+            }
+        }
+        for i in 0..n {
+            let mut s = b[(i, c)];
+            for k in 0..i {
+                s -= lu[(i, k)] * b[(k, c)];
+            }
+            b[(i, c)] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = b[(i, c)];
+            for k in (i + 1)..n {
+                s -= lu[(i, k)] * b[(k, c)];
+            }
+            b[(i, c)] = s / lu[(i, i)];
+        }
+    }
+}
+
+/// Solves `A x = b` in place for a vector `b`, with `lu`, `piv` from [`lu_in_place`].
+pub(crate) fn lu_solve_vector(lu: &DMatrix<f64>, piv: &[usize], b: &mut DVector<f64>) {
+    let n = lu.nrows();
+    for k in 0..n {
+        let p = piv[k];
+        if p != k {
+            b.swap_rows(k, p);
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= lu[(i, k)] * b[k];
+        }
+        b[i] = s;
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in (i + 1)..n {
+            s -= lu[(i, k)] * b[k];
+        }
+        b[i] = s / lu[(i, i)];
+    }
+}
+
+/// Smallest eigenvalue of the symmetric matrix held in `a` (destroyed), by cyclic Jacobi rotations.
+/// Accurate to a few ulps of the largest eigenvalue; `a` is small (≤ 6 here).
+pub(crate) fn symmetric_min_eigenvalue(a: &mut DMatrix<f64>) -> f64 {
+    let n = a.nrows();
+    if n == 0 {
+        return f64::INFINITY;
+    }
+    if n == 1 {
+        return a[(0, 0)];
+    }
+    if n == 2 {
+        let (p, q, r) = (a[(0, 0)], a[(0, 1)], a[(1, 1)]);
+        let m = 0.5 * (p + r);
+        let d = (0.25 * (p - r) * (p - r) + q * q).sqrt();
+        // Smaller root computed stably from the product of the roots when they have the same sign.
+        let big = if m >= 0.0 { m + d } else { m - d };
+        let det = p * r - q * q;
+        return if m >= 0.0 {
+            if big != 0.0 {
+                det / big
+            } else {
+                0.0
+            }
+        } else {
+            big
+        };
+    }
+    for _sweep in 0..50 {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for i in 0..n {
+            diag += a[(i, i)] * a[(i, i)];
+            for j in (i + 1)..n {
+                off += a[(i, j)] * a[(i, j)];
+            }
+        }
+        if off <= 1e-32 * diag || off == 0.0 {
+            break;
+        }
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let apq = a[(p, q)];
+                if apq == 0.0 {
+                    continue;
+                }
+                let app = a[(p, p)];
+                let aqq = a[(q, q)];
+                let theta = (aqq - app) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let akp = a[(k, p)];
+                    let akq = a[(k, q)];
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let apk = a[(p, k)];
+                    let aqk = a[(q, k)];
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+            }
+        }
+    }
+    let mut m = f64::INFINITY;
+    for i in 0..n {
+        m = m.min(a[(i, i)]);
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn spd(n: usize, seed: &[f64]) -> DMatrix<f64> {
+        let b = DMatrix::from_iterator(n, n, seed.iter().copied().cycle().take(n * n));
+        &b * b.transpose() + DMatrix::identity(n, n) * 0.5
+    }
+
+    proptest! {
+        #[test]
+        fn cholesky_solves(seed in proptest::collection::vec(-1.0f64..1.0, 36), rhs in proptest::collection::vec(-1.0f64..1.0, 6)) {
+            for n in 1..=6 {
+                let a = spd(n, &seed);
+                let mut l = a.clone();
+                prop_assert!(cholesky_in_place(&mut l));
+                let b = DVector::from_column_slice(&rhs[..n]);
+                let mut x = b.clone();
+                cholesky_solve_vector(&l, &mut x);
+                prop_assert!((&a * &x - &b).norm() < 1e-10);
+                let mut xm = DMatrix::identity(n, n);
+                cholesky_solve_columns(&l, &mut xm);
+                prop_assert!((&a * &xm - DMatrix::identity(n, n)).norm() < 1e-9);
+            }
+        }
+
+        #[test]
+        fn lu_solves(seed in proptest::collection::vec(-1.0f64..1.0, 36), rhs in proptest::collection::vec(-1.0f64..1.0, 6)) {
+            for n in 1..=6 {
+                let a = DMatrix::from_iterator(n, n, seed.iter().copied().take(n * n)) + DMatrix::identity(n, n) * 3.0;
+                let mut lu = a.clone();
+                let mut piv = [0usize; 6];
+                prop_assert!(lu_in_place(&mut lu, &mut piv));
+                let b = DVector::from_column_slice(&rhs[..n]);
+                let mut x = b.clone();
+                lu_solve_vector(&lu, &piv, &mut x);
+                prop_assert!((&a * &x - &b).norm() < 1e-10);
+                let mut xm = DMatrix::identity(n, n);
+                lu_solve_columns(&lu, &piv, &mut xm);
+                prop_assert!((&a * &xm - DMatrix::identity(n, n)).norm() < 1e-9);
+            }
+        }
+
+        #[test]
+        fn min_eigenvalue_matches_nalgebra(seed in proptest::collection::vec(-1.0f64..1.0, 36)) {
+            for n in 1..=6 {
+                let a = spd(n, &seed);
+                let expected = a.clone().symmetric_eigenvalues().min();
+                let mut s = a.clone();
+                let got = symmetric_min_eigenvalue(&mut s);
+                prop_assert!((got - expected).abs() < 1e-12 * a.norm().max(1.0), "n={} got {} expected {}", n, got, expected);
+            }
+        }
+    }
+
+    #[test]
+    fn singular_matrices_are_refused() {
+        let mut a = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
+        let mut piv = [0usize; 2];
+        assert!(!lu_in_place(&mut a.clone(), &mut piv));
+        assert!(!cholesky_in_place(&mut a));
+        let mut nan = DMatrix::from_row_slice(2, 2, &[f64::NAN, 0.0, 0.0, 1.0]);
+        assert!(!cholesky_in_place(&mut nan.clone()));
+        assert!(!lu_in_place(&mut nan, &mut piv));
+    }
+}

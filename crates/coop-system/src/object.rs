@@ -1,0 +1,525 @@
+//! The carried object: description (from TOML), pose types and its own dynamics M0, C0 v0, g0 (eq. 12).
+//!
+//! Coordinates (see docs/system.md):
+//! * planar object: x0 = [x, y, θ] in the world x–y plane (θ about world z), v0 = [ẋ, ẏ, θ̇], d = 3;
+//! * spatial object: pose `world_T_object` as an [`Isometry3`], v0 = [ṗ; ω], the linear velocity of the
+//!   object frame origin then the angular velocity, both in world axes, d = 6.
+//!
+//! Wrenches are [force; torque] in world axes, torque about the object frame origin.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+use crate::error::SystemError;
+use crate::grasp::{attachment_jacobian, GraspKind};
+use crate::linalg;
+
+/// Planar (SE(2) in the world x–y plane) or spatial (SE(3)) object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectKind {
+    /// x0 = [x, y, θ], d = 3.
+    Planar,
+    /// Pose in SE(3), twist v0 = [ṗ; ω] in world axes, d = 6.
+    Spatial,
+}
+
+impl ObjectKind {
+    /// Object-space dimension d.
+    pub fn dimension(self) -> usize {
+        match self {
+            ObjectKind::Planar => 3,
+            ObjectKind::Spatial => 6,
+        }
+    }
+    /// "planar" or "spatial".
+    pub fn name(self) -> &'static str {
+        match self {
+            ObjectKind::Planar => "planar",
+            ObjectKind::Spatial => "spatial",
+        }
+    }
+}
+
+/// Which object dynamics to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectModel {
+    /// Rigid-body dynamics from mass, centre of mass and inertia (the default).
+    Physical,
+    /// The paper's printed Section 6 matrices, verbatim: M0 = C0 = [[1,0,0],[0,1,1],[0,0,1]],
+    /// g0 = [0, −9.8, 0], independent of mass, inertia and gravity (planar only; for reproducing Section 6).
+    Paper,
+}
+
+/// A named grasp frame on the object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspFrame {
+    /// Name used to attach an arm.
+    pub name: String,
+    /// Pose of the grasp frame in the object frame (`object_T_grasp`). Planar objects: translation in
+    /// x–y, rotation about z.
+    pub pose: Isometry3<f64>,
+}
+
+/// A rigid object to be carried, with its grasp frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Object {
+    /// Name (from the file).
+    pub name: String,
+    /// Planar or spatial.
+    pub kind: ObjectKind,
+    /// Physical or the paper's printed matrices.
+    pub model: ObjectModel,
+    /// Mass m0 (kg).
+    pub mass: f64,
+    /// Centre of mass in the object frame (planar: z = 0).
+    pub com: Vector3<f64>,
+    /// Inertia about the centre of mass, object-frame axes (planar: only `[(2, 2)]` = I_zz is used).
+    pub inertia: Matrix3<f64>,
+    /// Extent (box edge lengths, m), for drawing only.
+    pub size: Vector3<f64>,
+    /// Grasp frames, in file order by name.
+    pub grasps: Vec<GraspFrame>,
+}
+
+/// Pose of the object: x0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ObjectPose {
+    /// [x, y, θ] in the world x–y plane.
+    Planar(Vector3<f64>),
+    /// `world_T_object`.
+    Spatial(Isometry3<f64>),
+}
+
+impl ObjectPose {
+    /// Planar pose [x, y, θ].
+    pub fn planar(x: f64, y: f64, theta: f64) -> ObjectPose {
+        ObjectPose::Planar(Vector3::new(x, y, theta))
+    }
+    /// "planar" or "spatial".
+    pub fn kind(&self) -> ObjectKind {
+        match self {
+            ObjectPose::Planar(_) => ObjectKind::Planar,
+            ObjectPose::Spatial(_) => ObjectKind::Spatial,
+        }
+    }
+    /// The pose as `world_T_object` (planar: translation (x, y, 0), rotation θ about z).
+    pub fn to_isometry(&self) -> Isometry3<f64> {
+        match self {
+            ObjectPose::Planar(p) => Isometry3::from_parts(
+                Translation3::new(p.x, p.y, 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), p.z),
+            ),
+            ObjectPose::Spatial(iso) => *iso,
+        }
+    }
+    /// The pose advanced by the constant velocity `v0` over `dt` (planar: x0 + v0 dt; spatial:
+    /// p + ṗ dt, R ← exp([ω dt]×) R with ω in world axes). For integrators.
+    pub fn integrate(&self, v0: &[f64], dt: f64) -> ObjectPose {
+        match self {
+            ObjectPose::Planar(p) => ObjectPose::Planar(p + Vector3::new(v0[0], v0[1], v0[2]) * dt),
+            ObjectPose::Spatial(iso) => {
+                let dp = Vector3::new(v0[0], v0[1], v0[2]) * dt;
+                let dr = UnitQuaternion::from_scaled_axis(Vector3::new(v0[3], v0[4], v0[5]) * dt);
+                let mut out = *iso;
+                out.translation.vector += dp;
+                out.rotation = dr * iso.rotation;
+                out.rotation.renormalize();
+                ObjectPose::Spatial(out)
+            }
+        }
+    }
+    /// Checks that every number is finite.
+    pub(crate) fn check_finite(&self) -> Result<(), SystemError> {
+        let bad = |index: usize, value: f64| SystemError::NotFinite {
+            what: "x0",
+            index,
+            value,
+        };
+        match self {
+            ObjectPose::Planar(p) => {
+                for i in 0..3 {
+                    if !p[i].is_finite() {
+                        return Err(bad(i, p[i]));
+                    }
+                }
+            }
+            ObjectPose::Spatial(iso) => {
+                let t = iso.translation.vector;
+                let q = iso.rotation.coords;
+                for i in 0..3 {
+                    if !t[i].is_finite() {
+                        return Err(bad(i, t[i]));
+                    }
+                }
+                for i in 0..4 {
+                    if !q[i].is_finite() {
+                        return Err(bad(3 + i, q[i]));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The object's own dynamics terms at one state (eq. 12): `M0 v̇0 + C0 v0 + g0 = F0 − F_d`.
+#[derive(Debug, Clone)]
+pub struct ObjectTerms {
+    /// M0 (d×d); symmetric positive definite for the physical model.
+    pub m0: DMatrix<f64>,
+    /// C0 (d×d), chosen so that Ṁ0 − 2C0 is skew-symmetric (physical model).
+    pub c0: DMatrix<f64>,
+    /// C0 v0 (d): the velocity-product wrench (ω × I ω and the COM-offset terms).
+    pub c0_v0: DVector<f64>,
+    /// g0 (d): gravity wrench moved to the left-hand side (−m g, and −c × m g about the origin).
+    pub g0: DVector<f64>,
+    // scratch: the COM attachment map X (COM twist = X v0), its derivative, and products
+    x: DMatrix<f64>,
+    xdot: DMatrix<f64>,
+    mc: DMatrix<f64>,
+    tmp: DMatrix<f64>,
+    wg: DVector<f64>,
+}
+
+impl ObjectTerms {
+    /// Allocates the terms for an object of dimension `d`.
+    pub fn new(d: usize) -> ObjectTerms {
+        ObjectTerms {
+            m0: DMatrix::zeros(d, d),
+            c0: DMatrix::zeros(d, d),
+            c0_v0: DVector::zeros(d),
+            g0: DVector::zeros(d),
+            x: DMatrix::zeros(d, d),
+            xdot: DMatrix::zeros(d, d),
+            mc: DMatrix::zeros(d, d),
+            tmp: DMatrix::zeros(d, d),
+            wg: DVector::zeros(d),
+        }
+    }
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+const PAPER_M0: [f64; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0];
+
+impl Object {
+    /// Object-space dimension d.
+    pub fn dimension(&self) -> usize {
+        self.kind.dimension()
+    }
+
+    /// The grasp frame called `name`.
+    pub fn grasp(&self, name: &str) -> Option<&GraspFrame> {
+        self.grasps.iter().find(|g| g.name == name)
+    }
+
+    /// Comma-separated grasp names (for error messages).
+    pub fn grasp_names(&self) -> String {
+        self.grasps.iter().map(|g| g.name.as_str()).collect::<Vec<_>>().join(", ")
+    }
+
+    /// Reads an object description from a TOML file (format: docs/system.md).
+    pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Object, SystemError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| SystemError::ObjectFileIo {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Object::from_toml_str_at(&text, path)
+    }
+
+    /// Reads an object description from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Object, SystemError> {
+        Object::from_toml_str_at(text, Path::new("<string>"))
+    }
+
+    fn from_toml_str_at(text: &str, path: &Path) -> Result<Object, SystemError> {
+        let file: ObjectFile = toml::from_str(text).map_err(|e| SystemError::ObjectFileParse {
+            path: PathBuf::from(path),
+            message: e.to_string(),
+        })?;
+        file.into_object()
+    }
+
+    /// Fills `out` with M0, C0, C0 v0 and g0 at pose `x0`, velocity `v0` (length d) and world gravity
+    /// `gravity` (planar: only its x, y components act). Eq. 12; allocation-free.
+    ///
+    /// Physical model: with X the map from v0 to the twist of the centre of mass (a rigid attachment at
+    /// the COM), M_c = diag(m I, I_c,world) and C_c = diag(0, ½([ω]× I − I [ω]× − [I ω]×)) (spatial; 0
+    /// planar): M0 = Xᵀ M_c X, C0 = Xᵀ (M_c Ẋ + C_c X), g0 = Xᵀ [−m g; 0].
+    pub fn dynamics(&self, x0: &ObjectPose, v0: &DVector<f64>, gravity: &Vector3<f64>, out: &mut ObjectTerms) {
+        let d = self.dimension();
+        debug_assert_eq!(v0.len(), d);
+        if self.model == ObjectModel::Paper {
+            for r in 0..3 {
+                for c in 0..3 {
+                    out.m0[(r, c)] = PAPER_M0[3 * r + c];
+                    out.c0[(r, c)] = PAPER_M0[3 * r + c];
+                }
+            }
+            out.c0.mul_to(v0, &mut out.c0_v0);
+            out.g0[0] = 0.0;
+            out.g0[1] = -9.8;
+            out.g0[2] = 0.0;
+            return;
+        }
+        let com_frame = Isometry3::from_parts(Translation3::from(self.com), UnitQuaternion::identity());
+        attachment_jacobian(self.kind, GraspKind::Rigid, x0, &com_frame, v0, &mut out.x, &mut out.xdot, 0);
+        out.mc.fill(0.0);
+        out.wg.fill(0.0);
+        let m = self.mass;
+        match self.kind {
+            ObjectKind::Planar => {
+                out.mc[(0, 0)] = m;
+                out.mc[(1, 1)] = m;
+                out.mc[(2, 2)] = self.inertia[(2, 2)];
+                out.wg[0] = -m * gravity.x;
+                out.wg[1] = -m * gravity.y;
+                // C_c = 0: C0 = Xᵀ M_c Ẋ.
+                out.tmp.gemm(1.0, &out.mc, &out.xdot, 0.0);
+            }
+            ObjectKind::Spatial => {
+                let rot = x0.to_isometry().rotation.to_rotation_matrix();
+                let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
+                let w = Vector3::new(v0[3], v0[4], v0[5]);
+                let cc = 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w)));
+                for i in 0..3 {
+                    out.mc[(i, i)] = m;
+                    out.wg[i] = -m * gravity[i];
+                    for j in 0..3 {
+                        out.mc[(3 + i, 3 + j)] = iw[(i, j)];
+                    }
+                }
+                // tmp = M_c Ẋ + C_c X; C_c only has its angular block, and X's angular rows are [0, I].
+                out.tmp.gemm(1.0, &out.mc, &out.xdot, 0.0);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        out.tmp[(3 + i, 3 + j)] += cc[(i, j)];
+                    }
+                }
+            }
+        }
+        out.c0.gemm_tr(1.0, &out.x, &out.tmp, 0.0);
+        out.tmp.gemm(1.0, &out.mc, &out.x, 0.0);
+        out.m0.gemm_tr(1.0, &out.x, &out.tmp, 0.0);
+        out.c0.mul_to(v0, &mut out.c0_v0);
+        out.x.tr_mul_to(&out.wg, &mut out.g0);
+    }
+
+    /// Validates mass, inertia and grasps (used by the file loader and by hand-built objects).
+    pub fn validate(&self) -> Result<(), SystemError> {
+        let bad = |what: String| SystemError::InvalidObject {
+            object: self.name.clone(),
+            what,
+        };
+        if !(self.mass.is_finite() && self.mass > 0.0) {
+            return Err(bad(format!("mass must be a positive number, got {}", self.mass)));
+        }
+        if self.com.iter().any(|v| !v.is_finite()) {
+            return Err(bad("com must be finite".into()));
+        }
+        match self.kind {
+            ObjectKind::Planar => {
+                let izz = self.inertia[(2, 2)];
+                if !(izz.is_finite() && izz > 0.0) {
+                    return Err(bad(format!("inertia.izz must be a positive number, got {izz}")));
+                }
+                if self.com.z != 0.0 {
+                    return Err(bad("a planar object's com has no z component".into()));
+                }
+            }
+            ObjectKind::Spatial => {
+                let i = self.inertia;
+                if i.iter().any(|v| !v.is_finite()) || (i - i.transpose()).norm() > 1e-12 * i.norm() {
+                    return Err(bad("inertia must be a finite symmetric tensor".into()));
+                }
+                let mut a = DMatrix::from_fn(3, 3, |r, c| i[(r, c)]);
+                if !linalg::cholesky_in_place(&mut a) {
+                    return Err(bad("inertia tensor is not positive definite".into()));
+                }
+                let ev = i.symmetric_eigenvalues();
+                let tol = 1e-9 * ev.max();
+                for k in 0..3 {
+                    if ev[k] > ev[(k + 1) % 3] + ev[(k + 2) % 3] + tol {
+                        return Err(bad(format!(
+                            "inertia violates the triangle inequality (principal moments {:?})",
+                            ev.as_slice()
+                        )));
+                    }
+                }
+            }
+        }
+        if self.model == ObjectModel::Paper && self.kind != ObjectKind::Planar {
+            return Err(bad("model = \"paper\" exists only for planar objects".into()));
+        }
+        if self.grasps.is_empty() {
+            return Err(bad("no grasp frames".into()));
+        }
+        for (k, g) in self.grasps.iter().enumerate() {
+            if self.grasps[..k].iter().any(|h| h.name == g.name) {
+                return Err(bad(format!("grasp `{}` defined twice", g.name)));
+            }
+            let t = g.pose.translation.vector;
+            if t.iter().any(|v| !v.is_finite()) || g.pose.rotation.coords.iter().any(|v| !v.is_finite()) {
+                return Err(bad(format!("grasp `{}` pose is not finite", g.name)));
+            }
+            if self.kind == ObjectKind::Planar {
+                let axis_ok = g.pose.rotation.axis().map(|a| a.x.abs() < 1e-12 && a.y.abs() < 1e-12).unwrap_or(true);
+                if t.z != 0.0 || !axis_ok {
+                    return Err(bad(format!("grasp `{}` of a planar object must lie in the x–y plane", g.name)));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// File format
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectFile {
+    name: String,
+    kind: KindKey,
+    #[serde(default)]
+    model: ModelKey,
+    mass: f64,
+    inertia: InertiaKey,
+    #[serde(default)]
+    com: Option<Vec<f64>>,
+    #[serde(default)]
+    size: Option<Vec<f64>>,
+    grasps: BTreeMap<String, GraspKey>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+enum KindKey {
+    Planar,
+    Spatial,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, Default)]
+#[serde(rename_all = "lowercase")]
+enum ModelKey {
+    #[default]
+    Physical,
+    Paper,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InertiaKey {
+    #[serde(default)]
+    ixx: f64,
+    #[serde(default)]
+    iyy: f64,
+    izz: f64,
+    #[serde(default)]
+    ixy: f64,
+    #[serde(default)]
+    ixz: f64,
+    #[serde(default)]
+    iyz: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GraspKey {
+    position: Vec<f64>,
+    #[serde(default)]
+    angle: Option<f64>,
+    #[serde(default)]
+    rpy: Option<Vec<f64>>,
+}
+
+impl ObjectFile {
+    fn into_object(self) -> Result<Object, SystemError> {
+        let name = self.name;
+        let bad = |what: String| SystemError::InvalidObject {
+            object: name.clone(),
+            what,
+        };
+        let kind = match self.kind {
+            KindKey::Planar => ObjectKind::Planar,
+            KindKey::Spatial => ObjectKind::Spatial,
+        };
+        let model = match self.model {
+            ModelKey::Physical => ObjectModel::Physical,
+            ModelKey::Paper => ObjectModel::Paper,
+        };
+        let n = match kind {
+            ObjectKind::Planar => 2,
+            ObjectKind::Spatial => 3,
+        };
+        let vec3 = |key: &str, v: &[f64]| -> Result<Vector3<f64>, SystemError> {
+            if v.len() != n {
+                return Err(bad(format!("{key} needs {n} numbers for a {} object, got {}", kind.name(), v.len())));
+            }
+            Ok(Vector3::new(v[0], v[1], if n == 3 { v[2] } else { 0.0 }))
+        };
+        let com = match &self.com {
+            Some(c) => vec3("com", c)?,
+            None => Vector3::zeros(),
+        };
+        let size = match &self.size {
+            Some(s) if s.len() == 3 => Vector3::new(s[0], s[1], s[2]),
+            Some(s) => return Err(bad(format!("size needs 3 numbers, got {}", s.len()))),
+            None => Vector3::zeros(),
+        };
+        let i = &self.inertia;
+        let inertia = match kind {
+            ObjectKind::Planar => {
+                if i.ixx != 0.0 || i.iyy != 0.0 || i.ixy != 0.0 || i.ixz != 0.0 || i.iyz != 0.0 {
+                    return Err(bad("a planar object takes only inertia.izz".into()));
+                }
+                Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, i.izz)
+            }
+            ObjectKind::Spatial => Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz),
+        };
+        let mut grasps = Vec::with_capacity(self.grasps.len());
+        for (gname, g) in &self.grasps {
+            let t = vec3(&format!("grasps.{gname}.position"), &g.position)?;
+            let rotation = match kind {
+                ObjectKind::Planar => {
+                    if g.rpy.is_some() {
+                        return Err(bad(format!("grasps.{gname}: a planar grasp takes `angle`, not `rpy`")));
+                    }
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g.angle.unwrap_or(0.0))
+                }
+                ObjectKind::Spatial => {
+                    if g.angle.is_some() {
+                        return Err(bad(format!("grasps.{gname}: a spatial grasp takes `rpy`, not `angle`")));
+                    }
+                    match &g.rpy {
+                        Some(r) if r.len() == 3 => UnitQuaternion::from_euler_angles(r[0], r[1], r[2]),
+                        Some(r) => return Err(bad(format!("grasps.{gname}.rpy needs 3 numbers, got {}", r.len()))),
+                        None => UnitQuaternion::identity(),
+                    }
+                }
+            };
+            grasps.push(GraspFrame {
+                name: gname.clone(),
+                pose: Isometry3::from_parts(Translation3::from(t), rotation),
+            });
+        }
+        let object = Object {
+            name: name.clone(),
+            kind,
+            model,
+            mass: self.mass,
+            com,
+            inertia,
+            size,
+            grasps,
+        };
+        object.validate()?;
+        Ok(object)
+    }
+}

@@ -1,0 +1,525 @@
+//! The cooperative system: m arms holding one object, its coupled object-space model (eqs. 16–17) and
+//! the wrench distribution to joint torques.
+
+use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian_dot, Chain, Workspace};
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use crate::arm::ArmTaskModel;
+use crate::assembly::{Assembly, IkOptions};
+use crate::error::{check_vector, SystemError};
+use crate::grasp::{grasp_error, grasp_world_pose, GraspSpec};
+use crate::linalg;
+use crate::object::{Object, ObjectPose, ObjectTerms};
+
+/// Null-space posture task of a redundant arm: `τ_posture = kp (q_posture − q) − kd q̇`, applied
+/// through `(I − Jᵀ J̄ᵀ)` so that it does not disturb the grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Posture {
+    /// Preferred joint angles (n_i).
+    pub q: Vec<f64>,
+    /// Stiffness (N m / rad).
+    pub kp: f64,
+    /// Damping (N m s / rad).
+    pub kd: f64,
+}
+
+/// Options of a [`CooperativeSystem`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SystemOptions {
+    /// Gravity (world). Applied to the object and set on every arm's chain. Default `[0, 0, −9.81]`;
+    /// the paper's planar case uses `[0, −9.8, 0]`.
+    pub gravity: Vector3<f64>,
+    /// An arm whose task Jacobian's smallest singular value is below this is reported as
+    /// [`SystemError::SingularArm`]. Default 1e-3 (m/rad).
+    pub singular_value_bound: f64,
+    /// Internal-force set-point f_int (n̄ = Σ t_i, grasp-force coordinates); `None` = zero.
+    pub internal_force: Option<Vec<f64>>,
+    /// Load-sharing weight per arm (> 0; larger takes more load); `None` = equal.
+    pub load_share: Option<Vec<f64>>,
+    /// Posture task per arm (used for redundant arms only); empty = none.
+    pub posture: Vec<Option<Posture>>,
+    /// Add, in the null space of Gᵀ, the arms' own task-space dynamics predicted by the model, so that
+    /// the internal force the plant sees equals f_int exactly (see [`CooperativeSystem::distribute`]).
+    /// Default true.
+    pub compensate_internal_force: bool,
+}
+
+impl Default for SystemOptions {
+    fn default() -> SystemOptions {
+        SystemOptions {
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            singular_value_bound: 1e-3,
+            internal_force: None,
+            load_share: None,
+            posture: Vec::new(),
+            compensate_internal_force: true,
+        }
+    }
+}
+
+/// The coupled object-space model at the last [`CooperativeSystem::update`] (eq. 16/17):
+/// `Ω v̇0 + Ψ v0 + Γ = u − F_d`, `v̇0 = Ω⁻¹ u + Υ + Θ`.
+#[derive(Debug, Clone)]
+pub struct CoupledModel {
+    /// Object dimension d.
+    pub dim: usize,
+    /// G_grasp (n̄×d), ẋ = G_grasp v0 (the paper's J(x0)).
+    pub grasp_jacobian: DMatrix<f64>,
+    /// Ġ_grasp (n̄×d).
+    pub grasp_jacobian_dot: DMatrix<f64>,
+    /// Ġ_grasp v0 (n̄).
+    pub gdot_v0: DVector<f64>,
+    /// Ω = G_graspᵀ M G_grasp + M0 (d×d).
+    pub omega: DMatrix<f64>,
+    /// Ω⁻¹ (d×d).
+    pub omega_inv: DMatrix<f64>,
+    /// Ψ = G_graspᵀ (M Ġ_grasp + C G_grasp) + C0 (d×d) (redundant arms: see `ArmTaskModel::coriolis`).
+    pub psi: DMatrix<f64>,
+    /// Ψ v0 = G_graspᵀ (M Ġ_grasp v0 + C ẋ) + C0 v0 (d), exact from the actual joint velocities.
+    pub psi_v0: DVector<f64>,
+    /// Γ = G_graspᵀ g + g0 (d).
+    pub gamma: DVector<f64>,
+    /// Υ = −Ω⁻¹ (Ψ v0 + Γ) (d), eq. 17.
+    pub upsilon: DVector<f64>,
+    /// The object's own terms M0, C0, C0 v0, g0.
+    pub object: ObjectTerms,
+    /// Grasp position error `tip − grasp` per arm (n̄; 0 on a consistent state).
+    pub grasp_position_error: DVector<f64>,
+    /// Grasp velocity error `J q̇ − G_grasp v0` per arm (n̄; 0 on a consistent state).
+    pub grasp_velocity_error: DVector<f64>,
+}
+
+/// Result of [`CooperativeSystem::distribute`].
+#[derive(Debug, Clone)]
+pub struct Distribution {
+    /// (Gᵀ)⁺ (n̄×d), weighted by the load shares: `S G (Gᵀ S G)⁻¹`.
+    pub pseudo_inverse: DMatrix<f64>,
+    /// Projector onto the internal forces, `I − (Gᵀ)⁺ Gᵀ` (n̄×n̄).
+    pub internal_projector: DMatrix<f64>,
+    /// Stacked grasp forces f_ee (n̄): what each arm is to apply on the object at its grasp.
+    pub grasp_forces: DVector<f64>,
+    /// Their internal part `(I − (Gᵀ)⁺ Gᵀ) f_ee` (n̄).
+    pub internal_force: DVector<f64>,
+    /// Joint torques τ_i = J_iᵀ f_ee_i (+ null-space posture torque), flat (Σ n_i).
+    pub joint_torques: DVector<f64>,
+    /// The internal-force set-point f_int (n̄).
+    pub internal_force_setpoint: DVector<f64>,
+}
+
+#[derive(Debug, Clone)]
+struct ArmScratch {
+    td: DMatrix<f64>,
+    td2: DMatrix<f64>,
+    vt: DVector<f64>,
+    vn: DVector<f64>,
+    err: Vec<f64>,
+}
+
+/// m arms holding one object: updates the task-space arm models, G_grasp, Ġ_grasp v0, Ω, Ψ, Ψ v0, Γ,
+/// Υ and distributes object wrenches to joint torques, all into storage allocated by [`Self::new`].
+#[derive(Debug, Clone)]
+pub struct CooperativeSystem {
+    asm: Assembly,
+    options: SystemOptions,
+    ws: Vec<Workspace>,
+    arm_models: Vec<ArmTaskModel>,
+    model: CoupledModel,
+    dist: Distribution,
+    load_share: Vec<f64>,
+    scratch: Vec<ArmScratch>,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    v0: DVector<f64>,
+    x0: ObjectPose,
+    omega_lu: DMatrix<f64>,
+    piv: Vec<usize>,
+    dd: DMatrix<f64>,
+    gt: DMatrix<f64>,
+    vd: DVector<f64>,
+    vd2: DVector<f64>,
+    vnb: DVector<f64>,
+    vnb2: DVector<f64>,
+    updated: bool,
+}
+
+impl CooperativeSystem {
+    /// Builds the system: `arms[i]` holds `grasps[i]` of `object`. Allocates all storage.
+    ///
+    /// Errors: unknown grasp name, a task space larger than the arm's joint count, grasps that do not
+    /// determine the object's motion, option vectors of the wrong length or with impossible values.
+    pub fn new(
+        arms: Vec<Chain>,
+        object: Object,
+        grasps: Vec<GraspSpec>,
+        options: SystemOptions,
+    ) -> Result<CooperativeSystem, SystemError> {
+        let asm = Assembly::new(arms, object, grasps, options.gravity)?;
+        let (m, nb, d, nq) = (asm.arms.len(), asm.total_task, asm.dim, asm.total_dof);
+        if !(options.singular_value_bound >= 0.0 && options.singular_value_bound.is_finite()) {
+            return Err(SystemError::NotFinite {
+                what: "singular_value_bound",
+                index: 0,
+                value: options.singular_value_bound,
+            });
+        }
+        let mut setpoint = DVector::zeros(nb);
+        if let Some(f) = &options.internal_force {
+            check_vector("internal_force", f, nb)?;
+            setpoint.copy_from_slice(f);
+        }
+        let load_share = match &options.load_share {
+            Some(w) => {
+                check_vector("load_share", w, m)?;
+                if let Some((index, &value)) = w.iter().enumerate().find(|(_, &v)| v <= 0.0) {
+                    return Err(SystemError::NotFinite {
+                        what: "load_share (must be > 0)",
+                        index,
+                        value,
+                    });
+                }
+                w.clone()
+            }
+            None => vec![1.0; m],
+        };
+        if !options.posture.is_empty() {
+            if options.posture.len() != m {
+                return Err(SystemError::CountMismatch {
+                    what: "posture entries (one per arm)",
+                    got: options.posture.len(),
+                    expected: m,
+                });
+            }
+            for (i, p) in options.posture.iter().enumerate() {
+                if let Some(p) = p {
+                    check_vector("posture.q", &p.q, asm.arms[i].dof)?;
+                    check_vector("posture gains", &[p.kp, p.kd], 2)?;
+                }
+            }
+        }
+        let ws: Vec<Workspace> = asm.arms.iter().map(|a| Workspace::new(&a.chain)).collect();
+        let arm_models = asm.arms.iter().map(|a| ArmTaskModel::new(a.dof, a.task_dim)).collect();
+        let scratch = asm
+            .arms
+            .iter()
+            .map(|a| ArmScratch {
+                td: DMatrix::zeros(a.task_dim, d),
+                td2: DMatrix::zeros(a.task_dim, d),
+                vt: DVector::zeros(a.task_dim),
+                vn: DVector::zeros(a.dof),
+                err: vec![0.0; a.task_dim],
+            })
+            .collect();
+        let model = CoupledModel {
+            dim: d,
+            grasp_jacobian: DMatrix::zeros(nb, d),
+            grasp_jacobian_dot: DMatrix::zeros(nb, d),
+            gdot_v0: DVector::zeros(nb),
+            omega: DMatrix::zeros(d, d),
+            omega_inv: DMatrix::zeros(d, d),
+            psi: DMatrix::zeros(d, d),
+            psi_v0: DVector::zeros(d),
+            gamma: DVector::zeros(d),
+            upsilon: DVector::zeros(d),
+            object: ObjectTerms::new(d),
+            grasp_position_error: DVector::zeros(nb),
+            grasp_velocity_error: DVector::zeros(nb),
+        };
+        let dist = Distribution {
+            pseudo_inverse: DMatrix::zeros(nb, d),
+            internal_projector: DMatrix::zeros(nb, nb),
+            grasp_forces: DVector::zeros(nb),
+            internal_force: DVector::zeros(nb),
+            joint_torques: DVector::zeros(nq),
+            internal_force_setpoint: setpoint,
+        };
+        let x0 = match asm.object.kind {
+            crate::ObjectKind::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
+            crate::ObjectKind::Spatial => ObjectPose::Spatial(nalgebra::Isometry3::identity()),
+        };
+        Ok(CooperativeSystem {
+            asm,
+            options,
+            ws,
+            arm_models,
+            model,
+            dist,
+            load_share,
+            scratch,
+            q: DVector::zeros(nq),
+            qd: DVector::zeros(nq),
+            v0: DVector::zeros(d),
+            x0,
+            omega_lu: DMatrix::zeros(d, d),
+            piv: vec![0; d],
+            dd: DMatrix::zeros(d, d),
+            gt: DMatrix::zeros(d, nb),
+            vd: DVector::zeros(d),
+            vd2: DVector::zeros(d),
+            vnb: DVector::zeros(nb),
+            vnb2: DVector::zeros(nb),
+            updated: false,
+        })
+    }
+
+    /// Number of arms m.
+    pub fn arm_count(&self) -> usize {
+        self.asm.arms.len()
+    }
+    /// Object dimension d.
+    pub fn object_dim(&self) -> usize {
+        self.asm.dim
+    }
+    /// Σ n_i (length of the flat joint vectors).
+    pub fn total_dof(&self) -> usize {
+        self.asm.total_dof
+    }
+    /// n̄ = Σ t_i (rows of G_grasp).
+    pub fn total_task_dim(&self) -> usize {
+        self.asm.total_task
+    }
+    /// The validated arms, object and grasps (joint and row offsets per arm).
+    pub fn assembly(&self) -> &Assembly {
+        &self.asm
+    }
+    /// The object.
+    pub fn object(&self) -> &Object {
+        &self.asm.object
+    }
+    /// The options.
+    pub fn options(&self) -> &SystemOptions {
+        &self.options
+    }
+    /// Task-space model of arm `i` at the last update.
+    pub fn arm_model(&self, i: usize) -> &ArmTaskModel {
+        &self.arm_models[i]
+    }
+    /// Dynamics workspace of arm `i` at the last update (tip pose, body poses, joint-space terms).
+    pub fn workspace(&self, i: usize) -> &Workspace {
+        &self.ws[i]
+    }
+    /// The coupled object-space model at the last update.
+    pub fn model(&self) -> &CoupledModel {
+        &self.model
+    }
+    /// The last wrench distribution.
+    pub fn distribution(&self) -> &Distribution {
+        &self.dist
+    }
+
+    /// Sets the internal-force set-point f_int (n̄).
+    pub fn set_internal_force(&mut self, f_int: &[f64]) -> Result<(), SystemError> {
+        check_vector("internal_force", f_int, self.asm.total_task)?;
+        self.dist.internal_force_setpoint.copy_from_slice(f_int);
+        Ok(())
+    }
+
+    /// Evaluates every model term at the state: flat joint angles `q` and rates `qd` (Σ n_i, arm by
+    /// arm), object pose `x0` and velocity `v0` (d). Allocation-free.
+    ///
+    /// The coupled model assumes a consistent state (tips on the grasps, J q̇ = G v0); the residuals are
+    /// reported in [`CoupledModel::grasp_position_error`] and `grasp_velocity_error`.
+    pub fn update(&mut self, q: &[f64], qd: &[f64], x0: &ObjectPose, v0: &[f64]) -> Result<(), SystemError> {
+        self.updated = false;
+        self.asm.check_state(q, qd, x0, v0)?;
+        self.q.copy_from_slice(q);
+        self.qd.copy_from_slice(qd);
+        self.v0.copy_from_slice(v0);
+        self.x0 = *x0;
+        let bound = self.options.singular_value_bound;
+        let kind = self.asm.object.kind;
+        // Arms: joint-space terms, then task space.
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let qi = &q[a.joint_offset..a.joint_offset + a.dof];
+            let qdi = &qd[a.joint_offset..a.joint_offset + a.dof];
+            let ws = &mut self.ws[i];
+            let e = |source| SystemError::Dynamics { arm: i, source };
+            jacobian_dot(&a.chain, ws, qi, qdi).map_err(e)?;
+            crba(&a.chain, ws, qi).map_err(e)?;
+            coriolis_matrix(&a.chain, ws, qi, qdi).map_err(e)?;
+            gravity(&a.chain, ws, qi).map_err(e)?;
+            let am = &mut self.arm_models[i];
+            am.load_jacobian(ws, a.rows, i, bound)?;
+            am.compute(ws, qdi)?;
+        }
+        // Object and grasp kinematics.
+        let md = &mut self.model;
+        self.asm.object.dynamics(x0, &self.v0, &self.options.gravity, &mut md.object);
+        self.asm.grasp_jacobian(x0, &self.v0, &mut md.grasp_jacobian, &mut md.grasp_jacobian_dot);
+        md.grasp_jacobian_dot.mul_to(&self.v0, &mut md.gdot_v0);
+        // Consistency residuals.
+        md.grasp_jacobian.mul_to(&self.v0, &mut self.vnb);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let s = &mut self.scratch[i];
+            let target = grasp_world_pose(x0, &a.grasp_frame);
+            grasp_error(kind, a.grasp.kind, &self.ws[i].tip_pose, &target, &mut s.err);
+            let am = &self.arm_models[i];
+            let qdi = nalgebra::DVectorView::from_slice(&qd[a.joint_offset..a.joint_offset + a.dof], a.dof);
+            s.vt.gemv(1.0, &am.jacobian, &qdi, 0.0);
+            for r in 0..a.task_dim {
+                md.grasp_position_error[a.task_offset + r] = s.err[r];
+                md.grasp_velocity_error[a.task_offset + r] = s.vt[r] - self.vnb[a.task_offset + r];
+            }
+        }
+        // Ω, Ψ, Ψ v0, Γ (eq. 16).
+        md.omega.copy_from(&md.object.m0);
+        md.psi.copy_from(&md.object.c0);
+        md.psi_v0.copy_from(&md.object.c0_v0);
+        md.gamma.copy_from(&md.object.g0);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, t) = (a.task_offset, a.task_dim);
+            let am = &self.arm_models[i];
+            let s = &mut self.scratch[i];
+            let gi = md.grasp_jacobian.rows(r, t);
+            let gdi = md.grasp_jacobian_dot.rows(r, t);
+            s.td.gemm(1.0, &am.mass, &gi, 0.0);
+            md.omega.gemm_tr(1.0, &gi, &s.td, 1.0);
+            s.td2.gemm(1.0, &am.mass, &gdi, 0.0);
+            s.td2.gemm(1.0, &am.coriolis, &gi, 1.0);
+            md.psi.gemm_tr(1.0, &gi, &s.td2, 1.0);
+            s.vt.gemv(1.0, &am.mass, &md.gdot_v0.rows(r, t), 0.0);
+            s.vt += &am.bias;
+            md.psi_v0.gemv_tr(1.0, &gi, &s.vt, 1.0);
+            md.gamma.gemv_tr(1.0, &gi, &am.gravity, 1.0);
+        }
+        // Ω⁻¹ and Υ = −Ω⁻¹ (Ψ v0 + Γ) (eq. 17). LU: the paper's object model makes Ω non-symmetric.
+        self.omega_lu.copy_from(&md.omega);
+        if !linalg::lu_in_place(&mut self.omega_lu, &mut self.piv) {
+            return Err(SystemError::SingularMatrix { what: "Ω" });
+        }
+        md.omega_inv.fill_with_identity();
+        linalg::lu_solve_columns(&self.omega_lu, &self.piv, &mut md.omega_inv);
+        self.vd.copy_from(&md.psi_v0);
+        self.vd += &md.gamma;
+        md.upsilon.gemv(-1.0, &md.omega_inv, &self.vd, 0.0);
+        // Weighted pseudo-inverse (Gᵀ)⁺ = S G (Gᵀ S G)⁻¹ and the internal-force projector.
+        self.dd.fill(0.0);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let gi = md.grasp_jacobian.rows(a.task_offset, a.task_dim);
+            self.dd.gemm_tr(self.load_share[i], &gi, &gi, 1.0);
+        }
+        if !linalg::cholesky_in_place(&mut self.dd) {
+            return Err(SystemError::SingularMatrix { what: "Gᵀ S G" });
+        }
+        self.gt.tr_copy_from(&md.grasp_jacobian);
+        linalg::cholesky_solve_columns(&self.dd, &mut self.gt); // (Gᵀ S G)⁻¹ Gᵀ
+        let p = &mut self.dist.pseudo_inverse;
+        p.tr_copy_from(&self.gt);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            for r in a.task_offset..a.task_offset + a.task_dim {
+                for c in 0..p.ncols() {
+                    p[(r, c)] *= self.load_share[i];
+                }
+            }
+        }
+        self.gt.tr_copy_from(&md.grasp_jacobian);
+        let nproj = &mut self.dist.internal_projector;
+        nproj.fill_with_identity();
+        nproj.gemm(-1.0, p, &self.gt, 1.0);
+        self.updated = true;
+        Ok(())
+    }
+
+    /// Wrench distribution: object wrench `u` (d) → grasp forces → joint torques, at the state of the
+    /// last update. Allocation-free.
+    ///
+    /// `f_ee = (Gᵀ)⁺ u + (I − (Gᵀ)⁺ Gᵀ) (f_int + h)`, `τ_i = J_iᵀ f_ee,i + (I − J_iᵀ J̄_iᵀ) τ_posture,i`.
+    /// Gᵀ f_ee = u whatever h, so the object sees `u` as in eq. 16. With
+    /// `compensate_internal_force`, h = M (G v̇0 + Ġ v0) + C ẋ + g is the arms' own task-space dynamics
+    /// at the object acceleration the model predicts, `v̇0 = Ω⁻¹ u + Υ + Θ`, with `theta` the caller's
+    /// Θ (e.g. the observer's estimate; `None` = 0); then the internal part of the grasp forces the arms
+    /// actually exert on the object equals `(I − (Gᵀ)⁺ Gᵀ) f_int` exactly (when Θ is right). Without
+    /// it, h = 0 and the arms' own inertia, Coriolis and gravity forces add an internal force.
+    pub fn distribute(&mut self, u: &[f64], theta: Option<&[f64]>) -> Result<&Distribution, SystemError> {
+        if !self.updated {
+            return Err(SystemError::SingularMatrix {
+                what: "the model (update() has not succeeded yet)",
+            });
+        }
+        let d = self.asm.dim;
+        check_vector("u", u, d)?;
+        if let Some(th) = theta {
+            check_vector("theta", th, d)?;
+        }
+        let md = &self.model;
+        let dist = &mut self.dist;
+        for k in 0..d {
+            self.vd2[k] = u[k];
+        }
+        // h (or 0) + f_int into vnb.
+        self.vnb.copy_from(&dist.internal_force_setpoint);
+        if self.options.compensate_internal_force {
+            // v̇0 = Ω⁻¹ u + Υ + Θ
+            self.vd.copy_from(&md.upsilon);
+            self.vd.gemv(1.0, &md.omega_inv, &self.vd2, 1.0);
+            if let Some(th) = theta {
+                for k in 0..d {
+                    self.vd[k] += th[k];
+                }
+            }
+            // ẍ = G v̇0 + Ġ v0
+            self.vnb2.copy_from(&md.gdot_v0);
+            self.vnb2.gemv(1.0, &md.grasp_jacobian, &self.vd, 1.0);
+            for (i, a) in self.asm.arms.iter().enumerate() {
+                let (r, t) = (a.task_offset, a.task_dim);
+                let am = &self.arm_models[i];
+                let s = &mut self.scratch[i];
+                s.vt.gemv(1.0, &am.mass, &self.vnb2.rows(r, t), 0.0);
+                for k in 0..t {
+                    self.vnb[r + k] += s.vt[k] + am.bias[k] + am.gravity[k];
+                }
+            }
+        }
+        dist.grasp_forces.gemv(1.0, &dist.pseudo_inverse, &self.vd2, 0.0);
+        dist.grasp_forces.gemv(1.0, &dist.internal_projector, &self.vnb, 1.0);
+        dist.internal_force.gemv(1.0, &dist.internal_projector, &dist.grasp_forces, 0.0);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
+            let am = &self.arm_models[i];
+            let mut tau = dist.joint_torques.rows_mut(o, n);
+            tau.gemv_tr(1.0, &am.jacobian, &dist.grasp_forces.rows(r, t), 0.0);
+            if am.redundant {
+                if let Some(Some(p)) = self.options.posture.get(i) {
+                    let s = &mut self.scratch[i];
+                    for k in 0..n {
+                        s.vn[k] = p.kp * (p.q[k] - self.q[o + k]) - p.kd * self.qd[o + k];
+                    }
+                    tau.gemv(1.0, &am.null_projector, &s.vn, 1.0);
+                }
+            }
+        }
+        Ok(&self.dist)
+    }
+
+    /// Θ = −Ω⁻¹ F_d (eq. 17 as corrected) for an environment force `f_d` (d), into `out`.
+    pub fn disturbance_term(&self, f_d: &[f64], out: &mut DVector<f64>) -> Result<(), SystemError> {
+        check_vector("f_d", f_d, self.asm.dim)?;
+        let f = nalgebra::DVectorView::from_slice(f_d, self.asm.dim);
+        out.gemv(-1.0, &self.model.omega_inv, &f, 0.0);
+        Ok(())
+    }
+
+    /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
+    pub fn place_arms(&mut self, x0: &ObjectPose, q_guess: &[f64]) -> Result<Vec<f64>, SystemError> {
+        self.asm.inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
+    }
+
+    /// [`Self::place_arms`] with explicit options.
+    pub fn place_arms_with(
+        &mut self,
+        x0: &ObjectPose,
+        q_guess: &[f64],
+        opts: &IkOptions,
+    ) -> Result<Vec<f64>, SystemError> {
+        self.asm.inverse_kinematics(&mut self.ws, x0, q_guess, opts)
+    }
+
+    /// Least-norm joint velocities with J_i q̇_i = G_i v0 at joint angles `q`.
+    pub fn consistent_joint_velocities(
+        &mut self,
+        q: &[f64],
+        x0: &ObjectPose,
+        v0: &[f64],
+    ) -> Result<Vec<f64>, SystemError> {
+        self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
+    }
+}
