@@ -1,0 +1,197 @@
+//! Object configuration spaces and the tracking error in them.
+//!
+//! * Planar (d = 3): `x0 = [x, y, θ]` is a `Vector3`; `e = x0 − x0d` with the θ component wrapped to
+//!   (−π, π]; `ė = v0 − ẋ0d`, `ë = v̇0 − ẍ0d`.
+//! * Spatial (d = 6): `x0` is an `Isometry3` (world_T_object), `v0 = [ṗ; ω]` in world axes. The error
+//!   lives in the tangent space: `e = [p − p_d; φ]` with `φ = Log(R R_dᵀ)` (world-frame rotation vector,
+//!   |φ| ≤ π). Its exact time derivative is `φ̇ = J_l⁻¹(φ)(ω − R_e ω_d)` with `R_e = R R_dᵀ`, and
+//!   `ë = H v̇0 + h` with `H = diag(I, J_l⁻¹(φ))`.
+//!
+//! The controllers work on the error system `ë = H(Ω⁻¹u + Υ + Θ) + h`, i.e. with the error-space model
+//! `Ω_e = Ω H⁻¹`, `Υ_e = H Υ + h`; for the planar case `H = I`, `h = −ẍ0d`, which is exactly the paper.
+
+use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Vector3, Vector6};
+
+use crate::error::ControlError;
+use crate::math::{
+    left_jacobian, left_jacobian_inv, left_jacobian_inv_dot_times, log_quat, wrap_angle,
+};
+use crate::model::check_finite;
+
+/// The measured object state: pose `x0` and velocity `v0` (paper's χ1, χ2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectState<P, const D: usize> {
+    /// Pose x0.
+    pub pose: P,
+    /// Velocity v0 (planar `[ẋ, ẏ, θ̇]`, spatial `[ṗ; ω]` world axes).
+    pub velocity: SVector<f64, D>,
+}
+
+/// One sample of the reference: `x0d`, `ẋ0d`, `ẍ0d` (spatial: pose, `[ṗ_d; ω_d]`, `[p̈_d; ω̇_d]`, world axes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceSample<P, const D: usize> {
+    /// Desired pose x0d.
+    pub pose: P,
+    /// Desired velocity ẋ0d.
+    pub velocity: SVector<f64, D>,
+    /// Desired acceleration ẍ0d.
+    pub acceleration: SVector<f64, D>,
+}
+
+/// The tracking error and its kinematics: `e`, `ė` (exact derivative of `e`) and the affine map
+/// `ë = H v̇0 + h`, with `H⁻¹` given too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorKinematics<const D: usize> {
+    /// Tracking error e (eq. 30, 42: `e = z1 = x0 − x0d` in the tangent space).
+    pub e: SVector<f64, D>,
+    /// Its time derivative ė.
+    pub e_dot: SVector<f64, D>,
+    /// H in `ë = H v̇0 + h`.
+    pub h_mat: SMatrix<f64, D, D>,
+    /// H⁻¹.
+    pub h_inv: SMatrix<f64, D, D>,
+    /// h in `ë = H v̇0 + h`.
+    pub h_vec: SVector<f64, D>,
+    /// True when H = I (planar): lets the controllers skip the products.
+    pub identity_map: bool,
+}
+
+/// An object configuration space: computes the tracking error kinematics from the state and reference.
+pub trait ObjectPose<const D: usize>: Clone + std::fmt::Debug {
+    /// `e`, `ė` and the map `ë = H v̇0 + h` at (x0, v0) for the reference sample.
+    fn error_kinematics(
+        &self,
+        v0: &SVector<f64, D>,
+        reference: &ReferenceSample<Self, D>,
+    ) -> ErrorKinematics<D>;
+
+    /// Error naming `what` if the pose holds NaN or an infinity.
+    fn check_finite(&self, what: &'static str) -> Result<(), ControlError>;
+}
+
+/// Planar pose `[x, y, θ]` (d = 3). θ error is wrapped to (−π, π].
+impl ObjectPose<3> for Vector3<f64> {
+    fn error_kinematics(
+        &self,
+        v0: &SVector<f64, 3>,
+        reference: &ReferenceSample<Self, 3>,
+    ) -> ErrorKinematics<3> {
+        let mut e = self - reference.pose;
+        e.z = wrap_angle(e.z);
+        ErrorKinematics {
+            e,
+            e_dot: v0 - reference.velocity,
+            h_mat: Matrix3::identity(),
+            h_inv: Matrix3::identity(),
+            h_vec: -reference.acceleration,
+            identity_map: true,
+        }
+    }
+
+    fn check_finite(&self, what: &'static str) -> Result<(), ControlError> {
+        check_finite(what, self.as_slice())
+    }
+}
+
+/// Spatial pose (d = 6), error in the tangent space (module docs).
+impl ObjectPose<6> for Isometry3<f64> {
+    fn error_kinematics(
+        &self,
+        v0: &SVector<f64, 6>,
+        reference: &ReferenceSample<Self, 6>,
+    ) -> ErrorKinematics<6> {
+        let ep = self.translation.vector - reference.pose.translation.vector;
+        let re = self.rotation * reference.pose.rotation.inverse();
+        let phi = log_quat(&re);
+        let w = Vector3::new(v0[3], v0[4], v0[5]);
+        let wd = Vector3::new(
+            reference.velocity[3],
+            reference.velocity[4],
+            reference.velocity[5],
+        );
+        let wd_dot = Vector3::new(
+            reference.acceleration[3],
+            reference.acceleration[4],
+            reference.acceleration[5],
+        );
+        let wd_w = re * wd; // reference angular velocity seen through R_e
+        let we = w - wd_w;
+        let jinv = left_jacobian_inv(&phi);
+        let jl = left_jacobian(&phi);
+        let phi_dot = jinv * we;
+        // ω̇_e = ω̇ − ω_e × (R_e ω_d) − R_e ω̇_d ; φ̈ = J_l⁻¹ ω̇_e + (d/dt J_l⁻¹) ω_e
+        let h_rot = left_jacobian_inv_dot_times(&phi, &phi_dot, &we)
+            - jinv * (we.cross(&wd_w) + re * wd_dot);
+        let mut e = Vector6::zeros();
+        let mut e_dot = Vector6::zeros();
+        let mut h_vec = Vector6::zeros();
+        let mut h_mat = SMatrix::<f64, 6, 6>::identity();
+        let mut h_inv = SMatrix::<f64, 6, 6>::identity();
+        for i in 0..3 {
+            e[i] = ep[i];
+            e[i + 3] = phi[i];
+            e_dot[i] = v0[i] - reference.velocity[i];
+            e_dot[i + 3] = phi_dot[i];
+            h_vec[i] = -reference.acceleration[i];
+            h_vec[i + 3] = h_rot[i];
+        }
+        h_mat.fixed_view_mut::<3, 3>(3, 3).copy_from(&jinv);
+        h_inv.fixed_view_mut::<3, 3>(3, 3).copy_from(&jl);
+        ErrorKinematics {
+            e,
+            e_dot,
+            h_mat,
+            h_inv,
+            h_vec,
+            identity_map: false,
+        }
+    }
+
+    fn check_finite(&self, what: &'static str) -> Result<(), ControlError> {
+        check_finite(what, self.translation.vector.as_slice())?;
+        check_finite(what, self.rotation.as_ref().coords.as_slice())
+    }
+}
+
+/// Checks state and reference for NaN/∞ (used by every controller before it touches its state).
+pub(crate) fn check_inputs<P: ObjectPose<D>, const D: usize>(
+    state: &ObjectState<P, D>,
+    reference: &ReferenceSample<P, D>,
+) -> Result<(), ControlError> {
+    state.pose.check_finite("state.pose")?;
+    check_finite("state.velocity", state.velocity.as_slice())?;
+    reference.pose.check_finite("reference.pose")?;
+    check_finite("reference.velocity", reference.velocity.as_slice())?;
+    check_finite("reference.acceleration", reference.acceleration.as_slice())
+}
+
+/// The coupled model seen in error coordinates: `ë = Ω_e⁻¹ u + Υ_e + H Θ` with `Ω_e = Ω H⁻¹`,
+/// `Ω_e⁻¹ = H Ω⁻¹`, `Υ_e = H Υ + h`. Planar: `Ω_e = Ω`, `Υ_e = Υ − ẍ0d`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorSpaceModel<const D: usize> {
+    /// Ω_e = Ω H⁻¹.
+    pub omega_e: SMatrix<f64, D, D>,
+    /// Ω_e⁻¹ = H Ω⁻¹.
+    pub omega_e_inv: SMatrix<f64, D, D>,
+    /// Υ_e = H Υ + h.
+    pub upsilon_e: SVector<f64, D>,
+}
+
+impl<const D: usize> ErrorSpaceModel<D> {
+    /// Transforms a prepared model by the error kinematics.
+    pub fn new(model: &crate::model::PreparedModel<D>, ek: &ErrorKinematics<D>) -> Self {
+        if ek.identity_map {
+            Self {
+                omega_e: model.omega,
+                omega_e_inv: model.omega_inv,
+                upsilon_e: model.upsilon + ek.h_vec,
+            }
+        } else {
+            Self {
+                omega_e: model.omega * ek.h_inv,
+                omega_e_inv: ek.h_mat * model.omega_inv,
+                upsilon_e: ek.h_mat * model.upsilon + ek.h_vec,
+            }
+        }
+    }
+}
