@@ -523,3 +523,145 @@ impl ObjectFile {
         Ok(object)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn objects_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../objects")
+    }
+
+    #[test]
+    fn shipped_objects_load() {
+        let bar = Object::from_toml_file(objects_dir().join("paper_bar.toml")).unwrap();
+        assert_eq!(bar.kind, ObjectKind::Planar);
+        assert_eq!(bar.model, ObjectModel::Physical);
+        assert_eq!(bar.mass, 0.2);
+        assert_eq!(bar.inertia[(2, 2)], 0.2);
+        assert_eq!(bar.grasp("left").unwrap().pose.translation.vector, Vector3::new(-0.05, 0.0, 0.0));
+        assert_eq!(bar.grasp("right").unwrap().pose.translation.vector, Vector3::new(0.05, 0.0, 0.0));
+        let paper = Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
+        assert_eq!(paper.model, ObjectModel::Paper);
+        let bx = Object::from_toml_file(objects_dir().join("box.toml")).unwrap();
+        assert_eq!(bx.kind, ObjectKind::Spatial);
+        // left grasp z axis points into the box (+x of the object)
+        let z = bx.grasp("left").unwrap().pose.rotation * Vector3::z();
+        assert!((z - Vector3::x()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn planar_physical_and_paper_dynamics() {
+        let bar = Object::from_toml_file(objects_dir().join("paper_bar.toml")).unwrap();
+        let mut t = ObjectTerms::new(3);
+        let v0 = DVector::from_vec(vec![0.3, -0.2, 1.5]);
+        let g = Vector3::new(0.0, -9.8, 0.0);
+        bar.dynamics(&ObjectPose::planar(0.1, 0.2, 0.7), &v0, &g, &mut t);
+        assert!((t.m0.clone() - DMatrix::from_diagonal(&DVector::from_vec(vec![0.2, 0.2, 0.2]))).norm() < 1e-15);
+        assert!(t.c0.norm() < 1e-15 && t.c0_v0.norm() < 1e-15);
+        assert!((t.g0.clone() - DVector::from_vec(vec![0.0, 0.2 * 9.8, 0.0])).norm() < 1e-15);
+        let paper = Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
+        paper.dynamics(&ObjectPose::planar(0.1, 0.2, 0.7), &v0, &g, &mut t);
+        let printed = DMatrix::from_row_slice(3, 3, &[1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(t.m0, printed);
+        assert_eq!(t.c0, printed);
+        assert_eq!(t.c0_v0, &printed * &v0);
+        assert_eq!(t.g0, DVector::from_vec(vec![0.0, -9.8, 0.0]));
+    }
+
+    fn spatial_object(com: Vector3<f64>) -> Object {
+        Object {
+            name: "t".into(),
+            kind: ObjectKind::Spatial,
+            model: ObjectModel::Physical,
+            mass: 1.7,
+            com,
+            inertia: Matrix3::new(0.05, 0.004, -0.003, 0.004, 0.07, 0.002, -0.003, 0.002, 0.06),
+            size: Vector3::zeros(),
+            grasps: vec![GraspFrame {
+                name: "a".into(),
+                pose: Isometry3::identity(),
+            }],
+        }
+    }
+
+    proptest! {
+        /// M0 v̇0 + C0 v0 + g0 equals the Newton–Euler wrench about the object origin, written directly.
+        #[test]
+        fn spatial_dynamics_is_newton_euler(
+            c in proptest::array::uniform3(-0.2f64..0.2), rv in proptest::array::uniform3(-2.0f64..2.0),
+            v in proptest::array::uniform6(-2.0f64..2.0), a in proptest::array::uniform6(-3.0f64..3.0))
+        {
+            let com = Vector3::new(c[0], c[1], c[2]);
+            let obj = spatial_object(com);
+            obj.validate().unwrap();
+            let pose = Isometry3::new(Vector3::new(0.1, 0.2, 0.3), Vector3::new(rv[0], rv[1], rv[2]));
+            let x0 = ObjectPose::Spatial(pose);
+            let v0 = DVector::from_column_slice(&v);
+            let vd0 = DVector::from_column_slice(&a);
+            let grav = Vector3::new(0.1, -0.3, -9.81);
+            let mut t = ObjectTerms::new(6);
+            obj.dynamics(&x0, &v0, &grav, &mut t);
+            let lhs = &t.m0 * &vd0 + &t.c0_v0 + &t.g0;
+            let w = Vector3::new(v[3], v[4], v[5]);
+            let wd = Vector3::new(a[3], a[4], a[5]);
+            let vd = Vector3::new(a[0], a[1], a[2]);
+            let cw = pose.rotation * com;
+            let rot = pose.rotation.to_rotation_matrix();
+            let iw = rot.matrix() * obj.inertia * rot.matrix().transpose();
+            let acc_c = vd + wd.cross(&cw) + w.cross(&w.cross(&cw));
+            let f = obj.mass * acc_c - obj.mass * grav;
+            let tau = iw * wd + w.cross(&(iw * w)) + cw.cross(&f);
+            for i in 0..3 {
+                prop_assert!((lhs[i] - f[i]).abs() < 1e-12);
+                prop_assert!((lhs[3 + i] - tau[i]).abs() < 1e-12);
+            }
+            // M0 symmetric positive definite, C0 v0 = (C0) v0.
+            prop_assert!((&t.m0 - t.m0.transpose()).norm() < 1e-14);
+            prop_assert!(t.m0.clone().symmetric_eigenvalues().min() > 0.0);
+            prop_assert!((&t.c0 * &v0 - &t.c0_v0).norm() < 1e-14);
+            // Ṁ0 − 2C0 skew-symmetric, Ṁ0 by central differences along the motion.
+            let h = 1e-6;
+            let mut tp = ObjectTerms::new(6);
+            let mut tm = ObjectTerms::new(6);
+            obj.dynamics(&x0.integrate(&v, h), &v0, &grav, &mut tp);
+            obj.dynamics(&x0.integrate(&v, -h), &v0, &grav, &mut tm);
+            let mdot = (&tp.m0 - &tm.m0) / (2.0 * h);
+            let k = &mdot - &t.c0 * 2.0;
+            prop_assert!((&k + k.transpose()).norm() < 1e-7, "Ṁ0 − 2C0 not skew: {}", (&k + k.transpose()).norm());
+        }
+    }
+
+    #[test]
+    fn file_errors_name_the_problem() {
+        let base = "name = \"b\"\nkind = \"planar\"\nmass = 1.0\n[inertia]\nizz = 0.1\n[grasps.a]\nposition = [0.0, 0.0]\n";
+        assert!(Object::from_toml_str(base).is_ok());
+        let unknown = base.replace("mass = 1.0", "mass = 1.0\nmas = 2.0");
+        let e = Object::from_toml_str(&unknown).unwrap_err().to_string();
+        assert!(e.contains("mas") && e.contains("line 4"), "{e}");
+        let neg = base.replace("mass = 1.0", "mass = -1.0");
+        let e = Object::from_toml_str(&neg).unwrap_err().to_string();
+        assert!(e.contains("mass"), "{e}");
+        let wrong_len = base.replace("position = [0.0, 0.0]", "position = [0.0, 0.0, 0.0]");
+        let e = Object::from_toml_str(&wrong_len).unwrap_err().to_string();
+        assert!(e.contains("grasps.a.position"), "{e}");
+        let paper_spatial = "name = \"b\"\nkind = \"spatial\"\nmodel = \"paper\"\nmass = 1.0\n[inertia]\nixx = 0.1\niyy = 0.1\nizz = 0.1\n[grasps.a]\nposition = [0.0, 0.0, 0.0]\n";
+        let e = Object::from_toml_str(paper_spatial).unwrap_err().to_string();
+        assert!(e.contains("paper"), "{e}");
+        let bad_inertia = paper_spatial.replace("model = \"paper\"\n", "").replace("izz = 0.1", "izz = 0.5");
+        let e = Object::from_toml_str(&bad_inertia).unwrap_err().to_string();
+        assert!(e.contains("triangle"), "{e}");
+        let e = Object::from_toml_file("/nonexistent/x.toml").unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/x.toml"), "{e}");
+    }
+
+    #[test]
+    fn spatial_integrate_moves_with_world_angular_velocity() {
+        let x0 = ObjectPose::Spatial(Isometry3::new(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.0, 0.0, 0.5)));
+        let x1 = x0.integrate(&[1.0, 0.0, 0.0, 0.0, 0.0, 2.0], 0.25);
+        let iso = x1.to_isometry();
+        assert!((iso.translation.vector - Vector3::new(1.25, 2.0, 3.0)).norm() < 1e-15);
+        assert!((iso.rotation.angle() - 1.0).abs() < 1e-12);
+    }
+}
