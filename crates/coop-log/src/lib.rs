@@ -1,1 +1,34 @@
-//! coop-log.
+//! coop-log: MCAP logs of coop simulation runs that Foxglove opens directly.
+//!
+//! - [`Logger`]: a chunked, compressed MCAP writer with JSON messages on JSON-schema channels,
+//!   attachments and metadata; it finishes the file (summary section and indexes) on
+//!   [`Logger::finish`] or on drop, so a run that fails part-way still leaves a valid file.
+//! - [`SignalLayout`] / [`Logger::log_signal`]: numeric channels as plain JSON objects with named
+//!   fields (what Foxglove's Plot panel reads best), written without per-message allocation.
+//! - [`foxglove`]: Foxglove's `foxglove.FrameTransforms`, `foxglove.Log` and
+//!   `foxglove.SceneUpdate` under their exact schema names, for the 3D and Log panels.
+//! - [`RunLog`]: the typed channels of a simulation run (object pose and velocity, reference,
+//!   tracking error, control wrench and its parts, σ, Θ̂ beside Θ, joint states, grasp and
+//!   internal forces, events, transforms of every link and the object).
+//! - [`read`]: per-channel message counts, a channel's JSON messages, attachments and metadata.
+//!
+//! Channels, schemas and topics are documented in docs/mcap.md.
+
+mod error;
+pub mod foxglove;
+mod reader;
+pub mod run;
+mod signal;
+mod writer;
+
+pub use error::LogError;
+pub use foxglove::{FrameTree, LogLevel, SceneLayout, Timestamp};
+pub use reader::{read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord};
+pub use run::{
+    planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace, RunLayout, RunLog,
+};
+pub use signal::{SignalChannel, SignalLayout};
+pub use writer::{
+    time_ns, ChannelId, Compression, Logger, LoggerOptions, WriteStats, MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+};

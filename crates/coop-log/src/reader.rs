@@ -1,0 +1,396 @@
+//! Reading a log back: channels and message counts, a channel's JSON messages, attachments and
+//! metadata. Files without a summary section (a process killed mid-run) are read linearly up to
+//! the last complete record.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+
+use crate::LogError;
+
+/// One channel of a log file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// MCAP channel id.
+    pub id: u16,
+    /// Topic.
+    pub topic: String,
+    /// Schema name (e.g. `foxglove.FrameTransforms`), empty without a schema.
+    pub schema_name: String,
+    /// Schema encoding (`jsonschema` here).
+    pub schema_encoding: String,
+    /// Schema text.
+    pub schema: String,
+    /// Message encoding (`json` here).
+    pub message_encoding: String,
+    /// Channel metadata.
+    pub metadata: BTreeMap<String, String>,
+    /// Messages on the channel.
+    pub message_count: u64,
+}
+
+/// An attachment read back.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AttachmentRecord {
+    /// Name.
+    pub name: String,
+    /// Media type.
+    pub media_type: String,
+    /// Log time (ns).
+    pub log_time: u64,
+    /// Bytes.
+    pub data: Vec<u8>,
+}
+
+/// A metadata record read back.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MetadataRecord {
+    /// Name.
+    pub name: String,
+    /// Key/values.
+    pub values: BTreeMap<String, String>,
+}
+
+/// A message read back: log time (ns) and the decoded JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JsonMessage {
+    /// Log time in nanoseconds.
+    pub log_time: u64,
+    /// The message.
+    pub value: serde_json::Value,
+}
+
+/// An MCAP log loaded into memory.
+#[derive(Debug)]
+pub struct LogFile {
+    path: PathBuf,
+    data: Vec<u8>,
+    summary: Option<mcap::Summary>,
+    channels: Vec<ChannelInfo>,
+    attachments: Vec<AttachmentRecord>,
+    metadata: Vec<MetadataRecord>,
+    truncated: bool,
+}
+
+/// Reads the MCAP file at `path` (see [`LogFile`]).
+pub fn read(path: impl AsRef<Path>) -> Result<LogFile, LogError> {
+    LogFile::open(path)
+}
+
+fn channel_info(ch: &mcap::Channel<'_>, count: u64) -> ChannelInfo {
+    let (schema_name, schema_encoding, schema) = match &ch.schema {
+        Some(s) => (
+            s.name.clone(),
+            s.encoding.clone(),
+            String::from_utf8_lossy(&s.data).into_owned(),
+        ),
+        None => (String::new(), String::new(), String::new()),
+    };
+    ChannelInfo {
+        id: ch.id,
+        topic: ch.topic.clone(),
+        schema_name,
+        schema_encoding,
+        schema,
+        message_encoding: ch.message_encoding.clone(),
+        metadata: ch.metadata.clone(),
+        message_count: count,
+    }
+}
+
+impl LogFile {
+    /// Loads the file and its summary; without a summary, scans it linearly.
+    pub fn open(path: impl AsRef<Path>) -> Result<LogFile, LogError> {
+        let path = path.as_ref().to_path_buf();
+        let data = std::fs::read(&path).map_err(|source| LogError::Io {
+            action: "read",
+            path: path.clone(),
+            source,
+        })?;
+        let mcap_err = |action: &str, source| LogError::Mcap {
+            action: action.to_string(),
+            path: path.clone(),
+            source,
+        };
+        if !data.starts_with(mcap::MAGIC) {
+            return Err(mcap_err(
+                "checking the start magic",
+                mcap::McapError::BadMagic,
+            ));
+        }
+        // A file cut short has no footer: Summary::read then fails or finds nothing.
+        let summary = mcap::Summary::read(&data).ok().flatten();
+        let mut file = LogFile {
+            path: path.clone(),
+            data,
+            summary: None,
+            channels: Vec::new(),
+            attachments: Vec::new(),
+            metadata: Vec::new(),
+            truncated: false,
+        };
+        match summary {
+            Some(summary) => {
+                let counts = summary
+                    .stats
+                    .as_ref()
+                    .map(|s| s.channel_message_counts.clone())
+                    .unwrap_or_default();
+                let mut channels: Vec<ChannelInfo> = summary
+                    .channels
+                    .values()
+                    .map(|c| channel_info(c, counts.get(&c.id).copied().unwrap_or(0)))
+                    .collect();
+                channels.sort_by_key(|c| c.id);
+                for index in &summary.attachment_indexes {
+                    let a = mcap::read::attachment(&file.data, index)
+                        .map_err(|e| mcap_err(&format!("reading attachment {}", index.name), e))?;
+                    file.attachments.push(AttachmentRecord {
+                        name: a.name,
+                        media_type: a.media_type,
+                        log_time: a.log_time,
+                        data: a.data.into_owned(),
+                    });
+                }
+                for index in &summary.metadata_indexes {
+                    let m = mcap::read::metadata(&file.data, index)
+                        .map_err(|e| mcap_err(&format!("reading metadata {}", index.name), e))?;
+                    file.metadata.push(MetadataRecord {
+                        name: m.name,
+                        values: m.metadata,
+                    });
+                }
+                file.channels = channels;
+                file.summary = Some(summary);
+            }
+            None => file.scan_linearly(),
+        }
+        Ok(file)
+    }
+
+    /// Reads records from the start up to the first damaged or missing one.
+    fn scan_linearly(&mut self) {
+        use mcap::records::Record;
+        self.truncated = true;
+        let mut channels: BTreeMap<u16, ChannelInfo> = BTreeMap::new();
+        let mut schemas: BTreeMap<u16, (String, String, String)> = BTreeMap::new();
+        let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
+        let opts = mcap::read::Options::IgnoreEndMagic.into();
+        let Ok(reader) = mcap::read::LinearReader::new_with_options(&self.data, opts) else {
+            return;
+        };
+        let mut visit = |record: Record<'_>,
+                         channels: &mut BTreeMap<u16, ChannelInfo>,
+                         counts: &mut BTreeMap<u16, u64>| match record {
+            Record::Schema { header, data } => {
+                schemas.insert(
+                    header.id,
+                    (
+                        header.name,
+                        header.encoding,
+                        String::from_utf8_lossy(&data).into_owned(),
+                    ),
+                );
+            }
+            Record::Channel(c) => {
+                let (schema_name, schema_encoding, schema) =
+                    schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                channels.entry(c.id).or_insert(ChannelInfo {
+                    id: c.id,
+                    topic: c.topic,
+                    schema_name,
+                    schema_encoding,
+                    schema,
+                    message_encoding: c.message_encoding,
+                    metadata: c.metadata,
+                    message_count: 0,
+                });
+            }
+            Record::Message { header, .. } => *counts.entry(header.channel_id).or_insert(0) += 1,
+            Record::Attachment { header, data, .. } => self.attachments.push(AttachmentRecord {
+                name: header.name,
+                media_type: header.media_type,
+                log_time: header.log_time,
+                data: data.into_owned(),
+            }),
+            Record::Metadata(m) => self.metadata.push(MetadataRecord {
+                name: m.name,
+                values: m.metadata,
+            }),
+            _ => {}
+        };
+        for record in reader {
+            match record {
+                Ok(Record::Chunk { header, data }) => {
+                    if !visit_chunk(header, &data, &mut |r| visit(r, &mut channels, &mut counts)) {
+                        break;
+                    }
+                }
+                Ok(other) => visit(other, &mut channels, &mut counts),
+                Err(_) => break,
+            }
+        }
+        for (id, n) in counts {
+            if let Some(c) = channels.get_mut(&id) {
+                c.message_count = n;
+            }
+        }
+        self.channels = channels.into_values().collect();
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// True when the file has a summary section (it was finished, normally or on drop).
+    pub fn is_complete(&self) -> bool {
+        self.summary.is_some()
+    }
+
+    /// True when the file had no summary and was read linearly up to its last complete record.
+    pub fn is_truncated(&self) -> bool {
+        self.truncated
+    }
+
+    /// The channels, by channel id.
+    pub fn channels(&self) -> &[ChannelInfo] {
+        &self.channels
+    }
+
+    /// The channel with topic `topic`.
+    pub fn channel(&self, topic: &str) -> Option<&ChannelInfo> {
+        self.channels.iter().find(|c| c.topic == topic)
+    }
+
+    /// Messages per topic.
+    pub fn message_counts(&self) -> BTreeMap<String, u64> {
+        self.channels
+            .iter()
+            .map(|c| (c.topic.clone(), c.message_count))
+            .collect()
+    }
+
+    /// Message time range (first, last) in ns, from the summary statistics (None without them).
+    pub fn time_range(&self) -> Option<(u64, u64)> {
+        let s = self.summary.as_ref()?.stats.as_ref()?;
+        Some((s.message_start_time, s.message_end_time))
+    }
+
+    /// Attachments in file order.
+    pub fn attachments(&self) -> &[AttachmentRecord] {
+        &self.attachments
+    }
+
+    /// The first attachment named `name`.
+    pub fn attachment(&self, name: &str) -> Option<&AttachmentRecord> {
+        self.attachments.iter().find(|a| a.name == name)
+    }
+
+    /// Metadata records in file order.
+    pub fn metadata(&self) -> &[MetadataRecord] {
+        &self.metadata
+    }
+
+    /// The first metadata record named `name`.
+    pub fn metadata_named(&self, name: &str) -> Option<&MetadataRecord> {
+        self.metadata.iter().find(|m| m.name == name)
+    }
+
+    /// Calls `f(log_time, bytes)` for every message on `topic`, in file order (log-time order for
+    /// our writer). Stops at the first damaged record of a truncated file.
+    pub fn for_each_raw(
+        &self,
+        topic: &str,
+        mut f: impl FnMut(u64, &[u8]) -> Result<(), LogError>,
+    ) -> Result<(), LogError> {
+        let Some(ch) = self.channel(topic) else {
+            return Err(LogError::UnknownTopic {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+            });
+        };
+        let id = ch.id;
+        let opts = if self.truncated {
+            mcap::read::Options::IgnoreEndMagic.into()
+        } else {
+            Default::default()
+        };
+        let stream =
+            mcap::read::RawMessageStream::new_with_options(&self.data, opts).map_err(|source| {
+                LogError::Mcap {
+                    action: format!("reading messages on {topic}"),
+                    path: self.path.clone(),
+                    source,
+                }
+            })?;
+        for m in stream {
+            match m {
+                Ok(m) if m.header.channel_id == id => f(m.header.log_time, &m.data)?,
+                Ok(_) => {}
+                Err(source) if !self.truncated => {
+                    return Err(LogError::Mcap {
+                        action: format!("reading messages on {topic}"),
+                        path: self.path.clone(),
+                        source,
+                    })
+                }
+                Err(_) => break,
+            }
+        }
+        Ok(())
+    }
+
+    /// All messages on `topic`, decoded as JSON.
+    pub fn messages(&self, topic: &str) -> Result<Vec<JsonMessage>, LogError> {
+        let mut out = Vec::new();
+        self.for_each_raw(topic, |log_time, data| {
+            let value = serde_json::from_slice(data).map_err(|source| LogError::BadMessage {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                index: out.len() as u64,
+                log_time,
+                source,
+            })?;
+            out.push(JsonMessage { log_time, value });
+            Ok(())
+        })?;
+        Ok(out)
+    }
+
+    /// All messages on `topic`, decoded as `T`, with their log times.
+    pub fn messages_as<T: DeserializeOwned>(&self, topic: &str) -> Result<Vec<(u64, T)>, LogError> {
+        let mut out = Vec::new();
+        self.for_each_raw(topic, |log_time, data| {
+            let value = serde_json::from_slice(data).map_err(|source| LogError::BadMessage {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                index: out.len() as u64,
+                log_time,
+                source,
+            })?;
+            out.push((log_time, value));
+            Ok(())
+        })?;
+        Ok(out)
+    }
+}
+
+/// Decompresses one chunk and visits its records; false if the chunk is damaged.
+fn visit_chunk(
+    header: mcap::records::ChunkHeader,
+    data: &[u8],
+    visit: &mut dyn FnMut(mcap::records::Record<'_>),
+) -> bool {
+    let Ok(reader) = mcap::read::ChunkReader::new(header, data) else {
+        return false;
+    };
+    for r in reader {
+        match r {
+            Ok(r) => visit(r),
+            Err(_) => return false,
+        }
+    }
+    true
+}

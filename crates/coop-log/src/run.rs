@@ -1,0 +1,572 @@
+//! The channels of a simulation run, typed: what `coop-sim` logs each step, under fixed topics
+//! and schemas (documented in docs/mcap.md).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use nalgebra::Isometry3;
+
+use crate::foxglove::{FrameTree, LogLevel, SceneChannel, SceneLayout, TransformsChannel};
+use crate::signal::{SignalChannel, SignalLayout};
+use crate::writer::{ChannelId, Logger, LoggerOptions, WriteStats};
+use crate::LogError;
+
+/// Topic names of a run log.
+pub mod topics {
+    /// Object pose (`coop.ObjectPose`).
+    pub const OBJECT_POSE: &str = "/object/pose";
+    /// Object velocity v0 (`coop.ObjectVelocity`).
+    pub const OBJECT_VELOCITY: &str = "/object/velocity";
+    /// Reference pose, velocity and acceleration (`coop.Reference`).
+    pub const REFERENCE: &str = "/reference";
+    /// Tracking error (`coop.TrackingError`).
+    pub const TRACKING_ERROR: &str = "/tracking_error";
+    /// Control wrench u and its parts u0, us, ud (`coop.ControlWrench`).
+    pub const CONTROL_WRENCH: &str = "/control/wrench";
+    /// Sliding variable σ (`coop.SlidingSurface`).
+    pub const SIGMA: &str = "/control/sigma";
+    /// Observer estimate Θ̂ beside the true Θ (`coop.DisturbanceEstimate`).
+    pub const OBSERVER: &str = "/observer/theta";
+    /// Stacked grasp forces f_ee (`coop.GraspForces`).
+    pub const GRASP_FORCES: &str = "/grasp/forces";
+    /// Internal (squeeze) part of the grasp forces (`coop.GraspForces`).
+    pub const INTERNAL_FORCES: &str = "/grasp/internal_forces";
+    /// Events: singularities, saturation, faults, divergence (`foxglove.Log`).
+    pub const EVENTS: &str = "/events";
+    /// Transforms of the object and every link (`foxglove.FrameTransforms`).
+    pub const TF: &str = "/tf";
+    /// Arms as line strips and the object as a box (`foxglove.SceneUpdate`).
+    pub const SCENE: &str = "/scene";
+
+    /// Joint-state topic of arm `arm` (`coop.JointState`).
+    pub fn joint_state(arm: &str) -> String {
+        format!("/arms/{arm}/joint_state")
+    }
+}
+
+/// Name of the world frame in `/tf`.
+pub const WORLD_FRAME: &str = "world";
+/// Name of the object frame in `/tf`.
+pub const OBJECT_FRAME: &str = "object";
+
+/// Whether the object moves in the plane (d = 3) or in space (d = 6); fixes the field names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectSpace {
+    /// x0 = [x, y, θ], v0 = [ẋ, ẏ, θ̇], wrenches [fx, fy, τz].
+    Planar,
+    /// Pose (p, R), v0 = [ṗ; ω] in world axes, wrenches [f; τ].
+    Spatial,
+}
+
+impl ObjectSpace {
+    /// The object-space dimension d.
+    pub fn dim(self) -> usize {
+        match self {
+            ObjectSpace::Planar => 3,
+            ObjectSpace::Spatial => 6,
+        }
+    }
+
+    /// Field names of object-space vectors (velocities, errors, σ, Θ): planar `x, y, theta`;
+    /// spatial `x, y, z` (linear) then `rx, ry, rz` (angular), world axes.
+    pub fn axis_names(self) -> &'static [&'static str] {
+        match self {
+            ObjectSpace::Planar => &["x", "y", "theta"],
+            ObjectSpace::Spatial => &["x", "y", "z", "rx", "ry", "rz"],
+        }
+    }
+
+    /// Field names of a pose: planar `x, y, theta`; spatial position `x, y, z` and unit quaternion
+    /// `qx, qy, qz, qw`.
+    pub fn pose_names(self) -> &'static [&'static str] {
+        match self {
+            ObjectSpace::Planar => &["x", "y", "theta"],
+            ObjectSpace::Spatial => &["x", "y", "z", "qx", "qy", "qz", "qw"],
+        }
+    }
+
+    /// Field names of an object wrench: planar `fx, fy, tz`; spatial `fx, fy, fz, tx, ty, tz`.
+    pub fn wrench_names(self) -> &'static [&'static str] {
+        match self {
+            ObjectSpace::Planar => &["fx", "fy", "tz"],
+            ObjectSpace::Spatial => &["fx", "fy", "fz", "tx", "ty", "tz"],
+        }
+    }
+
+    /// Field names of one arm's grasp force: point grasps carry a force only (planar `fx, fy`;
+    /// spatial `fx, fy, fz`), rigid grasps a full wrench (as [`ObjectSpace::wrench_names`]).
+    pub fn grasp_force_names(self, rigid: bool) -> &'static [&'static str] {
+        match (self, rigid) {
+            (ObjectSpace::Planar, false) => &["fx", "fy"],
+            (ObjectSpace::Spatial, false) => &["fx", "fy", "fz"],
+            (s, true) => s.wrench_names(),
+        }
+    }
+}
+
+/// One arm of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmSpec {
+    /// Arm name (unique; used in topics and frame names).
+    pub name: String,
+    /// Joint names, in the order of q.
+    pub joints: Vec<String>,
+    /// Link names from the base link to the tip link, in chain order: their frames are published
+    /// as `<arm>/<link>`, the first with parent `world`, each next one with the previous as parent.
+    pub links: Vec<String>,
+    /// Field names of this arm's grasp force (see [`ObjectSpace::grasp_force_names`]).
+    pub grasp_force: Vec<String>,
+}
+
+/// What a run logs: the object space, the arms, and whether an observer runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunLayout {
+    /// Planar or spatial object.
+    pub space: ObjectSpace,
+    /// The arms, in the controller's order.
+    pub arms: Vec<ArmSpec>,
+    /// Log the observer channel (`/observer/theta`).
+    pub observer: bool,
+    /// Size of the box drawn for the object in the 3D panel (metres, object axes).
+    pub object_size: [f64; 3],
+}
+
+const ARM_COLORS: [[f64; 4]; 4] = [
+    [0.20, 0.55, 0.95, 1.0],
+    [0.95, 0.45, 0.15, 1.0],
+    [0.25, 0.75, 0.35, 1.0],
+    [0.75, 0.30, 0.80, 1.0],
+];
+
+/// The log of one simulation run: a [`Logger`] with the run's channels registered.
+/// Finishes on drop like the logger it owns.
+#[derive(Debug)]
+pub struct RunLog {
+    logger: Logger,
+    layout: RunLayout,
+    pose: SignalChannel,
+    velocity: SignalChannel,
+    reference: SignalChannel,
+    tracking_error: SignalChannel,
+    control: SignalChannel,
+    sigma: SignalChannel,
+    observer: Option<SignalChannel>,
+    joints: Vec<SignalChannel>,
+    grasp_forces: SignalChannel,
+    internal_forces: SignalChannel,
+    events: ChannelId,
+    tf: TransformsChannel,
+    scene: SceneChannel,
+    tree: FrameTree,
+}
+
+impl RunLog {
+    /// Creates `path` and registers the run's channels, with default logger options.
+    pub fn create(path: impl AsRef<Path>, layout: &RunLayout) -> Result<RunLog, LogError> {
+        Self::from_logger(Logger::create(path)?, layout)
+    }
+
+    /// Creates `path` with the given logger options and registers the run's channels.
+    pub fn create_with(
+        path: impl AsRef<Path>,
+        layout: &RunLayout,
+        options: &LoggerOptions,
+    ) -> Result<RunLog, LogError> {
+        Self::from_logger(Logger::create_with(path, options)?, layout)
+    }
+
+    /// Registers the run's channels on an existing logger.
+    pub fn from_logger(mut logger: Logger, layout: &RunLayout) -> Result<RunLog, LogError> {
+        let s = layout.space;
+        let invalid = |logger: &Logger, topic: &str, reason: String| LogError::InvalidChannel {
+            path: logger.path().to_path_buf(),
+            topic: topic.to_string(),
+            reason,
+        };
+        if layout.arms.is_empty() {
+            return Err(invalid(&logger, topics::TF, "the run has no arms".into()));
+        }
+        for (i, arm) in layout.arms.iter().enumerate() {
+            if arm.name.is_empty() || arm.name.contains('/') {
+                return Err(invalid(
+                    &logger,
+                    topics::TF,
+                    format!("arm #{i}: name {:?} is empty or contains '/'", arm.name),
+                ));
+            }
+            if layout.arms[..i].iter().any(|a| a.name == arm.name) {
+                return Err(invalid(
+                    &logger,
+                    topics::TF,
+                    format!("arm name {:?} appears twice", arm.name),
+                ));
+            }
+        }
+        let axes = s.axis_names();
+        let wrench = s.wrench_names();
+        let pose = logger.add_signal(
+            topics::OBJECT_POSE,
+            "coop.ObjectPose",
+            "Object pose in the world frame. Planar: x, y (m), theta (rad, about world z). Spatial: x, y, z (m) and the unit quaternion qx, qy, qz, qw (world_T_object).",
+            &SignalLayout::flat(s.pose_names()),
+        )?;
+        let velocity = logger.add_signal(
+            topics::OBJECT_VELOCITY,
+            "coop.ObjectVelocity",
+            "Object velocity v0, world axes: linear (m/s) then angular (rad/s) components.",
+            &SignalLayout::flat(axes),
+        )?;
+        let reference = logger.add_signal(
+            topics::REFERENCE,
+            "coop.Reference",
+            "Reference trajectory: pose (as /object/pose), velocity and acceleration (as /object/velocity and its rate).",
+            &SignalLayout::new()
+                .group("pose", s.pose_names())
+                .group("velocity", axes)
+                .group("acceleration", axes),
+        )?;
+        let tracking_error = logger.add_signal(
+            topics::TRACKING_ERROR,
+            "coop.TrackingError",
+            "Tracking error, object minus reference: pose error (m, rad; spatial: position error then rotation-vector error) and velocity error.",
+            &SignalLayout::new().group("pose", axes).group("velocity", axes),
+        )?;
+        let control = logger.add_signal(
+            topics::CONTROL_WRENCH,
+            "coop.ControlWrench",
+            "Object-space control wrench u = u0 + us + ud (N, N m; world axes, torque about the object origin) and its parts: nominal u0, switching us, disturbance compensation ud.",
+            &SignalLayout::new()
+                .group("u", wrench)
+                .group("u0", wrench)
+                .group("us", wrench)
+                .group("ud", wrench),
+        )?;
+        let sigma = logger.add_signal(
+            topics::SIGMA,
+            "coop.SlidingSurface",
+            "Integral sliding variable sigma, per object axis.",
+            &SignalLayout::flat(axes),
+        )?;
+        let observer = if layout.observer {
+            Some(logger.add_signal(
+                topics::OBSERVER,
+                "coop.DisturbanceEstimate",
+                "Lumped disturbance Theta = -Omega^-1 F_d (object-space acceleration units): the observer's estimate, the true value from the plant, and estimate minus true.",
+                &SignalLayout::new()
+                    .group("estimate", axes)
+                    .group("true", axes)
+                    .group("error", axes),
+            )?)
+        } else {
+            None
+        };
+        let mut joints = Vec::with_capacity(layout.arms.len());
+        for arm in &layout.arms {
+            let meta = BTreeMap::from([
+                ("arm".to_string(), arm.name.clone()),
+                ("joints".to_string(), arm.joints.join(",")),
+            ]);
+            joints.push(logger.add_signal_with_metadata(
+                &topics::joint_state(&arm.name),
+                "coop.JointState",
+                "Joint states of one arm, one field per joint: position (rad or m), velocity, effort (applied joint torque, N m or N).",
+                &SignalLayout::new()
+                    .group("position", &arm.joints)
+                    .group("velocity", &arm.joints)
+                    .group("effort", &arm.joints),
+                &meta,
+            )?);
+        }
+        let mut grasp = SignalLayout::new();
+        for arm in &layout.arms {
+            grasp = grasp.group(&arm.name, &arm.grasp_force);
+        }
+        let grasp_forces = logger.add_signal(
+            topics::GRASP_FORCES,
+            "coop.GraspForces",
+            "Force (and, for rigid grasps, torque) each arm applies to the object at its grasp, world axes (N, N m).",
+            &grasp,
+        )?;
+        let internal_forces = logger.add_signal(
+            topics::INTERNAL_FORCES,
+            "coop.GraspForces",
+            "Internal (squeeze) part of the grasp forces: the component in the null space of the grasp map, which moves nothing (N, N m).",
+            &grasp,
+        )?;
+        let events = logger.add_log_channel(topics::EVENTS)?;
+
+        let mut tree = FrameTree::new();
+        let object = tree.add(OBJECT_FRAME, WORLD_FRAME);
+        let mut scene = SceneLayout::new();
+        for (k, arm) in layout.arms.iter().enumerate() {
+            let mut parent = WORLD_FRAME.to_string();
+            let mut frames = Vec::with_capacity(arm.links.len());
+            for link in &arm.links {
+                let name = format!("{}/{}", arm.name, link);
+                frames.push(tree.add(&name, &parent));
+                parent = name;
+            }
+            if !frames.is_empty() {
+                scene = scene.chain(&arm.name, frames, ARM_COLORS[k % ARM_COLORS.len()]);
+            }
+        }
+        scene = scene.cube("object", object, layout.object_size, [0.6, 0.6, 0.6, 0.8]);
+        let tf = logger.add_transforms(topics::TF, &tree)?;
+        let scene = logger.add_scene(topics::SCENE, &tree, WORLD_FRAME, scene)?;
+        Ok(RunLog {
+            logger,
+            layout: layout.clone(),
+            pose,
+            velocity,
+            reference,
+            tracking_error,
+            control,
+            sigma,
+            observer,
+            joints,
+            grasp_forces,
+            internal_forces,
+            events,
+            tf,
+            scene,
+            tree,
+        })
+    }
+
+    /// The underlying logger (to register and log further channels, attachments, metadata).
+    pub fn logger(&mut self) -> &mut Logger {
+        &mut self.logger
+    }
+
+    /// The layout the log was created with.
+    pub fn layout(&self) -> &RunLayout {
+        &self.layout
+    }
+
+    /// The frames of `/tf`, in the order [`RunLog::frames`] takes their poses: `object` first,
+    /// then each arm's links (`<arm>/<link>`) arm by arm.
+    pub fn frame_names(&self) -> &[String] {
+        self.tree.names()
+    }
+
+    /// Logs the object pose (planar [x, y, θ]; spatial [x, y, z, qx, qy, qz, qw]).
+    pub fn object_pose(&mut self, t_ns: u64, pose: &[f64]) -> Result<(), LogError> {
+        self.logger.log_signal(&self.pose, t_ns, pose)
+    }
+
+    /// Logs the object velocity v0 (d values).
+    pub fn object_velocity(&mut self, t_ns: u64, v0: &[f64]) -> Result<(), LogError> {
+        self.logger.log_signal(&self.velocity, t_ns, v0)
+    }
+
+    /// Logs the reference: pose (as [`RunLog::object_pose`]), velocity and acceleration (d each).
+    pub fn reference(
+        &mut self,
+        t_ns: u64,
+        pose: &[f64],
+        velocity: &[f64],
+        acceleration: &[f64],
+    ) -> Result<(), LogError> {
+        self.check_len(
+            topics::REFERENCE,
+            "reference pose",
+            self.layout.space.pose_names().len(),
+            pose.len(),
+        )?;
+        self.logger
+            .log_signal_parts(&self.reference, t_ns, &[pose, velocity, acceleration])
+    }
+
+    /// Logs the tracking error: pose error and velocity error (d each).
+    pub fn tracking_error(
+        &mut self,
+        t_ns: u64,
+        pose_error: &[f64],
+        velocity_error: &[f64],
+    ) -> Result<(), LogError> {
+        self.check_len(
+            topics::TRACKING_ERROR,
+            "pose error",
+            self.layout.space.dim(),
+            pose_error.len(),
+        )?;
+        self.logger
+            .log_signal_parts(&self.tracking_error, t_ns, &[pose_error, velocity_error])
+    }
+
+    /// Logs the control wrench u and its parts u0, us, ud (d each).
+    pub fn control(
+        &mut self,
+        t_ns: u64,
+        u: &[f64],
+        u0: &[f64],
+        us: &[f64],
+        ud: &[f64],
+    ) -> Result<(), LogError> {
+        let d = self.layout.space.dim();
+        for (what, v) in [("u", u), ("u0", u0), ("us", us)] {
+            self.check_len(topics::CONTROL_WRENCH, what, d, v.len())?;
+        }
+        self.logger
+            .log_signal_parts(&self.control, t_ns, &[u, u0, us, ud])
+    }
+
+    /// Logs the sliding variable σ (d values).
+    pub fn sigma(&mut self, t_ns: u64, sigma: &[f64]) -> Result<(), LogError> {
+        self.logger.log_signal(&self.sigma, t_ns, sigma)
+    }
+
+    /// Logs the observer's Θ̂ beside the true Θ (d each; the error Θ̂ − Θ is computed here).
+    /// Errors if the layout has no observer.
+    pub fn observer(&mut self, t_ns: u64, estimate: &[f64], truth: &[f64]) -> Result<(), LogError> {
+        let d = self.layout.space.dim();
+        let Some(ch) = &self.observer else {
+            return Err(LogError::InvalidChannel {
+                path: self.logger.path().to_path_buf(),
+                topic: topics::OBSERVER.into(),
+                reason: "the run layout has no observer".into(),
+            });
+        };
+        if estimate.len() != d || truth.len() != d {
+            return Err(LogError::WrongLength {
+                path: self.logger.path().to_path_buf(),
+                topic: topics::OBSERVER.into(),
+                what: "estimate and true values (d each)",
+                expected: d,
+                got: if estimate.len() != d {
+                    estimate.len()
+                } else {
+                    truth.len()
+                },
+            });
+        }
+        let mut err = [0.0; 6];
+        for i in 0..d {
+            err[i] = estimate[i] - truth[i];
+        }
+        self.logger
+            .log_signal_parts(ch, t_ns, &[estimate, truth, &err[..d]])
+    }
+
+    /// Logs arm `arm`'s joint positions, velocities and efforts (n_arm each).
+    pub fn joint_state(
+        &mut self,
+        t_ns: u64,
+        arm: usize,
+        position: &[f64],
+        velocity: &[f64],
+        effort: &[f64],
+    ) -> Result<(), LogError> {
+        let Some(ch) = self.joints.get(arm) else {
+            return Err(LogError::InvalidChannel {
+                path: self.logger.path().to_path_buf(),
+                topic: format!("/arms/#{arm}/joint_state"),
+                reason: format!("the run has {} arms", self.joints.len()),
+            });
+        };
+        let n = self.layout.arms[arm].joints.len();
+        for (what, v) in [
+            ("joint positions", position),
+            ("joint velocities", velocity),
+        ] {
+            if v.len() != n {
+                return Err(LogError::WrongLength {
+                    path: self.logger.path().to_path_buf(),
+                    topic: topics::joint_state(&self.layout.arms[arm].name),
+                    what,
+                    expected: n,
+                    got: v.len(),
+                });
+            }
+        }
+        self.logger
+            .log_signal_parts(ch, t_ns, &[position, velocity, effort])
+    }
+
+    /// Logs the stacked grasp forces f_ee (all arms, in layout order).
+    pub fn grasp_forces(&mut self, t_ns: u64, forces: &[f64]) -> Result<(), LogError> {
+        self.logger.log_signal(&self.grasp_forces, t_ns, forces)
+    }
+
+    /// Logs the stacked internal forces (all arms, in layout order).
+    pub fn internal_forces(&mut self, t_ns: u64, forces: &[f64]) -> Result<(), LogError> {
+        self.logger.log_signal(&self.internal_forces, t_ns, forces)
+    }
+
+    /// Logs an event (singularity, saturation, fault, divergence, ...) as a `foxglove.Log` text.
+    pub fn event(&mut self, t_ns: u64, level: LogLevel, text: &str) -> Result<(), LogError> {
+        self.logger
+            .log_text(self.events, t_ns, level, "coop-sim", text)
+    }
+
+    /// Logs `/tf` and `/scene` from the world poses of every frame, in [`RunLog::frame_names`]
+    /// order: the object, then each arm's links.
+    pub fn frames(&mut self, t_ns: u64, world_poses: &[Isometry3<f64>]) -> Result<(), LogError> {
+        self.logger.log_transforms(&self.tf, t_ns, world_poses)?;
+        self.logger.log_scene(&self.scene, t_ns, world_poses)
+    }
+
+    /// Attaches a URDF file (media type `application/xml`) under `name`.
+    pub fn attach_urdf(&mut self, name: &str, file: impl AsRef<Path>) -> Result<(), LogError> {
+        self.logger.attach_file(name, "application/xml", file)
+    }
+
+    /// Attaches the scenario file (media type `application/toml`) under `name`.
+    pub fn attach_scenario(&mut self, name: &str, file: impl AsRef<Path>) -> Result<(), LogError> {
+        self.logger.attach_file(name, "application/toml", file)
+    }
+
+    /// Writes the run summary both as the metadata record `summary` (top-level keys as
+    /// key/values) and as the attachment `summary.json`.
+    pub fn summary(&mut self, summary: &serde_json::Value) -> Result<(), LogError> {
+        self.logger.add_metadata_json("summary", summary)?;
+        let text = serde_json::to_vec_pretty(summary).map_err(|source| LogError::Serialize {
+            path: self.logger.path().to_path_buf(),
+            topic: "summary.json".into(),
+            source,
+        })?;
+        self.logger
+            .attach("summary.json", "application/json", &text)
+    }
+
+    /// Finishes the file (see [`Logger::finish`]).
+    pub fn finish(&mut self) -> Result<WriteStats, LogError> {
+        self.logger.finish()
+    }
+
+    fn check_len(
+        &self,
+        topic: &str,
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    ) -> Result<(), LogError> {
+        if expected == got {
+            Ok(())
+        } else {
+            Err(LogError::WrongLength {
+                path: self.logger.path().to_path_buf(),
+                topic: topic.to_string(),
+                what,
+                expected,
+                got,
+            })
+        }
+    }
+}
+
+/// The isometry of a planar pose [x, y, θ] (θ about world z), for [`RunLog::frames`].
+pub fn planar_isometry(x: f64, y: f64, theta: f64) -> Isometry3<f64> {
+    Isometry3::new(
+        nalgebra::Vector3::new(x, y, 0.0),
+        nalgebra::Vector3::new(0.0, 0.0, theta),
+    )
+}
+
+/// The spatial pose fields [x, y, z, qx, qy, qz, qw] of an isometry, for
+/// [`RunLog::object_pose`] and [`RunLog::reference`].
+pub fn spatial_pose_fields(pose: &Isometry3<f64>) -> [f64; 7] {
+    let t = pose.translation.vector;
+    let q = pose.rotation.quaternion();
+    [t.x, t.y, t.z, q.i, q.j, q.k, q.w]
+}
