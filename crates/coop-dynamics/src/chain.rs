@@ -1,11 +1,14 @@
 //! The kinematic chain (the immutable model).
 //!
-//! CONTRACT (public API used by coop-system, coop-sim and coop-cli; keep these signatures):
+//! Internally every moving body carries its own frame whose z axis is the joint axis (the URDF
+//! joint frame rotated by a constant rotation `Q` with `Q e_z = axis`), so that every joint is a
+//! rotation about, or a translation along, the local z axis. Outputs that name the URDF joint
+//! frames ([`Workspace::body_poses`](crate::Workspace::body_poses)) undo this rotation.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 use std::path::Path;
 
-use crate::UrdfError;
+use crate::{DynamicsError, UrdfError};
 
 /// Joint type of a moving joint on the chain (fixed joints are merged into their parent body).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -17,6 +20,10 @@ pub enum JointKind {
 }
 
 /// Limits from the URDF `<limit>` element (None where the URDF gives none or `continuous`).
+///
+/// A position range with `lower == upper == 0` (urdf-rs's value when `<limit>` is absent) and
+/// infinite values (URDF 1.2 "no limit") are read as "none given"; so are a zero or infinite
+/// effort or velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JointLimits {
     /// Lower position limit.
@@ -29,73 +36,249 @@ pub struct JointLimits {
     pub velocity: Option<f64>,
 }
 
+/// Spatial inertia of a rigid body about a frame's origin, in that frame's axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpatialInertia {
+    /// Mass m.
+    pub mass: f64,
+    /// First moment of mass h = m c (c: centre of mass).
+    pub first_moment: Vector3<f64>,
+    /// Rotational inertia about the frame origin (not about the centre of mass).
+    pub rotational: Matrix3<f64>,
+}
+
+impl SpatialInertia {
+    /// The zero inertia (a massless body).
+    pub fn zero() -> Self {
+        SpatialInertia {
+            mass: 0.0,
+            first_moment: Vector3::zeros(),
+            rotational: Matrix3::zeros(),
+        }
+    }
+
+    /// Centre of mass (the origin for a massless body).
+    pub fn com(&self) -> Vector3<f64> {
+        if self.mass > 0.0 {
+            self.first_moment / self.mass
+        } else {
+            Vector3::zeros()
+        }
+    }
+}
+
+/// One moving body of the chain (internal data, see the module doc for its frame).
+#[derive(Debug, Clone)]
+pub(crate) struct Body {
+    /// Fixed rotation from the parent body's internal frame to this body's internal frame at q = 0.
+    pub(crate) rot: Matrix3<f64>,
+    /// Position of this body's origin in the parent body's internal frame at q = 0.
+    pub(crate) pos: Vector3<f64>,
+    /// Revolute about local z, or prismatic along local z.
+    pub(crate) kind: JointKind,
+    /// Inertia about this body's origin in its internal frame (lumped links included).
+    pub(crate) inertia: SpatialInertia,
+    /// `Qᵀ` = `B_R_J`: orientation of the URDF joint (child link) frame J in the internal frame B,
+    /// so that `world_R_J = world_R_B Qᵀ`; `None` when the URDF axis is already +z.
+    pub(crate) to_urdf_frame: Option<Matrix3<f64>>,
+}
+
+impl Body {
+    /// Rotation and translation of this body's internal frame in its parent's internal frame.
+    #[inline(always)]
+    pub(crate) fn local_transform(&self, q: f64) -> (Matrix3<f64>, Vector3<f64>) {
+        match self.kind {
+            JointKind::Revolute => {
+                let (s, c) = q.sin_cos();
+                let e = &self.rot;
+                let c0 = e.column(0);
+                let c1 = e.column(1);
+                let r = Matrix3::new(
+                    c * c0[0] + s * c1[0],
+                    c * c1[0] - s * c0[0],
+                    e[(0, 2)],
+                    c * c0[1] + s * c1[1],
+                    c * c1[1] - s * c0[1],
+                    e[(1, 2)],
+                    c * c0[2] + s * c1[2],
+                    c * c1[2] - s * c0[2],
+                    e[(2, 2)],
+                );
+                (r, self.pos)
+            }
+            JointKind::Prismatic => {
+                let e = &self.rot;
+                let p = self.pos + Vector3::new(e[(0, 2)], e[(1, 2)], e[(2, 2)]) * q;
+                (*e, p)
+            }
+        }
+    }
+}
+
 /// A serial kinematic chain from a base link to a tip link.
+///
+/// Built from a URDF by [`Chain::from_urdf_file`] or [`Chain::from_urdf_str`]. Fixed joints are
+/// merged into their parent body; links that hang off the chain are lumped rigidly into the chain
+/// body they hang from, with their joints at zero (what Pinocchio's `buildReducedModel` does with
+/// every off-chain joint locked at neutral).
 #[derive(Debug, Clone)]
 pub struct Chain {
-    // private fields: filled in by the dynamics implementation
+    pub(crate) base: String,
+    pub(crate) tip: String,
+    pub(crate) joint_names: Vec<String>,
+    pub(crate) link_names: Vec<String>,
+    pub(crate) kinds: Vec<JointKind>,
+    pub(crate) limits: Vec<JointLimits>,
+    pub(crate) bodies: Vec<Body>,
+    /// Rotation of the tip link frame in the internal frame of the last moving body (or in the
+    /// base frame, with no joints).
+    pub(crate) tip_rot: Matrix3<f64>,
+    /// Position of the tip link frame's origin in that same frame.
+    pub(crate) tip_pos: Vector3<f64>,
+    pub(crate) base_pose: Isometry3<f64>,
+    /// `base_pose`'s rotation as a matrix.
+    pub(crate) base_rot: Matrix3<f64>,
+    pub(crate) gravity: Vector3<f64>,
+    /// Gravity in the base frame (kept in step with `base_pose` and `gravity`).
+    pub(crate) gravity_base: Vector3<f64>,
 }
 
 impl Chain {
     /// Loads the chain `base` → `tip` from a URDF file.
-    pub fn from_urdf_file(path: impl AsRef<Path>, base: &str, tip: &str) -> Result<Chain, UrdfError> {
-        let _ = (path.as_ref(), base, tip);
-        todo!()
+    pub fn from_urdf_file(
+        path: impl AsRef<Path>,
+        base: &str,
+        tip: &str,
+    ) -> Result<Chain, UrdfError> {
+        let path = path.as_ref();
+        let xml = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Chain::from_urdf_str(&xml, base, tip).map_err(|e| UrdfError::InFile {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })
     }
+
     /// Loads the chain `base` → `tip` from a URDF document held in a string.
     pub fn from_urdf_str(xml: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
-        let _ = (xml, base, tip);
-        todo!()
+        crate::urdf::build_chain(xml, base, tip)
     }
+
     /// Number of moving joints (= degrees of freedom).
     pub fn dof(&self) -> usize {
-        todo!()
+        self.bodies.len()
     }
+
     /// Names of the moving joints, base → tip.
     pub fn joint_names(&self) -> &[String] {
-        todo!()
+        &self.joint_names
     }
+
+    /// Names of the child links of the moving joints, base → tip (the frames of
+    /// [`Workspace::body_poses`](crate::Workspace::body_poses)).
+    pub fn body_link_names(&self) -> &[String] {
+        &self.link_names
+    }
+
     /// Kinds of the moving joints, base → tip.
     pub fn joint_kinds(&self) -> &[JointKind] {
-        todo!()
+        &self.kinds
     }
+
     /// Limits of the moving joints, base → tip.
     pub fn joint_limits(&self) -> &[JointLimits] {
-        todo!()
+        &self.limits
     }
+
     /// Name of the base link.
     pub fn base_link(&self) -> &str {
-        todo!()
+        &self.base
     }
+
     /// Name of the tip link.
     pub fn tip_link(&self) -> &str {
-        todo!()
+        &self.tip
     }
+
     /// Pose of the base link in the world frame (`world_T_base`).
     pub fn base_pose(&self) -> &Isometry3<f64> {
-        todo!()
+        &self.base_pose
     }
+
     /// Places the chain's base link at `world_T_base`.
     pub fn set_base_pose(&mut self, world_t_base: Isometry3<f64>) {
-        let _ = world_t_base;
-        todo!()
+        self.base_pose = world_t_base;
+        self.base_rot = world_t_base.rotation.to_rotation_matrix().into_inner();
+        self.update_gravity_base();
     }
+
     /// Gravity vector in the world frame (default `[0, 0, -9.81]`).
     pub fn gravity(&self) -> &Vector3<f64> {
-        todo!()
+        &self.gravity
     }
+
     /// Sets the gravity vector (world frame).
     pub fn set_gravity(&mut self, gravity_world: Vector3<f64>) {
-        let _ = gravity_world;
-        todo!()
+        self.gravity = gravity_world;
+        self.update_gravity_base();
     }
+
+    fn update_gravity_base(&mut self) {
+        self.gravity_base = self
+            .base_pose
+            .rotation
+            .inverse_transform_vector(&self.gravity);
+    }
+
     /// Total mass of all moving bodies (lumped links included).
     pub fn total_mass(&self) -> f64 {
-        todo!()
+        self.bodies.iter().map(|b| b.inertia.mass).sum()
     }
+
+    /// Spatial inertia of moving body `index` (base → tip; lumped links included) about the origin
+    /// of its URDF joint frame (the child link frame), in that frame's axes. `None` if out of range.
+    pub fn body_inertia(&self, index: usize) -> Option<SpatialInertia> {
+        let b = self.bodies.get(index)?;
+        let mut out = b.inertia;
+        if let Some(qt) = &b.to_urdf_frame {
+            // `qt` = Qᵀ = B_R_J, so components map as v_J = Q v_B and I_J = Q I_B Qᵀ.
+            out.first_moment = qt.tr_mul(&out.first_moment);
+            out.rotational = qt.tr_mul(&out.rotational) * qt;
+        }
+        Some(out)
+    }
+
+    /// Pose of the tip link frame relative to the last moving joint's frame (the child link frame
+    /// of the last moving joint), or relative to the base link when the chain has no joints.
+    pub fn tip_offset(&self) -> Isometry3<f64> {
+        // tip_rot/tip_pos are in the internal frame B; J_T_tip = (Q, 0) * B_T_tip with Q = qtᵀ.
+        let (r, t) = match self.bodies.last().and_then(|b| b.to_urdf_frame) {
+            Some(qt) => (qt.tr_mul(&self.tip_rot), qt.tr_mul(&self.tip_pos)),
+            None => (self.tip_rot, self.tip_pos),
+        };
+        crate::spatial::isometry(&r, &t)
+    }
+
     /// Scales the mass and rotational inertia of every moving body by `factor` (> 0), for
-    /// plant/model mismatch studies.
+    /// plant/model mismatch studies. A factor that is not positive and finite leaves the chain
+    /// unchanged; use [`Chain::try_scale_body_inertias`] to be told.
     pub fn scale_body_inertias(&mut self, factor: f64) {
-        let _ = factor;
-        todo!()
+        let _ = self.try_scale_body_inertias(factor);
+    }
+
+    /// Scales the mass and rotational inertia of every moving body by `factor`, or reports a
+    /// factor that is not positive and finite (and leaves the chain unchanged).
+    pub fn try_scale_body_inertias(&mut self, factor: f64) -> Result<(), DynamicsError> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(DynamicsError::InvalidScale(factor));
+        }
+        for b in &mut self.bodies {
+            b.inertia.mass *= factor;
+            b.inertia.first_moment *= factor;
+            b.inertia.rotational *= factor;
+        }
+        Ok(())
     }
 }

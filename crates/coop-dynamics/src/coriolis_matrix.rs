@@ -1,7 +1,82 @@
+use nalgebra::{Matrix3, Vector3};
+
+use crate::crba::{base_inertias, inertia_times, spatial_axes};
+use crate::forward_kinematics::base_kinematics;
+use crate::spatial::{check_input, check_workspace, skew};
 use crate::{Chain, DynamicsError, Workspace};
 
-/// Coriolis matrix C(q, q̇) into `ws.coriolis`, Christoffel-consistent: Ṁ − 2C is skew-symmetric.
-pub fn coriolis_matrix(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<(), DynamicsError> {
-    let _ = (chain, ws, q, qd);
-    todo!()
+/// Coriolis matrix C(q, q̇) into `ws.coriolis`, Christoffel-consistent: Ṁ − 2C is skew-symmetric
+/// (the paper's C_r in eq. 8 and its Property 2).
+///
+/// C = Σ_i J_iᵀ (I_i J̇_i + B_i J_i) with the body Coriolis matrix
+/// B_i = ½[(v_i×*) I_i − I_i (v_i×) + (I_i v_i)×̄] (Echeandia & Wensing 2021; the same
+/// factorisation as Pinocchio's `computeCoriolisMatrix`). In the base frame the sums over outboard
+/// bodies are plain sums, and for a chain
+/// C_ji = S_jᵀ(I_c,i Ṡ_i + B_c,i S_i) (j ≤ i), C_ij = Ṡ_jᵀ I_c,i S_i + S_jᵀ B_c,iᵀ S_i (j < i),
+/// with Ṡ_i = v_i × S_i. B has only two non-zero 3×3 blocks (its columns for the linear part of
+/// the motion vanish), which this code exploits.
+pub fn coriolis_matrix(
+    chain: &Chain,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<(), DynamicsError> {
+    check_workspace(chain, ws)?;
+    let n = chain.dof();
+    check_input("q", q, n)?;
+    check_input("qd", qd, n)?;
+    let s = &mut ws.scratch;
+    base_kinematics(chain, s, q);
+    base_inertias(chain, s);
+    spatial_axes(chain, s);
+    // Body velocities (base frame, linear part at the base origin), Ṡ (v3, v4) and the blocks of B:
+    // B11 → m2, B21 = [b21×] with b21 → v6.
+    let mut w = Vector3::zeros();
+    let mut v = Vector3::zeros();
+    for (i, &qdi) in qd.iter().enumerate() {
+        w += s.v1[i] * qdi;
+        v += s.v2[i] * qdi;
+        s.v3[i] = w.cross(&s.v1[i]);
+        s.v4[i] = w.cross(&s.v2[i]) + v.cross(&s.v1[i]);
+        let m = s.s1[i];
+        let h = s.v5[i];
+        let ib = s.m1[i];
+        let nv = ib * w + h.cross(&v);
+        let ww = skew(&w);
+        let vh = v.dot(&h);
+        let mut b11: Matrix3<f64> =
+            ww * ib - ib * ww - (h * v.transpose() + v * h.transpose()) - skew(&nv);
+        b11[(0, 0)] += 2.0 * vh;
+        b11[(1, 1)] += 2.0 * vh;
+        b11[(2, 2)] += 2.0 * vh;
+        s.m2[i] = b11 * 0.5;
+        s.v6[i] = -(w.cross(&h) + v * m);
+    }
+    // Composite sums (outboard).
+    for i in (1..n).rev() {
+        s.s1[i - 1] += s.s1[i];
+        s.v5[i - 1] = s.v5[i - 1] + s.v5[i];
+        s.m1[i - 1] = s.m1[i - 1] + s.m1[i];
+        s.m2[i - 1] = s.m2[i - 1] + s.m2[i];
+        s.v6[i - 1] = s.v6[i - 1] + s.v6[i];
+    }
+    let c = &mut ws.coriolis;
+    for i in 0..n {
+        let (m, h, ib, bc11, bc21) = (s.s1[i], s.v5[i], s.m1[i], s.m2[i], s.v6[i]);
+        let (sa, sl, sda, sdl) = (s.v1[i], s.v2[i], s.v3[i], s.v4[i]);
+        // F1 = Ic Ṡ_i + Bc S_i
+        let (mut f1n, mut f1f) = inertia_times(m, &h, &ib, &sda, &sdl);
+        f1n += bc11 * sa;
+        f1f += bc21.cross(&sa);
+        // F2 = Ic S_i
+        let (f2n, f2f) = inertia_times(m, &h, &ib, &sa, &sl);
+        // F3 = Bcᵀ S_i (angular part only): B11ᵀ s_ang + [b21×]ᵀ s_lin
+        let f3n = bc11.tr_mul(&sa) - bc21.cross(&sl);
+        for j in 0..i {
+            c[(j, i)] = s.v1[j].dot(&f1n) + s.v2[j].dot(&f1f);
+            c[(i, j)] = s.v3[j].dot(&f2n) + s.v4[j].dot(&f2f) + s.v1[j].dot(&f3n);
+        }
+        c[(i, i)] = sa.dot(&f1n) + sl.dot(&f1f);
+    }
+    Ok(())
 }

@@ -1,7 +1,43 @@
-use crate::{Chain, DynamicsError, Workspace};
+use nalgebra::Vector3;
 
-/// Generalised gravity G(q) into `ws.gravity_torque`.
+use crate::spatial::{check_input, check_workspace};
+use crate::{Chain, DynamicsError, JointKind, Workspace};
+
+/// Generalised gravity G(q) into `ws.gravity_torque` (the paper's g_r in eq. 8).
+///
+/// Computed from composite masses and first moments: G_i = axis_iᵀ (h_c,i × (−g_i)) for a
+/// revolute joint and m_c,i axis_iᵀ(−g_i) for a prismatic one, where h_c,i and m_c,i are the
+/// first moment and mass of everything outboard of joint i and g_i is gravity in body i's frame.
 pub fn gravity(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
-    let _ = (chain, ws, q);
-    todo!()
+    check_workspace(chain, ws)?;
+    let n = chain.dof();
+    check_input("q", q, n)?;
+    let s = &mut ws.scratch;
+    // Forward: gravity in each body's frame (v1), local transforms.
+    let mut g = chain.gravity_base;
+    for (i, body) in chain.bodies.iter().enumerate() {
+        let (r, p) = body.local_transform(q[i]);
+        g = r.tr_mul(&g);
+        s.v1[i] = g;
+        s.rot[i] = r;
+        s.pos[i] = p;
+    }
+    // Backward: composite mass and first moment, torques.
+    let mut mc = 0.0;
+    let mut hc = Vector3::zeros();
+    for i in (0..n).rev() {
+        let body = &chain.bodies[i];
+        if i + 1 < n {
+            hc = s.rot[i + 1] * hc + s.pos[i + 1] * mc;
+        }
+        mc += body.inertia.mass;
+        hc += body.inertia.first_moment;
+        let gi = &s.v1[i];
+        ws.gravity_torque[i] = match body.kind {
+            // (h × (−g))_z = (g × h)_z
+            JointKind::Revolute => gi.x * hc.y - gi.y * hc.x,
+            JointKind::Prismatic => -mc * gi.z,
+        };
+    }
+    Ok(())
 }

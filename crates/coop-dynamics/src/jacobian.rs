@@ -1,13 +1,110 @@
-use crate::{Chain, DynamicsError, Workspace};
+use nalgebra::Vector3;
+
+use crate::forward_kinematics::{base_kinematics, write_poses};
+use crate::spatial::{check_input, check_workspace};
+use crate::{Chain, DynamicsError, JointKind, Workspace};
 
 /// Tip Jacobian (LOCAL_WORLD_ALIGNED, linear rows first); also runs forward kinematics.
+///
+/// Column i maps q̇_i to the tip origin's linear velocity (rows 0–2) and the tip's angular
+/// velocity (rows 3–5), both in world axes.
 pub fn jacobian(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
-    let _ = (chain, ws, q);
-    todo!()
+    check_workspace(chain, ws)?;
+    check_input("q", q, chain.dof())?;
+    base_kinematics(chain, &mut ws.scratch, q);
+    write_poses(chain, ws);
+    fill_jacobian(chain, ws);
+    Ok(())
+}
+
+fn fill_jacobian(chain: &Chain, ws: &mut Workspace) {
+    let s = &ws.scratch;
+    let rb = &chain.base_rot;
+    for (i, body) in chain.bodies.iter().enumerate() {
+        let a: Vector3<f64> = s.w_rot[i].column(2).into_owned();
+        let (lin, ang) = match body.kind {
+            JointKind::Revolute => (a.cross(&(s.tip_pos - s.w_pos[i])), a),
+            JointKind::Prismatic => (a, Vector3::zeros()),
+        };
+        let (lin, ang) = (rb * lin, rb * ang);
+        let mut col = ws.jacobian.column_mut(i);
+        col[0] = lin.x;
+        col[1] = lin.y;
+        col[2] = lin.z;
+        col[3] = ang.x;
+        col[4] = ang.y;
+        col[5] = ang.z;
+    }
 }
 
 /// J̇ (into `ws.jacobian_dot`) and J̇q̇ (into `ws.jdot_qdot`); also fills `ws.jacobian` and the poses.
-pub fn jacobian_dot(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<(), DynamicsError> {
-    let _ = (chain, ws, q, qd);
-    todo!()
+///
+/// J̇ is the time derivative of the LOCAL_WORLD_ALIGNED tip Jacobian along q̇; J̇q̇ is the tip's
+/// classical acceleration (linear, angular; world axes) at q̈ = 0.
+pub fn jacobian_dot(
+    chain: &Chain,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<(), DynamicsError> {
+    check_workspace(chain, ws)?;
+    check_input("q", q, chain.dof())?;
+    check_input("qd", qd, chain.dof())?;
+    base_kinematics(chain, &mut ws.scratch, q);
+    write_poses(chain, ws);
+    fill_jacobian(chain, ws);
+
+    let n = chain.dof();
+    let s = &mut ws.scratch;
+    // Angular velocity (v1) and origin velocity (v2) of every body, base frame.
+    let mut w = Vector3::zeros();
+    let mut pd = Vector3::zeros();
+    let mut p_prev = Vector3::zeros();
+    for (i, body) in chain.bodies.iter().enumerate() {
+        let a: Vector3<f64> = s.w_rot[i].column(2).into_owned();
+        let p = s.w_pos[i];
+        pd += w.cross(&(p - p_prev));
+        match body.kind {
+            JointKind::Revolute => w += a * qd[i],
+            JointKind::Prismatic => pd += a * qd[i],
+        }
+        s.v1[i] = w;
+        s.v2[i] = pd;
+        p_prev = p;
+    }
+    let tip_pd = if n > 0 {
+        s.v2[n - 1] + s.v1[n - 1].cross(&(s.tip_pos - s.w_pos[n - 1]))
+    } else {
+        Vector3::zeros()
+    };
+
+    let rb = &chain.base_rot;
+    let mut acc_lin = Vector3::zeros();
+    let mut acc_ang = Vector3::zeros();
+    for (i, body) in chain.bodies.iter().enumerate() {
+        let a: Vector3<f64> = s.w_rot[i].column(2).into_owned();
+        let a_dot = s.v1[i].cross(&a);
+        let (lin, ang) = match body.kind {
+            JointKind::Revolute => (
+                a_dot.cross(&(s.tip_pos - s.w_pos[i])) + a.cross(&(tip_pd - s.v2[i])),
+                a_dot,
+            ),
+            JointKind::Prismatic => (a_dot, Vector3::zeros()),
+        };
+        acc_lin += lin * qd[i];
+        acc_ang += ang * qd[i];
+        let (lin, ang) = (rb * lin, rb * ang);
+        let mut col = ws.jacobian_dot.column_mut(i);
+        col[0] = lin.x;
+        col[1] = lin.y;
+        col[2] = lin.z;
+        col[3] = ang.x;
+        col[4] = ang.y;
+        col[5] = ang.z;
+    }
+    let (acc_lin, acc_ang) = (rb * acc_lin, rb * acc_ang);
+    ws.jdot_qdot = nalgebra::Vector6::new(
+        acc_lin.x, acc_lin.y, acc_lin.z, acc_ang.x, acc_ang.y, acc_ang.z,
+    );
+    Ok(())
 }

@@ -8,9 +8,14 @@
 //! (`world_T_base`, identity by default) is applied, and gravity is a world-frame vector.
 //! The tip Jacobian is Pinocchio's `LOCAL_WORLD_ALIGNED`: linear rows first, world axes,
 //! reference point at the tip origin.
+//!
+//! The joint-space model is the paper's eq. (8), `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ` (+ Jᵀ F), with a
+//! Christoffel-consistent C, so that Ṁ − 2C is skew-symmetric (its Property 2).
 
 mod chain;
 mod error;
+mod spatial;
+mod urdf;
 mod workspace;
 
 mod aba;
@@ -22,12 +27,12 @@ mod jacobian;
 mod rnea;
 
 pub use aba::aba;
-pub use chain::{Chain, JointKind, JointLimits};
+pub use chain::{Chain, JointKind, JointLimits, SpatialInertia};
 pub use coriolis_matrix::coriolis_matrix;
 pub use crba::crba;
 pub use error::{DynamicsError, UrdfError};
 pub use forward_kinematics::forward_kinematics;
 pub use gravity::gravity;
 pub use jacobian::{jacobian, jacobian_dot};
-pub use rnea::rnea;
+pub use rnea::{nonlinear_effects, rnea};
 pub use workspace::Workspace;

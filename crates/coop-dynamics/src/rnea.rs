@@ -1,7 +1,107 @@
-use crate::{Chain, DynamicsError, Workspace};
+use nalgebra::{DVector, Vector3};
 
-/// Recursive Newton–Euler inverse dynamics τ = M q̈ + C q̇ + G into `ws.tau`.
-pub fn rnea(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), DynamicsError> {
-    let _ = (chain, ws, q, qd, qdd);
-    todo!()
+use crate::spatial::{check_input, check_workspace, cross_ez};
+use crate::workspace::Scratch;
+use crate::{Chain, DynamicsError, JointKind, Workspace};
+
+/// Recursive Newton–Euler inverse dynamics τ = M q̈ + C q̇ + G into `ws.tau`
+/// (the paper's joint-space model, eq. 8, without the contact term).
+pub fn rnea(
+    chain: &Chain,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<(), DynamicsError> {
+    check_workspace(chain, ws)?;
+    let n = chain.dof();
+    check_input("q", q, n)?;
+    check_input("qd", qd, n)?;
+    check_input("qdd", qdd, n)?;
+    rnea_impl(chain, &mut ws.scratch, &mut ws.tau, q, qd, Some(qdd));
+    Ok(())
+}
+
+/// Nonlinear effects C(q, q̇) q̇ + G(q) (RNEA at q̈ = 0) into `ws.nonlinear`.
+pub fn nonlinear_effects(
+    chain: &Chain,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<(), DynamicsError> {
+    check_workspace(chain, ws)?;
+    let n = chain.dof();
+    check_input("q", q, n)?;
+    check_input("qd", qd, n)?;
+    rnea_impl(chain, &mut ws.scratch, &mut ws.nonlinear, q, qd, None);
+    Ok(())
+}
+
+/// RNEA in the bodies' local frames (Featherstone's spatial form, with the joint axis = local z).
+/// Gravity enters as the base's spatial acceleration −g.
+#[inline]
+fn rnea_impl(
+    chain: &Chain,
+    s: &mut Scratch,
+    out: &mut DVector<f64>,
+    q: &[f64],
+    qd: &[f64],
+    qdd: Option<&[f64]>,
+) {
+    let n = chain.dof();
+    // Parent's angular velocity, linear velocity, angular and linear (spatial) acceleration.
+    let mut w_p = Vector3::zeros();
+    let mut v_p = Vector3::zeros();
+    let mut dw_p = Vector3::zeros();
+    let mut a_p = -chain.gravity_base;
+    for (i, body) in chain.bodies.iter().enumerate() {
+        let (r, p) = body.local_transform(q[i]);
+        let qdi = qd[i];
+        let qddi = qdd.map_or(0.0, |x| x[i]);
+        let mut w = r.tr_mul(&w_p);
+        let mut v = r.tr_mul(&(v_p + w_p.cross(&p)));
+        let mut dw = r.tr_mul(&dw_p);
+        let mut a = r.tr_mul(&(a_p + dw_p.cross(&p)));
+        match body.kind {
+            JointKind::Revolute => {
+                w.z += qdi;
+                dw += cross_ez(&w) * qdi;
+                dw.z += qddi;
+                a += cross_ez(&v) * qdi;
+            }
+            JointKind::Prismatic => {
+                v.z += qdi;
+                a += cross_ez(&w) * qdi;
+                a.z += qddi;
+            }
+        }
+        // f = I a + v ×* (I v)
+        let ine = &body.inertia;
+        let h = &ine.first_moment;
+        let n_v = ine.rotational * w + h.cross(&v);
+        let f_v = v * ine.mass - h.cross(&w);
+        let n_a = ine.rotational * dw + h.cross(&a);
+        let f_a = a * ine.mass - h.cross(&dw);
+        s.v1[i] = n_a + w.cross(&n_v) + v.cross(&f_v);
+        s.v2[i] = f_a + w.cross(&f_v);
+        s.rot[i] = r;
+        s.pos[i] = p;
+        w_p = w;
+        v_p = v;
+        dw_p = dw;
+        a_p = a;
+    }
+    for i in (0..n).rev() {
+        let (nf, ff) = (s.v1[i], s.v2[i]);
+        out[i] = match chain.bodies[i].kind {
+            JointKind::Revolute => nf.z,
+            JointKind::Prismatic => ff.z,
+        };
+        if i > 0 {
+            let r = &s.rot[i];
+            let f_par = r * ff;
+            s.v1[i - 1] += r * nf + s.pos[i].cross(&f_par);
+            s.v2[i - 1] += f_par;
+        }
+    }
 }
