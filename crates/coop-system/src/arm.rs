@@ -118,7 +118,11 @@ impl ArmTaskModel {
             }
         }
         let lmin = linalg::symmetric_min_eigenvalue(&mut self.tt);
-        let sigma = if lmin.is_nan() { f64::NAN } else { lmin.max(0.0).sqrt() };
+        let sigma = if lmin.is_nan() {
+            f64::NAN
+        } else {
+            lmin.max(0.0).sqrt()
+        };
         self.sigma_min = sigma;
         if sigma.is_nan() || sigma < bound {
             return Err(SystemError::SingularArm {
@@ -139,7 +143,9 @@ impl ArmTaskModel {
             // J⁻¹ by LU.
             self.lu.copy_from(&self.jacobian);
             if !linalg::lu_in_place(&mut self.lu, &mut self.piv) {
-                return Err(SystemError::SingularMatrix { what: "task Jacobian" });
+                return Err(SystemError::SingularMatrix {
+                    what: "task Jacobian",
+                });
             }
             self.jacobian_inverse.fill_with_identity();
             linalg::lu_solve_columns(&self.lu, &self.piv, &mut self.jacobian_inverse);
@@ -165,14 +171,18 @@ impl ArmTaskModel {
             // M_r = L Lᵀ; X = M_r⁻¹ Jᵀ.
             self.lu.copy_from(&ws.mass_matrix);
             if !linalg::cholesky_in_place(&mut self.lu) {
-                return Err(SystemError::SingularMatrix { what: "joint-space mass matrix" });
+                return Err(SystemError::SingularMatrix {
+                    what: "joint-space mass matrix",
+                });
             }
             self.nt.tr_copy_from(&self.jacobian);
             linalg::cholesky_solve_columns(&self.lu, &mut self.nt);
             // Λ = (J X)⁻¹
             self.tt.gemm(1.0, &self.jacobian, &self.nt, 0.0);
             if !linalg::cholesky_in_place(&mut self.tt) {
-                return Err(SystemError::SingularMatrix { what: "J M⁻¹ Jᵀ" });
+                return Err(SystemError::SingularMatrix {
+                    what: "J M⁻¹ Jᵀ"
+                });
             }
             self.mass.fill_with_identity();
             linalg::cholesky_solve_columns(&self.tt, &mut self.mass);

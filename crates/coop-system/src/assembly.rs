@@ -5,7 +5,9 @@ use coop_dynamics::{jacobian, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 
 use crate::error::{check_vector, SystemError};
-use crate::grasp::{attachment_jacobian, grasp_error, grasp_world_pose, task_dimension, task_rows, GraspSpec};
+use crate::grasp::{
+    attachment_jacobian, grasp_error, grasp_world_pose, task_dimension, task_rows, GraspSpec,
+};
 use crate::linalg;
 use crate::object::{Object, ObjectPose};
 
@@ -99,12 +101,14 @@ impl Assembly {
         let mut arms = Vec::with_capacity(chains.len());
         let (mut joff, mut toff) = (0, 0);
         for (i, (mut chain, grasp)) in chains.into_iter().zip(grasps).enumerate() {
-            let frame = object.grasp(&grasp.frame).ok_or_else(|| SystemError::UnknownGrasp {
-                arm: i,
-                grasp: grasp.frame.clone(),
-                object: object.name.clone(),
-                available: object.grasp_names(),
-            })?;
+            let frame = object
+                .grasp(&grasp.frame)
+                .ok_or_else(|| SystemError::UnknownGrasp {
+                    arm: i,
+                    grasp: grasp.frame.clone(),
+                    object: object.name.clone(),
+                    available: object.grasp_names(),
+                })?;
             let t = task_dimension(object.kind, grasp.kind);
             let n = chain.dof();
             if t > n {
@@ -158,20 +162,45 @@ impl Assembly {
         let smax = sv.max().max(1.0);
         let rank = sv.iter().filter(|&&s| s > 1e-9 * smax).count();
         if rank < d {
-            return Err(SystemError::GraspRankDeficient { rows: nb, cols: d, rank });
+            return Err(SystemError::GraspRankDeficient {
+                rows: nb,
+                cols: d,
+                rank,
+            });
         }
         Ok(())
     }
 
     /// Fills the stacked G_grasp and Ġ_grasp (n̄×d).
-    pub fn grasp_jacobian(&self, x0: &ObjectPose, v0: &DVector<f64>, g: &mut DMatrix<f64>, gdot: &mut DMatrix<f64>) {
+    pub fn grasp_jacobian(
+        &self,
+        x0: &ObjectPose,
+        v0: &DVector<f64>,
+        g: &mut DMatrix<f64>,
+        gdot: &mut DMatrix<f64>,
+    ) {
         for a in &self.arms {
-            attachment_jacobian(self.object.kind, a.grasp.kind, x0, &a.grasp_frame, v0, g, gdot, a.task_offset);
+            attachment_jacobian(
+                self.object.kind,
+                a.grasp.kind,
+                x0,
+                &a.grasp_frame,
+                v0,
+                g,
+                gdot,
+                a.task_offset,
+            );
         }
     }
 
     /// Checks lengths, finiteness and pose kind of a state.
-    pub fn check_state(&self, q: &[f64], qd: &[f64], x0: &ObjectPose, v0: &[f64]) -> Result<(), SystemError> {
+    pub fn check_state(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        x0: &ObjectPose,
+        v0: &[f64],
+    ) -> Result<(), SystemError> {
         check_vector("q", q, self.total_dof)?;
         check_vector("qd", qd, self.total_dof)?;
         check_vector("v0", v0, self.dim)?;
@@ -213,11 +242,13 @@ impl Assembly {
             let mut e = vec![0.0; t];
             let mut e_new = vec![0.0; t];
             let mut trial = vec![0.0; n];
-            let err = |ws: &mut Workspace, qv: &[f64], out: &mut [f64]| -> Result<f64, SystemError> {
-                jacobian(&a.chain, ws, qv).map_err(|source| SystemError::Dynamics { arm: i, source })?;
-                grasp_error(self.object.kind, a.grasp.kind, &ws.tip_pose, &target, out);
-                Ok(out.iter().map(|v| v * v).sum::<f64>().sqrt())
-            };
+            let err =
+                |ws: &mut Workspace, qv: &[f64], out: &mut [f64]| -> Result<f64, SystemError> {
+                    jacobian(&a.chain, ws, qv)
+                        .map_err(|source| SystemError::Dynamics { arm: i, source })?;
+                    grasp_error(self.object.kind, a.grasp.kind, &ws.tip_pose, &target, out);
+                    Ok(out.iter().map(|v| v * v).sum::<f64>().sqrt())
+                };
             let mut norm = err(&mut ws[i], qi, &mut e)?;
             let mut lambda = opts.initial_damping;
             let mut iterations = 0;

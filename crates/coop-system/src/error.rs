@@ -145,7 +145,11 @@ pub enum SystemError {
 }
 
 /// Checks a slice's length and finiteness.
-pub(crate) fn check_vector(what: &'static str, v: &[f64], expected: usize) -> Result<(), SystemError> {
+pub(crate) fn check_vector(
+    what: &'static str,
+    v: &[f64],
+    expected: usize,
+) -> Result<(), SystemError> {
     if v.len() != expected {
         return Err(SystemError::WrongLength {
             what,

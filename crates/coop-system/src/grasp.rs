@@ -203,7 +203,13 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion};
     use proptest::prelude::*;
 
-    fn g_block(kind: ObjectKind, gk: GraspKind, x0: &ObjectPose, l: &Isometry3<f64>, v0: &DVector<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    fn g_block(
+        kind: ObjectKind,
+        gk: GraspKind,
+        x0: &ObjectPose,
+        l: &Isometry3<f64>,
+        v0: &DVector<f64>,
+    ) -> (DMatrix<f64>, DMatrix<f64>) {
         let t = task_dimension(kind, gk);
         let d = kind.dimension();
         let mut g = DMatrix::zeros(t, d);
@@ -228,13 +234,44 @@ mod tests {
             let right = Isometry3::translation(l0 / 2.0, 0.0, 0.0);
             let mut g = DMatrix::zeros(4, 3);
             let mut gd = DMatrix::zeros(4, 3);
-            attachment_jacobian(ObjectKind::Planar, GraspKind::Point, &x0, &left, &v0, &mut g, &mut gd, 0);
-            attachment_jacobian(ObjectKind::Planar, GraspKind::Point, &x0, &right, &v0, &mut g, &mut gd, 2);
+            attachment_jacobian(
+                ObjectKind::Planar,
+                GraspKind::Point,
+                &x0,
+                &left,
+                &v0,
+                &mut g,
+                &mut gd,
+                0,
+            );
+            attachment_jacobian(
+                ObjectKind::Planar,
+                GraspKind::Point,
+                &x0,
+                &right,
+                &v0,
+                &mut g,
+                &mut gd,
+                2,
+            );
             let (s, c) = theta.sin_cos();
             let printed = DMatrix::from_row_slice(
                 4,
                 3,
-                &[1.0, 0.0, l0 / 2.0 * s, 0.0, 1.0, -l0 / 2.0 * c, 1.0, 0.0, -l0 / 2.0 * s, 0.0, 1.0, l0 / 2.0 * c],
+                &[
+                    1.0,
+                    0.0,
+                    l0 / 2.0 * s,
+                    0.0,
+                    1.0,
+                    -l0 / 2.0 * c,
+                    1.0,
+                    0.0,
+                    -l0 / 2.0 * s,
+                    0.0,
+                    1.0,
+                    l0 / 2.0 * c,
+                ],
             );
             assert!((g - printed).norm() < 1e-15);
         }
@@ -307,7 +344,10 @@ mod tests {
 
     #[test]
     fn grasp_error_is_zero_on_the_grasp_and_measures_offsets() {
-        let x0 = ObjectPose::Spatial(Isometry3::new(Vector3::new(0.1, 0.2, 0.3), Vector3::new(0.3, -0.2, 0.5)));
+        let x0 = ObjectPose::Spatial(Isometry3::new(
+            Vector3::new(0.1, 0.2, 0.3),
+            Vector3::new(0.3, -0.2, 0.5),
+        ));
         let local = Isometry3::new(Vector3::new(0.2, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0));
         let gp = grasp_world_pose(&x0, &local);
         let mut e = [0.0; 6];

@@ -30,8 +30,8 @@ pub use arm::ArmTaskModel;
 pub use assembly::{ArmSlot, Assembly, IkOptions};
 pub use error::SystemError;
 pub use grasp::{
-    attachment_jacobian, grasp_error, grasp_offset, grasp_world_pose, task_dimension, task_rows, GraspKind,
-    GraspSpec,
+    attachment_jacobian, grasp_error, grasp_offset, grasp_world_pose, task_dimension, task_rows,
+    GraspKind, GraspSpec,
 };
 pub use object::{GraspFrame, Object, ObjectKind, ObjectModel, ObjectPose, ObjectTerms};
 pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions};

@@ -220,7 +220,11 @@ impl Object {
 
     /// Comma-separated grasp names (for error messages).
     pub fn grasp_names(&self) -> String {
-        self.grasps.iter().map(|g| g.name.as_str()).collect::<Vec<_>>().join(", ")
+        self.grasps
+            .iter()
+            .map(|g| g.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// Reads an object description from a TOML file (format: docs/system.md).
@@ -252,7 +256,13 @@ impl Object {
     /// Physical model: with X the map from v0 to the twist of the centre of mass (a rigid attachment at
     /// the COM), M_c = diag(m I, I_c,world) and C_c = diag(0, ½([ω]× I − I [ω]× − [I ω]×)) (spatial; 0
     /// planar): M0 = Xᵀ M_c X, C0 = Xᵀ (M_c Ẋ + C_c X), g0 = Xᵀ [−m g; 0].
-    pub fn dynamics(&self, x0: &ObjectPose, v0: &DVector<f64>, gravity: &Vector3<f64>, out: &mut ObjectTerms) {
+    pub fn dynamics(
+        &self,
+        x0: &ObjectPose,
+        v0: &DVector<f64>,
+        gravity: &Vector3<f64>,
+        out: &mut ObjectTerms,
+    ) {
         let d = self.dimension();
         debug_assert_eq!(v0.len(), d);
         if self.model == ObjectModel::Paper {
@@ -268,8 +278,18 @@ impl Object {
             out.g0[2] = 0.0;
             return;
         }
-        let com_frame = Isometry3::from_parts(Translation3::from(self.com), UnitQuaternion::identity());
-        attachment_jacobian(self.kind, GraspKind::Rigid, x0, &com_frame, v0, &mut out.x, &mut out.xdot, 0);
+        let com_frame =
+            Isometry3::from_parts(Translation3::from(self.com), UnitQuaternion::identity());
+        attachment_jacobian(
+            self.kind,
+            GraspKind::Rigid,
+            x0,
+            &com_frame,
+            v0,
+            &mut out.x,
+            &mut out.xdot,
+            0,
+        );
         out.mc.fill(0.0);
         out.wg.fill(0.0);
         let m = self.mass;
@@ -318,7 +338,10 @@ impl Object {
             what,
         };
         if !(self.mass.is_finite() && self.mass > 0.0) {
-            return Err(bad(format!("mass must be a positive number, got {}", self.mass)));
+            return Err(bad(format!(
+                "mass must be a positive number, got {}",
+                self.mass
+            )));
         }
         if self.com.iter().any(|v| !v.is_finite()) {
             return Err(bad("com must be finite".into()));
@@ -327,7 +350,9 @@ impl Object {
             ObjectKind::Planar => {
                 let izz = self.inertia[(2, 2)];
                 if !(izz.is_finite() && izz > 0.0) {
-                    return Err(bad(format!("inertia.izz must be a positive number, got {izz}")));
+                    return Err(bad(format!(
+                        "inertia.izz must be a positive number, got {izz}"
+                    )));
                 }
                 if self.com.z != 0.0 {
                     return Err(bad("a planar object's com has no z component".into()));
@@ -335,7 +360,8 @@ impl Object {
             }
             ObjectKind::Spatial => {
                 let i = self.inertia;
-                if i.iter().any(|v| !v.is_finite()) || (i - i.transpose()).norm() > 1e-12 * i.norm() {
+                if i.iter().any(|v| !v.is_finite()) || (i - i.transpose()).norm() > 1e-12 * i.norm()
+                {
                     return Err(bad("inertia must be a finite symmetric tensor".into()));
                 }
                 let mut a = DMatrix::from_fn(3, 3, |r, c| i[(r, c)]);
@@ -355,7 +381,9 @@ impl Object {
             }
         }
         if self.model == ObjectModel::Paper && self.kind != ObjectKind::Planar {
-            return Err(bad("model = \"paper\" exists only for planar objects".into()));
+            return Err(bad(
+                "model = \"paper\" exists only for planar objects".into()
+            ));
         }
         if self.grasps.is_empty() {
             return Err(bad("no grasp frames".into()));
@@ -365,13 +393,23 @@ impl Object {
                 return Err(bad(format!("grasp `{}` defined twice", g.name)));
             }
             let t = g.pose.translation.vector;
-            if t.iter().any(|v| !v.is_finite()) || g.pose.rotation.coords.iter().any(|v| !v.is_finite()) {
+            if t.iter().any(|v| !v.is_finite())
+                || g.pose.rotation.coords.iter().any(|v| !v.is_finite())
+            {
                 return Err(bad(format!("grasp `{}` pose is not finite", g.name)));
             }
             if self.kind == ObjectKind::Planar {
-                let axis_ok = g.pose.rotation.axis().map(|a| a.x.abs() < 1e-12 && a.y.abs() < 1e-12).unwrap_or(true);
+                let axis_ok = g
+                    .pose
+                    .rotation
+                    .axis()
+                    .map(|a| a.x.abs() < 1e-12 && a.y.abs() < 1e-12)
+                    .unwrap_or(true);
                 if t.z != 0.0 || !axis_ok {
-                    return Err(bad(format!("grasp `{}` of a planar object must lie in the x–y plane", g.name)));
+                    return Err(bad(format!(
+                        "grasp `{}` of a planar object must lie in the x–y plane",
+                        g.name
+                    )));
                 }
             }
         }
@@ -460,7 +498,11 @@ impl ObjectFile {
         };
         let vec3 = |key: &str, v: &[f64]| -> Result<Vector3<f64>, SystemError> {
             if v.len() != n {
-                return Err(bad(format!("{key} needs {n} numbers for a {} object, got {}", kind.name(), v.len())));
+                return Err(bad(format!(
+                    "{key} needs {n} numbers for a {} object, got {}",
+                    kind.name(),
+                    v.len()
+                )));
             }
             Ok(Vector3::new(v[0], v[1], if n == 3 { v[2] } else { 0.0 }))
         };
@@ -481,7 +523,9 @@ impl ObjectFile {
                 }
                 Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, i.izz)
             }
-            ObjectKind::Spatial => Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz),
+            ObjectKind::Spatial => Matrix3::new(
+                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+            ),
         };
         let mut grasps = Vec::with_capacity(self.grasps.len());
         for (gname, g) in &self.grasps {
@@ -489,17 +533,28 @@ impl ObjectFile {
             let rotation = match kind {
                 ObjectKind::Planar => {
                     if g.rpy.is_some() {
-                        return Err(bad(format!("grasps.{gname}: a planar grasp takes `angle`, not `rpy`")));
+                        return Err(bad(format!(
+                            "grasps.{gname}: a planar grasp takes `angle`, not `rpy`"
+                        )));
                     }
                     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g.angle.unwrap_or(0.0))
                 }
                 ObjectKind::Spatial => {
                     if g.angle.is_some() {
-                        return Err(bad(format!("grasps.{gname}: a spatial grasp takes `rpy`, not `angle`")));
+                        return Err(bad(format!(
+                            "grasps.{gname}: a spatial grasp takes `rpy`, not `angle`"
+                        )));
                     }
                     match &g.rpy {
-                        Some(r) if r.len() == 3 => UnitQuaternion::from_euler_angles(r[0], r[1], r[2]),
-                        Some(r) => return Err(bad(format!("grasps.{gname}.rpy needs 3 numbers, got {}", r.len()))),
+                        Some(r) if r.len() == 3 => {
+                            UnitQuaternion::from_euler_angles(r[0], r[1], r[2])
+                        }
+                        Some(r) => {
+                            return Err(bad(format!(
+                                "grasps.{gname}.rpy needs 3 numbers, got {}",
+                                r.len()
+                            )))
+                        }
                         None => UnitQuaternion::identity(),
                     }
                 }
@@ -540,9 +595,16 @@ mod tests {
         assert_eq!(bar.model, ObjectModel::Physical);
         assert_eq!(bar.mass, 0.2);
         assert_eq!(bar.inertia[(2, 2)], 0.2);
-        assert_eq!(bar.grasp("left").unwrap().pose.translation.vector, Vector3::new(-0.05, 0.0, 0.0));
-        assert_eq!(bar.grasp("right").unwrap().pose.translation.vector, Vector3::new(0.05, 0.0, 0.0));
-        let paper = Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
+        assert_eq!(
+            bar.grasp("left").unwrap().pose.translation.vector,
+            Vector3::new(-0.05, 0.0, 0.0)
+        );
+        assert_eq!(
+            bar.grasp("right").unwrap().pose.translation.vector,
+            Vector3::new(0.05, 0.0, 0.0)
+        );
+        let paper =
+            Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
         assert_eq!(paper.model, ObjectModel::Paper);
         let bx = Object::from_toml_file(objects_dir().join("box.toml")).unwrap();
         assert_eq!(bx.kind, ObjectKind::Spatial);
@@ -558,10 +620,14 @@ mod tests {
         let v0 = DVector::from_vec(vec![0.3, -0.2, 1.5]);
         let g = Vector3::new(0.0, -9.8, 0.0);
         bar.dynamics(&ObjectPose::planar(0.1, 0.2, 0.7), &v0, &g, &mut t);
-        assert!((t.m0.clone() - DMatrix::from_diagonal(&DVector::from_vec(vec![0.2, 0.2, 0.2]))).norm() < 1e-15);
+        assert!(
+            (t.m0.clone() - DMatrix::from_diagonal(&DVector::from_vec(vec![0.2, 0.2, 0.2]))).norm()
+                < 1e-15
+        );
         assert!(t.c0.norm() < 1e-15 && t.c0_v0.norm() < 1e-15);
         assert!((t.g0.clone() - DVector::from_vec(vec![0.0, 0.2 * 9.8, 0.0])).norm() < 1e-15);
-        let paper = Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
+        let paper =
+            Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
         paper.dynamics(&ObjectPose::planar(0.1, 0.2, 0.7), &v0, &g, &mut t);
         let printed = DMatrix::from_row_slice(3, 3, &[1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0]);
         assert_eq!(t.m0, printed);
@@ -647,18 +713,27 @@ mod tests {
         let e = Object::from_toml_str(&wrong_len).unwrap_err().to_string();
         assert!(e.contains("grasps.a.position"), "{e}");
         let paper_spatial = "name = \"b\"\nkind = \"spatial\"\nmodel = \"paper\"\nmass = 1.0\n[inertia]\nixx = 0.1\niyy = 0.1\nizz = 0.1\n[grasps.a]\nposition = [0.0, 0.0, 0.0]\n";
-        let e = Object::from_toml_str(paper_spatial).unwrap_err().to_string();
+        let e = Object::from_toml_str(paper_spatial)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("paper"), "{e}");
-        let bad_inertia = paper_spatial.replace("model = \"paper\"\n", "").replace("izz = 0.1", "izz = 0.5");
+        let bad_inertia = paper_spatial
+            .replace("model = \"paper\"\n", "")
+            .replace("izz = 0.1", "izz = 0.5");
         let e = Object::from_toml_str(&bad_inertia).unwrap_err().to_string();
         assert!(e.contains("triangle"), "{e}");
-        let e = Object::from_toml_file("/nonexistent/x.toml").unwrap_err().to_string();
+        let e = Object::from_toml_file("/nonexistent/x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("/nonexistent/x.toml"), "{e}");
     }
 
     #[test]
     fn spatial_integrate_moves_with_world_angular_velocity() {
-        let x0 = ObjectPose::Spatial(Isometry3::new(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.0, 0.0, 0.5)));
+        let x0 = ObjectPose::Spatial(Isometry3::new(
+            Vector3::new(1.0, 2.0, 3.0),
+            Vector3::new(0.0, 0.0, 0.5),
+        ));
         let x1 = x0.integrate(&[1.0, 0.0, 0.0, 0.0, 0.0, 2.0], 0.25);
         let iso = x1.to_isometry();
         assert!((iso.translation.vector - Vector3::new(1.25, 2.0, 3.0)).norm() < 1e-15);

@@ -103,7 +103,10 @@ impl ConstrainedPlant {
     ) -> Result<ConstrainedPlant, SystemError> {
         check_vector(
             "plant gains [alpha, beta]",
-            &[options.baumgarte_velocity_gain, options.baumgarte_position_gain],
+            &[
+                options.baumgarte_velocity_gain,
+                options.baumgarte_position_gain,
+            ],
             2,
         )?;
         let asm = Assembly::new(arms, object, grasps, options.gravity)?;
@@ -183,10 +186,15 @@ impl ConstrainedPlant {
         check_vector("tau", tau, self.asm.total_dof)?;
         check_vector("f_d", f_d, self.asm.dim)?;
         let kind = self.asm.object.kind;
-        let (alpha, beta) = (self.options.baumgarte_velocity_gain, self.options.baumgarte_position_gain);
+        let (alpha, beta) = (
+            self.options.baumgarte_velocity_gain,
+            self.options.baumgarte_position_gain,
+        );
         self.v0.copy_from_slice(v0);
         // Object: M0, C0 v0 + g0 + F_d, M0⁻¹.
-        self.asm.object.dynamics(x0, &self.v0, &self.options.gravity, &mut self.obj);
+        self.asm
+            .object
+            .dynamics(x0, &self.v0, &self.options.gravity, &mut self.obj);
         self.m0_lu.copy_from(&self.obj.m0);
         if !linalg::lu_in_place(&mut self.m0_lu, &mut self.m0_piv) {
             return Err(SystemError::SingularMatrix { what: "object M0" });
@@ -195,7 +203,8 @@ impl ConstrainedPlant {
             self.vd0_free[k] = -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k];
         }
         linalg::lu_solve_vector(&self.m0_lu, &self.m0_piv, &mut self.vd0_free);
-        self.asm.grasp_jacobian(x0, &self.v0, &mut self.g, &mut self.gdot);
+        self.asm
+            .grasp_jacobian(x0, &self.v0, &mut self.g, &mut self.gdot);
         self.m0inv_gt.tr_copy_from(&self.g);
         linalg::lu_solve_columns(&self.m0_lu, &self.m0_piv, &mut self.m0inv_gt);
         // S = G M0⁻¹ Gᵀ + blockdiag(J_i M_i⁻¹ J_iᵀ)
@@ -221,7 +230,9 @@ impl ConstrainedPlant {
             }
             pa.l.copy_from(&ws.mass_matrix);
             if !linalg::cholesky_in_place(&mut pa.l) {
-                return Err(SystemError::SingularMatrix { what: "arm mass matrix" });
+                return Err(SystemError::SingularMatrix {
+                    what: "arm mass matrix",
+                });
             }
             for k in 0..n {
                 pa.qdd_free[k] = tau[o + k] - ws.tau[k];
@@ -257,7 +268,9 @@ impl ConstrainedPlant {
         linalg::lu_solve_vector(&self.s, &self.s_piv, &mut self.sol.grasp_forces);
         // Accelerations.
         self.sol.vd0.copy_from(&self.vd0_free);
-        self.sol.vd0.gemv(1.0, &self.m0inv_gt, &self.sol.grasp_forces, 1.0);
+        self.sol
+            .vd0
+            .gemv(1.0, &self.m0inv_gt, &self.sol.grasp_forces, 1.0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
             let pa = &self.arms[i];
@@ -269,8 +282,13 @@ impl ConstrainedPlant {
     }
 
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
-    pub fn place_arms(&mut self, x0: &ObjectPose, q_guess: &[f64]) -> Result<Vec<f64>, SystemError> {
-        self.asm.inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
+    pub fn place_arms(
+        &mut self,
+        x0: &ObjectPose,
+        q_guess: &[f64],
+    ) -> Result<Vec<f64>, SystemError> {
+        self.asm
+            .inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
     }
 
     /// Least-norm joint velocities with J_i q̇_i = G_i v0 at joint angles `q`.

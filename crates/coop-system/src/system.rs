@@ -197,7 +197,11 @@ impl CooperativeSystem {
             }
         }
         let ws: Vec<Workspace> = asm.arms.iter().map(|a| Workspace::new(&a.chain)).collect();
-        let arm_models = asm.arms.iter().map(|a| ArmTaskModel::new(a.dof, a.task_dim)).collect();
+        let arm_models = asm
+            .arms
+            .iter()
+            .map(|a| ArmTaskModel::new(a.dof, a.task_dim))
+            .collect();
         let scratch = asm
             .arms
             .iter()
@@ -318,7 +322,13 @@ impl CooperativeSystem {
     ///
     /// The coupled model assumes a consistent state (tips on the grasps, J q̇ = G v0); the residuals are
     /// reported in [`CoupledModel::grasp_position_error`] and `grasp_velocity_error`.
-    pub fn update(&mut self, q: &[f64], qd: &[f64], x0: &ObjectPose, v0: &[f64]) -> Result<(), SystemError> {
+    pub fn update(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        x0: &ObjectPose,
+        v0: &[f64],
+    ) -> Result<(), SystemError> {
         self.updated = false;
         self.asm.check_state(q, qd, x0, v0)?;
         self.q.copy_from_slice(q);
@@ -343,17 +353,33 @@ impl CooperativeSystem {
         }
         // Object and grasp kinematics.
         let md = &mut self.model;
-        self.asm.object.dynamics(x0, &self.v0, &self.options.gravity, &mut md.object);
-        self.asm.grasp_jacobian(x0, &self.v0, &mut md.grasp_jacobian, &mut md.grasp_jacobian_dot);
+        self.asm
+            .object
+            .dynamics(x0, &self.v0, &self.options.gravity, &mut md.object);
+        self.asm.grasp_jacobian(
+            x0,
+            &self.v0,
+            &mut md.grasp_jacobian,
+            &mut md.grasp_jacobian_dot,
+        );
         md.grasp_jacobian_dot.mul_to(&self.v0, &mut md.gdot_v0);
         // Consistency residuals.
         md.grasp_jacobian.mul_to(&self.v0, &mut self.vnb);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let s = &mut self.scratch[i];
             let target = grasp_world_pose(x0, &a.grasp_frame);
-            grasp_error(kind, a.grasp.kind, &self.ws[i].tip_pose, &target, &mut s.err);
+            grasp_error(
+                kind,
+                a.grasp.kind,
+                &self.ws[i].tip_pose,
+                &target,
+                &mut s.err,
+            );
             let am = &self.arm_models[i];
-            let qdi = nalgebra::DVectorView::from_slice(&qd[a.joint_offset..a.joint_offset + a.dof], a.dof);
+            let qdi = nalgebra::DVectorView::from_slice(
+                &qd[a.joint_offset..a.joint_offset + a.dof],
+                a.dof,
+            );
             s.vt.gemv(1.0, &am.jacobian, &qdi, 0.0);
             for r in 0..a.task_dim {
                 md.grasp_position_error[a.task_offset + r] = s.err[r];
@@ -429,7 +455,11 @@ impl CooperativeSystem {
     /// Θ (e.g. the observer's estimate; `None` = 0); then the internal part of the grasp forces the arms
     /// actually exert on the object equals `(I − (Gᵀ)⁺ Gᵀ) f_int` exactly (when Θ is right). Without
     /// it, h = 0 and the arms' own inertia, Coriolis and gravity forces add an internal force.
-    pub fn distribute(&mut self, u: &[f64], theta: Option<&[f64]>) -> Result<&Distribution, SystemError> {
+    pub fn distribute(
+        &mut self,
+        u: &[f64],
+        theta: Option<&[f64]>,
+    ) -> Result<&Distribution, SystemError> {
         if !self.updated {
             return Err(SystemError::SingularMatrix {
                 what: "the model (update() has not succeeded yet)",
@@ -469,9 +499,12 @@ impl CooperativeSystem {
                 }
             }
         }
-        dist.grasp_forces.gemv(1.0, &dist.pseudo_inverse, &self.vd2, 0.0);
-        dist.grasp_forces.gemv(1.0, &dist.internal_projector, &self.vnb, 1.0);
-        dist.internal_force.gemv(1.0, &dist.internal_projector, &dist.grasp_forces, 0.0);
+        dist.grasp_forces
+            .gemv(1.0, &dist.pseudo_inverse, &self.vd2, 0.0);
+        dist.grasp_forces
+            .gemv(1.0, &dist.internal_projector, &self.vnb, 1.0);
+        dist.internal_force
+            .gemv(1.0, &dist.internal_projector, &dist.grasp_forces, 0.0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
             let am = &self.arm_models[i];
@@ -499,8 +532,13 @@ impl CooperativeSystem {
     }
 
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
-    pub fn place_arms(&mut self, x0: &ObjectPose, q_guess: &[f64]) -> Result<Vec<f64>, SystemError> {
-        self.asm.inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
+    pub fn place_arms(
+        &mut self,
+        x0: &ObjectPose,
+        q_guess: &[f64],
+    ) -> Result<Vec<f64>, SystemError> {
+        self.asm
+            .inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
     }
 
     /// [`Self::place_arms`] with explicit options.

@@ -1,0 +1,54 @@
+<?xml version="1.0"?>
+<!-- A planar 3-joint arm for coop-system tests (three-arm case): revolute joints about z,
+     links along x (lengths 0.3, 0.25, 0.2 m; masses 1.5, 1.0, 0.5 kg; COM at midpoints; izz = m l^2 / 12). -->
+<robot name="three_link">
+  <link name="base_link"/>
+  <joint name="joint1" type="revolute">
+    <parent link="base_link"/>
+    <child link="link1"/>
+    <origin xyz="0.0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="100" velocity="10"/>
+  </joint>
+  <link name="link1">
+    <inertial>
+      <origin xyz="0.15 0 0" rpy="0 0 0"/>
+      <mass value="1.5"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.01125" iyz="0" izz="0.01125"/>
+    </inertial>
+  </link>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0.3 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="100" velocity="10"/>
+  </joint>
+  <link name="link2">
+    <inertial>
+      <origin xyz="0.125 0 0" rpy="0 0 0"/>
+      <mass value="1.0"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.00520833" iyz="0" izz="0.00520833"/>
+    </inertial>
+  </link>
+  <joint name="joint3" type="revolute">
+    <parent link="link2"/>
+    <child link="link3"/>
+    <origin xyz="0.25 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="100" velocity="10"/>
+  </joint>
+  <link name="link3">
+    <inertial>
+      <origin xyz="0.1 0 0" rpy="0 0 0"/>
+      <mass value="0.5"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.00166667" iyz="0" izz="0.00166667"/>
+    </inertial>
+  </link>
+  <joint name="tool_joint" type="fixed">
+    <parent link="link3"/>
+    <child link="tool"/>
+    <origin xyz="0.2 0 0" rpy="0 0 0"/>
+  </joint>
+  <link name="tool"/>
+</robot>
