@@ -1,0 +1,41 @@
+//! One module per subcommand.
+pub mod bench_dynamics;
+pub mod dynamics;
+
+use std::path::PathBuf;
+
+use clap::Args;
+use coop_dynamics::Chain;
+
+use crate::error::CliError;
+
+/// The chain options shared by the commands that load a URDF chain.
+#[derive(Debug, Args)]
+pub struct ChainArgs {
+    /// URDF file.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: PathBuf,
+    /// Base link of the chain.
+    #[arg(long, value_name = "LINK")]
+    pub base: String,
+    /// Tip link of the chain.
+    #[arg(long, value_name = "LINK")]
+    pub tip: String,
+}
+
+impl ChainArgs {
+    /// Loads the chain.
+    pub fn load(&self) -> Result<Chain, CliError> {
+        Ok(Chain::from_urdf_file(&self.urdf, &self.base, &self.tip)?)
+    }
+}
+
+/// "one per joint of base → tip: j1, j2" (for length errors).
+pub fn joints_description(chain: &Chain) -> String {
+    let names = chain.joint_names();
+    if names.is_empty() {
+        format!("the chain {} → {} has no joints; pass \"\"", chain.base_link(), chain.tip_link())
+    } else {
+        format!("one per joint of {} → {}: {}", chain.base_link(), chain.tip_link(), names.join(", "))
+    }
+}
