@@ -1,2 +1,172 @@
-//! Placeholder replaced below.
-fn main() {}
+//! One control step of FTISMC + FTDO at d = 3 (planar) and d = 6 (spatial), plus the baselines.
+//!
+//! The inputs cycle through 2000 precomputed samples (reference along a trajectory, state converging
+//! onto it, Ω fixed and SPD, Ψ v0 varying), so the timed work is one realistic `step`; the controller
+//! is reset when the cycle wraps.
+
+use std::hint::black_box;
+
+use coop_control::*;
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
+
+const N: usize = 2000;
+const DT: f64 = 1e-3;
+
+type Sample<P, const D: usize> = (ObjectState<P, D>, ReferenceSample<P, D>, CoupledModel<D>);
+
+fn planar_samples() -> Vec<Sample<Vector3<f64>, 3>> {
+    let tr = PlanarTrajectory::new(PlanarTrajectoryConfig::paper()).unwrap();
+    let omega = Matrix3::new(2.0, 0.3, 0.1, 0.3, 1.5, 0.2, 0.1, 0.2, 0.6);
+    (0..N)
+        .map(|k| {
+            let t = k as f64 * DT;
+            let r = tr.sample(t).unwrap();
+            let d = (-t).exp();
+            let off = Vector3::new(0.03, -0.02, 0.05) * d;
+            let s = ObjectState {
+                pose: r.pose + off,
+                velocity: r.velocity - off,
+            };
+            let m = CoupledModel {
+                omega,
+                psi_v: 0.3 * s.velocity,
+                gamma: Vector3::new(0.0, 21.56, 0.0),
+            };
+            (s, r, m)
+        })
+        .collect()
+}
+
+fn spatial_samples() -> Vec<Sample<Isometry3<f64>, 6>> {
+    let tr = SpatialTrajectory::new(&SpatialTrajectoryConfig::Sinusoid {
+        offset: [0.0, 0.0, 0.5],
+        amplitude: [0.2, 0.1, 0.05],
+        frequency: [0.1, 0.2, 0.3],
+        phase: [0.0; 3],
+        rotation: [0.0; 3],
+        rotation_axis: [0.0, 0.0, 1.0],
+        rotation_amplitude: 0.3,
+        rotation_frequency: 0.2,
+        rotation_phase: 0.0,
+    })
+    .unwrap();
+    let mut a = SMatrix::<f64, 6, 6>::identity();
+    for i in 0..6 {
+        for j in 0..6 {
+            a[(i, j)] += 0.05 * ((i * 7 + j * 3) % 5) as f64;
+        }
+    }
+    let omega = a * a.transpose();
+    (0..N)
+        .map(|k| {
+            let t = k as f64 * DT;
+            let r = tr.sample(t).unwrap();
+            let d = (-t).exp();
+            let rot = UnitQuaternion::from_scaled_axis(Vector3::new(0.4, -0.2, 0.9) * d);
+            let pose = Isometry3::from_parts(
+                Translation3::from(r.pose.translation.vector + Vector3::new(0.03, -0.02, 0.01) * d),
+                rot * r.pose.rotation,
+            );
+            let mut v = r.velocity;
+            v[3] -= 0.1 * d;
+            let s = ObjectState { pose, velocity: v };
+            let mut gamma = SVector::<f64, 6>::zeros();
+            gamma[2] = 19.6;
+            let m = CoupledModel {
+                omega,
+                psi_v: 0.2 * v,
+                gamma,
+            };
+            (s, r, m)
+        })
+        .collect()
+}
+
+fn bench_controller<P: ObjectPose<D>, const D: usize, C: Controller<P, D>>(
+    c: &mut Criterion,
+    name: &str,
+    mut ctrl: C,
+    samples: &[Sample<P, D>],
+) {
+    let mut k = 0usize;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            if k == samples.len() {
+                k = 0;
+                ctrl.reset();
+            }
+            let (s, r, m) = &samples[k];
+            let u = ctrl
+                .step(k as f64 * DT, DT, black_box(s), black_box(r), black_box(m))
+                .unwrap();
+            k += 1;
+            black_box(u)
+        })
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    let p = planar_samples();
+    let s = spatial_samples();
+    bench_controller(
+        c,
+        "ftismc_ftdo_step_d3_paper",
+        Ftismc::<3>::new(FtismcGains::paper()).unwrap(),
+        &p,
+    );
+    bench_controller(
+        c,
+        "ftismc_ftdo_step_d3_tuned",
+        Ftismc::<3>::new(FtismcGains::tuned()).unwrap(),
+        &p,
+    );
+    let mut lev = FtismcGains::tuned();
+    lev.alpha1_derivative = Alpha1Derivative::Levant {
+        l1: 15.0,
+        l2: 110.0,
+    };
+    bench_controller(
+        c,
+        "ftismc_ftdo_step_d3_levant",
+        Ftismc::<3>::new(lev).unwrap(),
+        &p,
+    );
+    bench_controller(
+        c,
+        "ftismc_ftdo_step_d6_paper",
+        Ftismc::<6>::new(FtismcGains::paper()).unwrap(),
+        &s,
+    );
+    bench_controller(
+        c,
+        "ftismc_ftdo_step_d6_tuned",
+        Ftismc::<6>::new(FtismcGains::tuned()).unwrap(),
+        &s,
+    );
+    bench_controller(
+        c,
+        "pd_g_step_d3",
+        PdGravity::<3>::new(PdGains::default()).unwrap(),
+        &p,
+    );
+    bench_controller(
+        c,
+        "ctc_step_d3",
+        ComputedTorque::<3>::new(PdGains::default()).unwrap(),
+        &p,
+    );
+    bench_controller(
+        c,
+        "ctc_step_d6",
+        ComputedTorque::<6>::new(PdGains::default()).unwrap(),
+        &s,
+    );
+}
+
+criterion_group! {
+    name = step;
+    config = Criterion::default().sample_size(50).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = benches
+}
+criterion_main!(step);

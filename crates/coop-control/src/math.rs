@@ -178,7 +178,7 @@ mod tests {
     fn powers_match_powf() {
         for &g in &[0.25, 0.5, 0.75, 0.6, 0.8, 1.0] {
             let p = Power::new(g);
-            for &a in &[0.0, 1e-9, 0.3, 1.0, 7.5, 1e6] {
+            for &a in &[0.0f64, 1e-9, 0.3, 1.0, 7.5, 1e6] {
                 let want = a.powf(g);
                 assert!(
                     (p.abs_pow(a) - want).abs() <= 1e-14 * want.max(1.0),
@@ -200,7 +200,7 @@ mod tests {
 
     #[test]
     fn jl_inverse_and_series_agree() {
-        for &th in &[0.0, 1e-6, 0.01, 0.049, 0.051, 0.5, 2.0, 3.0, 3.14] {
+        for &th in &[0.0, 1e-6, 0.01, 0.049, 0.051, 0.5, 2.0, 3.0, 3.1] {
             let phi = Vector3::new(0.3, -0.5, 0.81).normalize() * th;
             let p = left_jacobian(&phi) * left_jacobian_inv(&phi);
             assert!((p - Matrix3::identity()).norm() < 1e-10, "theta {th}: {p}");
@@ -213,7 +213,7 @@ mod tests {
 
     #[test]
     fn log_exp_round_trip_near_pi() {
-        for &th in &[1e-12, 1e-5, 1.0, 3.0, 3.14159] {
+        for &th in &[1e-12, 1e-5, 1.0, 3.0, std::f64::consts::PI - 1e-5] {
             let phi = Vector3::new(-0.2, 0.9, 0.4).normalize() * th;
             let back = log_quat(&exp_quat(&phi));
             assert!((back - phi).norm() < 1e-10, "{th}");

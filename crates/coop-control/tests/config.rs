@@ -107,8 +107,10 @@ fn invalid_gains_name_the_gain() {
         })
     ));
 
-    let mut g = FtismcGains::default();
-    g.alpha1_derivative = Alpha1Derivative::Levant { l1: 1.0, l2: 0.0 };
+    let g = FtismcGains {
+        alpha1_derivative: Alpha1Derivative::Levant { l1: 1.0, l2: 0.0 },
+        ..Default::default()
+    };
     assert!(matches!(
         g.validate(),
         Err(GainError::NotPositive {
