@@ -151,14 +151,14 @@ impl ArmTaskModel {
             linalg::lu_solve_columns(&self.lu, &self.piv, &mut self.jacobian_inverse);
             let jinv = &self.jacobian_inverse;
             // M_i = J⁻ᵀ M_r J⁻¹
-            self.nn.gemm(1.0, &ws.mass_matrix, jinv, 0.0);
-            self.mass.gemm_tr(1.0, jinv, &self.nn, 0.0);
+            linalg::mm(&mut self.nn, 1.0, &ws.mass_matrix, jinv, 0.0);
+            linalg::mtm(&mut self.mass, 1.0, jinv, &self.nn, 0.0);
             // C_i = J⁻ᵀ (C_r − M_r J⁻¹ J̇) J⁻¹
-            self.nn2.gemm(1.0, jinv, &self.jacobian_dot, 0.0); // J⁻¹ J̇
+            linalg::mm(&mut self.nn2, 1.0, jinv, &self.jacobian_dot, 0.0); // J⁻¹ J̇
             self.nn.copy_from(&ws.coriolis);
-            self.nn.gemm(-1.0, &ws.mass_matrix, &self.nn2, 1.0); // C_r − M_r J⁻¹ J̇
-            self.nn2.gemm(1.0, &self.nn, jinv, 0.0);
-            self.coriolis.gemm_tr(1.0, jinv, &self.nn2, 0.0);
+            linalg::mm(&mut self.nn, -1.0, &ws.mass_matrix, &self.nn2, 1.0); // C_r − M_r J⁻¹ J̇
+            linalg::mm(&mut self.nn2, 1.0, &self.nn, jinv, 0.0);
+            linalg::mtm(&mut self.coriolis, 1.0, jinv, &self.nn2, 0.0);
             // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇)
             self.vn.gemv(1.0, jinv, &self.jdot_qdot, 0.0);
             self.vn2.gemv(1.0, &ws.coriolis, &qd, 0.0);
@@ -178,7 +178,7 @@ impl ArmTaskModel {
             self.nt.tr_copy_from(&self.jacobian);
             linalg::cholesky_solve_columns(&self.lu, &mut self.nt);
             // Λ = (J X)⁻¹
-            self.tt.gemm(1.0, &self.jacobian, &self.nt, 0.0);
+            linalg::mm(&mut self.tt, 1.0, &self.jacobian, &self.nt, 0.0);
             if !linalg::cholesky_in_place(&mut self.tt) {
                 return Err(SystemError::SingularMatrix {
                     what: "J M⁻¹ Jᵀ"
@@ -187,7 +187,7 @@ impl ArmTaskModel {
             self.mass.fill_with_identity();
             linalg::cholesky_solve_columns(&self.tt, &mut self.mass);
             // J̄ = X Λ
-            self.jacobian_inverse.gemm(1.0, &self.nt, &self.mass, 0.0);
+            linalg::mm(&mut self.jacobian_inverse, 1.0, &self.nt, &self.mass, 0.0);
             let jbar = &self.jacobian_inverse;
             // μ = J̄ᵀ C_r q̇ − Λ J̇ q̇
             self.vn.gemv(1.0, &ws.coriolis, &qd, 0.0);
@@ -196,12 +196,12 @@ impl ArmTaskModel {
             // p = J̄ᵀ g_r
             self.gravity.gemv_tr(1.0, jbar, &ws.gravity_torque, 0.0);
             // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄
-            self.nt.gemm(1.0, &ws.coriolis, jbar, 0.0);
-            self.coriolis.gemm_tr(1.0, jbar, &self.nt, 0.0);
-            self.tt.gemm(1.0, &self.jacobian_dot, jbar, 0.0);
-            self.coriolis.gemm(-1.0, &self.mass, &self.tt, 1.0);
+            linalg::mm(&mut self.nt, 1.0, &ws.coriolis, jbar, 0.0);
+            linalg::mtm(&mut self.coriolis, 1.0, jbar, &self.nt, 0.0);
+            linalg::mm(&mut self.tt, 1.0, &self.jacobian_dot, jbar, 0.0);
+            linalg::mm(&mut self.coriolis, -1.0, &self.mass, &self.tt, 1.0);
             // I − Jᵀ J̄ᵀ
-            self.nn.gemm(1.0, jbar, &self.jacobian, 0.0); // J̄ J
+            linalg::mm(&mut self.nn, 1.0, jbar, &self.jacobian, 0.0); // J̄ J
             for i in 0..n {
                 for j in 0..n {
                     let id = if i == j { 1.0 } else { 0.0 };

@@ -17,6 +17,9 @@
 //! `world_T_object`, v0 = [ṗ; ω] in world axes; wrenches [force; torque] in world axes about the object
 //! origin; flat joint vectors arm by arm.
 
+// Index loops over several arrays at once are the clearest form for the small dense kernels here.
+#![allow(clippy::needless_range_loop)]
+
 mod arm;
 mod assembly;
 mod error;

@@ -6,6 +6,81 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use nalgebra::{Dim, Matrix, RawStorage, RawStorageMut};
+
+/// `c = alpha · a · b + beta · c`, plain loops (nalgebra's `gemm` hands sizes > 5 to matrixmultiply,
+/// which allocates packing buffers). `beta == 0` overwrites `c` (NaN in `c` is not propagated).
+pub(crate) fn mm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
+    c: &mut Matrix<f64, R3, C3, S3>,
+    alpha: f64,
+    a: &Matrix<f64, R1, C1, S1>,
+    b: &Matrix<f64, R2, C2, S2>,
+    beta: f64,
+) where
+    R1: Dim,
+    C1: Dim,
+    S1: RawStorage<f64, R1, C1>,
+    R2: Dim,
+    C2: Dim,
+    S2: RawStorage<f64, R2, C2>,
+    R3: Dim,
+    C3: Dim,
+    S3: RawStorageMut<f64, R3, C3>,
+{
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert_eq!(b.nrows(), k);
+    debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
+    for j in 0..n {
+        for i in 0..m {
+            c[(i, j)] = if beta == 0.0 { 0.0 } else { beta * c[(i, j)] };
+        }
+        for l in 0..k {
+            let f = alpha * b[(l, j)];
+            if f != 0.0 {
+                for i in 0..m {
+                    c[(i, j)] += a[(i, l)] * f;
+                }
+            }
+        }
+    }
+}
+
+/// `c = alpha · aᵀ · b + beta · c`, plain loops.
+pub(crate) fn mtm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
+    c: &mut Matrix<f64, R3, C3, S3>,
+    alpha: f64,
+    a: &Matrix<f64, R1, C1, S1>,
+    b: &Matrix<f64, R2, C2, S2>,
+    beta: f64,
+) where
+    R1: Dim,
+    C1: Dim,
+    S1: RawStorage<f64, R1, C1>,
+    R2: Dim,
+    C2: Dim,
+    S2: RawStorage<f64, R2, C2>,
+    R3: Dim,
+    C3: Dim,
+    S3: RawStorageMut<f64, R3, C3>,
+{
+    let (k, m, n) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert_eq!(b.nrows(), k);
+    debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
+    for j in 0..n {
+        for i in 0..m {
+            let mut s = 0.0;
+            for l in 0..k {
+                s += a[(l, i)] * b[(l, j)];
+            }
+            c[(i, j)] = if beta == 0.0 {
+                alpha * s
+            } else {
+                alpha * s + beta * c[(i, j)]
+            };
+        }
+    }
+}
+
 /// In-place Cholesky factorisation `A = L Lᵀ` of the symmetric matrix `a` (only the lower triangle is
 /// read). On success the lower triangle holds `L` and the strict upper triangle is zeroed.
 /// Returns `false` when `a` is not (numerically) positive definite.
@@ -306,6 +381,19 @@ mod tests {
                 prop_assert!((got - expected).abs() < 1e-12 * a.norm().max(1.0), "n={} got {} expected {}", n, got, expected);
             }
         }
+    }
+
+    #[test]
+    fn products_match_nalgebra() {
+        let a = DMatrix::from_fn(7, 6, |i, j| (i as f64 * 0.3 - j as f64 * 0.7).sin());
+        let b = DMatrix::from_fn(6, 8, |i, j| (i as f64 * 0.5 + j as f64 * 0.2).cos());
+        let b2 = DMatrix::from_fn(7, 8, |i, j| (i as f64 * 0.9 - j as f64 * 0.1).cos());
+        let mut c = DMatrix::from_element(7, 8, 1.0);
+        mm(&mut c, 2.0, &a, &b, 0.5);
+        assert!((&c - (&a * &b * 2.0 + DMatrix::from_element(7, 8, 0.5))).norm() < 1e-13);
+        let mut c = DMatrix::from_element(6, 8, f64::NAN);
+        mtm(&mut c, -1.0, &a, &b2, 0.0);
+        assert!((&c + a.transpose() * &b2).norm() < 1e-13);
     }
 
     #[test]

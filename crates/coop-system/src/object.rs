@@ -301,7 +301,7 @@ impl Object {
                 out.wg[0] = -m * gravity.x;
                 out.wg[1] = -m * gravity.y;
                 // C_c = 0: C0 = Xᵀ M_c Ẋ.
-                out.tmp.gemm(1.0, &out.mc, &out.xdot, 0.0);
+                linalg::mm(&mut out.tmp, 1.0, &out.mc, &out.xdot, 0.0);
             }
             ObjectKind::Spatial => {
                 let rot = x0.to_isometry().rotation.to_rotation_matrix();
@@ -316,7 +316,7 @@ impl Object {
                     }
                 }
                 // tmp = M_c Ẋ + C_c X; C_c only has its angular block, and X's angular rows are [0, I].
-                out.tmp.gemm(1.0, &out.mc, &out.xdot, 0.0);
+                linalg::mm(&mut out.tmp, 1.0, &out.mc, &out.xdot, 0.0);
                 for i in 0..3 {
                     for j in 0..3 {
                         out.tmp[(3 + i, 3 + j)] += cc[(i, j)];
@@ -324,9 +324,9 @@ impl Object {
                 }
             }
         }
-        out.c0.gemm_tr(1.0, &out.x, &out.tmp, 0.0);
-        out.tmp.gemm(1.0, &out.mc, &out.x, 0.0);
-        out.m0.gemm_tr(1.0, &out.x, &out.tmp, 0.0);
+        linalg::mtm(&mut out.c0, 1.0, &out.x, &out.tmp, 0.0);
+        linalg::mm(&mut out.tmp, 1.0, &out.mc, &out.x, 0.0);
+        linalg::mtm(&mut out.m0, 1.0, &out.x, &out.tmp, 0.0);
         out.c0.mul_to(v0, &mut out.c0_v0);
         out.x.tr_mul_to(&out.wg, &mut out.g0);
     }

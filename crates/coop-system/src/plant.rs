@@ -208,7 +208,7 @@ impl ConstrainedPlant {
         self.m0inv_gt.tr_copy_from(&self.g);
         linalg::lu_solve_columns(&self.m0_lu, &self.m0_piv, &mut self.m0inv_gt);
         // S = G M0⁻¹ Gᵀ + blockdiag(J_i M_i⁻¹ J_iᵀ)
-        self.s.gemm(1.0, &self.g, &self.m0inv_gt, 0.0);
+        linalg::mm(&mut self.s, 1.0, &self.g, &self.m0inv_gt, 0.0);
         // rhs = −(G v̇0_free + Ġ v0) + … (arm parts below)
         self.rhs.gemv(-1.0, &self.g, &self.vd0_free, 0.0);
         self.rhs.gemv(-1.0, &self.gdot, &self.v0, 1.0);
@@ -242,7 +242,7 @@ impl ConstrainedPlant {
             linalg::cholesky_solve_columns(&pa.l, &mut pa.y);
             // S block += J M⁻¹ Jᵀ
             let mut sb = self.s.view_mut((r, r), (t, t));
-            sb.gemm(1.0, &pa.j, &pa.y, 1.0);
+            linalg::mm(&mut sb, 1.0, &pa.j, &pa.y, 1.0);
             // constraint residuals and rhs
             let target = grasp_world_pose(x0, &a.grasp_frame);
             grasp_error(kind, a.grasp.kind, &ws.tip_pose, &target, &mut pa.err);

@@ -397,11 +397,11 @@ impl CooperativeSystem {
             let s = &mut self.scratch[i];
             let gi = md.grasp_jacobian.rows(r, t);
             let gdi = md.grasp_jacobian_dot.rows(r, t);
-            s.td.gemm(1.0, &am.mass, &gi, 0.0);
-            md.omega.gemm_tr(1.0, &gi, &s.td, 1.0);
-            s.td2.gemm(1.0, &am.mass, &gdi, 0.0);
-            s.td2.gemm(1.0, &am.coriolis, &gi, 1.0);
-            md.psi.gemm_tr(1.0, &gi, &s.td2, 1.0);
+            linalg::mm(&mut s.td, 1.0, &am.mass, &gi, 0.0);
+            linalg::mtm(&mut md.omega, 1.0, &gi, &s.td, 1.0);
+            linalg::mm(&mut s.td2, 1.0, &am.mass, &gdi, 0.0);
+            linalg::mm(&mut s.td2, 1.0, &am.coriolis, &gi, 1.0);
+            linalg::mtm(&mut md.psi, 1.0, &gi, &s.td2, 1.0);
             s.vt.gemv(1.0, &am.mass, &md.gdot_v0.rows(r, t), 0.0);
             s.vt += &am.bias;
             md.psi_v0.gemv_tr(1.0, &gi, &s.vt, 1.0);
@@ -421,7 +421,7 @@ impl CooperativeSystem {
         self.dd.fill(0.0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let gi = md.grasp_jacobian.rows(a.task_offset, a.task_dim);
-            self.dd.gemm_tr(self.load_share[i], &gi, &gi, 1.0);
+            linalg::mtm(&mut self.dd, self.load_share[i], &gi, &gi, 1.0);
         }
         if !linalg::cholesky_in_place(&mut self.dd) {
             return Err(SystemError::SingularMatrix { what: "Gᵀ S G" });
@@ -440,7 +440,7 @@ impl CooperativeSystem {
         self.gt.tr_copy_from(&md.grasp_jacobian);
         let nproj = &mut self.dist.internal_projector;
         nproj.fill_with_identity();
-        nproj.gemm(-1.0, p, &self.gt, 1.0);
+        linalg::mm(nproj, -1.0, p, &self.gt, 1.0);
         self.updated = true;
         Ok(())
     }

@@ -1,0 +1,81 @@
+//! `CooperativeSystem::update`, `distribute` and `ConstrainedPlant::constrained_accelerations` allocate
+//! nothing: counted by a global allocator (this test binary holds a single test so that no other
+//! thread allocates while counting).
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use common::*;
+use coop_system::SystemOptions;
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::SeqCst) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::SeqCst) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    ALLOCS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    let r = f();
+    COUNTING.store(false, Ordering::SeqCst);
+    (r, ALLOCS.load(Ordering::SeqCst))
+}
+
+#[test]
+fn hot_paths_do_not_allocate() {
+    for case in [paper_pair(), three_arm(), ur5_pair(), panda_pair()] {
+        let mut sys = system(&case, SystemOptions::default());
+        let mut plant = plant(&case);
+        let qn = nominal_q(&case, &mut sys);
+        let mut rng = Lcg(3);
+        let s = random_state(&case, &mut sys, &qn, &mut rng);
+        let u = rng.vec(sys.object_dim(), 2.0);
+        let fd = vec![0.1; sys.object_dim()];
+        // Warm up once, then count.
+        sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
+        let tau = sys.distribute(&u, None).unwrap().joint_torques.clone();
+        plant
+            .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)
+            .unwrap();
+        let (r, n) = count(|| sys.update(&s.q, &s.qd, &s.x0, &s.v0));
+        r.unwrap();
+        assert_eq!(n, 0, "{}: update allocated {n} times", case.name);
+        let (r, n) = count(|| sys.distribute(&u, Some(&fd)).map(|_| ()));
+        r.unwrap();
+        assert_eq!(n, 0, "{}: distribute allocated {n} times", case.name);
+        let (r, n) = count(|| {
+            plant
+                .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)
+                .map(|_| ())
+        });
+        r.unwrap();
+        assert_eq!(
+            n, 0,
+            "{}: constrained_accelerations allocated {n} times",
+            case.name
+        );
+    }
+}
