@@ -113,6 +113,15 @@ pub enum SimError {
     /// The simulated state became non-finite or exceeded the divergence bound.
     #[error("diverged: {0}")]
     Diverged(String),
+    /// The cooperative-system model or the constrained plant rejected a state or a setting.
+    #[error("{context}: {source}")]
+    System {
+        /// Where (e.g. "nominal model", "constrained plant").
+        context: String,
+        /// coop-system's error.
+        #[source]
+        source: coop_system::SystemError,
+    },
     /// The controller failed.
     #[error("controller: {0}")]
     Control(String),

@@ -10,11 +10,19 @@
 // Numerical kernels index several equally long buffers in one loop; iterator chains hide that.
 #![allow(clippy::needless_range_loop)]
 
+pub mod controllers;
 pub mod disturbance;
 mod error;
 pub mod faults;
 pub mod integrator;
+mod linalg;
+pub mod metrics;
+pub mod plant;
+pub mod pose;
 pub mod rng;
+pub mod run;
 pub mod scenario;
 
 pub use error::{ScenarioError, SimError};
+pub use run::{run_scenario, RunOptions, RunOutcome};
+pub use scenario::Scenario;

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::disturbance::{DisturbanceSpec, Sinusoid};
+use crate::disturbance::DisturbanceSpec;
 use crate::faults::FaultSpec;
 use crate::integrator::IntegratorKind;
 use crate::ScenarioError;
@@ -48,9 +48,23 @@ pub struct ArmSpec {
     pub base_rpy: [f64; 3],
     /// Name of the grasp on the object this arm holds (from the object file).
     pub grasp: String,
+    /// `"point"` (tip position only, the paper's case; default) or `"rigid"` (full pose).
+    #[serde(default)]
+    pub grasp_kind: GraspKindSpec,
     /// Initial joint guess for inverse kinematics (length = the chain's dof; default zeros).
     #[serde(default)]
     pub initial_joints: Option<Vec<f64>>,
+}
+
+/// How an arm holds the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspKindSpec {
+    /// The tip origin sits on the grasp point; its orientation is free.
+    #[default]
+    Point,
+    /// The tip frame coincides with the grasp frame.
+    Rigid,
 }
 
 /// Which object dynamics the plant and the nominal model use.
@@ -71,9 +85,9 @@ pub enum ObjectModelKind {
 pub struct ObjectSpec {
     /// Object config file (`objects/*.toml`), relative to the scenario file.
     pub file: PathBuf,
-    /// Object dynamics model.
+    /// Object dynamics model; overrides the object file's `model` when given.
     #[serde(default)]
-    pub model: ObjectModelKind,
+    pub model: Option<ObjectModelKind>,
     /// Start pose in object coordinates (planar `[x, y, θ]`); default: the reference at t = 0.
     #[serde(default)]
     pub initial_pose: Option<Vec<f64>>,
@@ -85,17 +99,16 @@ pub struct ObjectSpec {
     pub initial_velocity: Option<Vec<f64>>,
 }
 
-/// `[reference]`: x0d(t) = offset + Σ amplitude ⊙ sin(ω t + φ), with analytic ẋ0d, ẍ0d.
-/// The paper's circle (52) is one sinusoid with amplitude [0.2, 0.2, 0], ω = 0.1, φ = [π/2, 0, 0].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct ReferenceSpec {
-    /// Constant part (length d; default zeros).
-    #[serde(default)]
-    pub offset: Option<Vec<f64>>,
-    /// Sinusoids (same form as the disturbance's).
-    #[serde(default)]
-    pub sinusoids: Vec<Sinusoid>,
+/// A section whose keys are decoded later by another crate's serde type (the reference by
+/// coop-control's trajectory configs, controllers by its gain structs), with where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawSection {
+    /// The keys.
+    pub table: toml::Table,
+    /// File the section comes from.
+    pub file: PathBuf,
+    /// 1-based line of the section's header.
+    pub line: usize,
 }
 
 /// `[mismatch]`: how the TRUE plant differs from the controller's nominal model.
@@ -242,7 +255,7 @@ struct ScenarioFile {
     gravity: Option<[f64; 3]>,
     object: Option<ObjectSpec>,
     arms: Option<Vec<ArmSpec>>,
-    reference: Option<ReferenceSpec>,
+    reference: Option<toml::Spanned<toml::Table>>,
     controller: Option<String>,
     controllers: Option<BTreeMap<String, toml::Spanned<toml::Table>>>,
     disturbance: Option<DisturbanceSpec>,
@@ -269,8 +282,9 @@ pub struct Scenario {
     pub object: ObjectSpec,
     /// Arms.
     pub arms: Vec<ArmSpec>,
-    /// Reference trajectory.
-    pub reference: ReferenceSpec,
+    /// `[reference]`: a coop-control trajectory config (planar `kind = "circle" | "sinusoid" |
+    /// "waypoints"`; spatial likewise), decoded when the object's kind is known.
+    pub reference: RawSection,
     /// Name of the selected controller entry.
     pub controller: String,
     /// All controller entries by name.
@@ -420,9 +434,18 @@ impl Scenario {
         let mut sim = SimulationSpecFile::default();
         let mut log = LoggingSpecFile::default();
         let mut controllers: BTreeMap<String, ControllerEntry> = BTreeMap::new();
+        let mut reference: Option<RawSection> = None;
         for l in &loaded {
             let f = &l.file;
-            merge_fields!(m, f; name, description, gravity, object, arms, reference, controller, disturbance, mismatch, faults);
+            merge_fields!(m, f; name, description, gravity, object, arms, controller, disturbance, mismatch, faults);
+            if let Some(r) = &f.reference {
+                let (line, _) = line_col(&l.text, r.span().start);
+                reference = Some(RawSection {
+                    table: r.get_ref().clone(),
+                    file: l.path.clone(),
+                    line,
+                });
+            }
             if let Some(s) = &f.simulation {
                 merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
                     settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte);
@@ -595,7 +618,7 @@ impl Scenario {
         if gravity.iter().any(|g| !g.is_finite()) {
             return Err(invalid("gravity", "must be finite".into()));
         }
-        let reference = m.reference.clone().ok_or_else(|| missing("reference"))?;
+        let reference = reference.ok_or_else(|| missing("reference"))?;
         let name = m.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -1,0 +1,393 @@
+//! Run metrics and the `summary.json` they end up in (docs/simulation.md lists every field).
+
+use serde::Serialize;
+
+/// One notable event of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    /// Simulation time, s.
+    pub t: f64,
+    /// `singularity`, `saturation`, `fault`, `divergence`, `controller`.
+    pub kind: String,
+    /// What happened.
+    pub message: String,
+}
+
+/// The summary of a run (`summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario file.
+    pub scenario_file: String,
+    /// Controller entry name.
+    pub controller: String,
+    /// Controller kind (`ftismc`, `ctc`, `pd_g`, `backstepping`).
+    pub controller_kind: String,
+    /// The resolved controller gains.
+    pub gains: serde_json::Value,
+    /// `constrained` or `reduced`.
+    pub plant: String,
+    /// `rk4` or `dopri5`.
+    pub integrator: String,
+    /// RK4 steps per control period.
+    pub substeps: usize,
+    /// Object dynamics: `physical` or `paper`.
+    pub object_model: String,
+    /// Names of the object axes (order of every per-axis array).
+    pub axes: Vec<String>,
+    /// Simulated time actually reached, s.
+    pub duration_s: f64,
+    /// Duration asked for, s.
+    pub requested_duration_s: f64,
+    /// Control period, s.
+    pub control_period_s: f64,
+    /// Control steps taken.
+    pub control_steps: u64,
+    /// Wall time of the run loop (setup excluded), s.
+    pub wall_time_s: f64,
+    /// Simulated seconds per wall second.
+    pub realtime_factor: f64,
+    /// Right-hand-side evaluations of the plant.
+    pub plant_evaluations: u64,
+    /// RMS of each tracking-error axis e = x0 − x0d over the control samples.
+    pub rms_error: Vec<f64>,
+    /// Largest |e| per axis.
+    pub max_error: Vec<f64>,
+    /// RMS of the position-error norm ‖e_pos‖ (m).
+    pub rms_error_norm_position: f64,
+    /// Largest position-error norm (m).
+    pub max_error_norm_position: f64,
+    /// First time after which ‖e_pos‖ stays below `settling_tolerance_m` to the end (null: never).
+    pub settling_time_s: Option<f64>,
+    /// The tolerance of `settling_time_s`, m.
+    pub settling_tolerance_m: f64,
+    /// Largest |e| per axis over the last 10 % of the run.
+    pub final_error: Vec<f64>,
+    /// Largest ‖e_pos‖ over the last 10 % of the run (m).
+    pub final_error_norm_position: f64,
+    /// Which observer ran (`ftdo`, `linear`) or null.
+    pub observer: Option<String>,
+    /// RMS per axis of Θ̂ − Θ, Θ = −Ω⁻¹ F_d with the nominal Ω at each sample (null without observer).
+    pub observer_rms_error: Option<Vec<f64>>,
+    /// RMS per axis of the true Θ.
+    pub theta_rms: Vec<f64>,
+    /// RMS of ‖Θ̂ − Θ‖ divided by the RMS of ‖Θ‖ (null without observer or with Θ ≡ 0).
+    pub observer_relative_rms_error: Option<f64>,
+    /// Largest |σ| per axis (FTISMC; null otherwise).
+    pub max_abs_sigma: Option<Vec<f64>>,
+    /// Largest |σ| per axis over the first second (FTISMC; null otherwise).
+    pub max_abs_sigma_first_second: Option<Vec<f64>>,
+    /// Largest |u| per axis.
+    pub max_abs_u: Vec<f64>,
+    /// RMS over control steps of ‖u_k − u_{k−1}‖ / Δt (N/s): how much u jumps between samples.
+    pub control_chatter: f64,
+    /// Largest |joint torque| applied (after faults and limits), N m.
+    pub max_abs_joint_torque: f64,
+    /// Largest norm of the internal part of the grasp forces the plant produced, N.
+    pub max_internal_force: f64,
+    /// Largest grasp constraint violation (constrained plant; reduced: the IK residual), m.
+    pub max_constraint_violation: f64,
+    /// Largest grasp velocity violation, m/s.
+    pub max_velocity_violation: f64,
+    /// Control steps in which a torque limit clipped at least one joint.
+    pub saturated_steps: u64,
+    /// Events in time order (saturation: first occurrence only, see `saturated_steps`).
+    pub events: Vec<Event>,
+    /// True when the run reached its duration.
+    pub ok: bool,
+    /// Why it stopped early (null when ok).
+    pub reason: Option<String>,
+    /// The MCAP file (null without logging).
+    pub mcap: Option<String>,
+    /// Messages written to the MCAP file.
+    pub mcap_messages: u64,
+}
+
+impl Summary {
+    /// A summary with every metric zero (filled by the run).
+    pub(crate) fn blank() -> Summary {
+        Summary {
+            scenario: String::new(),
+            scenario_file: String::new(),
+            controller: String::new(),
+            controller_kind: String::new(),
+            gains: serde_json::Value::Null,
+            plant: String::new(),
+            integrator: String::new(),
+            substeps: 1,
+            object_model: String::new(),
+            axes: vec![],
+            duration_s: 0.0,
+            requested_duration_s: 0.0,
+            control_period_s: 0.0,
+            control_steps: 0,
+            wall_time_s: 0.0,
+            realtime_factor: 0.0,
+            plant_evaluations: 0,
+            rms_error: vec![],
+            max_error: vec![],
+            rms_error_norm_position: 0.0,
+            max_error_norm_position: 0.0,
+            settling_time_s: None,
+            settling_tolerance_m: 0.0,
+            final_error: vec![],
+            final_error_norm_position: 0.0,
+            observer: None,
+            observer_rms_error: None,
+            theta_rms: vec![],
+            observer_relative_rms_error: None,
+            max_abs_sigma: None,
+            max_abs_sigma_first_second: None,
+            max_abs_u: vec![],
+            control_chatter: 0.0,
+            max_abs_joint_torque: 0.0,
+            max_internal_force: 0.0,
+            max_constraint_violation: 0.0,
+            max_velocity_violation: 0.0,
+            saturated_steps: 0,
+            events: vec![],
+            ok: true,
+            reason: None,
+            mcap: None,
+            mcap_messages: 0,
+        }
+    }
+}
+
+/// Accumulates per-sample metrics without allocating.
+#[derive(Debug, Clone)]
+pub struct Accumulator {
+    d: usize,
+    pos_dim: usize,
+    n: u64,
+    sum_e2: Vec<f64>,
+    max_e: Vec<f64>,
+    sum_pos2: f64,
+    max_pos: f64,
+    /// Time of the last sample with ‖e_pos‖ ≥ tolerance.
+    last_outside: Option<f64>,
+    tol: f64,
+    final_from: f64,
+    final_e: Vec<f64>,
+    final_pos: f64,
+    sum_obs2: Vec<f64>,
+    sum_theta2: Vec<f64>,
+    sum_obs_norm2: f64,
+    sum_theta_norm2: f64,
+    max_sigma: Vec<f64>,
+    max_sigma_1s: Vec<f64>,
+    max_u: Vec<f64>,
+    prev_u: Vec<f64>,
+    sum_du2: f64,
+    n_du: u64,
+    max_tau: f64,
+    max_fint: f64,
+    max_viol: f64,
+    max_vviol: f64,
+    saturated_steps: u64,
+    first_time: Option<f64>,
+}
+
+impl Accumulator {
+    /// For d axes of which the first `pos_dim` are positions; `tol` is the settling tolerance and
+    /// samples from `final_from` seconds on count towards the final error.
+    pub fn new(d: usize, pos_dim: usize, tol: f64, final_from: f64) -> Accumulator {
+        Accumulator {
+            d,
+            pos_dim,
+            n: 0,
+            sum_e2: vec![0.0; d],
+            max_e: vec![0.0; d],
+            sum_pos2: 0.0,
+            max_pos: 0.0,
+            last_outside: None,
+            tol,
+            final_from,
+            final_e: vec![0.0; d],
+            final_pos: 0.0,
+            sum_obs2: vec![0.0; d],
+            sum_theta2: vec![0.0; d],
+            sum_obs_norm2: 0.0,
+            sum_theta_norm2: 0.0,
+            max_sigma: vec![0.0; d],
+            max_sigma_1s: vec![0.0; d],
+            max_u: vec![0.0; d],
+            prev_u: vec![0.0; d],
+            sum_du2: 0.0,
+            n_du: 0,
+            max_tau: 0.0,
+            max_fint: 0.0,
+            max_viol: 0.0,
+            max_vviol: 0.0,
+            saturated_steps: 0,
+            first_time: None,
+        }
+    }
+
+    /// Adds the tracking error `e` at time `t`.
+    pub fn error(&mut self, t: f64, e: &[f64]) {
+        self.n += 1;
+        self.first_time.get_or_insert(t);
+        let mut p2 = 0.0;
+        for i in 0..self.d {
+            self.sum_e2[i] += e[i] * e[i];
+            self.max_e[i] = self.max_e[i].max(e[i].abs());
+            if i < self.pos_dim {
+                p2 += e[i] * e[i];
+            }
+            if t >= self.final_from {
+                self.final_e[i] = self.final_e[i].max(e[i].abs());
+            }
+        }
+        let p = p2.sqrt();
+        self.sum_pos2 += p2;
+        self.max_pos = self.max_pos.max(p);
+        if t >= self.final_from {
+            self.final_pos = self.final_pos.max(p);
+        }
+        if !(p < self.tol) {
+            self.last_outside = Some(t);
+        }
+    }
+
+    /// Adds the observer estimate and the true Θ.
+    pub fn observer(&mut self, theta_hat: Option<&[f64]>, theta: &[f64]) {
+        let mut tn = 0.0;
+        let mut en = 0.0;
+        for i in 0..self.d {
+            self.sum_theta2[i] += theta[i] * theta[i];
+            tn += theta[i] * theta[i];
+            if let Some(h) = theta_hat {
+                let e = h[i] - theta[i];
+                self.sum_obs2[i] += e * e;
+                en += e * e;
+            }
+        }
+        self.sum_theta_norm2 += tn;
+        self.sum_obs_norm2 += en;
+    }
+
+    /// Adds σ at time `t`.
+    pub fn sigma(&mut self, t: f64, sigma: &[f64]) {
+        let early = t - self.first_time.unwrap_or(0.0) <= 1.0;
+        for i in 0..self.d {
+            self.max_sigma[i] = self.max_sigma[i].max(sigma[i].abs());
+            if early {
+                self.max_sigma_1s[i] = self.max_sigma_1s[i].max(sigma[i].abs());
+            }
+        }
+    }
+
+    /// Adds the control wrench of one step (period `dt`).
+    pub fn control(&mut self, u: &[f64], dt: f64, first: bool) {
+        let mut du2 = 0.0;
+        for i in 0..self.d {
+            self.max_u[i] = self.max_u[i].max(u[i].abs());
+            du2 += (u[i] - self.prev_u[i]).powi(2);
+            self.prev_u[i] = u[i];
+        }
+        if !first {
+            self.sum_du2 += du2 / (dt * dt);
+            self.n_du += 1;
+        }
+    }
+
+    /// Adds plant-side quantities of one step.
+    pub fn plant(
+        &mut self,
+        max_tau: f64,
+        internal_force_norm: f64,
+        violation: f64,
+        velocity_violation: f64,
+        saturated: bool,
+    ) {
+        self.max_tau = self.max_tau.max(max_tau);
+        self.max_fint = self.max_fint.max(internal_force_norm);
+        self.max_viol = self.max_viol.max(violation);
+        self.max_vviol = self.max_vviol.max(velocity_violation);
+        if saturated {
+            self.saturated_steps += 1;
+        }
+    }
+
+    /// Fills the metric fields of `s`; `end` is the time reached and `with_observer`/`with_sigma`
+    /// say which optional fields apply.
+    pub fn finish(&self, s: &mut Summary, end: f64, with_observer: bool, with_sigma: bool) {
+        let n = self.n.max(1) as f64;
+        s.rms_error = self.sum_e2.iter().map(|v| (v / n).sqrt()).collect();
+        s.max_error = self.max_e.clone();
+        s.rms_error_norm_position = (self.sum_pos2 / n).sqrt();
+        s.max_error_norm_position = self.max_pos;
+        s.settling_time_s = match self.last_outside {
+            None => self.first_time,
+            Some(t) if t < end - 1e-12 && self.n > 0 => Some(t),
+            Some(_) => None,
+        };
+        s.settling_tolerance_m = self.tol;
+        s.final_error = self.final_e.clone();
+        s.final_error_norm_position = self.final_pos;
+        s.theta_rms = self.sum_theta2.iter().map(|v| (v / n).sqrt()).collect();
+        if with_observer {
+            s.observer_rms_error = Some(self.sum_obs2.iter().map(|v| (v / n).sqrt()).collect());
+            s.observer_relative_rms_error = (self.sum_theta_norm2 > 0.0)
+                .then(|| (self.sum_obs_norm2 / self.sum_theta_norm2).sqrt());
+        }
+        if with_sigma {
+            s.max_abs_sigma = Some(self.max_sigma.clone());
+            s.max_abs_sigma_first_second = Some(self.max_sigma_1s.clone());
+        }
+        s.max_abs_u = self.max_u.clone();
+        s.control_chatter = if self.n_du > 0 {
+            (self.sum_du2 / self.n_du as f64).sqrt()
+        } else {
+            0.0
+        };
+        s.max_abs_joint_torque = self.max_tau;
+        s.max_internal_force = self.max_fint;
+        s.max_constraint_violation = self.max_viol;
+        s.max_velocity_violation = self.max_vviol;
+        s.saturated_steps = self.saturated_steps;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn blank() -> Summary {
+        Summary::blank()
+    }
+
+    #[test]
+    fn settling_and_final_error() {
+        let mut a = Accumulator::new(3, 2, 0.01, 9.0);
+        for k in 0..100 {
+            let t = k as f64 * 0.1;
+            let e = if t < 3.0 { 0.1 } else { 0.001 };
+            a.error(t, &[e, 0.0, 0.5]);
+        }
+        let mut s = blank();
+        a.finish(&mut s, 10.0, false, false);
+        assert!((s.settling_time_s.unwrap() - 2.9).abs() < 1e-9);
+        assert_eq!(s.final_error[0], 0.001);
+        assert_eq!(s.max_error[2], 0.5);
+        assert!((s.rms_error[2] - 0.5).abs() < 1e-12);
+        let mut b = Accumulator::new(3, 2, 0.01, 9.0);
+        b.error(0.0, &[0.1, 0.0, 0.0]);
+        b.error(1.0, &[0.1, 0.0, 0.0]);
+        b.finish(&mut s, 1.0, false, false);
+        assert_eq!(s.settling_time_s, None, "never settles");
+    }
+
+    #[test]
+    fn chatter_is_rms_rate() {
+        let mut a = Accumulator::new(1, 1, 1.0, 0.0);
+        a.control(&[0.0], 0.001, true);
+        a.control(&[0.001], 0.001, false);
+        a.control(&[0.0], 0.001, false);
+        let mut s = blank();
+        a.finish(&mut s, 1.0, false, false);
+        assert!((s.control_chatter - 1.0).abs() < 1e-9);
+    }
+}

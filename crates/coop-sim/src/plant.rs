@@ -1,0 +1,414 @@
+//! The two plants, as ODEs over flat state vectors (see docs/simulation.md):
+//!
+//! * [`ConstrainedSim`]: coop-system's constrained multibody plant (arms + object, grasps as
+//!   Baumgarte-stabilised constraints). State `[q (Σn), q̇ (Σn), pose (3 | 7), v0 (d)]`.
+//! * [`ReducedSim`]: the coupled object-space model `Ω v̇0 + Ψ v0 + Γ = u_applied − F_d` (PAPER_NOTES
+//!   eq. 16) integrated directly. State `[pose, v0]`; the joints follow from inverse kinematics at every
+//!   evaluation (Newton, warm-started), and `u_applied = Σ G_iᵀ J̄_iᵀ τ_i` from the held joint torques,
+//!   so both plants see the same inputs.
+//!
+//! Both hold the joint torques τ constant over a control period (zero-order hold) and evaluate
+//! F_d(t) continuously. Neither allocates per evaluation.
+
+use std::marker::PhantomData;
+
+use coop_dynamics::{jacobian, Workspace};
+use coop_system::{grasp_error, grasp_world_pose, ConstrainedPlant, CooperativeSystem};
+use nalgebra::{DMatrix, DVector};
+
+use crate::disturbance::Disturbance;
+use crate::integrator::OdeSystem;
+use crate::linalg::{lu_in_place, lu_solve};
+use crate::pose::SimPose;
+use crate::SimError;
+
+/// What a plant reports at the start of each control period (its first evaluation).
+#[derive(Debug, Clone)]
+pub struct PlantSample {
+    /// Grasp forces λ the arms apply on the object (n̄, world axes).
+    pub grasp_forces: Vec<f64>,
+    /// Largest |grasp constraint violation| (constrained plant: tip − grasp; reduced plant: the IK
+    /// residual), m (or rad for rigid grasps).
+    pub constraint_violation: f64,
+    /// Largest |constraint velocity violation| J q̇ − G v0.
+    pub velocity_violation: f64,
+}
+
+impl PlantSample {
+    fn new(nb: usize) -> PlantSample {
+        PlantSample {
+            grasp_forces: vec![0.0; nb],
+            constraint_violation: 0.0,
+            velocity_violation: 0.0,
+        }
+    }
+}
+
+/// The constrained multibody plant as an ODE.
+pub struct ConstrainedSim<P, const D: usize> {
+    plant: ConstrainedPlant,
+    n: usize,
+    /// Held joint torques (flat).
+    pub tau: Vec<f64>,
+    fd: Vec<f64>,
+    dist: Disturbance,
+    record: bool,
+    /// Values at the last period start.
+    pub sample: PlantSample,
+    _p: PhantomData<P>,
+}
+
+impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
+    /// Wraps a plant built with the TRUE parameters.
+    pub fn new(plant: ConstrainedPlant, dist: Disturbance) -> Self {
+        let n = plant.assembly().total_dof;
+        let nb = plant.assembly().total_task;
+        ConstrainedSim {
+            plant,
+            n,
+            tau: vec![0.0; n],
+            fd: vec![0.0; D],
+            dist,
+            record: false,
+            sample: PlantSample::new(nb),
+            _p: PhantomData,
+        }
+    }
+    /// State length.
+    pub fn state_len(&self) -> usize {
+        2 * self.n + P::FLAT + D
+    }
+    /// Writes the initial state.
+    pub fn init_state(&self, q: &[f64], qd: &[f64], pose: &P, v0: &[f64], x: &mut [f64]) {
+        let n = self.n;
+        x[..n].copy_from_slice(q);
+        x[n..2 * n].copy_from_slice(qd);
+        pose.write_flat(&mut x[2 * n..2 * n + P::FLAT]);
+        x[2 * n + P::FLAT..].copy_from_slice(v0);
+    }
+    /// (q, q̇, flat pose, v0) views of a state.
+    pub fn split<'a>(&self, x: &'a [f64]) -> (&'a [f64], &'a [f64], &'a [f64], &'a [f64]) {
+        let n = self.n;
+        let (q, r) = x.split_at(n);
+        let (qd, r) = r.split_at(n);
+        let (pose, v0) = r.split_at(P::FLAT);
+        (q, qd, pose, v0)
+    }
+    /// Asks the next evaluation to record [`PlantSample`].
+    pub fn record_next(&mut self) {
+        self.record = true;
+    }
+    /// The wrapped plant (workspaces with link poses after the last evaluation).
+    pub fn plant(&self) -> &ConstrainedPlant {
+        &self.plant
+    }
+}
+
+impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
+    fn dim(&self) -> usize {
+        self.state_len()
+    }
+    fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        let n = self.n;
+        let f = P::FLAT;
+        let (q, qd, pose, v0) = {
+            let (q, r) = x.split_at(n);
+            let (qd, r) = r.split_at(n);
+            let (pose, v0) = r.split_at(f);
+            (q, qd, pose, v0)
+        };
+        let x0 = P::read_flat(pose).to_system();
+        self.dist.eval(t, &mut self.fd);
+        let sol = self
+            .plant
+            .constrained_accelerations(q, qd, &x0, v0, &self.tau, &self.fd)
+            .map_err(|source| SimError::System {
+                context: format!("constrained plant at t = {t:.6} s"),
+                source,
+            })?;
+        dx[..n].copy_from_slice(qd);
+        dx[n..2 * n].copy_from_slice(sol.qdd.as_slice());
+        P::flat_rate(pose, v0, &mut dx[2 * n..2 * n + f]);
+        dx[2 * n + f..].copy_from_slice(sol.vd0.as_slice());
+        if self.record {
+            self.record = false;
+            self.sample
+                .grasp_forces
+                .copy_from_slice(sol.grasp_forces.as_slice());
+            self.sample.constraint_violation = sol.position_violation.amax();
+            self.sample.velocity_violation = sol.velocity_violation.amax();
+        }
+        Ok(())
+    }
+    fn after_step(&mut self, _t: f64, x: &mut [f64]) -> Result<(), SimError> {
+        let o = 2 * self.n;
+        P::normalize_flat(&mut x[o..o + P::FLAT]);
+        Ok(())
+    }
+}
+
+/// `a = j jᵀ` without temporaries.
+fn gram(j: &DMatrix<f64>, a: &mut DMatrix<f64>) {
+    let (t, n) = j.shape();
+    for k in 0..t {
+        for l in 0..t {
+            let mut s = 0.0;
+            for c in 0..n {
+                s += j[(k, c)] * j[(l, c)];
+            }
+            a[(k, l)] = s;
+        }
+    }
+}
+
+struct IkArm {
+    ws: Workspace,
+    jt: DMatrix<f64>,
+    a: DMatrix<f64>,
+    piv: Vec<usize>,
+    e: Vec<f64>,
+    y: Vec<f64>,
+    f: Vec<f64>,
+}
+
+/// The reduced (object-space) plant as an ODE.
+pub struct ReducedSim<P, const D: usize> {
+    sys: CooperativeSystem,
+    arms: Vec<IkArm>,
+    q_acc: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    g: DMatrix<f64>,
+    gdot: DMatrix<f64>,
+    v0: DVector<f64>,
+    xd: DVector<f64>,
+    xdd: DVector<f64>,
+    rhs: DVector<f64>,
+    acc: DVector<f64>,
+    /// Held joint torques (flat).
+    pub tau: Vec<f64>,
+    fd: Vec<f64>,
+    dist: Disturbance,
+    record: bool,
+    ik_residual: f64,
+    /// Values at the last period start.
+    pub sample: PlantSample,
+    _p: PhantomData<P>,
+}
+
+impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
+    /// Wraps a cooperative system built with the TRUE parameters; `q0` places the arms on the
+    /// grasps at the initial pose (the warm start of the first IK).
+    pub fn new(sys: CooperativeSystem, dist: Disturbance, q0: &[f64]) -> Self {
+        let asm = sys.assembly();
+        let (nq, nb) = (asm.total_dof, asm.total_task);
+        let arms = asm
+            .arms
+            .iter()
+            .map(|a| IkArm {
+                ws: Workspace::new(&a.chain),
+                jt: DMatrix::zeros(a.task_dim, a.dof),
+                a: DMatrix::zeros(a.task_dim, a.task_dim),
+                piv: vec![0; a.task_dim],
+                e: vec![0.0; a.task_dim],
+                y: vec![0.0; a.task_dim],
+                f: vec![0.0; a.task_dim],
+            })
+            .collect();
+        ReducedSim {
+            arms,
+            q_acc: q0.to_vec(),
+            q: q0.to_vec(),
+            qd: vec![0.0; nq],
+            g: DMatrix::zeros(nb, D),
+            gdot: DMatrix::zeros(nb, D),
+            v0: DVector::zeros(D),
+            xd: DVector::zeros(nb),
+            xdd: DVector::zeros(nb),
+            rhs: DVector::zeros(D),
+            acc: DVector::zeros(D),
+            tau: vec![0.0; nq],
+            fd: vec![0.0; D],
+            dist,
+            record: false,
+            ik_residual: 0.0,
+            sample: PlantSample::new(nb),
+            sys,
+            _p: PhantomData,
+        }
+    }
+    /// State length.
+    pub fn state_len(&self) -> usize {
+        P::FLAT + D
+    }
+    /// Writes the initial state.
+    pub fn init_state(&self, pose: &P, v0: &[f64], x: &mut [f64]) {
+        pose.write_flat(&mut x[..P::FLAT]);
+        x[P::FLAT..].copy_from_slice(v0);
+    }
+    /// Asks the next evaluation to record [`PlantSample`].
+    pub fn record_next(&mut self) {
+        self.record = true;
+    }
+    /// Joint angles and rates consistent with the state `x` (IK from the last accepted solution);
+    /// call after each accepted period. Also makes them the next warm start.
+    pub fn sync(&mut self, t: f64, x: &[f64]) -> Result<(&[f64], &[f64]), SimError> {
+        self.q.copy_from_slice(&self.q_acc);
+        self.joints_at(t, x)?;
+        self.q_acc.copy_from_slice(&self.q);
+        Ok((&self.q, &self.qd))
+    }
+    /// The true cooperative system (its workspaces hold the link poses of the last evaluation).
+    pub fn system(&self) -> &CooperativeSystem {
+        &self.sys
+    }
+
+    /// IK + velocity projection at state `x`, warm-started from `self.q`.
+    fn joints_at(&mut self, t: f64, x: &[f64]) -> Result<(), SimError> {
+        let pose = P::read_flat(&x[..P::FLAT]);
+        let x0 = pose.to_system();
+        self.v0.copy_from_slice(&x[P::FLAT..]);
+        let asm = self.sys.assembly();
+        asm.grasp_jacobian(&x0, &self.v0, &mut self.g, &mut self.gdot);
+        self.g.mul_to(&self.v0, &mut self.xd);
+        let kind = asm.object.kind;
+        let mut worst = 0.0f64;
+        for (i, slot) in asm.arms.iter().enumerate() {
+            let ik = &mut self.arms[i];
+            let (o, n, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
+            let target = grasp_world_pose(&x0, &slot.grasp_frame);
+            let qi = &mut self.q[o..o + n];
+            let mut norm = f64::INFINITY;
+            for _ in 0..40 {
+                jacobian(&slot.chain, &mut ik.ws, qi).map_err(|source| SimError::Dynamics {
+                    arm: format!("#{i}"),
+                    source,
+                })?;
+                grasp_error(kind, slot.grasp.kind, &ik.ws.tip_pose, &target, &mut ik.e);
+                norm = ik.e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (k, &src) in slot.rows.iter().enumerate() {
+                    for c in 0..n {
+                        ik.jt[(k, c)] = ik.ws.jacobian[(src, c)];
+                    }
+                }
+                if norm < 1e-14 {
+                    break;
+                }
+                // q ← q − Jᵀ (J Jᵀ)⁻¹ e
+                gram(&ik.jt, &mut ik.a);
+                if !lu_in_place(&mut ik.a, &mut ik.piv) {
+                    return Err(SimError::Diverged(format!(
+                        "reduced plant: arm #{i} singular in IK at t = {t:.6} s"
+                    )));
+                }
+                ik.y.copy_from_slice(&ik.e);
+                lu_solve(&ik.a, &ik.piv, &mut ik.y);
+                for c in 0..n {
+                    let mut s = 0.0;
+                    for k in 0..tdim {
+                        s += ik.jt[(k, c)] * ik.y[k];
+                    }
+                    qi[c] -= s;
+                }
+            }
+            if !(norm < 1e-9) {
+                return Err(SimError::Diverged(format!(
+                    "reduced plant: IK of arm #{i} did not converge at t = {t:.6} s (residual {norm:.3e})"
+                )));
+            }
+            worst = worst.max(norm);
+            // q̇ = Jᵀ (J Jᵀ)⁻¹ G v0 (exact for square arms).
+            gram(&ik.jt, &mut ik.a);
+            if !lu_in_place(&mut ik.a, &mut ik.piv) {
+                return Err(SimError::Diverged(format!(
+                    "reduced plant: arm #{i} singular at t = {t:.6} s"
+                )));
+            }
+            for k in 0..tdim {
+                ik.y[k] = self.xd[r + k];
+            }
+            lu_solve(&ik.a, &ik.piv, &mut ik.y);
+            for c in 0..n {
+                let mut s = 0.0;
+                for k in 0..tdim {
+                    s += ik.jt[(k, c)] * ik.y[k];
+                }
+                self.qd[o + c] = s;
+            }
+        }
+        self.ik_residual = worst;
+        Ok(())
+    }
+}
+
+impl<P: SimPose<D>, const D: usize> OdeSystem for ReducedSim<P, D> {
+    fn dim(&self) -> usize {
+        self.state_len()
+    }
+    fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        self.q.copy_from_slice(&self.q_acc);
+        self.joints_at(t, x)?;
+        let x0 = P::read_flat(&x[..P::FLAT]).to_system();
+        let v0 = &x[P::FLAT..];
+        self.sys
+            .update(&self.q, &self.qd, &x0, v0)
+            .map_err(|source| SimError::System {
+                context: format!("reduced plant at t = {t:.6} s"),
+                source,
+            })?;
+        self.dist.eval(t, &mut self.fd);
+        // rhs = Σ G_iᵀ J̄_iᵀ τ_i − Ψ v0 − Γ − F_d
+        let model = self.sys.model();
+        for k in 0..D {
+            self.rhs[k] = -model.psi_v0[k] - model.gamma[k] - self.fd[k];
+        }
+        let asm = self.sys.assembly();
+        for (i, slot) in asm.arms.iter().enumerate() {
+            let am = self.sys.arm_model(i);
+            let (o, n, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
+            let ik = &mut self.arms[i];
+            for k in 0..tdim {
+                let mut s = 0.0;
+                for c in 0..n {
+                    s += am.jacobian_inverse[(c, k)] * self.tau[o + c];
+                }
+                ik.f[k] = s;
+            }
+            for j in 0..D {
+                let mut s = 0.0;
+                for k in 0..tdim {
+                    s += model.grasp_jacobian[(r + k, j)] * ik.f[k];
+                }
+                self.rhs[j] += s;
+            }
+        }
+        self.acc.gemv(1.0, &model.omega_inv, &self.rhs, 0.0);
+        P::flat_rate(&x[..P::FLAT], v0, &mut dx[..P::FLAT]);
+        dx[P::FLAT..].copy_from_slice(self.acc.as_slice());
+        if self.record {
+            self.record = false;
+            // λ_i = J̄ᵀ τ_i − (M_i ẍ_i + C_i ẋ_i + g_i), ẍ = G v̇0 + Ġ v0.
+            self.xdd.copy_from(&model.gdot_v0);
+            self.xdd.gemv(1.0, &model.grasp_jacobian, &self.acc, 1.0);
+            for (i, slot) in asm.arms.iter().enumerate() {
+                let am = self.sys.arm_model(i);
+                let (r, tdim) = (slot.task_offset, slot.task_dim);
+                for k in 0..tdim {
+                    let mut m = 0.0;
+                    for c in 0..tdim {
+                        m += am.mass[(k, c)] * self.xdd[r + c];
+                    }
+                    self.sample.grasp_forces[r + k] =
+                        self.arms[i].f[k] - m - am.bias[k] - am.gravity[k];
+                }
+            }
+            self.sample.constraint_violation = self.ik_residual;
+            self.sample.velocity_violation = 0.0;
+        }
+        Ok(())
+    }
+    fn after_step(&mut self, _t: f64, x: &mut [f64]) -> Result<(), SimError> {
+        P::normalize_flat(&mut x[..P::FLAT]);
+        Ok(())
+    }
+}
