@@ -42,7 +42,9 @@ enum BenchCommand {
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Dynamics(args) => commands::dynamics::run(&args),
-        Command::Bench { what: BenchCommand::Dynamics(args) } => commands::bench_dynamics::run(&args),
+        Command::Bench {
+            what: BenchCommand::Dynamics(args),
+        } => commands::bench_dynamics::run(&args),
     }
 }
 

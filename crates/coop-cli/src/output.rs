@@ -6,13 +6,15 @@ use crate::error::CliError;
 /// Writes `text` to stdout (a closed pipe becomes [`CliError::BrokenPipe`]).
 pub fn print(text: &str) -> Result<(), CliError> {
     let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes()).and_then(|_| out.flush()).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::BrokenPipe {
-            CliError::BrokenPipe
-        } else {
-            CliError::Output(e)
-        }
-    })
+    out.write_all(text.as_bytes())
+        .and_then(|_| out.flush())
+        .map_err(|e| {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                CliError::BrokenPipe
+            } else {
+                CliError::Output(e)
+            }
+        })
 }
 
 /// A JSON object with its keys in the given order (serde_json's map sorts them otherwise).

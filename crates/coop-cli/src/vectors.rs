@@ -11,8 +11,11 @@ pub fn parse_list(arg: &'static str, text: &str) -> Result<Vec<f64>, CliError> {
         .enumerate()
         .map(|(index, item)| {
             let item = item.trim();
-            let value: f64 =
-                item.parse().map_err(|_| CliError::NotANumber { arg, index, text: item.to_string() })?;
+            let value: f64 = item.parse().map_err(|_| CliError::NotANumber {
+                arg,
+                index,
+                text: item.to_string(),
+            })?;
             if !value.is_finite() {
                 return Err(CliError::NotFinite { arg, index, value });
             }
@@ -22,10 +25,20 @@ pub fn parse_list(arg: &'static str, text: &str) -> Result<Vec<f64>, CliError> {
 }
 
 /// Parses a list that must have `expected` entries; `what` says why (for the error).
-pub fn parse_sized(arg: &'static str, text: &str, expected: usize, what: &str) -> Result<Vec<f64>, CliError> {
+pub fn parse_sized(
+    arg: &'static str,
+    text: &str,
+    expected: usize,
+    what: &str,
+) -> Result<Vec<f64>, CliError> {
     let v = parse_list(arg, text)?;
     if v.len() != expected {
-        return Err(CliError::WrongLength { arg, got: v.len(), expected, what: what.to_string() });
+        return Err(CliError::WrongLength {
+            arg,
+            got: v.len(),
+            expected,
+            what: what.to_string(),
+        });
     }
     Ok(v)
 }
@@ -44,10 +57,29 @@ mod tests {
 
     #[test]
     fn rejects_bad_entries() {
-        assert!(matches!(parse_list("--q", "1,,2"), Err(CliError::NotANumber { index: 1, .. })));
-        assert!(matches!(parse_list("--q", "1,x"), Err(CliError::NotANumber { index: 1, .. })));
-        assert!(matches!(parse_list("--q", "nan"), Err(CliError::NotFinite { index: 0, .. })));
-        assert!(matches!(parse_list("--q", "1,-inf"), Err(CliError::NotFinite { index: 1, .. })));
-        assert!(matches!(parse_sized("--q", "1,2", 3, "x"), Err(CliError::WrongLength { got: 2, expected: 3, .. })));
+        assert!(matches!(
+            parse_list("--q", "1,,2"),
+            Err(CliError::NotANumber { index: 1, .. })
+        ));
+        assert!(matches!(
+            parse_list("--q", "1,x"),
+            Err(CliError::NotANumber { index: 1, .. })
+        ));
+        assert!(matches!(
+            parse_list("--q", "nan"),
+            Err(CliError::NotFinite { index: 0, .. })
+        ));
+        assert!(matches!(
+            parse_list("--q", "1,-inf"),
+            Err(CliError::NotFinite { index: 1, .. })
+        ));
+        assert!(matches!(
+            parse_sized("--q", "1,2", 3, "x"),
+            Err(CliError::WrongLength {
+                got: 2,
+                expected: 3,
+                ..
+            })
+        ));
     }
 }

@@ -4,7 +4,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use clap::Args;
-use coop_dynamics::{aba, coriolis_matrix, crba, gravity, jacobian, rnea, Chain, DynamicsError, Workspace};
+use coop_dynamics::{
+    aba, coriolis_matrix, crba, gravity, jacobian, rnea, Chain, DynamicsError, Workspace,
+};
 use serde_json::Value;
 
 use super::ChainArgs;
@@ -34,7 +36,14 @@ pub struct BenchDynamicsArgs {
 }
 
 /// The algorithms timed, in output order.
-pub const ALGORITHMS: [&str; 6] = ["rnea", "crba", "coriolis_matrix", "gravity", "aba", "fk_jacobian"];
+pub const ALGORITHMS: [&str; 6] = [
+    "rnea",
+    "crba",
+    "coriolis_matrix",
+    "gravity",
+    "aba",
+    "fk_jacobian",
+];
 
 /// splitmix64: small, seedable, good enough for benchmark inputs.
 struct Rng(u64);
@@ -66,23 +75,45 @@ struct Pool {
 impl Pool {
     fn new(n: usize, len: usize, seed: u64) -> Pool {
         let mut rng = Rng(seed);
-        let mut fill = |lo, hi| (0..n * len).map(|_| rng.uniform(lo, hi)).collect::<Vec<_>>();
+        let mut fill = |lo, hi| {
+            (0..n * len)
+                .map(|_| rng.uniform(lo, hi))
+                .collect::<Vec<_>>()
+        };
         let q = fill(-1.5, 1.5);
         let qd = fill(-1.0, 1.0);
         let qdd = fill(-1.0, 1.0);
         let tau = fill(-5.0, 5.0);
-        Pool { n, len, q, qd, qdd, tau }
+        Pool {
+            n,
+            len,
+            q,
+            qd,
+            qdd,
+            tau,
+        }
     }
     #[inline(always)]
     fn get(&self, k: usize) -> (&[f64], &[f64], &[f64], &[f64]) {
         let i = (k % self.len) * self.n;
         let r = i..i + self.n;
-        (&self.q[r.clone()], &self.qd[r.clone()], &self.qdd[r.clone()], &self.tau[r])
+        (
+            &self.q[r.clone()],
+            &self.qd[r.clone()],
+            &self.qdd[r.clone()],
+            &self.tau[r],
+        )
     }
 }
 
 /// One algorithm call on sample k.
-fn call(name: &str, chain: &Chain, ws: &mut Workspace, pool: &Pool, k: usize) -> Result<(), DynamicsError> {
+fn call(
+    name: &str,
+    chain: &Chain,
+    ws: &mut Workspace,
+    pool: &Pool,
+    k: usize,
+) -> Result<(), DynamicsError> {
     let (q, qd, qdd, tau) = pool.get(k);
     match name {
         "rnea" => {
@@ -112,6 +143,9 @@ fn call(name: &str, chain: &Chain, ws: &mut Workspace, pool: &Pool, k: usize) ->
     }
     Ok(())
 }
+
+/// (algorithm, timing) pairs in [`ALGORITHMS`] order.
+pub type Timings = Vec<(&'static str, Timing)>;
 
 /// Median and minimum ns per call of one algorithm.
 #[derive(Debug, Clone, Copy)]
@@ -149,31 +183,46 @@ fn time_algorithm(
     let mut per_call: Vec<f64> = match name {
         "rnea" => batch!(|k| {
             let (q, qd, qdd, _) = pool.get(k);
-            rnea(chain, ws, black_box(q), black_box(qd), black_box(qdd)).map(|_| black_box(&ws.tau)).map(drop)
+            rnea(chain, ws, black_box(q), black_box(qd), black_box(qdd))
+                .map(|_| black_box(&ws.tau))
+                .map(drop)
         }),
         "crba" => batch!(|k| {
             let (q, _, _, _) = pool.get(k);
-            crba(chain, ws, black_box(q)).map(|_| black_box(&ws.mass_matrix)).map(drop)
+            crba(chain, ws, black_box(q))
+                .map(|_| black_box(&ws.mass_matrix))
+                .map(drop)
         }),
         "coriolis_matrix" => batch!(|k| {
             let (q, qd, _, _) = pool.get(k);
-            coriolis_matrix(chain, ws, black_box(q), black_box(qd)).map(|_| black_box(&ws.coriolis)).map(drop)
+            coriolis_matrix(chain, ws, black_box(q), black_box(qd))
+                .map(|_| black_box(&ws.coriolis))
+                .map(drop)
         }),
         "gravity" => batch!(|k| {
             let (q, _, _, _) = pool.get(k);
-            gravity(chain, ws, black_box(q)).map(|_| black_box(&ws.gravity_torque)).map(drop)
+            gravity(chain, ws, black_box(q))
+                .map(|_| black_box(&ws.gravity_torque))
+                .map(drop)
         }),
         "aba" => batch!(|k| {
             let (q, qd, _, tau) = pool.get(k);
-            aba(chain, ws, black_box(q), black_box(qd), black_box(tau)).map(|_| black_box(&ws.qdd)).map(drop)
+            aba(chain, ws, black_box(q), black_box(qd), black_box(tau))
+                .map(|_| black_box(&ws.qdd))
+                .map(drop)
         }),
         _ => batch!(|k| {
             let (q, _, _, _) = pool.get(k);
-            jacobian(chain, ws, black_box(q)).map(|_| black_box(&ws.jacobian)).map(drop)
+            jacobian(chain, ws, black_box(q))
+                .map(|_| black_box(&ws.jacobian))
+                .map(drop)
         }),
     };
     per_call.sort_by(f64::total_cmp);
-    Ok(Timing { median_ns: median(&per_call), min_ns: per_call[0] })
+    Ok(Timing {
+        median_ns: median(&per_call),
+        min_ns: per_call[0],
+    })
 }
 
 fn median(sorted: &[f64]) -> f64 {
@@ -186,15 +235,24 @@ fn median(sorted: &[f64]) -> f64 {
 }
 
 /// Times every algorithm; returns (name, timing) in [`ALGORITHMS`] order.
-pub fn measure(args: &BenchDynamicsArgs) -> Result<(Chain, Vec<(&'static str, Timing)>), CliError> {
+pub fn measure(args: &BenchDynamicsArgs) -> Result<(Chain, Timings), CliError> {
     if args.iters == 0 {
-        return Err(CliError::BadOption { arg: "--iters", message: "must be at least 1".into() });
+        return Err(CliError::BadOption {
+            arg: "--iters",
+            message: "must be at least 1".into(),
+        });
     }
     if args.reps == 0 {
-        return Err(CliError::BadOption { arg: "--reps", message: "must be at least 1".into() });
+        return Err(CliError::BadOption {
+            arg: "--reps",
+            message: "must be at least 1".into(),
+        });
     }
     if args.pool == 0 {
-        return Err(CliError::BadOption { arg: "--pool", message: "must be at least 1".into() });
+        return Err(CliError::BadOption {
+            arg: "--pool",
+            message: "must be at least 1".into(),
+        });
     }
     let chain = args.chain.load()?;
     let pool = Pool::new(chain.dof(), args.pool, args.seed);
@@ -207,7 +265,10 @@ pub fn measure(args: &BenchDynamicsArgs) -> Result<(Chain, Vec<(&'static str, Ti
     }
     let mut out = Vec::new();
     for name in ALGORITHMS {
-        out.push((name, time_algorithm(name, &chain, &mut ws, &pool, args.iters, args.reps)?));
+        out.push((
+            name,
+            time_algorithm(name, &chain, &mut ws, &pool, args.iters, args.reps)?,
+        ));
     }
     Ok((chain, out))
 }
@@ -219,8 +280,10 @@ pub fn run(args: &BenchDynamicsArgs) -> Result<(), CliError> {
     }
     let (chain, timings) = measure(args)?;
     if args.json {
-        let entries: Vec<(&str, Value)> =
-            timings.iter().map(|(name, t)| (*name, Value::from((t.median_ns * 10.0).round() / 10.0))).collect();
+        let entries: Vec<(&str, Value)> = timings
+            .iter()
+            .map(|(name, t)| (*name, Value::from((t.median_ns * 10.0).round() / 10.0)))
+            .collect();
         return print(&format!("{}\n", ordered_json_object(&entries)));
     }
     let mut s = String::new();
@@ -235,7 +298,11 @@ pub fn run(args: &BenchDynamicsArgs) -> Result<(), CliError> {
         args.pool,
         args.seed
     );
-    let _ = writeln!(s, "{:<16} {:>12} {:>12}", "algorithm", "median ns", "min ns");
+    let _ = writeln!(
+        s,
+        "{:<16} {:>12} {:>12}",
+        "algorithm", "median ns", "min ns"
+    );
     for (name, t) in &timings {
         let _ = writeln!(s, "{:<16} {:>12.1} {:>12.1}", name, t.median_ns, t.min_ns);
     }

@@ -83,7 +83,11 @@ pub fn evaluate(args: &DynamicsArgs) -> Result<DynamicsReport, CliError> {
 }
 
 fn rows(m: &DMatrix<f64>) -> Value {
-    Value::Array((0..m.nrows()).map(|i| json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>())).collect())
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>()))
+            .collect(),
+    )
 }
 
 impl DynamicsReport {
@@ -103,7 +107,11 @@ impl DynamicsReport {
     /// A readable table.
     pub fn to_table(&self) -> String {
         let mut s = String::new();
-        let joints = if self.joints.is_empty() { "(none)".to_string() } else { self.joints.join(", ") };
+        let joints = if self.joints.is_empty() {
+            "(none)".to_string()
+        } else {
+            self.joints.join(", ")
+        };
         let _ = writeln!(s, "joints (base → tip): {joints}");
         let matrix = |s: &mut String, title: &str, m: &DMatrix<f64>| {
             let _ = writeln!(s, "\n{title}");
@@ -114,7 +122,9 @@ impl DynamicsReport {
                 if m.ncols() == 0 {
                     break;
                 }
-                let row: Vec<String> = (0..m.ncols()).map(|j| format!("{:>13.6}", m[(i, j)])).collect();
+                let row: Vec<String> = (0..m.ncols())
+                    .map(|j| format!("{:>13.6}", m[(i, j)]))
+                    .collect();
                 let _ = writeln!(s, "  {}", row.join(" "));
             }
         };
@@ -127,12 +137,20 @@ impl DynamicsReport {
                 let _ = writeln!(s, "  {name:<24} {x:>13.6}");
             }
         };
-        matrix(&mut s, "M(q): joint-space inertia [kg m², kg m, kg]", &self.mass_matrix);
+        matrix(
+            &mut s,
+            "M(q): joint-space inertia [kg m², kg m, kg]",
+            &self.mass_matrix,
+        );
         matrix(&mut s, "C(q, qd): Coriolis matrix", &self.coriolis);
         column(&mut s, "G(q): gravity torques [N m or N]", &self.gravity);
         column(&mut s, "tau = M qdd + C qd + G [N m or N]", &self.tau);
         matrix(&mut s, "tip pose in the base frame (4×4)", &self.pose);
-        matrix(&mut s, "tip Jacobian (rows: vx vy vz wx wy wz; base axes, at the tip origin)", &self.jacobian);
+        matrix(
+            &mut s,
+            "tip Jacobian (rows: vx vy vz wx wy wz; base axes, at the tip origin)",
+            &self.jacobian,
+        );
         s
     }
 }

@@ -34,8 +34,17 @@ impl ChainArgs {
 pub fn joints_description(chain: &Chain) -> String {
     let names = chain.joint_names();
     if names.is_empty() {
-        format!("the chain {} → {} has no joints; pass \"\"", chain.base_link(), chain.tip_link())
+        format!(
+            "the chain {} → {} has no joints; pass \"\"",
+            chain.base_link(),
+            chain.tip_link()
+        )
     } else {
-        format!("one per joint of {} → {}: {}", chain.base_link(), chain.tip_link(), names.join(", "))
+        format!(
+            "one per joint of {} → {}: {}",
+            chain.base_link(),
+            chain.tip_link(),
+            names.join(", ")
+        )
     }
 }
