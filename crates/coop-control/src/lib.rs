@@ -33,7 +33,9 @@ pub use gains::{
 };
 pub use model::{CoupledModel, PreparedModel};
 pub use observer::{DisturbanceObserver, Ftdo, LinearDob, ObserverState};
-pub use pose::{ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample};
+pub use pose::{
+    ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample, TangentBlock,
+};
 pub use trajectory::{
     PlanarSegment, PlanarTrajectory, PlanarTrajectoryConfig, SpatialSegment, SpatialTrajectory,
     SpatialTrajectoryConfig, SpatialWaypoint, Trajectory,

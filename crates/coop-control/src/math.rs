@@ -79,6 +79,9 @@ impl Power {
 /// Wraps an angle to (−π, π].
 #[inline]
 pub fn wrap_angle(a: f64) -> f64 {
+    if a > -std::f64::consts::PI && a <= std::f64::consts::PI {
+        return a;
+    }
     let two_pi = std::f64::consts::TAU;
     let mut w = a.rem_euclid(two_pi); // [0, 2π)
     if w > std::f64::consts::PI {
@@ -155,6 +158,72 @@ pub fn left_jacobian_inv(phi: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() - k * 0.5 + k * k * c
 }
 
+/// `J_l(φ)`, `J_l⁻¹(φ)` and the coefficients `c(θ)`, `c'(θ)` of `J_l⁻¹ = I − ½[φ]× + c [φ]×²`,
+/// from a single `sin_cos` of θ/2 (the per-step hot path of the spatial error).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct So3Jacobians {
+    /// J_l(φ).
+    pub jl: Matrix3<f64>,
+    /// J_l⁻¹(φ).
+    pub jl_inv: Matrix3<f64>,
+    /// c(θ).
+    pub c: f64,
+    /// c'(θ).
+    pub dc: f64,
+}
+
+impl So3Jacobians {
+    /// Evaluates at φ (|φ| < 2π).
+    pub fn new(phi: &Vector3<f64>) -> Self {
+        let th2 = phi.norm_squared();
+        let th = th2.sqrt();
+        let (a, b, c, dc) = if th < 0.05 {
+            let t4 = th2 * th2;
+            (
+                0.5 - th2 / 24.0 + t4 / 720.0,
+                1.0 / 6.0 - th2 / 120.0 + t4 / 5040.0,
+                1.0 / 12.0 + th2 / 720.0 + t4 / 30240.0,
+                th / 360.0 + th2 * th / 7560.0,
+            )
+        } else {
+            let (sh, ch) = (0.5 * th).sin_cos();
+            let sin = 2.0 * sh * ch;
+            let one_m_cos = 2.0 * sh * sh;
+            let cot = ch / sh;
+            let csc2 = 1.0 / (sh * sh);
+            (
+                one_m_cos / th2,
+                (th - sin) / (th2 * th),
+                1.0 / th2 - cot / (2.0 * th),
+                -2.0 / (th2 * th) + cot / (2.0 * th2) + csc2 / (4.0 * th),
+            )
+        };
+        let k = hat(phi);
+        let k2 = k * k;
+        Self {
+            jl: Matrix3::identity() + k * a + k2 * b,
+            jl_inv: Matrix3::identity() - k * 0.5 + k2 * c,
+            c,
+            dc,
+        }
+    }
+
+    /// `(d/dt J_l⁻¹(φ)) w` for the given `φ̇`.
+    pub fn jl_inv_dot_times(
+        &self,
+        phi: &Vector3<f64>,
+        phi_dot: &Vector3<f64>,
+        w: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let th = phi.norm();
+        let th_dot = if th > 0.0 { phi.dot(phi_dot) / th } else { 0.0 };
+        let pw = phi.cross(w);
+        -0.5 * phi_dot.cross(w)
+            + phi.cross(&pw) * (self.dc * th_dot)
+            + (phi_dot.cross(&pw) + phi.cross(&phi_dot.cross(w))) * self.c
+    }
+}
+
 /// `(d/dt J_l⁻¹(φ)) w` for a given `φ̇`, without forming the matrix derivative.
 pub fn left_jacobian_inv_dot_times(
     phi: &Vector3<f64>,
@@ -209,6 +278,16 @@ mod tests {
         let (a, da) = jl_inv_coeff(0.0499999);
         let (b, db) = jl_inv_coeff(0.0500001);
         assert!((a - b).abs() < 1e-9 && (da - db).abs() < 1e-7);
+        // The combined evaluation agrees with the separate functions on both sides of the switch.
+        for &th in &[0.0, 0.03, 0.07, 1.0, 3.1] {
+            let phi = Vector3::new(0.6, -0.0, 0.8) * th;
+            let j = So3Jacobians::new(&phi);
+            assert!((j.jl - left_jacobian(&phi)).norm() < 1e-12, "{th}");
+            assert!((j.jl_inv - left_jacobian_inv(&phi)).norm() < 1e-12, "{th}");
+            let (pd, w) = (Vector3::new(0.1, 0.2, -0.3), Vector3::new(-1.0, 0.5, 0.2));
+            let d = j.jl_inv_dot_times(&phi, &pd, &w) - left_jacobian_inv_dot_times(&phi, &pd, &w);
+            assert!(d.norm() < 1e-12, "{th}");
+        }
     }
 
     #[test]

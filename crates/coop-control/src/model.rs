@@ -28,26 +28,20 @@ impl<const D: usize> CoupledModel<D> {
         }
     }
 
-    /// Checks the entries are finite, inverts Ω and forms `Υ = −Ω⁻¹(Ψ v0 + Γ)` (eq. 17).
+    /// Checks the entries are finite, factorises Ω (LU with partial pivoting, on the stack) and forms
+    /// `Υ = −Ω⁻¹(Ψ v0 + Γ)` (eq. 17). Ω need not be symmetric (the paper's M0 is not).
     pub fn prepare(&self) -> Result<PreparedModel<D>, ControlError> {
         check_finite("model.omega", self.omega.as_slice())?;
         check_finite("model.psi_v", self.psi_v.as_slice())?;
         check_finite("model.gamma", self.gamma.as_slice())?;
-        let omega_inv = self
-            .omega
-            .try_inverse()
-            .ok_or(ControlError::SingularInertia)?;
-        if omega_inv.iter().any(|x| !x.is_finite()) {
+        let lu = SmallLu::new(&self.omega).ok_or(ControlError::SingularInertia)?;
+        let upsilon = -lu.solve(&(self.psi_v + self.gamma));
+        if upsilon.iter().any(|x| !x.is_finite()) {
             return Err(ControlError::SingularInertia);
         }
-        // Reject numerically singular Ω: ‖Ω‖‖Ω⁻¹‖ (Frobenius) beyond 1e12.
-        if self.omega.norm() * omega_inv.norm() > 1e12 {
-            return Err(ControlError::SingularInertia);
-        }
-        let upsilon = -(omega_inv * (self.psi_v + self.gamma));
         Ok(PreparedModel {
             omega: self.omega,
-            omega_inv,
+            lu,
             psi_v: self.psi_v,
             gamma: self.gamma,
             upsilon,
@@ -55,13 +49,13 @@ impl<const D: usize> CoupledModel<D> {
     }
 }
 
-/// A validated model with Ω⁻¹ and Υ computed once per step.
+/// A validated model with the LU factors of Ω and Υ computed once per step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PreparedModel<const D: usize> {
     /// Ω.
     pub omega: SMatrix<f64, D, D>,
-    /// Ω⁻¹.
-    pub omega_inv: SMatrix<f64, D, D>,
+    /// LU factors of Ω.
+    lu: SmallLu<D>,
     /// Ψ v0.
     pub psi_v: SVector<f64, D>,
     /// Γ.
@@ -71,10 +65,26 @@ pub struct PreparedModel<const D: usize> {
 }
 
 impl<const D: usize> PreparedModel<D> {
+    /// `Ω⁻¹ b`.
+    #[inline]
+    pub fn solve(&self, b: &SVector<f64, D>) -> SVector<f64, D> {
+        self.lu.solve(b)
+    }
+
+    /// Ω⁻¹ as a matrix (d solves).
+    pub fn omega_inverse(&self) -> SMatrix<f64, D, D> {
+        let mut m = SMatrix::<f64, D, D>::identity();
+        for j in 0..D {
+            let c = self.lu.solve(&m.column(j).into_owned());
+            m.set_column(j, &c);
+        }
+        m
+    }
+
     /// The known part of v̇0 under the wrench u: `Ω⁻¹ u + Υ` (eq. 17 without Θ).
     #[inline]
     pub fn nominal_acceleration(&self, u: &SVector<f64, D>) -> SVector<f64, D> {
-        self.omega_inv * u + self.upsilon
+        self.solve(u) + self.upsilon
     }
 }
 
@@ -83,5 +93,98 @@ pub(crate) fn check_finite(what: &'static str, xs: &[f64]) -> Result<(), Control
     match xs.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(ControlError::NonFiniteInput { what, index }),
         None => Ok(()),
+    }
+}
+
+/// LU factorisation with partial pivoting of a fixed-size square matrix, on the stack
+/// (nalgebra's `LU` needs typenum bounds that a generic `const D` cannot name).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SmallLu<const D: usize> {
+    lu: SMatrix<f64, D, D>,
+    perm: [usize; D],
+}
+
+impl<const D: usize> SmallLu<D> {
+    /// Factorises `a`; `None` if a pivot is below 1e-12 of the largest entry (numerically singular).
+    fn new(a: &SMatrix<f64, D, D>) -> Option<Self> {
+        let mut lu = *a;
+        let mut perm = [0usize; D];
+        let scale = a.amax();
+        if !(scale > 0.0) || !scale.is_finite() {
+            return None;
+        }
+        for k in 0..D {
+            let mut p = k;
+            let mut best = lu[(k, k)].abs();
+            for i in k + 1..D {
+                let v = lu[(i, k)].abs();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if !(best > 1e-12 * scale) {
+                return None;
+            }
+            perm[k] = p;
+            if p != k {
+                lu.swap_rows(p, k);
+            }
+            let inv = 1.0 / lu[(k, k)];
+            for i in k + 1..D {
+                let l = lu[(i, k)] * inv;
+                lu[(i, k)] = l;
+                for j in k + 1..D {
+                    lu[(i, j)] -= l * lu[(k, j)];
+                }
+            }
+        }
+        Some(Self { lu, perm })
+    }
+
+    /// Solves `A x = b`.
+    #[inline]
+    fn solve(&self, b: &SVector<f64, D>) -> SVector<f64, D> {
+        let mut x = *b;
+        for k in 0..D {
+            x.swap_rows(k, self.perm[k]);
+        }
+        for i in 1..D {
+            let mut s = x[i];
+            for j in 0..i {
+                s -= self.lu[(i, j)] * x[j];
+            }
+            x[i] = s;
+        }
+        for i in (0..D).rev() {
+            let mut s = x[i];
+            for j in i + 1..D {
+                s -= self.lu[(i, j)] * x[j];
+            }
+            x[i] = s / self.lu[(i, i)];
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    #[test]
+    fn small_lu_solves_non_symmetric_and_pivoting_systems() {
+        // The paper's (non-symmetric) M0 plus a row swap case.
+        let a = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0);
+        let b = Matrix3::new(0.0, 2.0, 1.0, 1.0, 0.0, 3.0, 4.0, 1.0, 0.0);
+        for m in [a, b, a * b + Matrix3::identity()] {
+            let lu = SmallLu::new(&m).unwrap();
+            let x = nalgebra::Vector3::new(0.3, -1.2, 2.0);
+            assert!((lu.solve(&(m * x)) - x).amax() < 1e-12);
+        }
+        assert!(SmallLu::new(&Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0)).is_none());
+        let m = CoupledModel::from_omega(b);
+        let pm = m.prepare().unwrap();
+        assert!((pm.omega_inverse() * b - Matrix3::identity()).amax() < 1e-12);
     }
 }

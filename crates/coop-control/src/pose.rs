@@ -13,9 +13,7 @@
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 use crate::error::ControlError;
-use crate::math::{
-    left_jacobian, left_jacobian_inv, left_jacobian_inv_dot_times, log_quat, wrap_angle,
-};
+use crate::math::{log_quat, wrap_angle, So3Jacobians};
 use crate::model::check_finite;
 
 /// The measured object state: pose `x0` and velocity `v0` (paper's χ1, χ2).
@@ -39,21 +37,72 @@ pub struct ReferenceSample<P, const D: usize> {
 }
 
 /// The tracking error and its kinematics: `e`, `ė` (exact derivative of `e`) and the affine map
-/// `ë = H v̇0 + h`, with `H⁻¹` given too.
+/// `ë = H v̇0 + h`. H is the identity except, for spatial objects, the 3×3 block `J_l⁻¹(φ)` on the
+/// rotation rows and columns ([`TangentBlock`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorKinematics<const D: usize> {
     /// Tracking error e (eq. 30, 42: `e = z1 = x0 − x0d` in the tangent space).
     pub e: SVector<f64, D>,
     /// Its time derivative ė.
     pub e_dot: SVector<f64, D>,
-    /// H in `ë = H v̇0 + h`.
-    pub h_mat: SMatrix<f64, D, D>,
-    /// H⁻¹.
-    pub h_inv: SMatrix<f64, D, D>,
     /// h in `ë = H v̇0 + h`.
     pub h_vec: SVector<f64, D>,
-    /// True when H = I (planar): lets the controllers skip the products.
-    pub identity_map: bool,
+    /// The non-identity block of H (`None`: H = I, the planar case).
+    pub block: Option<TangentBlock>,
+}
+
+/// The 3×3 block of H = diag(I, J_l⁻¹(φ)) at rows/columns `offset..offset + 3`, and of H⁻¹.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TangentBlock {
+    /// First row/column of the block.
+    pub offset: usize,
+    /// The block of H: J_l⁻¹(φ).
+    pub h: Matrix3<f64>,
+    /// The block of H⁻¹: J_l(φ).
+    pub h_inv: Matrix3<f64>,
+}
+
+impl<const D: usize> ErrorKinematics<D> {
+    /// H as a dense matrix.
+    pub fn h_matrix(&self) -> SMatrix<f64, D, D> {
+        let mut m = SMatrix::<f64, D, D>::identity();
+        if let Some(b) = &self.block {
+            m.fixed_view_mut::<3, 3>(b.offset, b.offset).copy_from(&b.h);
+        }
+        m
+    }
+
+    /// H⁻¹ as a dense matrix.
+    pub fn h_inv_matrix(&self) -> SMatrix<f64, D, D> {
+        let mut m = SMatrix::<f64, D, D>::identity();
+        if let Some(b) = &self.block {
+            m.fixed_view_mut::<3, 3>(b.offset, b.offset)
+                .copy_from(&b.h_inv);
+        }
+        m
+    }
+
+    /// `H x` using the block structure.
+    #[inline]
+    pub fn apply_h(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
+        let mut y = *x;
+        if let Some(b) = &self.block {
+            let r = b.h * x.fixed_rows::<3>(b.offset);
+            y.fixed_rows_mut::<3>(b.offset).copy_from(&r);
+        }
+        y
+    }
+
+    /// `M H⁻¹` using the block structure (only the block's 3 columns change).
+    #[inline]
+    pub fn mul_h_inv(&self, m: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {
+        let mut y = *m;
+        if let Some(b) = &self.block {
+            let cols = m.fixed_columns::<3>(b.offset) * b.h_inv;
+            y.fixed_columns_mut::<3>(b.offset).copy_from(&cols);
+        }
+        y
+    }
 }
 
 /// An object configuration space: computes the tracking error kinematics from the state and reference.
@@ -81,10 +130,8 @@ impl ObjectPose<3> for Vector3<f64> {
         ErrorKinematics {
             e,
             e_dot: v0 - reference.velocity,
-            h_mat: Matrix3::identity(),
-            h_inv: Matrix3::identity(),
             h_vec: -reference.acceleration,
-            identity_map: true,
+            block: None,
         }
     }
 
@@ -116,17 +163,14 @@ impl ObjectPose<6> for Isometry3<f64> {
         );
         let wd_w = re * wd; // reference angular velocity seen through R_e
         let we = w - wd_w;
-        let jinv = left_jacobian_inv(&phi);
-        let jl = left_jacobian(&phi);
-        let phi_dot = jinv * we;
+        let jac = So3Jacobians::new(&phi);
+        let phi_dot = jac.jl_inv * we;
         // ω̇_e = ω̇ − ω_e × (R_e ω_d) − R_e ω̇_d ; φ̈ = J_l⁻¹ ω̇_e + (d/dt J_l⁻¹) ω_e
-        let h_rot = left_jacobian_inv_dot_times(&phi, &phi_dot, &we)
-            - jinv * (we.cross(&wd_w) + re * wd_dot);
+        let h_rot = jac.jl_inv_dot_times(&phi, &phi_dot, &we)
+            - jac.jl_inv * (we.cross(&wd_w) + re * wd_dot);
         let mut e = Vector6::zeros();
         let mut e_dot = Vector6::zeros();
         let mut h_vec = Vector6::zeros();
-        let mut h_mat = SMatrix::<f64, 6, 6>::identity();
-        let mut h_inv = SMatrix::<f64, 6, 6>::identity();
         for i in 0..3 {
             e[i] = ep[i];
             e[i + 3] = phi[i];
@@ -135,15 +179,15 @@ impl ObjectPose<6> for Isometry3<f64> {
             h_vec[i] = -reference.acceleration[i];
             h_vec[i + 3] = h_rot[i];
         }
-        h_mat.fixed_view_mut::<3, 3>(3, 3).copy_from(&jinv);
-        h_inv.fixed_view_mut::<3, 3>(3, 3).copy_from(&jl);
         ErrorKinematics {
             e,
             e_dot,
-            h_mat,
-            h_inv,
             h_vec,
-            identity_map: false,
+            block: Some(TangentBlock {
+                offset: 3,
+                h: jac.jl_inv,
+                h_inv: jac.jl,
+            }),
         }
     }
 
@@ -165,33 +209,23 @@ pub(crate) fn check_inputs<P: ObjectPose<D>, const D: usize>(
     check_finite("reference.acceleration", reference.acceleration.as_slice())
 }
 
-/// The coupled model seen in error coordinates: `ë = Ω_e⁻¹ u + Υ_e + H Θ` with `Ω_e = Ω H⁻¹`,
-/// `Ω_e⁻¹ = H Ω⁻¹`, `Υ_e = H Υ + h`. Planar: `Ω_e = Ω`, `Υ_e = Υ − ẍ0d`.
+/// The coupled model seen in error coordinates: `ë = Ω_e⁻¹ u + Υ_e + H Θ` with `Ω_e = Ω H⁻¹`
+/// (so `Ω_e⁻¹ = H Ω⁻¹`), `Υ_e = H Υ + h`. Planar: `Ω_e = Ω`, `Υ_e = Υ − ẍ0d`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorSpaceModel<const D: usize> {
     /// Ω_e = Ω H⁻¹.
     pub omega_e: SMatrix<f64, D, D>,
-    /// Ω_e⁻¹ = H Ω⁻¹.
-    pub omega_e_inv: SMatrix<f64, D, D>,
     /// Υ_e = H Υ + h.
     pub upsilon_e: SVector<f64, D>,
 }
 
 impl<const D: usize> ErrorSpaceModel<D> {
     /// Transforms a prepared model by the error kinematics.
+    #[inline]
     pub fn new(model: &crate::model::PreparedModel<D>, ek: &ErrorKinematics<D>) -> Self {
-        if ek.identity_map {
-            Self {
-                omega_e: model.omega,
-                omega_e_inv: model.omega_inv,
-                upsilon_e: model.upsilon + ek.h_vec,
-            }
-        } else {
-            Self {
-                omega_e: model.omega * ek.h_inv,
-                omega_e_inv: ek.h_mat * model.omega_inv,
-                upsilon_e: ek.h_mat * model.upsilon + ek.h_vec,
-            }
+        Self {
+            omega_e: ek.mul_h_inv(&model.omega),
+            upsilon_e: ek.apply_h(&model.upsilon) + ek.h_vec,
         }
     }
 }

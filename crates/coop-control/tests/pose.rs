@@ -76,14 +76,17 @@ fn spatial_error_derivatives_match_finite_differences_near_pi() {
             let (em, _) = ek_at(t - h, &rc, &traj);
             let fd_e = (ep.e - em.e) / (2.0 * h);
             let fd_edot = (ep.e_dot - em.e_dot) / (2.0 * h);
-            let pred_eddot = ek.h_mat * vd + ek.h_vec;
+            let pred_eddot = ek.h_matrix() * vd + ek.h_vec;
+            assert!((ek.apply_h(&vd) - ek.h_matrix() * vd).amax() < 1e-14);
             let err1 = (fd_e - ek.e_dot).amax();
             let err2 = (fd_edot - pred_eddot).amax();
             assert!(err1 < 1e-6, "angle {th}: ė mismatch {err1}");
             assert!(err2 < 1e-5, "angle {th}: ë mismatch {err2}");
             // H⁻¹ is the inverse of H.
             assert!(
-                (ek.h_mat * ek.h_inv - nalgebra::SMatrix::<f64, 6, 6>::identity()).amax() < 1e-9
+                (ek.h_matrix() * ek.h_inv_matrix() - nalgebra::SMatrix::<f64, 6, 6>::identity())
+                    .amax()
+                    < 1e-9
             );
             checked += 1;
         }
@@ -118,7 +121,7 @@ fn planar_theta_error_is_wrapped() {
     assert!((ek.e.z - (6.0 - std::f64::consts::TAU)).abs() < 1e-12);
     assert_eq!(ek.e_dot, Vector3::new(0.1, 0.2, 0.3));
     assert_eq!(ek.h_vec, -refs.acceleration);
-    assert!(ek.identity_map);
+    assert!(ek.block.is_none());
 }
 
 proptest! {
