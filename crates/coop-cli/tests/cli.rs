@@ -1,0 +1,419 @@
+//! The `coop` binary, run as a user would.
+#![allow(clippy::needless_range_loop)] // matrices read clearer with (i, j) loops
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian, rnea, Chain, Workspace};
+use nalgebra::Vector3;
+use serde_json::Value;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn two_link() -> String {
+    repo().join("robots/two_link.urdf").display().to_string()
+}
+
+fn coop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_coop"))
+        .args(args)
+        .output()
+        .expect("run coop")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8(o.stderr.clone()).unwrap()
+}
+
+/// Parses stdout as exactly one JSON object.
+fn one_json_object(o: &Output) -> serde_json::Map<String, Value> {
+    assert!(o.status.success(), "coop failed: {}", stderr(o));
+    let text = stdout(o);
+    let mut stream = serde_json::Deserializer::from_str(&text).into_iter::<Value>();
+    let first = stream.next().expect("no JSON on stdout").expect("bad JSON");
+    assert!(
+        stream.next().is_none(),
+        "more than one JSON value on stdout: {text}"
+    );
+    match first {
+        Value::Object(m) => m,
+        other => panic!("not an object: {other}"),
+    }
+}
+
+fn matrix(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
+fn vector(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn dynamics_json_matches_the_library() {
+    let urdf = two_link();
+    let o = coop(&[
+        "dynamics",
+        "--urdf",
+        &urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+        "--q",
+        "-0.5,1.2",
+        "--qd",
+        "0.3,-0.1",
+        "--qdd",
+        "1,2",
+        "--gravity",
+        "0,-9.81,0",
+        "--json",
+    ]);
+    let obj = one_json_object(&o);
+    let keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
+    for k in ["joints", "M", "C", "G", "tau", "pose", "jacobian"] {
+        assert!(keys.contains(&k), "missing key {k} in {keys:?}");
+    }
+    assert_eq!(keys.len(), 7, "{keys:?}");
+    assert_eq!(obj["joints"], serde_json::json!(["joint1", "joint2"]));
+
+    let mut chain = Chain::from_urdf_file(&urdf, "base_link", "tool").unwrap();
+    chain.set_gravity(Vector3::new(0.0, -9.81, 0.0));
+    let mut ws = Workspace::new(&chain);
+    let (q, qd, qdd) = ([-0.5, 1.2], [0.3, -0.1], [1.0, 2.0]);
+    crba(&chain, &mut ws, &q).unwrap();
+    coriolis_matrix(&chain, &mut ws, &q, &qd).unwrap();
+    gravity(&chain, &mut ws, &q).unwrap();
+    rnea(&chain, &mut ws, &q, &qd, &qdd).unwrap();
+    jacobian(&chain, &mut ws, &q).unwrap();
+    let m = matrix(&obj["M"]);
+    let c = matrix(&obj["C"]);
+    for i in 0..2 {
+        for j in 0..2 {
+            assert_eq!(m[i][j], ws.mass_matrix[(i, j)]);
+            assert_eq!(c[i][j], ws.coriolis[(i, j)]);
+        }
+    }
+    assert_eq!(vector(&obj["G"]), ws.gravity_torque.as_slice());
+    assert_eq!(vector(&obj["tau"]), ws.tau.as_slice());
+    let pose = matrix(&obj["pose"]);
+    let h = ws.tip_pose.to_homogeneous();
+    assert_eq!(pose.len(), 4);
+    for i in 0..4 {
+        for j in 0..4 {
+            assert_eq!(pose[i][j], h[(i, j)]);
+        }
+    }
+    let jac = matrix(&obj["jacobian"]);
+    assert_eq!((jac.len(), jac[0].len()), (6, 2));
+    for i in 0..6 {
+        for j in 0..2 {
+            assert_eq!(jac[i][j], ws.jacobian[(i, j)]);
+        }
+    }
+}
+
+#[test]
+fn defaults_are_zero_rates_and_gravity_along_minus_z() {
+    let urdf = two_link();
+    let o = coop(&[
+        "dynamics",
+        "--urdf",
+        &urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+        "--q",
+        "0.3,0.2",
+        "--json",
+    ]);
+    let obj = one_json_object(&o);
+    // The arm moves in the x–y plane: gravity along −z does no work, and q̇ = q̈ = 0.
+    assert_eq!(vector(&obj["G"]), vec![0.0, 0.0]);
+    assert_eq!(vector(&obj["tau"]), vec![0.0, 0.0]);
+    assert!(matrix(&obj["C"]).iter().flatten().all(|&x| x == 0.0));
+}
+
+#[test]
+fn negative_values_both_spellings() {
+    let urdf = two_link();
+    let base = [
+        "dynamics",
+        "--urdf",
+        &urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+        "--json",
+    ];
+    let mut a = base.to_vec();
+    a.extend(["--q", "-0.5,1.2", "--qd", "-1,-2", "--gravity", "0,-9.81,0"]);
+    let mut b = base.to_vec();
+    b.extend(["--q=-0.5,1.2", "--qd=-1,-2", "--gravity=0,-9.81,0"]);
+    let (oa, ob) = (coop(&a), coop(&b));
+    assert!(oa.status.success(), "{}", stderr(&oa));
+    assert_eq!(stdout(&oa), stdout(&ob));
+    let obj = one_json_object(&oa);
+    assert!(vector(&obj["G"])[0] != 0.0);
+}
+
+#[test]
+fn chain_without_joints_takes_an_empty_q() {
+    let urdf = two_link();
+    let o = coop(&[
+        "dynamics", "--urdf", &urdf, "--base", "link2", "--tip", "tool", "--q", "", "--json",
+    ]);
+    let obj = one_json_object(&o);
+    assert_eq!(obj["joints"], serde_json::json!([]));
+    assert_eq!(obj["M"], serde_json::json!([]));
+    let pose = matrix(&obj["pose"]);
+    assert_eq!(pose[0][3], 0.3, "tool sits 0.3 m along link2's x");
+}
+
+#[test]
+fn table_output_is_readable() {
+    let urdf = two_link();
+    let o = coop(&[
+        "dynamics",
+        "--urdf",
+        &urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+        "--q",
+        "0.1,0.2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for s in [
+        "joints (base → tip): joint1, joint2",
+        "M(q)",
+        "C(q, qd)",
+        "G(q)",
+        "tau",
+        "tip pose",
+        "Jacobian",
+    ] {
+        assert!(text.contains(s), "table lacks '{s}':\n{text}");
+    }
+}
+
+/// Runs a failing command with and without --json: non-zero exit, nothing on stdout, the message
+/// on stderr.
+fn fails_with(args: &[&str], message: &str) {
+    for json in [false, true] {
+        let mut a = args.to_vec();
+        if json {
+            a.push("--json");
+        }
+        let o = coop(&a);
+        assert!(!o.status.success(), "{a:?} should fail");
+        assert!(
+            stdout(&o).is_empty(),
+            "{a:?} printed on stdout: {}",
+            stdout(&o)
+        );
+        let err = stderr(&o);
+        assert!(
+            err.contains(message),
+            "{a:?}: stderr '{err}' lacks '{message}'"
+        );
+    }
+}
+
+#[test]
+fn bad_inputs_are_clear_errors() {
+    let urdf = two_link();
+    let chain = [
+        "dynamics",
+        "--urdf",
+        urdf.as_str(),
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+    ];
+    let with = |extra: &[&'static str]| {
+        let mut v: Vec<&str> = chain.to_vec();
+        v.extend_from_slice(extra);
+        v
+    };
+    fails_with(&with(&["--q", "1,2,3"]), "--q has 3 values, expected 2");
+    fails_with(&with(&["--q", "1"]), "joint1, joint2");
+    fails_with(
+        &with(&["--q", "1,abc"]),
+        "--q: entry 1 ('abc') is not a number",
+    );
+    fails_with(&with(&["--q", "1,,2"]), "is not a number");
+    fails_with(&with(&["--q", "nan,0"]), "--q: entry 0 is not finite");
+    fails_with(
+        &with(&["--q", "0,0", "--qd", "inf,0"]),
+        "--qd: entry 0 is not finite",
+    );
+    fails_with(&with(&["--q", "0,0", "--qdd", "1"]), "--qdd has 1 values");
+    fails_with(
+        &with(&["--q", "0,0", "--gravity", "0,-9.81"]),
+        "--gravity has 2 values, expected 3",
+    );
+    fails_with(&with(&["--q", ""]), "--q has 0 values, expected 2");
+    let bad_tip = [
+        "dynamics",
+        "--urdf",
+        urdf.as_str(),
+        "--base",
+        "base_link",
+        "--tip",
+        "nowhere",
+        "--q",
+        "0,0",
+    ];
+    fails_with(&bad_tip, "tip link 'nowhere' does not exist");
+    let bad_base = [
+        "dynamics",
+        "--urdf",
+        urdf.as_str(),
+        "--base",
+        "link2",
+        "--tip",
+        "link1",
+        "--q",
+        "0",
+    ];
+    fails_with(&bad_base, "tip link 'link1' is not below base link 'link2'");
+    fails_with(
+        &[
+            "dynamics",
+            "--urdf",
+            "/no/such.urdf",
+            "--base",
+            "a",
+            "--tip",
+            "b",
+            "--q",
+            "0",
+        ],
+        "cannot read URDF file",
+    );
+}
+
+#[test]
+fn a_broken_urdf_file_is_named() {
+    let dir = std::env::temp_dir().join(format!("coop-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("negative_mass.urdf");
+    let text = std::fs::read_to_string(two_link())
+        .unwrap()
+        .replace("<mass value=\"1.0\"/>", "<mass value=\"-1.0\"/>");
+    std::fs::write(&path, text).unwrap();
+    let p = path.display().to_string();
+    fails_with(
+        &[
+            "dynamics",
+            "--urdf",
+            &p,
+            "--base",
+            "base_link",
+            "--tip",
+            "tool",
+            "--q",
+            "0,0",
+        ],
+        "negative_mass.urdf",
+    );
+    fails_with(
+        &[
+            "dynamics",
+            "--urdf",
+            &p,
+            "--base",
+            "base_link",
+            "--tip",
+            "tool",
+            "--q",
+            "0,0",
+        ],
+        "link 'link2' has negative mass",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_dynamics_json_is_one_flat_object() {
+    let urdf = two_link();
+    let o = coop(&[
+        "bench",
+        "dynamics",
+        "--urdf",
+        &urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+        "--iters",
+        "200",
+        "--reps",
+        "3",
+        "--json",
+    ]);
+    let obj = one_json_object(&o);
+    let keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
+    assert_eq!(keys.len(), 6, "{keys:?}");
+    for k in [
+        "rnea",
+        "crba",
+        "coriolis_matrix",
+        "gravity",
+        "aba",
+        "fk_jacobian",
+    ] {
+        let v = obj
+            .get(k)
+            .and_then(|v| v.as_f64())
+            .unwrap_or_else(|| panic!("no number for {k}"));
+        assert!(v > 0.0 && v.is_finite(), "{k} = {v}");
+    }
+}
+
+#[test]
+fn bench_dynamics_rejects_bad_options() {
+    let urdf = two_link();
+    let base = [
+        "bench",
+        "dynamics",
+        "--urdf",
+        urdf.as_str(),
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+    ];
+    let mut a = base.to_vec();
+    a.extend(["--iters", "0"]);
+    fails_with(&a, "--iters: must be at least 1");
+    let mut b = base.to_vec();
+    b[7] = "tip_missing";
+    fails_with(&b, "tip link 'tip_missing' does not exist");
+}
