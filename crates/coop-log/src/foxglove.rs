@@ -4,12 +4,14 @@
 //!
 //! The schemas follow Foxglove's published JSON Schemas (foxglove-sdk `schemas/jsonschema`):
 //! timestamps are `{sec, nsec}`, translations `{x, y, z}`, rotations quaternions `{x, y, z, w}`.
+//! Their numbers are written at f32 precision (shortest text of the f32 value; relative error
+//! below 6e-8): they are for display, and it halves their size.
 
 use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 use serde_json::{json, Value};
 
-use crate::signal::{json_string, write_f64, write_u64};
+use crate::signal::{json_string, write_f32, write_u64};
 use crate::writer::{ChannelId, Logger};
 use crate::LogError;
 
@@ -397,36 +399,36 @@ fn write_timestamp(buf: &mut Vec<u8>, ns: u64) {
 
 fn write_xyz(buf: &mut Vec<u8>, x: f64, y: f64, z: f64) {
     buf.extend_from_slice(b"{\"x\":");
-    write_f64(buf, x);
+    write_f32(buf, x);
     buf.extend_from_slice(b",\"y\":");
-    write_f64(buf, y);
+    write_f32(buf, y);
     buf.extend_from_slice(b",\"z\":");
-    write_f64(buf, z);
+    write_f32(buf, z);
     buf.push(b'}');
 }
 
 fn write_quaternion(buf: &mut Vec<u8>, iso: &Isometry3<f64>) {
     let q = iso.rotation.quaternion();
     buf.extend_from_slice(b"{\"x\":");
-    write_f64(buf, q.i);
+    write_f32(buf, q.i);
     buf.extend_from_slice(b",\"y\":");
-    write_f64(buf, q.j);
+    write_f32(buf, q.j);
     buf.extend_from_slice(b",\"z\":");
-    write_f64(buf, q.k);
+    write_f32(buf, q.k);
     buf.extend_from_slice(b",\"w\":");
-    write_f64(buf, q.w);
+    write_f32(buf, q.w);
     buf.push(b'}');
 }
 
 fn write_color(buf: &mut Vec<u8>, c: [f64; 4]) {
     buf.extend_from_slice(b"{\"r\":");
-    write_f64(buf, c[0]);
+    write_f32(buf, c[0]);
     buf.extend_from_slice(b",\"g\":");
-    write_f64(buf, c[1]);
+    write_f32(buf, c[1]);
     buf.extend_from_slice(b",\"b\":");
-    write_f64(buf, c[2]);
+    write_f32(buf, c[2]);
     buf.extend_from_slice(b",\"a\":");
-    write_f64(buf, c[3]);
+    write_f32(buf, c[3]);
     buf.push(b'}');
 }
 
@@ -685,7 +687,7 @@ impl Logger {
                 buf.extend_from_slice(b"\"frame_locked\":false,\"cubes\":[],\"lines\":[{\"type\":0,\"pose\":");
                 buf.extend_from_slice(IDENTITY_POSE);
                 buf.extend_from_slice(b",\"thickness\":");
-                write_f64(buf, channel.layout.line_thickness);
+                write_f32(buf, channel.layout.line_thickness);
                 buf.extend_from_slice(b",\"scale_invariant\":false,\"points\":[");
                 for (j, &f) in frames.iter().enumerate() {
                     if j > 0 {

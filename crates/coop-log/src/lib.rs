@@ -29,6 +29,6 @@ pub use run::{
 };
 pub use signal::{SignalChannel, SignalLayout};
 pub use writer::{
-    time_ns, ChannelId, Compression, Logger, LoggerOptions, WriteStats, MESSAGE_ENCODING,
-    SCHEMA_ENCODING,
+    time_ns, ChannelId, Compression, Logger, LoggerOptions, Precision, WriteStats,
+    MESSAGE_ENCODING, SCHEMA_ENCODING,
 };

@@ -4,7 +4,7 @@
 
 use serde_json::{json, Map, Value};
 
-use crate::writer::{ChannelId, Logger};
+use crate::writer::{ChannelId, Logger, Precision};
 use crate::LogError;
 
 /// One group of fields. A group without a name puts its fields at the top level of the message.
@@ -190,7 +190,7 @@ pub struct SignalChannel {
     id: ChannelId,
     fragments: Vec<Box<[u8]>>,
     close: Box<[u8]>,
-    what: &'static str,
+    precision: Precision,
 }
 
 impl SignalChannel {
@@ -222,6 +222,13 @@ pub(crate) fn write_f64(buf: &mut Vec<u8>, v: f64) {
     // serde_json formats finite floats with ryu and writes non-finite ones as null; writing
     // into a Vec cannot fail.
     let _ = serde_json::to_writer(&mut *buf, &v);
+}
+
+/// Appends `v` rounded to f32 as a JSON number: the shortest text that reads back as the same
+/// f32 (at most 9 significant digits); NaN and infinities as `null`.
+#[inline]
+pub(crate) fn write_f32(buf: &mut Vec<u8>, v: f64) {
+    let _ = serde_json::to_writer(&mut *buf, &(v as f32));
 }
 
 /// Appends `v` as a JSON integer.
@@ -272,7 +279,7 @@ impl Logger {
             id,
             fragments,
             close,
-            what: "the channel layout's fields",
+            precision: self.precision(),
         })
     }
 
@@ -299,11 +306,15 @@ impl Logger {
             return Err(LogError::WrongLength {
                 path: self.path().to_path_buf(),
                 topic: self.topic(channel.id).unwrap_or("?").to_string(),
-                what: channel.what,
+                what: "the channel layout's fields",
                 expected: channel.fragments.len(),
                 got,
             });
         }
+        let write = match channel.precision {
+            Precision::F64 => write_f64,
+            Precision::F32 => write_f32,
+        };
         self.log_encoded(channel.id, log_time_ns, |buf| {
             let mut frags = channel.fragments.iter();
             for part in parts {
@@ -311,7 +322,7 @@ impl Logger {
                     if let Some(f) = frags.next() {
                         buf.extend_from_slice(f);
                     }
-                    write_f64(buf, v);
+                    write(buf, v);
                 }
             }
             buf.extend_from_slice(&channel.close);

@@ -1,10 +1,16 @@
 //! The MCAP writer: chunked, compressed, JSON messages on JSON-schema channels, attachments and
 //! metadata, finished on `finish()` or on drop.
+//!
+//! The caller's thread only encodes messages (JSON text, appended to a batch buffer); a writer
+//! thread owns the `mcap::Writer` and does the framing, indexing and chunk compression, so that
+//! compression runs on another core while the simulation goes on.
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::thread::JoinHandle;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
@@ -18,6 +24,14 @@ pub const SCHEMA_ENCODING: &str = "jsonschema";
 /// MCAP profile written in the header. Empty: the file follows no ROS profile.
 pub const PROFILE: &str = "";
 
+/// Size at which a batch of encoded messages is handed to the writer thread.
+const BATCH_BYTES: usize = 128 * 1024;
+/// Batches in flight between the caller and the writer thread (bounds memory: the caller waits
+/// when the writer falls this far behind).
+const BATCHES_IN_FLIGHT: usize = 8;
+/// Bytes of the frame header of each message inside a batch: channel index, log time, length.
+const FRAME_HEADER: usize = 4 + 8 + 4;
+
 /// Chunk compression. Foxglove (and the official readers) decompress both zstd and lz4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Compression {
@@ -29,6 +43,16 @@ pub enum Compression {
     None,
 }
 
+/// How numbers of signal channels are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Precision {
+    /// The shortest text that reads back as the same f64 (up to 17 significant digits).
+    F64,
+    /// The shortest text that reads back as the same f32 (up to 9 significant digits, relative
+    /// error below 6e-8): about half the bytes, for plotting.
+    F32,
+}
+
 /// How a [`Logger`] writes its file.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LoggerOptions {
@@ -36,22 +60,26 @@ pub struct LoggerOptions {
     pub compression: Compression,
     /// Compression level; 0 selects the compressor's default (zstd: 3).
     pub compression_level: u32,
-    /// Zstd worker threads. 0 compresses on the logging thread; 1 or more hand chunks to worker
-    /// threads so compression overlaps with the caller's work.
+    /// Zstd's own worker threads inside the writer thread (0: none).
     pub compression_threads: u32,
     /// Target uncompressed chunk size in bytes.
     pub chunk_size: u64,
+    /// Number text of signal channels ([`crate::SignalChannel`]). Transforms and scene
+    /// geometry are always written at [`Precision::F32`] (they are for display).
+    pub precision: Precision,
 }
 
 impl Default for LoggerOptions {
-    /// Zstd at its default level with one worker thread and 1 MiB chunks (see docs/mcap.md and the
-    /// "MCAP logging" section of docs/performance.md for the measurements behind the choice).
+    /// LZ4 (the fastest to write of the two Foxglove reads), 1 MiB chunks, full f64 precision
+    /// (see the "MCAP logging" section of docs/performance.md for the measurements behind the
+    /// choice). `compression_level` 1 applies when zstd is chosen.
     fn default() -> Self {
         Self {
-            compression: Compression::Zstd,
-            compression_level: 0,
-            compression_threads: 1,
+            compression: Compression::Lz4,
+            compression_level: 1,
+            compression_threads: 0,
             chunk_size: 1024 * 1024,
+            precision: Precision::F64,
         }
     }
 }
@@ -67,13 +95,6 @@ impl ChannelId {
     pub fn index(&self) -> usize {
         self.index
     }
-}
-
-#[derive(Debug)]
-struct ChannelEntry {
-    topic: String,
-    mcap_id: u16,
-    sequence: u32,
 }
 
 /// What [`Logger::finish`] wrote.
@@ -99,10 +120,32 @@ pub struct WriteStats {
 /// the nearest nanosecond. Errors on NaN, infinities, negative times and times past the u64 range.
 pub fn time_ns(seconds: f64) -> Result<u64, LogError> {
     let ns = (seconds * 1e9).round();
-    if !(ns.is_finite() && ns >= 0.0 && ns < 1.8e19) {
+    if !(0.0..1.8e19).contains(&ns) {
         return Err(LogError::BadTime { seconds });
     }
     Ok(ns as u64)
+}
+
+/// Work for the writer thread, in file order.
+enum Command {
+    AddChannel {
+        topic: String,
+        schema_name: String,
+        schema: String,
+        metadata: BTreeMap<String, String>,
+    },
+    /// Framed messages: per message channel index (u32), log time (u64), length (u32), bytes.
+    Messages(Vec<u8>),
+    Attach {
+        name: String,
+        media_type: String,
+        log_time: u64,
+        data: Vec<u8>,
+    },
+    Metadata {
+        name: String,
+        values: BTreeMap<String, String>,
+    },
 }
 
 /// Writes one MCAP file: chunked and compressed, JSON messages on JSON-schema channels, plus
@@ -111,14 +154,19 @@ pub fn time_ns(seconds: f64) -> Result<u64, LogError> {
 /// scope unfinished (an early error return or a panic unwinding), so the file is always readable
 /// and indexed.
 ///
-/// Logging reuses one internal buffer: after the first message on each channel no call allocates
-/// beyond what the mcap crate does to grow its chunk buffer.
+/// Logging appends the message's JSON to a reusable batch buffer; full batches go to a writer
+/// thread, which compresses them into chunks, and come back for reuse. Once the pool of batch
+/// buffers is warm no logging call allocates. Errors of the writer thread (a full disk) are
+/// reported by the next logging call or by `finish()`.
 pub struct Logger {
     path: PathBuf,
-    writer: Option<mcap::Writer<BufWriter<File>>>,
-    channels: Vec<ChannelEntry>,
-    buf: Vec<u8>,
+    topics: Vec<String>,
+    batch: Vec<u8>,
+    commands: Option<SyncSender<Command>>,
+    recycled: Receiver<Vec<u8>>,
+    thread: Option<JoinHandle<Result<WriteStats, LogError>>>,
     last_log_time: u64,
+    precision: Precision,
     stats: Option<WriteStats>,
 }
 
@@ -126,8 +174,8 @@ impl std::fmt::Debug for Logger {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Logger")
             .field("path", &self.path)
-            .field("channels", &self.channels)
-            .field("finished", &self.writer.is_none())
+            .field("topics", &self.topics)
+            .field("finished", &self.commands.is_none())
             .finish_non_exhaustive()
     }
 }
@@ -168,12 +216,26 @@ impl Logger {
                 path: path.clone(),
                 source,
             })?;
+        let (commands, inbox) = mpsc::sync_channel(BATCHES_IN_FLIGHT);
+        let (give_back, recycled) = mpsc::sync_channel(BATCHES_IN_FLIGHT + 2);
+        let thread_path = path.clone();
+        let thread = std::thread::Builder::new()
+            .name("coop-log writer".into())
+            .spawn(move || writer_thread(thread_path, writer, inbox, give_back))
+            .map_err(|source| LogError::Io {
+                action: "start the writer thread for",
+                path: path.clone(),
+                source,
+            })?;
         Ok(Logger {
             path,
-            writer: Some(writer),
-            channels: Vec::new(),
-            buf: Vec::with_capacity(4096),
+            topics: Vec::new(),
+            batch: Vec::with_capacity(BATCH_BYTES + 4096),
+            commands: Some(commands),
+            recycled,
+            thread: Some(thread),
             last_log_time: 0,
+            precision: options.precision,
             stats: None,
         })
     }
@@ -185,25 +247,54 @@ impl Logger {
 
     /// True once [`Logger::finish`] has run.
     pub fn is_finished(&self) -> bool {
-        self.writer.is_none()
+        self.commands.is_none()
+    }
+
+    /// The number precision of signal channels.
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// The topic of a registered channel.
     pub fn topic(&self, channel: ChannelId) -> Option<&str> {
-        self.channels.get(channel.index).map(|c| c.topic.as_str())
+        self.topics.get(channel.index).map(|t| t.as_str())
     }
 
-    fn writer(
-        &mut self,
-        action: impl FnOnce() -> String,
-    ) -> Result<&mut mcap::Writer<BufWriter<File>>, LogError> {
-        match self.writer.as_mut() {
-            Some(w) => Ok(w),
-            None => Err(LogError::Finished {
+    /// Hands `command` to the writer thread; if that thread has stopped, returns its error.
+    fn send(&mut self, command: Command, action: impl FnOnce() -> String) -> Result<(), LogError> {
+        if self.commands.is_none() {
+            return Err(LogError::Finished {
                 path: self.path.clone(),
                 action: action(),
-            }),
+            });
         }
+        let sent = self
+            .commands
+            .as_ref()
+            .map(|c| c.send(command).is_ok())
+            .unwrap_or(false);
+        if sent {
+            Ok(())
+        } else {
+            // The writer thread stopped on an error: report it.
+            Err(self.join_writer().err().unwrap_or(LogError::Finished {
+                path: self.path.clone(),
+                action: action(),
+            }))
+        }
+    }
+
+    /// Sends the pending batch, if any, and takes a recycled buffer for the next one.
+    fn flush_batch(&mut self) -> Result<(), LogError> {
+        if self.batch.is_empty() {
+            return Ok(());
+        }
+        let next = self
+            .recycled
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(BATCH_BYTES + 4096));
+        let full = std::mem::replace(&mut self.batch, next);
+        self.send(Command::Messages(full), || "log messages".into())
     }
 
     /// Registers a channel: `topic`, JSON messages, with a JSON Schema named `schema_name`
@@ -238,34 +329,30 @@ impl Logger {
         if schema_name.is_empty() {
             return Err(invalid("empty schema name".into()));
         }
-        if self.channels.iter().any(|c| c.topic == topic) {
+        if self.topics.iter().any(|t| t == topic) {
             return Err(invalid("topic registered twice".into()));
+        }
+        if self.topics.len() >= usize::from(u16::MAX) - 1 {
+            return Err(invalid("too many channels".into()));
         }
         match serde_json::from_str::<serde_json::Value>(schema) {
             Ok(serde_json::Value::Object(_)) => {}
             Ok(_) => return Err(invalid("the JSON Schema is not a JSON object".into())),
             Err(e) => return Err(invalid(format!("the JSON Schema is not valid JSON: {e}"))),
         }
-        let path = self.path.clone();
-        let writer = self.writer(|| format!("register channel {topic}"))?;
-        let mcap_err = |source| LogError::Mcap {
-            action: format!("registering channel {topic}"),
-            path: path.clone(),
-            source,
-        };
-        let schema_id = writer
-            .add_schema(schema_name, SCHEMA_ENCODING, schema.as_bytes())
-            .map_err(mcap_err)?;
-        let mcap_id = writer
-            .add_channel(schema_id, topic, MESSAGE_ENCODING, metadata)
-            .map_err(mcap_err)?;
-        self.channels.push(ChannelEntry {
-            topic: topic.to_string(),
-            mcap_id,
-            sequence: 0,
-        });
+        self.flush_batch()?;
+        self.send(
+            Command::AddChannel {
+                topic: topic.to_string(),
+                schema_name: schema_name.to_string(),
+                schema: schema.to_string(),
+                metadata: metadata.clone(),
+            },
+            || format!("register channel {topic}"),
+        )?;
+        self.topics.push(topic.to_string());
         Ok(ChannelId {
-            index: self.channels.len() - 1,
+            index: self.topics.len() - 1,
         })
     }
 
@@ -276,18 +363,20 @@ impl Logger {
         log_time_ns: u64,
         message: &T,
     ) -> Result<(), LogError> {
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        let result = match serde_json::to_writer(&mut buf, message) {
-            Ok(()) => self.write_message(channel, log_time_ns, &buf),
-            Err(source) => Err(LogError::Serialize {
+        let mut failure = None;
+        self.log_encoded(channel, log_time_ns, |buf| {
+            if let Err(e) = serde_json::to_writer(&mut *buf, message) {
+                failure = Some(e);
+            }
+        })?;
+        match failure {
+            None => Ok(()),
+            Some(source) => Err(LogError::Serialize {
                 path: self.path.clone(),
                 topic: self.topic(channel).unwrap_or("?").to_string(),
                 source,
             }),
-        };
-        self.buf = buf;
-        result
+        }
     }
 
     /// Logs prepared message bytes (already JSON-encoded) on `channel` at `log_time_ns`.
@@ -297,83 +386,63 @@ impl Logger {
         log_time_ns: u64,
         data: &[u8],
     ) -> Result<(), LogError> {
-        self.write_message(channel, log_time_ns, data)
+        self.log_encoded(channel, log_time_ns, |buf| buf.extend_from_slice(data))
     }
 
-    /// Logs a message that `encode` writes into the logger's reusable buffer (which it receives
-    /// empty). The way to write JSON by hand without allocating.
+    /// Logs a message that `encode` appends to the logger's batch buffer (it must only append).
+    /// The way to write JSON by hand without allocating. If `encode` leaves nothing, no message
+    /// is written.
     pub fn log_encoded(
         &mut self,
         channel: ChannelId,
         log_time_ns: u64,
         encode: impl FnOnce(&mut Vec<u8>),
     ) -> Result<(), LogError> {
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        encode(&mut buf);
-        let result = self.write_message(channel, log_time_ns, &buf);
-        self.buf = buf;
-        result
-    }
-
-    fn write_message(
-        &mut self,
-        channel: ChannelId,
-        log_time_ns: u64,
-        data: &[u8],
-    ) -> Result<(), LogError> {
-        let Some(entry) = self.channels.get_mut(channel.index) else {
+        if channel.index >= self.topics.len() {
             return Err(LogError::ForeignChannel {
                 path: self.path.clone(),
                 index: channel.index,
             });
-        };
-        let header = mcap::records::MessageHeader {
-            channel_id: entry.mcap_id,
-            sequence: entry.sequence,
-            log_time: log_time_ns,
-            publish_time: log_time_ns,
-        };
-        entry.sequence = entry.sequence.wrapping_add(1);
-        let Some(writer) = self.writer.as_mut() else {
+        }
+        if self.commands.is_none() {
             return Err(LogError::Finished {
                 path: self.path.clone(),
-                action: format!("log on {}", self.channels[channel.index].topic),
+                action: format!("log on {}", self.topics[channel.index]),
             });
-        };
-        writer
-            .write_to_known_channel(&header, data)
-            .map_err(|source| LogError::Mcap {
-                action: format!(
-                    "writing a message on {}",
-                    self.channels[channel.index].topic
-                ),
-                path: self.path.clone(),
-                source,
-            })?;
+        }
+        let start = self.batch.len();
+        self.batch
+            .extend_from_slice(&(channel.index as u32).to_le_bytes());
+        self.batch.extend_from_slice(&log_time_ns.to_le_bytes());
+        self.batch.extend_from_slice(&[0; 4]);
+        encode(&mut self.batch);
+        let len = self.batch.len() - start - FRAME_HEADER;
+        if len == 0 || len > u32::MAX as usize {
+            self.batch.truncate(start);
+            return Ok(());
+        }
+        self.batch[start + 12..start + 16].copy_from_slice(&(len as u32).to_le_bytes());
         self.last_log_time = self.last_log_time.max(log_time_ns);
+        if self.batch.len() >= BATCH_BYTES {
+            self.flush_batch()?;
+        }
         Ok(())
     }
 
     /// Writes an attachment (a URDF, the scenario file, ...) with the given media type
     /// (e.g. `application/xml`, `application/toml`, `application/json`).
     pub fn attach(&mut self, name: &str, media_type: &str, data: &[u8]) -> Result<(), LogError> {
+        self.flush_batch()?;
         let log_time = self.last_log_time;
-        let path = self.path.clone();
-        let writer = self.writer(|| format!("attach {name}"))?;
-        writer
-            .attach(&mcap::Attachment {
-                log_time,
-                create_time: now_ns(),
+        self.send(
+            Command::Attach {
                 name: name.to_string(),
                 media_type: media_type.to_string(),
-                data: std::borrow::Cow::Borrowed(data),
-            })
-            .map_err(|source| LogError::Mcap {
-                action: format!("writing attachment {name}"),
-                path,
-                source,
-            })
+                log_time,
+                data: data.to_vec(),
+            },
+            || format!("attach {name}"),
+        )
     }
 
     /// Reads the file at `file` and writes it as an attachment named `name`.
@@ -397,18 +466,14 @@ impl Logger {
         name: &str,
         values: &BTreeMap<String, String>,
     ) -> Result<(), LogError> {
-        let path = self.path.clone();
-        let writer = self.writer(|| format!("write metadata {name}"))?;
-        writer
-            .write_metadata(&mcap::records::Metadata {
+        self.flush_batch()?;
+        self.send(
+            Command::Metadata {
                 name: name.to_string(),
-                metadata: values.clone(),
-            })
-            .map_err(|source| LogError::Mcap {
-                action: format!("writing metadata {name}"),
-                path,
-                source,
-            })
+                values: values.clone(),
+            },
+            || format!("write metadata {name}"),
+        )
     }
 
     /// Writes a metadata record from a JSON object (e.g. a run summary): each top-level key
@@ -432,64 +497,37 @@ impl Logger {
         self.add_metadata(name, &values)
     }
 
-    /// Finishes the file: closes the open chunk, writes the summary section (schemas, channels,
-    /// statistics, chunk/attachment/metadata indexes) and the footer, and flushes it to disk.
-    /// Later calls return the same statistics; logging after it is an error.
+    /// Stops the writer thread and returns what it reports.
+    fn join_writer(&mut self) -> Result<WriteStats, LogError> {
+        self.commands = None;
+        match self.thread.take() {
+            Some(handle) => match handle.join() {
+                Ok(result) => result,
+                Err(_) => Err(LogError::Finished {
+                    path: self.path.clone(),
+                    action: "finish: the writer thread panicked".into(),
+                }),
+            },
+            None => Err(LogError::Finished {
+                path: self.path.clone(),
+                action: "finish (an earlier finish failed)".into(),
+            }),
+        }
+    }
+
+    /// Finishes the file: writes the pending messages, closes the open chunk, writes the summary
+    /// section (schemas, channels, statistics, chunk/attachment/metadata indexes) and the
+    /// footer, and flushes it to disk. Later calls return the same statistics; logging after it
+    /// is an error.
     pub fn finish(&mut self) -> Result<WriteStats, LogError> {
         if let Some(stats) = &self.stats {
             return Ok(stats.clone());
         }
-        let Some(mut writer) = self.writer.take() else {
-            return Err(LogError::Finished {
-                path: self.path.clone(),
-                action: "finish (an earlier finish failed)".into(),
-            });
-        };
-        let summary = writer.finish().map_err(|source| LogError::Mcap {
-            action: "writing the summary section".into(),
-            path: self.path.clone(),
-            source,
-        })?;
-        let mut file = writer.into_inner();
-        file.flush().map_err(|source| LogError::Io {
-            action: "flush",
-            path: self.path.clone(),
-            source,
-        })?;
-        let file = file.into_inner().map_err(|e| LogError::Io {
-            action: "flush",
-            path: self.path.clone(),
-            source: e.into_error(),
-        })?;
-        let file_bytes = file
-            .metadata()
-            .map_err(|source| LogError::Io {
-                action: "stat",
-                path: self.path.clone(),
-                source,
-            })?
-            .len();
-        let st = summary.stats.unwrap_or_default();
-        let messages_per_topic = self
-            .channels
-            .iter()
-            .map(|c| {
-                let n = st
-                    .channel_message_counts
-                    .get(&c.mcap_id)
-                    .copied()
-                    .unwrap_or(0);
-                (c.topic.clone(), n)
-            })
-            .collect();
-        let stats = WriteStats {
-            messages: st.message_count,
-            messages_per_topic,
-            channels: self.channels.len(),
-            attachments: st.attachment_count,
-            metadata: st.metadata_count,
-            chunks: st.chunk_count,
-            file_bytes,
+        let flushed = self.flush_batch();
+        let joined = self.join_writer();
+        let stats = match (flushed, joined) {
+            (_, Err(e)) | (Err(e), _) => return Err(e),
+            (Ok(()), Ok(stats)) => stats,
         };
         self.stats = Some(stats.clone());
         Ok(stats)
@@ -500,10 +538,151 @@ impl Drop for Logger {
     /// Finishes the file if [`Logger::finish`] was not called (an error return or a panic
     /// unwinding), so that it still has its summary section and is readable.
     fn drop(&mut self) {
-        if self.writer.is_some() {
+        if self.commands.is_some() {
             let _ = self.finish();
         }
     }
+}
+
+/// The writer thread: turns commands into MCAP records, then finishes the file when the logger
+/// hangs up. After an error it drops further work but still finishes the file.
+fn writer_thread(
+    path: PathBuf,
+    mut writer: mcap::Writer<BufWriter<File>>,
+    inbox: Receiver<Command>,
+    give_back: SyncSender<Vec<u8>>,
+) -> Result<WriteStats, LogError> {
+    let mut channels: Vec<(u16, u32)> = Vec::new();
+    let mut topics: Vec<String> = Vec::new();
+    let mut first_error: Option<LogError> = None;
+    let mcap_err = |action: String, source| LogError::Mcap {
+        action,
+        path: path.clone(),
+        source,
+    };
+    for command in inbox.iter() {
+        if first_error.is_some() {
+            continue;
+        }
+        let result = match command {
+            Command::AddChannel {
+                topic,
+                schema_name,
+                schema,
+                metadata,
+            } => writer
+                .add_schema(&schema_name, SCHEMA_ENCODING, schema.as_bytes())
+                .and_then(|sid| writer.add_channel(sid, &topic, MESSAGE_ENCODING, &metadata))
+                .map(|id| {
+                    channels.push((id, 0));
+                    topics.push(topic.clone());
+                })
+                .map_err(|e| mcap_err(format!("registering channel {topic}"), e)),
+            Command::Messages(batch) => {
+                let r = write_batch(&mut writer, &mut channels, &batch)
+                    .map_err(|(i, e)| mcap_err(format!("writing a message on {}", topics[i]), e));
+                let mut batch = batch;
+                batch.clear();
+                let _ = give_back.try_send(batch);
+                r
+            }
+            Command::Attach {
+                name,
+                media_type,
+                log_time,
+                data,
+            } => writer
+                .attach(&mcap::Attachment {
+                    log_time,
+                    create_time: now_ns(),
+                    name: name.clone(),
+                    media_type,
+                    data: std::borrow::Cow::Owned(data),
+                })
+                .map_err(|e| mcap_err(format!("writing attachment {name}"), e)),
+            Command::Metadata { name, values } => writer
+                .write_metadata(&mcap::records::Metadata {
+                    name: name.clone(),
+                    metadata: values,
+                })
+                .map_err(|e| mcap_err(format!("writing metadata {name}"), e)),
+        };
+        if let Err(e) = result {
+            first_error = Some(e);
+        }
+    }
+    // Finish whatever was written, even after an error, so the file keeps its index.
+    let finished = writer.finish();
+    let file = writer.into_inner();
+    let flushed = file.into_inner().map_err(|e| e.into_error());
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    let summary = finished.map_err(|e| mcap_err("writing the summary section".into(), e))?;
+    let file = flushed.map_err(|source| LogError::Io {
+        action: "flush",
+        path: path.clone(),
+        source,
+    })?;
+    let file_bytes = file
+        .metadata()
+        .map_err(|source| LogError::Io {
+            action: "stat",
+            path: path.clone(),
+            source,
+        })?
+        .len();
+    let st = summary.stats.unwrap_or_default();
+    let messages_per_topic = channels
+        .iter()
+        .zip(&topics)
+        .map(|((id, _), topic)| {
+            let n = st.channel_message_counts.get(id).copied().unwrap_or(0);
+            (topic.clone(), n)
+        })
+        .collect();
+    Ok(WriteStats {
+        messages: st.message_count,
+        messages_per_topic,
+        channels: channels.len(),
+        attachments: st.attachment_count,
+        metadata: st.metadata_count,
+        chunks: st.chunk_count,
+        file_bytes,
+    })
+}
+
+/// Writes the framed messages of one batch; on error returns the channel index concerned.
+fn write_batch(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    channels: &mut [(u16, u32)],
+    batch: &[u8],
+) -> Result<(), (usize, mcap::McapError)> {
+    let mut rest = batch;
+    while rest.len() >= FRAME_HEADER {
+        let index = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]) as usize;
+        let mut t = [0u8; 8];
+        t.copy_from_slice(&rest[4..12]);
+        let log_time = u64::from_le_bytes(t);
+        let len = u32::from_le_bytes([rest[12], rest[13], rest[14], rest[15]]) as usize;
+        let end = (FRAME_HEADER + len).min(rest.len());
+        let data = &rest[FRAME_HEADER..end];
+        rest = &rest[end..];
+        let Some((id, sequence)) = channels.get_mut(index) else {
+            continue;
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id: *id,
+            sequence: *sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        *sequence = sequence.wrapping_add(1);
+        writer
+            .write_to_known_channel(&header, data)
+            .map_err(|e| (index, e))?;
+    }
+    Ok(())
 }
 
 fn now_ns() -> u64 {

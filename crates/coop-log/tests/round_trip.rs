@@ -281,15 +281,19 @@ fn run_log_channels_and_foxglove_messages() {
     );
     assert_eq!(m[3]["child_frame_id"], "left/link2");
     assert_eq!(m[3]["parent_frame_id"], "left/link1");
+    // Transforms are written at f32 precision (the f32 nearest each value).
+    let f32_eq = |v: &serde_json::Value, x: f64| {
+        assert_eq!(v.as_f64().unwrap() as f32, x as f32, "{v} vs {x}");
+    };
     let tr = &m[3]["translation"];
-    assert!((tr["x"].as_f64().unwrap() - 0.3).abs() < 1e-12);
-    assert!(tr["y"].as_f64().unwrap().abs() < 1e-12);
+    f32_eq(&tr["x"], 0.3);
+    assert!(tr["y"].as_f64().unwrap().abs() < 1e-7);
     // link2 is rotated by -0.2 rad about z relative to link1.
     let q = &m[3]["rotation"];
-    assert!((q["z"].as_f64().unwrap() - (-0.1f64).sin()).abs() < 1e-12);
-    assert!((q["w"].as_f64().unwrap() - (-0.1f64).cos()).abs() < 1e-12);
+    f32_eq(&q["z"], (-0.1f64).sin());
+    f32_eq(&q["w"], (-0.1f64).cos());
     // The right arm's base is at x = 0.6 in the world.
-    assert!((m[5]["translation"]["x"].as_f64().unwrap() - 0.6).abs() < 1e-12);
+    f32_eq(&m[5]["translation"]["x"], 0.6);
 
     let scene = file.messages(topics::SCENE).unwrap();
     let entities = &scene[10].value["entities"];
