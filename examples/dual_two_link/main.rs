@@ -76,16 +76,48 @@ fn header() -> String {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let no_log = args.iter().any(|a| a == "--no-log");
-    let only: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
+    // `--scenario FILE [CONTROLLER...]` runs one scenario file with the given controllers.
+    let custom = args
+        .iter()
+        .position(|a| a == "--scenario")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let only: Vec<&String> = args
+        .iter()
+        .filter(|a| !a.starts_with("--") && Some(*a) != custom.as_ref())
+        .collect();
     let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/dual_two_link");
     let out_root = PathBuf::from("runs/dual_two_link");
     let mut results: Vec<(String, Summary)> = Vec::new();
     let mut failed = false;
-    for (name, file, ctrl) in runs() {
-        if !only.is_empty() && !only.iter().any(|o| **o == name) {
-            continue;
+    let list: Vec<(String, PathBuf, Option<String>)> = match &custom {
+        Some(file) => {
+            let stem = Path::new(file)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if only.is_empty() {
+                vec![(stem, PathBuf::from(file), None)]
+            } else {
+                only.iter()
+                    .map(|c| {
+                        (
+                            format!("{stem}_{c}"),
+                            PathBuf::from(file),
+                            Some(c.to_string()),
+                        )
+                    })
+                    .collect()
+            }
         }
-        let scenario = match Scenario::load(here.join(file), ctrl) {
+        None => runs()
+            .into_iter()
+            .filter(|(name, _, _)| only.is_empty() || only.iter().any(|o| **o == *name))
+            .map(|(n, f, c)| (n, here.join(f), c.map(str::to_string)))
+            .collect(),
+    };
+    for (name, file, ctrl) in list {
+        let scenario = match Scenario::load(&file, ctrl.as_deref()) {
             Ok(s) => s,
             Err(e) => {
                 eprintln!("{name}: {e}");

@@ -58,7 +58,8 @@ pub struct Summary {
     pub rms_error_norm_position: f64,
     /// Largest position-error norm (m).
     pub max_error_norm_position: f64,
-    /// First time after which ‖e_pos‖ stays below `settling_tolerance_m` to the end (null: never).
+    /// Settling time: the last sample time with ‖e_pos‖ ≥ `settling_tolerance_m`, after which the
+    /// error stays below it to the end (null: it is still outside at the last sample).
     pub settling_time_s: Option<f64>,
     /// The tolerance of `settling_time_s`, m.
     pub settling_tolerance_m: f64,
@@ -187,6 +188,7 @@ pub struct Accumulator {
     max_vviol: f64,
     saturated_steps: u64,
     first_time: Option<f64>,
+    last_time: f64,
 }
 
 impl Accumulator {
@@ -222,6 +224,7 @@ impl Accumulator {
             max_vviol: 0.0,
             saturated_steps: 0,
             first_time: None,
+            last_time: 0.0,
         }
     }
 
@@ -229,6 +232,7 @@ impl Accumulator {
     pub fn error(&mut self, t: f64, e: &[f64]) {
         self.n += 1;
         self.first_time.get_or_insert(t);
+        self.last_time = t;
         let mut p2 = 0.0;
         for i in 0..self.d {
             self.sum_e2[i] += e[i] * e[i];
@@ -311,9 +315,8 @@ impl Accumulator {
         }
     }
 
-    /// Fills the metric fields of `s`; `end` is the time reached and `with_observer`/`with_sigma`
-    /// say which optional fields apply.
-    pub fn finish(&self, s: &mut Summary, end: f64, with_observer: bool, with_sigma: bool) {
+    /// Fills the metric fields of `s`; `with_observer`/`with_sigma` say which optional fields apply.
+    pub fn finish(&self, s: &mut Summary, with_observer: bool, with_sigma: bool) {
         let n = self.n.max(1) as f64;
         s.rms_error = self.sum_e2.iter().map(|v| (v / n).sqrt()).collect();
         s.max_error = self.max_e.clone();
@@ -321,7 +324,7 @@ impl Accumulator {
         s.max_error_norm_position = self.max_pos;
         s.settling_time_s = match self.last_outside {
             None => self.first_time,
-            Some(t) if t < end - 1e-12 && self.n > 0 => Some(t),
+            Some(t) if t < self.last_time => Some(t),
             Some(_) => None,
         };
         s.settling_tolerance_m = self.tol;
@@ -368,7 +371,7 @@ mod tests {
             a.error(t, &[e, 0.0, 0.5]);
         }
         let mut s = blank();
-        a.finish(&mut s, 10.0, false, false);
+        a.finish(&mut s, false, false);
         assert!((s.settling_time_s.unwrap() - 2.9).abs() < 1e-9);
         assert_eq!(s.final_error[0], 0.001);
         assert_eq!(s.max_error[2], 0.5);
@@ -376,7 +379,7 @@ mod tests {
         let mut b = Accumulator::new(3, 2, 0.01, 9.0);
         b.error(0.0, &[0.1, 0.0, 0.0]);
         b.error(1.0, &[0.1, 0.0, 0.0]);
-        b.finish(&mut s, 1.0, false, false);
+        b.finish(&mut s, false, false);
         assert_eq!(s.settling_time_s, None, "never settles");
     }
 
@@ -387,7 +390,7 @@ mod tests {
         a.control(&[0.001], 0.001, false);
         a.control(&[0.0], 0.001, false);
         let mut s = blank();
-        a.finish(&mut s, 1.0, false, false);
+        a.finish(&mut s, false, false);
         assert!((s.control_chatter - 1.0).abs() < 1e-9);
     }
 }

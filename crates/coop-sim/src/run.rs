@@ -832,12 +832,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
 
     // Summary.
     let ok = stop_reason.is_none();
-    acc.finish(
-        &mut summary,
-        t_reached,
-        info.observer.is_some(),
-        info.has_sigma,
-    );
+    acc.finish(&mut summary, info.observer.is_some(), info.has_sigma);
     summary.scenario = s.name.clone();
     summary.scenario_file = s.path.display().to_string();
     summary.controller = info.name.clone();

@@ -1,0 +1,31 @@
+//! Helpers: scenario files that include the shipped example's common part.
+#![allow(dead_code)]
+use std::path::{Path, PathBuf};
+
+use coop_sim::Scenario;
+
+/// The example directory.
+pub fn example_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/dual_two_link")
+}
+
+/// A fresh temporary directory.
+pub fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("coop-sim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes `body` after an include of the example's common.toml and loads it.
+pub fn scenario(name: &str, body: &str, controller: Option<&str>) -> (Scenario, PathBuf) {
+    let d = tmp(name);
+    let common = example_dir().join("common.toml");
+    let text = format!(
+        "include = {:?}\nname = {name:?}\n{body}\n",
+        common.display().to_string()
+    );
+    let p = d.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    (Scenario::load(&p, controller).unwrap(), d)
+}

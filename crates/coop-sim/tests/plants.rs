@@ -1,0 +1,95 @@
+//! The constrained and the reduced plant agree; the constrained plant keeps its grasps.
+mod common;
+
+use coop_sim::{run_scenario, RunOptions};
+
+fn run(body: &str, name: &str, controller: &str) -> coop_sim::RunOutcome {
+    let (s, _) = common::scenario(name, body, Some(controller));
+    run_scenario(
+        &s,
+        RunOptions {
+            keep_trace: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn constrained_and_reduced_plants_give_the_same_object_trajectory() {
+    for controller in ["ftismc_tuned", "ctc"] {
+        let sim = "[simulation]\nduration = 4.0\nsubsteps = 2\n";
+        let a = run(
+            &format!("{sim}plant = \"constrained\"\n"),
+            &format!("constrained-{controller}"),
+            controller,
+        );
+        let b = run(
+            &format!("{sim}plant = \"reduced\"\n"),
+            &format!("reduced-{controller}"),
+            controller,
+        );
+        assert!(
+            a.summary.ok && b.summary.ok,
+            "{:?} {:?}",
+            a.summary.reason,
+            b.summary.reason
+        );
+        let (ta, tb) = (a.trace.unwrap(), b.trace.unwrap());
+        assert_eq!(ta.t.len(), tb.t.len());
+        let mut worst = 0.0f64;
+        for (pa, pb) in ta.pose.iter().zip(&tb.pose) {
+            let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+            worst = worst.max(d);
+        }
+        eprintln!(
+            "{controller}: max object position difference {worst:.3e} m, constraint violation {:.3e} m",
+            a.summary.max_constraint_violation
+        );
+        assert!(
+            worst < 1e-6,
+            "{controller}: object positions differ by {worst:.3e} m"
+        );
+        // Both plants produce the internal forces of the same motion.
+        let fi = ta
+            .internal_force
+            .iter()
+            .zip(&tb.internal_force)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            fi < 1e-3,
+            "{controller}: internal forces differ by {fi:.3e} N"
+        );
+        assert!(
+            a.summary.max_constraint_violation < 1e-8,
+            "{controller}: constraint violation {:.3e} m",
+            a.summary.max_constraint_violation
+        );
+        // The run did something: the start error was corrected.
+        assert!(a.summary.max_error_norm_position > 0.02);
+        assert!(a.summary.final_error_norm_position < 0.01);
+    }
+}
+
+#[test]
+fn dormand_prince_agrees_with_rk4() {
+    let a = run("[simulation]\nduration = 2.0\nsubsteps = 2\n", "rk4", "ctc");
+    let b = run(
+        "[simulation]\nduration = 2.0\nintegrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-12\n",
+        "dopri5",
+        "ctc",
+    );
+    let (ta, tb) = (a.trace.unwrap(), b.trace.unwrap());
+    let worst = ta
+        .pose
+        .iter()
+        .zip(&tb.pose)
+        .map(|(p, q)| (p[0] - q[0]).abs().max((p[1] - q[1]).abs()))
+        .fold(0.0, f64::max);
+    eprintln!("RK4 vs Dormand–Prince: {worst:.3e} m");
+    assert!(
+        worst < 1e-7,
+        "RK4 and Dormand–Prince differ by {worst:.3e} m"
+    );
+}
