@@ -89,7 +89,7 @@ impl Body {
     pub(crate) fn local_transform(&self, q: f64) -> (Matrix3<f64>, Vector3<f64>) {
         match self.kind {
             JointKind::Revolute => {
-                let (s, c) = q.sin_cos();
+                let (s, c) = crate::spatial::sin_cos(q);
                 let e = &self.rot;
                 let c0 = e.column(0);
                 let c1 = e.column(1);

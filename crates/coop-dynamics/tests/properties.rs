@@ -59,6 +59,19 @@ fn moved(q: &[f64], dir: &[f64], eps: f64) -> Vec<f64> {
     q.iter().zip(dir).map(|(a, b)| a + eps * b).collect()
 }
 
+/// Step of the finite differences.
+const H: f64 = 1e-4;
+
+/// d/dt f(q + t q̇) at t = 0 by the fourth-order central difference
+/// (−f(2h) + 8 f(h) − 8 f(−h) + f(−2h)) / 12h: truncation ~h⁴, rounding ~1e-16/h.
+fn derivative(q: &[f64], qd: &[f64], mut f: impl FnMut(&[f64]) -> DMatrix<f64>) -> DMatrix<f64> {
+    let p2 = f(&moved(q, qd, 2.0 * H));
+    let p1 = f(&moved(q, qd, H));
+    let m1 = f(&moved(q, qd, -H));
+    let m2 = f(&moved(q, qd, -2.0 * H));
+    ((p1 - m1) * 8.0 - p2 + m2) / (12.0 * H)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
 
@@ -99,22 +112,19 @@ proptest! {
 
     #[test]
     fn mdot_minus_2c_is_skew((q, qd, _) in state()) {
-        let eps = 1e-6;
         for (name, chain) in chains() {
             let n = chain.dof();
             let (q, qd) = (&q[..n], &qd[..n]);
             let mut ws = Workspace::new(chain);
-            crba(chain, &mut ws, &moved(q, qd, eps)).unwrap();
-            let m_plus = ws.mass_matrix.clone();
-            crba(chain, &mut ws, &moved(q, qd, -eps)).unwrap();
-            let m_minus = ws.mass_matrix.clone();
-            let mdot = (m_plus - m_minus) / (2.0 * eps);
+            let mdot = derivative(q, qd, |x| {
+                crba(chain, &mut ws, x).unwrap();
+                ws.mass_matrix.clone()
+            });
             coriolis_matrix(chain, &mut ws, q, qd).unwrap();
             let c = ws.coriolis.clone();
             let nmat = &mdot - &c * 2.0;
             let skew_err = rel_err(&(&nmat + nmat.transpose()), &DMatrix::zeros(n, n));
-            // Central differences: truncation ~ eps² |M'''|, rounding ~ 1e-16 |M| / eps.
-            prop_assert!(skew_err < 1e-8, "{} Ṁ − 2C not skew: {:e}", name, skew_err);
+            prop_assert!(skew_err < 1e-9, "{} Ṁ − 2C not skew: {:e}", name, skew_err);
         }
     }
 
@@ -141,40 +151,39 @@ proptest! {
 
     #[test]
     fn jacobian_matches_finite_differences((q, qd, _) in state()) {
-        let eps = 1e-6;
         for (name, chain) in chains() {
             let n = chain.dof();
             let (q, qd) = (&q[..n], &qd[..n]);
             let mut ws = Workspace::new(chain);
-            forward_kinematics(chain, &mut ws, &moved(q, qd, eps)).unwrap();
-            let plus = ws.tip_pose;
-            forward_kinematics(chain, &mut ws, &moved(q, qd, -eps)).unwrap();
-            let minus = ws.tip_pose;
-            let lin = (plus.translation.vector - minus.translation.vector) / (2.0 * eps);
-            let ang = (plus.rotation * minus.rotation.inverse()).scaled_axis() / (2.0 * eps);
+            forward_kinematics(chain, &mut ws, q).unwrap();
+            let at = ws.tip_pose;
+            // Position and the rotation vector of R(t) R(0)ᵀ (smooth near t = 0).
+            let fd = derivative(q, qd, |x| {
+                forward_kinematics(chain, &mut ws, x).unwrap();
+                let p = ws.tip_pose.translation.vector;
+                let w = (ws.tip_pose.rotation * at.rotation.inverse()).scaled_axis();
+                DMatrix::from_column_slice(6, 1, &[p.x, p.y, p.z, w.x, w.y, w.z])
+            });
             jacobian(chain, &mut ws, q).unwrap();
             let jv = &ws.jacobian * col(qd);
-            let fd = DMatrix::from_column_slice(6, 1, &[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
             let err = rel_err(&jv, &fd);
-            prop_assert!(err < 1e-7, "{} J q̇ vs finite differences: {:e}", name, err);
+            prop_assert!(err < 1e-9, "{} J q̇ vs finite differences: {:e}", name, err);
         }
     }
 
     #[test]
     fn jacobian_dot_matches_finite_differences((q, qd, _) in state()) {
-        let eps = 1e-6;
         for (name, chain) in chains() {
             let n = chain.dof();
             let (q, qd) = (&q[..n], &qd[..n]);
             let mut ws = Workspace::new(chain);
-            jacobian(chain, &mut ws, &moved(q, qd, eps)).unwrap();
-            let j_plus = ws.jacobian.clone();
-            jacobian(chain, &mut ws, &moved(q, qd, -eps)).unwrap();
-            let j_minus = ws.jacobian.clone();
-            let jdot_fd = (j_plus - j_minus) / (2.0 * eps);
+            let jdot_fd = derivative(q, qd, |x| {
+                jacobian(chain, &mut ws, x).unwrap();
+                ws.jacobian.clone()
+            });
             jacobian_dot(chain, &mut ws, q, qd).unwrap();
             let err = rel_err(&ws.jacobian_dot, &jdot_fd);
-            prop_assert!(err < 1e-7, "{} J̇ vs finite differences: {:e}", name, err);
+            prop_assert!(err < 1e-9, "{} J̇ vs finite differences: {:e}", name, err);
             let jdqd = &ws.jacobian_dot * col(qd);
             let err = rel_err(&col(ws.jdot_qdot.as_slice()), &jdqd);
             prop_assert!(err < 1e-12, "{} J̇q̇ vs J̇ q̇: {:e}", name, err);
