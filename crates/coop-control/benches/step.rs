@@ -1,6 +1,6 @@
 //! One control step of FTISMC + FTDO at d = 3 (planar) and d = 6 (spatial), plus the baselines.
 //!
-//! The inputs cycle through 2000 precomputed samples (reference along a trajectory, state converging
+//! The inputs cycle through 128 precomputed samples (small enough to stay in L1/L2 cache) (reference along a trajectory, state converging
 //! onto it, Ω fixed and SPD, Ψ v0 varying), so the timed work is one realistic `step`; the controller
 //! is reset when the cycle wraps.
 
@@ -10,7 +10,7 @@ use coop_control::*;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
 
-const N: usize = 2000;
+const N: usize = 128;
 const DT: f64 = 1e-3;
 
 type Sample<P, const D: usize> = (ObjectState<P, D>, ReferenceSample<P, D>, CoupledModel<D>);
@@ -164,9 +164,127 @@ fn benches(c: &mut Criterion) {
     );
 }
 
+/// Minimum over 300 batches of 1000 steps of the time per step: robust against other processes on a
+/// loaded machine (a batch that was not preempted shows the uncontended cost).
+fn min_of_batches<P: ObjectPose<D>, const D: usize, C: Controller<P, D>>(
+    name: &str,
+    mut ctrl: C,
+    samples: &[Sample<P, D>],
+) {
+    let mut best = f64::INFINITY;
+    let mut k = 0usize;
+    for _ in 0..300 {
+        let t0 = std::time::Instant::now();
+        for _ in 0..1000 {
+            if k == samples.len() {
+                k = 0;
+                ctrl.reset();
+            }
+            let (s, r, m) = &samples[k];
+            black_box(
+                ctrl.step(k as f64 * DT, DT, black_box(s), black_box(r), black_box(m))
+                    .unwrap(),
+            );
+            k += 1;
+        }
+        best = best.min(t0.elapsed().as_secs_f64() * 1e9 / 1000.0);
+    }
+    println!("{name:32} min-of-batches {best:8.1} ns/step");
+}
+
+/// Minimum over batches of the time per call of `f` (parts of a step, for docs/performance.md).
+fn min_time(name: &str, mut f: impl FnMut(usize)) {
+    let mut best = f64::INFINITY;
+    for _ in 0..300 {
+        let t0 = std::time::Instant::now();
+        for k in 0..1000 {
+            f(k % N);
+        }
+        best = best.min(t0.elapsed().as_secs_f64() * 1e9 / 1000.0);
+    }
+    println!("{name:32} min-of-batches {best:8.1} ns/call");
+}
+
+fn batches(_c: &mut Criterion) {
+    let p = planar_samples();
+    let s = spatial_samples();
+    min_time("part: prepare d3", |k| {
+        black_box(black_box(&p[k].2).prepare().unwrap());
+    });
+    min_time("part: prepare d6", |k| {
+        black_box(black_box(&s[k].2).prepare().unwrap());
+    });
+    min_time("ref: nalgebra try_inverse 3x3", |k| {
+        black_box(black_box(&p[k].2).omega.try_inverse());
+    });
+    min_time("ref: nalgebra try_inverse 6x6", |k| {
+        black_box(black_box(&s[k].2).omega.try_inverse());
+    });
+    min_time("ref: 100 dependent f64 divisions", |k| {
+        let mut x = black_box(1.0 + k as f64);
+        for _ in 0..100 {
+            x = 1.0 / (x + 1.0);
+        }
+        black_box(x);
+    });
+    min_time("part: error_kinematics d3", |k| {
+        let (st, r, _) = black_box(&p[k]);
+        black_box(st.pose.error_kinematics(&st.velocity, r));
+    });
+    min_time("part: error_kinematics d6", |k| {
+        let (st, r, _) = black_box(&s[k]);
+        black_box(st.pose.error_kinematics(&st.velocity, r));
+    });
+    min_of_batches(
+        "ftismc_ftdo_step_d3_paper",
+        Ftismc::<3>::new(FtismcGains::paper()).unwrap(),
+        &p,
+    );
+    min_of_batches(
+        "ftismc_ftdo_step_d3_tuned",
+        Ftismc::<3>::new(FtismcGains::tuned()).unwrap(),
+        &p,
+    );
+    let mut lev = FtismcGains::tuned();
+    lev.alpha1_derivative = Alpha1Derivative::Levant {
+        l1: 15.0,
+        l2: 110.0,
+    };
+    min_of_batches(
+        "ftismc_ftdo_step_d3_levant",
+        Ftismc::<3>::new(lev).unwrap(),
+        &p,
+    );
+    min_of_batches(
+        "ftismc_ftdo_step_d6_paper",
+        Ftismc::<6>::new(FtismcGains::paper()).unwrap(),
+        &s,
+    );
+    min_of_batches(
+        "ftismc_ftdo_step_d6_tuned",
+        Ftismc::<6>::new(FtismcGains::tuned()).unwrap(),
+        &s,
+    );
+    min_of_batches(
+        "pd_g_step_d3",
+        PdGravity::<3>::new(PdGains::default()).unwrap(),
+        &p,
+    );
+    min_of_batches(
+        "ctc_step_d3",
+        ComputedTorque::<3>::new(PdGains::default()).unwrap(),
+        &p,
+    );
+    min_of_batches(
+        "ctc_step_d6",
+        ComputedTorque::<6>::new(PdGains::default()).unwrap(),
+        &s,
+    );
+}
+
 criterion_group! {
     name = step;
     config = Criterion::default().sample_size(50).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
-    targets = benches
+    targets = benches, batches
 }
 criterion_main!(step);

@@ -6,13 +6,8 @@ use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 /// `sign(a)` with `sign(0) = 0` (the convention of the sliding-mode literature).
 #[inline]
 pub fn sign(a: f64) -> f64 {
-    if a > 0.0 {
-        1.0
-    } else if a < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    // Branchless, so loops over the d components vectorise.
+    ((a > 0.0) as i8 - (a < 0.0) as i8) as f64
 }
 
 /// A precomputed exponent γ with fast paths for the exponents the paper uses (0.5, 0.75, 0.25):
@@ -72,7 +67,8 @@ impl Power {
     /// The signed power `a^[γ] = |a|^γ sign(a)`.
     #[inline]
     pub fn sig(&self, a: f64) -> f64 {
-        sign(a) * self.abs_pow(a.abs())
+        // |a|^γ is 0 at a = 0, so copysign gives sign(a)|a|^γ without a branch.
+        self.abs_pow(a.abs()).copysign(a)
     }
 }
 
@@ -199,7 +195,8 @@ impl So3Jacobians {
             )
         };
         let k = hat(phi);
-        let k2 = k * k;
+        // [φ]×² = φ φᵀ − θ² I.
+        let k2 = phi * phi.transpose() - Matrix3::identity() * th2;
         Self {
             jl: Matrix3::identity() + k * a + k2 * b,
             jl_inv: Matrix3::identity() - k * 0.5 + k2 * c,

@@ -30,6 +30,7 @@ impl<const D: usize> CoupledModel<D> {
 
     /// Checks the entries are finite, factorises Ω (LU with partial pivoting, on the stack) and forms
     /// `Υ = −Ω⁻¹(Ψ v0 + Γ)` (eq. 17). Ω need not be symmetric (the paper's M0 is not).
+    #[inline]
     pub fn prepare(&self) -> Result<PreparedModel<D>, ControlError> {
         check_finite("model.omega", self.omega.as_slice())?;
         check_finite("model.psi_v", self.psi_v.as_slice())?;
@@ -89,81 +90,101 @@ impl<const D: usize> PreparedModel<D> {
 }
 
 /// Error if any entry of `xs` is NaN or infinite.
+#[inline]
 pub(crate) fn check_finite(what: &'static str, xs: &[f64]) -> Result<(), ControlError> {
+    // Fast path: if the sum is finite every element is. A non-finite sum (NaN/±∞, or overflow of
+    // huge finite values) falls through to the exact elementwise search.
+    if xs.iter().sum::<f64>().is_finite() {
+        return Ok(());
+    }
     match xs.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(ControlError::NonFiniteInput { what, index }),
         None => Ok(()),
     }
 }
 
-/// LU factorisation with partial pivoting of a fixed-size square matrix, on the stack
-/// (nalgebra's `LU` needs typenum bounds that a generic `const D` cannot name).
+/// LU factorisation with partial pivoting of a fixed-size square matrix, on the stack, row-major
+/// arrays so that the loops over `0..D` compile without bounds checks (nalgebra's `LU` needs typenum
+/// bounds that a generic `const D` cannot name).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct SmallLu<const D: usize> {
-    lu: SMatrix<f64, D, D>,
+    /// Row-major L (unit diagonal, below) and U (on and above the diagonal).
+    lu: [[f64; D]; D],
     perm: [usize; D],
+    /// 1 / U_kk (multiplications instead of divisions in `solve`).
+    inv_diag: [f64; D],
 }
 
 impl<const D: usize> SmallLu<D> {
-    /// Factorises `a`; `None` if a pivot is below 1e-12 of the largest entry (numerically singular).
+    /// Factorises `a`; `None` if a pivot is zero or the smallest |U_kk| is below 1e-12 of the largest
+    /// (numerically singular). `a` must be finite.
+    #[inline(always)]
     fn new(a: &SMatrix<f64, D, D>) -> Option<Self> {
-        let mut lu = *a;
+        // Columns of aᵀ are the rows of a: a row-major copy.
+        let mut lu: [[f64; D]; D] = a.transpose().data.0;
         let mut perm = [0usize; D];
-        let scale = a.amax();
-        if !(scale > 0.0) || !scale.is_finite() {
-            return None;
-        }
+        let mut inv_diag = [0.0f64; D];
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        #[allow(clippy::needless_range_loop)]
         for k in 0..D {
             let mut p = k;
-            let mut best = lu[(k, k)].abs();
+            let mut best = lu[k][k].abs();
             for i in k + 1..D {
-                let v = lu[(i, k)].abs();
+                let v = lu[i][k].abs();
                 if v > best {
                     best = v;
                     p = i;
                 }
             }
-            if !(best > 1e-12 * scale) {
+            if best == 0.0 {
                 return None;
             }
+            lo = if best < lo { best } else { lo };
+            hi = if best > hi { best } else { hi };
             perm[k] = p;
             if p != k {
-                lu.swap_rows(p, k);
+                lu.swap(p, k);
             }
-            let inv = 1.0 / lu[(k, k)];
+            let inv = 1.0 / lu[k][k];
+            inv_diag[k] = inv;
             for i in k + 1..D {
-                let l = lu[(i, k)] * inv;
-                lu[(i, k)] = l;
+                let l = lu[i][k] * inv;
+                lu[i][k] = l;
                 for j in k + 1..D {
-                    lu[(i, j)] -= l * lu[(k, j)];
+                    lu[i][j] -= l * lu[k][j];
                 }
             }
         }
-        Some(Self { lu, perm })
+        if lo <= 1e-12 * hi {
+            return None;
+        }
+        Some(Self { lu, perm, inv_diag })
     }
 
     /// Solves `A x = b`.
-    #[inline]
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)]
     fn solve(&self, b: &SVector<f64, D>) -> SVector<f64, D> {
-        let mut x = *b;
+        let mut x = [0.0f64; D];
+        x.copy_from_slice(b.as_slice());
         for k in 0..D {
-            x.swap_rows(k, self.perm[k]);
+            x.swap(k, self.perm[k]);
         }
         for i in 1..D {
             let mut s = x[i];
             for j in 0..i {
-                s -= self.lu[(i, j)] * x[j];
+                s -= self.lu[i][j] * x[j];
             }
             x[i] = s;
         }
         for i in (0..D).rev() {
             let mut s = x[i];
             for j in i + 1..D {
-                s -= self.lu[(i, j)] * x[j];
+                s -= self.lu[i][j] * x[j];
             }
-            x[i] = s / self.lu[(i, i)];
+            x[i] = s * self.inv_diag[i];
         }
-        x
+        SVector::from(x)
     }
 }
 

@@ -161,13 +161,14 @@ impl ObjectPose<6> for Isometry3<f64> {
             reference.acceleration[4],
             reference.acceleration[5],
         );
-        let wd_w = re * wd; // reference angular velocity seen through R_e
+        let re_m = re.to_rotation_matrix();
+        let wd_w = re_m * wd; // reference angular velocity seen through R_e
         let we = w - wd_w;
         let jac = So3Jacobians::new(&phi);
         let phi_dot = jac.jl_inv * we;
         // ω̇_e = ω̇ − ω_e × (R_e ω_d) − R_e ω̇_d ; φ̈ = J_l⁻¹ ω̇_e + (d/dt J_l⁻¹) ω_e
         let h_rot = jac.jl_inv_dot_times(&phi, &phi_dot, &we)
-            - jac.jl_inv * (we.cross(&wd_w) + re * wd_dot);
+            - jac.jl_inv * (we.cross(&wd_w) + re_m * wd_dot);
         let mut e = Vector6::zeros();
         let mut e_dot = Vector6::zeros();
         let mut h_vec = Vector6::zeros();
