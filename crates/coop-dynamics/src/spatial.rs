@@ -63,6 +63,8 @@ pub(crate) fn check_input(
 /// `(sin x, cos x)`, within a few ulps of libm, several times faster than glibc's `sincos` for
 /// the joint angles seen here. Cody–Waite reduction by π/2 (three 33-bit parts of π/2, exact for
 /// |x| < 1e5) and the fdlibm/musl kernels on [−π/4, π/4]; larger or non-finite x goes to libm.
+// The constants are fdlibm's decimal literals, which parse to the intended doubles.
+#[allow(clippy::excessive_precision)]
 #[inline]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     // The abs() < 1e5 test is false for NaN and ±inf as well.
@@ -85,6 +87,7 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
 }
 
 /// musl's `__sin` and `__cos` kernels (from fdlibm) for |r| ≤ π/4, without the tail term.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_sin_cos(r: f64) -> (f64, f64) {
     const S1: f64 = -1.666_666_666_666_663_243_48e-01;
