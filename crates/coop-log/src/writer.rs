@@ -26,9 +26,10 @@ pub const PROFILE: &str = "";
 
 /// Size at which a batch of encoded messages is handed to the writer thread.
 const BATCH_BYTES: usize = 128 * 1024;
-/// Batches in flight between the caller and the writer thread (bounds memory: the caller waits
-/// when the writer falls this far behind).
-const BATCHES_IN_FLIGHT: usize = 8;
+/// Batch buffers in circulation between the caller and the writer thread. They are allocated
+/// once; the caller waits for one to come back when the writer falls this far behind, so memory
+/// stays bounded and logging never allocates a new one.
+const BATCH_POOL: usize = 8;
 /// Bytes of the frame header of each message inside a batch: channel index, log time, length.
 const FRAME_HEADER: usize = 4 + 8 + 4;
 
@@ -154,9 +155,10 @@ enum Command {
 /// scope unfinished (an early error return or a panic unwinding), so the file is always readable
 /// and indexed.
 ///
-/// Logging appends the message's JSON to a reusable batch buffer; full batches go to a writer
-/// thread, which compresses them into chunks, and come back for reuse. Once the pool of batch
-/// buffers is warm no logging call allocates. Errors of the writer thread (a full disk) are
+/// Logging appends the message's JSON to a batch buffer; full batches go to a writer thread,
+/// which compresses them into chunks, and come back for reuse. The buffers are allocated once,
+/// at creation: logging a message allocates nothing (a test counts), unless one message is
+/// larger than a batch. Errors of the writer thread (a full disk) are
 /// reported by the next logging call or by `finish()`.
 pub struct Logger {
     path: PathBuf,
@@ -216,8 +218,12 @@ impl Logger {
                 path: path.clone(),
                 source,
             })?;
-        let (commands, inbox) = mpsc::sync_channel(BATCHES_IN_FLIGHT);
-        let (give_back, recycled) = mpsc::sync_channel(BATCHES_IN_FLIGHT + 2);
+        let (commands, inbox) = mpsc::sync_channel(BATCH_POOL);
+        let (give_back, recycled) = mpsc::sync_channel(BATCH_POOL);
+        for _ in 1..BATCH_POOL {
+            // Cannot fail: the channel has room for the whole pool.
+            let _ = give_back.try_send(Vec::with_capacity(BATCH_BYTES + 4096));
+        }
         let thread_path = path.clone();
         let thread = std::thread::Builder::new()
             .name("coop-log writer".into())
@@ -289,10 +295,16 @@ impl Logger {
         if self.batch.is_empty() {
             return Ok(());
         }
-        let next = self
-            .recycled
-            .try_recv()
-            .unwrap_or_else(|_| Vec::with_capacity(BATCH_BYTES + 4096));
+        // Wait for a buffer of the pool; if the writer thread has stopped, report its error.
+        let next = match self.recycled.recv() {
+            Ok(buf) => buf,
+            Err(_) => {
+                return Err(self.join_writer().err().unwrap_or(LogError::Finished {
+                    path: self.path.clone(),
+                    action: "log messages".into(),
+                }))
+            }
+        };
         let full = std::mem::replace(&mut self.batch, next);
         self.send(Command::Messages(full), || "log messages".into())
     }
