@@ -148,14 +148,14 @@ impl LinearDobGains {
 
 /// Which disturbance observer FTISMC uses for `u_d = −Ω Θ̂` (eq. 36).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ObserverConfig {
     /// The finite-time disturbance observer (eq. 19–28).
     Ftdo(FtdoGains),
     /// The linear observer of Chen (2004), for comparison.
     Linear(LinearDobGains),
-    /// No observer: `u_d = 0`.
-    Off,
+    /// No observer: `u_d = 0`. (A struct variant so that stray keys next to `kind = "off"` are errors.)
+    Off {},
 }
 
 impl Default for ObserverConfig {
@@ -170,7 +170,7 @@ impl ObserverConfig {
         match self {
             Self::Ftdo(g) => g.validate(),
             Self::Linear(g) => g.validate(),
-            Self::Off => Ok(()),
+            Self::Off {} => Ok(()),
         }
     }
 }

@@ -210,7 +210,7 @@ impl<const D: usize> ObserverState<D> {
         Ok(match config {
             ObserverConfig::Ftdo(g) => Self::Ftdo(Ftdo::new(*g)?),
             ObserverConfig::Linear(g) => Self::Linear(LinearDob::new(*g)?),
-            ObserverConfig::Off => Self::Off,
+            ObserverConfig::Off {} => Self::Off,
         })
     }
 }

@@ -73,7 +73,7 @@ fn ftismc_paper_gains_converge_and_observer_can_be_switched_off() {
     );
 
     let mut off_gains = FtismcGains::tuned();
-    off_gains.observer = ObserverConfig::Off;
+    off_gains.observer = ObserverConfig::Off {};
     let mut off = Ftismc::<3>::new(off_gains).unwrap();
     let run_off = run_planar(&mut off, &mut start_plant(), &traj, DT, steps);
     summary("ftismc(tuned, observer off)", &run_off);

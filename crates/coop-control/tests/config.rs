@@ -160,7 +160,7 @@ fn gains_from_toml_with_defaults_and_unknown_keys_rejected() {
     assert_eq!(g.observer, ObserverConfig::Ftdo(FtdoGains::tuned()));
 
     let off: FtismcGains = toml::from_str("[observer]\nkind = \"off\"\n").unwrap();
-    assert_eq!(off.observer, ObserverConfig::Off);
+    assert_eq!(off.observer, ObserverConfig::Off {});
 
     for bad in [
         "lambdaa = 1.0",
@@ -168,6 +168,8 @@ fn gains_from_toml_with_defaults_and_unknown_keys_rejected() {
         "[observer]\nkind = \"ftdo\"\nphi_typo = 1.0",
         "[alpha1_derivative]\nkind = \"analytic\"\nepsilon = 1e-4\nextra = 1",
         "[observer]\nkind = \"kalman\"",
+        "[observer]\nkind = \"off\"\nphi = 5.0",
+        "[observer]\nkind = \"linear\"\nphi = 5.0\nbeta = 0.8",
     ] {
         let r: Result<FtismcGains, _> = toml::from_str(bad);
         assert!(r.is_err(), "accepted: {bad}");
