@@ -1,0 +1,81 @@
+//! docs/foxglove_layout.json plots paths that exist: every Plot series names a topic and a field
+//! of a run log written for the paper's two-arm case (arms `left` and `right`), and the 3D and
+//! Log panels name topics of that log.
+
+use std::path::Path;
+
+use coop_log::{planar_isometry, read, ArmSpec, LogLevel, ObjectSpace, RunLayout, RunLog};
+
+#[test]
+fn layout_paths_resolve_in_a_run_log() {
+    let arm = |name: &str| ArmSpec {
+        name: name.into(),
+        joints: vec!["joint1".into(), "joint2".into()],
+        links: vec![
+            "base_link".into(),
+            "link1".into(),
+            "link2".into(),
+            "tool".into(),
+        ],
+        grasp_force: vec!["fx".into(), "fy".into()],
+    };
+    let layout = RunLayout {
+        space: ObjectSpace::Planar,
+        arms: vec![arm("left"), arm("right")],
+        observer: true,
+        object_size: [0.3, 0.05, 0.05],
+    };
+    let file = std::env::temp_dir().join(format!("coop-log-layout-{}.mcap", std::process::id()));
+    {
+        let mut log = RunLog::create(&file, &layout).unwrap();
+        let v = [0.1, 0.2, 0.3];
+        log.object_pose(0, &v).unwrap();
+        log.object_velocity(0, &v).unwrap();
+        log.reference(0, &v, &v, &v).unwrap();
+        log.tracking_error(0, &v, &v).unwrap();
+        log.control(0, &v, &v, &v, &v).unwrap();
+        log.sigma(0, &v).unwrap();
+        log.observer(0, &v, &v).unwrap();
+        log.joint_state(0, 0, &v[..2], &v[..2], &v[..2]).unwrap();
+        log.joint_state(0, 1, &v[..2], &v[..2], &v[..2]).unwrap();
+        log.grasp_forces(0, &[1.0; 4]).unwrap();
+        log.internal_forces(0, &[1.0; 4]).unwrap();
+        log.frames(0, &vec![planar_isometry(0.0, 0.0, 0.0); 9])
+            .unwrap();
+        log.event(0, LogLevel::Info, "start").unwrap();
+    }
+    let log = read(&file).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/foxglove_layout.json"),
+    )
+    .unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let panels = doc["configById"].as_object().unwrap();
+    let mut series = 0;
+    for (id, cfg) in panels {
+        if id.starts_with("Plot!") {
+            for p in cfg["paths"].as_array().unwrap() {
+                let path = p["value"].as_str().unwrap();
+                let (topic, fields) = path.split_once('.').unwrap();
+                let msgs = log
+                    .messages(topic)
+                    .unwrap_or_else(|e| panic!("{id}: {path}: {e}"));
+                let mut v = &msgs[0].value;
+                for f in fields.split('.') {
+                    v = &v[f];
+                }
+                assert!(v.is_number(), "{id}: {path} is not a number field");
+                series += 1;
+            }
+        } else if id.starts_with("3D!") {
+            for topic in cfg["topics"].as_object().unwrap().keys() {
+                assert!(log.channel(topic).is_some(), "{id}: no topic {topic}");
+            }
+        } else if id.starts_with("Log!") {
+            let topic = cfg["topicToRender"].as_str().unwrap();
+            assert_eq!(log.channel(topic).unwrap().schema_name, "foxglove.Log");
+        }
+    }
+    assert!(series >= 20, "{series} series");
+    let _ = std::fs::remove_file(&file);
+}
