@@ -30,6 +30,10 @@ pub struct BenchDynamicsArgs {
     /// Seed of the random states.
     #[arg(long, default_value_t = 42)]
     pub seed: u64,
+    /// Time only these algorithms (comma-separated names from: rnea, crba, coriolis_matrix,
+    /// gravity, aba, fk_jacobian).
+    #[arg(long, value_name = "ALGO,…")]
+    pub only: Option<String>,
     /// Print one flat JSON object of median ns per call.
     #[arg(long)]
     pub json: bool,
@@ -147,11 +151,27 @@ fn call(
 /// (algorithm, timing) pairs in [`ALGORITHMS`] order.
 pub type Timings = Vec<(&'static str, Timing)>;
 
-/// Median and minimum ns per call of one algorithm.
+/// Median and minimum ns per call of one algorithm, wall clock and this thread's CPU time.
 #[derive(Debug, Clone, Copy)]
 pub struct Timing {
     pub median_ns: f64,
     pub min_ns: f64,
+    /// Median over the batches of thread CPU time per call (leaves out descheduled time).
+    pub cpu_median_ns: f64,
+}
+
+/// This thread's CPU time in ns (`CLOCK_THREAD_CPUTIME_ID`).
+fn thread_cpu_ns() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
 }
 
 fn time_algorithm(
@@ -170,17 +190,20 @@ fn time_algorithm(
                 f(k)?;
             }
             let mut per_call = Vec::with_capacity(reps);
+            let mut cpu = Vec::with_capacity(reps);
             for _ in 0..reps {
+                let c0 = thread_cpu_ns();
                 let t0 = Instant::now();
                 for k in 0..iters {
                     f(k)?;
                 }
                 per_call.push(t0.elapsed().as_nanos() as f64 / iters as f64);
+                cpu.push((thread_cpu_ns() - c0) / iters as f64);
             }
-            per_call
+            (per_call, cpu)
         }};
     }
-    let mut per_call: Vec<f64> = match name {
+    let (mut per_call, mut cpu): (Vec<f64>, Vec<f64>) = match name {
         "rnea" => batch!(|k| {
             let (q, qd, qdd, _) = pool.get(k);
             rnea(chain, ws, black_box(q), black_box(qd), black_box(qdd))
@@ -219,9 +242,11 @@ fn time_algorithm(
         }),
     };
     per_call.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
     Ok(Timing {
         median_ns: median(&per_call),
         min_ns: per_call[0],
+        cpu_median_ns: median(&cpu),
     })
 }
 
@@ -263,8 +288,29 @@ pub fn measure(args: &BenchDynamicsArgs) -> Result<(Chain, Timings), CliError> {
             call(name, &chain, &mut ws, &pool, k)?;
         }
     }
+    let selected: Vec<&'static str> = match &args.only {
+        None => ALGORITHMS.to_vec(),
+        Some(list) => {
+            let mut v = Vec::new();
+            for item in list.split(',').map(str::trim) {
+                match ALGORITHMS.iter().find(|a| **a == item) {
+                    Some(a) => v.push(*a),
+                    None => {
+                        return Err(CliError::BadOption {
+                            arg: "--only",
+                            message: format!(
+                                "unknown algorithm '{item}' (known: {})",
+                                ALGORITHMS.join(", ")
+                            ),
+                        })
+                    }
+                }
+            }
+            v
+        }
+    };
     let mut out = Vec::new();
-    for name in ALGORITHMS {
+    for name in selected {
         out.push((
             name,
             time_algorithm(name, &chain, &mut ws, &pool, args.iters, args.reps)?,
@@ -300,11 +346,15 @@ pub fn run(args: &BenchDynamicsArgs) -> Result<(), CliError> {
     );
     let _ = writeln!(
         s,
-        "{:<16} {:>12} {:>12}",
-        "algorithm", "median ns", "min ns"
+        "{:<16} {:>12} {:>12} {:>14}",
+        "algorithm", "median ns", "min ns", "cpu median ns"
     );
     for (name, t) in &timings {
-        let _ = writeln!(s, "{:<16} {:>12.1} {:>12.1}", name, t.median_ns, t.min_ns);
+        let _ = writeln!(
+            s,
+            "{:<16} {:>12.1} {:>12.1} {:>14.1}",
+            name, t.median_ns, t.min_ns, t.cpu_median_ns
+        );
     }
     print(&s)
 }

@@ -1,0 +1,163 @@
+//! `coop run SCENARIO.toml [--out DIR] [--controller NAME]`: runs a scenario with a progress bar,
+//! writes `DIR/run.mcap` and `DIR/summary.json`, and prints a short summary.
+//!
+//! Needs the dependencies `coop-sim`, `indicatif = "0.18"`, `clap` (derive), `thiserror` and
+//! `serde_json`. Wire it with `Command::Run(cmd_run::RunArgs)` → `cmd_run::run(args)`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use coop_sim::{run_scenario, RunOptions, Scenario, SimError};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Arguments of `coop run`.
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML; see docs/scenario.md).
+    pub scenario: PathBuf,
+    /// Output directory for run.mcap and summary.json (default: runs/<scenario name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Controller entry to run (`[controllers.NAME]`), overriding the file's `controller`.
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Logging rate in Hz (overrides `logging.rate`; 0 writes no MCAP file).
+    #[arg(long)]
+    pub log_rate: Option<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the whole summary as JSON instead of the short table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What can go wrong in `coop run`.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scenario could not be loaded, built or written.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The run started but stopped early (`ok: false` in the summary, which is still written).
+    #[error("the run stopped at t = {t:.3} s: {reason} (summary: {summary})")]
+    Stopped {
+        /// Time reached.
+        t: f64,
+        /// Why.
+        reason: String,
+        /// Path of summary.json.
+        summary: String,
+    },
+}
+
+fn fmt_axes(names: &[String], v: &[f64]) -> String {
+    names
+        .iter()
+        .zip(v)
+        .map(|(n, x)| format!("{n} {x:.3e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Runs `coop run`.
+pub fn run(args: RunArgs) -> Result<(), RunError> {
+    let scenario =
+        Scenario::load(&args.scenario, args.controller.as_deref()).map_err(SimError::from)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(1);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:40}] {percent:>3}% ({elapsed} / ~{eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b.set_message(format!("{} / {}", scenario.name, scenario.controller));
+        b
+    };
+    let mut progress = |done: u64, total: u64| {
+        if done == 1 {
+            bar.set_length(total);
+        }
+        if done % 256 == 0 || done == total {
+            bar.set_position(done);
+        }
+    };
+    let opts = RunOptions {
+        out_dir: Some(out.clone()),
+        log_rate: args.log_rate,
+        progress: Some(&mut progress),
+        keep_trace: false,
+    };
+    let outcome = run_scenario(&scenario, opts)?;
+    bar.finish_and_clear();
+    let s = &outcome.summary;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(s).unwrap_or_default());
+    } else {
+        println!("scenario     {} ({})", s.scenario, s.scenario_file);
+        println!(
+            "controller   {} ({}), plant {}, {} ×{}",
+            s.controller, s.controller_kind, s.plant, s.integrator, s.substeps
+        );
+        println!(
+            "time         {:.3} s simulated in {} steps, {:.3} s wall (×{:.1} real time)",
+            s.duration_s, s.control_steps, s.wall_time_s, s.realtime_factor
+        );
+        println!(
+            "RMS error    {}; position norm {:.3e} m",
+            fmt_axes(&s.axes, &s.rms_error),
+            s.rms_error_norm_position
+        );
+        println!(
+            "max error    {}; position norm {:.3e} m",
+            fmt_axes(&s.axes, &s.max_error),
+            s.max_error_norm_position
+        );
+        println!(
+            "settling     {} (tolerance {} m); final position error {:.3e} m",
+            s.settling_time_s
+                .map_or("never".into(), |t| format!("{t:.3} s")),
+            s.settling_tolerance_m,
+            s.final_error_norm_position
+        );
+        if let (Some(e), Some(r)) = (&s.observer_rms_error, s.observer_relative_rms_error) {
+            println!(
+                "observer     RMS(Θ̂ − Θ) {} ({:.1} % of RMS Θ)",
+                fmt_axes(&s.axes, e),
+                100.0 * r
+            );
+        }
+        if let Some(sig) = &s.max_abs_sigma {
+            println!("max |σ|      {}", fmt_axes(&s.axes, sig));
+        }
+        println!(
+            "control      max |u| {}; chatter {:.3e} N/s; max internal force {:.3e} N",
+            fmt_axes(&s.axes, &s.max_abs_u),
+            s.control_chatter,
+            s.max_internal_force
+        );
+        println!(
+            "constraints  max violation {:.3e} m",
+            s.max_constraint_violation
+        );
+        for e in &s.events {
+            println!("event        t = {:.3} s  {}: {}", e.t, e.kind, e.message);
+        }
+        println!("written      {}", out.display());
+    }
+    if !s.ok {
+        return Err(RunError::Stopped {
+            t: s.duration_s,
+            reason: s.reason.clone().unwrap_or_default(),
+            summary: out.join("summary.json").display().to_string(),
+        });
+    }
+    Ok(())
+}
