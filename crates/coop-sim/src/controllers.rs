@@ -95,7 +95,7 @@ fn resolve<T: Serialize + DeserializeOwned>(
     merge(&mut table, &params);
     toml::Value::Table(table)
         .try_into::<T>()
-        .map_err(|e| err(entry, "", e.message().trim().to_string()))
+        .map_err(|e| err(entry, "", e.to_string().trim().replace('\n', "; ")))
 }
 
 /// Builds the controller of `entry` for configuration space `P`.
@@ -123,7 +123,7 @@ pub fn build_controller<P: SimPose<D>, const D: usize>(
             let observer = match g.observer {
                 ObserverConfig::Ftdo(_) => Some("ftdo"),
                 ObserverConfig::Linear(_) => Some("linear"),
-                ObserverConfig::Off => None,
+                _ => None,
             };
             let c = Ftismc::<D>::new(g).map_err(gain_err)?;
             Ok((Box::new(c), info(observer, true, json(&g))))

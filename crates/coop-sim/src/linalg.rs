@@ -19,7 +19,7 @@ pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
             }
         }
         piv[k] = p;
-        if !(best > 1e-14 * scale) {
+        if best.is_nan() || best <= 1e-14 * scale {
             return false;
         }
         if p != k {

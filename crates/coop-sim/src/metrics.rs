@@ -250,7 +250,7 @@ impl Accumulator {
         if t >= self.final_from {
             self.final_pos = self.final_pos.max(p);
         }
-        if !(p < self.tol) {
+        if p.is_nan() || p >= self.tol {
             self.last_outside = Some(t);
         }
     }

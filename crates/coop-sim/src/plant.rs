@@ -311,7 +311,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
                     qi[c] -= s;
                 }
             }
-            if !(norm < 1e-9) {
+            if norm.is_nan() || norm >= 1e-9 {
                 return Err(SimError::Diverged(format!(
                     "reduced plant: IK of arm #{i} did not converge at t = {t:.6} s (residual {norm:.3e})"
                 )));

@@ -54,7 +54,7 @@ fn decode<T: serde::de::DeserializeOwned>(raw: &RawSection, what: &str) -> Resul
                 line: raw.line,
                 column: 1,
                 key: what.to_string(),
-                message: e.message().trim().to_string(),
+                message: e.to_string().trim().replace('\n', "; "),
             })
         })
 }

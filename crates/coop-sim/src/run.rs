@@ -214,6 +214,7 @@ impl Integ {
     }
 }
 
+#[allow(clippy::large_enum_variant)] // one per run, never moved in the loop
 enum PlantSim<P, const D: usize> {
     Constrained(ConstrainedSim<P, D>),
     Reduced(ReducedSim<P, D>),
@@ -295,7 +296,6 @@ fn run_typed<P: SimPose<D>, const D: usize>(
     let mut faults = Faults::new(&s.faults, &arm_names, &dofs, &efforts, D)?;
 
     // Nominal system (what the controller and the distribution use).
-    let nb: usize;
     let mut nominal = CooperativeSystem::new(
         built.nominal_chains.clone(),
         built.nominal_object.clone(),
@@ -308,7 +308,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
         },
     )
     .map_err(sys_err("nominal model"))?;
-    nb = nominal.total_task_dim();
+    let nb = nominal.total_task_dim();
     let nq = nominal.total_dof();
 
     // Initial state: pose from config or the reference, IK for the arms.
@@ -357,7 +357,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                     format!("has {} values, the chain has {n} joints", q.len()),
                 ))
             }
-            None => q_guess.extend(std::iter::repeat_n(0.1, *n)),
+            None => q_guess.extend(std::iter::repeat(0.1).take(*n)),
         }
     }
     let x0_sys = pose0.to_system();
@@ -802,7 +802,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
             break;
         }
         let enorm = ek.e.norm();
-        if !(enorm <= sim.divergence_bound) {
+        if enorm.is_nan() || enorm > sim.divergence_bound {
             let msg = format!(
                 "tracking error norm {enorm:.3e} exceeds the divergence bound {}",
                 sim.divergence_bound

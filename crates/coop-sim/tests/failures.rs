@@ -1,0 +1,155 @@
+//! Runs that cannot start give clear errors; runs that blow up stop with `ok: false`, a reason and a
+//! readable MCAP file.
+mod common;
+
+use coop_sim::{run_scenario, RunOptions, Scenario, SimError};
+
+#[test]
+fn diverging_run_stops_with_reason_and_valid_mcap() {
+    let body = "controller = \"wild\"\n[controllers.wild]\nkind = \"pd_g\"\nkp = 1e7\nkd = 0.0\n[simulation]\nduration = 5.0\n";
+    let (s, dir) = common::scenario("diverge", body, None);
+    let out = dir.join("out");
+    let o = run_scenario(
+        &s,
+        RunOptions {
+            out_dir: Some(out.clone()),
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    let sm = &o.summary;
+    assert!(!sm.ok);
+    let reason = sm.reason.clone().unwrap();
+    assert!(!reason.is_empty());
+    assert!(sm.duration_s < 1.0, "stopped early, at {}", sm.duration_s);
+    assert!(
+        sm.events
+            .iter()
+            .any(|e| e.kind == "divergence" || e.kind == "singularity" || e.kind == "controller"),
+        "{:?}",
+        sm.events
+    );
+    // summary.json says the same.
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(js["ok"], false);
+    assert_eq!(js["reason"], reason.as_str());
+    // The MCAP file is complete and holds what was logged up to the stop, the event and the summary.
+    let log = coop_log::read(out.join("run.mcap")).unwrap();
+    assert!(log.is_complete());
+    let counts = log.message_counts();
+    assert!(counts["/object/pose"] >= 1);
+    assert!(counts["/events"] >= 1, "{counts:?}");
+    assert!(log.attachment("summary.json").is_some());
+    eprintln!("stopped at t = {} s: {reason}", sm.duration_s);
+}
+
+#[test]
+fn unreachable_start_is_an_error_naming_the_arm() {
+    let d = common::tmp("unreachable");
+    let common_toml = common::example_dir().join("common.toml");
+    let text = std::fs::read_to_string(&common_toml).unwrap().replace(
+        "base_position = [0.4, 0.0, 0.0]",
+        "base_position = [3.0, 0.0, 0.0]",
+    );
+    let text = text.replace(
+        "\"object.toml\"",
+        &format!(
+            "{:?}",
+            common::example_dir()
+                .join("object.toml")
+                .display()
+                .to_string()
+        ),
+    );
+    let text = text.replace(
+        "\"../../robots/two_link.urdf\"",
+        &format!(
+            "{:?}",
+            common::example_dir()
+                .join("../../robots/two_link.urdf")
+                .display()
+                .to_string()
+        ),
+    );
+    let p = d.join("far.toml");
+    std::fs::write(&p, text).unwrap();
+    let s = Scenario::load(&p, None).unwrap();
+    match run_scenario(&s, RunOptions::default()) {
+        Err(SimError::Unreachable { arm, grasp, .. }) => {
+            assert_eq!(arm, "right");
+            assert_eq!(grasp, "right");
+        }
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("ran"),
+    }
+}
+
+#[test]
+fn missing_urdf_and_object_files() {
+    let (s, _) = common::scenario("nourdf", "[[arms]]\nname = \"a\"\nurdf = \"nothere.urdf\"\nbase_link = \"base_link\"\ntip_link = \"tool\"\ngrasp = \"left\"\n", None);
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cannot read URDF") && e.contains("nothere.urdf") && e.contains("arm `a`"),
+        "{e}"
+    );
+    let (s, _) = common::scenario("noobject", "[object]\nfile = \"nothere.toml\"\n", None);
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("nothere.toml"), "{e}");
+}
+
+#[test]
+fn bad_controller_entries() {
+    let (s, _) = common::scenario(
+        "badgain",
+        "controller = \"x\"\n[controllers.x]\nkind = \"ctc\"\nkp = -1.0\n",
+        None,
+    );
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controllers.x") && e.contains("pd.kp"), "{e}");
+    let (s, _) = common::scenario(
+        "badkey",
+        "controller = \"x\"\n[controllers.x]\nkind = \"ftismc\"\nlamda = 1.0\n",
+        None,
+    );
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controllers.x") && e.contains("lamda"), "{e}");
+    let (s, _) = common::scenario(
+        "badkind",
+        "controller = \"x\"\n[controllers.x]\nkind = \"lqr\"\n",
+        None,
+    );
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown controller kind \"lqr\""), "{e}");
+    let (s, _) = common::scenario(
+        "badpreset",
+        "controller = \"x\"\n[controllers.x]\nkind = \"ftismc\"\npreset = \"fast\"\n",
+        None,
+    );
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown preset \"fast\""), "{e}");
+    let (s, _) = common::scenario(
+        "badref",
+        "[reference]\nkind = \"circle\"\nradius = \"big\"\nrate = 0.1\n",
+        None,
+    );
+    let e = run_scenario(&s, RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("reference") && e.contains("radius") || e.contains("invalid type"),
+        "{e}"
+    );
+}
