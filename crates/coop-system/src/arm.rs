@@ -32,7 +32,7 @@ pub struct ArmTaskModel {
     pub jdot_qdot: DVector<f64>,
     /// Task-space inertia M_i (t×t) (Λ for redundant arms), symmetric positive definite.
     pub mass: DMatrix<f64>,
-    /// Task-space Coriolis matrix C_i (t×t). Square arms: eq. 10, with Ṁ_i − 2C_i skew-symmetric.
+    /// Task-space Coriolis matrix C_i (t×t), formed only with `SystemOptions::psi_matrix`. Square arms: eq. 10, with Ṁ_i − 2C_i skew-symmetric.
     /// Redundant arms: `J̄ᵀ C_r J̄ − Λ J̇ J̄`, which gives μ only when the null-space velocity is zero.
     pub coriolis: DMatrix<f64>,
     /// Velocity-product force C_i ẋ_i (t), exact from the actual q̇ (μ for redundant arms).
@@ -43,8 +43,12 @@ pub struct ArmTaskModel {
     pub jacobian_inverse: DMatrix<f64>,
     /// Null-space torque projector `I − Jᵀ J̄ᵀ` (n×n); zero for square arms.
     pub null_projector: DMatrix<f64>,
-    /// Smallest singular value of the task Jacobian.
+    /// Smallest singular value of the task Jacobian, or a lower bound on it that clears the
+    /// singularity bound (see `sigma_min_exact`).
     pub sigma_min: f64,
+    /// True when `sigma_min` is exact (computed because the cheap lower bound did not clear the
+    /// singularity bound); false when it is the lower bound `1 / ‖(J Jᵀ)⁻¹ᐟ²‖_F`.
+    pub sigma_min_exact: bool,
     // scratch
     pub(crate) lu: DMatrix<f64>,
     pub(crate) piv: Vec<usize>,
@@ -52,8 +56,12 @@ pub struct ArmTaskModel {
     nn2: DMatrix<f64>,
     nt: DMatrix<f64>,
     tt: DMatrix<f64>,
+    tt2: DMatrix<f64>,
+    vt: DVector<f64>,
     vn: DVector<f64>,
     vn2: DVector<f64>,
+    cqd: DVector<f64>,
+    pub(crate) zeros: Vec<f64>,
 }
 
 impl ArmTaskModel {
@@ -74,14 +82,19 @@ impl ArmTaskModel {
             jacobian_inverse: DMatrix::zeros(n, t),
             null_projector: DMatrix::zeros(n, n),
             sigma_min: 0.0,
+            sigma_min_exact: false,
             lu: DMatrix::zeros(n, n),
             piv: vec![0; n],
             nn: DMatrix::zeros(n, n),
             nn2: DMatrix::zeros(n, n),
             nt: DMatrix::zeros(n, t),
             tt: DMatrix::zeros(t, t),
+            tt2: DMatrix::zeros(t, t),
+            vt: DVector::zeros(t),
             vn: DVector::zeros(n),
             vn2: DVector::zeros(n),
+            cqd: DVector::zeros(n),
+            zeros: vec![0.0; n],
         }
     }
 
@@ -104,7 +117,10 @@ impl ArmTaskModel {
         self.check_singularity(arm, bound)
     }
 
-    /// σ_min(J) from the smallest eigenvalue of J Jᵀ; error when below `bound` or not finite.
+    /// Singularity test on A = J Jᵀ (t×t): a Cholesky factor L gives the certificate
+    /// `σ_min² = λ_min(A) ≥ 1 / trace(A⁻¹) = 1 / ‖L⁻¹‖_F²` (at most a factor t pessimistic). When the
+    /// certificate clears the bound, `sigma_min` holds that lower bound; otherwise σ_min is computed
+    /// exactly (Jacobi eigenvalues of A) and compared with the bound.
     pub(crate) fn check_singularity(&mut self, arm: usize, bound: f64) -> Result<(), SystemError> {
         let t = self.task_dim;
         for i in 0..t {
@@ -117,6 +133,28 @@ impl ArmTaskModel {
                 self.tt[(j, i)] = s;
             }
         }
+        self.tt2.copy_from(&self.tt);
+        if linalg::cholesky_in_place(&mut self.tt2) {
+            // ‖L⁻¹‖_F² by forward substitution, column by column of the identity.
+            let mut trace_inv = 0.0;
+            for c in 0..t {
+                for i in 0..t {
+                    let mut s = if i == c { 1.0 } else { 0.0 };
+                    for k in c..i {
+                        s -= self.tt2[(i, k)] * self.vt[k];
+                    }
+                    let x = if i < c { 0.0 } else { s / self.tt2[(i, i)] };
+                    self.vt[i] = x;
+                    trace_inv += x * x;
+                }
+            }
+            let lower = 1.0 / trace_inv.sqrt();
+            if lower.is_finite() && lower >= bound {
+                self.sigma_min = lower;
+                self.sigma_min_exact = false;
+                return Ok(());
+            }
+        }
         let lmin = linalg::symmetric_min_eigenvalue(&mut self.tt);
         let sigma = if lmin.is_nan() {
             f64::NAN
@@ -124,6 +162,7 @@ impl ArmTaskModel {
             lmin.max(0.0).sqrt()
         };
         self.sigma_min = sigma;
+        self.sigma_min_exact = true;
         if sigma.is_nan() || sigma < bound {
             return Err(SystemError::SingularArm {
                 arm,
@@ -134,11 +173,29 @@ impl ArmTaskModel {
         Ok(())
     }
 
-    /// Computes M_i, C_i, C_i ẋ_i, g_i from the joint-space terms in `ws` (after `crba`,
-    /// `coriolis_matrix`, `gravity`) and the Jacobian loaded by [`Self::load_jacobian`].
-    pub(crate) fn compute(&mut self, ws: &Workspace, qd: &[f64]) -> Result<(), SystemError> {
+    /// The exact smallest singular value of the task Jacobian (SVD; allocates — not for the hot path).
+    pub fn exact_sigma_min(&self) -> f64 {
+        self.jacobian.singular_values().min()
+    }
+
+    /// Computes M_i, C_i ẋ_i, g_i and (with `coriolis_matrix`) C_i from the joint-space terms in `ws`
+    /// and the Jacobian loaded by [`Self::load_jacobian`]. `ws` must hold `crba` and `gravity`, and
+    /// either `coriolis_matrix` (when `coriolis_matrix` is true) or `rnea(q, q̇, 0)` in `ws.tau`
+    /// (C_r q̇ = τ − g_r; C_i is then not formed).
+    pub(crate) fn compute(
+        &mut self,
+        ws: &Workspace,
+        qd: &[f64],
+        coriolis_matrix: bool,
+    ) -> Result<(), SystemError> {
         let n = self.dof;
         let qd = nalgebra::DVectorView::from_slice(qd, n);
+        if coriolis_matrix {
+            self.cqd.gemv(1.0, &ws.coriolis, &qd, 0.0);
+        } else {
+            self.cqd.copy_from(&ws.tau);
+            self.cqd -= &ws.gravity_torque;
+        }
         if !self.redundant {
             // J⁻¹ by LU.
             self.lu.copy_from(&self.jacobian);
@@ -161,7 +218,7 @@ impl ArmTaskModel {
             linalg::mtm(&mut self.coriolis, 1.0, jinv, &self.nn2, 0.0);
             // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇)
             self.vn.gemv(1.0, jinv, &self.jdot_qdot, 0.0);
-            self.vn2.gemv(1.0, &ws.coriolis, &qd, 0.0);
+            self.vn2.copy_from(&self.cqd);
             self.vn2.gemv(-1.0, &ws.mass_matrix, &self.vn, 1.0);
             self.bias.gemv_tr(1.0, jinv, &self.vn2, 0.0);
             // g_i = J⁻ᵀ g_r
@@ -190,16 +247,17 @@ impl ArmTaskModel {
             linalg::mm(&mut self.jacobian_inverse, 1.0, &self.nt, &self.mass, 0.0);
             let jbar = &self.jacobian_inverse;
             // μ = J̄ᵀ C_r q̇ − Λ J̇ q̇
-            self.vn.gemv(1.0, &ws.coriolis, &qd, 0.0);
-            self.bias.gemv_tr(1.0, jbar, &self.vn, 0.0);
+            self.bias.gemv_tr(1.0, jbar, &self.cqd, 0.0);
             self.bias.gemv(-1.0, &self.mass, &self.jdot_qdot, 1.0);
             // p = J̄ᵀ g_r
             self.gravity.gemv_tr(1.0, jbar, &ws.gravity_torque, 0.0);
             // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄
-            linalg::mm(&mut self.nt, 1.0, &ws.coriolis, jbar, 0.0);
-            linalg::mtm(&mut self.coriolis, 1.0, jbar, &self.nt, 0.0);
-            linalg::mm(&mut self.tt, 1.0, &self.jacobian_dot, jbar, 0.0);
-            linalg::mm(&mut self.coriolis, -1.0, &self.mass, &self.tt, 1.0);
+            if coriolis_matrix {
+                linalg::mm(&mut self.nt, 1.0, &ws.coriolis, jbar, 0.0);
+                linalg::mtm(&mut self.coriolis, 1.0, jbar, &self.nt, 0.0);
+                linalg::mm(&mut self.tt, 1.0, &self.jacobian_dot, jbar, 0.0);
+                linalg::mm(&mut self.coriolis, -1.0, &self.mass, &self.tt, 1.0);
+            }
             // I − Jᵀ J̄ᵀ
             linalg::mm(&mut self.nn, 1.0, jbar, &self.jacobian, 0.0); // J̄ J
             for i in 0..n {

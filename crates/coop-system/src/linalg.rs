@@ -6,79 +6,56 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use nalgebra::{Dim, Matrix, RawStorage, RawStorageMut};
-
-/// `c = alpha · a · b + beta · c`, plain loops (nalgebra's `gemm` hands sizes > 5 to matrixmultiply,
-/// which allocates packing buffers). `beta == 0` overwrites `c` (NaN in `c` is not propagated).
-pub(crate) fn mm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
-    c: &mut Matrix<f64, R3, C3, S3>,
-    alpha: f64,
-    a: &Matrix<f64, R1, C1, S1>,
-    b: &Matrix<f64, R2, C2, S2>,
-    beta: f64,
-) where
-    R1: Dim,
-    C1: Dim,
-    S1: RawStorage<f64, R1, C1>,
-    R2: Dim,
-    C2: Dim,
-    S2: RawStorage<f64, R2, C2>,
-    R3: Dim,
-    C3: Dim,
-    S3: RawStorageMut<f64, R3, C3>,
-{
+/// `c = alpha · a · b + beta · c` on contiguous column-major storage (nalgebra's `gemm` hands sizes
+/// > 5 to matrixmultiply, which allocates packing buffers). `beta == 0` overwrites `c`.
+pub(crate) fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     debug_assert_eq!(b.nrows(), k);
     debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
-    for j in 0..n {
-        for i in 0..m {
-            c[(i, j)] = if beta == 0.0 { 0.0 } else { beta * c[(i, j)] };
+    let (a_s, b_s) = (a.as_slice(), b.as_slice());
+    for (cj, bj) in c
+        .as_mut_slice()
+        .chunks_exact_mut(m.max(1))
+        .zip(b_s.chunks_exact(k.max(1)))
+    {
+        if beta == 0.0 {
+            cj.fill(0.0);
+        } else if beta != 1.0 {
+            cj.iter_mut().for_each(|x| *x *= beta);
         }
-        for l in 0..k {
-            let f = alpha * b[(l, j)];
+        for (al, &blj) in a_s.chunks_exact(m.max(1)).zip(bj) {
+            let f = alpha * blj;
             if f != 0.0 {
-                for i in 0..m {
-                    c[(i, j)] += a[(i, l)] * f;
+                for (x, y) in cj.iter_mut().zip(al) {
+                    *x += f * y;
                 }
             }
         }
     }
+    let _ = n;
 }
 
-/// `c = alpha · aᵀ · b + beta · c`, plain loops.
-pub(crate) fn mtm<R1, C1, S1, R2, C2, S2, R3, C3, S3>(
-    c: &mut Matrix<f64, R3, C3, S3>,
-    alpha: f64,
-    a: &Matrix<f64, R1, C1, S1>,
-    b: &Matrix<f64, R2, C2, S2>,
-    beta: f64,
-) where
-    R1: Dim,
-    C1: Dim,
-    S1: RawStorage<f64, R1, C1>,
-    R2: Dim,
-    C2: Dim,
-    S2: RawStorage<f64, R2, C2>,
-    R3: Dim,
-    C3: Dim,
-    S3: RawStorageMut<f64, R3, C3>,
-{
+/// `c = alpha · aᵀ · b + beta · c` on contiguous column-major storage.
+pub(crate) fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
     let (k, m, n) = (a.nrows(), a.ncols(), b.ncols());
     debug_assert_eq!(b.nrows(), k);
     debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
-    for j in 0..n {
-        for i in 0..m {
-            let mut s = 0.0;
-            for l in 0..k {
-                s += a[(l, i)] * b[(l, j)];
-            }
-            c[(i, j)] = if beta == 0.0 {
+    let (a_s, b_s) = (a.as_slice(), b.as_slice());
+    for (cj, bj) in c
+        .as_mut_slice()
+        .chunks_exact_mut(m.max(1))
+        .zip(b_s.chunks_exact(k.max(1)))
+    {
+        for (x, ai) in cj.iter_mut().zip(a_s.chunks_exact(k.max(1))) {
+            let s: f64 = ai.iter().zip(bj).map(|(p, q)| p * q).sum();
+            *x = if beta == 0.0 {
                 alpha * s
             } else {
-                alpha * s + beta * c[(i, j)]
+                alpha * s + beta * *x
             };
         }
     }
+    let _ = n;
 }
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of the symmetric matrix `a` (only the lower triangle is
@@ -280,29 +257,27 @@ pub(crate) fn symmetric_min_eigenvalue(a: &mut DMatrix<f64>) -> f64 {
             big
         };
     }
-    for _sweep in 0..50 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for i in 0..n {
-            diag += a[(i, i)] * a[(i, i)];
-            for j in (i + 1)..n {
-                off += a[(i, j)] * a[(i, j)];
-            }
-        }
-        if off <= 1e-32 * diag || off == 0.0 {
-            break;
-        }
+    for _sweep in 0..30 {
+        let mut rotated = false;
         for p in 0..n {
             for q in (p + 1)..n {
                 let apq = a[(p, q)];
-                if apq == 0.0 {
-                    continue;
-                }
                 let app = a[(p, p)];
                 let aqq = a[(q, q)];
+                // Negligible against both diagonal entries: drop it (Numerical Recipes' test).
+                let g = 100.0 * apq.abs();
+                if app.abs() + g == app.abs() && aqq.abs() + g == aqq.abs() {
+                    a[(p, q)] = 0.0;
+                    a[(q, p)] = 0.0;
+                    continue;
+                }
+                rotated = true;
                 let theta = (aqq - app) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
+                let t = if theta == 0.0 {
+                    1.0
+                } else {
+                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
                 for k in 0..n {
@@ -318,6 +293,9 @@ pub(crate) fn symmetric_min_eigenvalue(a: &mut DMatrix<f64>) -> f64 {
                     a[(q, k)] = s * apk + c * aqk;
                 }
             }
+        }
+        if !rotated {
+            break;
         }
     }
     let mut m = f64::INFINITY;

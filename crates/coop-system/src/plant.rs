@@ -65,6 +65,7 @@ struct PlantArm {
     j: DMatrix<f64>,
     l: DMatrix<f64>,
     y: DMatrix<f64>,
+    tt: DMatrix<f64>,
     qdd_free: DVector<f64>,
     jdq: DVector<f64>,
     zeros: Vec<f64>,
@@ -119,6 +120,7 @@ impl ConstrainedPlant {
                 j: DMatrix::zeros(a.task_dim, a.dof),
                 l: DMatrix::zeros(a.dof, a.dof),
                 y: DMatrix::zeros(a.dof, a.task_dim),
+                tt: DMatrix::zeros(a.task_dim, a.task_dim),
                 qdd_free: DVector::zeros(a.dof),
                 jdq: DVector::zeros(a.task_dim),
                 zeros: vec![0.0; a.dof],
@@ -241,8 +243,12 @@ impl ConstrainedPlant {
             pa.y.tr_copy_from(&pa.j);
             linalg::cholesky_solve_columns(&pa.l, &mut pa.y);
             // S block += J M⁻¹ Jᵀ
-            let mut sb = self.s.view_mut((r, r), (t, t));
-            linalg::mm(&mut sb, 1.0, &pa.j, &pa.y, 1.0);
+            linalg::mm(&mut pa.tt, 1.0, &pa.j, &pa.y, 0.0);
+            for c in 0..t {
+                for k in 0..t {
+                    self.s[(r + k, r + c)] += pa.tt[(k, c)];
+                }
+            }
             // constraint residuals and rhs
             let target = grasp_world_pose(x0, &a.grasp_frame);
             grasp_error(kind, a.grasp.kind, &ws.tip_pose, &target, &mut pa.err);

@@ -1,7 +1,7 @@
 //! The cooperative system: m arms holding one object, its coupled object-space model (eqs. 16–17) and
 //! the wrench distribution to joint torques.
 
-use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian_dot, Chain, Workspace};
+use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian_dot, rnea, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::arm::ArmTaskModel;
@@ -42,6 +42,10 @@ pub struct SystemOptions {
     /// the internal force the plant sees equals f_int exactly (see [`CooperativeSystem::distribute`]).
     /// Default true.
     pub compensate_internal_force: bool,
+    /// Form the matrices C_i and Ψ (needs the joint-space Coriolis matrix). Ψ v0, which is all the
+    /// controllers use, is exact either way; without it C_r q̇ comes from one RNEA pass and
+    /// [`CoupledModel::psi`] stays zero. Default true.
+    pub psi_matrix: bool,
 }
 
 impl Default for SystemOptions {
@@ -53,6 +57,7 @@ impl Default for SystemOptions {
             load_share: None,
             posture: Vec::new(),
             compensate_internal_force: true,
+            psi_matrix: true,
         }
     }
 }
@@ -73,7 +78,8 @@ pub struct CoupledModel {
     pub omega: DMatrix<f64>,
     /// Ω⁻¹ (d×d).
     pub omega_inv: DMatrix<f64>,
-    /// Ψ = G_graspᵀ (M Ġ_grasp + C G_grasp) + C0 (d×d) (redundant arms: see `ArmTaskModel::coriolis`).
+    /// Ψ = G_graspᵀ (M Ġ_grasp + C G_grasp) + C0 (d×d) (redundant arms: see `ArmTaskModel::coriolis`);
+    /// zero unless `SystemOptions::psi_matrix`.
     pub psi: DMatrix<f64>,
     /// Ψ v0 = G_graspᵀ (M Ġ_grasp v0 + C ẋ) + C0 v0 (d), exact from the actual joint velocities.
     pub psi_v0: DVector<f64>,
@@ -108,6 +114,8 @@ pub struct Distribution {
 
 #[derive(Debug, Clone)]
 struct ArmScratch {
+    gi: DMatrix<f64>,
+    gdi: DMatrix<f64>,
     td: DMatrix<f64>,
     td2: DMatrix<f64>,
     vt: DVector<f64>,
@@ -206,6 +214,8 @@ impl CooperativeSystem {
             .arms
             .iter()
             .map(|a| ArmScratch {
+                gi: DMatrix::zeros(a.task_dim, d),
+                gdi: DMatrix::zeros(a.task_dim, d),
                 td: DMatrix::zeros(a.task_dim, d),
                 td2: DMatrix::zeros(a.task_dim, d),
                 vt: DVector::zeros(a.task_dim),
@@ -336,6 +346,7 @@ impl CooperativeSystem {
         self.v0.copy_from_slice(v0);
         self.x0 = *x0;
         let bound = self.options.singular_value_bound;
+        let psi_matrix = self.options.psi_matrix;
         let kind = self.asm.object.kind;
         // Arms: joint-space terms, then task space.
         for (i, a) in self.asm.arms.iter().enumerate() {
@@ -345,11 +356,15 @@ impl CooperativeSystem {
             let e = |source| SystemError::Dynamics { arm: i, source };
             jacobian_dot(&a.chain, ws, qi, qdi).map_err(e)?;
             crba(&a.chain, ws, qi).map_err(e)?;
-            coriolis_matrix(&a.chain, ws, qi, qdi).map_err(e)?;
             gravity(&a.chain, ws, qi).map_err(e)?;
             let am = &mut self.arm_models[i];
+            if psi_matrix {
+                coriolis_matrix(&a.chain, ws, qi, qdi).map_err(e)?;
+            } else {
+                rnea(&a.chain, ws, qi, qdi, &am.zeros).map_err(e)?;
+            }
             am.load_jacobian(ws, a.rows, i, bound)?;
-            am.compute(ws, qdi)?;
+            am.compute(ws, qdi, psi_matrix)?;
         }
         // Object and grasp kinematics.
         let md = &mut self.model;
@@ -388,24 +403,30 @@ impl CooperativeSystem {
         }
         // Ω, Ψ, Ψ v0, Γ (eq. 16).
         md.omega.copy_from(&md.object.m0);
-        md.psi.copy_from(&md.object.c0);
+        if psi_matrix {
+            md.psi.copy_from(&md.object.c0);
+        } else {
+            md.psi.fill(0.0);
+        }
         md.psi_v0.copy_from(&md.object.c0_v0);
         md.gamma.copy_from(&md.object.g0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t) = (a.task_offset, a.task_dim);
             let am = &self.arm_models[i];
             let s = &mut self.scratch[i];
-            let gi = md.grasp_jacobian.rows(r, t);
-            let gdi = md.grasp_jacobian_dot.rows(r, t);
-            linalg::mm(&mut s.td, 1.0, &am.mass, &gi, 0.0);
-            linalg::mtm(&mut md.omega, 1.0, &gi, &s.td, 1.0);
-            linalg::mm(&mut s.td2, 1.0, &am.mass, &gdi, 0.0);
-            linalg::mm(&mut s.td2, 1.0, &am.coriolis, &gi, 1.0);
-            linalg::mtm(&mut md.psi, 1.0, &gi, &s.td2, 1.0);
+            s.gi.copy_from(&md.grasp_jacobian.rows(r, t));
+            s.gdi.copy_from(&md.grasp_jacobian_dot.rows(r, t));
+            linalg::mm(&mut s.td, 1.0, &am.mass, &s.gi, 0.0);
+            linalg::mtm(&mut md.omega, 1.0, &s.gi, &s.td, 1.0);
+            if psi_matrix {
+                linalg::mm(&mut s.td2, 1.0, &am.mass, &s.gdi, 0.0);
+                linalg::mm(&mut s.td2, 1.0, &am.coriolis, &s.gi, 1.0);
+                linalg::mtm(&mut md.psi, 1.0, &s.gi, &s.td2, 1.0);
+            }
             s.vt.gemv(1.0, &am.mass, &md.gdot_v0.rows(r, t), 0.0);
             s.vt += &am.bias;
-            md.psi_v0.gemv_tr(1.0, &gi, &s.vt, 1.0);
-            md.gamma.gemv_tr(1.0, &gi, &am.gravity, 1.0);
+            md.psi_v0.gemv_tr(1.0, &s.gi, &s.vt, 1.0);
+            md.gamma.gemv_tr(1.0, &s.gi, &am.gravity, 1.0);
         }
         // Ω⁻¹ and Υ = −Ω⁻¹ (Ψ v0 + Γ) (eq. 17). LU: the paper's object model makes Ω non-symmetric.
         self.omega_lu.copy_from(&md.omega);
@@ -419,9 +440,8 @@ impl CooperativeSystem {
         md.upsilon.gemv(-1.0, &md.omega_inv, &self.vd, 0.0);
         // Weighted pseudo-inverse (Gᵀ)⁺ = S G (Gᵀ S G)⁻¹ and the internal-force projector.
         self.dd.fill(0.0);
-        for (i, a) in self.asm.arms.iter().enumerate() {
-            let gi = md.grasp_jacobian.rows(a.task_offset, a.task_dim);
-            linalg::mtm(&mut self.dd, self.load_share[i], &gi, &gi, 1.0);
+        for (i, s) in self.scratch.iter().enumerate() {
+            linalg::mtm(&mut self.dd, self.load_share[i], &s.gi, &s.gi, 1.0);
         }
         if !linalg::cholesky_in_place(&mut self.dd) {
             return Err(SystemError::SingularMatrix { what: "Gᵀ S G" });

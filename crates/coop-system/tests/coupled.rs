@@ -199,6 +199,17 @@ fn task_space_models_match_definitions() {
                 let am = sys.arm_model(i);
                 let ws = sys.workspace(i);
                 let (n, o) = (a.dof, a.joint_offset);
+                // σ_min: the reported value is the exact one or a lower bound within √t of it.
+                let exact = am.exact_sigma_min();
+                assert!(
+                    am.sigma_min <= exact * (1.0 + 1e-12),
+                    "{} arm {i}: σ bound above σ_min",
+                    case.name
+                );
+                assert!(am.sigma_min * (a.task_dim as f64).sqrt() >= exact * (1.0 - 1e-12));
+                if am.sigma_min_exact {
+                    assert!((am.sigma_min - exact).abs() < 1e-9 * exact.max(1e-3));
+                }
                 let qd = DVector::from_column_slice(&s.qd[o..o + n]);
                 let mr = &ws.mass_matrix;
                 let mrinv = mr.clone().try_inverse().unwrap();
@@ -325,4 +336,40 @@ fn paper_object_model_runs_through_both_routes() {
             .unwrap();
     let (a, _) = coupled_equals_constrained(&case, SystemOptions::default(), 9);
     eprintln!("paper model: max |Δv̇0| = {a:e}");
+}
+
+/// Without the Ψ matrix (C_r q̇ from RNEA instead of the Coriolis matrix) every other term is the same.
+#[test]
+fn psi_matrix_off_changes_nothing_else() {
+    for case in [paper_pair(), three_arm(), panda_pair()] {
+        let mut with = system(&case, SystemOptions::default());
+        let mut without = system(
+            &case,
+            SystemOptions {
+                psi_matrix: false,
+                ..SystemOptions::default()
+            },
+        );
+        let qn = nominal_q(&case, &mut with);
+        let mut rng = Lcg(13);
+        for _ in 0..4 {
+            let s = random_state(&case, &mut with, &qn, &mut rng);
+            with.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
+            without.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
+            let (a, b) = (with.model(), without.model());
+            for (x, y, what) in [
+                (&a.psi_v0, &b.psi_v0, "Ψv0"),
+                (&a.gamma, &b.gamma, "Γ"),
+                (&a.upsilon, &b.upsilon, "Υ"),
+            ] {
+                assert!(
+                    (x - y).norm() < 1e-10 * (1.0 + x.norm()),
+                    "{}: {what}",
+                    case.name
+                );
+            }
+            assert!((&a.omega - &b.omega).norm() < 1e-12 * a.omega.norm());
+            assert!(b.psi.norm() == 0.0 && a.psi.norm() > 0.0);
+        }
+    }
 }
