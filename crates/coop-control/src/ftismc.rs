@@ -277,7 +277,8 @@ impl<const D: usize> Ftismc<D> {
         self.started = true;
         self.sigma_integral += dt * (nom.nominal_e_ddot + self.gains.lambda * ek.e_dot);
         self.nominal.advance(dt, &nom);
-        let a = pm.nominal_acceleration(&u);
+        // Ω⁻¹u + Υ without another solve: Ω⁻¹u0 = H⁻¹(ë_nom − Υ_e), Ω⁻¹us = −H⁻¹w, Ω⁻¹ud = −Θ̂.
+        let a = ek.apply_h_inv(&(nom.nominal_e_ddot - em.upsilon_e - w)) - theta_hat + pm.upsilon;
         self.observer.advance(dt, v0, &a);
 
         self.nominal.record(ek, &nom);

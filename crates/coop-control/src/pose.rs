@@ -93,6 +93,17 @@ impl<const D: usize> ErrorKinematics<D> {
         y
     }
 
+    /// `H⁻¹ x` using the block structure.
+    #[inline]
+    pub fn apply_h_inv(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
+        let mut y = *x;
+        if let Some(b) = &self.block {
+            let r = b.h_inv * x.fixed_rows::<3>(b.offset);
+            y.fixed_rows_mut::<3>(b.offset).copy_from(&r);
+        }
+        y
+    }
+
     /// `M H⁻¹` using the block structure (only the block's 3 columns change).
     #[inline]
     pub fn mul_h_inv(&self, m: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {

@@ -353,3 +353,52 @@ fn reset_restores_first_sample_behaviour_and_clone_is_independent() {
     assert_eq!(SIGNAL_NAMES.len(), a.signals().values().len());
     assert_eq!(a.signals().named().count(), SIGNAL_COUNT);
 }
+
+#[test]
+fn observer_sees_the_true_nominal_acceleration_of_u_spatial() {
+    // FTISMC feeds the observer Ω⁻¹u + Υ through an identity that avoids a second solve; check it
+    // against a direct solve after one step, at a large rotation error (H ≠ I).
+    use nalgebra::{Isometry3, SMatrix, SVector, Translation3, UnitQuaternion};
+    let mut omega = SMatrix::<f64, 6, 6>::identity() * 2.0;
+    omega[(0, 4)] = 0.3;
+    omega[(4, 0)] = 0.3;
+    omega[(5, 1)] = -0.2;
+    let mut psi_v = SVector::<f64, 6>::zeros();
+    psi_v[3] = 0.7;
+    let model = CoupledModel {
+        omega,
+        psi_v,
+        gamma: SVector::<f64, 6>::from_element(0.4),
+    };
+    let mut v = SVector::<f64, 6>::zeros();
+    v[0] = 0.1;
+    v[5] = -0.3;
+    let state = ObjectState {
+        pose: Isometry3::from_parts(
+            Translation3::new(0.1, 0.0, 0.0),
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 2.9, 0.4)),
+        ),
+        velocity: v,
+    };
+    let mut rv = SVector::<f64, 6>::zeros();
+    rv[4] = 0.2;
+    let reference = ReferenceSample {
+        pose: Isometry3::identity(),
+        velocity: rv,
+        acceleration: rv * 0.5,
+    };
+    let mut c = Ftismc::<6>::new(FtismcGains::tuned()).unwrap();
+    let dt = 1e-3;
+    let u = c.step(0.0, dt, &state, &reference, &model).unwrap();
+    let pm = model.prepare().unwrap();
+    let a = pm.solve(&u) + pm.upsilon;
+    let ObserverState::Ftdo(ftdo) = c.observer() else {
+        panic!("tuned gains use the FTDO")
+    };
+    let want = v + dt * a; // Θ̂ = 0 at the first sample
+    assert!(
+        (ftdo.velocity_estimate() - want).amax() < 1e-12,
+        "{}",
+        ftdo.velocity_estimate() - want
+    );
+}
