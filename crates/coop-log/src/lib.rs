@@ -14,6 +14,8 @@
 //!
 //! Channels, schemas and topics are documented in docs/mcap.md.
 
+#![warn(missing_docs)]
+
 mod error;
 pub mod foxglove;
 mod reader;
