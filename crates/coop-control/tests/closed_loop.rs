@@ -23,8 +23,20 @@ fn summary(name: &str, run: &common::Run<3>) -> (f64, f64) {
     let max = run.max_after(2.0, |k| run.e[k].xy().amax());
     let sig = run.max_after(0.0, |k| run.sigma[k].amax());
     let th = run.max_after(2.0, |k| (run.theta_hat[k] - run.theta[k]).amax());
-    println!("{name}: rms(xy, t>=2) {rms:.3e}  max(xy, t>=2) {max:.3e}  max|sigma| {sig:.3e}  max|theta err| (t>=2) {th:.3e}");
+    let du = max_du(run);
+    println!("{name}: rms(xy, t>=2) {rms:.3e}  max(xy, t>=2) {max:.3e}  max|sigma| {sig:.3e}  max|theta err| (t>=2) {th:.3e}  max|du| per step (t>=2) {du:.3e}");
     (rms, max)
+}
+
+/// Largest per-step change of any component of u after 2 s (chattering measure).
+fn max_du(run: &common::Run<3>) -> f64 {
+    run.max_after(2.0, |k| {
+        if k == 0 {
+            0.0
+        } else {
+            (run.u[k] - run.u[k - 1]).amax()
+        }
+    })
 }
 
 #[test]
