@@ -170,6 +170,9 @@ pub struct Logger {
     last_log_time: u64,
     precision: Precision,
     stats: Option<WriteStats>,
+    /// Start of the message being encoded: set while an encoder runs, so that a panic inside it
+    /// leaves no half-written message behind for `Drop` to flush.
+    open_frame: Option<usize>,
 }
 
 impl std::fmt::Debug for Logger {
@@ -243,6 +246,7 @@ impl Logger {
             last_log_time: 0,
             precision: options.precision,
             stats: None,
+            open_frame: None,
         })
     }
 
@@ -292,6 +296,9 @@ impl Logger {
 
     /// Sends the pending batch, if any, and takes a recycled buffer for the next one.
     fn flush_batch(&mut self) -> Result<(), LogError> {
+        if let Some(start) = self.open_frame.take() {
+            self.batch.truncate(start);
+        }
         if self.batch.is_empty() {
             return Ok(());
         }
@@ -427,7 +434,9 @@ impl Logger {
             .extend_from_slice(&(channel.index as u32).to_le_bytes());
         self.batch.extend_from_slice(&log_time_ns.to_le_bytes());
         self.batch.extend_from_slice(&[0; 4]);
+        self.open_frame = Some(start);
         encode(&mut self.batch);
+        self.open_frame = None;
         let len = self.batch.len() - start - FRAME_HEADER;
         if len == 0 || len > u32::MAX as usize {
             self.batch.truncate(start);

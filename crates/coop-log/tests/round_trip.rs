@@ -369,6 +369,28 @@ fn run_dropped_by_a_panic_is_readable() {
 }
 
 #[test]
+fn panic_inside_an_encoder_leaves_no_partial_message() {
+    let path = tmp("encoder_panic.mcap");
+    let p = path.clone();
+    let result = std::panic::catch_unwind(move || {
+        let mut log = Logger::create(&p).unwrap();
+        let ch = log.add_channel("/x", "coop.X", "{}").unwrap();
+        for k in 0..10 {
+            log.log_bytes(ch, k, br#"{"k":1}"#).unwrap();
+        }
+        let _ = log.log_encoded(ch, 10, |buf| {
+            buf.extend_from_slice(b"{\"half");
+            panic!("encoder failed");
+        });
+    });
+    assert!(result.is_err());
+    let file = read(&path).unwrap();
+    assert!(file.is_complete());
+    let msgs = file.messages("/x").unwrap();
+    assert_eq!(msgs.len(), 10);
+}
+
+#[test]
 fn file_cut_short_is_read_up_to_its_last_complete_chunk() {
     // A killed process leaves no summary: the reader scans linearly.
     let path = tmp("cut_source.mcap");
