@@ -3,6 +3,7 @@
 //! Subcommands live in [`commands`], one module each, so that `run`, `check`, `plot` and
 //! `inspect` can be added beside `dynamics` and `bench` without touching the others.
 
+mod cmd_run;
 mod commands;
 mod error;
 mod output;
@@ -24,6 +25,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a scenario: writes DIR/run.mcap and DIR/summary.json and prints a summary.
+    #[command(
+        after_help = "Example:\n  coop run examples/dual_two_link/ftismc_tuned.toml --out runs/dual_two_link/ftismc_tuned"
+    )]
+    Run(cmd_run::RunArgs),
+    /// Figures (PNG and SVG) of one or more runs, read back from their MCAP logs.
+    Plot(commands::plot::PlotArgs),
     /// Joint-space dynamics (M, C, G, τ), tip pose and tip Jacobian of a URDF chain at one state.
     Dynamics(commands::dynamics::DynamicsArgs),
     /// Benchmarks.
@@ -39,20 +47,32 @@ enum BenchCommand {
     Dynamics(commands::bench_dynamics::BenchDynamicsArgs),
 }
 
-fn run(cli: Cli) -> Result<(), CliError> {
+fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
-        Command::Dynamics(args) => commands::dynamics::run(&args),
+        Command::Run(args) => cmd_run::run(args)?,
+        Command::Plot(args) => commands::plot::run(&args)?,
+        Command::Dynamics(args) => commands::dynamics::run(&args)?,
         Command::Bench {
             what: BenchCommand::Dynamics(args),
-        } => commands::bench_dynamics::run(&args),
+        } => commands::bench_dynamics::run(&args)?,
     }
+    Ok(())
+}
+
+/// True for a closed stdout (`| head`), which is not an error for the user.
+fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
+    matches!(e.downcast_ref::<CliError>(), Some(CliError::BrokenPipe))
+        || matches!(
+            e.downcast_ref::<commands::plot::PlotCommandError>(),
+            Some(commands::plot::PlotCommandError::Cli(CliError::BrokenPipe))
+        )
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(CliError::BrokenPipe) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 pub mod bench_dynamics;
 pub mod dynamics;
+pub mod plot;
 
 use std::path::PathBuf;
 

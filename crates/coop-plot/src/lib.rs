@@ -1,0 +1,516 @@
+//! coop-plot: figures of coop simulation runs, read back from their MCAP logs through coop-log's
+//! reader, as PNG (bitmap backend; text drawn with the DejaVu Sans font embedded from `assets/`, so no
+//! system font is needed) and SVG.
+//!
+//! [`plot_runs`] writes the equivalents of the paper's Figs. 3–11 (Van, Ge & Ceglarek, Section 6)
+//! plus joint torques and internal forces; see [`FIGURES`] for the list and docs/cli.md (`coop plot`).
+
+mod data;
+mod figure;
+
+use std::path::{Path, PathBuf};
+
+pub use data::{RunData, Series};
+use figure::{decimate, render, Figure, Line, Panel, Stroke, PALETTE};
+use plotters::style::RGBColor;
+
+/// Errors of [`plot_runs`].
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// No run was given.
+    #[error("no MCAP file given: pass at least one run.mcap")]
+    NoRuns,
+    /// The log could not be read.
+    #[error("cannot read the run log `{}`: {source}", path.display())]
+    Log {
+        /// The MCAP file.
+        path: PathBuf,
+        /// coop-log's error.
+        #[source]
+        source: coop_log::LogError,
+    },
+    /// A channel every run log has is missing (not a coop run log?).
+    #[error("`{}` has no channel {topic}: is it a log written by `coop run`?", path.display())]
+    MissingChannel {
+        /// The MCAP file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+    },
+    /// The log has no samples.
+    #[error("`{}` holds no samples (the run stopped before its first log step?)", path.display())]
+    Empty {
+        /// The MCAP file.
+        path: PathBuf,
+    },
+    /// The output directory could not be created.
+    #[error("cannot create the output directory `{}`: {source}", path.display())]
+    OutputDir {
+        /// The directory.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The embedded font could not be registered.
+    #[error("internal: the embedded font assets/DejaVuSans.ttf could not be loaded")]
+    Font,
+    /// Drawing or writing a figure failed.
+    #[error("cannot draw `{}`: {message}", file.display())]
+    Draw {
+        /// The figure file.
+        file: PathBuf,
+        /// The backend's message.
+        message: String,
+    },
+}
+
+/// The figures [`plot_runs`] writes (file stem, what, paper figure), each as `.png` and `.svg`.
+/// `<run>` is the run's label (its scenario name, made unique and file-safe).
+pub const FIGURES: &[(&str, &str, &str)] = &[
+    (
+        "path",
+        "object path in the x–y plane against the reference, all runs",
+        "Fig. 4",
+    ),
+    (
+        "pose",
+        "object pose per axis over time against the reference, all runs",
+        "Fig. 4",
+    ),
+    (
+        "tracking_error",
+        "tracking error per axis, all runs overlaid",
+        "Figs. 5–7",
+    ),
+    (
+        "<run>_tracking_error",
+        "tracking error per axis of one run",
+        "Figs. 5–7",
+    ),
+    (
+        "<run>_disturbance",
+        "observer estimate Θ̂ against the true Θ = −Ω⁻¹F_d (runs with an observer)",
+        "Fig. 3",
+    ),
+    (
+        "<run>_sigma",
+        "sliding variable σ per axis (FTISMC runs)",
+        "Fig. 8",
+    ),
+    (
+        "<run>_control",
+        "object-space control wrench u per component",
+        "Figs. 9–11",
+    ),
+    (
+        "<run>_joint_torques",
+        "applied joint torques, one panel per arm",
+        "—",
+    ),
+    (
+        "<run>_internal_forces",
+        "internal (squeeze) grasp forces, one panel per arm",
+        "—",
+    ),
+];
+
+const WIDTH: u32 = 1200;
+const PANEL_H: u32 = 300;
+/// Min/max buckets per series (at most about twice as many points are drawn).
+const BUCKETS: usize = 1500;
+const REF_COLOR: RGBColor = RGBColor(0, 0, 0);
+
+fn axis_label(name: &str) -> &str {
+    match name {
+        "theta" => "θ",
+        other => other,
+    }
+}
+
+/// Unit of an object-space axis: `m` for linear axes, `rad` for angular ones.
+fn axis_unit(name: &str) -> &'static str {
+    match name {
+        "theta" | "rx" | "ry" | "rz" => "rad",
+        _ => "m",
+    }
+}
+
+fn is_angular(name: &str) -> bool {
+    axis_unit(name) == "rad"
+}
+
+/// Unit of a wrench / grasp-force component.
+fn force_unit(name: &str) -> &'static str {
+    if name.starts_with('t') {
+        "N·m"
+    } else {
+        "N"
+    }
+}
+
+fn points(s: &Series) -> Vec<(f64, f64)> {
+    decimate(&s.t, &s.v, BUCKETS)
+}
+
+fn line(name: impl Into<String>, color: RGBColor, stroke: Stroke, s: &Series) -> Line {
+    Line {
+        name: name.into(),
+        color,
+        stroke,
+        width: 2,
+        points: points(s),
+    }
+}
+
+fn time_panel(y_label: String, lines: Vec<Line>) -> Panel {
+    Panel {
+        x_label: "time t (s)".into(),
+        y_label,
+        lines,
+        equal_aspect: false,
+        robust: false,
+    }
+}
+
+/// File-safe, unique labels.
+fn unique_slugs(labels: &[String]) -> Vec<String> {
+    let slug = |s: &str| -> String {
+        let v: String = s
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if v.is_empty() {
+            "run".into()
+        } else {
+            v
+        }
+    };
+    let mut out: Vec<String> = Vec::with_capacity(labels.len());
+    for l in labels {
+        let base = slug(l);
+        let mut s = base.clone();
+        let mut k = 2;
+        while out.contains(&s) {
+            s = format!("{base}_{k}");
+            k += 1;
+        }
+        out.push(s);
+    }
+    out
+}
+
+/// Reads every run log in `mcaps` (written by `coop run` / coop-sim) and writes the figures listed
+/// in [`FIGURES`] into `out_dir` (created), each as PNG and SVG. Returns the files written, in order.
+///
+/// Runs are labelled by their scenario name (from the log's `summary.json` attachment), made unique.
+pub fn plot_runs<P: AsRef<Path>>(
+    mcaps: &[P],
+    out_dir: impl AsRef<Path>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    if mcaps.is_empty() {
+        return Err(PlotError::NoRuns);
+    }
+    let runs = mcaps
+        .iter()
+        .map(|p| RunData::load(p.as_ref()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let out_dir = out_dir.as_ref();
+    std::fs::create_dir_all(out_dir).map_err(|source| PlotError::OutputDir {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
+    let labels: Vec<String> = runs.iter().map(|r| r.label.clone()).collect();
+    let slugs = unique_slugs(&labels);
+    let mut files = Vec::new();
+    let color = |i: usize| PALETTE[i % PALETTE.len()];
+
+    // Fig. 4: path in the plane, all runs.
+    {
+        let mut lines = vec![Line {
+            name: "reference".into(),
+            color: REF_COLOR,
+            stroke: Stroke::Dashed,
+            width: 2,
+            points: xy(&runs[0].reference),
+        }];
+        for (i, r) in runs.iter().enumerate() {
+            lines.push(Line {
+                name: labels[i].clone(),
+                color: color(i),
+                stroke: Stroke::Solid,
+                width: 2,
+                points: xy(&r.pose),
+            });
+        }
+        let fig = Figure {
+            title: "Object path in the x–y plane".into(),
+            panels: vec![Panel {
+                x_label: "x (m)".into(),
+                y_label: "y (m)".into(),
+                lines,
+                equal_aspect: true,
+                robust: false,
+            }],
+            width: 900,
+            panel_height: 820,
+        };
+        files.extend(render(&fig, out_dir, "path")?);
+    }
+    // Fig. 4 over time: each pose coordinate (positions, and θ for planar objects).
+    {
+        // Planar x, y, θ; spatial x, y, z (the quaternion is left to the error figures).
+        let mut panels = Vec::new();
+        for k in 0..3.min(runs[0].pose.len()) {
+            let name = runs[0].pose[k].name.clone();
+            let mut lines = vec![line(
+                "reference",
+                REF_COLOR,
+                Stroke::Dashed,
+                &runs[0].reference[k],
+            )];
+            for (i, r) in runs.iter().enumerate() {
+                if let Some(s) = r.pose.get(k) {
+                    lines.push(line(labels[i].clone(), color(i), Stroke::Solid, s));
+                }
+            }
+            panels.push(time_panel(
+                format!("{} ({})", axis_label(&name), axis_unit(&name)),
+                lines,
+            ));
+        }
+        let fig = Figure {
+            title: "Object pose against the reference".into(),
+            panels,
+            width: WIDTH,
+            panel_height: PANEL_H,
+        };
+        files.extend(render(&fig, out_dir, "pose")?);
+    }
+    // Figs. 5–7 overlaid.
+    {
+        let d = runs[0].error.len();
+        let mut panels = Vec::new();
+        for k in 0..d {
+            let name = runs[0].error[k].name.clone();
+            let lines = runs
+                .iter()
+                .enumerate()
+                .filter_map(|(i, r)| {
+                    r.error
+                        .get(k)
+                        .map(|s| line(labels[i].clone(), color(i), Stroke::Solid, s))
+                })
+                .collect();
+            panels.push(time_panel(
+                format!("e_{} ({})", axis_label(&name), axis_unit(&name)),
+                lines,
+            ));
+        }
+        let fig = Figure {
+            title: "Tracking error e = x0 − x0d, all runs".into(),
+            panels,
+            width: WIDTH,
+            panel_height: PANEL_H,
+        };
+        files.extend(render(&fig, out_dir, "tracking_error")?);
+    }
+    for (i, r) in runs.iter().enumerate() {
+        files.extend(run_figures(r, &labels[i], &slugs[i], out_dir)?);
+    }
+    Ok(files)
+}
+
+/// (x, y) points of a pose (fields 0 and 1), decimated.
+fn xy(pose: &[Series]) -> Vec<(f64, f64)> {
+    let (Some(x), Some(y)) = (pose.first(), pose.get(1)) else {
+        return Vec::new();
+    };
+    let pts: Vec<(f64, f64)> =
+        x.v.iter()
+            .zip(&y.v)
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| (*a, *b))
+            .collect();
+    let step = pts.len().div_ceil(3 * BUCKETS).max(1);
+    pts.into_iter().step_by(step).collect()
+}
+
+fn per_component(
+    title: String,
+    series: &[Series],
+    y_label: impl Fn(&str) -> String,
+    robust: bool,
+) -> Figure {
+    let panels = series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let mut p = time_panel(
+                y_label(&s.name),
+                vec![line("", PALETTE[k % PALETTE.len()], Stroke::Solid, s)],
+            );
+            p.robust = robust;
+            p
+        })
+        .collect();
+    Figure {
+        title,
+        panels,
+        width: WIDTH,
+        panel_height: PANEL_H,
+    }
+}
+
+fn run_figures(
+    r: &RunData,
+    label: &str,
+    slug: &str,
+    out: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
+    let mut files = Vec::new();
+    let ctl = if r.controller.is_empty() || r.controller == label {
+        String::new()
+    } else {
+        format!(" ({})", r.controller)
+    };
+    // Figs. 5–7.
+    let fig = per_component(
+        format!("Tracking error e = x0 − x0d: {label}{ctl}"),
+        &r.error,
+        |n| format!("e_{} ({})", axis_label(n), axis_unit(n)),
+        false,
+    );
+    files.extend(render(&fig, out, &format!("{slug}_tracking_error"))?);
+    // Fig. 3.
+    if let Some((est, truth)) = &r.disturbance {
+        let panels = est
+            .iter()
+            .zip(truth)
+            .map(|(e, t)| {
+                let unit = if is_angular(&e.name) {
+                    "rad/s²"
+                } else {
+                    "m/s²"
+                };
+                time_panel(
+                    format!("Θ_{} ({unit})", axis_label(&e.name)),
+                    vec![
+                        line("true Θ = −Ω⁻¹F_d", REF_COLOR, Stroke::Dashed, t),
+                        line("observer estimate", PALETTE[0], Stroke::Solid, e),
+                    ],
+                )
+            })
+            .collect();
+        let fig = Figure {
+            title: format!("Disturbance estimate against the true Θ: {label}{ctl}"),
+            panels,
+            width: WIDTH,
+            panel_height: PANEL_H,
+        };
+        files.extend(render(&fig, out, &format!("{slug}_disturbance"))?);
+    }
+    // Fig. 8.
+    if let Some(sigma) = &r.sigma {
+        let fig = per_component(
+            format!("Sliding variable σ: {label}{ctl}"),
+            sigma,
+            |n| format!("σ_{} ({}/s)", axis_label(n), axis_unit(n)),
+            false,
+        );
+        files.extend(render(&fig, out, &format!("{slug}_sigma"))?);
+    }
+    // Figs. 9–11.
+    let fig = per_component(
+        format!("Control wrench u on the object: {label}{ctl}"),
+        &r.control,
+        |n| format!("u_{n} ({})", force_unit(n)),
+        true,
+    );
+    files.extend(render(&fig, out, &format!("{slug}_control"))?);
+    // Joint torques and internal forces.
+    let arms_fig = |title: String,
+                    what: &str,
+                    arms: &[(String, Vec<Series>)],
+                    unit: &dyn Fn(&[Series]) -> String| {
+        let panels = arms
+            .iter()
+            .map(|(arm, s)| {
+                let lines = s
+                    .iter()
+                    .enumerate()
+                    .map(|(k, j)| {
+                        line(j.name.clone(), PALETTE[k % PALETTE.len()], Stroke::Solid, j)
+                    })
+                    .collect();
+                let mut p = time_panel(format!("{what} {arm} ({})", unit(s)), lines);
+                p.robust = true;
+                p
+            })
+            .collect();
+        Figure {
+            title,
+            panels,
+            width: WIDTH,
+            panel_height: PANEL_H,
+        }
+    };
+    if !r.joint_torques.is_empty() {
+        let fig = arms_fig(
+            format!("Joint torques τ: {label}{ctl}"),
+            "τ",
+            &r.joint_torques,
+            &|_| "N·m or N".to_string(),
+        );
+        files.extend(render(&fig, out, &format!("{slug}_joint_torques"))?);
+    }
+    if !r.internal_forces.is_empty() {
+        let fig = arms_fig(
+            format!("Internal (squeeze) grasp forces: {label}{ctl}"),
+            "f_int",
+            &r.internal_forces,
+            &|s| {
+                if s.iter().any(|c| c.name.starts_with('t')) {
+                    "N, N·m".to_string()
+                } else {
+                    "N".to_string()
+                }
+            },
+        );
+        files.extend(render(&fig, out, &format!("{slug}_internal_forces"))?);
+    }
+    Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slugs_are_unique_and_file_safe() {
+        let l = vec![
+            "ftismc paper".to_string(),
+            "ftismc_paper".into(),
+            "a/b".into(),
+            "".into(),
+        ];
+        assert_eq!(
+            unique_slugs(&l),
+            vec!["ftismc_paper", "ftismc_paper_2", "a_b", "run"]
+        );
+    }
+
+    #[test]
+    fn units() {
+        assert_eq!(axis_unit("theta"), "rad");
+        assert_eq!(axis_unit("y"), "m");
+        assert_eq!(force_unit("tz"), "N·m");
+        assert_eq!(force_unit("fx"), "N");
+    }
+}
