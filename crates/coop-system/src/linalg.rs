@@ -91,41 +91,44 @@ pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 /// Solves `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky_in_place`].
 pub(crate) fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = l.nrows();
-    for c in 0..b.ncols() {
-        for i in 0..n {
-            let mut s = b[(i, c)];
-            for k in 0..i {
-                s -= l[(i, k)] * b[(k, c)];
+    if n == 0 {
+        return;
+    }
+    let ls = l.as_slice();
+    for col in b.as_mut_slice().chunks_exact_mut(n) {
+        cholesky_solve_slice(ls, n, col);
+    }
+}
+
+/// `L Lᵀ x = b` for one right-hand side held in a slice (column-major `ls`, n×n).
+fn cholesky_solve_slice(ls: &[f64], n: usize, x: &mut [f64]) {
+    // Forward: L y = b, column-oriented (L's columns are contiguous).
+    for k in 0..n {
+        let lk = &ls[k * n..(k + 1) * n];
+        let yk = x[k] / lk[k];
+        x[k] = yk;
+        if yk != 0.0 {
+            for (xi, li) in x[k + 1..].iter_mut().zip(&lk[k + 1..]) {
+                *xi -= li * yk;
             }
-            b[(i, c)] = s / l[(i, i)];
         }
-        for i in (0..n).rev() {
-            let mut s = b[(i, c)];
-            for k in (i + 1)..n {
-                s -= l[(k, i)] * b[(k, c)];
-            }
-            b[(i, c)] = s / l[(i, i)];
-        }
+    }
+    // Backward: Lᵀ x = y; row i of Lᵀ is column i of L.
+    for i in (0..n).rev() {
+        let li = &ls[i * n..(i + 1) * n];
+        let s: f64 = li[i + 1..]
+            .iter()
+            .zip(&x[i + 1..])
+            .map(|(a, b)| a * b)
+            .sum();
+        x[i] = (x[i] - s) / li[i];
     }
 }
 
 /// Solves `L Lᵀ x = b` in place for a vector `b`.
 pub(crate) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
+    cholesky_solve_slice(l.as_slice(), n, b.as_mut_slice());
 }
 
 /// In-place LU factorisation with partial pivoting, `P A = L U` (unit lower `L` below the diagonal,
@@ -179,28 +182,42 @@ pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
 /// Solves `A x = b` in place for every column of `b`, with `lu`, `piv` from [`lu_in_place`].
 pub(crate) fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix<f64>) {
     let n = lu.nrows();
-    for c in 0..b.ncols() {
-        for k in 0..n {
-            let p = piv[k];
-            if p != k {
-                let t = b[(k, c)];
-                b[(k, c)] = b[(p, c)];
-                b[(p, c)] = t;
+    if n == 0 {
+        return;
+    }
+    let ls = lu.as_slice();
+    for col in b.as_mut_slice().chunks_exact_mut(n) {
+        lu_solve_slice(ls, n, piv, col);
+    }
+}
+
+/// `A x = b` for one right-hand side in a slice (column-major LU factors).
+fn lu_solve_slice(ls: &[f64], n: usize, piv: &[usize], x: &mut [f64]) {
+    for k in 0..n {
+        let p = piv[k];
+        if p != k {
+            x.swap(k, p);
+        }
+    }
+    // L y = P b (unit lower), column-oriented.
+    for k in 0..n {
+        let xk = x[k];
+        if xk != 0.0 {
+            let lk = &ls[k * n..(k + 1) * n];
+            for (xi, li) in x[k + 1..].iter_mut().zip(&lk[k + 1..]) {
+                *xi -= li * xk;
             }
         }
-        for i in 0..n {
-            let mut s = b[(i, c)];
-            for k in 0..i {
-                s -= lu[(i, k)] * b[(k, c)];
+    }
+    // U x = y, column-oriented from the bottom.
+    for k in (0..n).rev() {
+        let uk = &ls[k * n..(k + 1) * n];
+        let xk = x[k] / uk[k];
+        x[k] = xk;
+        if xk != 0.0 {
+            for (xi, ui) in x[..k].iter_mut().zip(&uk[..k]) {
+                *xi -= ui * xk;
             }
-            b[(i, c)] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = b[(i, c)];
-            for k in (i + 1)..n {
-                s -= lu[(i, k)] * b[(k, c)];
-            }
-            b[(i, c)] = s / lu[(i, i)];
         }
     }
 }
@@ -208,26 +225,7 @@ pub(crate) fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix
 /// Solves `A x = b` in place for a vector `b`, with `lu`, `piv` from [`lu_in_place`].
 pub(crate) fn lu_solve_vector(lu: &DMatrix<f64>, piv: &[usize], b: &mut DVector<f64>) {
     let n = lu.nrows();
-    for k in 0..n {
-        let p = piv[k];
-        if p != k {
-            b.swap_rows(k, p);
-        }
-    }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= lu[(i, k)] * b[k];
-        }
-        b[i] = s;
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= lu[(i, k)] * b[k];
-        }
-        b[i] = s / lu[(i, i)];
-    }
+    lu_solve_slice(lu.as_slice(), n, piv, b.as_mut_slice());
 }
 
 /// Smallest eigenvalue of the symmetric matrix held in `a` (destroyed), by cyclic Jacobi rotations.

@@ -1,0 +1,115 @@
+//! On-CPU time per call of the hot paths, from the thread's scheduler statistics
+//! (/proc/thread-self/schedstat, Linux): unlike criterion's wall-clock figures it excludes the time the
+//! thread waits for a core, which matters on a shared 2-core machine. Run:
+//! `cargo bench -p coop-system --bench cpu_time`.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::*;
+use coop_system::SystemOptions;
+use std::hint::black_box;
+
+fn on_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Best of 3 runs, each calling `f` until the thread has spent ≥ 200 ms on a CPU (the kernel's
+/// accounting may be tick-based, ~4 ms, so short runs would be coarse).
+fn per_call(mut f: impl FnMut()) -> Option<f64> {
+    for _ in 0..2000 {
+        f();
+    }
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t0 = on_cpu_ns()?;
+        let mut n = 0u64;
+        let mut t1 = t0;
+        while t1 - t0 < 200_000_000 {
+            for _ in 0..1000 {
+                f();
+            }
+            n += 1000;
+            t1 = on_cpu_ns()?;
+        }
+        best = best.min((t1 - t0) as f64 / n as f64);
+    }
+    Some(best)
+}
+
+fn run(label: &str, case: Case) {
+    let mut sys = system(&case, SystemOptions::default());
+    let mut lean = system(
+        &case,
+        SystemOptions {
+            psi_matrix: false,
+            ..SystemOptions::default()
+        },
+    );
+    let mut plant = plant(&case);
+    let qn = nominal_q(&case, &mut sys);
+    let mut rng = Lcg(42);
+    let s = random_state(&case, &mut sys, &qn, &mut rng);
+    let u = rng.vec(sys.object_dim(), 2.0);
+    let fd = vec![0.0; sys.object_dim()];
+    sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
+    let tau = sys.distribute(&u, None).unwrap().joint_torques.clone();
+    let rows: [(&str, Option<f64>); 4] = [
+        (
+            "update",
+            per_call(|| {
+                sys.update(
+                    black_box(&s.q),
+                    black_box(&s.qd),
+                    black_box(&s.x0),
+                    black_box(&s.v0),
+                )
+                .unwrap()
+            }),
+        ),
+        (
+            "update_without_psi_matrix",
+            per_call(|| {
+                lean.update(
+                    black_box(&s.q),
+                    black_box(&s.qd),
+                    black_box(&s.x0),
+                    black_box(&s.v0),
+                )
+                .unwrap()
+            }),
+        ),
+        (
+            "distribute",
+            per_call(|| {
+                sys.distribute(black_box(&u), None).unwrap();
+            }),
+        ),
+        (
+            "constrained_accelerations",
+            per_call(|| {
+                plant
+                    .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)
+                    .unwrap();
+            }),
+        ),
+    ];
+    for (name, t) in rows {
+        match t {
+            Some(ns) => println!(
+                "{label}/{name}: {:.3} µs on-CPU per call (best of 3 runs of ≥ 200 ms)",
+                ns / 1000.0
+            ),
+            None => println!("{label}/{name}: /proc/thread-self/schedstat not available"),
+        }
+    }
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    run("paper_dual_two_link", paper_pair());
+    run("dual_panda_box", panda_pair());
+}
