@@ -1,6 +1,5 @@
 use nalgebra::{Matrix3, Vector3};
 
-use crate::forward_kinematics::base_kinematics;
 use crate::spatial::{check_input, check_workspace};
 use crate::workspace::Scratch;
 use crate::{Chain, DynamicsError, JointKind, Workspace};
@@ -14,18 +13,43 @@ pub fn crba(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), Dynamics
     let n = chain.dof();
     check_input("q", q, n)?;
     let s = &mut ws.scratch;
-    base_kinematics(chain, s, q);
-    base_inertias(chain, s);
-    spatial_axes(chain, s);
-    // Composite inertias (suffix sums).
-    for i in (1..n).rev() {
-        s.s1[i - 1] += s.s1[i];
-        s.v5[i - 1] = s.v5[i - 1] + s.v5[i];
-        s.m1[i - 1] = s.m1[i - 1] + s.m1[i];
+    // Outboard: base-frame poses, spatial axes (v1, v2) and body inertias (s1, v5, m1), one pass.
+    // The bodies' inertias are independent of each other, so this pass has plenty of
+    // instruction-level parallelism; only the pose chain is serial.
+    let mut r0 = Matrix3::identity();
+    let mut p0 = Vector3::zeros();
+    for (i, body) in chain.bodies.iter().enumerate() {
+        let (r, p) = body.local_transform(q[i]);
+        if i == 0 {
+            r0 = r;
+            p0 = p;
+        } else {
+            p0 += r0 * p;
+            r0 *= r;
+        }
+        let a: Vector3<f64> = r0.column(2).into_owned();
+        let (sa, sl) = match body.kind {
+            JointKind::Revolute => (a, p0.cross(&a)),
+            JointKind::Prismatic => (Vector3::zeros(), a),
+        };
+        s.v1[i] = sa;
+        s.v2[i] = sl;
+        let (m, h0, i0) = inertia_about_base(&r0, &p0, &body.inertia);
+        s.s1[i] = m;
+        s.v5[i] = h0;
+        s.m1[i] = i0;
     }
+    // Inboard: running composite inertia I_c,i (plain sums in the base frame) and column i of M
+    // by independent dot products.
+    let mut mc = 0.0;
+    let mut hc = Vector3::zeros();
+    let mut ic = Matrix3::zeros();
     let m = &mut ws.mass_matrix;
-    for i in 0..n {
-        let (fn_, ff) = inertia_times(s.s1[i], &s.v5[i], &s.m1[i], &s.v1[i], &s.v2[i]);
+    for i in (0..n).rev() {
+        mc += s.s1[i];
+        hc += s.v5[i];
+        ic += s.m1[i];
+        let (fn_, ff) = inertia_times(mc, &hc, &ic, &s.v1[i], &s.v2[i]);
         for j in 0..=i {
             let mji = s.v1[j].dot(&fn_) + s.v2[j].dot(&ff);
             m[(j, i)] = mji;
@@ -35,28 +59,52 @@ pub fn crba(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), Dynamics
     Ok(())
 }
 
+/// `R A Rᵀ` for a symmetric `A` (45 multiplications; the result is exactly symmetric).
+#[inline(always)]
+pub(crate) fn sym_congruence(r: &Matrix3<f64>, a: &Matrix3<f64>) -> Matrix3<f64> {
+    let t = r * a;
+    let e =
+        |i: usize, j: usize| t[(i, 0)] * r[(j, 0)] + t[(i, 1)] * r[(j, 1)] + t[(i, 2)] * r[(j, 2)];
+    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
+/// A body's inertia (about its own origin, own axes) moved to the base: mass, first moment and
+/// rotational inertia about the base origin in base axes, for a body frame at (`r`, `p`).
+/// Parallel axis: Ī₀ = R Ī Rᵀ − m[p×]² − [p×][h×] − [h×][p×] with h = R h_body.
+#[inline(always)]
+pub(crate) fn inertia_about_base(
+    r: &Matrix3<f64>,
+    p: &Vector3<f64>,
+    ine: &crate::SpatialInertia,
+) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    let m = ine.mass;
+    let h = r * ine.first_moment;
+    let rot = sym_congruence(r, &ine.rotational);
+    let d = m * p.dot(p) + 2.0 * p.dot(&h);
+    // −(h pᵀ + p hᵀ) − m p pᵀ + d 1, entry by entry (symmetric).
+    let mp = p * m;
+    let e = |i: usize, j: usize| -(h[i] * p[j] + p[i] * h[j]) - mp[i] * p[j];
+    let (xx, xy, xz, yy, yz, zz) = (
+        e(0, 0) + d,
+        e(0, 1),
+        e(0, 2),
+        e(1, 1) + d,
+        e(1, 2),
+        e(2, 2) + d,
+    );
+    let i0 = rot + Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+    (m, h + mp, i0)
+}
+
 /// Every body's spatial inertia about the base origin in base axes: mass → `s1`, first moment →
 /// `v5`, rotational inertia → `m1`. Needs `base_kinematics` first.
 #[inline]
 pub(crate) fn base_inertias(chain: &Chain, s: &mut Scratch) {
     for (i, body) in chain.bodies.iter().enumerate() {
-        let r = &s.w_rot[i];
-        let p = &s.w_pos[i];
-        let ine = &body.inertia;
-        let m = ine.mass;
-        let h = r * ine.first_moment;
-        let rot = r * ine.rotational * r.transpose();
-        // Parallel axis to the base origin: Ī₀ = R Ī Rᵀ − m[p×]² − [p×][h×] − [h×][p×].
-        let ph = p.dot(&h);
-        let pp = p.dot(p);
-        let mut i0: Matrix3<f64> =
-            rot - (h * p.transpose() + p * h.transpose()) - p * p.transpose() * m;
-        let d = m * pp + 2.0 * ph;
-        i0[(0, 0)] += d;
-        i0[(1, 1)] += d;
-        i0[(2, 2)] += d;
+        let (m, h0, i0) = inertia_about_base(&s.w_rot[i], &s.w_pos[i], &body.inertia);
         s.s1[i] = m;
-        s.v5[i] = h + p * m;
+        s.v5[i] = h0;
         s.m1[i] = i0;
     }
 }

@@ -75,7 +75,10 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00; // first 33 bits of π/2
     const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11; // next 33 bits
     const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21; // next 33 bits
-    let k = (x * FRAC_2_PI).round();
+                                                          // Round to nearest with the 1.5·2⁵² trick (exact for |x·2/π| < 2⁵¹; `f64::round` is a libm
+                                                          // call on baseline x86-64).
+    const ROUNDER: f64 = 6_755_399_441_055_744.0;
+    let k = (x * FRAC_2_PI + ROUNDER) - ROUNDER;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
     let (s, c) = kernel_sin_cos(r);
     match (k as i64) & 3 {
