@@ -86,6 +86,14 @@ pub enum ControlError {
         /// Which internal signal.
         signal: &'static str,
     },
+    /// An `ErrorKinematics` whose tangent block does not fit in the dimension.
+    #[error("tangent block at offset {offset} does not fit in dimension {dim}")]
+    InvalidTangentBlock {
+        /// The block's first row/column.
+        offset: usize,
+        /// The dimension d.
+        dim: usize,
+    },
     /// Gains failed validation.
     #[error(transparent)]
     Gain(#[from] GainError),

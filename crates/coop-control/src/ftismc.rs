@@ -243,7 +243,8 @@ impl<const D: usize> Ftismc<D> {
         &self.signals
     }
 
-    /// One step from precomputed error kinematics and a prepared model (the body of `step`).
+    /// One step from precomputed error kinematics and a prepared model (what `step` does after
+    /// checking its inputs); `ek` and `v0` are checked here too.
     pub fn step_kinematics(
         &mut self,
         dt: f64,
@@ -252,6 +253,19 @@ impl<const D: usize> Ftismc<D> {
         pm: &PreparedModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
         check_dt(dt)?;
+        ek.check()?;
+        crate::model::check_finite("state.velocity", v0.as_slice())?;
+        self.step_checked(dt, v0, ek, pm)
+    }
+
+    /// The step proper; the inputs have been checked.
+    fn step_checked(
+        &mut self,
+        dt: f64,
+        v0: &SVector<f64, D>,
+        ek: &ErrorKinematics<D>,
+        pm: &PreparedModel<D>,
+    ) -> Result<SVector<f64, D>, ControlError> {
         let em = ErrorSpaceModel::new(pm, ek);
         let theta_hat = self.observer.estimate(v0);
         let nom = self.nominal.nominal(ek, &em);
@@ -315,7 +329,7 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Ftismc<D> {
         check_inputs(state, reference)?;
         let pm = model.prepare()?;
         let ek = state.pose.error_kinematics(&state.velocity, reference);
-        self.step_kinematics(dt, &state.velocity, &ek, &pm)
+        self.step_checked(dt, &state.velocity, &ek, &pm)
     }
 
     fn signals(&self) -> &Signals<D> {

@@ -63,10 +63,33 @@ pub struct TangentBlock {
 }
 
 impl<const D: usize> ErrorKinematics<D> {
+    /// The block if it fits in D (an out-of-range block is rejected by [`ErrorKinematics::check`]).
+    #[inline]
+    fn valid_block(&self) -> Option<&TangentBlock> {
+        self.block.as_ref().filter(|b| b.offset + 3 <= D)
+    }
+
+    /// Errors if the tangent block does not fit in D or any entry is NaN/∞.
+    pub fn check(&self) -> Result<(), ControlError> {
+        if let Some(b) = &self.block {
+            if b.offset + 3 > D {
+                return Err(ControlError::InvalidTangentBlock {
+                    offset: b.offset,
+                    dim: D,
+                });
+            }
+            check_finite("error_kinematics.block", b.h.as_slice())?;
+            check_finite("error_kinematics.block", b.h_inv.as_slice())?;
+        }
+        check_finite("error_kinematics.e", self.e.as_slice())?;
+        check_finite("error_kinematics.e_dot", self.e_dot.as_slice())?;
+        check_finite("error_kinematics.h_vec", self.h_vec.as_slice())
+    }
+
     /// H as a dense matrix.
     pub fn h_matrix(&self) -> SMatrix<f64, D, D> {
         let mut m = SMatrix::<f64, D, D>::identity();
-        if let Some(b) = &self.block {
+        if let Some(b) = self.valid_block() {
             m.fixed_view_mut::<3, 3>(b.offset, b.offset).copy_from(&b.h);
         }
         m
@@ -75,7 +98,7 @@ impl<const D: usize> ErrorKinematics<D> {
     /// H⁻¹ as a dense matrix.
     pub fn h_inv_matrix(&self) -> SMatrix<f64, D, D> {
         let mut m = SMatrix::<f64, D, D>::identity();
-        if let Some(b) = &self.block {
+        if let Some(b) = self.valid_block() {
             m.fixed_view_mut::<3, 3>(b.offset, b.offset)
                 .copy_from(&b.h_inv);
         }
@@ -86,7 +109,7 @@ impl<const D: usize> ErrorKinematics<D> {
     #[inline]
     pub fn apply_h(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
         let mut y = *x;
-        if let Some(b) = &self.block {
+        if let Some(b) = self.valid_block() {
             let r = b.h * x.fixed_rows::<3>(b.offset);
             y.fixed_rows_mut::<3>(b.offset).copy_from(&r);
         }
@@ -97,7 +120,7 @@ impl<const D: usize> ErrorKinematics<D> {
     #[inline]
     pub fn apply_h_inv(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
         let mut y = *x;
-        if let Some(b) = &self.block {
+        if let Some(b) = self.valid_block() {
             let r = b.h_inv * x.fixed_rows::<3>(b.offset);
             y.fixed_rows_mut::<3>(b.offset).copy_from(&r);
         }
@@ -108,7 +131,7 @@ impl<const D: usize> ErrorKinematics<D> {
     #[inline]
     pub fn mul_h_inv(&self, m: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {
         let mut y = *m;
-        if let Some(b) = &self.block {
+        if let Some(b) = self.valid_block() {
             let cols = m.fixed_columns::<3>(b.offset) * b.h_inv;
             y.fixed_columns_mut::<3>(b.offset).copy_from(&cols);
         }

@@ -2,17 +2,25 @@
 //! (d = 3 and d = 6), the baselines, trajectory sampling and a stand-alone FTDO.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use coop_control::*;
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Vector3};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Per thread, so the test harness's own threads (result channel, timers) do not count.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         System.alloc(l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -70,7 +78,7 @@ fn control_steps_do_not_allocate() {
     };
     let pm3 = m3.prepare().unwrap();
 
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     let mut acc = 0.0;
     for k in 0..200 {
         let t = k as f64 * 1e-3;
@@ -88,8 +96,12 @@ fn control_steps_do_not_allocate() {
             acc += v[0];
         }
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs();
     assert!(acc.is_finite());
+    // The counter works: a Vec allocates.
+    let v: Vec<f64> = Vec::with_capacity(4);
+    assert_eq!(allocs(), after + 1);
+    drop(v);
     assert_eq!(
         after - before,
         0,

@@ -402,3 +402,22 @@ fn observer_sees_the_true_nominal_acceleration_of_u_spatial() {
         ftdo.velocity_estimate() - want
     );
 }
+
+#[test]
+fn step_kinematics_rejects_a_tangent_block_outside_the_dimension() {
+    let (s, r, m) = good_inputs();
+    let mut ek = s.pose.error_kinematics(&s.velocity, &r);
+    ek.block = Some(TangentBlock {
+        offset: 1,
+        h: Matrix3::identity(),
+        h_inv: Matrix3::identity(),
+    });
+    let mut c = Ftismc::<3>::new(FtismcGains::tuned()).unwrap();
+    let pm = m.prepare().unwrap();
+    assert_eq!(
+        c.step_kinematics(1e-3, &s.velocity, &ek, &pm),
+        Err(ControlError::InvalidTangentBlock { offset: 1, dim: 3 })
+    );
+    // The matrix helpers never panic on it either.
+    assert_eq!(ek.h_matrix(), Matrix3::identity());
+}
