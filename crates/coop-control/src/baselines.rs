@@ -56,9 +56,9 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for PdGravity<D> {
     ) -> Result<SVector<f64, D>, ControlError> {
         check_dt(dt)?;
         check_inputs(state, reference)?;
-        let pm = model.prepare()?;
+        model.check()?;
         let ek = state.pose.error_kinematics(&state.velocity, reference);
-        let u = -self.gains.kp * ek.e - self.gains.kd * ek.e_dot + pm.gamma;
+        let u = -self.gains.kp * ek.e - self.gains.kd * ek.e_dot + model.gamma;
         check_output("pd_g", "u", &u)?;
         self.signals.e = ek.e;
         self.signals.e_dot = ek.e_dot;
@@ -72,7 +72,7 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for PdGravity<D> {
 }
 
 /// CTC (B3): `u = Ω(ẍ0d + Kp e_q + Kd ė_q) + Ψ v0 + Γ`, written in error coordinates as
-/// `u = Ω_e(−Kp e − Kd ė − Υ_e)` (identical for planar objects; exact tangent-space linearisation for
+/// `u = Ω_e(−Kp e − Kd ė − Υ_e) = Ω_e(−Kp e − Kd ė − h) + Ψ v0 + Γ` (identical for planar objects; exact tangent-space linearisation for
 /// spatial ones).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ComputedTorque<const D: usize> {
@@ -120,10 +120,10 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for ComputedTorque<D> {
     ) -> Result<SVector<f64, D>, ControlError> {
         check_dt(dt)?;
         check_inputs(state, reference)?;
-        let pm = model.prepare()?;
+        model.check()?;
         let ek = state.pose.error_kinematics(&state.velocity, reference);
-        let em = ErrorSpaceModel::new(&pm, &ek);
-        let u = em.omega_e * (-self.gains.kp * ek.e - self.gains.kd * ek.e_dot - em.upsilon_e);
+        let em = ErrorSpaceModel::new(model, &ek);
+        let u = em.wrench_for(&(-self.gains.kp * ek.e - self.gains.kd * ek.e_dot));
         check_output("ctc", "u", &u)?;
         self.signals.e = ek.e;
         self.signals.e_dot = ek.e_dot;

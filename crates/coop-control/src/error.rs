@@ -75,6 +75,14 @@ pub enum ControlError {
         /// The offending period.
         dt: f64,
     },
+    /// A diagonal entry of Ω is not positive (Ω of a physical system is positive definite).
+    #[error("model.omega[({index}, {index})] = {value} is not positive: not an inertia")]
+    NonPositiveInertia {
+        /// Row/column of the entry.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
     /// Ω of the coupled model (eq. 16) cannot be inverted.
     #[error("the coupled inertia Omega is singular or badly conditioned")]
     SingularInertia,

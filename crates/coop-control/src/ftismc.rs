@@ -11,7 +11,7 @@ use crate::differentiator::LevantDifferentiator;
 use crate::error::{ControlError, GainError};
 use crate::gains::{Alpha1Derivative, BacksteppingGains, FtismcGains};
 use crate::math::Power;
-use crate::model::{CoupledModel, PreparedModel};
+use crate::model::CoupledModel;
 use crate::observer::{DisturbanceObserver, ObserverState};
 use crate::pose::{
     check_inputs, ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample,
@@ -111,7 +111,7 @@ impl<const D: usize> FiniteTimeBackstepping<D> {
             nominal_e_ddot[i] =
                 alpha1_dot[i] - z1[i] - g.kappa2 * z2[i] - g.l2 * self.gamma2.sig(z2[i]);
         }
-        let u0 = em.omega_e * (nominal_e_ddot - em.upsilon_e);
+        let u0 = em.wrench_for(&nominal_e_ddot);
         NominalOutput {
             alpha1,
             alpha1_dot,
@@ -166,9 +166,9 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for FiniteTimeBacksteppi
     ) -> Result<SVector<f64, D>, ControlError> {
         check_dt(dt)?;
         check_inputs(state, reference)?;
-        let pm = model.prepare()?;
+        model.check()?;
         let ek = state.pose.error_kinematics(&state.velocity, reference);
-        let em = ErrorSpaceModel::new(&pm, &ek);
+        let em = ErrorSpaceModel::new(model, &ek);
         let out = self.nominal(&ek, &em);
         check_output("ft_backstepping", "u0", &out.u0)?;
         self.advance(dt, &out);
@@ -243,19 +243,20 @@ impl<const D: usize> Ftismc<D> {
         &self.signals
     }
 
-    /// One step from precomputed error kinematics and a prepared model (what `step` does after
-    /// checking its inputs); `ek` and `v0` are checked here too.
+    /// One step from precomputed error kinematics (what `step` does after computing them); `ek`,
+    /// `v0` and the model are checked here too.
     pub fn step_kinematics(
         &mut self,
         dt: f64,
         v0: &SVector<f64, D>,
         ek: &ErrorKinematics<D>,
-        pm: &PreparedModel<D>,
+        model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
         check_dt(dt)?;
         ek.check()?;
         crate::model::check_finite("state.velocity", v0.as_slice())?;
-        self.step_checked(dt, v0, ek, pm)
+        model.check()?;
+        self.step_checked(dt, v0, ek, model)
     }
 
     /// The step proper; the inputs have been checked.
@@ -264,9 +265,9 @@ impl<const D: usize> Ftismc<D> {
         dt: f64,
         v0: &SVector<f64, D>,
         ek: &ErrorKinematics<D>,
-        pm: &PreparedModel<D>,
+        model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
-        let em = ErrorSpaceModel::new(pm, ek);
+        let em = ErrorSpaceModel::new(model, ek);
         let theta_hat = self.observer.estimate(v0);
         let nom = self.nominal.nominal(ek, &em);
 
@@ -281,7 +282,7 @@ impl<const D: usize> Ftismc<D> {
             w[i] = sw.rho * x / (x.abs() + sw.c) + sw.k * x + sw.l * self.gamma1.sig(x);
         }
         let us = -(em.omega_e * w);
-        let ud = -(pm.omega * theta_hat);
+        let ud = -(model.omega * theta_hat);
         let u = nom.u0 + us + ud;
         check_output("ftismc", "u", &u)?;
         check_output("ftismc", "sigma", &sigma)?;
@@ -291,8 +292,8 @@ impl<const D: usize> Ftismc<D> {
         self.started = true;
         self.sigma_integral += dt * (nom.nominal_e_ddot + self.gains.lambda * ek.e_dot);
         self.nominal.advance(dt, &nom);
-        // Ω⁻¹u + Υ without another solve: Ω⁻¹u0 = H⁻¹(ë_nom − Υ_e), Ω⁻¹us = −H⁻¹w, Ω⁻¹ud = −Θ̂.
-        let a = ek.apply_h_inv(&(nom.nominal_e_ddot - em.upsilon_e - w)) - theta_hat + pm.upsilon;
+        // Ω⁻¹u + Υ without inverting Ω: Ω⁻¹u0 = H⁻¹(ë_nom − h) − Υ, Ω⁻¹us = −H⁻¹w, Ω⁻¹ud = −Θ̂.
+        let a = ek.apply_h_inv(&(nom.nominal_e_ddot - em.h - w)) - theta_hat;
         self.observer.advance(dt, v0, &a);
 
         self.nominal.record(ek, &nom);
@@ -327,9 +328,9 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Ftismc<D> {
     ) -> Result<SVector<f64, D>, ControlError> {
         check_dt(dt)?;
         check_inputs(state, reference)?;
-        let pm = model.prepare()?;
+        model.check()?;
         let ek = state.pose.error_kinematics(&state.velocity, reference);
-        self.step_checked(dt, &state.velocity, &ek, &pm)
+        self.step_checked(dt, &state.velocity, &ek, model)
     }
 
     fn signals(&self) -> &Signals<D> {

@@ -28,6 +28,23 @@ impl<const D: usize> CoupledModel<D> {
         }
     }
 
+    /// What the controllers check before a step: all entries finite and every diagonal entry of Ω
+    /// positive. (They never invert Ω; only [`CoupledModel::prepare`] does, for the stand-alone
+    /// observer.)
+    #[inline]
+    pub fn check(&self) -> Result<(), ControlError> {
+        check_finite("model.omega", self.omega.as_slice())?;
+        check_finite("model.psi_v", self.psi_v.as_slice())?;
+        check_finite("model.gamma", self.gamma.as_slice())?;
+        for i in 0..D {
+            let value = self.omega[(i, i)];
+            if value <= 0.0 {
+                return Err(ControlError::NonPositiveInertia { index: i, value });
+            }
+        }
+        Ok(())
+    }
+
     /// Checks the entries are finite, factorises Ω (LU with partial pivoting, on the stack) and forms
     /// `Υ = −Ω⁻¹(Ψ v0 + Γ)` (eq. 17). Ω need not be symmetric (the paper's M0 is not).
     #[inline]

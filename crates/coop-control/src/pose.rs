@@ -244,23 +244,36 @@ pub(crate) fn check_inputs<P: ObjectPose<D>, const D: usize>(
     check_finite("reference.acceleration", reference.acceleration.as_slice())
 }
 
-/// The coupled model seen in error coordinates: `ë = Ω_e⁻¹ u + Υ_e + H Θ` with `Ω_e = Ω H⁻¹`
-/// (so `Ω_e⁻¹ = H Ω⁻¹`), `Υ_e = H Υ + h`. Planar: `Ω_e = Ω`, `Υ_e = Υ − ẍ0d`.
+/// The coupled model seen in error coordinates: `ë = Ω_e⁻¹ u + Υ_e + H Θ` with `Ω_e = Ω H⁻¹`,
+/// `Υ_e = H Υ + h`. Planar: `Ω_e = Ω`, `Υ_e = Υ − ẍ0d`.
+///
+/// The wrench that gives a desired nominal `ë` is `u = Ω_e(ë − Υ_e) = Ω_e(ë − h) + Ψ v0 + Γ`
+/// (since `Ω_e Υ_e = −(Ψ v0 + Γ) + Ω_e h`), so no controller needs Ω⁻¹.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorSpaceModel<const D: usize> {
     /// Ω_e = Ω H⁻¹.
     pub omega_e: SMatrix<f64, D, D>,
-    /// Υ_e = H Υ + h.
-    pub upsilon_e: SVector<f64, D>,
+    /// h of `ë = H v̇0 + h`.
+    pub h: SVector<f64, D>,
+    /// Ψ v0 + Γ.
+    pub bias: SVector<f64, D>,
 }
 
 impl<const D: usize> ErrorSpaceModel<D> {
-    /// Transforms a prepared model by the error kinematics.
+    /// Transforms the model by the error kinematics.
     #[inline]
-    pub fn new(model: &crate::model::PreparedModel<D>, ek: &ErrorKinematics<D>) -> Self {
+    pub fn new(model: &crate::model::CoupledModel<D>, ek: &ErrorKinematics<D>) -> Self {
         Self {
             omega_e: ek.mul_h_inv(&model.omega),
-            upsilon_e: ek.apply_h(&model.upsilon) + ek.h_vec,
+            h: ek.h_vec,
+            bias: model.psi_v + model.gamma,
         }
+    }
+
+    /// The wrench `u = Ω_e(ë − Υ_e) = Ω_e(ë − h) + Ψ v0 + Γ` that produces the nominal error
+    /// acceleration `ë` (eq. 49 and B3 in error coordinates).
+    #[inline]
+    pub fn wrench_for(&self, e_ddot: &SVector<f64, D>) -> SVector<f64, D> {
+        self.omega_e * (e_ddot - self.h) + self.bias
     }
 }

@@ -322,7 +322,10 @@ fn nan_inputs_are_errors_and_leave_state_untouched() {
         };
         assert_eq!(
             c.step(1e-3, 1e-3, &s, &r, &singular),
-            Err(ControlError::SingularInertia)
+            Err(ControlError::NonPositiveInertia {
+                index: 0,
+                value: 0.0
+            })
         );
         assert_eq!(
             *c.signals(),
@@ -331,6 +334,15 @@ fn nan_inputs_are_errors_and_leave_state_untouched() {
             c.name()
         );
     }
+}
+
+#[test]
+fn prepare_rejects_a_singular_omega() {
+    // Only the stand-alone observer path inverts Ω; a rank-deficient Ω with a positive diagonal is
+    // caught there.
+    let m = CoupledModel::from_omega(Matrix3::new(1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0));
+    assert_eq!(m.prepare().unwrap_err(), ControlError::SingularInertia);
+    assert!(m.check().is_ok());
 }
 
 #[test]
@@ -413,9 +425,8 @@ fn step_kinematics_rejects_a_tangent_block_outside_the_dimension() {
         h_inv: Matrix3::identity(),
     });
     let mut c = Ftismc::<3>::new(FtismcGains::tuned()).unwrap();
-    let pm = m.prepare().unwrap();
     assert_eq!(
-        c.step_kinematics(1e-3, &s.velocity, &ek, &pm),
+        c.step_kinematics(1e-3, &s.velocity, &ek, &m),
         Err(ControlError::InvalidTangentBlock { offset: 1, dim: 3 })
     );
     // The matrix helpers never panic on it either.
