@@ -3,12 +3,12 @@
 //!
 //! ```text
 //! cargo run --release -p coop-log --example log_throughput -- \
-//!     [--steps 60000] [--every 1] [--frames-every 1] [--compression lz4|zstd|none] [--level 1] [--threads 0] [--f32] [--no-frames]
+//!     [--steps 60000] [--every 1] [--frames-every 1] [--compression lz4|zstd|none] [--level 1] [--threads 0] [--f32] [--crcs] [--no-frames]
 //! ```
 //! `--steps`: control steps (1 kHz: 60000 = a 60-s run); `--every K`: log every K-th step
 //! (the logging rate is 1 kHz / K); `--frames-every F`: log /tf and /scene every F-th logged
 //! step only; `--level`, `--threads`: zstd level and zstd worker threads;
-//! `--f32`: signal numbers at f32 precision; `--no-frames`: leave out /tf and /scene.
+//! `--f32`: signal numbers at f32 precision; `--crcs`: chunk and data-section CRCs; `--no-frames`: leave out /tf and /scene.
 
 use std::time::Instant;
 
@@ -45,6 +45,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let level: u32 = arg(&args, "--level", LoggerOptions::default().compression_level);
     let frames = !args.iter().any(|a| a == "--no-frames");
+    let chunk_crcs = args.iter().any(|a| a == "--crcs");
     let precision = if args.iter().any(|a| a == "--f32") {
         Precision::F32
     } else {
@@ -60,6 +61,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         compression_level: level,
         compression_threads: threads,
         precision,
+        chunk_crcs,
         ..LoggerOptions::default()
     };
     let dir = std::env::temp_dir().join(format!("coop-log-bench-{}", std::process::id()));
@@ -155,7 +157,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dt = start.elapsed().as_secs_f64();
     let caller = (thread_cpu_ns() - cpu0) as f64 * 1e-9;
     println!(
-        "run: {steps} steps logged every {every} ({} Hz), frames {frames} every {frames_every}, {:?} level {level} threads {threads} {:?}: \
+        "run: {steps} steps logged every {every} ({} Hz), frames {frames} every {frames_every}, {:?} level {level} threads {threads} {:?} crcs {chunk_crcs}: \
          {} messages on {} channels in {dt:.3} s wall = {:.2} M msg/s; caller thread CPU {caller:.3} s \
          ({:.0} ns/msg); file {:.1} MB, {} chunks",
         1000 / every,

@@ -68,12 +68,17 @@ pub struct LoggerOptions {
     /// Number text of signal channels ([`crate::SignalChannel`]). Transforms and scene
     /// geometry are always written at [`Precision::F32`] (they are for display).
     pub precision: Precision,
+    /// Compute the CRC-32 of every chunk and of the data section. MCAP makes them optional
+    /// (0 = not computed; readers then skip the check); the summary section's and the
+    /// attachments' CRCs are always written. Off by default: they cost about a third of the
+    /// writer thread's time (docs/performance.md).
+    pub chunk_crcs: bool,
 }
 
 impl Default for LoggerOptions {
-    /// LZ4 (the fastest to write of the two Foxglove reads), 1 MiB chunks, full f64 precision
-    /// (see the "MCAP logging" section of docs/performance.md for the measurements behind the
-    /// choice). `compression_level` 1 applies when zstd is chosen.
+    /// LZ4 (the fastest to write of the two Foxglove reads), 1 MiB chunks, full f64 precision,
+    /// no chunk CRCs (see the "MCAP logging" section of docs/performance.md for the measurements
+    /// behind the choice). `compression_level` 1 applies when zstd is chosen.
     fn default() -> Self {
         Self {
             compression: Compression::Lz4,
@@ -81,6 +86,7 @@ impl Default for LoggerOptions {
             compression_threads: 0,
             chunk_size: 1024 * 1024,
             precision: Precision::F64,
+            chunk_crcs: false,
         }
     }
 }
@@ -213,7 +219,9 @@ impl Logger {
             .compression(compression)
             .compression_level(options.compression_level)
             .compression_threads(options.compression_threads)
-            .chunk_size(Some(options.chunk_size.max(1)));
+            .chunk_size(Some(options.chunk_size.max(1)))
+            .calculate_chunk_crcs(options.chunk_crcs)
+            .calculate_data_section_crc(options.chunk_crcs);
         let writer = write_options
             .create(BufWriter::with_capacity(256 * 1024, file))
             .map_err(|source| LogError::Mcap {

@@ -7,6 +7,8 @@ Reads FILE three ways and cross-checks them:
   1. the summary section (statistics, chunk indexes, attachment and metadata indexes),
   2. the indexed (seeking) reader, which reaches messages through the chunk indexes,
   3. the linear stream reader with CRC validation, which reads every record in file order.
+Chunk and data-section CRCs are validated when the file has them (coop-log writes them only
+with LoggerOptions::chunk_crcs); the report says whether every chunk had one.
 Every message must be valid JSON on a "json" channel with a "jsonschema" schema whose text is
 valid JSON. Prints a JSON report on stdout; exits 1 with a message on stderr on any mismatch.
 """
@@ -25,6 +27,18 @@ def fail(msg):
     sys.exit(1)
 
 
+def _chunk_crc(f, chunk_index):
+    """The uncompressed CRC stored in a chunk's header (0: none was written)."""
+    import struct
+    pos = f.tell()
+    # Chunk record: opcode (1), length (8), message start/end time (8+8), uncompressed size (8),
+    # uncompressed CRC (4).
+    f.seek(chunk_index.chunk_start_offset + 1 + 8 + 8 + 8 + 8)
+    (crc,) = struct.unpack("<I", f.read(4))
+    f.seek(pos)
+    return crc
+
+
 def main(path):
     import mcap
 
@@ -39,6 +53,9 @@ def main(path):
             fail("no statistics record in the summary")
         if not summary.chunk_indexes:
             fail("no chunk indexes in the summary")
+        chunk_crcs_checked = all(
+            _chunk_crc(f, ci) != 0 for ci in summary.chunk_indexes
+        )
         if len(summary.chunk_indexes) != stats.chunk_count:
             fail(f"{len(summary.chunk_indexes)} chunk indexes but statistics say {stats.chunk_count}")
         topics = {cid: ch.topic for cid, ch in summary.channels.items()}
@@ -112,6 +129,7 @@ def main(path):
         "profile": header.profile,
         "message_count": stats.message_count,
         "chunk_count": stats.chunk_count,
+        "chunk_crcs_checked": chunk_crcs_checked,
         "counts": indexed,
         "schemas": schemas,
         "attachments": attachments,

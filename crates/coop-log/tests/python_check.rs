@@ -8,7 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use coop_log::{planar_isometry, read, topics, ArmSpec, LogLevel, ObjectSpace, RunLayout, RunLog};
+use coop_log::{
+    planar_isometry, read, topics, ArmSpec, LogLevel, LoggerOptions, ObjectSpace, RunLayout, RunLog,
+};
 
 fn python() -> String {
     std::env::var("COOP_PYTHON").unwrap_or_else(|_| "python3".to_string())
@@ -40,7 +42,12 @@ fn write_run(path: &Path, steps: u64) {
         observer: true,
         object_size: [0.3, 0.05, 0.05],
     };
-    let mut log = RunLog::create(path, &layout).unwrap();
+    // With chunk CRCs, so that the Python reader validates them too.
+    let options = LoggerOptions {
+        chunk_crcs: true,
+        ..LoggerOptions::default()
+    };
+    let mut log = RunLog::create_with(path, &layout, &options).unwrap();
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/two_link.urdf");
     log.attach_urdf("left.urdf", &urdf).unwrap();
     log.attach_urdf("right.urdf", &urdf).unwrap();
@@ -105,6 +112,7 @@ fn official_python_reader_agrees() {
         String::from_utf8_lossy(&out.stderr)
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["chunk_crcs_checked"], true, "{report}");
 
     let file = read(&path).unwrap();
     let ours = file.message_counts();
