@@ -32,6 +32,10 @@ enum Command {
     Run(cmd_run::RunArgs),
     /// Figures (PNG and SVG) of one or more runs, read back from their MCAP logs.
     Plot(commands::plot::PlotArgs),
+    /// Check a scenario without running it: files, chains, grasps, gains, reach, singularity, torques.
+    Check(commands::check::CheckArgs),
+    /// A URDF's link tree, a chain's joints (type, axis, limits), masses and total mass.
+    Inspect(commands::inspect::InspectArgs),
     /// Joint-space dynamics (M, C, G, τ), tip pose and tip Jacobian of a URDF chain at one state.
     Dynamics(commands::dynamics::DynamicsArgs),
     /// Benchmarks.
@@ -51,6 +55,8 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Command::Run(args) => cmd_run::run(args)?,
         Command::Plot(args) => commands::plot::run(&args)?,
+        Command::Check(args) => commands::check::run(&args)?,
+        Command::Inspect(args) => commands::inspect::run(&args)?,
         Command::Dynamics(args) => commands::dynamics::run(&args)?,
         Command::Bench {
             what: BenchCommand::Dynamics(args),
@@ -65,6 +71,14 @@ fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
         || matches!(
             e.downcast_ref::<commands::plot::PlotCommandError>(),
             Some(commands::plot::PlotCommandError::Cli(CliError::BrokenPipe))
+        )
+        || matches!(
+            e.downcast_ref::<commands::check::CheckError>(),
+            Some(commands::check::CheckError::Cli(CliError::BrokenPipe))
+        )
+        || matches!(
+            e.downcast_ref::<commands::inspect::InspectError>(),
+            Some(commands::inspect::InspectError::Cli(CliError::BrokenPipe))
         )
 }
 

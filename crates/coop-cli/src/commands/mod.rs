@@ -1,6 +1,8 @@
 //! One module per subcommand.
 pub mod bench_dynamics;
+pub mod check;
 pub mod dynamics;
+pub mod inspect;
 pub mod plot;
 
 use std::path::PathBuf;

@@ -1,0 +1,94 @@
+//! `coop inspect` on the shipped URDFs.
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn robot(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn coop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_coop"))
+        .args(args)
+        .output()
+        .expect("run coop")
+}
+
+#[test]
+fn two_link_tree_chain_and_masses() {
+    let o = coop(&["inspect", &robot("two_link.urdf")]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("4 links, 3 joints (2 not fixed), total mass 3 kg"),
+        "{out}"
+    );
+    assert!(
+        out.contains("└─ joint1 [revolute, axis (0, 0, 1)] → link1  2 kg"),
+        "{out}"
+    );
+    assert!(out.contains("tool_joint [fixed] → tool  massless"), "{out}");
+    assert!(
+        out.contains("chain base_link → tool: 2 moving joints, mass of the moving bodies 3 kg"),
+        "{out}"
+    );
+    let j1 = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("0   joint1"))
+        .expect(&out);
+    for f in ["revolute", "-3.1416", "3.1416", "100", "10"] {
+        assert!(j1.contains(f), "{j1}");
+    }
+    assert!(out.contains("com (0.15, 0, 0)"), "{out}");
+}
+
+#[test]
+fn panda_needs_a_tip_and_lumps_the_hand() {
+    let o = coop(&["inspect", &robot("panda.urdf")]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    assert!(
+        out.contains("no chain shown: pass --base LINK --tip LINK"),
+        "{out}"
+    );
+    assert!(
+        out.contains("leaves: panda_hand_tcp, panda_leftfinger, panda_rightfinger"),
+        "{out}"
+    );
+    let o = coop(&[
+        "inspect",
+        &robot("panda.urdf"),
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_hand_tcp",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    assert!(out.contains("7 moving joints"), "{out}");
+    // The hand (0.73 kg) and fingers (2 × 0.015 kg) are lumped into link 7 (0.7355 kg).
+    let l7 = out
+        .lines()
+        .find(|l| l.contains("6   panda_link7"))
+        .expect(&out);
+    assert!(l7.contains("1.4955 kg"), "{l7}");
+}
+
+#[test]
+fn unknown_link_names_the_links() {
+    let o = coop(&["inspect", &robot("two_link.urdf"), "--tip", "hand"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err.contains("--tip hand: no link of that name")
+            && err.contains("links: base_link, link1, link2, tool"),
+        "{err}"
+    );
+    let o = coop(&["inspect", "/no/such.urdf"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("/no/such.urdf"), "{err}");
+}

@@ -1,0 +1,83 @@
+//! `coop run` then `coop plot` on a short test scenario, as a user would.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn coop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_coop"))
+        .args(args)
+        .output()
+        .expect("run coop")
+}
+
+fn png_size(p: &Path) -> (u32, u32) {
+    let b = std::fs::read(p).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", p.display());
+    let w = u32::from_be_bytes(b[16..20].try_into().unwrap());
+    let h = u32::from_be_bytes(b[20..24].try_into().unwrap());
+    (w, h)
+}
+
+#[test]
+fn run_then_plot() {
+    let dir = std::env::temp_dir().join(format!("coop-plot-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/reachable.toml");
+    let run_dir = dir.join("run");
+    let o = coop(&[
+        "run",
+        &scenario.display().to_string(),
+        "--out",
+        &run_dir.display().to_string(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mcap = run_dir.join("run.mcap");
+    let figs = dir.join("figs");
+    let o = coop(&[
+        "plot",
+        &mcap.display().to_string(),
+        "--out",
+        &figs.display().to_string(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let listed: Vec<&str> = out.lines().collect();
+    for stem in [
+        "path",
+        "pose",
+        "tracking_error",
+        "reachable_tracking_error",
+        "reachable_control",
+        "reachable_joint_torques",
+        "reachable_internal_forces",
+    ] {
+        let png = figs.join(format!("{stem}.png"));
+        let svg = figs.join(format!("{stem}.svg"));
+        assert!(
+            listed.contains(&png.display().to_string().as_str()),
+            "{stem} not listed:\n{out}"
+        );
+        let (w, h) = png_size(&png);
+        assert!(w >= 800 && h >= 300, "{stem}: {w}×{h}");
+        let s = std::fs::read_to_string(&svg).unwrap();
+        assert!(s.starts_with("<svg") && s.contains("</svg>"), "{stem}.svg");
+    }
+    // CTC has neither σ nor an observer.
+    assert!(!figs.join("reachable_sigma.png").exists());
+    assert!(!figs.join("reachable_disturbance.png").exists());
+    let s = std::fs::read_to_string(figs.join("reachable_control.svg")).unwrap();
+    assert!(
+        s.contains("u_fx (N)") && s.contains("u_tz (N·m)") && s.contains("time t (s)"),
+        "axis labels"
+    );
+}
+
+#[test]
+fn plot_names_a_bad_file() {
+    let o = coop(&["plot", "/no/such/run.mcap", "--out", "/tmp/never"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("/no/such/run.mcap"), "{err}");
+    let o = coop(&["plot", "--out", "/tmp/never"]);
+    assert!(!o.status.success(), "no run given");
+}

@@ -1,0 +1,178 @@
+//! plot_runs on logs written with coop-log's RunLog (no simulator needed): the right files, sizes,
+//! labels, and errors that name the file.
+use std::path::{Path, PathBuf};
+
+use coop_log::{ArmSpec, ObjectSpace, RunLayout, RunLog};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("coop-plot-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A planar two-arm run of `n` samples at 100 Hz; `observer` adds Θ̂/Θ and σ.
+fn write_log(path: &Path, scenario: &str, observer: bool, n: usize) {
+    let arm = |name: &str| ArmSpec {
+        name: name.into(),
+        joints: vec!["j1".into(), "j2".into()],
+        links: vec!["base".into(), "l1".into(), "l2".into()],
+        grasp_force: vec!["fx".into(), "fy".into()],
+    };
+    let layout = RunLayout {
+        space: ObjectSpace::Planar,
+        arms: vec![arm("left"), arm("right")],
+        observer,
+        object_size: [0.1, 0.1, 0.1],
+    };
+    let mut log = RunLog::create(path, &layout).unwrap();
+    for k in 0..n {
+        let t = k as f64 * 0.01;
+        let tn = (t * 1e9).round() as u64;
+        let refp = [0.2 * (0.1 * t).cos(), 0.2 * (0.1 * t).sin(), 0.0];
+        let e = [0.02 * (-t).exp(), -0.02 * (-t).exp(), 0.0];
+        let pose = [refp[0] + e[0], refp[1] + e[1], 0.0];
+        log.object_pose(tn, &pose).unwrap();
+        log.object_velocity(tn, &[0.0; 3]).unwrap();
+        log.reference(tn, &refp, &[0.0; 3], &[0.0; 3]).unwrap();
+        log.tracking_error(tn, &e, &[0.0; 3]).unwrap();
+        // A start-up spike, then a few newtons.
+        let u = if k == 0 {
+            [3000.0, -2000.0, 50.0]
+        } else {
+            [t.sin(), 2.0 + t.cos(), 0.1]
+        };
+        log.control(tn, &u, &u, &[0.0; 3], &[0.0; 3]).unwrap();
+        log.sigma(tn, &[1e-4 * t.sin(); 3]).unwrap();
+        if observer {
+            let th = [0.1 * t.sin(), 0.1 * t.cos(), 0.0];
+            log.observer(tn, &[th[0] + 0.01, th[1], th[2]], &th)
+                .unwrap();
+        }
+        for a in 0..2 {
+            log.joint_state(tn, a, &[0.1, 0.2], &[0.0, 0.0], &[5.0 + t, -1.0])
+                .unwrap();
+        }
+        log.grasp_forces(tn, &[1.0, 2.0, -1.0, 2.0]).unwrap();
+        log.internal_forces(tn, &[1.0, 0.0, -1.0, 0.0]).unwrap();
+    }
+    log.summary(&serde_json::json!({
+        "scenario": scenario,
+        "controller": scenario,
+        "max_abs_sigma": if observer { serde_json::json!([1e-4, 1e-4, 1e-4]) } else { serde_json::Value::Null },
+    }))
+    .unwrap();
+    log.finish().unwrap();
+}
+
+fn png_size(p: &Path) -> (u32, u32) {
+    let b = std::fs::read(p).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", p.display());
+    (
+        u32::from_be_bytes(b[16..20].try_into().unwrap()),
+        u32::from_be_bytes(b[20..24].try_into().unwrap()),
+    )
+}
+
+#[test]
+fn figures_for_two_runs() {
+    let d = tmp("two");
+    let a = d.join("a.mcap");
+    let b = d.join("b.mcap");
+    write_log(&a, "ftismc", true, 600);
+    write_log(&b, "ctc", false, 600);
+    let out = d.join("figs");
+    let files = coop_plot::plot_runs(&[&a, &b], &out).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for stem in [
+        "path",
+        "pose",
+        "tracking_error",
+        "ftismc_tracking_error",
+        "ftismc_disturbance",
+        "ftismc_sigma",
+        "ftismc_control",
+        "ftismc_joint_torques",
+        "ftismc_internal_forces",
+        "ctc_tracking_error",
+        "ctc_control",
+        "ctc_joint_torques",
+        "ctc_internal_forces",
+    ] {
+        for ext in ["png", "svg"] {
+            let n = format!("{stem}.{ext}");
+            assert!(names.contains(&n), "{n} missing from {names:?}");
+            assert!(out.join(&n).exists());
+        }
+    }
+    assert!(!names
+        .iter()
+        .any(|n| n.starts_with("ctc_sigma") || n.starts_with("ctc_disturbance")));
+    assert_eq!(files.len(), 26);
+    // Three panels (x, y, θ) of 300 px under a 48 px title, 1200 px wide.
+    assert_eq!(
+        png_size(&out.join("ftismc_tracking_error.png")),
+        (1200, 948)
+    );
+    let svg = std::fs::read_to_string(out.join("ftismc_control.svg")).unwrap();
+    assert!(
+        svg.contains("u_fx (N)") && svg.contains("u_tz (N·m)"),
+        "axis labels with units"
+    );
+    assert!(
+        svg.contains("y axis clipped"),
+        "the start-up spike is called out"
+    );
+    let svg = std::fs::read_to_string(out.join("tracking_error.svg")).unwrap();
+    assert!(
+        svg.contains("ftismc") && svg.contains("ctc"),
+        "legend names both runs"
+    );
+    assert!(svg.contains("e_θ (rad)") && svg.contains("e_x (m)"));
+    let svg = std::fs::read_to_string(out.join("ftismc_disturbance.svg")).unwrap();
+    assert!(svg.contains("Θ_x (m/s²)") && svg.contains("observer estimate"));
+}
+
+#[test]
+fn same_scenario_twice_gets_unique_names() {
+    let d = tmp("dup");
+    let a = d.join("a.mcap");
+    let b = d.join("b.mcap");
+    write_log(&a, "same", false, 100);
+    write_log(&b, "same", false, 100);
+    let files = coop_plot::plot_runs(&[&a, &b], d.join("f")).unwrap();
+    assert!(files.iter().any(|f| f.ends_with("same_control.png")));
+    assert!(files.iter().any(|f| f.ends_with("same_2_control.png")));
+}
+
+#[test]
+fn errors_name_the_file() {
+    let d = tmp("err");
+    let none: [&Path; 0] = [];
+    assert!(matches!(
+        coop_plot::plot_runs(&none, &d),
+        Err(coop_plot::PlotError::NoRuns)
+    ));
+    let missing = d.join("missing.mcap");
+    let e = coop_plot::plot_runs(&[&missing], &d)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("missing.mcap"), "{e}");
+    let junk = d.join("junk.mcap");
+    std::fs::write(&junk, b"not an mcap file").unwrap();
+    let e = coop_plot::plot_runs(&[&junk], &d).unwrap_err().to_string();
+    assert!(e.contains("junk.mcap"), "{e}");
+    // A valid MCAP that is not a run log.
+    let other = d.join("other.mcap");
+    let mut l = coop_log::Logger::create(&other).unwrap();
+    l.finish().unwrap();
+    drop(l);
+    let e = coop_plot::plot_runs(&[&other], &d).unwrap_err().to_string();
+    assert!(
+        e.contains("other.mcap") && e.contains("/object/pose"),
+        "{e}"
+    );
+}
