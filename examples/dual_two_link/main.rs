@@ -40,26 +40,25 @@ fn fmt_opt(v: Option<f64>, prec: usize) -> String {
 }
 
 fn row(name: &str, s: &Summary) -> String {
-    let obs = match (&s.observer_rms_error, s.observer_relative_rms_error) {
-        (Some(e), Some(r)) => format!(
-            "{:.2e} ({:.0} %)",
-            (e.iter().map(|v| v * v).sum::<f64>()).sqrt(),
-            100.0 * r
-        ),
+    let obs = match (
+        s.observer_relative_rms_error,
+        s.observer_relative_rms_error_lumped,
+    ) {
+        (Some(r), Some(l)) => format!("{:.1} % / {:.1} %", 100.0 * r, 100.0 * l),
         _ => "-".into(),
     };
     let sigma = s.max_abs_sigma.as_ref().map_or("-".into(), |v| {
         format!("{:.1e}", v.iter().fold(0.0f64, |m, x| m.max(*x)))
     });
     format!(
-        "| {name:<22} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>8} | {:>9.3e} | {:>16} | {:>7} | {:>9.2e} | {:>3} |",
+        "| {name:<22} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>8} | {:>9} | {:>16} | {:>7} | {:>9.2e} | {:>3} |",
         s.rms_error[0],
         s.rms_error[1],
         s.rms_error[2],
         s.rms_error_norm_position,
         s.max_error_norm_position,
         fmt_opt(s.settling_time_s, 3),
-        s.final_error_norm_position,
+        s.final_error_norm_position.map_or("-".into(), |v| format!("{v:.3e}")),
         obs,
         sigma,
         s.control_chatter,
@@ -68,7 +67,7 @@ fn row(name: &str, s: &Summary) -> String {
 }
 
 fn header() -> String {
-    let h = "| run                    |  RMS e_x  |  RMS e_y  |  RMS e_θ  | RMS ‖e_p‖ | max ‖e_p‖ | settle s | final ‖e_p‖ | observer RMS err | max|σ| |  chatter  | ok  |";
+    let h = "| run                    |  RMS e_x  |  RMS e_y  |  RMS e_θ  | RMS ‖e_p‖ | max ‖e_p‖ | settle s | final ‖e_p‖ | obs. err F_d/lump | max|σ| |  chatter  | ok  |";
     let sep = "|------------------------|-----------|-----------|-----------|-----------|-----------|----------|-----------|------------------|---------|-----------|-----|";
     format!("{h}\n{sep}")
 }
@@ -180,7 +179,7 @@ fn main() {
         }
     }
     println!("\nErrors in m (x, y, ‖e_p‖) and rad (θ); settle: last time ‖e_p‖ ≥ 1 mm; final: max over the last 10 %;");
-    println!("observer: RMS of ‖Θ̂ − Θ‖ (m/s²) and its ratio to the RMS of ‖Θ‖; chatter: RMS of ‖Δu‖/Δt (N/s).");
+    println!("observer: RMS ‖Θ̂ − Θ‖ / RMS ‖Θ‖ with Θ = −Ω⁻¹F_d, then the same against the lumped Θ = v̇0 − (Ω⁻¹u + Υ);\nchatter: RMS of ‖Δu‖/Δt (N/s).");
     println!("Runs written under {}/", out_root.display());
     if failed {
         std::process::exit(1);

@@ -121,11 +121,12 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             s.max_error_norm_position
         );
         println!(
-            "settling     {} (tolerance {} m); final position error {:.3e} m",
+            "settling     {} (tolerance {} m); final position error {}",
             s.settling_time_s
                 .map_or("never".into(), |t| format!("{t:.3} s")),
             s.settling_tolerance_m,
             s.final_error_norm_position
+                .map_or("- (not reached)".into(), |v| format!("{v:.3e} m"))
         );
         if let (Some(e), Some(r)) = (&s.observer_rms_error, s.observer_relative_rms_error) {
             println!(

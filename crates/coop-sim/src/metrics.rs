@@ -63,10 +63,11 @@ pub struct Summary {
     pub settling_time_s: Option<f64>,
     /// The tolerance of `settling_time_s`, m.
     pub settling_tolerance_m: f64,
-    /// Largest |e| per axis over the last 10 % of the run.
-    pub final_error: Vec<f64>,
-    /// Largest ‖e_pos‖ over the last 10 % of the run (m).
-    pub final_error_norm_position: f64,
+    /// Largest |e| per axis over the last 10 % of the requested duration (null if the run stopped
+    /// before reaching it).
+    pub final_error: Option<Vec<f64>>,
+    /// Largest ‖e_pos‖ over the last 10 % of the requested duration (m; null likewise).
+    pub final_error_norm_position: Option<f64>,
     /// Which observer ran (`ftdo`, `linear`) or null.
     pub observer: Option<String>,
     /// RMS per axis of Θ̂ − Θ, Θ = −Ω⁻¹ F_d with the nominal Ω at each sample (null without observer).
@@ -75,6 +76,13 @@ pub struct Summary {
     pub theta_rms: Vec<f64>,
     /// RMS of ‖Θ̂ − Θ‖ divided by the RMS of ‖Θ‖ (null without observer or with Θ ≡ 0).
     pub observer_relative_rms_error: Option<f64>,
+    /// RMS per axis of Θ̂ − Θ_lumped, where Θ_lumped = v̇0 − (Ω⁻¹u + Υ) is everything the nominal
+    /// model misses at the sample (F_d, plant mismatch, faults): what the observer actually sees.
+    pub observer_rms_error_lumped: Option<Vec<f64>>,
+    /// RMS per axis of Θ_lumped.
+    pub theta_lumped_rms: Vec<f64>,
+    /// RMS of ‖Θ̂ − Θ_lumped‖ over the RMS of ‖Θ_lumped‖.
+    pub observer_relative_rms_error_lumped: Option<f64>,
     /// Largest |σ| per axis (FTISMC; null otherwise).
     pub max_abs_sigma: Option<Vec<f64>>,
     /// Largest |σ| per axis over the first second (FTISMC; null otherwise).
@@ -132,12 +140,15 @@ impl Summary {
             max_error_norm_position: 0.0,
             settling_time_s: None,
             settling_tolerance_m: 0.0,
-            final_error: vec![],
-            final_error_norm_position: 0.0,
+            final_error: None,
+            final_error_norm_position: None,
             observer: None,
             observer_rms_error: None,
             theta_rms: vec![],
             observer_relative_rms_error: None,
+            observer_rms_error_lumped: None,
+            theta_lumped_rms: vec![],
+            observer_relative_rms_error_lumped: None,
             max_abs_sigma: None,
             max_abs_sigma_first_second: None,
             max_abs_u: vec![],
@@ -176,6 +187,11 @@ pub struct Accumulator {
     sum_theta2: Vec<f64>,
     sum_obs_norm2: f64,
     sum_theta_norm2: f64,
+    sum_lobs2: Vec<f64>,
+    sum_ltheta2: Vec<f64>,
+    sum_lobs_norm2: f64,
+    sum_ltheta_norm2: f64,
+    n_final: u64,
     max_sigma: Vec<f64>,
     max_sigma_1s: Vec<f64>,
     max_u: Vec<f64>,
@@ -212,6 +228,11 @@ impl Accumulator {
             sum_theta2: vec![0.0; d],
             sum_obs_norm2: 0.0,
             sum_theta_norm2: 0.0,
+            sum_lobs2: vec![0.0; d],
+            sum_ltheta2: vec![0.0; d],
+            sum_lobs_norm2: 0.0,
+            sum_ltheta_norm2: 0.0,
+            n_final: 0,
             max_sigma: vec![0.0; d],
             max_sigma_1s: vec![0.0; d],
             max_u: vec![0.0; d],
@@ -249,6 +270,7 @@ impl Accumulator {
         self.max_pos = self.max_pos.max(p);
         if t >= self.final_from {
             self.final_pos = self.final_pos.max(p);
+            self.n_final += 1;
         }
         if p.is_nan() || p >= self.tol {
             self.last_outside = Some(t);
@@ -270,6 +292,19 @@ impl Accumulator {
         }
         self.sum_theta_norm2 += tn;
         self.sum_obs_norm2 += en;
+    }
+
+    /// Adds the observer estimate and the lumped disturbance the plant produced.
+    pub fn observer_lumped(&mut self, theta_hat: Option<&[f64]>, lumped: &[f64]) {
+        for i in 0..self.d {
+            self.sum_ltheta2[i] += lumped[i] * lumped[i];
+            self.sum_ltheta_norm2 += lumped[i] * lumped[i];
+            if let Some(h) = theta_hat {
+                let e = h[i] - lumped[i];
+                self.sum_lobs2[i] += e * e;
+                self.sum_lobs_norm2 += e * e;
+            }
+        }
     }
 
     /// Adds σ at time `t`.
@@ -328,13 +363,20 @@ impl Accumulator {
             Some(_) => None,
         };
         s.settling_tolerance_m = self.tol;
-        s.final_error = self.final_e.clone();
-        s.final_error_norm_position = self.final_pos;
+        if self.n_final > 0 {
+            s.final_error = Some(self.final_e.clone());
+            s.final_error_norm_position = Some(self.final_pos);
+        }
+        s.theta_lumped_rms = self.sum_ltheta2.iter().map(|v| (v / n).sqrt()).collect();
         s.theta_rms = self.sum_theta2.iter().map(|v| (v / n).sqrt()).collect();
         if with_observer {
             s.observer_rms_error = Some(self.sum_obs2.iter().map(|v| (v / n).sqrt()).collect());
             s.observer_relative_rms_error = (self.sum_theta_norm2 > 0.0)
                 .then(|| (self.sum_obs_norm2 / self.sum_theta_norm2).sqrt());
+            s.observer_rms_error_lumped =
+                Some(self.sum_lobs2.iter().map(|v| (v / n).sqrt()).collect());
+            s.observer_relative_rms_error_lumped = (self.sum_ltheta_norm2 > 0.0)
+                .then(|| (self.sum_lobs_norm2 / self.sum_ltheta_norm2).sqrt());
         }
         if with_sigma {
             s.max_abs_sigma = Some(self.max_sigma.clone());
@@ -373,7 +415,7 @@ mod tests {
         let mut s = blank();
         a.finish(&mut s, false, false);
         assert!((s.settling_time_s.unwrap() - 2.9).abs() < 1e-9);
-        assert_eq!(s.final_error[0], 0.001);
+        assert_eq!(s.final_error.as_ref().unwrap()[0], 0.001);
         assert_eq!(s.max_error[2], 0.5);
         assert!((s.rms_error[2] - 0.5).abs() < 1e-12);
         let mut b = Accumulator::new(3, 2, 0.01, 9.0);

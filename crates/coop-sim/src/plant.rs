@@ -32,14 +32,17 @@ pub struct PlantSample {
     pub constraint_violation: f64,
     /// Largest |constraint velocity violation| J q̇ − G v0.
     pub velocity_violation: f64,
+    /// The object's true acceleration v̇0 at the period start (d).
+    pub vd0: Vec<f64>,
 }
 
 impl PlantSample {
-    fn new(nb: usize) -> PlantSample {
+    fn new(nb: usize, d: usize) -> PlantSample {
         PlantSample {
             grasp_forces: vec![0.0; nb],
             constraint_violation: 0.0,
             velocity_violation: 0.0,
+            vd0: vec![0.0; d],
         }
     }
 }
@@ -70,7 +73,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             fd: vec![0.0; D],
             dist,
             record: false,
-            sample: PlantSample::new(nb),
+            sample: PlantSample::new(nb, D),
             _p: PhantomData,
         }
     }
@@ -137,6 +140,7 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
                 .copy_from_slice(sol.grasp_forces.as_slice());
             self.sample.constraint_violation = sol.position_violation.amax();
             self.sample.velocity_violation = sol.velocity_violation.amax();
+            self.sample.vd0.copy_from_slice(sol.vd0.as_slice());
         }
         Ok(())
     }
@@ -232,7 +236,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
             dist,
             record: false,
             ik_residual: 0.0,
-            sample: PlantSample::new(nb),
+            sample: PlantSample::new(nb, D),
             sys,
             _p: PhantomData,
         }
@@ -403,6 +407,7 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ReducedSim<P, D> {
                 }
             }
             self.sample.constraint_violation = self.ik_residual;
+            self.sample.vd0.copy_from_slice(self.acc.as_slice());
             self.sample.velocity_violation = 0.0;
         }
         Ok(())

@@ -666,6 +666,17 @@ fn run_typed<P: SimPose<D>, const D: usize>(
         let ek = true_pose.error_kinematics(&v0, &reference);
         acc.error(t, ek.e.as_slice());
         acc.observer(theta_hat.as_ref().map(|v| v.as_slice()), theta.as_slice());
+        // Θ_lumped = v̇0 (true) − (Ω⁻¹ u + Υ) (nominal model at the sample).
+        let mn = nominal.model();
+        let mut lumped = [0.0; 6];
+        for i in 0..D {
+            let mut a = mn.upsilon[i];
+            for j in 0..D {
+                a += mn.omega_inv[(i, j)] * u[j];
+            }
+            lumped[i] = sample.vd0[i] - a;
+        }
+        acc.observer_lumped(theta_hat.as_ref().map(|v| v.as_slice()), &lumped[..D]);
         if info.has_sigma {
             acc.sigma(t, sig.sigma.as_slice());
         }

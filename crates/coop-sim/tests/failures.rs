@@ -2,7 +2,7 @@
 //! readable MCAP file.
 mod common;
 
-use coop_sim::{run_scenario, RunOptions, Scenario, SimError};
+use coop_sim::{run_scenario, RunOptions, SimError};
 
 #[test]
 fn diverging_run_stops_with_reason_and_valid_mcap() {
@@ -46,39 +46,22 @@ fn diverging_run_stops_with_reason_and_valid_mcap() {
 
 #[test]
 fn unreachable_start_is_an_error_naming_the_arm() {
-    let d = common::tmp("unreachable");
-    let common_toml = common::example_dir().join("common.toml");
-    let text = std::fs::read_to_string(&common_toml).unwrap().replace(
-        "base_position = [0.4, 0.0, 0.0]",
-        "base_position = [3.0, 0.0, 0.0]",
-    );
-    let text = text.replace(
-        "\"object.toml\"",
-        &format!(
-            "{:?}",
-            common::example_dir()
-                .join("object.toml")
-                .display()
-                .to_string()
-        ),
-    );
-    let text = text.replace(
-        "\"../../robots/two_link.urdf\"",
-        &format!(
-            "{:?}",
-            common::example_dir()
-                .join("../../robots/two_link.urdf")
-                .display()
-                .to_string()
-        ),
-    );
-    let p = d.join("far.toml");
-    std::fs::write(&p, text).unwrap();
-    let s = Scenario::load(&p, None).unwrap();
+    let urdf = common::example_dir()
+        .join("../../robots/two_link.urdf")
+        .display()
+        .to_string();
+    let arm = |name: &str, x: f64| {
+        format!(
+            "[[arms]]\nname = \"{name}\"\nurdf = {urdf:?}\nbase_link = \"base_link\"\ntip_link = \"tool\"\nbase_position = [{x}, 0.0, 0.0]\ngrasp = \"{name}\"\n"
+        )
+    };
+    let body = format!("{}{}", arm("left", -0.375), arm("right", 3.0));
+    let (s, _) = common::scenario("unreachable", &body, None);
     match run_scenario(&s, RunOptions::default()) {
-        Err(SimError::Unreachable { arm, grasp, .. }) => {
+        Err(SimError::Unreachable { arm, grasp, detail }) => {
             assert_eq!(arm, "right");
             assert_eq!(grasp, "right");
+            assert!(detail.contains("residual"), "{detail}");
         }
         Err(e) => panic!("wrong error: {e}"),
         Ok(_) => panic!("ran"),

@@ -68,7 +68,7 @@ fn constrained_and_reduced_plants_give_the_same_object_trajectory() {
         );
         // The run did something: the start error was corrected.
         assert!(a.summary.max_error_norm_position > 0.02);
-        assert!(a.summary.final_error_norm_position < 0.01);
+        assert!(a.summary.final_error_norm_position.unwrap() < 0.01);
     }
 }
 
