@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release -p coop-log --example log_throughput -- \
-//!     [--steps 60000] [--every 1] [--frames-every 1] [--compression lz4|zstd|none] [--level 1] [--threads 0] [--f32] [--crcs] [--no-frames]
+//!     [--steps 60000] [--every 1] [--frames-every 1] [--compression zstd|lz4|none] [--level 1] [--threads 0] [--f32] [--crcs] [--no-frames]
 //! ```
 //! `--steps`: control steps (1 kHz: 60000 = a 60-s run); `--every K`: log every K-th step
 //! (the logging rate is 1 kHz / K); `--frames-every F`: log /tf and /scene every F-th logged
@@ -51,10 +51,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         Precision::F64
     };
-    let compression = match arg(&args, "--compression", "lz4".to_string()).as_str() {
-        "zstd" => Compression::Zstd,
+    let compression = match arg(&args, "--compression", "zstd".to_string()).as_str() {
+        "lz4" => Compression::Lz4,
         "none" => Compression::None,
-        _ => Compression::Lz4,
+        _ => Compression::Zstd,
     };
     let options = LoggerOptions {
         compression,

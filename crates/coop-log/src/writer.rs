@@ -76,12 +76,12 @@ pub struct LoggerOptions {
 }
 
 impl Default for LoggerOptions {
-    /// LZ4 (the fastest to write of the two Foxglove reads), 1 MiB chunks, full f64 precision,
-    /// no chunk CRCs (see the "MCAP logging" section of docs/performance.md for the measurements
-    /// behind the choice). `compression_level` 1 applies when zstd is chosen.
+    /// Zstd at level 1 (as fast to write as LZ4 here, files a third smaller), 1 MiB chunks,
+    /// full f64 precision, no chunk CRCs (see the "MCAP logging" section of
+    /// docs/performance.md for the measurements behind the choice).
     fn default() -> Self {
         Self {
-            compression: Compression::Lz4,
+            compression: Compression::Zstd,
             compression_level: 1,
             compression_threads: 0,
             chunk_size: 1024 * 1024,
