@@ -58,14 +58,27 @@ pub struct ConstrainedSim<P, const D: usize> {
     record: bool,
     /// Values at the last period start.
     pub sample: PlantSample,
+    proj: Option<Vec<IkArm>>,
+    g: DMatrix<f64>,
+    gdot: DMatrix<f64>,
+    v0: DVector<f64>,
+    xd: DVector<f64>,
+    /// Largest grasp constraint violation found after a step, before the projection, since the
+    /// last [`ConstrainedSim::take_drift`].
+    drift: f64,
     _p: PhantomData<P>,
 }
 
 impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
-    /// Wraps a plant built with the TRUE parameters.
-    pub fn new(plant: ConstrainedPlant, dist: Disturbance) -> Self {
-        let n = plant.assembly().total_dof;
-        let nb = plant.assembly().total_task;
+    /// Wraps a plant built with the TRUE parameters. With `projection`, every accepted step ends
+    /// with a projection of the joints back onto the grasp constraints (Gauss–Newton on q at the
+    /// object's pose, then the least-norm correction of q̇ so that J q̇ = G v0), on top of the
+    /// plant's Baumgarte stabilisation.
+    pub fn new(plant: ConstrainedPlant, dist: Disturbance, projection: bool) -> Self {
+        let asm = plant.assembly();
+        let n = asm.total_dof;
+        let nb = asm.total_task;
+        let proj = projection.then(|| asm.arms.iter().map(IkArm::new).collect());
         ConstrainedSim {
             plant,
             n,
@@ -74,8 +87,18 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             dist,
             record: false,
             sample: PlantSample::new(nb, D),
+            proj,
+            g: DMatrix::zeros(nb, D),
+            gdot: DMatrix::zeros(nb, D),
+            v0: DVector::zeros(D),
+            xd: DVector::zeros(nb),
+            drift: 0.0,
             _p: PhantomData,
         }
+    }
+    /// The largest pre-projection constraint violation since the last call, and resets it.
+    pub fn take_drift(&mut self) -> f64 {
+        std::mem::take(&mut self.drift)
     }
     /// State length.
     pub fn state_len(&self) -> usize {
@@ -144,9 +167,69 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
         }
         Ok(())
     }
-    fn after_step(&mut self, _t: f64, x: &mut [f64]) -> Result<(), SimError> {
-        let o = 2 * self.n;
+    fn after_step(&mut self, t: f64, x: &mut [f64]) -> Result<(), SimError> {
+        let n = self.n;
+        let o = 2 * n;
         P::normalize_flat(&mut x[o..o + P::FLAT]);
+        let Some(arms) = &mut self.proj else {
+            return Ok(());
+        };
+        let x0 = P::read_flat(&x[o..o + P::FLAT]).to_system();
+        self.v0.copy_from_slice(&x[o + P::FLAT..]);
+        let asm = self.plant.assembly();
+        asm.grasp_jacobian(&x0, &self.v0, &mut self.g, &mut self.gdot);
+        self.g.mul_to(&self.v0, &mut self.xd);
+        let kind = asm.object.kind;
+        for (i, slot) in asm.arms.iter().enumerate() {
+            let ik = &mut arms[i];
+            let (jo, dof, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
+            let target = grasp_world_pose(&x0, &slot.grasp_frame);
+            ik.q.copy_from_slice(&x[jo..jo + dof]);
+            for iter in 0..4 {
+                jacobian(&slot.chain, &mut ik.ws, &ik.q).map_err(|source| SimError::Dynamics {
+                    arm: format!("#{i}"),
+                    source,
+                })?;
+                grasp_error(kind, slot.grasp.kind, &ik.ws.tip_pose, &target, &mut ik.e);
+                let norm = ik.e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                if iter == 0 {
+                    self.drift = self.drift.max(norm);
+                }
+                for (k, &src) in slot.rows.iter().enumerate() {
+                    for c in 0..dof {
+                        ik.jt[(k, c)] = ik.ws.jacobian[(src, c)];
+                    }
+                }
+                if norm < 1e-15 || iter == 3 {
+                    break;
+                }
+                if !ik.solve_min_norm_e() {
+                    return Err(SimError::Diverged(format!(
+                        "constrained plant: arm #{i} singular in the projection at t = {t:.6} s"
+                    )));
+                }
+                for c in 0..dof {
+                    ik.q[c] -= ik.dq[c];
+                }
+            }
+            x[jo..jo + dof].copy_from_slice(&ik.q);
+            // q̇ ← q̇ − J⁺ (J q̇ − G v0)
+            for k in 0..tdim {
+                let mut s = -self.xd[r + k];
+                for c in 0..dof {
+                    s += ik.jt[(k, c)] * x[n + jo + c];
+                }
+                ik.e[k] = s;
+            }
+            if !ik.solve_min_norm_e() {
+                return Err(SimError::Diverged(format!(
+                    "constrained plant: arm #{i} singular in the projection at t = {t:.6} s"
+                )));
+            }
+            for c in 0..dof {
+                x[n + jo + c] -= ik.dq[c];
+            }
+        }
         Ok(())
     }
 }
@@ -173,6 +256,43 @@ struct IkArm {
     e: Vec<f64>,
     y: Vec<f64>,
     f: Vec<f64>,
+    q: Vec<f64>,
+    dq: Vec<f64>,
+}
+
+impl IkArm {
+    fn new(a: &coop_system::ArmSlot) -> IkArm {
+        IkArm {
+            ws: Workspace::new(&a.chain),
+            jt: DMatrix::zeros(a.task_dim, a.dof),
+            a: DMatrix::zeros(a.task_dim, a.task_dim),
+            piv: vec![0; a.task_dim],
+            e: vec![0.0; a.task_dim],
+            y: vec![0.0; a.task_dim],
+            f: vec![0.0; a.task_dim],
+            q: vec![0.0; a.dof],
+            dq: vec![0.0; a.dof],
+        }
+    }
+
+    /// `dq = Jᵀ (J Jᵀ)⁻¹ e` with the J in `jt`; false when J J ᵀ is singular.
+    fn solve_min_norm_e(&mut self) -> bool {
+        gram(&self.jt, &mut self.a);
+        if !lu_in_place(&mut self.a, &mut self.piv) {
+            return false;
+        }
+        self.y.copy_from_slice(&self.e);
+        lu_solve(&self.a, &self.piv, &mut self.y);
+        let (t, n) = self.jt.shape();
+        for c in 0..n {
+            let mut s = 0.0;
+            for k in 0..t {
+                s += self.jt[(k, c)] * self.y[k];
+            }
+            self.dq[c] = s;
+        }
+        true
+    }
 }
 
 /// The reduced (object-space) plant as an ODE.
@@ -206,19 +326,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
     pub fn new(sys: CooperativeSystem, dist: Disturbance, q0: &[f64]) -> Self {
         let asm = sys.assembly();
         let (nq, nb) = (asm.total_dof, asm.total_task);
-        let arms = asm
-            .arms
-            .iter()
-            .map(|a| IkArm {
-                ws: Workspace::new(&a.chain),
-                jt: DMatrix::zeros(a.task_dim, a.dof),
-                a: DMatrix::zeros(a.task_dim, a.task_dim),
-                piv: vec![0; a.task_dim],
-                e: vec![0.0; a.task_dim],
-                y: vec![0.0; a.task_dim],
-                f: vec![0.0; a.task_dim],
-            })
-            .collect();
+        let arms = asm.arms.iter().map(IkArm::new).collect();
         ReducedSim {
             arms,
             q_acc: q0.to_vec(),

@@ -396,7 +396,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                 },
             )
             .map_err(sys_err("constrained plant"))?;
-            PlantSim::Constrained(ConstrainedSim::new(p, disturbance.clone()))
+            PlantSim::Constrained(ConstrainedSim::new(p, disturbance.clone(), sim.projection))
         }
         PlantKind::Reduced => {
             let sys = CooperativeSystem::new(
@@ -658,9 +658,12 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                 integ.advance(r, t, t + dt, &mut x)
             }
         };
-        let sample: &PlantSample = match &plant {
-            PlantSim::Constrained(c) => &c.sample,
-            PlantSim::Reduced(r) => &r.sample,
+        let (sample, drift): (&PlantSample, f64) = match &mut plant {
+            PlantSim::Constrained(c) => {
+                let d = c.take_drift();
+                (&c.sample, d)
+            }
+            PlantSim::Reduced(r) => (&r.sample, 0.0),
         };
         // 7. Metrics at the sample (true state).
         let ek = true_pose.error_kinematics(&v0, &reference);
@@ -694,7 +697,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
         acc.plant(
             max_tau,
             fnorm2.sqrt(),
-            sample.constraint_violation,
+            sample.constraint_violation.max(drift),
             sample.velocity_violation,
             rep.saturated > 0,
         );

@@ -179,6 +179,8 @@ pub struct SimulationSpecFile {
     pub internal_force: Option<Vec<f64>>,
     /// Baumgarte gains [α, β] of the constrained plant's constraint stabilisation.
     pub baumgarte: Option<[f64; 2]>,
+    /// Project the constrained plant's joints back onto the grasps after every step.
+    pub projection: Option<bool>,
 }
 
 /// `[simulation]` resolved with defaults.
@@ -208,6 +210,8 @@ pub struct SimulationSpec {
     pub internal_force: Option<Vec<f64>>,
     /// Baumgarte gains [α, β] (default [20, 100]).
     pub baumgarte: [f64; 2],
+    /// Post-step projection onto the grasp constraints (default true).
+    pub projection: bool,
 }
 
 /// `[logging]` as written.
@@ -448,7 +452,9 @@ impl Scenario {
             }
             if let Some(s) = &f.simulation {
                 merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
-                    settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte);
+                    settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte,
+                    projection
+                );
             }
             if let Some(s) = &f.logging {
                 merge_fields!(log, s; rate, frame_transforms);
@@ -570,6 +576,7 @@ impl Scenario {
             divergence_bound: sim.divergence_bound.unwrap_or(10.0),
             internal_force: sim.internal_force.clone(),
             baumgarte: sim.baumgarte.unwrap_or([20.0, 100.0]),
+            projection: sim.projection.unwrap_or(true),
         };
         let positive = [
             ("simulation.duration", simulation.duration),
