@@ -1,0 +1,143 @@
+//! Three planar 3-joint arms (robots/three_link.urdf) hold a triangular plate
+//! (objects/triangle_plate.toml) rigidly at its vertices and carry it along a planar reference under
+//! a disturbance, squeezing it with a non-zero internal-force set-point (5 N per grasp towards the
+//! centre). FTISMC + FTDO against CTC and PD+G; the internal force the plant's grasp forces actually
+//! contain is compared with its set-point.
+//!
+//! `cargo run --release --example three_arm_planar [-- NAME...]` writes
+//! `runs/three_arm_planar/<name>/run.mcap` and `summary.json` and prints the tables.
+//!
+//! Internal-force error: the sim logs `/grasp/internal_forces`, the internal part
+//! `(I − (Gᵀ)⁺ Gᵀ) λ` of the plant's grasp forces λ. Its target is the internal part of the
+//! set-point, `(I − (Gᵀ)⁺ Gᵀ) f_int`, with G (9×3) the grasp map at the logged object angle θ
+//! (rows per grasp: [1, 0, −r_y], [0, 1, r_x], [0, 0, 1], r = R(θ) p_grasp; equal load shares).
+
+use std::path::{Path, PathBuf};
+
+#[path = "../dual_arm_spatial/report.rs"]
+mod report;
+
+use coop::system::Object;
+use nalgebra::{DMatrix, DVector};
+use report::{fields, messages, print_tables, run_all, RunSpec};
+
+const CONTROLLERS: [&str; 5] = ["ftismc", "ctc", "pd_g", "ctc_stiff", "pd_g_stiff"];
+const GROUP: &str = "Three arms, nominal plant, internal-force set-point 5 N per grasp";
+
+/// Internal-force error statistics of one run: (RMS all, RMS t ≥ from, max t ≥ from), N.
+fn internal_force_error(
+    mcap: &Path,
+    object: &Object,
+    f_int: &[f64],
+    from: f64,
+) -> Result<(f64, f64, f64), String> {
+    let poses = messages(mcap, "/object/pose")?;
+    let forces = messages(mcap, "/grasp/internal_forces")?;
+    let names: Vec<&str> = object.grasps.iter().map(|g| g.name.as_str()).collect();
+    let m = names.len();
+    let fset = DVector::from_column_slice(f_int);
+    let (mut s_all, mut n_all, mut s_after, mut n_after, mut max_after) = (0.0, 0, 0.0, 0, 0.0f64);
+    for ((tp, pv), (tf, fv)) in poses.iter().zip(&forces) {
+        if (tp - tf).abs() > 1e-9 {
+            return Err(format!(
+                "pose and force samples out of step at t = {tp} / {tf}"
+            ));
+        }
+        let th = fields(pv, &["theta"])[0];
+        let (s, c) = th.sin_cos();
+        let mut g = DMatrix::<f64>::zeros(3 * m, 3);
+        for (i, gr) in object.grasps.iter().enumerate() {
+            let p = gr.pose.translation.vector;
+            let (rx, ry) = (c * p.x - s * p.y, s * p.x + c * p.y);
+            g[(3 * i, 0)] = 1.0;
+            g[(3 * i, 2)] = -ry;
+            g[(3 * i + 1, 1)] = 1.0;
+            g[(3 * i + 1, 2)] = rx;
+            g[(3 * i + 2, 2)] = 1.0;
+        }
+        let gtg = g.transpose() * &g;
+        let inv = gtg.try_inverse().ok_or("singular grasp map")?;
+        let proj = DMatrix::<f64>::identity(3 * m, 3 * m) - &g * inv * g.transpose();
+        let target = &proj * &fset;
+        let mut e2 = 0.0;
+        for (i, n) in names.iter().enumerate() {
+            let f = fields(&fv[*n], &["fx", "fy", "tz"]);
+            for k in 0..3 {
+                let d = f[k] - target[3 * i + k];
+                e2 += d * d;
+            }
+        }
+        s_all += e2;
+        n_all += 1;
+        if *tp >= from - 1e-9 {
+            s_after += e2;
+            n_after += 1;
+            max_after = max_after.max(e2.sqrt());
+        }
+    }
+    if n_after == 0 {
+        return Err("no samples".into());
+    }
+    Ok((
+        (s_all / n_all as f64).sqrt(),
+        (s_after / n_after as f64).sqrt(),
+        max_after,
+    ))
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let no_log = args.iter().any(|a| a == "--no-log");
+    let only: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
+    let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/three_arm_planar");
+    let file = here.join("common.toml");
+    let mut specs: Vec<RunSpec> = CONTROLLERS
+        .iter()
+        .map(|c| RunSpec {
+            group: GROUP,
+            name: c.to_string(),
+            file: file.clone(),
+            controller: Some(c.to_string()),
+        })
+        .collect();
+    specs.retain(|s| only.is_empty() || only.iter().any(|o| **o == s.name));
+    let out_root = PathBuf::from("runs/three_arm_planar");
+    let (done, mut ok) = run_all(specs, &out_root, no_log);
+    print_tables(&done, &[GROUP], &["x", "y", "theta"], 2, 2.0);
+
+    let scenario = coop::sim::Scenario::load(&file, None).expect("scenario loads");
+    let object = Object::from_toml_file(&scenario.object.file).expect("object loads");
+    let f_int = scenario
+        .simulation
+        .internal_force
+        .clone()
+        .unwrap_or_else(|| vec![0.0; 9]);
+    let norm = f_int.iter().map(|v| v * v).sum::<f64>().sqrt();
+    println!("\nInternal force against its set-point (‖f_int‖ = {norm:.3} N; error ‖f_int,plant − (I − (Gᵀ)⁺Gᵀ) f_int‖)\n");
+    println!("| run | RMS error, N | RMS error t ≥ 1 s, N | max error t ≥ 1 s, N | max ‖f_int,plant‖ (summary), N |");
+    println!("|---|---|---|---|---|");
+    for d in &done {
+        let Some(p) = &d.mcap else {
+            println!(
+                "| {} | - (no MCAP: --no-log) | - | - | {:.3} |",
+                d.spec.name, d.summary.max_internal_force
+            );
+            continue;
+        };
+        match internal_force_error(p, &object, &f_int, 1.0) {
+            Ok((a, b, c)) => println!(
+                "| {} | {a:.3e} | {b:.3e} | {c:.3e} | {:.3} |",
+                d.spec.name, d.summary.max_internal_force
+            ),
+            Err(e) => {
+                eprintln!("{}: {e}", d.spec.name);
+                ok = false;
+            }
+        }
+    }
+    println!("\ne_p in m, e_R = e_θ in rad; final: max over the last 10 %; settle: last time ‖e_p‖ ≥ 1 mm; forces read back from the MCAP logs (100 Hz).");
+    println!("Runs written under {}/", out_root.display());
+    if !ok {
+        std::process::exit(1);
+    }
+}
