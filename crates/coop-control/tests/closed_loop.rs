@@ -168,3 +168,25 @@ fn same_code_runs_spatial_with_large_initial_rotation() {
     println!("spatial rms after 4 s: ftismc {rf:.3e}, ctc {rc:.3e}, pd_g {rp:.3e}");
     assert!(rc > 10.0 * rf && rp > 10.0 * rf);
 }
+
+#[test]
+fn ftismc_tracks_with_a_non_symmetric_omega_like_the_papers_m0() {
+    // The paper's M0 = C0 = [[1,0,0],[0,1,1],[0,0,1]] are not symmetric; Ω = GᵀMG + M0 inherits that.
+    let traj = paper_circle();
+    let m0 = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0);
+    let make = || {
+        let mut p = start_plant();
+        p.omega = planar_omega() + m0;
+        p.damping += m0;
+        p
+    };
+    let mut f = Ftismc::<3>::new(FtismcGains::tuned()).unwrap();
+    let run_f = run_planar(&mut f, &mut make(), &traj, DT, 5_000);
+    let mut c = ComputedTorque::<3>::new(PdGains::default()).unwrap();
+    let run_c = run_planar(&mut c, &mut make(), &traj, DT, 5_000);
+    let (rf, mf) = summary("ftismc(tuned, non-symmetric omega)", &run_f);
+    let (rc, _) = summary("ctc(non-symmetric omega)", &run_c);
+    // Same bounds as the symmetric case: 1e-4 m after 2 s, and CTC at least 10x worse.
+    assert!(mf < 1e-4, "max xy error after 2 s = {mf}");
+    assert!(rc > 10.0 * rf);
+}
