@@ -17,7 +17,7 @@ fn on_cpu_ns() -> Option<u64> {
 
 /// Best of 3 runs, each calling `f` until the thread has spent ≥ 200 ms on a CPU (the kernel's
 /// accounting may be tick-based, ~4 ms, so short runs would be coarse).
-fn per_call(mut f: impl FnMut()) -> Option<f64> {
+fn per_call(f: &mut dyn FnMut()) -> Option<f64> {
     for _ in 0..2000 {
         f();
     }
@@ -55,54 +55,42 @@ fn run(label: &str, case: Case) {
     let fd = vec![0.0; sys.object_dim()];
     sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
     let tau = sys.distribute(&u, None).unwrap().joint_torques.clone();
-    let rows: [(&str, Option<f64>); 4] = [
-        (
-            "update",
-            per_call(|| {
-                sys.update(
-                    black_box(&s.q),
-                    black_box(&s.qd),
-                    black_box(&s.x0),
-                    black_box(&s.v0),
-                )
-                .unwrap()
-            }),
-        ),
-        (
-            "update_without_psi_matrix",
-            per_call(|| {
-                lean.update(
-                    black_box(&s.q),
-                    black_box(&s.qd),
-                    black_box(&s.x0),
-                    black_box(&s.v0),
-                )
-                .unwrap()
-            }),
-        ),
-        (
-            "distribute",
-            per_call(|| {
-                sys.distribute(black_box(&u), None).unwrap();
-            }),
-        ),
-        (
-            "constrained_accelerations",
-            per_call(|| {
-                plant
-                    .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)
-                    .unwrap();
-            }),
-        ),
-    ];
-    for (name, t) in rows {
-        match t {
-            Some(ns) => println!(
-                "{label}/{name}: {:.3} µs on-CPU per call (best of 3 runs of ≥ 200 ms)",
-                ns / 1000.0
-            ),
-            None => println!("{label}/{name}: /proc/thread-self/schedstat not available"),
+    let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with("--"));
+    let want = |name: &str| {
+        filter
+            .as_ref()
+            .is_none_or(|f| format!("{label}/{name}").contains(f.as_str()))
+    };
+    let mut rows: Vec<(&str, f64)> = Vec::new();
+    let mut time = |name: &'static str, f: &mut dyn FnMut()| {
+        if want(name) {
+            match per_call(f) {
+                Some(ns) => rows.push((name, ns)),
+                None => println!("{label}/{name}: /proc/thread-self/schedstat not available"),
+            }
         }
+    };
+    time("update", &mut || {
+        sys.update(black_box(&s.q), black_box(&s.qd), black_box(&s.x0), black_box(&s.v0))
+            .unwrap()
+    });
+    time("update_without_psi_matrix", &mut || {
+        lean.update(black_box(&s.q), black_box(&s.qd), black_box(&s.x0), black_box(&s.v0))
+            .unwrap()
+    });
+    time("distribute", &mut || {
+        sys.distribute(black_box(&u), None).unwrap();
+    });
+    time("constrained_accelerations", &mut || {
+        plant
+            .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)
+            .unwrap();
+    });
+    for (name, ns) in rows {
+        println!(
+            "{label}/{name}: {:.3} µs on-CPU per call (best of 3 runs of ≥ 200 ms)",
+            ns / 1000.0
+        );
     }
 }
 

@@ -48,7 +48,7 @@ impl ObjectKind {
 pub enum ObjectModel {
     /// Rigid-body dynamics from mass, centre of mass and inertia (the default).
     Physical,
-    /// The paper's printed Section 6 matrices, verbatim: M0 = C0 = [[1,0,0],[0,1,1],[0,0,1]],
+    /// The paper's printed Section 6 matrices, verbatim: `M0 = C0 = [[1,0,0],[0,1,1],[0,0,1]]`,
     /// g0 = [0, −9.8, 0], independent of mass, inertia and gravity (planar only; for reproducing Section 6).
     Paper,
 }
@@ -254,7 +254,7 @@ impl Object {
     /// `gravity` (planar: only its x, y components act). Eq. 12; allocation-free.
     ///
     /// Physical model: with X the map from v0 to the twist of the centre of mass (a rigid attachment at
-    /// the COM), M_c = diag(m I, I_c,world) and C_c = diag(0, ½([ω]× I − I [ω]× − [I ω]×)) (spatial; 0
+    /// the COM), M_c = diag(m I, I_c,world) and `C_c = diag(0, ½([ω]× I − I [ω]× − [I ω]×))` (spatial; 0
     /// planar): M0 = Xᵀ M_c X, C0 = Xᵀ (M_c Ẋ + C_c X), g0 = Xᵀ [−m g; 0].
     pub fn dynamics(
         &self,
