@@ -106,11 +106,12 @@ fn logging_a_step_does_not_allocate() {
         stats.chunks > 5,
         "the run must span many chunks and batches"
     );
-    // The only allowed allocations are one-offs inside std's channels: the first time the caller
-    // blocks on a full command queue or on an empty buffer pool, the channel's waker list grows
-    // once (and keeps its capacity). Anything per message or per batch would show as thousands.
+    // The only allowed allocations are one-offs inside std's channels, the first time the caller
+    // has to wait for the writer thread: the thread's wait context (once per thread), and the
+    // waker list of the command queue and of the buffer pool (once each; they keep their
+    // capacity). Anything per message or per batch would show as thousands.
     assert!(
-        allocations <= 2,
+        allocations <= 3,
         "logging 5000 steps (70000 messages) allocated {allocations} times"
     );
     let _ = std::fs::remove_file(&path);
