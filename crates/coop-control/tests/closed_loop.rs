@@ -98,6 +98,18 @@ fn ftismc_paper_gains_converge_and_observer_can_be_switched_off() {
     let s_on = run_on.max_after(2.0, |k| run_on.sigma[k].amax());
     println!("max|sigma| after 2 s: observer off {s_off:.3e}, ftdo {s_on:.3e}");
     assert!(s_off > 10.0 * s_on, "observer off {s_off} vs on {s_on}");
+    // The linear (Chen 2004) observer sits in between: better than none, worse than the FTDO.
+    let mut lin_gains = FtismcGains::tuned();
+    lin_gains.observer = ObserverConfig::Linear(LinearDobGains { phi: 5.0 });
+    let mut lin = Ftismc::<3>::new(lin_gains).unwrap();
+    let run_lin = run_planar(&mut lin, &mut start_plant(), &traj, DT, steps);
+    summary("ftismc(tuned, linear observer)", &run_lin);
+    let s_lin = run_lin.max_after(2.0, |k| run_lin.sigma[k].amax());
+    println!("max|sigma| after 2 s: linear observer {s_lin:.3e}");
+    assert!(
+        s_off > s_lin && s_lin > s_on,
+        "off {s_off}, linear {s_lin}, ftdo {s_on}"
+    );
     // With the observer off, Θ̂ and u_d are identically zero.
     assert_eq!(off.signals().theta_hat, Vector3::zeros());
     assert_eq!(off.signals().ud, Vector3::zeros());
