@@ -470,3 +470,61 @@ fn bad_inputs_are_errors_not_panics() {
         Err(LogError::Mcap { .. })
     ));
 }
+
+#[test]
+fn spatial_run_uses_spatial_field_names() {
+    use coop_log::spatial_pose_fields;
+    use nalgebra::{Isometry3, Vector3};
+    let arm = ArmSpec {
+        name: "a".into(),
+        joints: (1..=6).map(|i| format!("j{i}")).collect(),
+        links: vec!["base".into(), "tip".into()],
+        grasp_force: ObjectSpace::Spatial
+            .grasp_force_names(true)
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    };
+    let layout = RunLayout {
+        space: ObjectSpace::Spatial,
+        arms: vec![arm],
+        observer: false,
+        object_size: [0.1, 0.1, 0.1],
+    };
+    let path = tmp("spatial.mcap");
+    let mut log = RunLog::create(&path, &layout).unwrap();
+    let pose = Isometry3::new(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.0, 0.0, 0.5));
+    let fields = spatial_pose_fields(&pose);
+    let six = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
+    log.object_pose(0, &fields).unwrap();
+    assert!(
+        log.object_pose(0, &six).is_err(),
+        "a spatial pose has 7 fields"
+    );
+    log.reference(0, &fields, &six, &six).unwrap();
+    log.tracking_error(0, &six, &six).unwrap();
+    log.control(0, &six, &six, &six, &six).unwrap();
+    log.joint_state(0, 0, &six, &six, &six).unwrap();
+    log.grasp_forces(0, &six).unwrap();
+    log.frames(0, &[pose, Isometry3::identity(), pose]).unwrap();
+    log.finish().unwrap();
+    drop(log);
+    let file = read(&path).unwrap();
+    let p = &file.messages(topics::OBJECT_POSE).unwrap()[0].value;
+    assert_eq!(p["z"], 3.0);
+    approx(&p["qz"], 0.25f64.sin());
+    approx(&p["qw"], 0.25f64.cos());
+    let c = &file.messages(topics::CONTROL_WRENCH).unwrap()[0].value;
+    assert_eq!(c["us"]["tz"], 0.6);
+    let e = &file.messages(topics::TRACKING_ERROR).unwrap()[0].value;
+    assert_eq!(e["pose"]["rz"], 0.6);
+    let g = &file.messages(topics::GRASP_FORCES).unwrap()[0].value;
+    assert_eq!(g["a"]["tx"], 0.4);
+    let js = &file.messages("/arms/a/joint_state").unwrap()[0].value;
+    assert_eq!(js["velocity"]["j6"], 0.6);
+    assert!(file.channel(topics::OBSERVER).is_none());
+    // tip relative to base (identity) is the full pose.
+    let tf = &file.messages(topics::TF).unwrap()[0].value["transforms"][2];
+    assert_eq!(tf["parent_frame_id"], "a/base");
+    assert_eq!(tf["translation"]["y"], 2.0);
+}
