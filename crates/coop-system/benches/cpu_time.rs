@@ -59,7 +59,7 @@ fn run(label: &str, case: Case) {
     let want = |name: &str| {
         filter
             .as_ref()
-            .is_none_or(|f| format!("{label}/{name}").contains(f.as_str()))
+            .map_or(true, |f| format!("{label}/{name}").contains(f.as_str()))
     };
     let mut rows: Vec<(&str, f64)> = Vec::new();
     let mut time = |name: &'static str, f: &mut dyn FnMut()| {
@@ -71,12 +71,22 @@ fn run(label: &str, case: Case) {
         }
     };
     time("update", &mut || {
-        sys.update(black_box(&s.q), black_box(&s.qd), black_box(&s.x0), black_box(&s.v0))
-            .unwrap()
+        sys.update(
+            black_box(&s.q),
+            black_box(&s.qd),
+            black_box(&s.x0),
+            black_box(&s.v0),
+        )
+        .unwrap()
     });
     time("update_without_psi_matrix", &mut || {
-        lean.update(black_box(&s.q), black_box(&s.qd), black_box(&s.x0), black_box(&s.v0))
-            .unwrap()
+        lean.update(
+            black_box(&s.q),
+            black_box(&s.qd),
+            black_box(&s.x0),
+            black_box(&s.v0),
+        )
+        .unwrap()
     });
     time("distribute", &mut || {
         sys.distribute(black_box(&u), None).unwrap();

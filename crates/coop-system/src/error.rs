@@ -134,6 +134,17 @@ pub enum SystemError {
         /// Iterations spent.
         iterations: usize,
     },
+    /// An option has an impossible value.
+    #[error("option {what}: {message}")]
+    InvalidOption {
+        /// Which option.
+        what: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// `distribute` was called before a successful `update`.
+    #[error("distribute needs a successful update() at the current state first")]
+    NotUpdated,
     /// A dynamics algorithm refused its input.
     #[error("arm {arm}: {source}")]
     Dynamics {

@@ -102,14 +102,18 @@ impl ConstrainedPlant {
         grasps: Vec<GraspSpec>,
         options: PlantOptions,
     ) -> Result<ConstrainedPlant, SystemError> {
-        check_vector(
-            "plant gains [alpha, beta]",
-            &[
-                options.baumgarte_velocity_gain,
-                options.baumgarte_position_gain,
-            ],
-            2,
-        )?;
+        let (alpha, beta) = (
+            options.baumgarte_velocity_gain,
+            options.baumgarte_position_gain,
+        );
+        if !(alpha.is_finite() && beta.is_finite() && alpha >= 0.0 && beta >= 0.0) {
+            return Err(SystemError::InvalidOption {
+                what: "Baumgarte gains",
+                message: format!(
+                    "velocity gain {alpha} and position gain {beta} must be finite and ≥ 0"
+                ),
+            });
+        }
         let asm = Assembly::new(arms, object, grasps, options.gravity)?;
         let (nb, d, nq) = (asm.total_task, asm.dim, asm.total_dof);
         let ws = asm.arms.iter().map(|a| Workspace::new(&a.chain)).collect();

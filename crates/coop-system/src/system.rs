@@ -164,10 +164,12 @@ impl CooperativeSystem {
         let asm = Assembly::new(arms, object, grasps, options.gravity)?;
         let (m, nb, d, nq) = (asm.arms.len(), asm.total_task, asm.dim, asm.total_dof);
         if !(options.singular_value_bound >= 0.0 && options.singular_value_bound.is_finite()) {
-            return Err(SystemError::NotFinite {
+            return Err(SystemError::InvalidOption {
                 what: "singular_value_bound",
-                index: 0,
-                value: options.singular_value_bound,
+                message: format!(
+                    "must be a finite number ≥ 0, got {}",
+                    options.singular_value_bound
+                ),
             });
         }
         let mut setpoint = DVector::zeros(nb);
@@ -179,10 +181,9 @@ impl CooperativeSystem {
             Some(w) => {
                 check_vector("load_share", w, m)?;
                 if let Some((index, &value)) = w.iter().enumerate().find(|(_, &v)| v <= 0.0) {
-                    return Err(SystemError::NotFinite {
-                        what: "load_share (must be > 0)",
-                        index,
-                        value,
+                    return Err(SystemError::InvalidOption {
+                        what: "load_share",
+                        message: format!("weight of arm {index} is {value}; weights must be > 0"),
                     });
                 }
                 w.clone()
@@ -481,9 +482,7 @@ impl CooperativeSystem {
         theta: Option<&[f64]>,
     ) -> Result<&Distribution, SystemError> {
         if !self.updated {
-            return Err(SystemError::SingularMatrix {
-                what: "the model (update() has not succeeded yet)",
-            });
+            return Err(SystemError::NotUpdated);
         }
         let d = self.asm.dim;
         check_vector("u", u, d)?;

@@ -71,7 +71,10 @@ fn singular_arm_is_reported_not_turned_into_nan() {
         .unwrap_err();
     assert!(matches!(e, SystemError::SingularArm { arm: 0, .. }), "{e}");
     // distribute refuses to run on a failed update.
-    assert!(sys.distribute(&[0.0; 3], None).is_err());
+    assert!(matches!(
+        sys.distribute(&[0.0; 3], None),
+        Err(SystemError::NotUpdated)
+    ));
 }
 
 #[test]
