@@ -342,6 +342,66 @@ impl LogFile {
         Ok(())
     }
 
+    /// The messages of several topics, decoded as JSON, in one pass over the file (cheaper
+    /// than one [`LogFile::messages`] call per topic: every call decompresses every chunk).
+    pub fn messages_of(
+        &self,
+        topics: &[&str],
+    ) -> Result<BTreeMap<String, Vec<JsonMessage>>, LogError> {
+        let mut ids: BTreeMap<u16, &str> = BTreeMap::new();
+        for topic in topics {
+            let ch = self.channel(topic).ok_or_else(|| LogError::UnknownTopic {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+            })?;
+            ids.insert(ch.id, topic);
+        }
+        let mut out: BTreeMap<String, Vec<JsonMessage>> =
+            topics.iter().map(|t| (t.to_string(), Vec::new())).collect();
+        let opts = if self.truncated {
+            mcap::read::Options::IgnoreEndMagic.into()
+        } else {
+            Default::default()
+        };
+        let stream =
+            mcap::read::RawMessageStream::new_with_options(&self.data, opts).map_err(|source| {
+                LogError::Mcap {
+                    action: "reading messages".into(),
+                    path: self.path.clone(),
+                    source,
+                }
+            })?;
+        for m in stream {
+            let m = match m {
+                Ok(m) => m,
+                Err(_) if self.truncated => break,
+                Err(source) => {
+                    return Err(LogError::Mcap {
+                        action: "reading messages".into(),
+                        path: self.path.clone(),
+                        source,
+                    })
+                }
+            };
+            let Some(topic) = ids.get(&m.header.channel_id) else {
+                continue;
+            };
+            let list = out.entry(topic.to_string()).or_default();
+            let value = serde_json::from_slice(&m.data).map_err(|source| LogError::BadMessage {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                index: list.len() as u64,
+                log_time: m.header.log_time,
+                source,
+            })?;
+            list.push(JsonMessage {
+                log_time: m.header.log_time,
+                value,
+            });
+        }
+        Ok(out)
+    }
+
     /// All messages on `topic`, decoded as JSON.
     pub fn messages(&self, topic: &str) -> Result<Vec<JsonMessage>, LogError> {
         let mut out = Vec::new();

@@ -311,6 +311,10 @@ fn run_log_channels_and_foxglove_messages() {
     approx(&obs[100].value["error"]["x"], 0.1);
     let js = file.messages("/arms/right/joint_state").unwrap();
     assert_eq!(js[5].value["effort"]["joint2"], 4.0);
+    let many = file.messages_of(&[topics::SIGMA, topics::EVENTS]).unwrap();
+    assert_eq!(many[topics::SIGMA], file.messages(topics::SIGMA).unwrap());
+    assert_eq!(many[topics::EVENTS].len(), 3);
+    assert!(file.messages_of(&["/missing"]).is_err());
     let ev = file.messages(topics::EVENTS).unwrap();
     assert_eq!(ev[1].value["message"], "step 100");
     assert_eq!(ev[1].value["level"], 2);
