@@ -13,6 +13,7 @@
 use std::path::Path;
 
 #[path = "posture_run.rs"]
+#[allow(dead_code)]
 mod posture_run;
 
 use posture_run::{run_with_posture, PostureGains, PostureOutcome};
@@ -28,7 +29,7 @@ fn arg(args: &[String], name: &str, default: f64) -> f64 {
 fn row(name: &str, o: &PostureOutcome) -> String {
     let fmt_arms = |v: &[f64]| {
         v.iter()
-            .map(|x| format!("{x:.3}"))
+            .map(|x| format!("{x:.3e}"))
             .collect::<Vec<_>>()
             .join(" / ")
     };
@@ -36,8 +37,8 @@ fn row(name: &str, o: &PostureOutcome) -> String {
         "| {name:<22} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>13} | {:>13} | {:>13} | {:>13} | {:>6.1} | {:>5.1} | {} |",
         o.rms_position,
         o.rms_orientation,
-        o.final_position,
-        o.final_orientation,
+        if o.ok { o.final_position } else { f64::NAN },
+        if o.ok { o.final_orientation } else { f64::NAN },
         fmt_arms(&o.max_drift),
         fmt_arms(&o.final_drift),
         fmt_arms(&o.max_self_motion),
@@ -85,7 +86,7 @@ fn main() {
         }
     }
     println!("\nErrors: e_p in m, e_R (rotation vector) in rad; final: max over the last 10 %; q_p = the start joints (posture);");
-    println!("drift per arm (left / right) in rad: ‖q − q_p‖ includes the joint motion the task needs; self-motion = ‖(I − J̄J)(q − q_p)‖ (rad), its rate ‖(I − J̄J)q̇‖ (rad/s);");
+    println!("drift per arm (left / right) in rad: ‖q − q_p‖ includes the joint motion the task needs; self-motion = ‖(I − J⁺J)(q − q_p)‖ (rad), its rate ‖(I − J⁺J)q̇‖ (rad/s), J the arm's 6×7 task Jacobian;");
     println!("RTF: simulated s per wall s (no logging).");
     if failed {
         std::process::exit(1);

@@ -59,10 +59,10 @@ pub struct PostureOutcome {
     pub final_drift: Vec<f64>,
     /// Per arm: max over the run of max_j |q_j − q_posture,j|, rad.
     pub max_joint_drift: Vec<f64>,
-    /// Per arm: max over the run of ‖(I − J̄ J)(q − q_posture)‖, the part of the drift that is
-    /// self-motion (joint motion that does not move the grasp; J̄ the dynamically consistent inverse), rad.
+    /// Per arm: max over the run of ‖(I − J⁺J)(q − q_posture)‖, the part of the drift that is
+    /// self-motion (joint motion in the null space of the task Jacobian J, which does not move the grasp), rad.
     pub max_self_motion: Vec<f64>,
-    /// Per arm: max over the run of ‖(I − J̄ J) q̇‖, the self-motion velocity, rad/s.
+    /// Per arm: max over the run of ‖(I − J⁺J) q̇‖, the self-motion velocity, rad/s.
     pub max_self_motion_rate: Vec<f64>,
     /// Max |constraint violation| seen by the plant, m or rad.
     pub max_constraint_violation: f64,
@@ -188,7 +188,6 @@ pub fn run_with_posture(
     let mut max_sm = vec![0.0f64; dofs.len()];
     let mut max_smr = vec![0.0f64; dofs.len()];
     let mut dq = vec![0.0; 16];
-    let mut jdq = vec![0.0; 6];
     let mut q = vec![0.0; nq];
     let mut qd = vec![0.0; nq];
     let mut n_samples = 0u64;
@@ -222,27 +221,38 @@ pub fn run_with_posture(
             reason = Some(format!("model at t = {t:.3} s: {e}"));
             break;
         }
-        // Self-motion: (I − J̄ J) applied to q − q_posture and to q̇ (J, J̄ of the nominal model).
+        // Self-motion: the orthogonal projection (I − J⁺J) of q − q_posture and of q̇ onto the null
+        // space of the task Jacobian J (J⁺ = Jᵀ(JJᵀ)⁻¹), on the stack.
         for (i, (&n, &o)) in dofs.iter().zip(&offsets).enumerate() {
             let am = nominal.arm_model(i);
-            for (which, src) in [(0, &q), (1, &qd)] {
+            let t = am.task_dim;
+            let mut a = SMatrix::<f64, 6, 6>::identity();
+            for r in 0..t {
+                for c in 0..t {
+                    a[(r, c)] = (0..n)
+                        .map(|k| am.jacobian[(r, k)] * am.jacobian[(c, k)])
+                        .sum();
+                }
+            }
+            let Some(chol) = a.cholesky() else {
+                continue;
+            };
+            for which in 0..2 {
                 for j in 0..n {
                     dq[j] = if which == 0 {
-                        src[o + j] - q0[o + j]
+                        q[o + j] - q0[o + j]
                     } else {
-                        src[o + j]
+                        qd[o + j]
                     };
                 }
-                let t = am.task_dim;
+                let mut jdq = SVector::<f64, 6>::zeros();
                 for r in 0..t {
                     jdq[r] = (0..n).map(|c| am.jacobian[(r, c)] * dq[c]).sum();
                 }
+                let y = chol.solve(&jdq);
                 let mut nn = 0.0;
                 for j in 0..n {
-                    let v = dq[j]
-                        - (0..t)
-                            .map(|r| am.jacobian_inverse[(j, r)] * jdq[r])
-                            .sum::<f64>();
+                    let v = dq[j] - (0..t).map(|r| am.jacobian[(r, j)] * y[r]).sum::<f64>();
                     nn += v * v;
                 }
                 if which == 0 {
@@ -251,6 +261,12 @@ pub fn run_with_posture(
                     max_smr[i] = max_smr[i].max(nn.sqrt());
                 }
             }
+        }
+        if let Some(i) = max_drift.iter().position(|d| *d > std::f64::consts::TAU) {
+            reason = Some(format!(
+                "self-motion unbounded: arm {i} drifted more than 2π rad from its posture by t = {t:.3} s"
+            ));
+            break;
         }
         let m = nominal.model();
         let cm = ControlModel::<D> {
