@@ -297,6 +297,16 @@ fn grasp_kind(g: GraspKindSpec) -> GraspKind {
     }
 }
 
+/// One arm as the sweep uses it (from the assembled system).
+struct Slot {
+    chain: Chain,
+    rows: Vec<usize>,
+    grasp_frame: Isometry3<f64>,
+    grasp: GraspKind,
+    offset: usize,
+    dof: usize,
+}
+
 /// Per-arm results of the sweep.
 struct ArmSweep {
     unreachable: usize,
@@ -516,7 +526,7 @@ fn check_typed<P: SimPose<D>, const D: usize>(
     for (a, n) in s.arms.iter().zip(sys.assembly().arms.iter().map(|a| a.dof)) {
         match &a.initial_joints {
             Some(q) => q_guess.extend_from_slice(q),
-            None => q_guess.extend(std::iter::repeat_n(0.1, n)),
+            None => q_guess.extend(std::iter::repeat(0.1).take(n)),
         }
     }
     let x_start = pose0.to_system();
@@ -544,34 +554,35 @@ fn check_typed<P: SimPose<D>, const D: usize>(
     };
 
     // Sweep.
-    let slots: Vec<(Chain, Vec<usize>, Isometry3<f64>, GraspKind, usize, usize)> = sys
+    let slots: Vec<Slot> = sys
         .assembly()
         .arms
         .iter()
-        .map(|a| {
-            (
-                a.chain.clone(),
-                a.rows.to_vec(),
-                a.grasp_frame,
-                a.grasp.kind,
-                a.joint_offset,
-                a.dof,
-            )
+        .map(|a| Slot {
+            chain: a.chain.clone(),
+            rows: a.rows.to_vec(),
+            grasp_frame: a.grasp_frame,
+            grasp: a.grasp.kind,
+            offset: a.joint_offset,
+            dof: a.dof,
         })
         .collect();
     let kind = sys.object().kind;
-    let mut ws: Vec<Workspace> = slots.iter().map(|a| Workspace::new(&a.0)).collect();
+    let mut ws: Vec<Workspace> = slots.iter().map(|a| Workspace::new(&a.chain)).collect();
     let mut sweep: Vec<ArmSweep> = slots
         .iter()
         .map(|a| ArmSweep {
             unreachable: 0,
             first_unreachable: None,
             min_sigma: (f64::INFINITY, 0.0),
-            max_tau: vec![(0.0, 0.0); a.5],
-            out_of_limits: vec![None; a.5],
+            max_tau: vec![(0.0, 0.0); a.dof],
+            out_of_limits: vec![None; a.dof],
         })
         .collect();
-    let limits = torque_limits(s, &slots.iter().map(|a| a.0.clone()).collect::<Vec<_>>());
+    let limits = torque_limits(
+        s,
+        &slots.iter().map(|a| a.chain.clone()).collect::<Vec<_>>(),
+    );
     let mut q = q_start.clone();
     let mut fd = vec![0.0; D];
     let mut theta = DVector::zeros(D);
@@ -591,11 +602,13 @@ fn check_typed<P: SimPose<D>, const D: usize>(
         let mut all = true;
         let mut singular_here = false;
         for (i, a) in slots.iter().enumerate() {
-            let target = grasp_world_pose(&x0, &a.2);
-            let qi = &mut q[a.4..a.4 + a.5];
+            let target = grasp_world_pose(&x0, &a.grasp_frame);
+            let qi = &mut q[a.offset..a.offset + a.dof];
             let saved = qi.to_vec();
-            let res = ik_arm(&a.0, &mut ws[i], &a.1, kind, a.3, &target, qi, &opts);
-            if !(res <= opts.tolerance.max(1e-9)) {
+            let res = ik_arm(
+                &a.chain, &mut ws[i], &a.rows, kind, a.grasp, &target, qi, &opts,
+            );
+            if res.is_nan() || res > opts.tolerance.max(1e-9) {
                 all = false;
                 qi.copy_from_slice(&saved);
                 let sw = &mut sweep[i];
@@ -605,8 +618,10 @@ fn check_typed<P: SimPose<D>, const D: usize>(
                 }
             } else {
                 // σ_min of the task Jacobian at the solution (the rows the grasp uses).
-                let sm = jacobian(&a.0, &mut ws[i], qi).map_or(0.0, |_| {
-                    let j = DMatrix::from_fn(a.1.len(), a.5, |r, c| ws[i].jacobian[(a.1[r], c)]);
+                let sm = jacobian(&a.chain, &mut ws[i], qi).map_or(0.0, |_| {
+                    let j = DMatrix::from_fn(a.rows.len(), a.dof, |r, c| {
+                        ws[i].jacobian[(a.rows[r], c)]
+                    });
                     j.singular_values().min()
                 });
                 if sm < sweep[i].min_sigma.0 {
@@ -615,8 +630,8 @@ fn check_typed<P: SimPose<D>, const D: usize>(
                 if sm < sim.singularity_threshold {
                     singular_here = true;
                 }
-                let lim = a.0.joint_limits();
-                for j in 0..a.5 {
+                let lim = a.chain.joint_limits();
+                for j in 0..a.dof {
                     let v = qi[j];
                     let out = lim[j].lower.is_some_and(|lo| v < lo - 1e-9)
                         || lim[j].upper.is_some_and(|hi| v > hi + 1e-9);
@@ -659,8 +674,8 @@ fn check_typed<P: SimPose<D>, const D: usize>(
         }
         let tau = &sys.distribution().joint_torques;
         for (i, a) in slots.iter().enumerate() {
-            for j in 0..a.5 {
-                let v = tau[a.4 + j].abs();
+            for j in 0..a.dof {
+                let v = tau[a.offset + j].abs();
                 if v > sweep[i].max_tau[j].0 {
                     sweep[i].max_tau[j] = (v, t);
                 }
@@ -715,7 +730,7 @@ fn check_typed<P: SimPose<D>, const D: usize>(
                 r.ok(msg);
             }
         }
-        let chain = &slots[i].0;
+        let chain = &slots[i].chain;
         for (j, lim) in limits[i].iter().enumerate() {
             let (tau, t) = sw.max_tau[j];
             let name = &chain.joint_names()[j];
