@@ -52,6 +52,7 @@ fn layout_paths_resolve_in_a_run_log() {
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
     let panels = doc["configById"].as_object().unwrap();
     let mut series = 0;
+    let mut logs = 0;
     for (id, cfg) in panels {
         if id.starts_with("Plot!") {
             for p in cfg["paths"].as_array().unwrap() {
@@ -71,11 +72,14 @@ fn layout_paths_resolve_in_a_run_log() {
             for topic in cfg["topics"].as_object().unwrap().keys() {
                 assert!(log.channel(topic).is_some(), "{id}: no topic {topic}");
             }
-        } else if id.starts_with("Log!") {
+        } else if id.starts_with("RosOut!") {
+            // Foxglove's Log panel keeps its legacy panel type name, RosOut.
+            logs += 1;
             let topic = cfg["topicToRender"].as_str().unwrap();
             assert_eq!(log.channel(topic).unwrap().schema_name, "foxglove.Log");
         }
     }
     assert!(series >= 20, "{series} series");
+    assert_eq!(logs, 1, "one Log panel");
     let _ = std::fs::remove_file(&file);
 }
