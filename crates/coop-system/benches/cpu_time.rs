@@ -1,7 +1,8 @@
 //! On-CPU time per call of the hot paths, from the thread's scheduler statistics
 //! (/proc/thread-self/schedstat, Linux): unlike criterion's wall-clock figures it excludes the time the
 //! thread waits for a core, which matters on a shared 2-core machine. Run:
-//! `cargo bench -p coop-system --bench cpu_time`.
+//! `cargo bench -p coop-system --bench cpu_time [-- LABEL/NAME]` (one row only, e.g.
+//! `paper_dual_two_link/update`); `COOP_FIXED_CALLS=N` makes exactly N calls (for callgrind).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -18,6 +19,17 @@ fn on_cpu_ns() -> Option<u64> {
 /// Best of 3 runs, each calling `f` until the thread has spent ≥ 200 ms on a CPU (the kernel's
 /// accounting may be tick-based, ~4 ms, so short runs would be coarse).
 fn per_call(f: &mut dyn FnMut()) -> Option<f64> {
+    // COOP_FIXED_CALLS=N: exactly N calls, no warm-up (for instruction counting with `perf stat`).
+    if let Some(n) = std::env::var("COOP_FIXED_CALLS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        let t0 = on_cpu_ns()?;
+        for _ in 0..n {
+            f();
+        }
+        return Some((on_cpu_ns()? - t0) as f64 / n.max(1) as f64);
+    }
     for _ in 0..2000 {
         f();
     }
@@ -59,7 +71,7 @@ fn run(label: &str, case: Case) {
     let want = |name: &str| {
         filter
             .as_ref()
-            .map_or(true, |f| format!("{label}/{name}").contains(f.as_str()))
+            .map_or(true, |f| format!("{label}/{name}") == *f)
     };
     let mut rows: Vec<(&str, f64)> = Vec::new();
     let mut time = |name: &'static str, f: &mut dyn FnMut()| {

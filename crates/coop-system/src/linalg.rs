@@ -64,29 +64,38 @@ pub(crate) fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatri
 pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
+    let data = a.as_mut_slice();
+    // Right-looking, column by column on the contiguous columns of the lower triangle.
     for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
+        let (left, right) = data.split_at_mut((j + 1) * n);
+        let cj = &mut left[j * n..];
+        let d = cj[j];
         if d.is_nan() || d <= 0.0 {
             return false;
         }
         let ljj = d.sqrt();
-        a[(j, j)] = ljj;
-        for i in (j + 1)..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / ljj;
+        let inv = 1.0 / ljj;
+        cj[j] = ljj;
+        for v in &mut cj[j + 1..] {
+            *v *= inv;
         }
-        for i in 0..j {
-            a[(i, j)] = 0.0;
+        for (kk, ck) in right.chunks_exact_mut(n).enumerate() {
+            let k = j + 1 + kk;
+            let lkj = cj[k];
+            if lkj != 0.0 {
+                for (x, l) in ck[k..].iter_mut().zip(&cj[k..]) {
+                    *x -= lkj * l;
+                }
+            }
+        }
+        for v in &mut cj[..j] {
+            *v = 0.0;
         }
     }
     true
 }
+
+const STACK: usize = 64;
 
 /// Solves `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky_in_place`].
 pub(crate) fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
@@ -95,17 +104,29 @@ pub(crate) fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
         return;
     }
     let ls = l.as_slice();
+    let mut inv = [0.0f64; STACK];
+    let use_inv = n <= STACK;
+    if use_inv {
+        for k in 0..n {
+            inv[k] = 1.0 / ls[k * n + k];
+        }
+    }
     for col in b.as_mut_slice().chunks_exact_mut(n) {
-        cholesky_solve_slice(ls, n, col);
+        cholesky_solve_slice(ls, n, if use_inv { Some(&inv[..n]) } else { None }, col);
     }
 }
 
-/// `L Lᵀ x = b` for one right-hand side held in a slice (column-major `ls`, n×n).
-fn cholesky_solve_slice(ls: &[f64], n: usize, x: &mut [f64]) {
+/// `L Lᵀ x = b` for one right-hand side held in a slice (column-major `ls`, n×n); `inv` holds the
+/// reciprocals of L's diagonal when the caller has them.
+fn cholesky_solve_slice(ls: &[f64], n: usize, inv: Option<&[f64]>, x: &mut [f64]) {
+    let rdiag = |k: usize| match inv {
+        Some(v) => v[k],
+        None => 1.0 / ls[k * n + k],
+    };
     // Forward: L y = b, column-oriented (L's columns are contiguous).
     for k in 0..n {
         let lk = &ls[k * n..(k + 1) * n];
-        let yk = x[k] / lk[k];
+        let yk = x[k] * rdiag(k);
         x[k] = yk;
         if yk != 0.0 {
             for (xi, li) in x[k + 1..].iter_mut().zip(&lk[k + 1..]) {
@@ -121,14 +142,14 @@ fn cholesky_solve_slice(ls: &[f64], n: usize, x: &mut [f64]) {
             .zip(&x[i + 1..])
             .map(|(a, b)| a * b)
             .sum();
-        x[i] = (x[i] - s) / li[i];
+        x[i] = (x[i] - s) * rdiag(i);
     }
 }
 
 /// Solves `L Lᵀ x = b` in place for a vector `b`.
 pub(crate) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
-    cholesky_solve_slice(l.as_slice(), n, b.as_mut_slice());
+    cholesky_solve_slice(l.as_slice(), n, None, b.as_mut_slice());
 }
 
 /// In-place LU factorisation with partial pivoting, `P A = L U` (unit lower `L` below the diagonal,
@@ -186,13 +207,26 @@ pub(crate) fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix
         return;
     }
     let ls = lu.as_slice();
+    let mut inv = [0.0f64; STACK];
+    let use_inv = n <= STACK;
+    if use_inv {
+        for k in 0..n {
+            inv[k] = 1.0 / ls[k * n + k];
+        }
+    }
     for col in b.as_mut_slice().chunks_exact_mut(n) {
-        lu_solve_slice(ls, n, piv, col);
+        lu_solve_slice(
+            ls,
+            n,
+            piv,
+            if use_inv { Some(&inv[..n]) } else { None },
+            col,
+        );
     }
 }
 
 /// `A x = b` for one right-hand side in a slice (column-major LU factors).
-fn lu_solve_slice(ls: &[f64], n: usize, piv: &[usize], x: &mut [f64]) {
+fn lu_solve_slice(ls: &[f64], n: usize, piv: &[usize], inv: Option<&[f64]>, x: &mut [f64]) {
     for k in 0..n {
         let p = piv[k];
         if p != k {
@@ -212,7 +246,10 @@ fn lu_solve_slice(ls: &[f64], n: usize, piv: &[usize], x: &mut [f64]) {
     // U x = y, column-oriented from the bottom.
     for k in (0..n).rev() {
         let uk = &ls[k * n..(k + 1) * n];
-        let xk = x[k] / uk[k];
+        let xk = match inv {
+            Some(v) => x[k] * v[k],
+            None => x[k] / uk[k],
+        };
         x[k] = xk;
         if xk != 0.0 {
             for (xi, ui) in x[..k].iter_mut().zip(&uk[..k]) {
@@ -225,7 +262,7 @@ fn lu_solve_slice(ls: &[f64], n: usize, piv: &[usize], x: &mut [f64]) {
 /// Solves `A x = b` in place for a vector `b`, with `lu`, `piv` from [`lu_in_place`].
 pub(crate) fn lu_solve_vector(lu: &DMatrix<f64>, piv: &[usize], b: &mut DVector<f64>) {
     let n = lu.nrows();
-    lu_solve_slice(lu.as_slice(), n, piv, b.as_mut_slice());
+    lu_solve_slice(lu.as_slice(), n, piv, None, b.as_mut_slice());
 }
 
 /// Smallest eigenvalue of the symmetric matrix held in `a` (destroyed), by cyclic Jacobi rotations.
