@@ -304,6 +304,8 @@ fn run_typed<P: SimPose<D>, const D: usize>(
             gravity: built.gravity,
             singular_value_bound: sim.singularity_threshold,
             internal_force: sim.internal_force.clone(),
+            // The controllers use Ψ v0 only, which is exact without forming Ψ (cheaper).
+            psi_matrix: false,
             ..SystemOptions::default()
         },
     )
@@ -406,6 +408,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                 SystemOptions {
                     gravity: built.gravity,
                     singular_value_bound: 0.0,
+                    psi_matrix: false,
                     ..SystemOptions::default()
                 },
             )

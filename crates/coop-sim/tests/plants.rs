@@ -66,6 +66,17 @@ fn constrained_and_reduced_plants_give_the_same_object_trajectory() {
             "{controller}: constraint violation {:.3e} m",
             a.summary.max_constraint_violation
         );
+        // Baumgarte stabilisation alone (no post-step projection) also keeps the grasps.
+        let c = run(
+            &format!("{sim}plant = \"constrained\"\nprojection = false\n"),
+            &format!("baumgarte-{controller}"),
+            controller,
+        );
+        eprintln!(
+            "{controller}: Baumgarte only: constraint violation {:.3e} m",
+            c.summary.max_constraint_violation
+        );
+        assert!(c.summary.max_constraint_violation < 1e-8);
         // The run did something: the start error was corrected.
         assert!(a.summary.max_error_norm_position > 0.02);
         assert!(a.summary.final_error_norm_position.unwrap() < 0.01);
