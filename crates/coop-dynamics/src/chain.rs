@@ -67,6 +67,46 @@ impl SpatialInertia {
     }
 }
 
+/// A body's inertia factored for fast rotation: I_com = λ 1 + w₁w₁ᵀ + w₂w₂ᵀ (λ the smallest
+/// principal moment, w_k = √(λ_k − λ) u_k), so that the inertia about another origin in other
+/// axes, R I_com Rᵀ + m(|c|² 1 − c cᵀ), costs three rotations and three outer products.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct InertiaFactors {
+    pub(crate) mass: f64,
+    pub(crate) sqrt_mass: f64,
+    /// Centre of mass in the body frame.
+    pub(crate) com: Vector3<f64>,
+    pub(crate) lambda: f64,
+    pub(crate) w1: Vector3<f64>,
+    pub(crate) w2: Vector3<f64>,
+}
+
+impl InertiaFactors {
+    pub(crate) fn new(ine: &SpatialInertia) -> Self {
+        let m = ine.mass;
+        let c = ine.com();
+        let i_com =
+            ine.rotational - (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+        let i_com = (i_com + i_com.transpose()) * 0.5;
+        let eig = nalgebra::SymmetricEigen::new(i_com);
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let lambda = eig.eigenvalues[order[0]];
+        let w = |k: usize| {
+            let u: Vector3<f64> = eig.eigenvectors.column(k).into_owned();
+            u * (eig.eigenvalues[k] - lambda).max(0.0).sqrt()
+        };
+        InertiaFactors {
+            mass: m,
+            sqrt_mass: m.sqrt(),
+            com: c,
+            lambda,
+            w1: w(order[1]),
+            w2: w(order[2]),
+        }
+    }
+}
+
 /// One moving body of the chain (internal data, see the module doc for its frame).
 #[derive(Debug, Clone)]
 pub(crate) struct Body {
@@ -78,6 +118,8 @@ pub(crate) struct Body {
     pub(crate) kind: JointKind,
     /// Inertia about this body's origin in its internal frame (lumped links included).
     pub(crate) inertia: SpatialInertia,
+    /// The same inertia, factored (kept in step with `inertia`).
+    pub(crate) factors: InertiaFactors,
     /// `Qᵀ` = `B_R_J`: orientation of the URDF joint (child link) frame J in the internal frame B,
     /// so that `world_R_J = world_R_B Qᵀ`; `None` when the URDF axis is already +z.
     pub(crate) to_urdf_frame: Option<Matrix3<f64>>,
@@ -278,6 +320,7 @@ impl Chain {
             b.inertia.mass *= factor;
             b.inertia.first_moment *= factor;
             b.inertia.rotational *= factor;
+            b.factors = InertiaFactors::new(&b.inertia);
         }
         Ok(())
     }

@@ -1,5 +1,6 @@
 use nalgebra::{Matrix3, Vector3};
 
+use crate::chain::InertiaFactors;
 use crate::spatial::{check_input, check_workspace};
 use crate::workspace::Scratch;
 use crate::{Chain, DynamicsError, JointKind, Workspace};
@@ -34,7 +35,7 @@ pub fn crba(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), Dynamics
         };
         s.v1[i] = sa;
         s.v2[i] = sl;
-        let (m, h0, i0) = inertia_about_base(&r0, &p0, &body.inertia);
+        let (m, h0, i0) = inertia_about_base(&r0, &p0, &body.factors);
         s.s1[i] = m;
         s.v5[i] = h0;
         s.m1[i] = i0;
@@ -59,32 +60,22 @@ pub fn crba(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), Dynamics
     Ok(())
 }
 
-/// `R A Rᵀ` for a symmetric `A` (45 multiplications; the result is exactly symmetric).
-#[inline(always)]
-pub(crate) fn sym_congruence(r: &Matrix3<f64>, a: &Matrix3<f64>) -> Matrix3<f64> {
-    let t = r * a;
-    let e =
-        |i: usize, j: usize| t[(i, 0)] * r[(j, 0)] + t[(i, 1)] * r[(j, 1)] + t[(i, 2)] * r[(j, 2)];
-    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
-    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
-}
-
-/// A body's inertia (about its own origin, own axes) moved to the base: mass, first moment and
-/// rotational inertia about the base origin in base axes, for a body frame at (`r`, `p`).
-/// Parallel axis: Ī₀ = R Ī Rᵀ − m[p×]² − [p×][h×] − [h×][p×] with h = R h_body.
+/// A body's inertia moved to the base: mass, first moment and rotational inertia about the base
+/// origin in base axes, for a body frame at (`r`, `p`). With the world COM c = p + R c_body,
+/// Ī₀ = R I_com Rᵀ + m(|c|² 1 − c cᵀ) = (λ + m|c|²) 1 + a aᵀ + b bᵀ − (√m c)(√m c)ᵀ,
+/// a = R w₁, b = R w₂ (see `InertiaFactors`).
 #[inline(always)]
 pub(crate) fn inertia_about_base(
     r: &Matrix3<f64>,
     p: &Vector3<f64>,
-    ine: &crate::SpatialInertia,
+    f: &InertiaFactors,
 ) -> (f64, Vector3<f64>, Matrix3<f64>) {
-    let m = ine.mass;
-    let h = r * ine.first_moment;
-    let rot = sym_congruence(r, &ine.rotational);
-    let d = m * p.dot(p) + 2.0 * p.dot(&h);
-    // −(h pᵀ + p hᵀ) − m p pᵀ + d 1, entry by entry (symmetric).
-    let mp = p * m;
-    let e = |i: usize, j: usize| -(h[i] * p[j] + p[i] * h[j]) - mp[i] * p[j];
+    let c = p + r * f.com;
+    let a = r * f.w1;
+    let b = r * f.w2;
+    let sc = c * f.sqrt_mass;
+    let d = f.lambda + f.mass * c.dot(&c);
+    let e = |i: usize, j: usize| a[i] * a[j] + b[i] * b[j] - sc[i] * sc[j];
     let (xx, xy, xz, yy, yz, zz) = (
         e(0, 0) + d,
         e(0, 1),
@@ -93,8 +84,11 @@ pub(crate) fn inertia_about_base(
         e(1, 2),
         e(2, 2) + d,
     );
-    let i0 = rot + Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
-    (m, h + mp, i0)
+    (
+        f.mass,
+        c * f.mass,
+        Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
+    )
 }
 
 /// Every body's spatial inertia about the base origin in base axes: mass → `s1`, first moment →
@@ -102,7 +96,7 @@ pub(crate) fn inertia_about_base(
 #[inline]
 pub(crate) fn base_inertias(chain: &Chain, s: &mut Scratch) {
     for (i, body) in chain.bodies.iter().enumerate() {
-        let (m, h0, i0) = inertia_about_base(&s.w_rot[i], &s.w_pos[i], &body.inertia);
+        let (m, h0, i0) = inertia_about_base(&s.w_rot[i], &s.w_pos[i], &body.factors);
         s.s1[i] = m;
         s.v5[i] = h0;
         s.m1[i] = i0;

@@ -11,7 +11,7 @@ use std::collections::{HashMap, HashSet};
 
 use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Vector3};
 
-use crate::chain::{Body, Chain, JointKind, JointLimits, SpatialInertia};
+use crate::chain::{Body, Chain, InertiaFactors, JointKind, JointLimits, SpatialInertia};
 use crate::UrdfError;
 
 /// A rigid transform as rotation + translation (exact 3×3 algebra, no quaternion round trip).
@@ -432,6 +432,7 @@ pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, Urd
                     pos: fixed.t,
                     kind,
                     inertia: SpatialInertia::zero(),
+                    factors: InertiaFactors::new(&SpatialInertia::zero()),
                     to_urdf_frame: q.map(|q| q.transpose()),
                 });
                 names.push(j.name.clone());
@@ -469,6 +470,9 @@ pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, Urd
         }
     }
 
+    for b in &mut bodies {
+        b.factors = InertiaFactors::new(&b.inertia);
+    }
     let gravity = Vector3::new(0.0, 0.0, -9.81);
     Ok(Chain {
         base: base.to_string(),
