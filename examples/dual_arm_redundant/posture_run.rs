@@ -129,6 +129,9 @@ pub fn run_with_posture(
     let q0 = placer.place_arms_with(&x0, &q_guess, &IkOptions::default())?;
     let qd0 = placer.consistent_joint_velocities(&q0, &x0, &v00)?;
     let dofs: Vec<usize> = built.nominal_chains.iter().map(|c| c.dof()).collect();
+    if let Some(n) = dofs.iter().find(|n| **n > 16) {
+        return Err(format!("posture_run handles arms of up to 16 joints, got {n}").into());
+    }
     let offsets: Vec<usize> = dofs
         .iter()
         .scan(0, |o, n| {
@@ -187,7 +190,7 @@ pub fn run_with_posture(
     let mut max_cv = 0.0f64;
     let mut max_sm = vec![0.0f64; dofs.len()];
     let mut max_smr = vec![0.0f64; dofs.len()];
-    let mut dq = vec![0.0; 16];
+    let mut dq = [0.0; 16];
     let mut q = vec![0.0; nq];
     let mut qd = vec![0.0; nq];
     let mut n_samples = 0u64;
@@ -251,8 +254,8 @@ pub fn run_with_posture(
                 }
                 let y = chol.solve(&jdq);
                 let mut nn = 0.0;
-                for j in 0..n {
-                    let v = dq[j] - (0..t).map(|r| am.jacobian[(r, j)] * y[r]).sum::<f64>();
+                for (j, dqj) in dq.iter().enumerate().take(n) {
+                    let v = dqj - (0..t).map(|r| am.jacobian[(r, j)] * y[r]).sum::<f64>();
                     nn += v * v;
                 }
                 if which == 0 {

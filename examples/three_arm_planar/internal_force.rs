@@ -11,9 +11,10 @@ use std::path::Path;
 use coop::system::Object;
 use nalgebra::{DMatrix, DVector};
 
+/// The table helpers of the dual_arm_spatial example (loaded once, here).
 #[path = "../dual_arm_spatial/report.rs"]
 #[allow(dead_code)]
-mod report;
+pub mod report;
 
 use report::{fields, messages};
 

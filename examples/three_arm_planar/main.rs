@@ -14,16 +14,12 @@
 
 use std::path::{Path, PathBuf};
 
-#[path = "../dual_arm_spatial/report.rs"]
-#[allow(dead_code)]
-mod report;
-
 #[path = "internal_force.rs"]
 mod internal_force;
 
 use coop::system::Object;
 use internal_force::internal_force_error;
-use report::{print_tables, run_all, RunSpec};
+use internal_force::report::{print_tables, run_all, RunSpec};
 
 const CONTROLLERS: [&str; 5] = ["ftismc", "ctc", "pd_g", "ctc_stiff", "pd_g_stiff"];
 const GROUP: &str = "Three arms, nominal plant, internal-force set-point 5 N per grasp";
