@@ -136,10 +136,24 @@ fn walkthrough() {
         );
     }
 
-    // The same run through the library (coop::sim), as the walkthrough's last section shows.
+    // The same from Rust, as the walkthrough's last section shows (with the `ctc` entry).
     let s = coop::sim::Scenario::load(root().join("docs/walkthrough/scenario.toml"), Some("ctc"))
         .unwrap();
-    let outcome = coop::sim::run_scenario(&s, coop::sim::RunOptions::default()).unwrap();
+    let lib_dir = out_dir.join("ctc");
+    let outcome = coop::sim::run_scenario(
+        &s,
+        coop::sim::RunOptions {
+            out_dir: Some(lib_dir.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(outcome.summary.ok);
     assert_eq!(outcome.summary.controller, "ctc");
+    let figures =
+        coop::plot::plot_runs(&[lib_dir.join("run.mcap")], lib_dir.join("figures")).unwrap();
+    assert!(figures
+        .iter()
+        .any(|f| f.ends_with("walkthrough_control.png")));
+    let _ = std::fs::remove_dir_all(&out_dir);
 }
