@@ -70,10 +70,9 @@ impl Scratch {
 
 /// Outputs (public fields, world frame) and private scratch for one chain.
 ///
-/// Sized for one chain by [`Workspace::new`]; the algorithms then allocate nothing. Using a
-/// workspace with a chain of another size is safe (no panic) only if the dof match: the
-/// algorithms check the input lengths against the chain, and a workspace is sized by the chain
-/// it was made for.
+/// Sized for one chain by [`Workspace::new`]; the algorithms then allocate nothing. A workspace
+/// used with a chain of another size is refused with
+/// [`DynamicsError::WorkspaceMismatch`](crate::DynamicsError::WorkspaceMismatch).
 #[derive(Debug, Clone)]
 pub struct Workspace {
     /// Tip pose `world_T_tip` (after `forward_kinematics`, `jacobian`).
