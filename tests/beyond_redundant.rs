@@ -142,11 +142,11 @@ fn posture_task_bounds_self_motion() {
     assert!(with.ok, "with posture: {:?}", with.reason);
     let without = run_with_posture(&scenario_file(), Some("ftismc"), Some(1.5), None).unwrap();
     eprintln!(
-        "with posture: self-motion {:?} rad, drift {:?} rad, RMS e_p {:.3e} m, e_R {:.3e} rad; without: self-motion {:?}, ok {} ({:?})",
+        "with posture: self-motion {:?} rad, drift {:?} rad, final e_p {:.3e} m, e_R {:.3e} rad; without: self-motion {:?}, ok {} ({:?})",
         with.max_self_motion,
         with.max_drift,
-        with.rms_position,
-        with.rms_orientation,
+        with.final_position,
+        with.final_orientation,
         without.max_self_motion,
         without.ok,
         without.reason
@@ -157,7 +157,13 @@ fn posture_task_bounds_self_motion() {
             "arm {i}: self-motion {sm} rad with the posture task"
         );
     }
-    assert!(with.rms_position < 1e-5 && with.rms_orientation < 1e-4);
+    // The scenario starts 1.4 cm and 0.05 rad off; over the last 10 % (t ≥ 1.35 s) it tracks.
+    assert!(
+        with.final_position < 1e-6 && with.final_orientation < 1e-5,
+        "final errors {} m, {} rad",
+        with.final_position,
+        with.final_orientation
+    );
     let worst = without
         .max_self_motion
         .iter()
