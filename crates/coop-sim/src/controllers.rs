@@ -48,10 +48,11 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
 }
 
 fn err(entry: &ControllerEntry, key: &str, message: String) -> SimError {
+    let (line, column) = crate::scenario::locate_key(&entry.file, entry.line, &message, key);
     SimError::Scenario(ScenarioError::Toml {
         file: entry.file.clone(),
-        line: entry.line,
-        column: 1,
+        line,
+        column,
         key: if key.is_empty() {
             format!("controllers.{}", entry.name)
         } else {

@@ -49,12 +49,14 @@ fn decode<T: serde::de::DeserializeOwned>(raw: &RawSection, what: &str) -> Resul
     toml::Value::Table(raw.table.clone())
         .try_into::<T>()
         .map_err(|e| {
+            let message = e.to_string().trim().replace('\n', "; ");
+            let (line, column) = crate::scenario::locate_key(&raw.file, raw.line, &message, "");
             SimError::Scenario(ScenarioError::Toml {
                 file: raw.file.clone(),
-                line: raw.line,
-                column: 1,
+                line,
+                column,
                 key: what.to_string(),
-                message: e.to_string().trim().replace('\n', "; "),
+                message,
             })
         })
 }

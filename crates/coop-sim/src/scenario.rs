@@ -342,6 +342,46 @@ fn key_at(text: &str, offset: usize) -> String {
     }
 }
 
+/// For an error inside a section decoded after loading (`[reference]`, `[controllers.NAME]`):
+/// the 1-based line and column of the key the message names (`unknown field `k``, or `key`),
+/// searched from the section's header line to the next header; the header itself otherwise.
+pub(crate) fn locate_key(
+    file: &Path,
+    header_line: usize,
+    message: &str,
+    key: &str,
+) -> (usize, usize) {
+    let named = message
+        .split("unknown field `")
+        .nth(1)
+        .and_then(|r| r.split('`').next())
+        .map(str::to_string)
+        .or_else(|| (!key.is_empty()).then(|| key.to_string()));
+    let (Some(name), Ok(text)) = (named, std::fs::read_to_string(file)) else {
+        return (header_line, 1);
+    };
+    for (i, line) in text.lines().enumerate().skip(header_line) {
+        let t = line.trim_start();
+        if t.starts_with('[') && !t.starts_with("[[") && i + 1 > header_line {
+            break;
+        }
+        let mut from = 0;
+        while let Some(p) = line[from..].find(name.as_str()) {
+            let at = from + p;
+            let before = line[..at].chars().next_back();
+            let after = line[at + name.len()..].trim_start().chars().next();
+            let starts = before.map_or(true, |c| {
+                c.is_whitespace() || c == '{' || c == ',' || c == '.'
+            });
+            if starts && matches!(after, Some('=') | Some('.')) {
+                return (i + 1, line[..at].chars().count() + 1);
+            }
+            from = at + name.len();
+        }
+    }
+    (header_line, 1)
+}
+
 fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> ScenarioError {
     let (line, column, key) = match e.span() {
         Some(s) => {

@@ -105,6 +105,7 @@ fn bad_controller_entries() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("controllers.x") && e.contains("lamda"), "{e}");
+    assert!(e.contains("badkey.toml:6:1:"), "the line of `lamda`: {e}");
     let (s, _) = common::scenario(
         "badkind",
         "controller = \"x\"\n[controllers.x]\nkind = \"lqr\"\n",
