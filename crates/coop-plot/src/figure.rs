@@ -151,6 +151,19 @@ pub(crate) fn decimate(t: &[f64], v: &[f64], buckets: usize) -> Vec<(f64, f64)> 
     out
 }
 
+/// True when more than 5 % of the interior points reverse the direction of the line (chattering,
+/// noise, min/max decimation of an oscillating signal).
+fn zigzag(pts: &[(f64, f64)]) -> bool {
+    if pts.len() < 50 {
+        return false;
+    }
+    let reversals = pts
+        .windows(3)
+        .filter(|w| (w[1].1 - w[0].1) * (w[2].1 - w[1].1) < 0.0)
+        .count();
+    reversals * 20 > pts.len()
+}
+
 /// Range of the values with a 5 % margin; a constant series gets a unit-free ±(|v|·0.1 + 1e-9) band.
 fn padded(lo: f64, hi: f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
@@ -255,8 +268,11 @@ fn draw_panel<DB: DrawingBackend>(
         } else {
             l.points.clone()
         };
-        let style = ShapeStyle::from(l.color)
-            .stroke_width((l.width as f64 * scale).round().max(1.0) as u32);
+        // Thick polylines are drawn as polygons with mitred joins, which spike far out of the panel
+        // at the sharp reversals of a chattering signal: draw those 1 px wide.
+        let width = if zigzag(&pts) { 1 } else { l.width };
+        let style =
+            ShapeStyle::from(l.color).stroke_width((width as f64 * scale).round().max(1.0) as u32);
         let anno = match l.stroke {
             Stroke::Solid => chart
                 .draw_series(LineSeries::new(pts.iter().copied(), style))
@@ -379,6 +395,19 @@ mod tests {
         assert!(d.iter().all(|p| p.1.is_finite()));
         let short = decimate(&t[..10], &v[..10], 500);
         assert_eq!(short.len(), 10);
+    }
+
+    #[test]
+    fn zigzag_tells_chatter_from_smooth() {
+        let t: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-2).collect();
+        let smooth: Vec<(f64, f64)> = t.iter().map(|x| (*x, x.sin())).collect();
+        let chatter: Vec<(f64, f64)> = t
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (*x, x.sin() + if k % 2 == 0 { 1e-3 } else { -1e-3 }))
+            .collect();
+        assert!(!zigzag(&smooth));
+        assert!(zigzag(&chatter));
     }
 
     #[test]
