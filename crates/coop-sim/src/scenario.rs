@@ -74,7 +74,7 @@ pub enum ObjectModelKind {
     /// M0 = diag(m, m, I) (planar) or the Newton–Euler rigid body (spatial), from the object file.
     #[default]
     Physical,
-    /// The paper's printed Section 6 matrices M0 = C0 = [[1,0,0],[0,1,1],[0,0,1]], g0 = [0,−9.8,0]
+    /// The paper's printed Section 6 matrices M0 = C0 = `[[1,0,0],[0,1,1],[0,0,1]]`, g0 = `[0, −9.8, 0]`
     /// (planar only; not symmetric, not physical — PAPER_NOTES "Object and coupled dynamics").
     Paper,
 }

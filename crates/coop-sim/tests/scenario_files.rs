@@ -41,7 +41,9 @@ base_position = [0.3, 0.0, 0.0]
 grasp = "right"
 
 [reference]
-sinusoids = [{ amplitude = [0.2, 0.2, 0.0], omega = 0.1, phase = [1.5707963267948966, 0.0, 0.0] }]
+kind = "circle"
+radius = 0.2
+rate = 0.1
 
 [controllers.ftismc]
 kind = "ftismc"
