@@ -151,15 +151,20 @@ pub(crate) fn decimate(t: &[f64], v: &[f64], buckets: usize) -> Vec<(f64, f64)> 
     out
 }
 
-/// True when more than 5 % of the interior points reverse the direction of the line (chattering,
-/// noise, min/max decimation of an oscillating signal).
-fn zigzag(pts: &[(f64, f64)]) -> bool {
+/// True when more than 5 % of the interior points reverse the direction of the line by steps of
+/// more than 0.2 % of the panel's y span `span` (chattering, noise, min/max decimation of an
+/// oscillating signal; not the rounding noise of a flat line).
+fn zigzag(pts: &[(f64, f64)], span: f64) -> bool {
     if pts.len() < 50 {
         return false;
     }
+    let step = 2e-3 * span;
     let reversals = pts
         .windows(3)
-        .filter(|w| (w[1].1 - w[0].1) * (w[2].1 - w[1].1) < 0.0)
+        .filter(|w| {
+            let (a, b) = (w[1].1 - w[0].1, w[2].1 - w[1].1);
+            a * b < 0.0 && a.abs() > step && b.abs() > step
+        })
         .count();
     reversals * 20 > pts.len()
 }
@@ -270,7 +275,7 @@ fn draw_panel<DB: DrawingBackend>(
         };
         // Thick polylines are drawn as polygons with mitred joins, which spike far out of the panel
         // at the sharp reversals of a chattering signal: draw those 1 px wide.
-        let width = if zigzag(&pts) { 1 } else { l.width };
+        let width = if zigzag(&pts, y1 - y0) { 1 } else { l.width };
         let style =
             ShapeStyle::from(l.color).stroke_width((width as f64 * scale).round().max(1.0) as u32);
         let anno = match l.stroke {
@@ -404,10 +409,12 @@ mod tests {
         let chatter: Vec<(f64, f64)> = t
             .iter()
             .enumerate()
-            .map(|(k, x)| (*x, x.sin() + if k % 2 == 0 { 1e-3 } else { -1e-3 }))
+            .map(|(k, x)| (*x, x.sin() + if k % 2 == 0 { 1e-2 } else { -1e-2 }))
             .collect();
-        assert!(!zigzag(&smooth));
-        assert!(zigzag(&chatter));
+        assert!(!zigzag(&smooth, 2.0));
+        assert!(zigzag(&chatter, 2.0));
+        // The same 1e-2 flicker on a panel 100 times taller is rounding noise, not chatter.
+        assert!(!zigzag(&chatter, 200.0));
     }
 
     #[test]
