@@ -278,6 +278,50 @@ impl Object {
             out.g0[2] = 0.0;
             return;
         }
+        out.mc.fill(0.0);
+        out.wg.fill(0.0);
+        let m = self.mass;
+        // C_c: zero for planar objects, ½([ω]× I − I [ω]× − [I ω]×) in the angular block for spatial.
+        let mut cc = Matrix3::zeros();
+        match self.kind {
+            ObjectKind::Planar => {
+                out.mc[(0, 0)] = m;
+                out.mc[(1, 1)] = m;
+                out.mc[(2, 2)] = self.inertia[(2, 2)];
+                out.wg[0] = -m * gravity.x;
+                out.wg[1] = -m * gravity.y;
+            }
+            ObjectKind::Spatial => {
+                let rot = x0.to_isometry().rotation.to_rotation_matrix();
+                let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
+                let w = Vector3::new(v0[3], v0[4], v0[5]);
+                cc = 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w)));
+                for i in 0..3 {
+                    out.mc[(i, i)] = m;
+                    out.wg[i] = -m * gravity[i];
+                    for j in 0..3 {
+                        out.mc[(3 + i, 3 + j)] = iw[(i, j)];
+                    }
+                }
+            }
+        }
+        let angular = match self.kind {
+            ObjectKind::Planar => 0,
+            ObjectKind::Spatial => 3,
+        };
+        if self.com == Vector3::zeros() {
+            // X = I: M0 = M_c, C0 = C_c, g0 = [−m g; 0].
+            out.m0.copy_from(&out.mc);
+            out.c0.fill(0.0);
+            for i in 0..angular {
+                for j in 0..angular {
+                    out.c0[(3 + i, 3 + j)] = cc[(i, j)];
+                }
+            }
+            out.c0.mul_to(v0, &mut out.c0_v0);
+            out.g0.copy_from(&out.wg);
+            return;
+        }
         let com_frame =
             Isometry3::from_parts(Translation3::from(self.com), UnitQuaternion::identity());
         attachment_jacobian(
@@ -290,38 +334,11 @@ impl Object {
             &mut out.xdot,
             0,
         );
-        out.mc.fill(0.0);
-        out.wg.fill(0.0);
-        let m = self.mass;
-        match self.kind {
-            ObjectKind::Planar => {
-                out.mc[(0, 0)] = m;
-                out.mc[(1, 1)] = m;
-                out.mc[(2, 2)] = self.inertia[(2, 2)];
-                out.wg[0] = -m * gravity.x;
-                out.wg[1] = -m * gravity.y;
-                // C_c = 0: C0 = Xᵀ M_c Ẋ.
-                linalg::mm(&mut out.tmp, 1.0, &out.mc, &out.xdot, 0.0);
-            }
-            ObjectKind::Spatial => {
-                let rot = x0.to_isometry().rotation.to_rotation_matrix();
-                let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
-                let w = Vector3::new(v0[3], v0[4], v0[5]);
-                let cc = 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w)));
-                for i in 0..3 {
-                    out.mc[(i, i)] = m;
-                    out.wg[i] = -m * gravity[i];
-                    for j in 0..3 {
-                        out.mc[(3 + i, 3 + j)] = iw[(i, j)];
-                    }
-                }
-                // tmp = M_c Ẋ + C_c X; C_c only has its angular block, and X's angular rows are [0, I].
-                linalg::mm(&mut out.tmp, 1.0, &out.mc, &out.xdot, 0.0);
-                for i in 0..3 {
-                    for j in 0..3 {
-                        out.tmp[(3 + i, 3 + j)] += cc[(i, j)];
-                    }
-                }
+        // tmp = M_c Ẋ + C_c X; C_c only has its angular block, and X's angular rows are [0, I].
+        linalg::mm(&mut out.tmp, 1.0, &out.mc, &out.xdot, 0.0);
+        for i in 0..angular {
+            for j in 0..angular {
+                out.tmp[(3 + i, 3 + j)] += cc[(i, j)];
             }
         }
         linalg::mtm(&mut out.c0, 1.0, &out.x, &out.tmp, 0.0);
@@ -657,9 +674,11 @@ mod tests {
         #[test]
         fn spatial_dynamics_is_newton_euler(
             c in proptest::array::uniform3(-0.2f64..0.2), rv in proptest::array::uniform3(-2.0f64..2.0),
-            v in proptest::array::uniform6(-2.0f64..2.0), a in proptest::array::uniform6(-3.0f64..3.0))
+            v in proptest::array::uniform6(-2.0f64..2.0), a in proptest::array::uniform6(-3.0f64..3.0),
+            zero_com in any::<bool>())
         {
-            let com = Vector3::new(c[0], c[1], c[2]);
+            // Both paths: the COM at the origin (X = I) and offset (X from the rigid attachment).
+            let com = if zero_com { Vector3::zeros() } else { Vector3::new(c[0], c[1], c[2]) };
             let obj = spatial_object(com);
             obj.validate().unwrap();
             let pose = Isometry3::new(Vector3::new(0.1, 0.2, 0.3), Vector3::new(rv[0], rv[1], rv[2]));
