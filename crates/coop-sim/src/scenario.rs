@@ -549,10 +549,10 @@ impl Scenario {
                 });
             }
         }
-        let mut controller = m.controller.clone().ok_or_else(|| missing("controller"))?;
-        if let Some(o) = controller_override {
-            controller = o.to_string();
-        }
+        let controller = match controller_override {
+            Some(o) => o.to_string(),
+            None => m.controller.clone().ok_or_else(|| missing("controller"))?,
+        };
         if !controllers.contains_key(&controller) {
             let names: Vec<_> = controllers.keys().cloned().collect();
             return Err(invalid(
