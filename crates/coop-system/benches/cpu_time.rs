@@ -100,6 +100,26 @@ fn run(label: &str, case: Case) {
         )
         .unwrap()
     });
+    // The coop-dynamics calls `update` makes, for all arms, alone.
+    let chains: Vec<_> = sys
+        .assembly()
+        .arms
+        .iter()
+        .map(|a| (a.chain.clone(), a.joint_offset, a.dof))
+        .collect();
+    let mut wss: Vec<_> = chains
+        .iter()
+        .map(|(c, _, _)| coop_dynamics::Workspace::new(c))
+        .collect();
+    time("dynamics_calls", &mut || {
+        for ((c, o, n), ws) in chains.iter().zip(wss.iter_mut()) {
+            let (q, qd) = (&s.q[*o..o + n], &s.qd[*o..o + n]);
+            coop_dynamics::jacobian_dot(c, ws, black_box(q), black_box(qd)).unwrap();
+            coop_dynamics::crba(c, ws, q).unwrap();
+            coop_dynamics::gravity(c, ws, q).unwrap();
+            coop_dynamics::coriolis_matrix(c, ws, q, qd).unwrap();
+        }
+    });
     time("distribute", &mut || {
         sys.distribute(black_box(&u), None).unwrap();
     });

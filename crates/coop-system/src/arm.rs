@@ -41,8 +41,6 @@ pub struct ArmTaskModel {
     pub gravity: DVector<f64>,
     /// J⁻¹ (square) or J̄ (redundant), n×t.
     pub jacobian_inverse: DMatrix<f64>,
-    /// Null-space torque projector `I − Jᵀ J̄ᵀ` (n×n); zero for square arms.
-    pub null_projector: DMatrix<f64>,
     /// Smallest singular value of the task Jacobian, or a lower bound on it that clears the
     /// singularity bound (see `sigma_min_exact`).
     pub sigma_min: f64,
@@ -80,7 +78,6 @@ impl ArmTaskModel {
             bias: DVector::zeros(t),
             gravity: DVector::zeros(t),
             jacobian_inverse: DMatrix::zeros(n, t),
-            null_projector: DMatrix::zeros(n, n),
             sigma_min: 0.0,
             sigma_min_exact: false,
             lu: DMatrix::zeros(n, n),
@@ -173,6 +170,31 @@ impl ArmTaskModel {
         Ok(())
     }
 
+    /// The null-space torque projector `I − Jᵀ J̄ᵀ` (n×n; zero for square arms). Allocates: the hot
+    /// path applies it to a vector without forming it ([`crate::CooperativeSystem::distribute`]).
+    pub fn null_projector(&self) -> DMatrix<f64> {
+        let n = self.dof;
+        if !self.redundant {
+            return DMatrix::zeros(n, n);
+        }
+        DMatrix::identity(n, n) - self.jacobian.transpose() * self.jacobian_inverse.transpose()
+    }
+
+    /// `out += (I − Jᵀ J̄ᵀ) tau0` without forming the projector (`tmp`: t entries of scratch).
+    pub(crate) fn add_null_space_torque<S: nalgebra::StorageMut<f64, nalgebra::Dyn>>(
+        &self,
+        tau0: &DVector<f64>,
+        tmp: &mut DVector<f64>,
+        out: &mut nalgebra::Matrix<f64, nalgebra::Dyn, nalgebra::U1, S>,
+    ) {
+        if !self.redundant {
+            return;
+        }
+        tmp.gemv_tr(1.0, &self.jacobian_inverse, tau0, 0.0); // J̄ᵀ τ0
+        *out += tau0;
+        out.gemv_tr(-1.0, &self.jacobian, &*tmp, 1.0); // − Jᵀ (J̄ᵀ τ0)
+    }
+
     /// The exact smallest singular value of the task Jacobian (SVD; allocates — not for the hot path).
     pub fn exact_sigma_min(&self) -> f64 {
         self.jacobian.singular_values().min()
@@ -223,7 +245,6 @@ impl ArmTaskModel {
             self.bias.gemv_tr(1.0, jinv, &self.vn2, 0.0);
             // g_i = J⁻ᵀ g_r
             self.gravity.gemv_tr(1.0, jinv, &ws.gravity_torque, 0.0);
-            self.null_projector.fill(0.0);
         } else {
             // M_r = L Lᵀ; X = M_r⁻¹ Jᵀ.
             self.lu.copy_from(&ws.mass_matrix);
@@ -257,14 +278,6 @@ impl ArmTaskModel {
                 linalg::mtm(&mut self.coriolis, 1.0, jbar, &self.nt, 0.0);
                 linalg::mm(&mut self.tt, 1.0, &self.jacobian_dot, jbar, 0.0);
                 linalg::mm(&mut self.coriolis, -1.0, &self.mass, &self.tt, 1.0);
-            }
-            // I − Jᵀ J̄ᵀ
-            linalg::mm(&mut self.nn, 1.0, jbar, &self.jacobian, 0.0); // J̄ J
-            for i in 0..n {
-                for j in 0..n {
-                    let id = if i == j { 1.0 } else { 0.0 };
-                    self.null_projector[(i, j)] = id - self.nn[(j, i)];
-                }
             }
         }
         Ok(())

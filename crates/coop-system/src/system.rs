@@ -100,8 +100,6 @@ pub struct CoupledModel {
 pub struct Distribution {
     /// (Gᵀ)⁺ (n̄×d), weighted by the load shares: `S G (Gᵀ S G)⁻¹`.
     pub pseudo_inverse: DMatrix<f64>,
-    /// Projector onto the internal forces, `I − (Gᵀ)⁺ Gᵀ` (n̄×n̄).
-    pub internal_projector: DMatrix<f64>,
     /// Stacked grasp forces f_ee (n̄): what each arm is to apply on the object at its grasp.
     pub grasp_forces: DVector<f64>,
     /// Their internal part `(I − (Gᵀ)⁺ Gᵀ) f_ee` (n̄).
@@ -241,7 +239,6 @@ impl CooperativeSystem {
         };
         let dist = Distribution {
             pseudo_inverse: DMatrix::zeros(nb, d),
-            internal_projector: DMatrix::zeros(nb, nb),
             grasp_forces: DVector::zeros(nb),
             internal_force: DVector::zeros(nb),
             joint_torques: DVector::zeros(nq),
@@ -459,9 +456,6 @@ impl CooperativeSystem {
             }
         }
         self.gt.tr_copy_from(&md.grasp_jacobian);
-        let nproj = &mut self.dist.internal_projector;
-        nproj.fill_with_identity();
-        linalg::mm(nproj, -1.0, p, &self.gt, 1.0);
         self.updated = true;
         Ok(())
     }
@@ -518,12 +512,17 @@ impl CooperativeSystem {
                 }
             }
         }
+        // f_ee = P u + N w with N w = w − P (Gᵀ w): no n̄×n̄ matrix is formed.
+        self.vd.gemv(1.0, &self.gt, &self.vnb, 0.0); // Gᵀ w
+        self.vd2 -= &self.vd; // u − Gᵀ w
+        dist.grasp_forces.copy_from(&self.vnb);
         dist.grasp_forces
-            .gemv(1.0, &dist.pseudo_inverse, &self.vd2, 0.0);
-        dist.grasp_forces
-            .gemv(1.0, &dist.internal_projector, &self.vnb, 1.0);
+            .gemv(1.0, &dist.pseudo_inverse, &self.vd2, 1.0);
+        // internal force N f_ee = f_ee − P (Gᵀ f_ee)
+        self.vd.gemv(1.0, &self.gt, &dist.grasp_forces, 0.0);
+        dist.internal_force.copy_from(&dist.grasp_forces);
         dist.internal_force
-            .gemv(1.0, &dist.internal_projector, &dist.grasp_forces, 0.0);
+            .gemv(-1.0, &dist.pseudo_inverse, &self.vd, 1.0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
             let am = &self.arm_models[i];
@@ -535,11 +534,18 @@ impl CooperativeSystem {
                     for k in 0..n {
                         s.vn[k] = p.kp * (p.q[k] - self.q[o + k]) - p.kd * self.qd[o + k];
                     }
-                    tau.gemv(1.0, &am.null_projector, &s.vn, 1.0);
+                    am.add_null_space_torque(&s.vn, &mut s.vt, &mut tau);
                 }
             }
         }
         Ok(&self.dist)
+    }
+
+    /// The projector onto internal forces `I − (Gᵀ)⁺ Gᵀ` (n̄×n̄) at the last update. Allocates;
+    /// `distribute` applies it without forming it.
+    pub fn internal_projector(&self) -> DMatrix<f64> {
+        let nb = self.asm.total_task;
+        DMatrix::identity(nb, nb) - &self.dist.pseudo_inverse * &self.gt
     }
 
     /// Θ = −Ω⁻¹ F_d (eq. 17 as corrected) for an environment force `f_d` (d), into `out`.

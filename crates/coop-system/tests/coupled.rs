@@ -50,12 +50,16 @@ fn coupled_equals_constrained(case: &Case, options: SystemOptions, seed: u64) ->
             .solve(&(&u - &m.psi_v0 - &m.gamma))
             .unwrap();
         assert!((&vd_model - &vd_formula).norm() < 1e-9 * (1.0 + vd_model.norm()));
-        let dist = sys.distribute(u.as_slice(), None).unwrap();
+        let dist = sys.distribute(u.as_slice(), None).unwrap().clone();
         let tau = dist.joint_torques.clone();
-        let nproj = dist.internal_projector.clone();
+        let nproj = sys.internal_projector();
         // Gᵀ f_ee = u.
         let gt_f = m.grasp_jacobian.transpose() * &dist.grasp_forces;
         assert!((gt_f - &u).norm() < 1e-9 * (1.0 + u.norm()));
+        assert!(
+            (&nproj * &dist.grasp_forces - &dist.internal_force).norm()
+                < 1e-9 * (1.0 + dist.grasp_forces.norm())
+        );
         let sol = plant
             .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &vec![0.0; d])
             .unwrap();
@@ -154,10 +158,10 @@ fn uncompensated_distribution_adds_arm_dynamics_to_internal_force() {
         let s = random_state(&case, &mut sys, &qn, &mut rng);
         sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
         let u = DVector::from_vec(rng.vec(3, 5.0));
-        let dist = sys.distribute(u.as_slice(), None).unwrap();
+        let dist = sys.distribute(u.as_slice(), None).unwrap().clone();
         let (tau, nproj, f_ee) = (
             dist.joint_torques.clone(),
-            dist.internal_projector.clone(),
+            sys.internal_projector(),
             dist.grasp_forces.clone(),
         );
         let m = sys.model();
@@ -237,7 +241,7 @@ fn task_space_models_match_definitions() {
                 // Joint-space dynamics under τ = Jᵀ f + (I − Jᵀ J̄ᵀ) τ0 give Λ ẍ + μ + p = f.
                 let f = DVector::from_vec(rng.vec(a.task_dim, 10.0));
                 let tau0 = DVector::from_vec(rng.vec(n, 10.0));
-                let tau = j.transpose() * &f + &am.null_projector * &tau0;
+                let tau = j.transpose() * &f + &am.null_projector() * &tau0;
                 let qdd = &mrinv * (tau - &ws.coriolis * &qd - &ws.gravity_torque);
                 let xdd = j * qdd + &am.jdot_qdot;
                 let lhs = &am.mass * xdd + &am.bias + &am.gravity;
@@ -259,7 +263,7 @@ fn task_space_models_match_definitions() {
                     assert!(
                         (&am.coriolis * (j * &qd) - &am.bias).norm() < 1e-8 * (1.0 + mu.norm())
                     );
-                    assert!(am.null_projector.norm() == 0.0);
+                    assert!(am.null_projector().norm() == 0.0);
                 } else {
                     assert!((&am.jacobian_inverse - &jbar).norm() < 1e-8 * (1.0 + jbar.norm()));
                 }

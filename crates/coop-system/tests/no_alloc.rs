@@ -8,7 +8,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use common::*;
-use coop_system::SystemOptions;
+use coop_system::{Posture, SystemOptions};
 
 struct Counting;
 
@@ -44,12 +44,35 @@ fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
     (r, ALLOCS.load(Ordering::SeqCst))
 }
 
+fn sys_posture(case: &Case, qn: &[f64]) -> Vec<Option<Posture>> {
+    let mut out = Vec::new();
+    let mut o = 0;
+    for c in &case.chains {
+        let n = c.dof();
+        out.push(Some(Posture {
+            q: qn[o..o + n].to_vec(),
+            kp: 10.0,
+            kd: 1.0,
+        }));
+        o += n;
+    }
+    out
+}
+
 #[test]
 fn hot_paths_do_not_allocate() {
     for case in [paper_pair(), three_arm(), ur5_pair(), panda_pair()] {
-        let mut sys = system(&case, SystemOptions::default());
+        let qn = nominal_q(&case, &mut system(&case, SystemOptions::default()));
+        // A posture task on every arm, so the null-space torque path runs for the redundant ones.
+        let posture = sys_posture(&case, &qn);
+        let mut sys = system(
+            &case,
+            SystemOptions {
+                posture,
+                ..SystemOptions::default()
+            },
+        );
         let mut plant = plant(&case);
-        let qn = nominal_q(&case, &mut sys);
         let mut rng = Lcg(3);
         let s = random_state(&case, &mut sys, &qn, &mut rng);
         let u = rng.vec(sys.object_dim(), 2.0);
