@@ -687,12 +687,23 @@ fn run_typed<P: SimPose<D>, const D: usize>(
             acc.sigma(t, sig.sigma.as_slice());
         }
         acc.control(u.as_slice(), dt, k == 0);
-        let proj = &nominal.distribution().internal_projector;
-        let mut fnorm2 = 0.0;
-        for r in 0..nb {
+        // Internal part of the plant's grasp forces: λ − (Gᵀ)⁺ (Gᵀ λ), with the nominal model's
+        // (load-share weighted) pseudo-inverse at the sample.
+        let pinv = &nominal.distribution().pseudo_inverse;
+        let gm = &nominal.model().grasp_jacobian;
+        let mut gtl = [0.0; 6];
+        for j in 0..D {
             let mut v = 0.0;
-            for c in 0..nb {
-                v += proj[(r, c)] * sample.grasp_forces[c];
+            for r in 0..nb {
+                v += gm[(r, j)] * sample.grasp_forces[r];
+            }
+            gtl[j] = v;
+        }
+        let mut fnorm2 = 0.0f64;
+        for r in 0..nb {
+            let mut v = sample.grasp_forces[r];
+            for j in 0..D {
+                v -= pinv[(r, j)] * gtl[j];
             }
             fint[r] = v;
             fnorm2 += v * v;
