@@ -8,8 +8,28 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The workspace's `coop` binary, built for this test's profile (a no-op when it is up to date, as
-/// under `cargo test --workspace`, which builds it for coop-cli's own tests).
+/// Newest modification time of the sources the `coop` binary is built from.
+fn newest_source(dir: &Path) -> std::time::SystemTime {
+    let mut newest = std::time::SystemTime::UNIX_EPOCH;
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            let t = if p.is_dir() {
+                newest_source(&p)
+            } else if p.extension().is_some_and(|x| x == "rs" || x == "toml") {
+                e.metadata().and_then(|m| m.modified()).unwrap_or(newest)
+            } else {
+                continue;
+            };
+            newest = newest.max(t);
+        }
+    }
+    newest
+}
+
+/// The workspace's `coop` binary for this test's profile. `cargo test --workspace` has built it
+/// (coop-cli's own tests need it); when it is missing or older than a source file (e.g. under
+/// `cargo test -p coop`), it is built here with `cargo build -p coop-cli --bin coop`.
 fn coop_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");
     // target/<profile>/deps/walkthrough-… → target/<profile>
@@ -18,6 +38,12 @@ fn coop_bin() -> PathBuf {
         .and_then(Path::parent)
         .expect("target dir")
         .to_path_buf();
+    let bin = profile_dir.join(format!("coop{}", std::env::consts::EXE_SUFFIX));
+    let built = std::fs::metadata(&bin).and_then(|m| m.modified()).ok();
+    let sources = newest_source(&root().join("crates")).max(newest_source(&root().join("src")));
+    if built.is_some_and(|b| b >= sources) {
+        return bin;
+    }
     let release = profile_dir.file_name().is_some_and(|n| n == "release");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
@@ -28,7 +54,6 @@ fn coop_bin() -> PathBuf {
     }
     let status = cmd.status().expect("run cargo build");
     assert!(status.success(), "cargo build -p coop-cli failed");
-    let bin = profile_dir.join(format!("coop{}", std::env::consts::EXE_SUFFIX));
     assert!(bin.exists(), "{} not built", bin.display());
     bin
 }
