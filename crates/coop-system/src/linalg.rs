@@ -119,30 +119,35 @@ pub(crate) fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 /// `L Lᵀ x = b` for one right-hand side held in a slice (column-major `ls`, n×n); `inv` holds the
 /// reciprocals of L's diagonal when the caller has them.
 fn cholesky_solve_slice(ls: &[f64], n: usize, inv: Option<&[f64]>, x: &mut [f64]) {
-    let rdiag = |k: usize| match inv {
-        Some(v) => v[k],
-        None => 1.0 / ls[k * n + k],
-    };
+    let x = &mut x[..n];
     // Forward: L y = b, column-oriented (L's columns are contiguous).
-    for k in 0..n {
-        let lk = &ls[k * n..(k + 1) * n];
-        let yk = x[k] * rdiag(k);
-        x[k] = yk;
+    for (k, lk) in ls.chunks_exact(n).enumerate().take(n) {
+        let r = match inv {
+            Some(v) => v[k],
+            None => 1.0 / lk[k],
+        };
+        let (head, tail) = x.split_at_mut(k + 1);
+        let yk = head[k] * r;
+        head[k] = yk;
         if yk != 0.0 {
-            for (xi, li) in x[k + 1..].iter_mut().zip(&lk[k + 1..]) {
+            for (xi, li) in tail.iter_mut().zip(&lk[k + 1..]) {
                 *xi -= li * yk;
             }
         }
     }
     // Backward: Lᵀ x = y; row i of Lᵀ is column i of L.
-    for i in (0..n).rev() {
-        let li = &ls[i * n..(i + 1) * n];
+    for (i, li) in ls.chunks_exact(n).enumerate().take(n).rev() {
+        let r = match inv {
+            Some(v) => v[i],
+            None => 1.0 / li[i],
+        };
+        let (head, tail) = x.split_at_mut(i + 1);
         let s: f64 = li[i + 1..]
             .iter()
-            .zip(&x[i + 1..])
+            .zip(tail.iter())
             .map(|(a, b)| a * b)
             .sum();
-        x[i] = (x[i] - s) * rdiag(i);
+        head[i] = (head[i] - s) * r;
     }
 }
 
