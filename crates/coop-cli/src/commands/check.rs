@@ -149,8 +149,21 @@ pub fn run(args: &CheckArgs) -> Result<(), CheckError> {
     }
 }
 
+/// The path with `a/../` pairs removed lexically (for display: `examples/x/../../robots/a.urdf`
+/// reads `robots/a.urdf`).
 fn short(p: &Path) -> String {
-    p.display().to_string()
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out.iter().collect::<PathBuf>().display().to_string()
 }
 
 fn check(s: &Scenario, samples: usize, r: &mut Report) {
@@ -797,6 +810,16 @@ fn torque_limits(s: &Scenario, chains: &[Chain]) -> Vec<Vec<Option<(f64, &'stati
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn short_paths() {
+        assert_eq!(
+            short(Path::new("examples/x/../../robots/a.urdf")),
+            "robots/a.urdf"
+        );
+        assert_eq!(short(Path::new("../a/./b.toml")), "../a/b.toml");
+        assert_eq!(short(Path::new("/r/s/../t")), "/r/t");
+    }
 
     #[test]
     fn ik_arm_reaches_and_reports_out_of_reach() {
