@@ -5,6 +5,8 @@
 //! [`plot_runs`] writes the equivalents of the paper's Figs. 3–11 (Van, Ge & Ceglarek, Section 6)
 //! plus joint torques and internal forces; see [`FIGURES`] for the list and docs/cli.md (`coop plot`).
 
+#![warn(missing_docs)]
+
 mod data;
 mod figure;
 
