@@ -27,7 +27,7 @@ fn two_link_matches_closed_form() {
     assert_eq!(chain.joint_names(), ["joint1", "joint2"]);
     close(chain.total_mass(), M1 + M2, "mass");
     let mut ws = Workspace::new(&chain);
-    let grid = [-2.0, -0.7, 0.0, 0.4, 1.3, 2.9];
+    let grid: [f64; 6] = [-2.0, -0.7, 0.0, 0.4, 1.3, 2.9];
     for &q1 in &grid {
         for &q2 in &grid {
             let (qd1, qd2) = (0.3 * q2 - 0.5, 0.8 - 0.2 * q1);
