@@ -16,13 +16,17 @@ const I2: f64 = 0.0021;
 const G: f64 = 9.81;
 
 fn close(a: f64, b: f64, what: &str) {
-    assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{what}: {a} vs closed form {b}");
+    assert!(
+        (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+        "{what}: {a} vs closed form {b}"
+    );
 }
 
 #[test]
 fn two_link_matches_closed_form() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut chain = Chain::from_urdf_file(root.join("robots/two_link.urdf"), "base_link", "tool").unwrap();
+    let mut chain =
+        Chain::from_urdf_file(root.join("robots/two_link.urdf"), "base_link", "tool").unwrap();
     chain.set_gravity(Vector3::new(0.0, -G, 0.0));
     assert_eq!(chain.joint_names(), ["joint1", "joint2"]);
     close(chain.total_mass(), M1 + M2, "mass");
@@ -51,7 +55,11 @@ fn two_link_matches_closed_form() {
             coriolis_matrix(&chain, &mut ws, &q, &qd).unwrap();
             for i in 0..2 {
                 for j in 0..2 {
-                    close(ws.coriolis[(i, j)], c[i][j], &format!("C{}{}", i + 1, j + 1));
+                    close(
+                        ws.coriolis[(i, j)],
+                        c[i][j],
+                        &format!("C{}{}", i + 1, j + 1),
+                    );
                 }
             }
             gravity(&chain, &mut ws, &q).unwrap();
