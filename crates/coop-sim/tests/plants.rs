@@ -104,3 +104,27 @@ fn dormand_prince_agrees_with_rk4() {
         "RK4 and Dormand–Prince differ by {worst:.3e} m"
     );
 }
+
+#[test]
+fn squeeze_setpoint_is_the_internal_force_the_plant_produces() {
+    // No disturbance, so the distribution's compensation of the arms' own dynamics is exact and
+    // the plant's internal grasp force equals the squeeze set-point (5 N along the grasp line).
+    let body =
+        "[disturbance]\n[simulation]\nduration = 1.0\ninternal_force = [5.0, 0.0, -5.0, 0.0]\n";
+    for plant in ["constrained", "reduced"] {
+        let o = run(
+            &format!("{body}plant = \"{plant}\"\n"),
+            &format!("squeeze-{plant}"),
+            "ctc",
+        );
+        let tr = o.trace.unwrap();
+        let expected = 50f64.sqrt();
+        let worst = tr
+            .internal_force
+            .iter()
+            .map(|f| (f - expected).abs())
+            .fold(0.0, f64::max);
+        eprintln!("{plant}: internal force norm within {worst:.3e} N of {expected:.4} N");
+        assert!(worst < 1e-6, "{plant}: {worst}");
+    }
+}
