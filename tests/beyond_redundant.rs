@@ -63,7 +63,7 @@ fn posture_torque_does_not_move_the_object() {
         let am = plain.arm_model(i);
         let o = 7 * i;
         let z = nalgebra::DVector::from_fn(7, |k, _| 0.3 * (k as f64 + 1.0).sin());
-        let nz = &am.null_projector.transpose() * &z; // (I − J̄ J) z: J (I − J̄ J) z = 0
+        let nz = am.null_projector().transpose() * &z; // (I − J̄ J) z: J (I − J̄ J) z = 0
         let jn = &am.jacobian * &nz;
         assert!(
             jn.norm() < 1e-9,
