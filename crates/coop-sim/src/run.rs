@@ -227,6 +227,9 @@ fn sys_err(context: &str) -> impl Fn(SystemError) -> SimError + '_ {
     }
 }
 
+/// Topic of the observer's estimate beside the lumped disturbance (`coop.LumpedDisturbance`).
+pub const LUMPED_TOPIC: &str = "/observer/theta_lumped";
+
 fn to_ns(t: f64) -> u64 {
     (t * 1e9).round().max(0.0) as u64
 }
@@ -271,6 +274,7 @@ struct Logging {
     poses: Vec<Isometry3<f64>>,
     links_per_arm: Vec<usize>,
     pose_buf: Vec<f64>,
+    lumped: Option<coop_log::SignalChannel>,
 }
 
 #[allow(clippy::too_many_lines)]
@@ -473,6 +477,25 @@ fn run_typed<P: SimPose<D>, const D: usize>(
             let links_per_arm = lay.arms.iter().map(|a| a.links.len()).collect::<Vec<_>>();
             let total = 1 + links_per_arm.iter().sum::<usize>();
             let every = ((1.0 / (rate * dt)).round() as u64).max(1);
+            let lumped = match info.observer {
+                Some(_) => {
+                    let axes = space.axis_names();
+                    Some(
+                        log.logger()
+                            .add_signal(
+                                LUMPED_TOPIC,
+                                "coop.LumpedDisturbance",
+                                "The observer's estimate beside the lumped disturbance the plant produced, Theta_lumped = v0_dot - (Omega^-1 u + Upsilon) with the nominal model at the sample (F_d plus model mismatch plus faults), and estimate minus lumped.",
+                                &coop_log::SignalLayout::new()
+                                    .group("estimate", axes)
+                                    .group("lumped", axes)
+                                    .group("error", axes),
+                            )
+                            .map_err(out_err)?,
+                    )
+                }
+                None => None,
+            };
             Some(Logging {
                 log,
                 every,
@@ -480,6 +503,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                 poses: vec![Isometry3::identity(); total],
                 links_per_arm,
                 pose_buf: vec![0.0; P::FLAT],
+                lumped,
             })
         }
         _ => None,
@@ -766,6 +790,15 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                 if let Some(th) = &theta_hat {
                     l.observer(tn, th.as_slice(), theta.as_slice())
                         .map_err(out_err)?;
+                    if let Some(ch) = &lg.lumped {
+                        let mut err = [0.0; 6];
+                        for i in 0..D {
+                            err[i] = th[i] - lumped[i];
+                        }
+                        l.logger()
+                            .log_signal_parts(ch, tn, &[th.as_slice(), &lumped[..D], &err[..D]])
+                            .map_err(out_err)?;
+                    }
                 }
                 for (i, slot) in nominal.assembly().arms.iter().enumerate() {
                     let o = slot.joint_offset;

@@ -25,6 +25,27 @@ fn coop_run_writes_mcap_and_summary() {
     let log = coop_log::read(out.join("run.mcap")).unwrap();
     assert!(log.is_complete());
     assert_eq!(log.message_counts()["/object/pose"], 50, "0.5 s at 100 Hz");
+    assert!(
+        !log.message_counts().contains_key("/observer/theta"),
+        "CTC runs no observer"
+    );
+    // With an observer, both observer channels are there.
+    let out2 = dir.join("out-ftismc");
+    let args = cmd_run::RunArgs {
+        scenario: s.path.clone(),
+        out: Some(out2.clone()),
+        controller: Some("ftismc_tuned".into()),
+        log_rate: Some(20.0),
+        quiet: true,
+        json: true,
+    };
+    cmd_run::run(args).unwrap();
+    let counts = coop_log::read(out2.join("run.mcap"))
+        .unwrap()
+        .message_counts();
+    assert_eq!(counts["/observer/theta"], 10, "0.5 s at 20 Hz: {counts:?}");
+    assert_eq!(counts[coop_sim::run::LUMPED_TOPIC], 10);
+    assert_eq!(counts["/control/sigma"], 10);
 }
 
 #[test]
