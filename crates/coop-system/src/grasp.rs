@@ -99,6 +99,11 @@ pub fn grasp_world_pose(x0: &ObjectPose, object_t_grasp: &Isometry3<f64>) -> Iso
 /// With r the world offset of the grasp from the object origin:
 /// planar point `[[1, 0, −r_y], [0, 1, r_x]]`, planar rigid adds `[0, 0, 1]`;
 /// spatial point `[I, −[r]×]`, spatial rigid `[[I, −[r]×], [0, I]]`; Ġ replaces r by ṙ = ω × r.
+///
+/// # Panics
+/// If `g`/`gdot` have fewer than `row + t` rows or `d` columns, or `v0` fewer than d entries (sizes
+/// are the caller's, fixed at construction: [`crate::CooperativeSystem`] and
+/// [`crate::ConstrainedPlant`] check user data before calling).
 #[allow(clippy::too_many_arguments)]
 pub fn attachment_jacobian(
     object: ObjectKind,
@@ -155,7 +160,7 @@ pub fn attachment_jacobian(
 }
 
 /// Grasp-frame coordinates in an arm's task space: the position rows and, for rigid grasps, the
-/// orientation error. Writes `tip − grasp` into `out[row..row+t]`: position difference (world), then
+/// orientation error. Writes `tip − grasp` into `out[..t]` (panics if `out` is shorter): position difference (world), then
 /// (rigid) the rotation vector of `R_tip R_graspᵀ` (spatial, world axes) or the wrapped angle difference
 /// about z (planar). This is the grasp constraint c_i(q, x0) of the plant and the residual of IK.
 pub fn grasp_error(
@@ -291,7 +296,7 @@ mod tests {
             let v0 = DVector::from_column_slice(&v);
             let (g, gd) = g_block(ObjectKind::Planar, gk, &x0, &local, &v0);
             let coords = |h: f64| {
-                let xp = x0.integrate(&v, h);
+                let xp = x0.integrate(&v, h).unwrap();
                 let pos = grasp_position(&xp, &local);
                 let ang = match xp { ObjectPose::Planar(q) => q.z + l[2], _ => unreachable!() };
                 if rigid { DVector::from_vec(vec![pos.x, pos.y, ang]) } else { DVector::from_vec(vec![pos.x, pos.y]) }
@@ -302,8 +307,8 @@ mod tests {
             prop_assert!((&g * &v0 - vel_fd).norm() < 1e-8);
             prop_assert!((&gd * &v0 - acc_fd).norm() < 1e-4);
             // Ġ itself against the difference quotient of G along the motion.
-            let (gp, _) = g_block(ObjectKind::Planar, gk, &x0.integrate(&v, h), &local, &v0);
-            let (gm, _) = g_block(ObjectKind::Planar, gk, &x0.integrate(&v, -h), &local, &v0);
+            let (gp, _) = g_block(ObjectKind::Planar, gk, &x0.integrate(&v, h).unwrap(), &local, &v0);
+            let (gm, _) = g_block(ObjectKind::Planar, gk, &x0.integrate(&v, -h).unwrap(), &local, &v0);
             prop_assert!(((gp - gm) / (2.0 * h) - gd).norm() < 1e-8);
         }
 
@@ -319,7 +324,7 @@ mod tests {
             let (g, gd) = g_block(ObjectKind::Spatial, gk, &x0, &local, &v0);
             let h = 1e-5;
             // Linear: position differences. Angular: ω of the grasp from the rotation difference.
-            let pose = |hh: f64| grasp_world_pose(&x0.integrate(&v, hh), &local);
+            let pose = |hh: f64| grasp_world_pose(&x0.integrate(&v, hh).unwrap(), &local);
             let lin = |hh: f64| pose(hh).translation.vector;
             let vel_lin = (lin(h) - lin(-h)) / (2.0 * h);
             let acc_lin = (lin(h) - lin(0.0) * 2.0 + lin(-h)) / (h * h);
@@ -336,8 +341,8 @@ mod tests {
                     prop_assert!(gdv[3 + i].abs() < 1e-15);
                 }
             }
-            let (gp, _) = g_block(ObjectKind::Spatial, gk, &x0.integrate(&v, h), &local, &v0);
-            let (gm, _) = g_block(ObjectKind::Spatial, gk, &x0.integrate(&v, -h), &local, &v0);
+            let (gp, _) = g_block(ObjectKind::Spatial, gk, &x0.integrate(&v, h).unwrap(), &local, &v0);
+            let (gm, _) = g_block(ObjectKind::Spatial, gk, &x0.integrate(&v, -h).unwrap(), &local, &v0);
             prop_assert!(((gp - gm) / (2.0 * h) - gd).norm() < 1e-8);
         }
     }

@@ -116,9 +116,12 @@ impl ObjectPose {
         }
     }
     /// The pose advanced by the constant velocity `v0` over `dt` (planar: x0 + v0 dt; spatial:
-    /// p + ṗ dt, R ← exp([ω dt]×) R with ω in world axes). For integrators.
-    pub fn integrate(&self, v0: &[f64], dt: f64) -> ObjectPose {
-        match self {
+    /// p + ṗ dt, R ← exp([ω dt]×) R with ω in world axes). For integrators. Errors: `v0` not of
+    /// length d, or a non-finite entry.
+    pub fn integrate(&self, v0: &[f64], dt: f64) -> Result<ObjectPose, SystemError> {
+        crate::error::check_vector("v0", v0, self.kind().dimension())?;
+        crate::error::check_vector("dt", &[dt], 1)?;
+        Ok(match self {
             ObjectPose::Planar(p) => ObjectPose::Planar(p + Vector3::new(v0[0], v0[1], v0[2]) * dt),
             ObjectPose::Spatial(iso) => {
                 let dp = Vector3::new(v0[0], v0[1], v0[2]) * dt;
@@ -129,7 +132,7 @@ impl ObjectPose {
                 out.rotation.renormalize();
                 ObjectPose::Spatial(out)
             }
-        }
+        })
     }
     /// Checks that every number is finite.
     pub(crate) fn check_finite(&self) -> Result<(), SystemError> {
@@ -710,8 +713,8 @@ mod tests {
             let h = 1e-6;
             let mut tp = ObjectTerms::new(6);
             let mut tm = ObjectTerms::new(6);
-            obj.dynamics(&x0.integrate(&v, h), &v0, &grav, &mut tp);
-            obj.dynamics(&x0.integrate(&v, -h), &v0, &grav, &mut tm);
+            obj.dynamics(&x0.integrate(&v, h).unwrap(), &v0, &grav, &mut tp);
+            obj.dynamics(&x0.integrate(&v, -h).unwrap(), &v0, &grav, &mut tm);
             let mdot = (&tp.m0 - &tm.m0) / (2.0 * h);
             let k = &mdot - &t.c0 * 2.0;
             prop_assert!((&k + k.transpose()).norm() < 1e-7, "Ṁ0 − 2C0 not skew: {}", (&k + k.transpose()).norm());
@@ -753,9 +756,11 @@ mod tests {
             Vector3::new(1.0, 2.0, 3.0),
             Vector3::new(0.0, 0.0, 0.5),
         ));
-        let x1 = x0.integrate(&[1.0, 0.0, 0.0, 0.0, 0.0, 2.0], 0.25);
+        let x1 = x0.integrate(&[1.0, 0.0, 0.0, 0.0, 0.0, 2.0], 0.25).unwrap();
         let iso = x1.to_isometry();
         assert!((iso.translation.vector - Vector3::new(1.25, 2.0, 3.0)).norm() < 1e-15);
         assert!((iso.rotation.angle() - 1.0).abs() < 1e-12);
+        assert!(x0.integrate(&[1.0, 0.0, 0.0], 0.1).is_err());
+        assert!(x0.integrate(&[0.0; 6], f64::NAN).is_err());
     }
 }

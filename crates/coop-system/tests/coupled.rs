@@ -312,7 +312,7 @@ fn omega_spd_and_omega_dot_minus_two_psi_skew() {
             let h = 1e-6;
             let shift = |k: f64| {
                 let q: Vec<f64> = s.q.iter().zip(&s.qd).map(|(a, b)| a + k * h * b).collect();
-                (q, s.x0.integrate(&s.v0, k * h))
+                (q, s.x0.integrate(&s.v0, k * h).unwrap())
             };
             let (qp, xp) = shift(1.0);
             let (qm, xm) = shift(-1.0);
