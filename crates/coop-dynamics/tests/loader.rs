@@ -230,3 +230,37 @@ fn aba_refuses_a_joint_that_moves_no_inertia() {
         "{e:?}"
     );
 }
+
+#[test]
+fn body_poses_are_the_child_link_frames() {
+    // Each body pose must equal the tip pose of the chain that ends at that body's link, on arms
+    // whose axes are not +z (ur5: y axes; mixed: skew and −x axes).
+    let cases = [
+        ("robots/ur5.urdf", "base_link", "tool0"),
+        ("tests/fixtures/urdf/mixed.urdf", "base_link", "tool"),
+        ("robots/panda.urdf", "panda_link0", "panda_hand"),
+    ];
+    for (file, base, tip) in cases {
+        let mut chain = Chain::from_urdf_file(repo().join(file), base, tip).unwrap();
+        let pose = Isometry3::new(Vector3::new(0.2, 0.1, -0.3), Vector3::new(-0.4, 0.3, 0.9));
+        chain.set_base_pose(pose);
+        let n = chain.dof();
+        let q: Vec<f64> = (0..n).map(|i| 0.7 - 0.3 * i as f64).collect();
+        let mut ws = Workspace::new(&chain);
+        forward_kinematics(&chain, &mut ws, &q).unwrap();
+        for i in 0..n {
+            let link = &chain.body_link_names()[i];
+            let mut sub = Chain::from_urdf_file(repo().join(file), base, link).unwrap();
+            sub.set_base_pose(pose);
+            assert_eq!(sub.dof(), i + 1);
+            let mut wsub = Workspace::new(&sub);
+            forward_kinematics(&sub, &mut wsub, &q[..=i]).unwrap();
+            let (a, b) = (ws.body_poses[i], wsub.tip_pose);
+            assert!(
+                (a.translation.vector - b.translation.vector).norm() < 1e-14,
+                "{file} {link}"
+            );
+            assert!(a.rotation.angle_to(&b.rotation) < 1e-14, "{file} {link}");
+        }
+    }
+}
