@@ -1,23 +1,31 @@
 //! The run loop allocates nothing per control step: a run twice as long makes exactly as many heap
-//! allocations (setup and summary are the same; logging off, no trace).
+//! allocations on the running thread (setup and summary are the same; logging off, no trace), and
+//! with MCAP logging at every step only a handful more (per chunk, not per step).
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    // Allocations of the current thread only (the test harness's own threads allocate too).
+    static MINE: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+fn bump() {
+    let _ = MINE.try_with(|c| c.set(c.get() + 1));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        bump();
         System.alloc(l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         System.dealloc(p, l)
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        bump();
         System.realloc(p, l, n)
     }
 }
@@ -25,18 +33,19 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn count(duration: f64, plant: &str, controller: &str) -> u64 {
+fn count(duration: f64, plant: &str, controller: &str, rate: f64) -> u64 {
     let body = format!(
-        "[simulation]\nduration = {duration}\nplant = \"{plant}\"\n[logging]\nrate = 0.0\n"
+        "[simulation]\nduration = {duration}\nplant = \"{plant}\"\n[logging]\nrate = {rate:.1}\n"
     );
-    let (s, _) = common::scenario(
-        &format!("alloc-{plant}-{controller}-{duration}"),
-        &body,
-        Some(controller),
-    );
-    let before = ALLOCS.load(Ordering::Relaxed);
-    let o = coop_sim::run_scenario(&s, coop_sim::RunOptions::default()).unwrap();
-    let after = ALLOCS.load(Ordering::Relaxed);
+    let name = format!("alloc-{plant}-{controller}-{duration}-{rate}");
+    let (s, dir) = common::scenario(&name, &body, Some(controller));
+    let opts = coop_sim::RunOptions {
+        out_dir: (rate > 0.0).then(|| dir.join("out")),
+        ..Default::default()
+    };
+    let before = MINE.with(|c| c.get());
+    let o = coop_sim::run_scenario(&s, opts).unwrap();
+    let after = MINE.with(|c| c.get());
     assert!(o.summary.ok);
     after - before
 }
@@ -49,11 +58,21 @@ fn no_allocation_per_control_step() {
         ("reduced", "ctc"),
         ("constrained", "pd_g"),
     ] {
-        let a = count(0.2, plant, controller);
-        let b = count(0.4, plant, controller);
+        let a = count(0.2, plant, controller, 0.0);
+        let b = count(0.4, plant, controller, 0.0);
         assert_eq!(
             a, b,
             "{plant}/{controller}: 200 steps made {a} allocations, 400 steps {b}"
         );
     }
+    // With MCAP logging at every step (coop-log's writer on this thread).
+    let a = count(0.2, "constrained", "ftismc_tuned", 1000.0);
+    let b = count(0.4, "constrained", "ftismc_tuned", 1000.0);
+    eprintln!("with logging: 200 steps {a} allocations, 400 steps {b}");
+    // The 200 extra steps write about 3 400 more messages; the MCAP writer may allocate per chunk
+    // (compression), never per message or step.
+    assert!(
+        b.abs_diff(a) < 20,
+        "with logging: 200 steps {a}, 400 steps {b}"
+    );
 }
