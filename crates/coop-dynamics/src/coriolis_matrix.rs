@@ -1,8 +1,9 @@
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::crba::{base_inertias, inertia_times, spatial_axes};
 use crate::forward_kinematics::base_kinematics;
 use crate::spatial::{check_input, check_workspace, skew};
+use crate::workspace::Scratch;
 use crate::{Chain, DynamicsError, Workspace};
 
 /// Coriolis matrix C(q, q̇) into `ws.coriolis`, Christoffel-consistent: Ṁ − 2C is skew-symmetric
@@ -25,8 +26,23 @@ pub fn coriolis_matrix(
     let n = chain.dof();
     check_input("q", q, n)?;
     check_input("qd", qd, n)?;
-    let s = &mut ws.scratch;
-    base_kinematics(chain, s, q);
+    base_kinematics(chain, &mut ws.scratch, q);
+    fill_coriolis(chain, &mut ws.scratch, &mut ws.coriolis, qd, None);
+    Ok(())
+}
+
+/// C(q, q̇) into `c` from the scratch's base-frame poses (after `base_kinematics`); with `extra`,
+/// also M(q) (full symmetric, as `crba`) and G(q) (as `gravity`) from the same composite inertias:
+/// M_ji = S_jᵀ I_c,i S_i, G_i = S_iᵀ I_c,i (0, −g). Overwrites the scratch's per-body vectors.
+#[inline]
+pub(crate) fn fill_coriolis(
+    chain: &Chain,
+    s: &mut Scratch,
+    c: &mut DMatrix<f64>,
+    qd: &[f64],
+    mut extra: Option<(&mut DMatrix<f64>, &mut DVector<f64>)>,
+) {
+    let n = chain.dof();
     base_inertias(chain, s);
     spatial_axes(chain, s);
     // Body velocities (base frame, linear part at the base origin), Ṡ (v3, v4) and the blocks of B:
@@ -60,7 +76,7 @@ pub fn coriolis_matrix(
         s.m2[i - 1] = s.m2[i - 1] + s.m2[i];
         s.v6[i - 1] = s.v6[i - 1] + s.v6[i];
     }
-    let c = &mut ws.coriolis;
+    let neg_g = -chain.gravity_base;
     for i in 0..n {
         let (m, h, ib, bc11, bc21) = (s.s1[i], s.v5[i], s.m1[i], s.m2[i], s.v6[i]);
         let (sa, sl, sda, sdl) = (s.v1[i], s.v2[i], s.v3[i], s.v4[i]);
@@ -77,6 +93,14 @@ pub fn coriolis_matrix(
             c[(i, j)] = s.v3[j].dot(&f2n) + s.v4[j].dot(&f2f) + s.v1[j].dot(&f3n);
         }
         c[(i, i)] = sa.dot(&f1n) + sl.dot(&f1f);
+        if let Some((mm, g)) = extra.as_mut() {
+            for j in 0..=i {
+                let mji = s.v1[j].dot(&f2n) + s.v2[j].dot(&f2f);
+                mm[(j, i)] = mji;
+                mm[(i, j)] = mji;
+            }
+            // I_c (0, −g) = (h × (−g), −m g)
+            g[i] = sa.dot(&h.cross(&neg_g)) + sl.dot(&(neg_g * m));
+        }
     }
-    Ok(())
 }

@@ -17,7 +17,7 @@ pub fn jacobian(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), Dyna
     Ok(())
 }
 
-fn fill_jacobian(chain: &Chain, ws: &mut Workspace) {
+pub(crate) fn fill_jacobian(chain: &Chain, ws: &mut Workspace) {
     let s = &ws.scratch;
     let rb = &chain.base_rot;
     for (i, body) in chain.bodies.iter().enumerate() {
@@ -53,7 +53,13 @@ pub fn jacobian_dot(
     base_kinematics(chain, &mut ws.scratch, q);
     write_poses(chain, ws);
     fill_jacobian(chain, ws);
+    fill_jacobian_dot(chain, ws, qd);
+    Ok(())
+}
 
+/// J̇ and J̇q̇ into `ws` from the scratch's base-frame poses (after `base_kinematics`).
+/// Uses the scratch's `v1`, `v2`.
+pub(crate) fn fill_jacobian_dot(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
     let n = chain.dof();
     let s = &mut ws.scratch;
     // Angular velocity (v1) and origin velocity (v2) of every body, base frame.
@@ -106,5 +112,4 @@ pub fn jacobian_dot(
     ws.jdot_qdot = nalgebra::Vector6::new(
         acc_lin.x, acc_lin.y, acc_lin.z, acc_ang.x, acc_ang.y, acc_ang.z,
     );
-    Ok(())
 }

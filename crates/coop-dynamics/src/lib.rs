@@ -19,6 +19,7 @@ mod urdf;
 mod workspace;
 
 mod aba;
+mod arm_terms;
 mod coriolis_matrix;
 mod crba;
 mod forward_kinematics;
@@ -27,6 +28,7 @@ mod jacobian;
 mod rnea;
 
 pub use aba::aba;
+pub use arm_terms::arm_terms;
 pub use chain::{Chain, JointKind, JointLimits, SpatialInertia};
 pub use coriolis_matrix::coriolis_matrix;
 pub use crba::crba;

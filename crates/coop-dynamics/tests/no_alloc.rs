@@ -3,7 +3,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use coop_dynamics::{
-    aba, coriolis_matrix, crba, forward_kinematics, gravity, jacobian, jacobian_dot,
+    aba, arm_terms, coriolis_matrix, crba, forward_kinematics, gravity, jacobian, jacobian_dot,
     nonlinear_effects, rnea, Chain, Workspace,
 };
 
@@ -68,6 +68,7 @@ fn algorithms_do_not_allocate() {
             crba(&chain, &mut ws, &q).unwrap();
             coriolis_matrix(&chain, &mut ws, &q, &qd).unwrap();
             gravity(&chain, &mut ws, &q).unwrap();
+            arm_terms(&chain, &mut ws, &q, &qd).unwrap();
             aba(&chain, &mut ws, &q, &qd, &qdd).unwrap();
             // Rejected inputs do not allocate either.
             assert!(rnea(&chain, &mut ws, &q[..n - 1], &qd, &qdd).is_err());

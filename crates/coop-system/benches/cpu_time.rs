@@ -100,7 +100,8 @@ fn run(label: &str, case: Case) {
         )
         .unwrap()
     });
-    // The coop-dynamics calls `update` makes, for all arms, alone.
+    // The coop-dynamics call `update` makes (`arm_terms`), for all arms, alone; and the four
+    // separate algorithms it replaces.
     let chains: Vec<_> = sys
         .assembly()
         .arms
@@ -112,6 +113,12 @@ fn run(label: &str, case: Case) {
         .map(|(c, _, _)| coop_dynamics::Workspace::new(c))
         .collect();
     time("dynamics_calls", &mut || {
+        for ((c, o, n), ws) in chains.iter().zip(wss.iter_mut()) {
+            let (q, qd) = (&s.q[*o..o + n], &s.qd[*o..o + n]);
+            coop_dynamics::arm_terms(c, ws, black_box(q), black_box(qd)).unwrap();
+        }
+    });
+    time("separate_dynamics_calls", &mut || {
         for ((c, o, n), ws) in chains.iter().zip(wss.iter_mut()) {
             let (q, qd) = (&s.q[*o..o + n], &s.qd[*o..o + n]);
             coop_dynamics::jacobian_dot(c, ws, black_box(q), black_box(qd)).unwrap();

@@ -71,9 +71,10 @@ fn bench_case(c: &mut Criterion, label: &str, case: Case) {
     });
 }
 
-/// The coop-dynamics calls `update` makes per arm, to see where its time goes.
+/// The coop-dynamics call `update` makes per arm (`arm_terms`) and the separate algorithms it
+/// replaces, to see where the time goes.
 fn bench_arm_terms(c: &mut Criterion, label: &str, case: Case) {
-    use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian_dot, rnea, Workspace};
+    use coop_dynamics::{arm_terms, coriolis_matrix, crba, gravity, jacobian_dot, rnea, Workspace};
     let mut sys = system(&case, SystemOptions::default());
     let qn = nominal_q(&case, &mut sys);
     let mut rng = Lcg(42);
@@ -83,6 +84,9 @@ fn bench_arm_terms(c: &mut Criterion, label: &str, case: Case) {
     let (q, qd) = (&s.q[..a.dof], &s.qd[..a.dof]);
     let zeros = vec![0.0; a.dof];
     let mut ws = Workspace::new(&chain);
+    c.bench_function(&format!("{label}/arm0_arm_terms"), |b| {
+        b.iter(|| arm_terms(&chain, &mut ws, black_box(q), black_box(qd)).unwrap())
+    });
     c.bench_function(&format!("{label}/arm0_jacobian_dot"), |b| {
         b.iter(|| jacobian_dot(&chain, &mut ws, black_box(q), black_box(qd)).unwrap())
     });

@@ -59,7 +59,6 @@ pub struct ArmTaskModel {
     vn: DVector<f64>,
     vn2: DVector<f64>,
     cqd: DVector<f64>,
-    pub(crate) zeros: Vec<f64>,
 }
 
 impl ArmTaskModel {
@@ -91,7 +90,6 @@ impl ArmTaskModel {
             vn: DVector::zeros(n),
             vn2: DVector::zeros(n),
             cqd: DVector::zeros(n),
-            zeros: vec![0.0; n],
         }
     }
 
@@ -201,9 +199,8 @@ impl ArmTaskModel {
     }
 
     /// Computes M_i, C_i ẋ_i, g_i and (with `coriolis_matrix`) C_i from the joint-space terms in `ws`
-    /// and the Jacobian loaded by [`Self::load_jacobian`]. `ws` must hold `crba` and `gravity`, and
-    /// either `coriolis_matrix` (when `coriolis_matrix` is true) or `rnea(q, q̇, 0)` in `ws.tau`
-    /// (C_r q̇ = τ − g_r; C_i is then not formed).
+    /// (M_r, C_r, g_r, as `coop_dynamics::arm_terms` leaves them) and the Jacobian loaded by
+    /// [`Self::load_jacobian`]. Without `coriolis_matrix`, C_i is not formed.
     pub(crate) fn compute(
         &mut self,
         ws: &Workspace,
@@ -212,12 +209,7 @@ impl ArmTaskModel {
     ) -> Result<(), SystemError> {
         let n = self.dof;
         let qd = nalgebra::DVectorView::from_slice(qd, n);
-        if coriolis_matrix {
-            self.cqd.gemv(1.0, &ws.coriolis, &qd, 0.0);
-        } else {
-            self.cqd.copy_from(&ws.tau);
-            self.cqd -= &ws.gravity_torque;
-        }
+        self.cqd.gemv(1.0, &ws.coriolis, &qd, 0.0);
         if !self.redundant {
             // J⁻¹ by LU.
             self.lu.copy_from(&self.jacobian);
@@ -233,11 +225,13 @@ impl ArmTaskModel {
             linalg::mm(&mut self.nn, 1.0, &ws.mass_matrix, jinv, 0.0);
             linalg::mtm(&mut self.mass, 1.0, jinv, &self.nn, 0.0);
             // C_i = J⁻ᵀ (C_r − M_r J⁻¹ J̇) J⁻¹
-            linalg::mm(&mut self.nn2, 1.0, jinv, &self.jacobian_dot, 0.0); // J⁻¹ J̇
-            self.nn.copy_from(&ws.coriolis);
-            linalg::mm(&mut self.nn, -1.0, &ws.mass_matrix, &self.nn2, 1.0); // C_r − M_r J⁻¹ J̇
-            linalg::mm(&mut self.nn2, 1.0, &self.nn, jinv, 0.0);
-            linalg::mtm(&mut self.coriolis, 1.0, jinv, &self.nn2, 0.0);
+            if coriolis_matrix {
+                linalg::mm(&mut self.nn2, 1.0, jinv, &self.jacobian_dot, 0.0); // J⁻¹ J̇
+                self.nn.copy_from(&ws.coriolis);
+                linalg::mm(&mut self.nn, -1.0, &ws.mass_matrix, &self.nn2, 1.0); // C_r − M_r J⁻¹ J̇
+                linalg::mm(&mut self.nn2, 1.0, &self.nn, jinv, 0.0);
+                linalg::mtm(&mut self.coriolis, 1.0, jinv, &self.nn2, 0.0);
+            }
             // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇)
             self.vn.gemv(1.0, jinv, &self.jdot_qdot, 0.0);
             self.vn2.copy_from(&self.cqd);

@@ -1,7 +1,7 @@
 //! The cooperative system: m arms holding one object, its coupled object-space model (eqs. 16–17) and
 //! the wrench distribution to joint torques.
 
-use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian_dot, rnea, Chain, Workspace};
+use coop_dynamics::{arm_terms, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::arm::ArmTaskModel;
@@ -42,9 +42,9 @@ pub struct SystemOptions {
     /// the internal force the plant sees equals f_int exactly (see [`CooperativeSystem::distribute`]).
     /// Default true.
     pub compensate_internal_force: bool,
-    /// Form the matrices C_i and Ψ (needs the joint-space Coriolis matrix). Ψ v0, which is all the
-    /// controllers use, is exact either way; without it C_r q̇ comes from one RNEA pass and
-    /// [`CoupledModel::psi`] stays zero. Default true.
+    /// Form the matrices C_i and Ψ. Ψ v0, which is all the controllers use, is exact either way
+    /// (from C_r q̇); without it the task-space C_i and Ψ are skipped and [`CoupledModel::psi`] stays
+    /// zero. Default true.
     pub psi_matrix: bool,
 }
 
@@ -352,15 +352,9 @@ impl CooperativeSystem {
             let qdi = &qd[a.joint_offset..a.joint_offset + a.dof];
             let ws = &mut self.ws[i];
             let e = |source| SystemError::Dynamics { arm: i, source };
-            jacobian_dot(&a.chain, ws, qi, qdi).map_err(e)?;
-            crba(&a.chain, ws, qi).map_err(e)?;
-            gravity(&a.chain, ws, qi).map_err(e)?;
+            // One pass: J, J̇, J̇q̇, M_r, C_r, g_r (forward kinematics once).
+            arm_terms(&a.chain, ws, qi, qdi).map_err(e)?;
             let am = &mut self.arm_models[i];
-            if psi_matrix {
-                coriolis_matrix(&a.chain, ws, qi, qdi).map_err(e)?;
-            } else {
-                rnea(&a.chain, ws, qi, qdi, &am.zeros).map_err(e)?;
-            }
             am.load_jacobian(ws, a.rows, i, bound)?;
             am.compute(ws, qdi, psi_matrix)?;
         }

@@ -1,0 +1,37 @@
+use crate::coriolis_matrix::fill_coriolis;
+use crate::forward_kinematics::{base_kinematics, write_poses};
+use crate::jacobian::{fill_jacobian, fill_jacobian_dot};
+use crate::spatial::{check_input, check_workspace};
+use crate::{Chain, DynamicsError, Workspace};
+
+/// Every term of the joint-space model (eq. 8) and of the tip kinematics at (q, q̇) in one pass:
+/// the forward kinematics runs once instead of once per algorithm.
+///
+/// Fills what [`jacobian_dot`](crate::jacobian_dot), [`crba`](crate::crba),
+/// [`gravity`](crate::gravity) and [`coriolis_matrix`](crate::coriolis_matrix) fill, with the same
+/// values (to rounding): `ws.tip_pose`, `ws.body_poses`, `ws.jacobian`, `ws.jacobian_dot`,
+/// `ws.jdot_qdot`, `ws.mass_matrix` (M_r), `ws.coriolis` (C_r, Ṁ − 2C skew-symmetric) and
+/// `ws.gravity_torque` (g_r). M and G come from the composite inertias the Coriolis pass forms
+/// anyway. Allocation-free.
+pub fn arm_terms(
+    chain: &Chain,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<(), DynamicsError> {
+    check_workspace(chain, ws)?;
+    check_input("q", q, chain.dof())?;
+    check_input("qd", qd, chain.dof())?;
+    base_kinematics(chain, &mut ws.scratch, q);
+    write_poses(chain, ws);
+    fill_jacobian(chain, ws);
+    fill_jacobian_dot(chain, ws, qd);
+    fill_coriolis(
+        chain,
+        &mut ws.scratch,
+        &mut ws.coriolis,
+        qd,
+        Some((&mut ws.mass_matrix, &mut ws.gravity_torque)),
+    );
+    Ok(())
+}
