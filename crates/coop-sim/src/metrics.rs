@@ -7,7 +7,8 @@ use serde::Serialize;
 pub struct Event {
     /// Simulation time, s.
     pub t: f64,
-    /// `singularity`, `saturation`, `fault`, `divergence`, `controller`.
+    /// `singularity`, `saturation`, `fault`, `divergence`, `controller`, `redundancy` (a redundant
+    /// arm without a posture task, at t = 0).
     pub kind: String,
     /// What happened.
     pub message: String,

@@ -14,7 +14,7 @@ use coop_dynamics::Chain;
 use coop_log::{ArmSpec as LogArm, LogLevel, ObjectSpace, RunLayout, RunLog};
 use coop_system::{
     ConstrainedPlant, CooperativeSystem, GraspKind, GraspSpec, IkOptions, Object, ObjectKind,
-    ObjectModel, PlantOptions, SystemError, SystemOptions,
+    ObjectModel, PlantOptions, Posture, SystemError, SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, SMatrix, Translation3, UnitQuaternion, Vector3};
 
@@ -54,6 +54,10 @@ pub struct Trace {
     pub u: Vec<Vec<f64>>,
     /// Internal-force norm per sample.
     pub internal_force: Vec<f64>,
+    /// Joint positions per sample (true state; all arms, flat in arm order), rad.
+    pub q: Vec<Vec<f64>>,
+    /// Joint velocities per sample (true state, flat), rad/s.
+    pub qd: Vec<Vec<f64>>,
 }
 
 /// The result of a run that got past setup (it may still have stopped early: `summary.ok`).
@@ -132,6 +136,21 @@ pub fn build(s: &Scenario) -> Result<Built, SimError> {
             UnitQuaternion::from_euler_angles(r, p, y),
         ));
         c.set_gravity(gravity);
+        if let Some(q) = a.posture.as_ref().and_then(|p| p.q.as_ref()) {
+            if q.len() != c.dof() {
+                return Err(invalid(
+                    s,
+                    &format!("arms.{}.posture.q", a.name),
+                    format!(
+                        "has {} values, the chain `{}` → `{}` has {} joints",
+                        q.len(),
+                        a.base_link,
+                        a.tip_link,
+                        c.dof()
+                    ),
+                ));
+            }
+        }
         let mut t = c.clone();
         if let Some(f) = s.mismatch.link_mass_scale.get(&a.name) {
             t.try_scale_body_inertias(*f)
@@ -378,6 +397,66 @@ fn run_typed<P: SimPose<D>, const D: usize>(
     let qd0 = nominal
         .consistent_joint_velocities(&q0, &x0_sys, &v00)
         .map_err(sys_err("initial joint velocities"))?;
+    // Posture tasks (`arms.posture`): q defaults to the start configuration just found, so the
+    // nominal system is rebuilt with them once q0 is known.
+    if s.arms.iter().any(|a| a.posture.is_some()) {
+        let mut offset = 0;
+        let mut postures = Vec::with_capacity(s.arms.len());
+        for (a, &n) in s.arms.iter().zip(&dofs) {
+            postures.push(a.posture.as_ref().map(|p| {
+                Posture {
+                    q: p.q
+                        .clone()
+                        .unwrap_or_else(|| q0[offset..offset + n].to_vec()),
+                    kp: p.kp,
+                    kd: p.kd,
+                }
+            }));
+            offset += n;
+        }
+        let options = SystemOptions {
+            posture: postures,
+            ..nominal.options().clone()
+        };
+        nominal = CooperativeSystem::new(
+            built.nominal_chains.clone(),
+            built.nominal_object.clone(),
+            built.grasps.clone(),
+            options,
+        )
+        .map_err(sys_err("nominal model with posture tasks"))?;
+    }
+    // A posture task needs a null space; a redundant arm without one has unactuated self-motion.
+    let mut start_events = Vec::new();
+    for (i, a) in s.arms.iter().enumerate() {
+        let am = nominal.arm_model(i);
+        match (&a.posture, am.redundant) {
+            (Some(_), false) => {
+                return Err(invalid(
+                    s,
+                    &format!("arms.{}.posture", a.name),
+                    format!(
+                        "the arm is not redundant ({} joints, task dimension {} of its {} grasp): a posture task has no null space to act in",
+                        am.dof,
+                        am.task_dim,
+                        match a.grasp_kind {
+                            GraspKindSpec::Point => "point",
+                            GraspKindSpec::Rigid => "rigid",
+                        }
+                    ),
+                ))
+            }
+            (None, true) => start_events.push(Event {
+                t: 0.0,
+                kind: "redundancy".into(),
+                message: format!(
+                    "arm `{}` is redundant ({} joints, task dimension {}) and has no posture task: its self-motion is not actuated (set arms.posture)",
+                    a.name, am.dof, am.task_dim
+                ),
+            }),
+            _ => {}
+        }
+    }
     // Reject a singular start with a clear message.
     nominal.update(&q0, &qd0, &x0_sys, &v00).map_err(|e| match e {
         SystemError::SingularArm { arm, sigma_min, bound } => SimError::Unreachable {
@@ -517,7 +596,7 @@ fn run_typed<P: SimPose<D>, const D: usize>(
         0.9 * sim.duration,
     );
     let mut summary = Summary::blank();
-    let mut events: Vec<Event> = Vec::new();
+    let mut events: Vec<Event> = start_events;
     let mut tau_arms: Vec<DVector<f64>> = dofs.iter().map(|&n| DVector::zeros(n)).collect();
     let mut tau_flat = vec![0.0; nq];
     let mut q = q0.clone();
@@ -745,12 +824,14 @@ fn run_typed<P: SimPose<D>, const D: usize>(
             tr.error.push(ek.e.as_slice().to_vec());
             tr.u.push(u.as_slice().to_vec());
             tr.internal_force.push(fnorm2.sqrt());
+            tr.q.push(q.clone());
+            tr.qd.push(qd.clone());
         }
         // 8. Logging.
         if let Some(lg) = &mut logging {
             let tn = to_ns(t);
             for ev in events.iter().filter(|e| e.t == t) {
-                let level = if ev.kind == "saturation" {
+                let level = if ev.kind == "saturation" || ev.kind == "redundancy" {
                     LogLevel::Warning
                 } else {
                     LogLevel::Error

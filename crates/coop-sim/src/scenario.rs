@@ -54,6 +54,27 @@ pub struct ArmSpec {
     /// Initial joint guess for inverse kinematics (length = the chain's dof; default zeros).
     #[serde(default)]
     pub initial_joints: Option<Vec<f64>>,
+    /// Null-space posture task of a redundant arm (n > t), passed to coop-system's
+    /// `SystemOptions::posture`; default none.
+    #[serde(default)]
+    pub posture: Option<PostureSpec>,
+}
+
+/// `posture = { q, kp, kd }` on an `[[arms]]` entry: the null-space posture task
+/// `τ_posture = kp (q − q_joints) − kd q̇`, applied through `(I − Jᵀ J̄ᵀ)` so that it does not reach
+/// the grasp (coop-system `Posture`; docs/system.md). Only for redundant arms (joints > task
+/// dimension of the grasp).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PostureSpec {
+    /// Preferred joint angles, rad (length = the chain's dof); default: the arm's start
+    /// configuration (the inverse-kinematics solution at the start pose).
+    #[serde(default)]
+    pub q: Option<Vec<f64>>,
+    /// Stiffness, N m/rad (≥ 0).
+    pub kp: f64,
+    /// Damping, N m s/rad (≥ 0).
+    pub kd: f64,
 }
 
 /// How an arm holds the object.
@@ -574,6 +595,29 @@ impl Scenario {
                     &format!("arms[{i}].name"),
                     format!("duplicate arm name \"{}\"", a.name),
                 ));
+            }
+        }
+        for a in &arms {
+            if let Some(p) = &a.posture {
+                for (k, v) in [("kp", p.kp), ("kd", p.kd)] {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(invalid(
+                            &format!("arms.{}.posture.{k}", a.name),
+                            format!("must be a finite number >= 0, got {v}"),
+                        ));
+                    }
+                }
+                if let Some((j, v)) =
+                    p.q.iter()
+                        .flatten()
+                        .enumerate()
+                        .find(|(_, v)| !v.is_finite())
+                {
+                    return Err(invalid(
+                        &format!("arms.{}.posture.q", a.name),
+                        format!("entry {j} is not finite ({v})"),
+                    ));
+                }
             }
         }
         let mismatch = m.mismatch.clone().unwrap_or_default();
