@@ -4,7 +4,9 @@
 //!
 //! `cargo run --release --example dual_two_link [-- NAME...]` runs every scenario (or the named
 //! ones), writes `runs/dual_two_link/<name>/run.mcap` and `summary.json`, and prints one
-//! comparison table per group. `--no-log` skips the MCAP files (timing without logging).
+//! comparison table per group, then draws the paper-case figures (Figs. 3–11 equivalents) from the
+//! MCAP logs into `runs/dual_two_link/figures/`. `--no-log` skips the MCAP files (timing without
+//! logging) and so the figures; `--no-plot` skips only the figures.
 
 use std::path::{Path, PathBuf};
 
@@ -75,6 +77,7 @@ fn header() -> String {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let no_log = args.iter().any(|a| a == "--no-log");
+    let no_plot = no_log || args.iter().any(|a| a == "--no-plot");
     // `--scenario FILE [CONTROLLER...]` runs one scenario file with the given controllers.
     let custom = args
         .iter()
@@ -181,6 +184,29 @@ fn main() {
     println!("\nErrors in m (x, y, ‖e_p‖) and rad (θ); settle: last time ‖e_p‖ ≥ 1 mm; final: max over the last 10 %;");
     println!("observer: RMS ‖Θ̂ − Θ‖ / RMS ‖Θ‖ with Θ = −Ω⁻¹F_d, then the same against the lumped Θ = v̇0 − (Ω⁻¹u + Υ);\nchatter: RMS of ‖Δu‖/Δt (N/s).");
     println!("Runs written under {}/", out_root.display());
+    if !no_plot {
+        // The paper-case runs, all in one set of figures (coop plot does the same from the CLI).
+        let mcaps: Vec<PathBuf> = results
+            .iter()
+            .filter(|(n, _)| !n.starts_with("mismatch_") && !n.starts_with("fault_"))
+            .map(|(n, _)| out_root.join(n).join("run.mcap"))
+            .filter(|p| p.exists())
+            .collect();
+        if !mcaps.is_empty() {
+            let fig_dir = out_root.join("figures");
+            match coop::plot::plot_runs(&mcaps, &fig_dir) {
+                Ok(files) => println!(
+                    "{} figures written under {}/",
+                    files.len(),
+                    fig_dir.display()
+                ),
+                Err(e) => {
+                    eprintln!("figures: {e}");
+                    failed = true;
+                }
+            }
+        }
+    }
     if failed {
         std::process::exit(1);
     }
