@@ -2,10 +2,10 @@
 //! operational-space form for redundant arms).
 
 use coop_dynamics::Workspace;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use crate::error::SystemError;
-use crate::linalg;
+use crate::{fixed, linalg};
 
 /// Task-space model of one arm, `M_i ẍ_i + C_i ẋ_i + g_i = f_ee_i + F_i` (eq. 9), filled by
 /// [`crate::CooperativeSystem::update`].
@@ -109,6 +109,36 @@ impl ArmTaskModel {
             }
             self.jdot_qdot[r] = ws.jdot_qdot[src];
         }
+        match (self.dof, self.task_dim) {
+            (2, 2) => self.check_singularity_fixed::<2, 2>(arm, bound),
+            (3, 3) => self.check_singularity_fixed::<3, 3>(arm, bound),
+            (6, 6) => self.check_singularity_fixed::<6, 6>(arm, bound),
+            (3, 2) => self.check_singularity_fixed::<3, 2>(arm, bound),
+            (7, 6) => self.check_singularity_fixed::<7, 6>(arm, bound),
+            _ => self.check_singularity(arm, bound),
+        }
+    }
+
+    /// The cheap certificate of [`Self::check_singularity`] for sizes known at compile time; when it
+    /// does not clear the bound, the runtime-sized test decides (exact σ_min).
+    fn check_singularity_fixed<const N: usize, const T: usize>(
+        &mut self,
+        arm: usize,
+        bound: f64,
+    ) -> Result<(), SystemError> {
+        let j = SMatrix::<f64, T, N>::from_column_slice(self.jacobian.as_slice());
+        let mut l = j * j.transpose();
+        if fixed::cholesky(&mut l) {
+            // ‖L⁻¹‖_F² = trace(A⁻¹)
+            let mut x = SMatrix::<f64, T, T>::identity();
+            fixed::forward_solve(&l, &mut x);
+            let lower = 1.0 / x.norm_squared().sqrt();
+            if lower.is_finite() && lower >= bound {
+                self.sigma_min = lower;
+                self.sigma_min_exact = false;
+                return Ok(());
+            }
+        }
         self.check_singularity(arm, bound)
     }
 
@@ -207,6 +237,111 @@ impl ArmTaskModel {
         qd: &[f64],
         coriolis_matrix: bool,
     ) -> Result<(), SystemError> {
+        match (self.dof, self.task_dim) {
+            (2, 2) => self.compute_square::<2>(ws, qd, coriolis_matrix),
+            (3, 3) => self.compute_square::<3>(ws, qd, coriolis_matrix),
+            (6, 6) => self.compute_square::<6>(ws, qd, coriolis_matrix),
+            (3, 2) => self.compute_redundant::<3, 2>(ws, qd, coriolis_matrix),
+            (7, 6) => self.compute_redundant::<7, 6>(ws, qd, coriolis_matrix),
+            _ => self.compute_dyn(ws, qd, coriolis_matrix),
+        }
+    }
+
+    /// [`Self::compute`] for a square arm of size N known at compile time.
+    fn compute_square<const N: usize>(
+        &mut self,
+        ws: &Workspace,
+        qd: &[f64],
+        coriolis_matrix: bool,
+    ) -> Result<(), SystemError> {
+        let mr = SMatrix::<f64, N, N>::from_column_slice(ws.mass_matrix.as_slice());
+        let qd = SVector::<f64, N>::from_column_slice(qd);
+        let gr = SVector::<f64, N>::from_column_slice(ws.gravity_torque.as_slice());
+        let mut lu = SMatrix::<f64, N, N>::from_column_slice(self.jacobian.as_slice());
+        let mut piv = [0usize; N];
+        if !fixed::lu(&mut lu, &mut piv) {
+            return Err(SystemError::SingularMatrix {
+                what: "task Jacobian",
+            });
+        }
+        let mut jinv = SMatrix::<f64, N, N>::identity();
+        fixed::lu_solve(&lu, &piv, &mut jinv);
+        // M_i = J⁻ᵀ M_r J⁻¹
+        let mass = jinv.tr_mul(&(mr * jinv));
+        // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇), g_i = J⁻ᵀ g_r
+        let cr = SMatrix::<f64, N, N>::from_column_slice(ws.coriolis.as_slice());
+        let jdqd = SVector::<f64, N>::from_column_slice(self.jdot_qdot.as_slice());
+        let bias = jinv.tr_mul(&(cr * qd - mr * (jinv * jdqd)));
+        let gravity = jinv.tr_mul(&gr);
+        if coriolis_matrix {
+            // C_i = J⁻ᵀ (C_r − M_r J⁻¹ J̇) J⁻¹
+            let jd = SMatrix::<f64, N, N>::from_column_slice(self.jacobian_dot.as_slice());
+            let c = jinv.tr_mul(&((cr - mr * (jinv * jd)) * jinv));
+            self.coriolis.copy_from_slice(c.as_slice());
+        }
+        self.jacobian_inverse.copy_from_slice(jinv.as_slice());
+        self.mass.copy_from_slice(mass.as_slice());
+        self.bias.copy_from_slice(bias.as_slice());
+        self.gravity.copy_from_slice(gravity.as_slice());
+        Ok(())
+    }
+
+    /// [`Self::compute`] for a redundant arm (N joints, task size T) known at compile time.
+    fn compute_redundant<const N: usize, const T: usize>(
+        &mut self,
+        ws: &Workspace,
+        qd: &[f64],
+        coriolis_matrix: bool,
+    ) -> Result<(), SystemError> {
+        let mr = SMatrix::<f64, N, N>::from_column_slice(ws.mass_matrix.as_slice());
+        let qd = SVector::<f64, N>::from_column_slice(qd);
+        let gr = SVector::<f64, N>::from_column_slice(ws.gravity_torque.as_slice());
+        let cr = SMatrix::<f64, N, N>::from_column_slice(ws.coriolis.as_slice());
+        let j = SMatrix::<f64, T, N>::from_column_slice(self.jacobian.as_slice());
+        // M_r = L Lᵀ; X = M_r⁻¹ Jᵀ.
+        let mut l = mr;
+        if !fixed::cholesky(&mut l) {
+            return Err(SystemError::SingularMatrix {
+                what: "joint-space mass matrix",
+            });
+        }
+        let mut x: SMatrix<f64, N, T> = j.transpose();
+        fixed::cholesky_solve(&l, &mut x);
+        // Λ = (J X)⁻¹
+        let mut lam_inv = j * x;
+        if !fixed::cholesky(&mut lam_inv) {
+            return Err(SystemError::SingularMatrix {
+                what: "J M⁻¹ Jᵀ"
+            });
+        }
+        let mut lam = SMatrix::<f64, T, T>::identity();
+        fixed::cholesky_solve(&lam_inv, &mut lam);
+        // J̄ = X Λ
+        let jbar = x * lam;
+        // μ = J̄ᵀ C_r q̇ − Λ J̇ q̇, p = J̄ᵀ g_r
+        let jdqd = SVector::<f64, T>::from_column_slice(self.jdot_qdot.as_slice());
+        let bias = jbar.tr_mul(&(cr * qd)) - lam * jdqd;
+        let gravity = jbar.tr_mul(&gr);
+        if coriolis_matrix {
+            // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄
+            let jd = SMatrix::<f64, T, N>::from_column_slice(self.jacobian_dot.as_slice());
+            let c = jbar.tr_mul(&(cr * jbar)) - lam * (jd * jbar);
+            self.coriolis.copy_from_slice(c.as_slice());
+        }
+        self.jacobian_inverse.copy_from_slice(jbar.as_slice());
+        self.mass.copy_from_slice(lam.as_slice());
+        self.bias.copy_from_slice(bias.as_slice());
+        self.gravity.copy_from_slice(gravity.as_slice());
+        Ok(())
+    }
+
+    /// [`Self::compute`] for any size (runtime-sized loops).
+    fn compute_dyn(
+        &mut self,
+        ws: &Workspace,
+        qd: &[f64],
+        coriolis_matrix: bool,
+    ) -> Result<(), SystemError> {
         let n = self.dof;
         let qd = nalgebra::DVectorView::from_slice(qd, n);
         self.cqd.gemv(1.0, &ws.coriolis, &qd, 0.0);
@@ -275,5 +410,78 @@ impl ArmTaskModel {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use coop_dynamics::{arm_terms, Chain};
+
+    fn max_rel(a: &[f64], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+            / scale
+    }
+
+    /// The fixed-size paths give what the runtime-sized one gives, for every size they cover.
+    #[test]
+    fn fixed_size_paths_match_the_runtime_sized_path() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let cases: [(&str, &str, &str, &[usize]); 5] = [
+            ("robots/two_link.urdf", "base_link", "tool", &[0, 1]),
+            ("robots/three_link.urdf", "base_link", "tool", &[0, 1, 5]),
+            ("robots/three_link.urdf", "base_link", "tool", &[0, 1]),
+            ("robots/ur5.urdf", "base_link", "tool0", &[0, 1, 2, 3, 4, 5]),
+            (
+                "robots/panda.urdf",
+                "panda_link0",
+                "panda_hand",
+                &[0, 1, 2, 3, 4, 5],
+            ),
+        ];
+        for (file, base, tip, rows) in cases {
+            let chain = Chain::from_urdf_file(root.join(file), base, tip).unwrap();
+            let n = chain.dof();
+            let mut ws = Workspace::new(&chain);
+            let q: Vec<f64> = (0..n).map(|i| 0.4 + 0.3 * i as f64).collect();
+            let qd: Vec<f64> = (0..n).map(|i| 0.7 - 0.25 * i as f64).collect();
+            arm_terms(&chain, &mut ws, &q, &qd).unwrap();
+            for coriolis in [true, false] {
+                let mut fast = ArmTaskModel::new(n, rows.len());
+                fast.load_jacobian(&ws, rows, 0, 0.0).unwrap();
+                let mut slow = fast.clone();
+                slow.check_singularity(0, 0.0).unwrap();
+                assert!(!fast.sigma_min_exact && !slow.sigma_min_exact);
+                let e = (fast.sigma_min - slow.sigma_min).abs() / slow.sigma_min;
+                assert!(
+                    e < 1e-12,
+                    "{file} rows {rows:?}: sigma_min differs by {e:e}"
+                );
+                fast.compute(&ws, &qd, coriolis).unwrap();
+                slow.compute_dyn(&ws, &qd, coriolis).unwrap();
+                let pairs = [
+                    ("mass", fast.mass.as_slice(), slow.mass.as_slice()),
+                    (
+                        "coriolis",
+                        fast.coriolis.as_slice(),
+                        slow.coriolis.as_slice(),
+                    ),
+                    ("bias", fast.bias.as_slice(), slow.bias.as_slice()),
+                    ("gravity", fast.gravity.as_slice(), slow.gravity.as_slice()),
+                    (
+                        "jacobian_inverse",
+                        fast.jacobian_inverse.as_slice(),
+                        slow.jacobian_inverse.as_slice(),
+                    ),
+                ];
+                for (what, a, b) in pairs {
+                    let e = max_rel(a, b);
+                    assert!(e < 1e-12, "{file} rows {rows:?}: {what} differs by {e:e}");
+                }
+            }
+        }
     }
 }

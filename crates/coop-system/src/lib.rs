@@ -23,6 +23,7 @@
 mod arm;
 mod assembly;
 mod error;
+mod fixed;
 mod grasp;
 mod linalg;
 mod object;

@@ -1,0 +1,176 @@
+//! Fixed-size versions of the factorisations in [`crate::linalg`], for the arm and object sizes
+//! that occur in practice (dispatched at run time): with the sizes known at compile time the loops
+//! are unrolled and free of bounds checks. Same algorithms and the same singularity tests as the
+//! runtime-sized routines. Allocation-free (everything on the stack).
+
+use nalgebra::SMatrix;
+
+/// In-place Cholesky factorisation `A = L Lᵀ` (lower triangle read; strict upper zeroed), as
+/// [`crate::linalg::cholesky_in_place`]. `false` when not (numerically) positive definite.
+#[inline(always)]
+pub(crate) fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>) -> bool {
+    for j in 0..N {
+        let d = a[(j, j)];
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let ljj = d.sqrt();
+        let inv = 1.0 / ljj;
+        a[(j, j)] = ljj;
+        for i in j + 1..N {
+            a[(i, j)] *= inv;
+        }
+        for k in j + 1..N {
+            let lkj = a[(k, j)];
+            for i in k..N {
+                let v = a[(i, j)];
+                a[(i, k)] -= lkj * v;
+            }
+        }
+        for i in 0..j {
+            a[(i, j)] = 0.0;
+        }
+    }
+    true
+}
+
+/// `L y = b` in place for every column of `b` (L lower triangular from [`cholesky`]).
+#[inline(always)]
+pub(crate) fn forward_solve<const N: usize, const K: usize>(
+    l: &SMatrix<f64, N, N>,
+    b: &mut SMatrix<f64, N, K>,
+) {
+    for c in 0..K {
+        for k in 0..N {
+            let yk = b[(k, c)] / l[(k, k)];
+            b[(k, c)] = yk;
+            for i in k + 1..N {
+                b[(i, c)] -= l[(i, k)] * yk;
+            }
+        }
+    }
+}
+
+/// `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky`].
+#[inline(always)]
+pub(crate) fn cholesky_solve<const N: usize, const K: usize>(
+    l: &SMatrix<f64, N, N>,
+    b: &mut SMatrix<f64, N, K>,
+) {
+    forward_solve(l, b);
+    for c in 0..K {
+        for i in (0..N).rev() {
+            let mut s = b[(i, c)];
+            for k in i + 1..N {
+                s -= l[(k, i)] * b[(k, c)];
+            }
+            b[(i, c)] = s / l[(i, i)];
+        }
+    }
+}
+
+/// In-place LU factorisation with partial pivoting and the relative singularity test of
+/// [`crate::linalg::lu_in_place`]. `false` when singular.
+#[inline(always)]
+pub(crate) fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N]) -> bool {
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !scale.is_finite() {
+        return false;
+    }
+    let tiny = scale * (N as f64) * f64::EPSILON;
+    for k in 0..N {
+        let mut p = k;
+        let mut best = a[(k, k)].abs();
+        for i in (k + 1)..N {
+            let v = a[(i, k)].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if best.is_nan() || best <= tiny {
+            return false;
+        }
+        if p != k {
+            a.swap_rows(k, p);
+        }
+        let akk = a[(k, k)];
+        for i in (k + 1)..N {
+            let f = a[(i, k)] / akk;
+            a[(i, k)] = f;
+            for j in (k + 1)..N {
+                let v = a[(k, j)];
+                a[(i, j)] -= f * v;
+            }
+        }
+    }
+    true
+}
+
+/// `A x = b` in place for every column of `b`, with `lu`, `piv` from [`lu`].
+#[inline(always)]
+pub(crate) fn lu_solve<const N: usize, const K: usize>(
+    lu: &SMatrix<f64, N, N>,
+    piv: &[usize; N],
+    b: &mut SMatrix<f64, N, K>,
+) {
+    for k in 0..N {
+        if piv[k] != k {
+            b.swap_rows(k, piv[k]);
+        }
+    }
+    for c in 0..K {
+        for k in 0..N {
+            let xk = b[(k, c)];
+            for i in k + 1..N {
+                b[(i, c)] -= lu[(i, k)] * xk;
+            }
+        }
+        for k in (0..N).rev() {
+            let xk = b[(k, c)] / lu[(k, k)];
+            b[(k, c)] = xk;
+            for i in 0..k {
+                b[(i, c)] -= lu[(i, k)] * xk;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, Matrix4, Matrix4x3};
+
+    #[test]
+    fn match_the_runtime_sized_routines() {
+        let b = Matrix4::from_fn(|i, j| ((i * 4 + j) as f64 * 0.7).sin());
+        let spd = b * b.transpose() + Matrix4::identity() * 0.5;
+        let rhs = Matrix4x3::from_fn(|i, j| (i as f64 - 0.3 * j as f64).cos());
+        let mut l = spd;
+        assert!(cholesky(&mut l));
+        let mut x = rhs;
+        cholesky_solve(&l, &mut x);
+        assert!((spd * x - rhs).amax() < 1e-12);
+        let mut ld = DMatrix::from_column_slice(4, 4, spd.as_slice());
+        assert!(crate::linalg::cholesky_in_place(&mut ld));
+        assert!((ld - DMatrix::from_column_slice(4, 4, l.as_slice())).amax() < 1e-14);
+
+        let a = b + Matrix4::identity() * 0.2;
+        let mut f = a;
+        let mut piv = [0; 4];
+        assert!(lu(&mut f, &mut piv));
+        let mut x = rhs;
+        lu_solve(&f, &piv, &mut x);
+        assert!((a * x - rhs).amax() < 1e-12);
+
+        let mut singular = Matrix4::from_fn(|i, j| (i + j) as f64);
+        assert!(!lu(&mut singular, &mut piv));
+        let mut not_pd = -spd;
+        assert!(!cholesky(&mut not_pd));
+        let mut nan = spd;
+        nan[(0, 0)] = f64::NAN;
+        assert!(!cholesky(&mut nan.clone()));
+        assert!(!lu(&mut nan, &mut piv));
+    }
+}
