@@ -8,11 +8,11 @@ use coop::system::{
     ConstrainedPlant, CooperativeSystem, IkOptions, PlantOptions, Posture, SystemOptions,
 };
 
-#[path = "../examples/dual_arm_redundant/posture_run.rs"]
+#[path = "../examples/dual_arm_redundant/metrics.rs"]
 #[allow(dead_code)]
-mod posture_run;
+mod metrics;
 
-use posture_run::{run_with_posture, PostureGains};
+use metrics::{run_redundant, PostureChoice};
 
 fn scenario_file() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/dual_arm_redundant/common.toml")
@@ -130,17 +130,31 @@ fn posture_torque_does_not_move_the_object() {
     );
 }
 
-/// Closed loop, 1.5 s: with the posture task the self-motion stays small and the box tracks; without
-/// it, the unactuated self-motion (gravity's null-space part) runs away.
+/// Closed loop, 1.5 s, through `coop_sim::run_scenario` on the example's scenario file: with its
+/// `posture` keys the self-motion stays small and the box tracks; without them, the unactuated
+/// self-motion (gravity's null-space part) runs away and the run reports the arms as redundant.
 #[test]
 fn posture_task_bounds_self_motion() {
-    let gains = PostureGains {
-        kp: 100.0,
-        kd: 20.0,
-    };
-    let with = run_with_posture(&scenario_file(), Some("ftismc"), Some(1.5), Some(gains)).unwrap();
+    let with = run_redundant(
+        &scenario_file(),
+        Some("ftismc"),
+        Some(1.5),
+        PostureChoice::AsInFile,
+    )
+    .unwrap();
     assert!(with.ok, "with posture: {:?}", with.reason);
-    let without = run_with_posture(&scenario_file(), Some("ftismc"), Some(1.5), None).unwrap();
+    assert!(
+        !with.event_kinds.iter().any(|k| k == "redundancy"),
+        "{:?}",
+        with.event_kinds
+    );
+    let without = run_redundant(
+        &scenario_file(),
+        Some("ftismc"),
+        Some(1.5),
+        PostureChoice::Off,
+    )
+    .unwrap();
     eprintln!(
         "with posture: self-motion {:?} rad, drift {:?} rad, final e_p {:.3e} m, e_R {:.3e} rad; without: self-motion {:?}, ok {} ({:?})",
         with.max_self_motion,
@@ -171,5 +185,15 @@ fn posture_task_bounds_self_motion() {
     assert!(
         worst > 1.0,
         "without the posture task the self-motion should run away, got {worst} rad"
+    );
+    assert_eq!(
+        without
+            .event_kinds
+            .iter()
+            .filter(|k| *k == "redundancy")
+            .count(),
+        2,
+        "{:?}",
+        without.event_kinds
     );
 }
