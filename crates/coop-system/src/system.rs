@@ -2,14 +2,14 @@
 //! the wrench distribution to joint torques.
 
 use coop_dynamics::{arm_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
 
 use crate::arm::ArmTaskModel;
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, grasp_world_pose, GraspSpec};
-use crate::linalg;
 use crate::object::{Object, ObjectPose, ObjectTerms};
+use crate::{fixed, linalg};
 
 /// Null-space posture task of a redundant arm: `τ_posture = kp (q_posture − q) − kd q̇`, applied
 /// through `(I − Jᵀ J̄ᵀ)` so that it does not disturb the grasp.
@@ -108,6 +108,44 @@ pub struct Distribution {
     pub joint_torques: DVector<f64>,
     /// The internal-force set-point f_int (n̄).
     pub internal_force_setpoint: DVector<f64>,
+}
+
+/// Accumulators of [`CooperativeSystem::coupled_fixed`].
+struct Coupled<'a, const D: usize> {
+    omega: &'a mut SMatrix<f64, D, D>,
+    psi: &'a mut SMatrix<f64, D, D>,
+    psi_v0: &'a mut SVector<f64, D>,
+    gamma: &'a mut SVector<f64, D>,
+    gsg: &'a mut SMatrix<f64, D, D>,
+}
+
+/// One arm's share of eq. 16 with its task size T and the object dimension D known at compile time:
+/// Ω += Gᵢᵀ Mᵢ Gᵢ, Ψ += Gᵢᵀ (Mᵢ Ġᵢ + Cᵢ Gᵢ), Ψ v0 += Gᵢᵀ (Mᵢ Ġᵢ v0 + Cᵢ ẋᵢ), Γ += Gᵢᵀ gᵢ and
+/// Gᵀ S G += wᵢ Gᵢᵀ Gᵢ, with Gᵢ the arm's rows (from `r`) of G_grasp.
+#[inline(always)]
+fn arm_block<const T: usize, const D: usize>(
+    md: &CoupledModel,
+    am: &ArmTaskModel,
+    r: usize,
+    w: f64,
+    psi_matrix: bool,
+    acc: &mut Coupled<'_, D>,
+) {
+    let gi = SMatrix::<f64, T, D>::from_fn(|k, c| md.grasp_jacobian[(r + k, c)]);
+    let mi = SMatrix::<f64, T, T>::from_column_slice(am.mass.as_slice());
+    let mgi = mi * gi;
+    *acc.omega += gi.tr_mul(&mgi);
+    if psi_matrix {
+        let gdi = SMatrix::<f64, T, D>::from_fn(|k, c| md.grasp_jacobian_dot[(r + k, c)]);
+        let ci = SMatrix::<f64, T, T>::from_column_slice(am.coriolis.as_slice());
+        *acc.psi += gi.tr_mul(&(mi * gdi + ci * gi));
+    }
+    let gdv = SVector::<f64, T>::from_fn(|k, _| md.gdot_v0[r + k]);
+    let bias = SVector::<f64, T>::from_column_slice(am.bias.as_slice());
+    let grav = SVector::<f64, T>::from_column_slice(am.gravity.as_slice());
+    *acc.psi_v0 += gi.tr_mul(&(mi * gdv + bias));
+    *acc.gamma += gi.tr_mul(&grav);
+    *acc.gsg += gi.tr_mul(&gi) * w;
 }
 
 #[derive(Debug, Clone)]
@@ -393,6 +431,94 @@ impl CooperativeSystem {
                 md.grasp_velocity_error[a.task_offset + r] = s.vt[r] - self.vnb[a.task_offset + r];
             }
         }
+        // Ω, Ψ, Ψ v0, Γ (eq. 16), Ω⁻¹, Υ (eq. 17) and (Gᵀ)⁺: fixed-size code for the object
+        // dimensions and task sizes that occur, runtime-sized loops otherwise.
+        let fixed_tasks = self
+            .asm
+            .arms
+            .iter()
+            .all(|a| matches!(a.task_dim, 2 | 3 | 6));
+        match self.asm.dim {
+            3 if fixed_tasks => self.coupled_fixed::<3>(psi_matrix)?,
+            6 if fixed_tasks => self.coupled_fixed::<6>(psi_matrix)?,
+            _ => self.coupled_dyn(psi_matrix)?,
+        }
+        self.gt.tr_copy_from(&self.model.grasp_jacobian);
+        self.updated = true;
+        Ok(())
+    }
+
+    /// Ω, Ψ, Ψ v0, Γ, Ω⁻¹, Υ and (Gᵀ)⁺ from the arm models and G, Ġ v0, for an object of dimension
+    /// D and arms with task sizes 2, 3 or 6 (all known at compile time).
+    fn coupled_fixed<const D: usize>(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
+        let md = &mut self.model;
+        let ob = &md.object;
+        let mut omega = SMatrix::<f64, D, D>::from_column_slice(ob.m0.as_slice());
+        let mut psi = if psi_matrix {
+            SMatrix::<f64, D, D>::from_column_slice(ob.c0.as_slice())
+        } else {
+            SMatrix::<f64, D, D>::zeros()
+        };
+        let mut psi_v0 = SVector::<f64, D>::from_column_slice(ob.c0_v0.as_slice());
+        let mut gamma = SVector::<f64, D>::from_column_slice(ob.g0.as_slice());
+        let mut gsg = SMatrix::<f64, D, D>::zeros();
+        let mut acc = Coupled {
+            omega: &mut omega,
+            psi: &mut psi,
+            psi_v0: &mut psi_v0,
+            gamma: &mut gamma,
+            gsg: &mut gsg,
+        };
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let am = &self.arm_models[i];
+            let w = self.load_share[i];
+            let r = a.task_offset;
+            match a.task_dim {
+                2 => arm_block::<2, D>(md, am, r, w, psi_matrix, &mut acc),
+                3 => arm_block::<3, D>(md, am, r, w, psi_matrix, &mut acc),
+                _ => arm_block::<6, D>(md, am, r, w, psi_matrix, &mut acc),
+            }
+        }
+        md.omega.copy_from_slice(omega.as_slice());
+        md.psi.copy_from_slice(psi.as_slice());
+        md.psi_v0.copy_from_slice(psi_v0.as_slice());
+        md.gamma.copy_from_slice(gamma.as_slice());
+        // Ω⁻¹ and Υ = −Ω⁻¹ (Ψ v0 + Γ) (eq. 17). LU: the paper's object model makes Ω non-symmetric.
+        let mut lu = omega;
+        let mut piv = [0usize; D];
+        if !fixed::lu(&mut lu, &mut piv) {
+            return Err(SystemError::SingularMatrix { what: "Ω" });
+        }
+        let mut omega_inv = SMatrix::<f64, D, D>::identity();
+        fixed::lu_solve(&lu, &piv, &mut omega_inv);
+        let upsilon = -(omega_inv * (psi_v0 + gamma));
+        md.omega_inv.copy_from_slice(omega_inv.as_slice());
+        md.upsilon.copy_from_slice(upsilon.as_slice());
+        // Weighted pseudo-inverse (Gᵀ)⁺ = S G (Gᵀ S G)⁻¹, block by block.
+        if !fixed::cholesky(&mut gsg) {
+            return Err(SystemError::SingularMatrix { what: "Gᵀ S G" });
+        }
+        let mut gsg_inv = SMatrix::<f64, D, D>::identity();
+        fixed::cholesky_solve(&gsg, &mut gsg_inv);
+        let p = &mut self.dist.pseudo_inverse;
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let w = self.load_share[i];
+            for row in a.task_offset..a.task_offset + a.task_dim {
+                for c in 0..D {
+                    let mut x = 0.0;
+                    for k in 0..D {
+                        x += md.grasp_jacobian[(row, k)] * gsg_inv[(k, c)];
+                    }
+                    p[(row, c)] = w * x;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::coupled_fixed`] for any sizes (runtime-sized loops).
+    fn coupled_dyn(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
+        let md = &mut self.model;
         // Ω, Ψ, Ψ v0, Γ (eq. 16).
         md.omega.copy_from(&md.object.m0);
         if psi_matrix {
@@ -449,8 +575,6 @@ impl CooperativeSystem {
                 }
             }
         }
-        self.gt.tr_copy_from(&md.grasp_jacobian);
-        self.updated = true;
         Ok(())
     }
 
@@ -578,5 +702,122 @@ impl CooperativeSystem {
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+    fn repo() -> std::path::PathBuf {
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+    }
+
+    fn paper_pair() -> (CooperativeSystem, ObjectPose, Vec<f64>) {
+        let urdf = repo().join("robots/two_link.urdf");
+        let chain = |x: f64| {
+            let mut c = Chain::from_urdf_file(&urdf, "base_link", "tool").unwrap();
+            c.set_base_pose(Isometry3::translation(x, 0.0, 0.0));
+            c
+        };
+        let object = Object::from_toml_file(repo().join("objects/paper_bar.toml")).unwrap();
+        let sys = CooperativeSystem::new(
+            vec![chain(-0.25), chain(0.25)],
+            object,
+            vec![GraspSpec::point("left"), GraspSpec::point("right")],
+            SystemOptions {
+                gravity: Vector3::new(0.0, -9.81, 0.0),
+                load_share: Some(vec![1.0, 2.5]),
+                ..SystemOptions::default()
+            },
+        )
+        .unwrap();
+        (
+            sys,
+            ObjectPose::planar(0.01, 0.36, 0.1),
+            vec![0.6, 1.2, 2.5, -1.2],
+        )
+    }
+
+    fn panda_pair() -> (CooperativeSystem, ObjectPose, Vec<f64>) {
+        let urdf = repo().join("robots/panda.urdf");
+        let chain = |x: f64, yaw: f64| {
+            let mut c = Chain::from_urdf_file(&urdf, "panda_link0", "panda_hand").unwrap();
+            c.set_base_pose(Isometry3::from_parts(
+                Translation3::new(x, 0.0, 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+            ));
+            c
+        };
+        let object = Object::from_toml_file(repo().join("objects/box.toml")).unwrap();
+        let sys = CooperativeSystem::new(
+            vec![chain(-0.65, 0.0), chain(0.65, std::f64::consts::PI)],
+            object,
+            vec![GraspSpec::rigid("left"), GraspSpec::rigid("right")],
+            SystemOptions {
+                load_share: Some(vec![0.7, 1.3]),
+                ..SystemOptions::default()
+            },
+        )
+        .unwrap();
+        let q1 = [0.0, 0.3, 0.0, -1.8, 0.0, 2.1, 0.8];
+        let mut q = q1.to_vec();
+        q.extend_from_slice(&q1);
+        (
+            sys,
+            ObjectPose::Spatial(Isometry3::translation(0.0, 0.0, 0.45)),
+            q,
+        )
+    }
+
+    fn max_rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        (a - b).iter().fold(0.0f64, |m, x| m.max(x.abs())) / scale
+    }
+
+    fn as_matrix(v: &DVector<f64>) -> DMatrix<f64> {
+        DMatrix::from_column_slice(v.len(), 1, v.as_slice())
+    }
+
+    /// The fixed-size coupled model (d = 3 with t = 2, d = 6 with t = 6) equals the runtime-sized one.
+    #[test]
+    fn fixed_size_coupled_model_matches_the_runtime_sized_one() {
+        for (mut sys, x0, guess) in [paper_pair(), panda_pair()] {
+            let q = sys.place_arms(&x0, &guess).unwrap();
+            let n = sys.total_dof();
+            let qd: Vec<f64> = (0..n).map(|i| 0.3 - 0.11 * i as f64).collect();
+            let d = sys.object_dim();
+            let v0: Vec<f64> = (0..d).map(|i| 0.2 - 0.13 * i as f64).collect();
+            for psi_matrix in [true, false] {
+                sys.options.psi_matrix = psi_matrix;
+                sys.update(&q, &qd, &x0, &v0).unwrap();
+                let fast = sys.model().clone();
+                let fast_p = sys.distribution().pseudo_inverse.clone();
+                sys.coupled_dyn(psi_matrix).unwrap();
+                let slow = sys.model();
+                let slow_p = &sys.distribution().pseudo_inverse;
+                let pairs = [
+                    ("omega", &fast.omega, &slow.omega),
+                    ("omega_inv", &fast.omega_inv, &slow.omega_inv),
+                    ("psi", &fast.psi, &slow.psi),
+                    ("pseudo_inverse", &fast_p, slow_p),
+                ];
+                for (what, a, b) in pairs {
+                    let e = max_rel(a, b);
+                    assert!(e < 1e-12, "d = {d}: {what} differs by {e:e}");
+                }
+                let vectors = [
+                    ("psi_v0", &fast.psi_v0, &slow.psi_v0),
+                    ("gamma", &fast.gamma, &slow.gamma),
+                    ("upsilon", &fast.upsilon, &slow.upsilon),
+                ];
+                for (what, a, b) in vectors {
+                    let e = max_rel(&as_matrix(a), &as_matrix(b));
+                    assert!(e < 1e-12, "d = {d}: {what} differs by {e:e}");
+                }
+                assert_eq!(fast.psi.amax() == 0.0, !psi_matrix);
+            }
+        }
     }
 }
