@@ -2,7 +2,7 @@
 //! the wrench distribution to joint torques.
 
 use coop_dynamics::{arm_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::arm::ArmTaskModel;
 use crate::assembly::{Assembly, IkOptions};
@@ -146,6 +146,77 @@ fn arm_block<const T: usize, const D: usize>(
     *acc.psi_v0 += gi.tr_mul(&(mi * gdv + bias));
     *acc.gamma += gi.tr_mul(&grav);
     *acc.gsg += gi.tr_mul(&gi) * w;
+}
+
+/// True for a rigid grasp of a spatial object, whose G_i is `[[1, A], [0, 1]]` and Ġ_i
+/// `[[0, Ȧ], [0, 0]]` in 3×3 blocks (A = −[r×], see `grasp::attachment_jacobian`).
+fn rigid_spatial(object: crate::ObjectKind, grasp: crate::GraspKind) -> bool {
+    object == crate::ObjectKind::Spatial && grasp == crate::GraspKind::Rigid
+}
+
+/// [`arm_block`] for a rigid grasp of a spatial object (t = d = 6), using the block structure of
+/// G_i and Ġ_i: with X G = [[X11, X11 A + X12], [X21, X21 A + X22]] and
+/// Gᵀ Y = [[Y1], [Aᵀ Y1 + Y2]], about a quarter of the dense products' work.
+#[inline(always)]
+fn arm_block_rigid<const D: usize>(
+    md: &CoupledModel,
+    am: &ArmTaskModel,
+    r: usize,
+    w: f64,
+    psi_matrix: bool,
+    acc: &mut Coupled<'_, D>,
+) {
+    let blk = |m: &DMatrix<f64>, i0: usize, j0: usize| Matrix3::from_fn(|i, j| m[(i0 + i, j0 + j)]);
+    let add = |m: &mut SMatrix<f64, D, D>, i0: usize, j0: usize, b: &Matrix3<f64>| {
+        for j in 0..3 {
+            for i in 0..3 {
+                m[(i0 + i, j0 + j)] += b[(i, j)];
+            }
+        }
+    };
+    let a = Matrix3::from_fn(|i, j| md.grasp_jacobian[(r + i, 3 + j)]);
+    let at = a.transpose();
+    let (m11, m12) = (blk(&am.mass, 0, 0), blk(&am.mass, 0, 3));
+    let (m21, m22) = (blk(&am.mass, 3, 0), blk(&am.mass, 3, 3));
+    // Ω += Gᵀ (M G)
+    let y12 = m11 * a + m12;
+    let y22 = m21 * a + m22;
+    add(acc.omega, 0, 0, &m11);
+    add(acc.omega, 0, 3, &y12);
+    add(acc.omega, 3, 0, &(at * m11 + m21));
+    add(acc.omega, 3, 3, &(at * y12 + y22));
+    if psi_matrix {
+        // Ψ += Gᵀ (M Ġ + C G)
+        let ad = Matrix3::from_fn(|i, j| md.grasp_jacobian_dot[(r + i, 3 + j)]);
+        let (c11, c12) = (blk(&am.coriolis, 0, 0), blk(&am.coriolis, 0, 3));
+        let (c21, c22) = (blk(&am.coriolis, 3, 0), blk(&am.coriolis, 3, 3));
+        let z12 = m11 * ad + c11 * a + c12;
+        let z22 = m21 * ad + c21 * a + c22;
+        add(acc.psi, 0, 0, &c11);
+        add(acc.psi, 0, 3, &z12);
+        add(acc.psi, 3, 0, &(at * c11 + c21));
+        add(acc.psi, 3, 3, &(at * z12 + z22));
+    }
+    // Ψ v0 += Gᵀ (M Ġ v0 + C ẋ), Γ += Gᵀ g
+    let mi = SMatrix::<f64, 6, 6>::from_column_slice(am.mass.as_slice());
+    let gdv = SVector::<f64, 6>::from_fn(|k, _| md.gdot_v0[r + k]);
+    let vt = mi * gdv + SVector::<f64, 6>::from_column_slice(am.bias.as_slice());
+    let top = |v: &SVector<f64, 6>| Vector3::new(v[0], v[1], v[2]);
+    let bot = |v: &SVector<f64, 6>| Vector3::new(v[3], v[4], v[5]);
+    let gv = SVector::<f64, 6>::from_column_slice(am.gravity.as_slice());
+    let (pt, pb) = (top(&vt), at * top(&vt) + bot(&vt));
+    let (gt, gb) = (top(&gv), at * top(&gv) + bot(&gv));
+    for k in 0..3 {
+        acc.psi_v0[k] += pt[k];
+        acc.psi_v0[3 + k] += pb[k];
+        acc.gamma[k] += gt[k];
+        acc.gamma[3 + k] += gb[k];
+    }
+    // Gᵀ S G += w [[1, A], [Aᵀ, Aᵀ A + 1]]
+    add(acc.gsg, 0, 0, &(Matrix3::identity() * w));
+    add(acc.gsg, 0, 3, &(a * w));
+    add(acc.gsg, 3, 0, &(at * w));
+    add(acc.gsg, 3, 3, &((at * a + Matrix3::identity()) * w));
 }
 
 #[derive(Debug, Clone)]
@@ -474,6 +545,9 @@ impl CooperativeSystem {
             let w = self.load_share[i];
             let r = a.task_offset;
             match a.task_dim {
+                6 if D == 6 && rigid_spatial(self.asm.object.kind, a.grasp.kind) => {
+                    arm_block_rigid(md, am, r, w, psi_matrix, &mut acc)
+                }
                 2 => arm_block::<2, D>(md, am, r, w, psi_matrix, &mut acc),
                 3 => arm_block::<3, D>(md, am, r, w, psi_matrix, &mut acc),
                 _ => arm_block::<6, D>(md, am, r, w, psi_matrix, &mut acc),
@@ -503,6 +577,21 @@ impl CooperativeSystem {
         let p = &mut self.dist.pseudo_inverse;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let w = self.load_share[i];
+            if D == 6 && rigid_spatial(self.asm.object.kind, a.grasp.kind) {
+                // G_i = [[1, A], [0, 1]]: P_i = w [[X_top + A X_bot], [X_bot]], X = (Gᵀ S G)⁻¹.
+                let r = a.task_offset;
+                let am = Matrix3::from_fn(|k, c| md.grasp_jacobian[(r + k, 3 + c)]);
+                for c in 0..D {
+                    let bot = Vector3::new(gsg_inv[(3, c)], gsg_inv[(4, c)], gsg_inv[(5, c)]);
+                    let top =
+                        Vector3::new(gsg_inv[(0, c)], gsg_inv[(1, c)], gsg_inv[(2, c)]) + am * bot;
+                    for k in 0..3 {
+                        p[(r + k, c)] = w * top[k];
+                        p[(r + 3 + k, c)] = w * bot[k];
+                    }
+                }
+                continue;
+            }
             for row in a.task_offset..a.task_offset + a.task_dim {
                 for c in 0..D {
                     let mut x = 0.0;
