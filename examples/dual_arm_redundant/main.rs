@@ -35,7 +35,7 @@ fn row(name: &str, o: &RedundantOutcome) -> String {
             .join(" / ")
     };
     format!(
-        "| {name:<22} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>13} | {:>13} | {:>13} | {:>13} | {:>6.1} | {:>5.1} | {} |",
+        "| {name:<22} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>9.3e} | {:>13} | {:>13} | {:>13} | {:>13} | {:>6.1} | {:>5.1} | {}{} |",
         o.rms_position,
         o.rms_orientation,
         o.final_position,
@@ -50,6 +50,10 @@ fn row(name: &str, o: &RedundantOutcome) -> String {
             "yes".to_string()
         } else {
             format!("NO: {}", o.reason.clone().unwrap_or_default())
+        },
+        match o.drift_beyond_2pi_at {
+            Some(t) => format!(" (an arm's ‖q−q_p‖ > 2π rad from t = {t:.3} s)"),
+            None => String::new(),
         },
     )
 }

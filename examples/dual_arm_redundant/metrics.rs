@@ -48,6 +48,8 @@ pub struct RedundantOutcome {
     pub max_self_motion_rate: Vec<f64>,
     /// The run's realtime factor (simulated s per wall s of the loop; no logging).
     pub realtime_factor: f64,
+    /// First sample time at which an arm's ‖q − q(0)‖ exceeds 2π rad (the self-motion ran away), s.
+    pub drift_beyond_2pi_at: Option<f64>,
     /// Kinds of the run's events (e.g. `redundancy` for an arm without a posture task).
     pub event_kinds: Vec<String>,
 }
@@ -98,6 +100,7 @@ pub fn run_redundant(
     let (mut max_sm, mut max_smr) = (vec![0.0f64; m], vec![0.0f64; m]);
     let (mut sum_p, mut sum_r, mut fin_p, mut fin_r) = (0.0, 0.0, f64::NAN, f64::NAN);
     let t_final = 0.9 * s.simulation.duration;
+    let mut beyond = None;
     let q0 = tr.q.first().ok_or("empty trace")?.clone();
     for (k, (q, qd)) in tr.q.iter().zip(&tr.qd).enumerate() {
         let e = &tr.error[k];
@@ -123,6 +126,9 @@ pub fn run_redundant(
             let dq = DVector::from_fn(n, |j, _| q[o + j] - q0[o + j]);
             max_drift[i] = max_drift[i].max(dq.norm());
             final_drift[i] = dq.norm();
+            if beyond.is_none() && dq.norm() > std::f64::consts::TAU {
+                beyond = Some(tr.t[k]);
+            }
             if q[o..o + n].iter().all(|v| v.is_finite()) {
                 jacobian(&chains[i], &mut ws[i], &q[o..o + n])?;
                 let j = &ws[i].jacobian;
@@ -151,6 +157,7 @@ pub fn run_redundant(
         max_self_motion: max_sm,
         max_self_motion_rate: max_smr,
         realtime_factor: sm.realtime_factor,
+        drift_beyond_2pi_at: beyond,
         event_kinds: sm.events.iter().map(|e| e.kind.clone()).collect(),
     })
 }
