@@ -88,16 +88,20 @@ pub(crate) fn fill_coriolis(
         let (f2n, f2f) = inertia_times(m, &h, &ib, &sa, &sl);
         // F3 = Bcᵀ S_i (angular part only): B11ᵀ s_ang + [b21×]ᵀ s_lin
         let f3n = bc11.tr_mul(&sa) - bc21.cross(&sl);
-        for j in 0..i {
-            c[(j, i)] = s.v1[j].dot(&f1n) + s.v2[j].dot(&f1f);
-            c[(i, j)] = s.v3[j].dot(&f2n) + s.v4[j].dot(&f2f) + s.v1[j].dot(&f3n);
+        // Column-major: entry (r, k) at r + k n.
+        let cs = c.as_mut_slice();
+        let axes = s.v1[..i].iter().zip(&s.v2[..i]);
+        for (j, ((a1, a2), (d1, d2))) in axes.zip(s.v3[..i].iter().zip(&s.v4[..i])).enumerate() {
+            cs[j + i * n] = a1.dot(&f1n) + a2.dot(&f1f);
+            cs[i + j * n] = d1.dot(&f2n) + d2.dot(&f2f) + a1.dot(&f3n);
         }
-        c[(i, i)] = sa.dot(&f1n) + sl.dot(&f1f);
+        cs[i + i * n] = sa.dot(&f1n) + sl.dot(&f1f);
         if let Some((mm, g)) = extra.as_mut() {
-            for j in 0..=i {
-                let mji = s.v1[j].dot(&f2n) + s.v2[j].dot(&f2f);
-                mm[(j, i)] = mji;
-                mm[(i, j)] = mji;
+            let ms = mm.as_mut_slice();
+            for (j, (a1, a2)) in s.v1[..=i].iter().zip(&s.v2[..=i]).enumerate() {
+                let mji = a1.dot(&f2n) + a2.dot(&f2f);
+                ms[j + i * n] = mji;
+                ms[i + j * n] = mji;
             }
             // I_c (0, −g) = (h × (−g), −m g)
             g[i] = sa.dot(&h.cross(&neg_g)) + sl.dot(&(neg_g * m));

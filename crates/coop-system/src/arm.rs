@@ -102,11 +102,21 @@ impl ArmTaskModel {
         arm: usize,
         bound: f64,
     ) -> Result<(), SystemError> {
-        for (r, &src) in rows.iter().enumerate() {
-            for c in 0..self.dof {
-                self.jacobian[(r, c)] = ws.jacobian[(src, c)];
-                self.jacobian_dot[(r, c)] = ws.jacobian_dot[(src, c)];
+        // Column-major copies, column by column (ws: 6 rows; self: t rows).
+        let t = rows.len();
+        let (js, jds) = (ws.jacobian.as_slice(), ws.jacobian_dot.as_slice());
+        let cols = self.jacobian.as_mut_slice().chunks_exact_mut(t);
+        let dcols = self.jacobian_dot.as_mut_slice().chunks_exact_mut(t);
+        for ((col, dcol), (src, dsrc)) in cols
+            .zip(dcols)
+            .zip(js.chunks_exact(6).zip(jds.chunks_exact(6)))
+        {
+            for (r, &k) in rows.iter().enumerate() {
+                col[r] = src[k];
+                dcol[r] = dsrc[k];
             }
+        }
+        for (r, &src) in rows.iter().enumerate() {
             self.jdot_qdot[r] = ws.jdot_qdot[src];
         }
         match (self.dof, self.task_dim) {
