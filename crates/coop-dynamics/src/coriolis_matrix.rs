@@ -60,8 +60,10 @@ pub(crate) fn fill_coriolis(
         let nv = ib * w + h.cross(&v);
         let ww = skew(&w);
         let vh = v.dot(&h);
-        let mut b11: Matrix3<f64> =
-            ww * ib - ib * ww - (h * v.transpose() + v * h.transpose()) - skew(&nv);
+        // [w×] Ī − Ī [w×] = P + Pᵀ with P = [w×] Ī (Ī symmetric, [w×] skew).
+        let p = ww * ib;
+        let hv = h * v.transpose();
+        let mut b11: Matrix3<f64> = p + p.transpose() - (hv + hv.transpose()) - skew(&nv);
         b11[(0, 0)] += 2.0 * vh;
         b11[(1, 1)] += 2.0 * vh;
         b11[(2, 2)] += 2.0 * vh;

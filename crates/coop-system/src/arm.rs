@@ -333,9 +333,9 @@ impl ArmTaskModel {
         let bias = jbar.tr_mul(&(cr * qd)) - lam * jdqd;
         let gravity = jbar.tr_mul(&gr);
         if coriolis_matrix {
-            // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄
+            // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄ = (J̄ᵀ C_r − Λ J̇) J̄
             let jd = SMatrix::<f64, T, N>::from_column_slice(self.jacobian_dot.as_slice());
-            let c = jbar.tr_mul(&(cr * jbar)) - lam * (jd * jbar);
+            let c = (jbar.tr_mul(&cr) - lam * jd) * jbar;
             self.coriolis.copy_from_slice(c.as_slice());
         }
         self.jacobian_inverse.copy_from_slice(jbar.as_slice());
