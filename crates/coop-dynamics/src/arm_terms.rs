@@ -1,6 +1,6 @@
 use crate::coriolis_matrix::fill_coriolis;
 use crate::forward_kinematics::{base_kinematics, write_poses};
-use crate::jacobian::{fill_jacobian, fill_jacobian_dot};
+use crate::jacobian::{fill_jacobian, fill_jacobian_dot_from_axes};
 use crate::spatial::{check_input, check_workspace};
 use crate::{Chain, DynamicsError, Workspace};
 
@@ -25,7 +25,6 @@ pub fn arm_terms(
     base_kinematics(chain, &mut ws.scratch, q);
     write_poses(chain, ws);
     fill_jacobian(chain, ws);
-    fill_jacobian_dot(chain, ws, qd);
     fill_coriolis(
         chain,
         &mut ws.scratch,
@@ -33,5 +32,7 @@ pub fn arm_terms(
         qd,
         Some((&mut ws.mass_matrix, &mut ws.gravity_torque)),
     );
+    // J̇ from the spatial axes and their rates, which the Coriolis pass has just formed.
+    fill_jacobian_dot_from_axes(chain, ws, qd);
     Ok(())
 }

@@ -113,3 +113,41 @@ pub(crate) fn fill_jacobian_dot(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
         acc_lin.x, acc_lin.y, acc_lin.z, acc_ang.x, acc_ang.y, acc_ang.z,
     );
 }
+
+/// J̇ and J̇q̇ into `ws` from the spatial axes S_i = (`v1`, `v2`) and their rates Ṡ_i = v_i × S_i
+/// (`v3`, `v4`) that the Coriolis pass leaves in the scratch (base frame, linear parts at the base
+/// origin). The tip Jacobian's column is J_i = (s_l + s_a × p_tip, s_a), so
+/// J̇_i = (ṡ_l + ṡ_a × p_tip + s_a × ṗ_tip, ṡ_a) with ṗ_tip = v_n + ω_n × p_tip.
+pub(crate) fn fill_jacobian_dot_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
+    let s = &ws.scratch;
+    let n = chain.dof();
+    let mut w = Vector3::zeros();
+    let mut v = Vector3::zeros();
+    for ((sa, sl), &qdi) in s.v1[..n].iter().zip(&s.v2[..n]).zip(qd) {
+        w += sa * qdi;
+        v += sl * qdi;
+    }
+    let p = s.tip_pos;
+    let pd = v + w.cross(&p);
+    let rb = &chain.base_rot;
+    let mut acc_lin = Vector3::zeros();
+    let mut acc_ang = Vector3::zeros();
+    let cols = ws.jacobian_dot.as_mut_slice().chunks_exact_mut(6);
+    for (i, col) in cols.enumerate().take(n) {
+        let lin = s.v4[i] + s.v3[i].cross(&p) + s.v1[i].cross(&pd);
+        let ang = s.v3[i];
+        acc_lin += lin * qd[i];
+        acc_ang += ang * qd[i];
+        let (lin, ang) = (rb * lin, rb * ang);
+        col[0] = lin.x;
+        col[1] = lin.y;
+        col[2] = lin.z;
+        col[3] = ang.x;
+        col[4] = ang.y;
+        col[5] = ang.z;
+    }
+    let (acc_lin, acc_ang) = (rb * acc_lin, rb * acc_ang);
+    ws.jdot_qdot = nalgebra::Vector6::new(
+        acc_lin.x, acc_lin.y, acc_lin.z, acc_ang.x, acc_ang.y, acc_ang.z,
+    );
+}

@@ -269,13 +269,18 @@ impl Object {
         let d = self.dimension();
         debug_assert_eq!(v0.len(), d);
         if self.model == ObjectModel::Paper {
+            // Column-major stores and C0 v0 on plain slices (3×3, constant).
+            let (m0, c0) = (out.m0.as_mut_slice(), out.c0.as_mut_slice());
             for r in 0..3 {
+                let mut cv = 0.0;
                 for c in 0..3 {
-                    out.m0[(r, c)] = PAPER_M0[3 * r + c];
-                    out.c0[(r, c)] = PAPER_M0[3 * r + c];
+                    let x = PAPER_M0[3 * r + c];
+                    m0[r + 3 * c] = x;
+                    c0[r + 3 * c] = x;
+                    cv += x * v0[c];
                 }
+                out.c0_v0[r] = cv;
             }
-            out.c0.mul_to(v0, &mut out.c0_v0);
             out.g0[0] = 0.0;
             out.g0[1] = -9.8;
             out.g0[2] = 0.0;
