@@ -324,8 +324,7 @@ impl ArmTaskModel {
                 what: "J M⁻¹ Jᵀ"
             });
         }
-        let mut lam = SMatrix::<f64, T, T>::identity();
-        fixed::cholesky_solve(&lam_inv, &mut lam);
+        let lam = fixed::cholesky_inverse(&lam_inv);
         // J̄ = X Λ
         let jbar = x * lam;
         // μ = J̄ᵀ C_r q̇ − Λ J̇ q̇, p = J̄ᵀ g_r

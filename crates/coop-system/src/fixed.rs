@@ -40,9 +40,10 @@ pub(crate) fn forward_solve<const N: usize, const K: usize>(
     l: &SMatrix<f64, N, N>,
     b: &mut SMatrix<f64, N, K>,
 ) {
+    let inv: [f64; N] = std::array::from_fn(|k| 1.0 / l[(k, k)]);
     for c in 0..K {
         for k in 0..N {
-            let yk = b[(k, c)] / l[(k, k)];
+            let yk = b[(k, c)] * inv[k];
             b[(k, c)] = yk;
             for i in k + 1..N {
                 b[(i, c)] -= l[(i, k)] * yk;
@@ -58,15 +59,48 @@ pub(crate) fn cholesky_solve<const N: usize, const K: usize>(
     b: &mut SMatrix<f64, N, K>,
 ) {
     forward_solve(l, b);
+    let inv: [f64; N] = std::array::from_fn(|k| 1.0 / l[(k, k)]);
     for c in 0..K {
         for i in (0..N).rev() {
             let mut s = b[(i, c)];
             for k in i + 1..N {
                 s -= l[(k, i)] * b[(k, c)];
             }
-            b[(i, c)] = s / l[(i, i)];
+            b[(i, c)] = s * inv[i];
         }
     }
+}
+
+/// `(L Lᵀ)⁻¹` with `l` from [`cholesky`], as `L⁻ᵀ L⁻¹` from the triangular `L⁻¹` (about a third of
+/// the work of solving against the identity); symmetric by construction.
+#[inline(always)]
+pub(crate) fn cholesky_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    // Y = L⁻¹, lower triangular: column c is zero above row c.
+    let mut y = SMatrix::<f64, N, N>::zeros();
+    let inv: [f64; N] = std::array::from_fn(|k| 1.0 / l[(k, k)]);
+    for c in 0..N {
+        y[(c, c)] = inv[c];
+        for i in c + 1..N {
+            let mut s = 0.0;
+            for k in c..i {
+                s -= l[(i, k)] * y[(k, c)];
+            }
+            y[(i, c)] = s * inv[i];
+        }
+    }
+    // (Yᵀ Y)_ij = Σ_{k ≥ max(i, j)} Y_ki Y_kj
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        for i in j..N {
+            let mut s = 0.0;
+            for k in i..N {
+                s += y[(k, i)] * y[(k, j)];
+            }
+            out[(i, j)] = s;
+            out[(j, i)] = s;
+        }
+    }
+    out
 }
 
 /// In-place LU factorisation with partial pivoting and the relative singularity test of
@@ -120,6 +154,7 @@ pub(crate) fn lu_solve<const N: usize, const K: usize>(
             b.swap_rows(k, piv[k]);
         }
     }
+    let inv: [f64; N] = std::array::from_fn(|k| 1.0 / lu[(k, k)]);
     for c in 0..K {
         for k in 0..N {
             let xk = b[(k, c)];
@@ -128,7 +163,7 @@ pub(crate) fn lu_solve<const N: usize, const K: usize>(
             }
         }
         for k in (0..N).rev() {
-            let xk = b[(k, c)] / lu[(k, k)];
+            let xk = b[(k, c)] * inv[k];
             b[(k, c)] = xk;
             for i in 0..k {
                 b[(i, c)] -= lu[(i, k)] * xk;
@@ -152,6 +187,9 @@ mod tests {
         let mut x = rhs;
         cholesky_solve(&l, &mut x);
         assert!((spd * x - rhs).amax() < 1e-12);
+        let inv = cholesky_inverse(&l);
+        assert!((spd * inv - Matrix4::identity()).amax() < 1e-12);
+        assert_eq!(inv, inv.transpose());
         let mut ld = DMatrix::from_column_slice(4, 4, spd.as_slice());
         assert!(crate::linalg::cholesky_in_place(&mut ld));
         assert!((ld - DMatrix::from_column_slice(4, 4, l.as_slice())).amax() < 1e-14);

@@ -572,8 +572,7 @@ impl CooperativeSystem {
         if !fixed::cholesky(&mut gsg) {
             return Err(SystemError::SingularMatrix { what: "Gᵀ S G" });
         }
-        let mut gsg_inv = SMatrix::<f64, D, D>::identity();
-        fixed::cholesky_solve(&gsg, &mut gsg_inv);
+        let gsg_inv = fixed::cholesky_inverse(&gsg);
         let p = &mut self.dist.pseudo_inverse;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let w = self.load_share[i];
