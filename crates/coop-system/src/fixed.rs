@@ -129,9 +129,9 @@ pub(crate) fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N
         if p != k {
             a.swap_rows(k, p);
         }
-        let akk = a[(k, k)];
+        let rkk = 1.0 / a[(k, k)];
         for i in (k + 1)..N {
-            let f = a[(i, k)] / akk;
+            let f = a[(i, k)] * rkk;
             a[(i, k)] = f;
             for j in (k + 1)..N {
                 let v = a[(k, j)];
