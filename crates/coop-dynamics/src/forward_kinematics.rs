@@ -20,7 +20,7 @@ pub fn forward_kinematics(
     Ok(())
 }
 
-/// Local transforms and base-frame poses of every body's internal frame, and the tip's.
+/// Base-frame poses of every body's internal frame (`w_rot`, `w_pos`) and the tip's.
 #[inline]
 pub(crate) fn base_kinematics(chain: &Chain, s: &mut Scratch, q: &[f64]) {
     let mut r0 = nalgebra::Matrix3::identity();
@@ -34,8 +34,6 @@ pub(crate) fn base_kinematics(chain: &Chain, s: &mut Scratch, q: &[f64]) {
             p0 += r0 * p;
             r0 *= r;
         }
-        s.rot[i] = r;
-        s.pos[i] = p;
         s.w_rot[i] = r0;
         s.w_pos[i] = p0;
     }

@@ -318,15 +318,18 @@ impl Object {
             ObjectKind::Spatial => 3,
         };
         if self.com == Vector3::zeros() {
-            // X = I: M0 = M_c, C0 = C_c, g0 = [−m g; 0].
+            // X = I: M0 = M_c, C0 = C_c, g0 = [−m g; 0]; C0 v0 from C_c's angular block only.
             out.m0.copy_from(&out.mc);
             out.c0.fill(0.0);
+            out.c0_v0.fill(0.0);
             for i in 0..angular {
+                let mut cv = 0.0;
                 for j in 0..angular {
                     out.c0[(3 + i, 3 + j)] = cc[(i, j)];
+                    cv += cc[(i, j)] * v0[3 + j];
                 }
+                out.c0_v0[3 + i] = cv;
             }
-            out.c0.mul_to(v0, &mut out.c0_v0);
             out.g0.copy_from(&out.wg);
             return;
         }
