@@ -1,6 +1,6 @@
 use crate::coriolis_matrix::fill_coriolis;
 use crate::forward_kinematics::{base_kinematics, write_poses};
-use crate::jacobian::{fill_jacobian, fill_jacobian_dot_from_axes};
+use crate::jacobian::fill_jacobians_from_axes;
 use crate::spatial::{check_input, check_workspace};
 use crate::{Chain, DynamicsError, Workspace};
 
@@ -24,7 +24,6 @@ pub fn arm_terms(
     check_input("qd", qd, chain.dof())?;
     base_kinematics(chain, &mut ws.scratch, q);
     write_poses(chain, ws);
-    fill_jacobian(chain, ws);
     fill_coriolis(
         chain,
         &mut ws.scratch,
@@ -32,7 +31,7 @@ pub fn arm_terms(
         qd,
         Some((&mut ws.mass_matrix, &mut ws.gravity_torque)),
     );
-    // J̇ from the spatial axes and their rates, which the Coriolis pass has just formed.
-    fill_jacobian_dot_from_axes(chain, ws, qd);
+    // J and J̇ from the spatial axes and their rates, which the Coriolis pass has just formed.
+    fill_jacobians_from_axes(chain, ws, qd);
     Ok(())
 }

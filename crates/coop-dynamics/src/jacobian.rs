@@ -114,11 +114,11 @@ pub(crate) fn fill_jacobian_dot(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
     );
 }
 
-/// J̇ and J̇q̇ into `ws` from the spatial axes S_i = (`v1`, `v2`) and their rates Ṡ_i = v_i × S_i
+/// J, J̇ and J̇q̇ into `ws` from the spatial axes S_i = (`v1`, `v2`) and their rates Ṡ_i = v_i × S_i
 /// (`v3`, `v4`) that the Coriolis pass leaves in the scratch (base frame, linear parts at the base
 /// origin). The tip Jacobian's column is J_i = (s_l + s_a × p_tip, s_a), so
 /// J̇_i = (ṡ_l + ṡ_a × p_tip + s_a × ṗ_tip, ṡ_a) with ṗ_tip = v_n + ω_n × p_tip.
-pub(crate) fn fill_jacobian_dot_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
+pub(crate) fn fill_jacobians_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
     let s = &ws.scratch;
     let n = chain.dof();
     let mut w = Vector3::zeros();
@@ -132,8 +132,17 @@ pub(crate) fn fill_jacobian_dot_from_axes(chain: &Chain, ws: &mut Workspace, qd:
     let rb = &chain.base_rot;
     let mut acc_lin = Vector3::zeros();
     let mut acc_ang = Vector3::zeros();
+    let jcols = ws.jacobian.as_mut_slice().chunks_exact_mut(6);
     let cols = ws.jacobian_dot.as_mut_slice().chunks_exact_mut(6);
-    for (i, col) in cols.enumerate().take(n) {
+    for (i, (col, jcol)) in cols.zip(jcols).enumerate().take(n) {
+        let jl = rb * (s.v2[i] + s.v1[i].cross(&p));
+        let ja = rb * s.v1[i];
+        jcol[0] = jl.x;
+        jcol[1] = jl.y;
+        jcol[2] = jl.z;
+        jcol[3] = ja.x;
+        jcol[4] = ja.y;
+        jcol[5] = ja.z;
         let lin = s.v4[i] + s.v3[i].cross(&p) + s.v1[i].cross(&pd);
         let ang = s.v3[i];
         acc_lin += lin * qd[i];
