@@ -15,7 +15,7 @@
 //! `(A M_big⁻¹ Aᵀ) λ = …` is n̄×n̄, then the accelerations follow. The plant owns its chains and object,
 //! so it can carry parameters that differ from the controller's model.
 
-use coop_dynamics::{crba, jacobian_dot, rnea, Chain, Workspace};
+use coop_dynamics::{arm_terms, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
@@ -68,7 +68,6 @@ struct PlantArm {
     tt: DMatrix<f64>,
     qdd_free: DVector<f64>,
     jdq: DVector<f64>,
-    zeros: Vec<f64>,
     err: Vec<f64>,
 }
 
@@ -127,7 +126,6 @@ impl ConstrainedPlant {
                 tt: DMatrix::zeros(a.task_dim, a.task_dim),
                 qdd_free: DVector::zeros(a.dof),
                 jdq: DVector::zeros(a.task_dim),
-                zeros: vec![0.0; a.dof],
                 err: vec![0.0; a.task_dim],
             })
             .collect();
@@ -225,9 +223,8 @@ impl ConstrainedPlant {
             let ws = &mut self.ws[i];
             let pa = &mut self.arms[i];
             let e = |source| SystemError::Dynamics { arm: i, source };
-            jacobian_dot(&a.chain, ws, qi, qdi).map_err(e)?;
-            crba(&a.chain, ws, qi).map_err(e)?;
-            rnea(&a.chain, ws, qi, qdi, &pa.zeros).map_err(e)?; // h = C q̇ + g
+            // One kinematics pass: J, J̇ q̇, M, C and G.
+            arm_terms(&a.chain, ws, qi, qdi).map_err(e)?;
             for (k, &src) in a.rows.iter().enumerate() {
                 for c in 0..n {
                     pa.j[(k, c)] = ws.jacobian[(src, c)];
@@ -240,8 +237,13 @@ impl ConstrainedPlant {
                     what: "arm mass matrix",
                 });
             }
+            // q̈_free = M⁻¹ (τ − C q̇ − G)
             for k in 0..n {
-                pa.qdd_free[k] = tau[o + k] - ws.tau[k];
+                let mut h = ws.gravity_torque[k];
+                for c in 0..n {
+                    h += ws.coriolis[(k, c)] * qdi[c];
+                }
+                pa.qdd_free[k] = tau[o + k] - h;
             }
             linalg::cholesky_solve_vector(&pa.l, &mut pa.qdd_free);
             pa.y.tr_copy_from(&pa.j);
