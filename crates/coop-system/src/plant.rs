@@ -16,10 +16,11 @@
 //! so it can carry parameters that differ from the controller's model.
 
 use coop_dynamics::{arm_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
+use crate::fixed;
 use crate::grasp::{grasp_error, grasp_world_pose, GraspSpec};
 use crate::linalg;
 use crate::object::{Object, ObjectPose, ObjectTerms};
@@ -231,12 +232,6 @@ impl ConstrainedPlant {
                 }
                 pa.jdq[k] = ws.jdot_qdot[src];
             }
-            pa.l.copy_from(&ws.mass_matrix);
-            if !linalg::cholesky_in_place(&mut pa.l) {
-                return Err(SystemError::SingularMatrix {
-                    what: "arm mass matrix",
-                });
-            }
             // q̈_free = M⁻¹ (τ − C q̇ − G)
             for k in 0..n {
                 let mut h = ws.gravity_torque[k];
@@ -245,11 +240,22 @@ impl ConstrainedPlant {
                 }
                 pa.qdd_free[k] = tau[o + k] - h;
             }
-            linalg::cholesky_solve_vector(&pa.l, &mut pa.qdd_free);
-            pa.y.tr_copy_from(&pa.j);
-            linalg::cholesky_solve_columns(&pa.l, &mut pa.y);
-            // S block += J M⁻¹ Jᵀ
-            linalg::mm(&mut pa.tt, 1.0, &pa.j, &pa.y, 0.0);
+            // Y = M⁻¹ Jᵀ, q̈_free, and the S block J M⁻¹ Jᵀ; fixed-size for the common sizes.
+            let ok = match (n, t) {
+                (2, 2) => arm_block_fixed::<2, 2>(&ws.mass_matrix, pa),
+                (3, 2) => arm_block_fixed::<3, 2>(&ws.mass_matrix, pa),
+                (3, 3) => arm_block_fixed::<3, 3>(&ws.mass_matrix, pa),
+                (6, 3) => arm_block_fixed::<6, 3>(&ws.mass_matrix, pa),
+                (6, 6) => arm_block_fixed::<6, 6>(&ws.mass_matrix, pa),
+                (7, 3) => arm_block_fixed::<7, 3>(&ws.mass_matrix, pa),
+                (7, 6) => arm_block_fixed::<7, 6>(&ws.mass_matrix, pa),
+                _ => arm_block_dynamic(&ws.mass_matrix, pa),
+            };
+            if !ok {
+                return Err(SystemError::SingularMatrix {
+                    what: "arm mass matrix",
+                });
+            }
             for c in 0..t {
                 for k in 0..t {
                     self.s[(r + k, r + c)] += pa.tt[(k, c)];
@@ -312,4 +318,37 @@ impl ConstrainedPlant {
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
     }
+}
+
+/// Runtime-sized arm block: from M (Cholesky) and `pa.j`, sets `pa.qdd_free` ← M⁻¹ `pa.qdd_free`,
+/// `pa.y` = M⁻¹ Jᵀ and `pa.tt` = J M⁻¹ Jᵀ. `false` when M is not positive definite.
+fn arm_block_dynamic(m: &DMatrix<f64>, pa: &mut PlantArm) -> bool {
+    pa.l.copy_from(m);
+    if !linalg::cholesky_in_place(&mut pa.l) {
+        return false;
+    }
+    linalg::cholesky_solve_vector(&pa.l, &mut pa.qdd_free);
+    pa.y.tr_copy_from(&pa.j);
+    linalg::cholesky_solve_columns(&pa.l, &mut pa.y);
+    linalg::mm(&mut pa.tt, 1.0, &pa.j, &pa.y, 0.0);
+    true
+}
+
+/// [`arm_block_dynamic`] with the sizes known at compile time (N joints, T task rows): same
+/// algorithm, on the stack.
+fn arm_block_fixed<const N: usize, const T: usize>(m: &DMatrix<f64>, pa: &mut PlantArm) -> bool {
+    let mut l = SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)]);
+    if !fixed::cholesky(&mut l) {
+        return false;
+    }
+    let mut x = SMatrix::<f64, N, 1>::from_fn(|i, _| pa.qdd_free[i]);
+    fixed::cholesky_solve(&l, &mut x);
+    let j = SMatrix::<f64, T, N>::from_fn(|i, c| pa.j[(i, c)]);
+    let mut y = j.transpose();
+    fixed::cholesky_solve(&l, &mut y);
+    let tt = j * y;
+    pa.qdd_free.copy_from(&x);
+    pa.y.copy_from(&y);
+    pa.tt.copy_from(&tt);
+    true
 }
