@@ -16,7 +16,7 @@
 //! so it can carry parameters that differ from the controller's model.
 
 use coop_dynamics::{arm_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
@@ -196,28 +196,22 @@ impl ConstrainedPlant {
             self.options.baumgarte_position_gain,
         );
         self.v0.copy_from_slice(v0);
-        // Object: M0, C0 v0 + g0 + F_d, M0⁻¹.
+        // Object: M0, C0 v0 + g0 + F_d, M0⁻¹; grasp matrix G and Ġ.
         self.asm
             .object
             .dynamics(x0, &self.v0, &self.options.gravity, &mut self.obj);
-        self.m0_lu.copy_from(&self.obj.m0);
-        if !linalg::lu_in_place(&mut self.m0_lu, &mut self.m0_piv) {
-            return Err(SystemError::SingularMatrix { what: "object M0" });
-        }
-        for k in 0..self.asm.dim {
-            self.vd0_free[k] = -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k];
-        }
-        linalg::lu_solve_vector(&self.m0_lu, &self.m0_piv, &mut self.vd0_free);
         self.asm
             .grasp_jacobian(x0, &self.v0, &mut self.g, &mut self.gdot);
-        self.m0inv_gt.tr_copy_from(&self.g);
-        linalg::lu_solve_columns(&self.m0_lu, &self.m0_piv, &mut self.m0inv_gt);
-        // S = G M0⁻¹ Gᵀ + blockdiag(J_i M_i⁻¹ J_iᵀ)
-        linalg::mm(&mut self.s, 1.0, &self.g, &self.m0inv_gt, 0.0);
-        // rhs = −(G v̇0_free + Ġ v0) + … (arm parts below)
-        self.rhs.gemv(-1.0, &self.g, &self.vd0_free, 0.0);
-        self.rhs.gemv(-1.0, &self.gdot, &self.v0, 1.0);
-        self.g.mul_to(&self.v0, &mut self.nb);
+        let ok = match (self.asm.dim, self.asm.total_task) {
+            (3, 4) => self.object_block_fixed::<3, 4>(f_d),
+            (3, 6) => self.object_block_fixed::<3, 6>(f_d),
+            (6, 6) => self.object_block_fixed::<6, 6>(f_d),
+            (6, 12) => self.object_block_fixed::<6, 12>(f_d),
+            _ => self.object_block_dynamic(f_d),
+        };
+        if !ok {
+            return Err(SystemError::SingularMatrix { what: "object M0" });
+        }
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
             let (qi, qdi) = (&q[o..o + n], &qd[o..o + n]);
@@ -277,13 +271,17 @@ impl ConstrainedPlant {
                 self.rhs[r + k] += jqdd + pa.jdq[k] + alpha * cdot + beta * pa.err[k];
             }
         }
-        if !linalg::lu_in_place(&mut self.s, &mut self.s_piv) {
+        let ok = match self.asm.total_task {
+            4 => self.grasp_forces_fixed::<4>(),
+            6 => self.grasp_forces_fixed::<6>(),
+            12 => self.grasp_forces_fixed::<12>(),
+            _ => self.grasp_forces_dynamic(),
+        };
+        if !ok {
             return Err(SystemError::SingularMatrix {
                 what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
             });
         }
-        self.sol.grasp_forces.copy_from(&self.rhs);
-        linalg::lu_solve_vector(&self.s, &self.s_piv, &mut self.sol.grasp_forces);
         // Accelerations.
         self.sol.vd0.copy_from(&self.vd0_free);
         self.sol
@@ -297,6 +295,74 @@ impl ConstrainedPlant {
             qdd.gemv(-1.0, &pa.y, &self.sol.grasp_forces.rows(r, t), 1.0);
         }
         Ok(&self.sol)
+    }
+
+    /// Object part of the Schur complement, runtime-sized: LU of M0, `vd0_free` = M0⁻¹ (−C0 v0 − g0 −
+    /// F_d), `m0inv_gt` = M0⁻¹ Gᵀ, S = G M0⁻¹ Gᵀ, rhs = −(G v̇0_free + Ġ v0), `nb` = G v0. `false`
+    /// when M0 is singular.
+    fn object_block_dynamic(&mut self, f_d: &[f64]) -> bool {
+        self.m0_lu.copy_from(&self.obj.m0);
+        if !linalg::lu_in_place(&mut self.m0_lu, &mut self.m0_piv) {
+            return false;
+        }
+        for k in 0..self.asm.dim {
+            self.vd0_free[k] = -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k];
+        }
+        linalg::lu_solve_vector(&self.m0_lu, &self.m0_piv, &mut self.vd0_free);
+        self.m0inv_gt.tr_copy_from(&self.g);
+        linalg::lu_solve_columns(&self.m0_lu, &self.m0_piv, &mut self.m0inv_gt);
+        linalg::mm(&mut self.s, 1.0, &self.g, &self.m0inv_gt, 0.0);
+        self.rhs.gemv(-1.0, &self.g, &self.vd0_free, 0.0);
+        self.rhs.gemv(-1.0, &self.gdot, &self.v0, 1.0);
+        self.g.mul_to(&self.v0, &mut self.nb);
+        true
+    }
+
+    /// [`Self::object_block_dynamic`] with the object dimension D and the number of grasp rows NB
+    /// known at compile time: same algorithm, on the stack.
+    fn object_block_fixed<const D: usize, const NB: usize>(&mut self, f_d: &[f64]) -> bool {
+        let mut lu = SMatrix::<f64, D, D>::from_fn(|i, j| self.obj.m0[(i, j)]);
+        let mut piv = [0usize; D];
+        if !fixed::lu(&mut lu, &mut piv) {
+            return false;
+        }
+        let g = SMatrix::<f64, NB, D>::from_fn(|i, j| self.g[(i, j)]);
+        let gdot = SMatrix::<f64, NB, D>::from_fn(|i, j| self.gdot[(i, j)]);
+        let v0 = SVector::<f64, D>::from_fn(|i, _| self.v0[i]);
+        let mut vf =
+            SVector::<f64, D>::from_fn(|k, _| -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k]);
+        fixed::lu_solve(&lu, &piv, &mut vf);
+        let mut mg = g.transpose();
+        fixed::lu_solve(&lu, &piv, &mut mg);
+        self.vd0_free.copy_from(&vf);
+        self.m0inv_gt.copy_from(&mg);
+        self.s.copy_from(&(g * mg));
+        self.rhs.copy_from(&(-(g * vf) - gdot * v0));
+        self.nb.copy_from(&(g * v0));
+        true
+    }
+
+    /// λ = S⁻¹ rhs by LU, runtime-sized. `false` when S is singular.
+    fn grasp_forces_dynamic(&mut self) -> bool {
+        if !linalg::lu_in_place(&mut self.s, &mut self.s_piv) {
+            return false;
+        }
+        self.sol.grasp_forces.copy_from(&self.rhs);
+        linalg::lu_solve_vector(&self.s, &self.s_piv, &mut self.sol.grasp_forces);
+        true
+    }
+
+    /// [`Self::grasp_forces_dynamic`] with NB known at compile time.
+    fn grasp_forces_fixed<const NB: usize>(&mut self) -> bool {
+        let mut lu = SMatrix::<f64, NB, NB>::from_fn(|i, j| self.s[(i, j)]);
+        let mut piv = [0usize; NB];
+        if !fixed::lu(&mut lu, &mut piv) {
+            return false;
+        }
+        let mut x = SVector::<f64, NB>::from_fn(|i, _| self.rhs[i]);
+        fixed::lu_solve(&lu, &piv, &mut x);
+        self.sol.grasp_forces.copy_from(&x);
+        true
     }
 
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
