@@ -25,6 +25,7 @@ mod crba;
 mod forward_kinematics;
 mod gravity;
 mod jacobian;
+mod plant_terms;
 mod rnea;
 
 pub use aba::aba;
@@ -36,5 +37,6 @@ pub use error::{DynamicsError, UrdfError};
 pub use forward_kinematics::forward_kinematics;
 pub use gravity::gravity;
 pub use jacobian::{jacobian, jacobian_dot};
+pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
 pub use workspace::Workspace;

@@ -5,7 +5,7 @@
 //! solves
 //!
 //! ```text
-//! M_r,i q̈_i + h_i(q_i, q̇_i)        = τ_i − J_iᵀ λ_i          (each arm; h = C q̇ + g by RNEA)
+//! M_r,i q̈_i + h_i(q_i, q̇_i)        = τ_i − J_iᵀ λ_i          (each arm; h = C q̇ + g)
 //! M0 v̇0 + C0 v0 + g0               = Σ G_iᵀ λ_i − F_d         (object, eq. 12)
 //! J_i q̈_i + J̇_i q̇_i − G_i v̇0 − Ġ_i v0 = −α ċ_i − β c_i       (grasp constraints, Baumgarte)
 //! ```
@@ -15,7 +15,7 @@
 //! `(A M_big⁻¹ Aᵀ) λ = …` is n̄×n̄, then the accelerations follow. The plant owns its chains and object,
 //! so it can carry parameters that differ from the controller's model.
 
-use coop_dynamics::{arm_terms, Chain, Workspace};
+use coop_dynamics::{plant_terms, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
@@ -218,8 +218,8 @@ impl ConstrainedPlant {
             let ws = &mut self.ws[i];
             let pa = &mut self.arms[i];
             let e = |source| SystemError::Dynamics { arm: i, source };
-            // One kinematics pass: J, J̇ q̇, M, C and G.
-            arm_terms(&a.chain, ws, qi, qdi).map_err(e)?;
+            // One kinematics pass: J, J̇ q̇, M and h = C q̇ + G.
+            plant_terms(&a.chain, ws, qi, qdi).map_err(e)?;
             for (k, &src) in a.rows.iter().enumerate() {
                 for c in 0..n {
                     pa.j[(k, c)] = ws.jacobian[(src, c)];
@@ -228,11 +228,7 @@ impl ConstrainedPlant {
             }
             // q̈_free = M⁻¹ (τ − C q̇ − G)
             for k in 0..n {
-                let mut h = ws.gravity_torque[k];
-                for c in 0..n {
-                    h += ws.coriolis[(k, c)] * qdi[c];
-                }
-                pa.qdd_free[k] = tau[o + k] - h;
+                pa.qdd_free[k] = tau[o + k] - ws.nonlinear[k];
             }
             // Y = M⁻¹ Jᵀ, q̈_free, and the S block J M⁻¹ Jᵀ; fixed-size for the common sizes.
             let ok = match (n, t) {

@@ -1,0 +1,114 @@
+//! `plant_terms` (one pass) gives what `jacobian_dot`, `crba` and `nonlinear_effects` give
+//! separately, on the shipped arms and the mixed test chain, base placed at a general pose.
+use coop_dynamics::{crba, jacobian_dot, nonlinear_effects, plant_terms, Chain, Workspace};
+use nalgebra::{DMatrix, Isometry3, Vector3};
+use proptest::prelude::*;
+
+fn chains() -> Vec<Chain> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    [
+        ("robots/two_link.urdf", "base_link", "tool"),
+        ("robots/ur5.urdf", "base_link", "tool0"),
+        ("robots/panda.urdf", "panda_link0", "panda_hand"),
+        ("tests/fixtures/urdf/mixed.urdf", "base_link", "tool"),
+    ]
+    .iter()
+    .map(|&(file, base, tip)| {
+        let mut c = Chain::from_urdf_file(root.join(file), base, tip).unwrap();
+        c.set_base_pose(Isometry3::new(
+            Vector3::new(0.4, -0.3, 0.8),
+            Vector3::new(0.5, -0.7, 1.1),
+        ));
+        c.set_gravity(Vector3::new(0.3, -1.0, -9.7));
+        c
+    })
+    .collect()
+}
+
+/// max |a − b| / max(1, max |b|)
+fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
+fn check(chain: &Chain, q: &[f64], qd: &[f64]) -> Result<(), TestCaseError> {
+    let n = chain.dof();
+    let (q, qd) = (&q[..n], &qd[..n]);
+    let mut sep = Workspace::new(chain);
+    jacobian_dot(chain, &mut sep, q, qd).unwrap();
+    crba(chain, &mut sep, q).unwrap();
+    nonlinear_effects(chain, &mut sep, q, qd).unwrap();
+    // Start from garbage so that every output must be written.
+    let mut one = Workspace::new(chain);
+    one.mass_matrix.fill(f64::NAN);
+    one.nonlinear.fill(f64::NAN);
+    one.jacobian.fill(f64::NAN);
+    one.jacobian_dot.fill(f64::NAN);
+    plant_terms(chain, &mut one, q, qd).unwrap();
+    let tol = 1e-12;
+    let pairs: [(&str, &[f64], &[f64]); 5] = [
+        ("jacobian", one.jacobian.as_slice(), sep.jacobian.as_slice()),
+        (
+            "jacobian_dot",
+            one.jacobian_dot.as_slice(),
+            sep.jacobian_dot.as_slice(),
+        ),
+        (
+            "mass_matrix",
+            one.mass_matrix.as_slice(),
+            sep.mass_matrix.as_slice(),
+        ),
+        (
+            "nonlinear",
+            one.nonlinear.as_slice(),
+            sep.nonlinear.as_slice(),
+        ),
+        (
+            "jdot_qdot",
+            one.jdot_qdot.as_slice(),
+            sep.jdot_qdot.as_slice(),
+        ),
+    ];
+    for (what, a, b) in pairs {
+        let e = rel_err(a, b);
+        prop_assert!(e <= tol, "{}: {} error {:e}", chain.tip_link(), what, e);
+    }
+    let m = DMatrix::from_column_slice(4, 4, one.tip_pose.to_homogeneous().as_slice());
+    let m0 = DMatrix::from_column_slice(4, 4, sep.tip_pose.to_homogeneous().as_slice());
+    prop_assert!((m - m0).amax() <= tol, "tip pose");
+    for (p, p0) in one.body_poses.iter().zip(&sep.body_poses) {
+        prop_assert!((p.to_homogeneous() - p0.to_homogeneous()).amax() <= tol);
+    }
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn plant_terms_matches_the_separate_algorithms(
+        q in prop::collection::vec(-3.0f64..3.0, 7),
+        qd in prop::collection::vec(-2.0f64..2.0, 7),
+    ) {
+        for chain in chains() {
+            check(&chain, &q, &qd)?;
+        }
+    }
+}
+
+#[test]
+fn plant_terms_refuses_bad_input() {
+    let chains = chains();
+    let chain = &chains[2];
+    let n = chain.dof();
+    let mut ws = Workspace::new(chain);
+    let ok = vec![0.1; n];
+    assert!(plant_terms(chain, &mut ws, &ok[..n - 1], &ok).is_err());
+    assert!(plant_terms(chain, &mut ws, &ok, &ok[..n - 1]).is_err());
+    let mut bad = ok.clone();
+    bad[3] = f64::NAN;
+    assert!(plant_terms(chain, &mut ws, &ok, &bad).is_err());
+    let mut small = Workspace::new(&chains[0]);
+    assert!(plant_terms(chain, &mut small, &ok, &ok).is_err());
+}
