@@ -118,6 +118,13 @@ fn run(label: &str, case: Case) {
             coop_dynamics::arm_terms(c, ws, black_box(q), black_box(qd)).unwrap();
         }
     });
+    // The plant's coop-dynamics call (`plant_terms`: J, J̇q̇, M, h), for all arms, alone.
+    time("plant_dynamics_calls", &mut || {
+        for ((c, o, n), ws) in chains.iter().zip(wss.iter_mut()) {
+            let (q, qd) = (&s.q[*o..o + n], &s.qd[*o..o + n]);
+            coop_dynamics::plant_terms(c, ws, black_box(q), black_box(qd)).unwrap();
+        }
+    });
     time("separate_dynamics_calls", &mut || {
         for ((c, o, n), ws) in chains.iter().zip(wss.iter_mut()) {
             let (q, qd) = (&s.q[*o..o + n], &s.qd[*o..o + n]);
