@@ -4,7 +4,7 @@ use std::cell::Cell;
 
 use coop_dynamics::{
     aba, arm_terms, coriolis_matrix, crba, forward_kinematics, gravity, jacobian, jacobian_dot,
-    nonlinear_effects, rnea, Chain, Workspace,
+    nonlinear_effects, plant_terms, rnea, Chain, Workspace,
 };
 
 thread_local! {
@@ -69,6 +69,7 @@ fn algorithms_do_not_allocate() {
             coriolis_matrix(&chain, &mut ws, &q, &qd).unwrap();
             gravity(&chain, &mut ws, &q).unwrap();
             arm_terms(&chain, &mut ws, &q, &qd).unwrap();
+            plant_terms(&chain, &mut ws, &q, &qd).unwrap();
             aba(&chain, &mut ws, &q, &qd, &qdd).unwrap();
             // Rejected inputs do not allocate either.
             assert!(rnea(&chain, &mut ws, &q[..n - 1], &qd, &qdd).is_err());
