@@ -4,10 +4,10 @@ use nalgebra::SVector;
 
 use crate::controller::{Controller, Signals};
 use crate::error::{ControlError, GainError};
-use crate::ftismc::{check_dt, check_output};
+use crate::ftismc::{check_output, checked_error_kinematics};
 use crate::gains::PdGains;
 use crate::model::CoupledModel;
-use crate::pose::{check_inputs, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample};
+use crate::pose::{ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample};
 
 /// PD+G (A1): `u = Kp e_q + Kd ė_q + Γ`, `e_q = x0d − x0 = −e` (tangent-space error for spatial objects).
 #[derive(Debug, Clone, PartialEq)]
@@ -54,10 +54,7 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for PdGravity<D> {
         reference: &ReferenceSample<P, D>,
         model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
-        check_dt(dt)?;
-        check_inputs(state, reference)?;
-        model.check()?;
-        let ek = state.pose.error_kinematics(&state.velocity, reference);
+        let ek = checked_error_kinematics(dt, state, reference, model)?;
         let u = -self.gains.kp * ek.e - self.gains.kd * ek.e_dot + model.gamma;
         check_output("pd_g", "u", &u)?;
         self.signals.e = ek.e;
@@ -118,10 +115,7 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for ComputedTorque<D> {
         reference: &ReferenceSample<P, D>,
         model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
-        check_dt(dt)?;
-        check_inputs(state, reference)?;
-        model.check()?;
-        let ek = state.pose.error_kinematics(&state.velocity, reference);
+        let ek = checked_error_kinematics(dt, state, reference, model)?;
         let em = ErrorSpaceModel::new(model, &ek);
         let u = em.wrench_for(&(-self.gains.kp * ek.e - self.gains.kd * ek.e_dot));
         check_output("ctc", "u", &u)?;

@@ -164,10 +164,7 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for FiniteTimeBacksteppi
         reference: &ReferenceSample<P, D>,
         model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
-        check_dt(dt)?;
-        check_inputs(state, reference)?;
-        model.check()?;
-        let ek = state.pose.error_kinematics(&state.velocity, reference);
+        let ek = checked_error_kinematics(dt, state, reference, model)?;
         let em = ErrorSpaceModel::new(model, &ek);
         let out = self.nominal(&ek, &em);
         check_output("ft_backstepping", "u0", &out.u0)?;
@@ -326,16 +323,27 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Ftismc<D> {
         reference: &ReferenceSample<P, D>,
         model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
-        check_dt(dt)?;
-        check_inputs(state, reference)?;
-        model.check()?;
-        let ek = state.pose.error_kinematics(&state.velocity, reference);
+        let ek = checked_error_kinematics(dt, state, reference, model)?;
         self.step_checked(dt, &state.velocity, &ek, model)
     }
 
     fn signals(&self) -> &Signals<D> {
         &self.signals
     }
+}
+
+/// The prelude of every controller step: checks dt, the state, the reference and the model, then
+/// forms the error kinematics (e, ė, ë_d terms) of the pose error.
+pub(crate) fn checked_error_kinematics<P: ObjectPose<D>, const D: usize>(
+    dt: f64,
+    state: &ObjectState<P, D>,
+    reference: &ReferenceSample<P, D>,
+    model: &CoupledModel<D>,
+) -> Result<ErrorKinematics<D>, ControlError> {
+    check_dt(dt)?;
+    check_inputs(state, reference)?;
+    model.check()?;
+    Ok(state.pose.error_kinematics(&state.velocity, reference))
 }
 
 pub(crate) fn check_dt(dt: f64) -> Result<(), ControlError> {
