@@ -1,5 +1,5 @@
 use crate::coriolis_matrix::fill_coriolis;
-use crate::forward_kinematics::{base_kinematics, write_poses};
+use crate::forward_kinematics::{base_kinematics, write_tip_pose};
 use crate::jacobian::fill_jacobians_from_axes;
 use crate::spatial::{check_input, check_workspace};
 use crate::{Chain, DynamicsError, Workspace};
@@ -9,10 +9,12 @@ use crate::{Chain, DynamicsError, Workspace};
 ///
 /// Fills what [`jacobian_dot`](crate::jacobian_dot), [`crba`](crate::crba),
 /// [`gravity`](crate::gravity) and [`coriolis_matrix`](crate::coriolis_matrix) fill, with the same
-/// values (to rounding): `ws.tip_pose`, `ws.body_poses`, `ws.jacobian`, `ws.jacobian_dot`,
+/// values (to rounding): `ws.tip_pose`, `ws.jacobian`, `ws.jacobian_dot`,
 /// `ws.jdot_qdot`, `ws.mass_matrix` (M_r), `ws.coriolis` (C_r, Ṁ − 2C skew-symmetric) and
 /// `ws.gravity_torque` (g_r). M and G come from the composite inertias the Coriolis pass forms
-/// anyway. Allocation-free.
+/// anyway. `ws.body_poses` is left untouched: the per-body poses cost a rotation-to-quaternion
+/// conversion each and the task-space models need only the tip; call
+/// [`forward_kinematics`](crate::forward_kinematics) for them. Allocation-free.
 pub fn arm_terms(
     chain: &Chain,
     ws: &mut Workspace,
@@ -23,7 +25,7 @@ pub fn arm_terms(
     check_input("q", q, chain.dof())?;
     check_input("qd", qd, chain.dof())?;
     base_kinematics(chain, &mut ws.scratch, q);
-    write_poses(chain, ws);
+    write_tip_pose(chain, ws);
     fill_coriolis(
         chain,
         &mut ws.scratch,

@@ -53,5 +53,13 @@ pub(crate) fn write_poses(chain: &Chain, ws: &mut Workspace) {
         };
         ws.body_poses[i] = isometry(&r, &(tb + rb * s.w_pos[i]));
     }
+    write_tip_pose(chain, ws);
+}
+
+/// World pose of the tip alone, from the scratch's base-frame poses.
+pub(crate) fn write_tip_pose(chain: &Chain, ws: &mut Workspace) {
+    let s = &ws.scratch;
+    let rb = &chain.base_rot;
+    let tb = &chain.base_pose.translation.vector;
     ws.tip_pose = isometry(&(rb * s.tip_rot), &(tb + rb * s.tip_pos));
 }

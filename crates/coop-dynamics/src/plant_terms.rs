@@ -1,20 +1,22 @@
 use nalgebra::Vector3;
 
 use crate::crba::{base_inertias, inertia_times, spatial_axes};
-use crate::forward_kinematics::{base_kinematics, write_poses};
+use crate::forward_kinematics::{base_kinematics, write_tip_pose};
 use crate::jacobian::fill_jacobians_from_axes;
 use crate::spatial::{check_input, check_workspace};
 use crate::{Chain, DynamicsError, Workspace};
 
 /// What a forward-dynamics plant needs from one arm at (q, q̇), in one kinematics pass: the tip
-/// kinematics (`ws.tip_pose`, `ws.body_poses`, `ws.jacobian`, `ws.jacobian_dot`, `ws.jdot_qdot`),
+/// kinematics (`ws.tip_pose`, `ws.jacobian`, `ws.jacobian_dot`, `ws.jdot_qdot`),
 /// M_r(q) (`ws.mass_matrix`) and the nonlinear effects h = C_r(q, q̇) q̇ + G_r(q) of eq. (8)
 /// (`ws.nonlinear`), with the same values (to rounding) as [`jacobian_dot`](crate::jacobian_dot),
 /// [`crba`](crate::crba) and [`nonlinear_effects`](crate::nonlinear_effects).
 ///
 /// Leaner than [`arm_terms`](crate::arm_terms): h comes from a base-frame Newton–Euler pass
 /// (f_i = I_i a_i + v_i ×* I_i v_i with the base accelerating at −g, τ_j = S_jᵀ Σ_{i≥j} f_i) instead
-/// of the Coriolis matrix. Leaves `ws.coriolis` and `ws.gravity_torque` untouched. Allocation-free.
+/// of the Coriolis matrix. Leaves `ws.coriolis`, `ws.gravity_torque` and `ws.body_poses` untouched
+/// (the per-body poses cost a rotation-to-quaternion conversion each; call
+/// [`forward_kinematics`](crate::forward_kinematics) for them). Allocation-free.
 pub fn plant_terms(
     chain: &Chain,
     ws: &mut Workspace,
@@ -26,7 +28,7 @@ pub fn plant_terms(
     check_input("q", q, n)?;
     check_input("qd", qd, n)?;
     base_kinematics(chain, &mut ws.scratch, q);
-    write_poses(chain, ws);
+    write_tip_pose(chain, ws);
     let s = &mut ws.scratch;
     base_inertias(chain, s);
     spatial_axes(chain, s);

@@ -68,9 +68,8 @@ fn check(chain: &Chain, q: &[f64], qd: &[f64]) -> Result<(), TestCaseError> {
         (one.tip_pose.to_homogeneous() - sep.tip_pose.to_homogeneous()).amax() <= tol,
         "tip pose"
     );
-    for (p, p0) in one.body_poses.iter().zip(&sep.body_poses) {
-        prop_assert!((p.to_homogeneous() - p0.to_homogeneous()).amax() <= tol);
-    }
+    // Per-body poses are forward_kinematics' job: left as Workspace::new made them.
+    prop_assert!(one.body_poses.iter().all(|p| *p == Isometry3::identity()));
     Ok(())
 }
 

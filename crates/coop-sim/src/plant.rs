@@ -124,7 +124,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     pub fn record_next(&mut self) {
         self.record = true;
     }
-    /// The wrapped plant (workspaces with link poses after the last evaluation).
+    /// The wrapped plant (its workspaces hold the tip kinematics of the last evaluation).
     pub fn plant(&self) -> &ConstrainedPlant {
         &self.plant
     }
@@ -370,7 +370,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
         self.q_acc.copy_from_slice(&self.q);
         Ok((&self.q, &self.qd))
     }
-    /// The true cooperative system (its workspaces hold the link poses of the last evaluation).
+    /// The true cooperative system at the last evaluation.
     pub fn system(&self) -> &CooperativeSystem {
         &self.sys
     }

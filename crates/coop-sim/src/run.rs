@@ -895,6 +895,12 @@ fn run_typed<P: SimPose<D>, const D: usize>(
                 l.grasp_forces(tn, &sample.grasp_forces).map_err(out_err)?;
                 l.internal_forces(tn, &fint).map_err(out_err)?;
                 if lg.frames {
+                    nominal
+                        .update_body_poses()
+                        .map_err(|source| SimError::System {
+                            context: "link poses for the frame log".into(),
+                            source,
+                        })?;
                     lg.poses[0] = true_pose.to_system().to_isometry();
                     let mut idx = 1;
                     for (i, slot) in nominal.assembly().arms.iter().enumerate() {

@@ -2,7 +2,7 @@
 //! operational-space form for redundant arms).
 
 use coop_dynamics::Workspace;
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use nalgebra::{DMatrix, DVector, SMatrix};
 
 use crate::error::SystemError;
 use crate::{fixed, linalg};
@@ -136,7 +136,7 @@ impl ArmTaskModel {
         arm: usize,
         bound: f64,
     ) -> Result<(), SystemError> {
-        let j = SMatrix::<f64, T, N>::from_column_slice(self.jacobian.as_slice());
+        let j = fixed::load::<T, N>(self.jacobian.as_slice());
         let mut l = j * j.transpose();
         if fixed::cholesky(&mut l) {
             // ‖L⁻¹‖_F² = trace(A⁻¹)
@@ -264,10 +264,10 @@ impl ArmTaskModel {
         qd: &[f64],
         coriolis_matrix: bool,
     ) -> Result<(), SystemError> {
-        let mr = SMatrix::<f64, N, N>::from_column_slice(ws.mass_matrix.as_slice());
-        let qd = SVector::<f64, N>::from_column_slice(qd);
-        let gr = SVector::<f64, N>::from_column_slice(ws.gravity_torque.as_slice());
-        let mut lu = SMatrix::<f64, N, N>::from_column_slice(self.jacobian.as_slice());
+        let mr = fixed::load::<N, N>(ws.mass_matrix.as_slice());
+        let qd = fixed::load::<N, 1>(qd);
+        let gr = fixed::load::<N, 1>(ws.gravity_torque.as_slice());
+        let mut lu = fixed::load::<N, N>(self.jacobian.as_slice());
         let mut piv = [0usize; N];
         if !fixed::lu(&mut lu, &mut piv) {
             return Err(SystemError::SingularMatrix {
@@ -279,20 +279,20 @@ impl ArmTaskModel {
         // M_i = J⁻ᵀ M_r J⁻¹
         let mass = jinv.tr_mul(&(mr * jinv));
         // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇), g_i = J⁻ᵀ g_r
-        let cr = SMatrix::<f64, N, N>::from_column_slice(ws.coriolis.as_slice());
-        let jdqd = SVector::<f64, N>::from_column_slice(self.jdot_qdot.as_slice());
+        let cr = fixed::load::<N, N>(ws.coriolis.as_slice());
+        let jdqd = fixed::load::<N, 1>(self.jdot_qdot.as_slice());
         let bias = jinv.tr_mul(&(cr * qd - mr * (jinv * jdqd)));
         let gravity = jinv.tr_mul(&gr);
         if coriolis_matrix {
             // C_i = J⁻ᵀ (C_r − M_r J⁻¹ J̇) J⁻¹
-            let jd = SMatrix::<f64, N, N>::from_column_slice(self.jacobian_dot.as_slice());
+            let jd = fixed::load::<N, N>(self.jacobian_dot.as_slice());
             let c = jinv.tr_mul(&((cr - mr * (jinv * jd)) * jinv));
-            self.coriolis.copy_from_slice(c.as_slice());
+            fixed::store(self.coriolis.as_mut_slice(), &c);
         }
-        self.jacobian_inverse.copy_from_slice(jinv.as_slice());
-        self.mass.copy_from_slice(mass.as_slice());
-        self.bias.copy_from_slice(bias.as_slice());
-        self.gravity.copy_from_slice(gravity.as_slice());
+        fixed::store(self.jacobian_inverse.as_mut_slice(), &jinv);
+        fixed::store(self.mass.as_mut_slice(), &mass);
+        fixed::store(self.bias.as_mut_slice(), &bias);
+        fixed::store(self.gravity.as_mut_slice(), &gravity);
         Ok(())
     }
 
@@ -303,11 +303,11 @@ impl ArmTaskModel {
         qd: &[f64],
         coriolis_matrix: bool,
     ) -> Result<(), SystemError> {
-        let mr = SMatrix::<f64, N, N>::from_column_slice(ws.mass_matrix.as_slice());
-        let qd = SVector::<f64, N>::from_column_slice(qd);
-        let gr = SVector::<f64, N>::from_column_slice(ws.gravity_torque.as_slice());
-        let cr = SMatrix::<f64, N, N>::from_column_slice(ws.coriolis.as_slice());
-        let j = SMatrix::<f64, T, N>::from_column_slice(self.jacobian.as_slice());
+        let mr = fixed::load::<N, N>(ws.mass_matrix.as_slice());
+        let qd = fixed::load::<N, 1>(qd);
+        let gr = fixed::load::<N, 1>(ws.gravity_torque.as_slice());
+        let cr = fixed::load::<N, N>(ws.coriolis.as_slice());
+        let j = fixed::load::<T, N>(self.jacobian.as_slice());
         // M_r = L Lᵀ; X = M_r⁻¹ Jᵀ.
         let mut l = mr;
         if !fixed::cholesky(&mut l) {
@@ -328,19 +328,19 @@ impl ArmTaskModel {
         // J̄ = X Λ
         let jbar = x * lam;
         // μ = J̄ᵀ C_r q̇ − Λ J̇ q̇, p = J̄ᵀ g_r
-        let jdqd = SVector::<f64, T>::from_column_slice(self.jdot_qdot.as_slice());
+        let jdqd = fixed::load::<T, 1>(self.jdot_qdot.as_slice());
         let bias = jbar.tr_mul(&(cr * qd)) - lam * jdqd;
         let gravity = jbar.tr_mul(&gr);
         if coriolis_matrix {
             // C_i = J̄ᵀ C_r J̄ − Λ J̇ J̄ = (J̄ᵀ C_r − Λ J̇) J̄
-            let jd = SMatrix::<f64, T, N>::from_column_slice(self.jacobian_dot.as_slice());
+            let jd = fixed::load::<T, N>(self.jacobian_dot.as_slice());
             let c = (jbar.tr_mul(&cr) - lam * jd) * jbar;
-            self.coriolis.copy_from_slice(c.as_slice());
+            fixed::store(self.coriolis.as_mut_slice(), &c);
         }
-        self.jacobian_inverse.copy_from_slice(jbar.as_slice());
-        self.mass.copy_from_slice(lam.as_slice());
-        self.bias.copy_from_slice(bias.as_slice());
-        self.gravity.copy_from_slice(gravity.as_slice());
+        fixed::store(self.jacobian_inverse.as_mut_slice(), &jbar);
+        fixed::store(self.mass.as_mut_slice(), &lam);
+        fixed::store(self.bias.as_mut_slice(), &bias);
+        fixed::store(self.gravity.as_mut_slice(), &gravity);
         Ok(())
     }
 

@@ -142,8 +142,10 @@ pub enum SystemError {
         /// What is wrong.
         message: String,
     },
-    /// `distribute` was called before a successful `update`.
-    #[error("distribute needs a successful update() at the current state first")]
+    /// `distribute` (or `update_body_poses`) was called before a successful `update`.
+    #[error(
+        "distribute and update_body_poses need a successful update() at the current state first"
+    )]
     NotUpdated,
     /// A dynamics algorithm refused its input.
     #[error("arm {arm}: {source}")]

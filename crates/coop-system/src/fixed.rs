@@ -5,6 +5,24 @@
 
 use nalgebra::SMatrix;
 
+/// A fixed-size matrix from the first R·C entries (column-major) of a runtime-sized buffer. The copy
+/// has a compile-time length, so it is a few vector moves rather than a `memcpy` call.
+#[inline(always)]
+pub(crate) fn load<const R: usize, const C: usize>(src: &[f64]) -> SMatrix<f64, R, C> {
+    debug_assert_eq!(src.len(), R * C);
+    let mut m = SMatrix::<f64, R, C>::zeros();
+    m.as_mut_slice().copy_from_slice(&src[..R * C]);
+    m
+}
+
+/// Stores a fixed-size matrix into a runtime-sized buffer of R·C entries (column-major), with a
+/// compile-time length as in [`load`].
+#[inline(always)]
+pub(crate) fn store<const R: usize, const C: usize>(dst: &mut [f64], m: &SMatrix<f64, R, C>) {
+    debug_assert_eq!(dst.len(), R * C);
+    dst[..R * C].copy_from_slice(m.as_slice());
+}
+
 /// In-place Cholesky factorisation `A = L Lᵀ` (lower triangle read; strict upper zeroed), as
 /// [`crate::linalg::cholesky_in_place`]. `false` when not (numerically) positive definite.
 #[inline(always)]

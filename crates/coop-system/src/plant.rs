@@ -165,7 +165,8 @@ impl ConstrainedPlant {
     pub fn options(&self) -> &PlantOptions {
         &self.options
     }
-    /// Dynamics workspace of arm `i` after the last evaluation (tip and body poses for logging).
+    /// Dynamics workspace of arm `i` after the last evaluation (tip kinematics, M, h; not the
+    /// per-body poses, which `forward_kinematics` gives).
     pub fn workspace(&self, i: usize) -> &Workspace {
         &self.ws[i]
     }

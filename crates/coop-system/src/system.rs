@@ -132,17 +132,17 @@ fn arm_block<const T: usize, const D: usize>(
     acc: &mut Coupled<'_, D>,
 ) {
     let gi = SMatrix::<f64, T, D>::from_fn(|k, c| md.grasp_jacobian[(r + k, c)]);
-    let mi = SMatrix::<f64, T, T>::from_column_slice(am.mass.as_slice());
+    let mi = fixed::load::<T, T>(am.mass.as_slice());
     let mgi = mi * gi;
     *acc.omega += gi.tr_mul(&mgi);
     if psi_matrix {
         let gdi = SMatrix::<f64, T, D>::from_fn(|k, c| md.grasp_jacobian_dot[(r + k, c)]);
-        let ci = SMatrix::<f64, T, T>::from_column_slice(am.coriolis.as_slice());
+        let ci = fixed::load::<T, T>(am.coriolis.as_slice());
         *acc.psi += gi.tr_mul(&(mi * gdi + ci * gi));
     }
     let gdv = SVector::<f64, T>::from_fn(|k, _| md.gdot_v0[r + k]);
-    let bias = SVector::<f64, T>::from_column_slice(am.bias.as_slice());
-    let grav = SVector::<f64, T>::from_column_slice(am.gravity.as_slice());
+    let bias = fixed::load::<T, 1>(am.bias.as_slice());
+    let grav = fixed::load::<T, 1>(am.gravity.as_slice());
     *acc.psi_v0 += gi.tr_mul(&(mi * gdv + bias));
     *acc.gamma += gi.tr_mul(&grav);
     *acc.gsg += gi.tr_mul(&gi) * w;
@@ -198,12 +198,12 @@ fn arm_block_rigid<const D: usize>(
         add(acc.psi, 3, 3, &(at * z12 + z22));
     }
     // Ψ v0 += Gᵀ (M Ġ v0 + C ẋ), Γ += Gᵀ g
-    let mi = SMatrix::<f64, 6, 6>::from_column_slice(am.mass.as_slice());
+    let mi = fixed::load::<6, 6>(am.mass.as_slice());
     let gdv = SVector::<f64, 6>::from_fn(|k, _| md.gdot_v0[r + k]);
-    let vt = mi * gdv + SVector::<f64, 6>::from_column_slice(am.bias.as_slice());
+    let vt = mi * gdv + fixed::load::<6, 1>(am.bias.as_slice());
     let top = |v: &SVector<f64, 6>| Vector3::new(v[0], v[1], v[2]);
     let bot = |v: &SVector<f64, 6>| Vector3::new(v[3], v[4], v[5]);
-    let gv = SVector::<f64, 6>::from_column_slice(am.gravity.as_slice());
+    let gv = fixed::load::<6, 1>(am.gravity.as_slice());
     let (pt, pb) = (top(&vt), at * top(&vt) + bot(&vt));
     let (gt, gb) = (top(&gv), at * top(&gv) + bot(&gv));
     for k in 0..3 {
@@ -414,9 +414,26 @@ impl CooperativeSystem {
     pub fn arm_model(&self, i: usize) -> &ArmTaskModel {
         &self.arm_models[i]
     }
-    /// Dynamics workspace of arm `i` at the last update (tip pose, body poses, joint-space terms).
+    /// Dynamics workspace of arm `i` at the last update (tip pose, joint-space terms; the per-body
+    /// poses only after [`Self::update_body_poses`]).
     pub fn workspace(&self, i: usize) -> &Workspace {
         &self.ws[i]
+    }
+
+    /// Forward kinematics of every arm at the last update's joint angles, so that
+    /// `workspace(i).body_poses` is current (for logging and drawing; `update` skips the per-body
+    /// poses, which its models do not need). Errors: [`SystemError::NotUpdated`] before a
+    /// successful update.
+    pub fn update_body_poses(&mut self) -> Result<(), SystemError> {
+        if !self.updated {
+            return Err(SystemError::NotUpdated);
+        }
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let qi = &self.q.as_slice()[a.joint_offset..a.joint_offset + a.dof];
+            coop_dynamics::forward_kinematics(&a.chain, &mut self.ws[i], qi)
+                .map_err(|source| SystemError::Dynamics { arm: i, source })?;
+        }
+        Ok(())
     }
     /// The coupled object-space model at the last update.
     pub fn model(&self) -> &CoupledModel {
@@ -524,14 +541,14 @@ impl CooperativeSystem {
     fn coupled_fixed<const D: usize>(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
         let md = &mut self.model;
         let ob = &md.object;
-        let mut omega = SMatrix::<f64, D, D>::from_column_slice(ob.m0.as_slice());
+        let mut omega = fixed::load::<D, D>(ob.m0.as_slice());
         let mut psi = if psi_matrix {
-            SMatrix::<f64, D, D>::from_column_slice(ob.c0.as_slice())
+            fixed::load::<D, D>(ob.c0.as_slice())
         } else {
             SMatrix::<f64, D, D>::zeros()
         };
-        let mut psi_v0 = SVector::<f64, D>::from_column_slice(ob.c0_v0.as_slice());
-        let mut gamma = SVector::<f64, D>::from_column_slice(ob.g0.as_slice());
+        let mut psi_v0 = fixed::load::<D, 1>(ob.c0_v0.as_slice());
+        let mut gamma = fixed::load::<D, 1>(ob.g0.as_slice());
         let mut gsg = SMatrix::<f64, D, D>::zeros();
         let mut acc = Coupled {
             omega: &mut omega,
@@ -553,10 +570,10 @@ impl CooperativeSystem {
                 _ => arm_block::<6, D>(md, am, r, w, psi_matrix, &mut acc),
             }
         }
-        md.omega.copy_from_slice(omega.as_slice());
-        md.psi.copy_from_slice(psi.as_slice());
-        md.psi_v0.copy_from_slice(psi_v0.as_slice());
-        md.gamma.copy_from_slice(gamma.as_slice());
+        fixed::store(md.omega.as_mut_slice(), &omega);
+        fixed::store(md.psi.as_mut_slice(), &psi);
+        fixed::store(md.psi_v0.as_mut_slice(), &psi_v0);
+        fixed::store(md.gamma.as_mut_slice(), &gamma);
         // Ω⁻¹ and Υ = −Ω⁻¹ (Ψ v0 + Γ) (eq. 17). LU: the paper's object model makes Ω non-symmetric.
         let mut lu = omega;
         let mut piv = [0usize; D];
@@ -566,8 +583,8 @@ impl CooperativeSystem {
         let mut omega_inv = SMatrix::<f64, D, D>::identity();
         fixed::lu_solve(&lu, &piv, &mut omega_inv);
         let upsilon = -(omega_inv * (psi_v0 + gamma));
-        md.omega_inv.copy_from_slice(omega_inv.as_slice());
-        md.upsilon.copy_from_slice(upsilon.as_slice());
+        fixed::store(md.omega_inv.as_mut_slice(), &omega_inv);
+        fixed::store(md.upsilon.as_mut_slice(), &upsilon);
         // Weighted pseudo-inverse (Gᵀ)⁺ = S G (Gᵀ S G)⁻¹, block by block.
         if !fixed::cholesky(&mut gsg) {
             return Err(SystemError::SingularMatrix { what: "Gᵀ S G" });
