@@ -30,6 +30,8 @@ pub struct ArmTaskModel {
     pub jacobian_dot: DMatrix<f64>,
     /// J̇_i q̇_i (t).
     pub jdot_qdot: DVector<f64>,
+    /// Task-space velocity ẋ_i = J_i q̇_i (t).
+    pub velocity: DVector<f64>,
     /// Task-space inertia M_i (t×t) (Λ for redundant arms), symmetric positive definite.
     pub mass: DMatrix<f64>,
     /// Task-space Coriolis matrix C_i (t×t), formed only with `SystemOptions::psi_matrix`. Square arms: eq. 10, with Ṁ_i − 2C_i skew-symmetric.
@@ -72,6 +74,7 @@ impl ArmTaskModel {
             jacobian: DMatrix::zeros(t, n),
             jacobian_dot: DMatrix::zeros(t, n),
             jdot_qdot: DVector::zeros(t),
+            velocity: DVector::zeros(t),
             mass: DMatrix::zeros(t, t),
             coriolis: DMatrix::zeros(t, t),
             bias: DVector::zeros(t),
@@ -268,6 +271,7 @@ impl ArmTaskModel {
         let qd = fixed::load::<N, 1>(qd);
         let gr = fixed::load::<N, 1>(ws.gravity_torque.as_slice());
         let mut lu = fixed::load::<N, N>(self.jacobian.as_slice());
+        fixed::store(self.velocity.as_mut_slice(), &(lu * qd));
         let mut piv = [0usize; N];
         if !fixed::lu(&mut lu, &mut piv) {
             return Err(SystemError::SingularMatrix {
@@ -308,6 +312,7 @@ impl ArmTaskModel {
         let gr = fixed::load::<N, 1>(ws.gravity_torque.as_slice());
         let cr = fixed::load::<N, N>(ws.coriolis.as_slice());
         let j = fixed::load::<T, N>(self.jacobian.as_slice());
+        fixed::store(self.velocity.as_mut_slice(), &(j * qd));
         // M_r = L Lᵀ; X = M_r⁻¹ Jᵀ.
         let mut l = mr;
         if !fixed::cholesky(&mut l) {
@@ -354,6 +359,7 @@ impl ArmTaskModel {
         let n = self.dof;
         let qd = nalgebra::DVectorView::from_slice(qd, n);
         self.cqd.gemv(1.0, &ws.coriolis, &qd, 0.0);
+        self.velocity.gemv(1.0, &self.jacobian, &qd, 0.0);
         if !self.redundant {
             // J⁻¹ by LU.
             self.lu.copy_from(&self.jacobian);

@@ -15,6 +15,39 @@ pub(crate) fn load<const R: usize, const C: usize>(src: &[f64]) -> SMatrix<f64, 
     m
 }
 
+/// Rows `r..r+R` of a runtime-sized matrix with C columns as a fixed-size matrix (one copy of
+/// compile-time length per column).
+#[inline(always)]
+pub(crate) fn load_rows<const R: usize, const C: usize>(
+    src: &nalgebra::DMatrix<f64>,
+    r: usize,
+) -> SMatrix<f64, R, C> {
+    debug_assert_eq!(src.ncols(), C);
+    let (nr, s) = (src.nrows(), src.as_slice());
+    let mut m = SMatrix::<f64, R, C>::zeros();
+    for c in 0..C {
+        let o = c * nr + r;
+        m.column_mut(c).as_mut_slice().copy_from_slice(&s[o..o + R]);
+    }
+    m
+}
+
+/// Writes a fixed-size matrix into rows `r..r+R` of a runtime-sized matrix with C columns.
+#[inline(always)]
+pub(crate) fn store_rows<const R: usize, const C: usize>(
+    dst: &mut nalgebra::DMatrix<f64>,
+    r: usize,
+    m: &SMatrix<f64, R, C>,
+) {
+    debug_assert_eq!(dst.ncols(), C);
+    let nr = dst.nrows();
+    let s = dst.as_mut_slice();
+    for c in 0..C {
+        let o = c * nr + r;
+        s[o..o + R].copy_from_slice(m.column(c).as_slice());
+    }
+}
+
 /// Stores a fixed-size matrix into a runtime-sized buffer of R·C entries (column-major), with a
 /// compile-time length as in [`load`].
 #[inline(always)]

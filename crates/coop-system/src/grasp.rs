@@ -115,6 +115,22 @@ pub fn attachment_jacobian(
     gdot: &mut DMatrix<f64>,
     row: usize,
 ) {
+    let r = grasp_offset(x0, object_t_grasp);
+    attachment_jacobian_at(object, grasp, &r, v0, g, gdot, row);
+}
+
+/// [`attachment_jacobian`] from the grasp's world offset `r` (as [`grasp_offset`] gives it), for
+/// callers that have it already.
+pub(crate) fn attachment_jacobian_at(
+    object: ObjectKind,
+    grasp: GraspKind,
+    r: &Vector3<f64>,
+    v0: &DVector<f64>,
+    g: &mut DMatrix<f64>,
+    gdot: &mut DMatrix<f64>,
+    row: usize,
+) {
+    let r = *r;
     let t = task_dimension(object, grasp);
     let d = object.dimension();
     for i in row..row + t {
@@ -123,7 +139,6 @@ pub fn attachment_jacobian(
             gdot[(i, j)] = 0.0;
         }
     }
-    let r = grasp_offset(x0, object_t_grasp);
     match object {
         ObjectKind::Planar => {
             let w = v0[2];

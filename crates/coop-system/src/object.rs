@@ -286,9 +286,25 @@ impl Object {
             out.g0[2] = 0.0;
             return;
         }
+        let m = self.mass;
+        if self.kind == ObjectKind::Planar && self.com == Vector3::zeros() {
+            // X = I and C_c = 0: M0 = diag(m, m, I_zz), C0 = 0, g0 = [−m g_x, −m g_y, 0]
+            // (the general path below gives the same; this one skips its scratch copies).
+            let (m0, c0) = (out.m0.as_mut_slice(), out.c0.as_mut_slice());
+            m0.fill(0.0);
+            c0.fill(0.0);
+            m0[0] = m;
+            m0[4] = m;
+            m0[8] = self.inertia[(2, 2)];
+            let (cv, g0) = (out.c0_v0.as_mut_slice(), out.g0.as_mut_slice());
+            cv.fill(0.0);
+            g0[0] = -m * gravity.x;
+            g0[1] = -m * gravity.y;
+            g0[2] = 0.0;
+            return;
+        }
         out.mc.fill(0.0);
         out.wg.fill(0.0);
-        let m = self.mass;
         // C_c: zero for planar objects, ½([ω]× I − I [ω]× − [I ω]×) in the angular block for spatial.
         let mut cc = Matrix3::zeros();
         match self.kind {

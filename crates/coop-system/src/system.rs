@@ -2,13 +2,13 @@
 //! the wrench distribution to joint torques.
 
 use coop_dynamics::{arm_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::arm::ArmTaskModel;
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
-use crate::grasp::{grasp_error, grasp_world_pose, GraspSpec};
-use crate::object::{Object, ObjectPose, ObjectTerms};
+use crate::grasp::{attachment_jacobian_at, grasp_error, GraspSpec};
+use crate::object::{Object, ObjectKind, ObjectPose, ObjectTerms};
 use crate::{fixed, linalg};
 
 /// Null-space posture task of a redundant arm: `τ_posture = kp (q_posture − q) − kd q̇`, applied
@@ -131,21 +131,34 @@ fn arm_block<const T: usize, const D: usize>(
     psi_matrix: bool,
     acc: &mut Coupled<'_, D>,
 ) {
-    let gi = SMatrix::<f64, T, D>::from_fn(|k, c| md.grasp_jacobian[(r + k, c)]);
+    let gi = fixed::load_rows::<T, D>(&md.grasp_jacobian, r);
     let mi = fixed::load::<T, T>(am.mass.as_slice());
     let mgi = mi * gi;
     *acc.omega += gi.tr_mul(&mgi);
     if psi_matrix {
-        let gdi = SMatrix::<f64, T, D>::from_fn(|k, c| md.grasp_jacobian_dot[(r + k, c)]);
+        let gdi = fixed::load_rows::<T, D>(&md.grasp_jacobian_dot, r);
         let ci = fixed::load::<T, T>(am.coriolis.as_slice());
         *acc.psi += gi.tr_mul(&(mi * gdi + ci * gi));
     }
-    let gdv = SVector::<f64, T>::from_fn(|k, _| md.gdot_v0[r + k]);
+    let gdv = fixed::load::<T, 1>(&md.gdot_v0.as_slice()[r..r + T]);
     let bias = fixed::load::<T, 1>(am.bias.as_slice());
     let grav = fixed::load::<T, 1>(am.gravity.as_slice());
     *acc.psi_v0 += gi.tr_mul(&(mi * gdv + bias));
     *acc.gamma += gi.tr_mul(&grav);
     *acc.gsg += gi.tr_mul(&gi) * w;
+}
+
+/// Rows `r..r+T` of the weighted pseudo-inverse, `P_i = w G_i (Gᵀ S G)⁻¹`.
+#[inline(always)]
+fn pinv_block<const T: usize, const D: usize>(
+    g: &DMatrix<f64>,
+    p: &mut DMatrix<f64>,
+    r: usize,
+    w: f64,
+    gsg_inv: &SMatrix<f64, D, D>,
+) {
+    let gi = fixed::load_rows::<T, D>(g, r);
+    fixed::store_rows(p, r, &(gi * gsg_inv * w));
 }
 
 /// True for a rigid grasp of a spatial object, whose G_i is `[[1, A], [0, 1]]` and Ġ_i
@@ -228,6 +241,8 @@ struct ArmScratch {
     vt: DVector<f64>,
     vn: DVector<f64>,
     err: Vec<f64>,
+    /// World pose of the arm's grasp frame at the last update.
+    target: Isometry3<f64>,
 }
 
 /// m arms holding one object: updates the task-space arm models, G_grasp, Ġ_grasp v0, Ω, Ψ, Ψ v0, Γ,
@@ -329,6 +344,7 @@ impl CooperativeSystem {
                 vt: DVector::zeros(a.task_dim),
                 vn: DVector::zeros(a.dof),
                 err: vec![0.0; a.task_dim],
+                target: Isometry3::identity(),
             })
             .collect();
         let model = CoupledModel {
@@ -489,18 +505,31 @@ impl CooperativeSystem {
         self.asm
             .object
             .dynamics(x0, &self.v0, &self.options.gravity, &mut md.object);
-        self.asm.grasp_jacobian(
-            x0,
-            &self.v0,
-            &mut md.grasp_jacobian,
-            &mut md.grasp_jacobian_dot,
-        );
+        // The object pose once; each grasp's world pose and offset r from it.
+        let world_t_object = x0.to_isometry();
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let target = world_t_object * a.grasp_frame;
+            let mut r = target.translation.vector - world_t_object.translation.vector;
+            if kind == ObjectKind::Planar {
+                r.z = 0.0;
+            }
+            self.scratch[i].target = target;
+            attachment_jacobian_at(
+                kind,
+                a.grasp.kind,
+                &r,
+                &self.v0,
+                &mut md.grasp_jacobian,
+                &mut md.grasp_jacobian_dot,
+                a.task_offset,
+            );
+        }
         md.grasp_jacobian_dot.mul_to(&self.v0, &mut md.gdot_v0);
         // Consistency residuals.
         md.grasp_jacobian.mul_to(&self.v0, &mut self.vnb);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let s = &mut self.scratch[i];
-            let target = grasp_world_pose(x0, &a.grasp_frame);
+            let target = s.target;
             grasp_error(
                 kind,
                 a.grasp.kind,
@@ -508,15 +537,13 @@ impl CooperativeSystem {
                 &target,
                 &mut s.err,
             );
-            let am = &self.arm_models[i];
-            let qdi = nalgebra::DVectorView::from_slice(
-                &qd[a.joint_offset..a.joint_offset + a.dof],
-                a.dof,
-            );
-            s.vt.gemv(1.0, &am.jacobian, &qdi, 0.0);
-            for r in 0..a.task_dim {
-                md.grasp_position_error[a.task_offset + r] = s.err[r];
-                md.grasp_velocity_error[a.task_offset + r] = s.vt[r] - self.vnb[a.task_offset + r];
+            let xd = self.arm_models[i].velocity.as_slice();
+            let o = a.task_offset;
+            let t = a.task_dim;
+            md.grasp_position_error.as_mut_slice()[o..o + t].copy_from_slice(&s.err[..t]);
+            let ve = &mut md.grasp_velocity_error.as_mut_slice()[o..o + t];
+            for ((e, x), g) in ve.iter_mut().zip(xd).zip(&self.vnb.as_slice()[o..o + t]) {
+                *e = x - g;
             }
         }
         // Ω, Ψ, Ψ v0, Γ (eq. 16), Ω⁻¹, Υ (eq. 17) and (Gᵀ)⁺: fixed-size code for the object
@@ -531,7 +558,6 @@ impl CooperativeSystem {
             6 if fixed_tasks => self.coupled_fixed::<6>(psi_matrix)?,
             _ => self.coupled_dyn(psi_matrix)?,
         }
-        self.gt.tr_copy_from(&self.model.grasp_jacobian);
         self.updated = true;
         Ok(())
     }
@@ -608,14 +634,12 @@ impl CooperativeSystem {
                 }
                 continue;
             }
-            for row in a.task_offset..a.task_offset + a.task_dim {
-                for c in 0..D {
-                    let mut x = 0.0;
-                    for k in 0..D {
-                        x += md.grasp_jacobian[(row, k)] * gsg_inv[(k, c)];
-                    }
-                    p[(row, c)] = w * x;
-                }
+            // P_i = w G_i (Gᵀ S G)⁻¹
+            let r = a.task_offset;
+            match a.task_dim {
+                2 => pinv_block::<2, D>(&md.grasp_jacobian, p, r, w, &gsg_inv),
+                3 => pinv_block::<3, D>(&md.grasp_jacobian, p, r, w, &gsg_inv),
+                _ => pinv_block::<6, D>(&md.grasp_jacobian, p, r, w, &gsg_inv),
             }
         }
         Ok(())
@@ -736,13 +760,14 @@ impl CooperativeSystem {
             }
         }
         // f_ee = P u + N w with N w = w − P (Gᵀ w): no n̄×n̄ matrix is formed.
-        self.vd.gemv(1.0, &self.gt, &self.vnb, 0.0); // Gᵀ w
+        self.vd.gemv_tr(1.0, &md.grasp_jacobian, &self.vnb, 0.0); // Gᵀ w
         self.vd2 -= &self.vd; // u − Gᵀ w
         dist.grasp_forces.copy_from(&self.vnb);
         dist.grasp_forces
             .gemv(1.0, &dist.pseudo_inverse, &self.vd2, 1.0);
         // internal force N f_ee = f_ee − P (Gᵀ f_ee)
-        self.vd.gemv(1.0, &self.gt, &dist.grasp_forces, 0.0);
+        self.vd
+            .gemv_tr(1.0, &md.grasp_jacobian, &dist.grasp_forces, 0.0);
         dist.internal_force.copy_from(&dist.grasp_forces);
         dist.internal_force
             .gemv(-1.0, &dist.pseudo_inverse, &self.vd, 1.0);
@@ -768,7 +793,8 @@ impl CooperativeSystem {
     /// `distribute` applies it without forming it.
     pub fn internal_projector(&self) -> DMatrix<f64> {
         let nb = self.asm.total_task;
-        DMatrix::identity(nb, nb) - &self.dist.pseudo_inverse * &self.gt
+        DMatrix::identity(nb, nb)
+            - &self.dist.pseudo_inverse * self.model.grasp_jacobian.transpose()
     }
 
     /// Θ = −Ω⁻¹ F_d (eq. 17 as corrected) for an environment force `f_d` (d), into `out`.

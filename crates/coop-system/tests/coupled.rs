@@ -377,3 +377,53 @@ fn psi_matrix_off_changes_nothing_else() {
         }
     }
 }
+
+/// Off the constraint manifold the residuals are the grasp error (tip − grasp frame, from forward
+/// kinematics) and J q̇ − G v0, arm by arm; `update_body_poses` gives forward_kinematics' link poses.
+#[test]
+fn residuals_and_body_poses_off_the_manifold() {
+    use coop_dynamics::{forward_kinematics, Workspace};
+    use coop_system::{grasp_error, grasp_world_pose};
+    for case in [paper_pair(), three_arm(), ur5_pair(), panda_pair()] {
+        let mut sys = system(&case, SystemOptions::default());
+        assert!(sys.update_body_poses().is_err(), "before any update");
+        let qn = nominal_q(&case, &mut sys);
+        let mut rng = Lcg(29);
+        let s = random_state(&case, &mut sys, &qn, &mut rng);
+        let q: Vec<f64> = s.q.iter().map(|v| v + 0.05 * rng.next()).collect();
+        let qd: Vec<f64> = s.qd.iter().map(|v| v + 0.3 * rng.next()).collect();
+        sys.update(&q, &qd, &s.x0, &s.v0).unwrap();
+        sys.update_body_poses().unwrap();
+        let m = sys.model().clone();
+        assert!(m.grasp_position_error.norm() > 1e-4, "{}", case.name);
+        let v0 = DVector::from_vec(s.v0.clone());
+        let gv = &m.grasp_jacobian * &v0;
+        for (i, a) in sys.assembly().arms.iter().enumerate() {
+            let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
+            let mut ws = Workspace::new(&a.chain);
+            forward_kinematics(&a.chain, &mut ws, &q[o..o + n]).unwrap();
+            let target = grasp_world_pose(&s.x0, &a.grasp_frame);
+            let mut e = vec![0.0; t];
+            grasp_error(
+                case.object.kind,
+                a.grasp.kind,
+                &ws.tip_pose,
+                &target,
+                &mut e,
+            );
+            let am = sys.arm_model(i);
+            let jqd = &am.jacobian * DVector::from_column_slice(&qd[o..o + n]);
+            for k in 0..t {
+                let pe = (m.grasp_position_error[r + k] - e[k]).abs();
+                assert!(pe < 1e-12, "{} arm {i}: position residual {k}", case.name);
+                let ve = (m.grasp_velocity_error[r + k] - (jqd[k] - gv[r + k])).abs();
+                assert!(ve < 1e-12, "{} arm {i}: velocity residual {k}", case.name);
+            }
+            let got = &sys.workspace(i).body_poses;
+            for (b, (p, p0)) in got.iter().zip(&ws.body_poses).enumerate() {
+                let err = (p.to_homogeneous() - p0.to_homogeneous()).amax();
+                assert!(err < 1e-12, "{} arm {i}: body pose {b}", case.name);
+            }
+        }
+    }
+}
