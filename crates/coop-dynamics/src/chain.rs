@@ -303,16 +303,10 @@ impl Chain {
         crate::spatial::isometry(&r, &t)
     }
 
-    /// Scales the mass and rotational inertia of every moving body by `factor` (> 0), for
-    /// plant/model mismatch studies. A factor that is not positive and finite leaves the chain
-    /// unchanged; use [`Chain::try_scale_body_inertias`] to be told.
-    pub fn scale_body_inertias(&mut self, factor: f64) {
-        let _ = self.try_scale_body_inertias(factor);
-    }
-
-    /// Scales the mass and rotational inertia of every moving body by `factor`, or reports a
-    /// factor that is not positive and finite (and leaves the chain unchanged).
-    pub fn try_scale_body_inertias(&mut self, factor: f64) -> Result<(), DynamicsError> {
+    /// Scales the mass, first moment and rotational inertia of every moving body by `factor`, for
+    /// plant/model mismatch studies. A factor that is not positive and finite is refused
+    /// ([`DynamicsError::InvalidScale`]) and leaves the chain unchanged.
+    pub fn scale_body_inertias(&mut self, factor: f64) -> Result<(), DynamicsError> {
         if !(factor.is_finite() && factor > 0.0) {
             return Err(DynamicsError::InvalidScale(factor));
         }

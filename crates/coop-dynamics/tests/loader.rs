@@ -148,14 +148,15 @@ fn gravity_and_base_pose_setters() {
     // Scaling inertias scales G and M; a bad factor is refused and changes nothing.
     crba(&chain, &mut ws, &[0.3, -0.4]).unwrap();
     let m_before = ws.mass_matrix.clone();
-    chain.scale_body_inertias(2.0);
+    chain.scale_body_inertias(2.0).unwrap();
     gravity(&chain, &mut ws, &[0.0, 0.0]).unwrap();
     assert!((ws.gravity_torque[0] - 2.0 * g1).abs() < 1e-12);
     crba(&chain, &mut ws, &[0.3, -0.4]).unwrap();
     assert!((&ws.mass_matrix - m_before * 2.0).norm() < 1e-14);
-    assert!(chain.try_scale_body_inertias(-1.0).is_err());
-    assert!(chain.try_scale_body_inertias(f64::NAN).is_err());
-    chain.scale_body_inertias(0.0);
+    assert!(chain.scale_body_inertias(-1.0).is_err());
+    assert!(chain.scale_body_inertias(f64::NAN).is_err());
+    assert!(chain.scale_body_inertias(0.0).is_err());
+    assert!(chain.scale_body_inertias(f64::INFINITY).is_err());
     assert!((chain.total_mass() - 6.0).abs() < 1e-12);
 }
 

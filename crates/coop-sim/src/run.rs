@@ -153,7 +153,7 @@ pub fn build(s: &Scenario) -> Result<Built, SimError> {
         }
         let mut t = c.clone();
         if let Some(f) = s.mismatch.link_mass_scale.get(&a.name) {
-            t.try_scale_body_inertias(*f)
+            t.scale_body_inertias(*f)
                 .map_err(|source| SimError::Dynamics {
                     arm: a.name.clone(),
                     source,
