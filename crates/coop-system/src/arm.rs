@@ -97,7 +97,8 @@ impl ArmTaskModel {
     }
 
     /// Copies the task rows of the workspace's Jacobian, J̇ and J̇q̇ and checks the smallest singular
-    /// value against `bound`. Needs `jacobian_dot` to have run on `ws`.
+    /// value against `bound` (for the square sizes with fixed-size code, [`Self::compute`] does).
+    /// Needs `jacobian_dot` to have run on `ws`.
     pub(crate) fn load_jacobian(
         &mut self,
         ws: &Workspace,
@@ -123,9 +124,8 @@ impl ArmTaskModel {
             self.jdot_qdot[r] = ws.jdot_qdot[src];
         }
         match (self.dof, self.task_dim) {
-            (2, 2) => self.check_singularity_fixed::<2, 2>(arm, bound),
-            (3, 3) => self.check_singularity_fixed::<3, 3>(arm, bound),
-            (6, 6) => self.check_singularity_fixed::<6, 6>(arm, bound),
+            // Square fixed sizes: `compute` takes the certificate from the J⁻¹ it forms anyway.
+            (2, 2) | (3, 3) | (6, 6) => Ok(()),
             (3, 2) => self.check_singularity_fixed::<3, 2>(arm, bound),
             (7, 6) => self.check_singularity_fixed::<7, 6>(arm, bound),
             _ => self.check_singularity(arm, bound),
@@ -249,23 +249,29 @@ impl ArmTaskModel {
         ws: &Workspace,
         qd: &[f64],
         coriolis_matrix: bool,
+        arm: usize,
+        bound: f64,
     ) -> Result<(), SystemError> {
         match (self.dof, self.task_dim) {
-            (2, 2) => self.compute_square::<2>(ws, qd, coriolis_matrix),
-            (3, 3) => self.compute_square::<3>(ws, qd, coriolis_matrix),
-            (6, 6) => self.compute_square::<6>(ws, qd, coriolis_matrix),
+            (2, 2) => self.compute_square::<2>(ws, qd, coriolis_matrix, arm, bound),
+            (3, 3) => self.compute_square::<3>(ws, qd, coriolis_matrix, arm, bound),
+            (6, 6) => self.compute_square::<6>(ws, qd, coriolis_matrix, arm, bound),
             (3, 2) => self.compute_redundant::<3, 2>(ws, qd, coriolis_matrix),
             (7, 6) => self.compute_redundant::<7, 6>(ws, qd, coriolis_matrix),
             _ => self.compute_dyn(ws, qd, coriolis_matrix),
         }
     }
 
-    /// [`Self::compute`] for a square arm of size N known at compile time.
+    /// [`Self::compute`] for a square arm of size N known at compile time, with the singularity
+    /// test of [`Self::check_singularity`]: its certificate `1 / trace((J Jᵀ)⁻¹)^½` is `1 / ‖J⁻¹‖_F`
+    /// here, from the J⁻¹ that M_i needs anyway.
     fn compute_square<const N: usize>(
         &mut self,
         ws: &Workspace,
         qd: &[f64],
         coriolis_matrix: bool,
+        arm: usize,
+        bound: f64,
     ) -> Result<(), SystemError> {
         let mr = fixed::load::<N, N>(ws.mass_matrix.as_slice());
         let qd = fixed::load::<N, 1>(qd);
@@ -274,12 +280,21 @@ impl ArmTaskModel {
         fixed::store(self.velocity.as_mut_slice(), &(lu * qd));
         let mut piv = [0usize; N];
         if !fixed::lu(&mut lu, &mut piv) {
+            // Exactly singular: the exact σ_min reports it as a singular arm.
+            self.check_singularity(arm, bound)?;
             return Err(SystemError::SingularMatrix {
                 what: "task Jacobian",
             });
         }
         let mut jinv = SMatrix::<f64, N, N>::identity();
         fixed::lu_solve(&lu, &piv, &mut jinv);
+        let lower = 1.0 / jinv.norm();
+        if lower.is_finite() && lower >= bound {
+            self.sigma_min = lower;
+            self.sigma_min_exact = false;
+        } else {
+            self.check_singularity(arm, bound)?;
+        }
         // M_i = J⁻ᵀ M_r J⁻¹
         let mass = jinv.tr_mul(&(mr * jinv));
         // C_i ẋ = J⁻ᵀ (C_r q̇ − M_r J⁻¹ J̇ q̇), g_i = J⁻ᵀ g_r
@@ -469,15 +484,21 @@ mod tests {
                 fast.load_jacobian(&ws, rows, 0, 0.0).unwrap();
                 let mut slow = fast.clone();
                 slow.check_singularity(0, 0.0).unwrap();
+                fast.compute(&ws, &qd, coriolis, 0, 0.0).unwrap();
+                // The certificate (from J Jᵀ, or from J⁻¹ for square arms) is the same number.
                 assert!(!fast.sigma_min_exact && !slow.sigma_min_exact);
                 let e = (fast.sigma_min - slow.sigma_min).abs() / slow.sigma_min;
                 assert!(
                     e < 1e-12,
                     "{file} rows {rows:?}: sigma_min differs by {e:e}"
                 );
-                fast.compute(&ws, &qd, coriolis).unwrap();
                 slow.compute_dyn(&ws, &qd, coriolis).unwrap();
                 let pairs = [
+                    (
+                        "velocity",
+                        fast.velocity.as_slice(),
+                        slow.velocity.as_slice(),
+                    ),
                     ("mass", fast.mass.as_slice(), slow.mass.as_slice()),
                     (
                         "coriolis",

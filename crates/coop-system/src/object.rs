@@ -303,6 +303,33 @@ impl Object {
             g0[2] = 0.0;
             return;
         }
+        if self.kind == ObjectKind::Spatial && self.com == Vector3::zeros() {
+            // X = I: M0 = diag(m 1, I_w), C0 = diag(0, C_c), g0 = [−m g; 0], written straight into
+            // the 6×6 column-major outputs (the general path below gives the same).
+            let rot = x0.to_isometry().rotation.to_rotation_matrix();
+            let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
+            let w = Vector3::new(v0[3], v0[4], v0[5]);
+            let cc = 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w)));
+            let ccw = cc * w;
+            let (m0, c0) = (out.m0.as_mut_slice(), out.c0.as_mut_slice());
+            m0.fill(0.0);
+            c0.fill(0.0);
+            for i in 0..3 {
+                m0[i + 6 * i] = m;
+                for j in 0..3 {
+                    m0[3 + i + 6 * (3 + j)] = iw[(i, j)];
+                    c0[3 + i + 6 * (3 + j)] = cc[(i, j)];
+                }
+            }
+            let (cv, g0) = (out.c0_v0.as_mut_slice(), out.g0.as_mut_slice());
+            for i in 0..3 {
+                cv[i] = 0.0;
+                cv[3 + i] = ccw[i];
+                g0[i] = -m * gravity[i];
+                g0[3 + i] = 0.0;
+            }
+            return;
+        }
         out.mc.fill(0.0);
         out.wg.fill(0.0);
         // C_c: zero for planar objects, ½([ω]× I − I [ω]× − [I ω]×) in the angular block for spatial.

@@ -498,7 +498,7 @@ impl CooperativeSystem {
             arm_terms(&a.chain, ws, qi, qdi).map_err(e)?;
             let am = &mut self.arm_models[i];
             am.load_jacobian(ws, a.rows, i, bound)?;
-            am.compute(ws, qdi, psi_matrix)?;
+            am.compute(ws, qdi, psi_matrix, i, bound)?;
         }
         // Object and grasp kinematics.
         let md = &mut self.model;
