@@ -58,10 +58,14 @@ pub(crate) fn fill_coriolis(
         let h = s.v5[i];
         let ib = s.m1[i];
         let nv = ib * w + h.cross(&v);
-        let ww = skew(&w);
         let vh = v.dot(&h);
-        // [w×] Ī − Ī [w×] = P + Pᵀ with P = [w×] Ī (Ī symmetric, [w×] skew).
-        let p = ww * ib;
+        // [w×] Ī − Ī [w×] = P + Pᵀ with P = [w×] Ī (Ī symmetric, [w×] skew), column by column
+        // as cross products (no multiplications by the zeros of [w×]).
+        let p = Matrix3::from_columns(&[
+            w.cross(&ib.column(0).into_owned()),
+            w.cross(&ib.column(1).into_owned()),
+            w.cross(&ib.column(2).into_owned()),
+        ]);
         let hv = h * v.transpose();
         let mut b11: Matrix3<f64> = p + p.transpose() - (hv + hv.transpose()) - skew(&nv);
         b11[(0, 0)] += 2.0 * vh;
