@@ -33,7 +33,7 @@ pub fn plant_terms(
     base_inertias(chain, s);
     spatial_axes(chain, s);
     // Outboard: velocities, Ṡ (v3, v4), velocity-product accelerations with the base at −g, and
-    // each body's force (angular → v6, linear → pos, which nothing reads after `write_poses`).
+    // each body's force (angular → v6, linear → pos, which nothing reads after `write_tip_pose`).
     let mut w = Vector3::zeros();
     let mut v = Vector3::zeros();
     let mut aa = Vector3::zeros();
