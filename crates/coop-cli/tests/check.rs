@@ -145,3 +145,25 @@ fn help_has_an_example() {
         "{out}"
     );
 }
+
+/// The torque sweep includes the posture tasks of redundant arms. The Baxter example needs more than
+/// left_s1's URDF effort (50 N m) along its path once the posture torque is counted (its run, which
+/// sets no torque limit, reaches 50.8 N m there after the start transient: examples/dual_arm_redundant).
+#[test]
+fn posture_torques_are_in_the_sweep() {
+    let ex = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/dual_arm_redundant/ftismc.toml");
+    let o = coop(&["check", &ex.display().to_string()]);
+    let (out, err) = text(&o);
+    assert!(
+        out.contains("posture tasks of `left`, `right` are in the torque sweep"),
+        "{out}"
+    );
+    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    assert!(
+        out.lines().any(|l| l.starts_with("FAIL")
+            && l.contains("joint left_s1")
+            && l.contains("limit 50")),
+        "{out}"
+    );
+}

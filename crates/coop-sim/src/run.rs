@@ -14,7 +14,7 @@ use coop_dynamics::Chain;
 use coop_log::{ArmSpec as LogArm, LogLevel, ObjectSpace, RunLayout, RunLog};
 use coop_system::{
     ConstrainedPlant, CooperativeSystem, GraspKind, GraspSpec, IkOptions, Object, ObjectKind,
-    ObjectModel, PlantOptions, Posture, SystemError, SystemOptions,
+    ObjectModel, PlantOptions, SystemError, SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, SMatrix, Translation3, UnitQuaternion, Vector3};
 
@@ -397,35 +397,10 @@ fn run_typed<P: SimPose<D>, const D: usize>(
     let qd0 = nominal
         .consistent_joint_velocities(&q0, &x0_sys, &v00)
         .map_err(sys_err("initial joint velocities"))?;
-    // Posture tasks (`arms.posture`): q defaults to the start configuration just found, so the
-    // nominal system is rebuilt with them once q0 is known.
-    if s.arms.iter().any(|a| a.posture.is_some()) {
-        let mut offset = 0;
-        let mut postures = Vec::with_capacity(s.arms.len());
-        for (a, &n) in s.arms.iter().zip(&dofs) {
-            postures.push(a.posture.as_ref().map(|p| {
-                Posture {
-                    q: p.q
-                        .clone()
-                        .unwrap_or_else(|| q0[offset..offset + n].to_vec()),
-                    kp: p.kp,
-                    kd: p.kd,
-                }
-            }));
-            offset += n;
-        }
-        let options = SystemOptions {
-            posture: postures,
-            ..nominal.options().clone()
-        };
-        nominal = CooperativeSystem::new(
-            built.nominal_chains.clone(),
-            built.nominal_object.clone(),
-            built.grasps.clone(),
-            options,
-        )
+    // Posture tasks (`arms.posture`): q defaults to the start configuration just found.
+    nominal
+        .set_posture(s.posture_tasks(&dofs, &q0))
         .map_err(sys_err("nominal model with posture tasks"))?;
-    }
     // A posture task needs a null space; a redundant arm without one has unactuated self-motion.
     let mut start_events = Vec::new();
     for (i, a) in s.arms.iter().enumerate() {

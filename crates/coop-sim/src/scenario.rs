@@ -485,6 +485,34 @@ macro_rules! merge_fields {
 }
 
 impl Scenario {
+    /// The `[[arms]] posture` keys as coop-system posture tasks, one entry per arm (empty when no
+    /// arm has one). A posture without `q` takes the arm's part of `q_start` (flat joint angles, arm
+    /// by arm, `dofs[i]` each), the start configuration.
+    pub fn posture_tasks(
+        &self,
+        dofs: &[usize],
+        q_start: &[f64],
+    ) -> Vec<Option<coop_system::Posture>> {
+        if self.arms.iter().all(|a| a.posture.is_none()) {
+            return Vec::new();
+        }
+        let mut offset = 0;
+        let mut out = Vec::with_capacity(self.arms.len());
+        for (a, &n) in self.arms.iter().zip(dofs) {
+            out.push(a.posture.as_ref().map(|p| {
+                coop_system::Posture {
+                    q: p.q
+                        .clone()
+                        .unwrap_or_else(|| q_start[offset..offset + n].to_vec()),
+                    kp: p.kp,
+                    kd: p.kd,
+                }
+            }));
+            offset += n;
+        }
+        out
+    }
+
     /// Reads a scenario file and its includes. `controller_override` (the CLI's `--controller`)
     /// replaces the file's `controller` key.
     pub fn load(

@@ -23,6 +23,27 @@ pub struct Posture {
     pub kd: f64,
 }
 
+/// Posture entries: none, or one per arm with q of the arm's length and finite gains.
+fn check_postures(asm: &Assembly, posture: &[Option<Posture>]) -> Result<(), SystemError> {
+    if posture.is_empty() {
+        return Ok(());
+    }
+    if posture.len() != asm.arms.len() {
+        return Err(SystemError::CountMismatch {
+            what: "posture entries (one per arm)",
+            got: posture.len(),
+            expected: asm.arms.len(),
+        });
+    }
+    for (i, p) in posture.iter().enumerate() {
+        if let Some(p) = p {
+            check_vector("posture.q", &p.q, asm.arms[i].dof)?;
+            check_vector("posture gains", &[p.kp, p.kd], 2)?;
+        }
+    }
+    Ok(())
+}
+
 /// Options of a [`CooperativeSystem`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SystemOptions {
@@ -312,21 +333,7 @@ impl CooperativeSystem {
             }
             None => vec![1.0; m],
         };
-        if !options.posture.is_empty() {
-            if options.posture.len() != m {
-                return Err(SystemError::CountMismatch {
-                    what: "posture entries (one per arm)",
-                    got: options.posture.len(),
-                    expected: m,
-                });
-            }
-            for (i, p) in options.posture.iter().enumerate() {
-                if let Some(p) = p {
-                    check_vector("posture.q", &p.q, asm.arms[i].dof)?;
-                    check_vector("posture gains", &[p.kp, p.kd], 2)?;
-                }
-            }
-        }
+        check_postures(&asm, &options.posture)?;
         let ws: Vec<Workspace> = asm.arms.iter().map(|a| Workspace::new(&a.chain)).collect();
         let arm_models = asm
             .arms
@@ -458,6 +465,14 @@ impl CooperativeSystem {
     /// The last wrench distribution.
     pub fn distribution(&self) -> &Distribution {
         &self.dist
+    }
+
+    /// Sets the posture tasks (`SystemOptions::posture`: empty, or one entry per arm), validated as
+    /// in [`Self::new`]; e.g. once the start configuration that a posture defaults to is known.
+    pub fn set_posture(&mut self, posture: Vec<Option<Posture>>) -> Result<(), SystemError> {
+        check_postures(&self.asm, &posture)?;
+        self.options.posture = posture;
+        Ok(())
     }
 
     /// Sets the internal-force set-point f_int (n̄).

@@ -566,6 +566,27 @@ fn check_typed<P: SimPose<D>, const D: usize>(
         }
     };
 
+    // Posture tasks of redundant arms as `coop run` sets them (q defaults to the start
+    // configuration), so that the torque sweep includes their null-space torque.
+    let dofs: Vec<usize> = sys.assembly().arms.iter().map(|a| a.dof).collect();
+    let postures = s.posture_tasks(&dofs, &q_start);
+    let with_posture: Vec<String> = postures
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.is_some())
+        .map(|(i, _)| format!("`{}`", arm(i)))
+        .collect();
+    if let Err(e) = sys.set_posture(postures) {
+        r.fail(format!("posture tasks: {e}"));
+        return;
+    }
+    if !with_posture.is_empty() {
+        r.info(format!(
+            "posture tasks of {} are in the torque sweep (null-space torque at the IK joints)",
+            with_posture.join(", ")
+        ));
+    }
+
     // Sweep.
     let slots: Vec<Slot> = sys
         .assembly()
