@@ -180,6 +180,8 @@ pub struct Chain {
     pub(crate) base_pose: Isometry3<f64>,
     /// `base_pose`'s rotation as a matrix.
     pub(crate) base_rot: Matrix3<f64>,
+    /// `base_rot` is exactly the identity (world-aligned base): the algorithms skip the rotation.
+    pub(crate) base_rot_is_identity: bool,
     pub(crate) gravity: Vector3<f64>,
     /// Gravity in the base frame (kept in step with `base_pose` and `gravity`).
     pub(crate) gravity_base: Vector3<f64>,
@@ -253,6 +255,7 @@ impl Chain {
     pub fn set_base_pose(&mut self, world_t_base: Isometry3<f64>) {
         self.base_pose = world_t_base;
         self.base_rot = world_t_base.rotation.to_rotation_matrix().into_inner();
+        self.base_rot_is_identity = self.base_rot == Matrix3::identity();
         self.update_gravity_base();
     }
 

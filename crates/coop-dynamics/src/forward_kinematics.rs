@@ -59,7 +59,11 @@ pub(crate) fn write_poses(chain: &Chain, ws: &mut Workspace) {
 /// World pose of the tip alone, from the scratch's base-frame poses.
 pub(crate) fn write_tip_pose(chain: &Chain, ws: &mut Workspace) {
     let s = &ws.scratch;
-    let rb = &chain.base_rot;
     let tb = &chain.base_pose.translation.vector;
-    ws.tip_pose = isometry(&(rb * s.tip_rot), &(tb + rb * s.tip_pos));
+    ws.tip_pose = if chain.base_rot_is_identity {
+        isometry(&s.tip_rot, &(tb + s.tip_pos))
+    } else {
+        let rb = &chain.base_rot;
+        isometry(&(rb * s.tip_rot), &(tb + rb * s.tip_pos))
+    };
 }

@@ -119,6 +119,22 @@ pub(crate) fn fill_jacobian_dot(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
 /// origin). The tip Jacobian's column is J_i = (s_l + s_a × p_tip, s_a), so
 /// J̇_i = (ṡ_l + ṡ_a × p_tip + s_a × ṗ_tip, ṡ_a) with ṗ_tip = v_n + ω_n × p_tip.
 pub(crate) fn fill_jacobians_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
+    // Base-frame vectors to world axes; skipped for an unrotated base (a common placement).
+    if chain.base_rot_is_identity {
+        jacobians_from_axes(chain, ws, qd, |v| v)
+    } else {
+        let rb = chain.base_rot;
+        jacobians_from_axes(chain, ws, qd, |v| rb * v)
+    }
+}
+
+#[inline(always)]
+fn jacobians_from_axes(
+    chain: &Chain,
+    ws: &mut Workspace,
+    qd: &[f64],
+    to_world: impl Fn(Vector3<f64>) -> Vector3<f64>,
+) {
     let s = &ws.scratch;
     let n = chain.dof();
     let mut w = Vector3::zeros();
@@ -129,14 +145,13 @@ pub(crate) fn fill_jacobians_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[
     }
     let p = s.tip_pos;
     let pd = v + w.cross(&p);
-    let rb = &chain.base_rot;
     let mut acc_lin = Vector3::zeros();
     let mut acc_ang = Vector3::zeros();
     let jcols = ws.jacobian.as_mut_slice().chunks_exact_mut(6);
     let cols = ws.jacobian_dot.as_mut_slice().chunks_exact_mut(6);
     for (i, (col, jcol)) in cols.zip(jcols).enumerate().take(n) {
-        let jl = rb * (s.v2[i] + s.v1[i].cross(&p));
-        let ja = rb * s.v1[i];
+        let jl = to_world(s.v2[i] + s.v1[i].cross(&p));
+        let ja = to_world(s.v1[i]);
         jcol[0] = jl.x;
         jcol[1] = jl.y;
         jcol[2] = jl.z;
@@ -147,7 +162,7 @@ pub(crate) fn fill_jacobians_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[
         let ang = s.v3[i];
         acc_lin += lin * qd[i];
         acc_ang += ang * qd[i];
-        let (lin, ang) = (rb * lin, rb * ang);
+        let (lin, ang) = (to_world(lin), to_world(ang));
         col[0] = lin.x;
         col[1] = lin.y;
         col[2] = lin.z;
@@ -155,7 +170,7 @@ pub(crate) fn fill_jacobians_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[
         col[4] = ang.y;
         col[5] = ang.z;
     }
-    let (acc_lin, acc_ang) = (rb * acc_lin, rb * acc_ang);
+    let (acc_lin, acc_ang) = (to_world(acc_lin), to_world(acc_ang));
     ws.jdot_qdot = nalgebra::Vector6::new(
         acc_lin.x, acc_lin.y, acc_lin.z, acc_ang.x, acc_ang.y, acc_ang.z,
     );

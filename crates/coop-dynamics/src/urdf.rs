@@ -486,6 +486,7 @@ pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, Urd
         tip_pos: acc.t,
         base_pose: nalgebra::Isometry3::identity(),
         base_rot: Matrix3::identity(),
+        base_rot_is_identity: true,
         gravity,
         gravity_base: gravity,
     })

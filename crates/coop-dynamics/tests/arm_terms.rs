@@ -13,14 +13,17 @@ fn chains() -> Vec<Chain> {
         ("tests/fixtures/urdf/mixed.urdf", "base_link", "tool"),
     ]
     .iter()
-    .map(|&(file, base, tip)| {
+    .flat_map(|&(file, base, tip)| {
         let mut c = Chain::from_urdf_file(root.join(file), base, tip).unwrap();
-        c.set_base_pose(Isometry3::new(
+        c.set_gravity(Vector3::new(0.3, -1.0, -9.7));
+        // A rotated base, and a translated one (whose rotation the algorithms skip).
+        let mut rotated = c.clone();
+        rotated.set_base_pose(Isometry3::new(
             Vector3::new(0.4, -0.3, 0.8),
             Vector3::new(0.5, -0.7, 1.1),
         ));
-        c.set_gravity(Vector3::new(0.3, -1.0, -9.7));
-        c
+        c.set_base_pose(Isometry3::translation(0.4, -0.3, 0.8));
+        [rotated, c]
     })
     .collect()
 }
