@@ -1,5 +1,6 @@
 //! `arm_terms` (one pass) gives what `jacobian_dot`, `crba`, `gravity` and `coriolis_matrix` give
-//! separately, on the shipped arms and the mixed test chain, base at a general pose and translated only (`support::one_pass`).
+//! separately, on the shipped arms and the mixed test chain, each with its base at a general pose
+//! and translated only (`support::one_pass`).
 use coop_dynamics::{arm_terms, coriolis_matrix, crba, gravity, jacobian_dot, Chain, Workspace};
 use nalgebra::Isometry3;
 use proptest::prelude::*;

@@ -1,5 +1,6 @@
 //! `plant_terms` (one pass) gives what `jacobian_dot`, `crba` and `nonlinear_effects` give
-//! separately, on the shipped arms and the mixed test chain, base at a general pose and translated only (`support::one_pass`).
+//! separately, on the shipped arms and the mixed test chain, each with its base at a general pose
+//! and translated only (`support::one_pass`).
 use coop_dynamics::{crba, jacobian_dot, nonlinear_effects, plant_terms, Chain, Workspace};
 use nalgebra::{DMatrix, Isometry3};
 use proptest::prelude::*;
