@@ -286,85 +286,25 @@ impl Object {
             out.g0[2] = 0.0;
             return;
         }
-        let m = self.mass;
-        if self.kind == ObjectKind::Planar && self.com == Vector3::zeros() {
-            // X = I and C_c = 0: M0 = diag(m, m, I_zz), C0 = 0, g0 = [−m g_x, −m g_y, 0]
-            // (the general path below gives the same; this one skips its scratch copies).
-            let (m0, c0) = (out.m0.as_mut_slice(), out.c0.as_mut_slice());
-            m0.fill(0.0);
-            c0.fill(0.0);
-            m0[0] = m;
-            m0[4] = m;
-            m0[8] = self.inertia[(2, 2)];
-            let (cv, g0) = (out.c0_v0.as_mut_slice(), out.g0.as_mut_slice());
-            cv.fill(0.0);
-            g0[0] = -m * gravity.x;
-            g0[1] = -m * gravity.y;
-            g0[2] = 0.0;
-            return;
-        }
-        if self.kind == ObjectKind::Spatial && self.com == Vector3::zeros() {
-            // X = I: M0 = diag(m 1, I_w), C0 = diag(0, C_c), g0 = [−m g; 0], written straight into
-            // the 6×6 column-major outputs (the general path below gives the same).
-            let rot = x0.to_isometry().rotation.to_rotation_matrix();
-            let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
-            let w = Vector3::new(v0[3], v0[4], v0[5]);
-            let cc = 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w)));
-            let ccw = cc * w;
-            let (m0, c0) = (out.m0.as_mut_slice(), out.c0.as_mut_slice());
-            m0.fill(0.0);
-            c0.fill(0.0);
-            for i in 0..3 {
-                m0[i + 6 * i] = m;
-                for j in 0..3 {
-                    m0[3 + i + 6 * (3 + j)] = iw[(i, j)];
-                    c0[3 + i + 6 * (3 + j)] = cc[(i, j)];
-                }
-            }
-            let (cv, g0) = (out.c0_v0.as_mut_slice(), out.g0.as_mut_slice());
-            for i in 0..3 {
-                cv[i] = 0.0;
-                cv[3 + i] = ccw[i];
-                g0[i] = -m * gravity[i];
-                g0[3 + i] = 0.0;
-            }
-            return;
-        }
-        out.mc.fill(0.0);
-        out.wg.fill(0.0);
         // C_c: zero for planar objects, ½([ω]× I − I [ω]× − [I ω]×) in the angular block for spatial.
-        let mut cc = Matrix3::zeros();
-        match self.kind {
-            ObjectKind::Planar => {
-                out.mc[(0, 0)] = m;
-                out.mc[(1, 1)] = m;
-                out.mc[(2, 2)] = self.inertia[(2, 2)];
-                out.wg[0] = -m * gravity.x;
-                out.wg[1] = -m * gravity.y;
-            }
+        let (iw, cc) = match self.kind {
+            ObjectKind::Planar => (Matrix3::zeros(), Matrix3::zeros()),
             ObjectKind::Spatial => {
                 let rot = x0.to_isometry().rotation.to_rotation_matrix();
                 let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
                 let w = Vector3::new(v0[3], v0[4], v0[5]);
-                cc = 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w)));
-                for i in 0..3 {
-                    out.mc[(i, i)] = m;
-                    out.wg[i] = -m * gravity[i];
-                    for j in 0..3 {
-                        out.mc[(3 + i, 3 + j)] = iw[(i, j)];
-                    }
-                }
+                (iw, 0.5 * (skew(&w) * iw - iw * skew(&w) - skew(&(iw * w))))
             }
-        }
+        };
         let angular = match self.kind {
             ObjectKind::Planar => 0,
             ObjectKind::Spatial => 3,
         };
         if self.com == Vector3::zeros() {
             // X = I: M0 = M_c, C0 = C_c, g0 = [−m g; 0]; C0 v0 from C_c's angular block only.
-            out.m0.copy_from(&out.mc);
-            out.c0.fill(0.0);
-            out.c0_v0.fill(0.0);
+            self.com_frame_terms(&iw, gravity, &mut out.m0, &mut out.g0);
+            out.c0.as_mut_slice().fill(0.0);
+            out.c0_v0.as_mut_slice().fill(0.0);
             for i in 0..angular {
                 let mut cv = 0.0;
                 for j in 0..angular {
@@ -373,9 +313,9 @@ impl Object {
                 }
                 out.c0_v0[3 + i] = cv;
             }
-            out.g0.copy_from(&out.wg);
             return;
         }
+        self.com_frame_terms(&iw, gravity, &mut out.mc, &mut out.wg);
         let com_frame =
             Isometry3::from_parts(Translation3::from(self.com), UnitQuaternion::identity());
         attachment_jacobian(
@@ -400,6 +340,40 @@ impl Object {
         linalg::mtm(&mut out.m0, 1.0, &out.x, &out.tmp, 0.0);
         out.c0.mul_to(v0, &mut out.c0_v0);
         out.x.tr_mul_to(&out.wg, &mut out.g0);
+    }
+
+    /// M_c = diag(m 1, I_c,world) (planar: diag(m, m, I_zz)) into `mc` and the gravity wrench at the
+    /// COM [−m g; 0] (planar: its x, y force) into `wg`, written on the column-major slices.
+    fn com_frame_terms(
+        &self,
+        iw: &Matrix3<f64>,
+        gravity: &Vector3<f64>,
+        mc: &mut DMatrix<f64>,
+        wg: &mut DVector<f64>,
+    ) {
+        let m = self.mass;
+        let d = mc.nrows();
+        let (mc, wg) = (mc.as_mut_slice(), wg.as_mut_slice());
+        mc.fill(0.0);
+        wg.fill(0.0);
+        match self.kind {
+            ObjectKind::Planar => {
+                mc[0] = m;
+                mc[1 + d] = m;
+                mc[2 + 2 * d] = self.inertia[(2, 2)];
+                wg[0] = -m * gravity.x;
+                wg[1] = -m * gravity.y;
+            }
+            ObjectKind::Spatial => {
+                for i in 0..3 {
+                    mc[i + d * i] = m;
+                    wg[i] = -m * gravity[i];
+                    for j in 0..3 {
+                        mc[3 + i + d * (3 + j)] = iw[(i, j)];
+                    }
+                }
+            }
+        }
     }
 
     /// Validates mass, inertia and grasps (used by the file loader and by hand-built objects).
