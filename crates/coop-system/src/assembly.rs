@@ -6,7 +6,8 @@ use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{
-    attachment_jacobian, grasp_error, grasp_world_pose, task_dimension, task_rows, GraspSpec,
+    attachment_jacobian_at, grasp_error, grasp_pose_and_offset, grasp_world_pose, task_dimension,
+    task_rows, GraspSpec,
 };
 use crate::linalg;
 use crate::object::{Object, ObjectPose};
@@ -179,17 +180,26 @@ impl Assembly {
         g: &mut DMatrix<f64>,
         gdot: &mut DMatrix<f64>,
     ) {
-        for a in &self.arms {
-            attachment_jacobian(
-                self.object.kind,
-                a.grasp.kind,
-                x0,
-                &a.grasp_frame,
-                v0,
-                g,
-                gdot,
-                a.task_offset,
-            );
+        self.grasp_kinematics(x0, v0, g, gdot, |_, _| {});
+    }
+
+    /// [`Self::grasp_jacobian`], also handing each arm's grasp-frame world pose to
+    /// `target(arm, world_T_grasp)`. The object pose is evaluated once for all grasps; each grasp's
+    /// offset r from the object origin (planar: z = 0) gives its block of G and Ġ.
+    pub fn grasp_kinematics(
+        &self,
+        x0: &ObjectPose,
+        v0: &DVector<f64>,
+        g: &mut DMatrix<f64>,
+        gdot: &mut DMatrix<f64>,
+        mut target: impl FnMut(usize, &Isometry3<f64>),
+    ) {
+        let kind = self.object.kind;
+        let world_t_object = x0.to_isometry();
+        for (i, a) in self.arms.iter().enumerate() {
+            let (pose, r) = grasp_pose_and_offset(kind, &world_t_object, &a.grasp_frame);
+            attachment_jacobian_at(kind, a.grasp.kind, &r, v0, g, gdot, a.task_offset);
+            target(i, &pose);
         }
     }
 

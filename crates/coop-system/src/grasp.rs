@@ -77,14 +77,22 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 /// World-frame offset r from the object origin to the grasp origin (planar: z = 0).
 pub fn grasp_offset(x0: &ObjectPose, object_t_grasp: &Isometry3<f64>) -> Vector3<f64> {
-    match x0 {
-        ObjectPose::Planar(p) => {
-            let (s, c) = p.z.sin_cos();
-            let l = object_t_grasp.translation.vector;
-            Vector3::new(c * l.x - s * l.y, s * l.x + c * l.y, 0.0)
-        }
-        ObjectPose::Spatial(iso) => iso.rotation * object_t_grasp.translation.vector,
+    grasp_pose_and_offset(x0.kind(), &x0.to_isometry(), object_t_grasp).1
+}
+
+/// The grasp frame's world pose and its offset r from the object origin (planar: z = 0), from the
+/// object's world pose `world_t_object` (evaluated once for several grasps).
+pub(crate) fn grasp_pose_and_offset(
+    kind: ObjectKind,
+    world_t_object: &Isometry3<f64>,
+    object_t_grasp: &Isometry3<f64>,
+) -> (Isometry3<f64>, Vector3<f64>) {
+    let pose = world_t_object * object_t_grasp;
+    let mut r = pose.translation.vector - world_t_object.translation.vector;
+    if kind == ObjectKind::Planar {
+        r.z = 0.0;
     }
+    (pose, r)
 }
 
 /// Pose of a grasp frame in the world, `world_T_grasp = world_T_object · object_T_grasp`.

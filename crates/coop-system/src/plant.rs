@@ -16,12 +16,12 @@
 //! so it can carry parameters that differ from the controller's model.
 
 use coop_dynamics::{plant_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
 use crate::fixed;
-use crate::grasp::{grasp_error, grasp_world_pose, GraspSpec};
+use crate::grasp::{grasp_error, GraspSpec};
 use crate::linalg;
 use crate::object::{Object, ObjectPose, ObjectTerms};
 
@@ -70,6 +70,8 @@ struct PlantArm {
     qdd_free: DVector<f64>,
     jdq: DVector<f64>,
     err: Vec<f64>,
+    /// World pose of the arm's grasp frame at the current evaluation.
+    target: Isometry3<f64>,
 }
 
 /// Arms + object as one constrained multibody system (see the module documentation).
@@ -128,6 +130,7 @@ impl ConstrainedPlant {
                 qdd_free: DVector::zeros(a.dof),
                 jdq: DVector::zeros(a.task_dim),
                 err: vec![0.0; a.task_dim],
+                target: Isometry3::identity(),
             })
             .collect();
         Ok(ConstrainedPlant {
@@ -201,8 +204,11 @@ impl ConstrainedPlant {
         self.asm
             .object
             .dynamics(x0, &self.v0, &self.options.gravity, &mut self.obj);
+        let arms = &mut self.arms;
         self.asm
-            .grasp_jacobian(x0, &self.v0, &mut self.g, &mut self.gdot);
+            .grasp_kinematics(x0, &self.v0, &mut self.g, &mut self.gdot, |i, pose| {
+                arms[i].target = *pose
+            });
         let ok = match (self.asm.dim, self.asm.total_task) {
             (3, 4) => self.object_block_fixed::<3, 4>(f_d),
             (3, 6) => self.object_block_fixed::<3, 6>(f_d),
@@ -253,8 +259,7 @@ impl ConstrainedPlant {
                 }
             }
             // constraint residuals and rhs
-            let target = grasp_world_pose(x0, &a.grasp_frame);
-            grasp_error(kind, a.grasp.kind, &ws.tip_pose, &target, &mut pa.err);
+            grasp_error(kind, a.grasp.kind, &ws.tip_pose, &pa.target, &mut pa.err);
             for k in 0..t {
                 let mut jq = 0.0;
                 let mut jqdd = 0.0;

@@ -7,8 +7,8 @@ use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, SVector, Vector3};
 use crate::arm::ArmTaskModel;
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
-use crate::grasp::{attachment_jacobian_at, grasp_error, GraspSpec};
-use crate::object::{Object, ObjectKind, ObjectPose, ObjectTerms};
+use crate::grasp::{grasp_error, GraspSpec};
+use crate::object::{Object, ObjectPose, ObjectTerms};
 use crate::{fixed, linalg};
 
 /// Null-space posture task of a redundant arm: `τ_posture = kp (q_posture − q) − kd q̇`, applied
@@ -520,25 +520,14 @@ impl CooperativeSystem {
         self.asm
             .object
             .dynamics(x0, &self.v0, &self.options.gravity, &mut md.object);
-        // The object pose once; each grasp's world pose and offset r from it.
-        let world_t_object = x0.to_isometry();
-        for (i, a) in self.asm.arms.iter().enumerate() {
-            let target = world_t_object * a.grasp_frame;
-            let mut r = target.translation.vector - world_t_object.translation.vector;
-            if kind == ObjectKind::Planar {
-                r.z = 0.0;
-            }
-            self.scratch[i].target = target;
-            attachment_jacobian_at(
-                kind,
-                a.grasp.kind,
-                &r,
-                &self.v0,
-                &mut md.grasp_jacobian,
-                &mut md.grasp_jacobian_dot,
-                a.task_offset,
-            );
-        }
+        let scratch = &mut self.scratch;
+        self.asm.grasp_kinematics(
+            x0,
+            &self.v0,
+            &mut md.grasp_jacobian,
+            &mut md.grasp_jacobian_dot,
+            |i, pose| scratch[i].target = *pose,
+        );
         md.grasp_jacobian_dot.mul_to(&self.v0, &mut md.gdot_v0);
         // Consistency residuals.
         md.grasp_jacobian.mul_to(&self.v0, &mut self.vnb);
