@@ -30,7 +30,7 @@ fn planar_samples() -> Vec<Sample<Vector3<f64>, 3>> {
             };
             let m = CoupledModel {
                 omega,
-                psi_v: 0.3 * s.velocity,
+                psi_v0: 0.3 * s.velocity,
                 gamma: Vector3::new(0.0, 21.56, 0.0),
             };
             (s, r, m)
@@ -75,7 +75,7 @@ fn spatial_samples() -> Vec<Sample<Isometry3<f64>, 6>> {
             gamma[2] = 19.6;
             let m = CoupledModel {
                 omega,
-                psi_v: 0.2 * v,
+                psi_v0: 0.2 * v,
                 gamma,
             };
             (s, r, m)

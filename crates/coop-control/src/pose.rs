@@ -266,7 +266,7 @@ impl<const D: usize> ErrorSpaceModel<D> {
         Self {
             omega_e: ek.mul_h_inv(&model.omega),
             h: ek.h_vec,
-            bias: model.psi_v + model.gamma,
+            bias: model.psi_v0 + model.gamma,
         }
     }
 

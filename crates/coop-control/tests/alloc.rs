@@ -64,7 +64,7 @@ fn control_steps_do_not_allocate() {
     let mut ftdo = Ftdo::<3>::new(FtdoGains::tuned()).unwrap();
     let m3 = CoupledModel {
         omega: Matrix3::identity() * 2.0,
-        psi_v: Vector3::zeros(),
+        psi_v0: Vector3::zeros(),
         gamma: Vector3::new(0.0, 9.8, 0.0),
     };
     let m6 = CoupledModel::<6>::from_omega(SMatrix::<f64, 6, 6>::identity() * 1.5);

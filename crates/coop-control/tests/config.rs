@@ -251,7 +251,7 @@ fn good_inputs() -> (
         },
         CoupledModel {
             omega: Matrix3::identity() * 2.0,
-            psi_v: Vector3::zeros(),
+            psi_v0: Vector3::zeros(),
             gamma: Vector3::new(0.0, 9.8, 0.0),
         },
     )
@@ -375,11 +375,11 @@ fn observer_sees_the_true_nominal_acceleration_of_u_spatial() {
     omega[(0, 4)] = 0.3;
     omega[(4, 0)] = 0.3;
     omega[(5, 1)] = -0.2;
-    let mut psi_v = SVector::<f64, 6>::zeros();
-    psi_v[3] = 0.7;
+    let mut psi_v0 = SVector::<f64, 6>::zeros();
+    psi_v0[3] = 0.7;
     let model = CoupledModel {
         omega,
-        psi_v,
+        psi_v0,
         gamma: SVector::<f64, 6>::from_element(0.4),
     };
     let mut v = SVector::<f64, 6>::zeros();

@@ -7,9 +7,7 @@
 //! [`crate::Simulation`] calls it with the plant's object state, [`CooperativeController`] with
 //! the object state it estimates from the arms' forward kinematics (or one measured by the user).
 
-use coop_control::{
-    Controller, CoupledModel as ControlModel, ObjectState, ReferenceSample, Signals, Trajectory,
-};
+use coop_control::{Controller, ObjectState, ReferenceSample, Signals, Trajectory};
 use coop_dynamics::{jacobian, Workspace};
 use coop_system::{grasp_error, CooperativeSystem, ObjectKind, SystemError};
 use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
@@ -114,12 +112,13 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
                 message,
             });
         }
-        let m = self.nominal.model();
-        let cm = ControlModel::<D> {
-            omega: SMatrix::<f64, D, D>::from_fn(|r, c| m.omega[(r, c)]),
-            psi_v: svec::<D>(m.psi_v0.as_slice()),
-            gamma: svec::<D>(m.gamma.as_slice()),
-        };
+        let cm = self
+            .nominal
+            .control_model::<D>()
+            .map_err(|e| ControlFailure {
+                event: Some("divergence"),
+                message: format!("model evaluation failed: {e}"),
+            })?;
         self.reference = self.traj.sample(t).map_err(|e| ControlFailure {
             event: None,
             message: format!("reference: {e}"),

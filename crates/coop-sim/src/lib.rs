@@ -27,7 +27,6 @@ mod error;
 pub mod faults;
 pub mod feasibility;
 pub mod integrator;
-mod linalg;
 pub mod mcap_sink;
 pub mod metrics;
 pub mod plant;

@@ -18,9 +18,9 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::disturbance::Disturbance;
 use crate::integrator::OdeSystem;
-use crate::linalg::{lu_in_place, lu_solve};
 use crate::pose::SimPose;
 use crate::SimError;
+use coop_linalg::dense::{lu_in_place, lu_solve_in_slice as lu_solve};
 
 /// What a plant reports at the start of each control period (its first evaluation).
 #[derive(Debug, Clone)]

@@ -678,44 +678,24 @@ where
 
     /// Θ_lumped and the internal part of the plant's grasp forces at the sample; returns the norm
     /// of the latter.
-    fn plant_side_terms(&mut self) -> f64 {
+    fn plant_side_terms(&mut self) -> Result<f64, SimError> {
         let sample = match &self.plant {
             PlantSim::Constrained(c) => &c.sample,
             PlantSim::Reduced(r) => &r.sample,
         };
-        let u = &self.ctl.u;
-        // Θ_lumped = v̇0 (true) − (Ω⁻¹ u + Υ) (nominal model at the sample).
-        let mn = self.ctl.nominal.model();
-        for i in 0..D {
-            let mut a = mn.upsilon[i];
-            for j in 0..D {
-                a += mn.omega_inv[(i, j)] * u[j];
-            }
-            self.buf.lumped[i] = sample.vd0[i] - a;
-        }
-        // Internal part of the plant's grasp forces: λ − (Gᵀ)⁺ (Gᵀ λ), with the nominal model's
-        // (load-share weighted) pseudo-inverse at the sample.
-        let nb = self.buf.fint.len();
-        let pinv = &self.ctl.nominal.distribution().pseudo_inverse;
-        let gm = &mn.grasp_jacobian;
-        let mut gtl = [0.0; 6];
-        for j in 0..D {
-            let mut v = 0.0;
-            for r in 0..nb {
-                v += gm[(r, j)] * sample.grasp_forces[r];
-            }
-            gtl[j] = v;
-        }
-        let mut fnorm2 = 0.0f64;
-        for r in 0..nb {
-            let mut v = sample.grasp_forces[r];
-            for j in 0..D {
-                v -= pinv[(r, j)] * gtl[j];
-            }
-            self.buf.fint[r] = v;
-            fnorm2 += v * v;
-        }
-        fnorm2.sqrt()
+        // Θ_lumped = v̇0 (true) − (Ω⁻¹ u + Υ), and the internal part of the plant's grasp forces,
+        // against the nominal model at the sample.
+        let nominal = &self.ctl.nominal;
+        nominal
+            .lumped_disturbance(
+                &sample.vd0[..D],
+                self.ctl.u.as_slice(),
+                &mut self.buf.lumped[..D],
+            )
+            .map_err(sys_err("lumped disturbance"))?;
+        nominal
+            .internal_part(&sample.grasp_forces, &mut self.buf.fint)
+            .map_err(sys_err("internal forces"))
     }
 
     /// One control period: control, faults, plant, the sinks, the divergence checks. A stop is
@@ -735,7 +715,7 @@ where
             .map_err(sys_err("disturbance term"))?;
         let saturated = self.apply_faults(t);
         let (res, drift) = self.advance(t);
-        let internal_force_norm = self.plant_side_terms();
+        let internal_force_norm = self.plant_side_terms()?;
         let true_pose = P::read_flat(&self.pose);
         let v0 = svec::<D>(&self.v0);
         let ek = true_pose.error_kinematics(&v0, &self.ctl.reference);

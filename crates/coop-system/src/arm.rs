@@ -5,7 +5,7 @@ use coop_dynamics::Workspace;
 use nalgebra::{DMatrix, DVector, SMatrix};
 
 use crate::error::SystemError;
-use crate::{fixed, linalg};
+use coop_linalg::{dense as linalg, fixed};
 
 /// Task-space model of one arm, `M_i ẍ_i + C_i ẋ_i + g_i = f_ee_i + F_i` (eq. 9), filled by
 /// [`crate::CooperativeSystem::update`].

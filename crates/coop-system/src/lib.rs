@@ -23,9 +23,7 @@
 mod arm;
 mod assembly;
 mod error;
-mod fixed;
 mod grasp;
-mod linalg;
 mod object;
 mod plant;
 mod system;
@@ -39,4 +37,4 @@ pub use grasp::{
 };
 pub use object::{GraspFrame, Object, ObjectKind, ObjectModel, ObjectPose, ObjectTerms};
 pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions};
-pub use system::{CooperativeSystem, CoupledModel, Distribution, Posture, SystemOptions};
+pub use system::{CooperativeSystem, CoupledTerms, Distribution, Posture, SystemOptions};

@@ -15,7 +15,7 @@ use serde::Deserialize;
 
 use crate::error::SystemError;
 use crate::grasp::{attachment_jacobian, GraspKind};
-use crate::linalg;
+use coop_linalg::dense as linalg;
 
 /// Planar (SE(2) in the world x–y plane) or spatial (SE(3)) object.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

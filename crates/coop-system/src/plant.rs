@@ -20,10 +20,10 @@ use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
-use crate::fixed;
 use crate::grasp::{grasp_error, GraspSpec};
-use crate::linalg;
 use crate::object::{Object, ObjectPose, ObjectTerms};
+use coop_linalg::dense as linalg;
+use coop_linalg::fixed;
 
 /// Options of the constrained plant.
 #[derive(Debug, Clone, Copy, PartialEq)]

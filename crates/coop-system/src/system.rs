@@ -9,7 +9,7 @@ use crate::assembly::{Assembly, IkOptions, IkReport};
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
 use crate::object::{Object, ObjectPose, ObjectTerms};
-use crate::{fixed, linalg};
+use coop_linalg::{dense as linalg, fixed};
 
 /// Null-space posture task of a redundant arm: `τ_posture = kp (q_posture − q) − kd q̇`, applied
 /// through `(I − Jᵀ J̄ᵀ)` so that it does not disturb the grasp.
@@ -64,7 +64,7 @@ pub struct SystemOptions {
     /// Default true.
     pub compensate_internal_force: bool,
     /// Form the matrices C_i and Ψ. Ψ v0, which is all the controllers use, is exact either way
-    /// (from C_r q̇); without it the task-space C_i and Ψ are skipped and [`CoupledModel::psi`] stays
+    /// (from C_r q̇); without it the task-space C_i and Ψ are skipped and [`CoupledTerms::psi`] stays
     /// zero. Default true.
     pub psi_matrix: bool,
 }
@@ -86,7 +86,7 @@ impl Default for SystemOptions {
 /// The coupled object-space model at the last [`CooperativeSystem::update`] (eq. 16/17):
 /// `Ω v̇0 + Ψ v0 + Γ = u − F_d`, `v̇0 = Ω⁻¹ u + Υ + Θ`.
 #[derive(Debug, Clone)]
-pub struct CoupledModel {
+pub struct CoupledTerms {
     /// Object dimension d.
     pub dim: usize,
     /// G_grasp (n̄×d), ẋ = G_grasp v0 (the paper's J(x0)).
@@ -145,7 +145,7 @@ struct Coupled<'a, const D: usize> {
 /// Gᵀ S G += wᵢ Gᵢᵀ Gᵢ, with Gᵢ the arm's rows (from `r`) of G_grasp.
 #[inline(always)]
 fn arm_block<const T: usize, const D: usize>(
-    md: &CoupledModel,
+    md: &CoupledTerms,
     am: &ArmTaskModel,
     r: usize,
     w: f64,
@@ -193,7 +193,7 @@ fn rigid_spatial(object: crate::ObjectKind, grasp: crate::GraspKind) -> bool {
 /// Gᵀ Y = [[Y1], [Aᵀ Y1 + Y2]], about a quarter of the dense products' work.
 #[inline(always)]
 fn arm_block_rigid<const D: usize>(
-    md: &CoupledModel,
+    md: &CoupledTerms,
     am: &ArmTaskModel,
     r: usize,
     w: f64,
@@ -274,7 +274,7 @@ pub struct CooperativeSystem {
     options: SystemOptions,
     ws: Vec<Workspace>,
     arm_models: Vec<ArmTaskModel>,
-    model: CoupledModel,
+    model: CoupledTerms,
     dist: Distribution,
     load_share: Vec<f64>,
     scratch: Vec<ArmScratch>,
@@ -354,7 +354,7 @@ impl CooperativeSystem {
                 target: Isometry3::identity(),
             })
             .collect();
-        let model = CoupledModel {
+        let model = CoupledTerms {
             dim: d,
             grasp_jacobian: DMatrix::zeros(nb, d),
             grasp_jacobian_dot: DMatrix::zeros(nb, d),
@@ -459,7 +459,7 @@ impl CooperativeSystem {
         Ok(())
     }
     /// The coupled object-space model at the last update.
-    pub fn model(&self) -> &CoupledModel {
+    pub fn model(&self) -> &CoupledTerms {
         &self.model
     }
     /// The last wrench distribution.
@@ -486,7 +486,7 @@ impl CooperativeSystem {
     /// arm), object pose `x0` and velocity `v0` (d). Allocation-free.
     ///
     /// The coupled model assumes a consistent state (tips on the grasps, J q̇ = G v0); the residuals are
-    /// reported in [`CoupledModel::grasp_position_error`] and `grasp_velocity_error`.
+    /// reported in [`CoupledTerms::grasp_position_error`] and `grasp_velocity_error`.
     pub fn update(
         &mut self,
         q: &[f64],
@@ -826,6 +826,80 @@ impl CooperativeSystem {
         Ok(())
     }
 
+    /// The controllers' view of the coupled model at the last update, `Ω v̇0 + Ψ v0 + Γ = u − F_d`
+    /// (PAPER_NOTES eq. 16), as coop-control's fixed-size [`coop_control::CoupledModel`]; `D` must
+    /// be the object dimension (3 planar, 6 spatial).
+    pub fn control_model<const D: usize>(
+        &self,
+    ) -> Result<coop_control::CoupledModel<D>, SystemError> {
+        let md = &self.model;
+        if md.dim != D {
+            return Err(SystemError::CountMismatch {
+                what: "object dimension of the control model",
+                got: D,
+                expected: md.dim,
+            });
+        }
+        Ok(coop_control::CoupledModel {
+            omega: fixed::load::<D, D>(md.omega.as_slice()),
+            psi_v0: fixed::load::<D, 1>(md.psi_v0.as_slice()),
+            gamma: fixed::load::<D, 1>(md.gamma.as_slice()),
+        })
+    }
+
+    /// The lumped disturbance `Θ = v̇0 − (Ω⁻¹ u + Υ)` (eq. 17: what the observer estimates) that
+    /// an object acceleration `vd0` under the wrench `u` reveals against this model at the last
+    /// update, into `out` (all d).
+    pub fn lumped_disturbance(
+        &self,
+        vd0: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SystemError> {
+        let d = self.asm.dim;
+        check_len("vd0", vd0.len(), d)?;
+        check_len("u", u.len(), d)?;
+        check_len("lumped disturbance output", out.len(), d)?;
+        let md = &self.model;
+        for i in 0..d {
+            let mut a = md.upsilon[i];
+            for j in 0..d {
+                a += md.omega_inv[(i, j)] * u[j];
+            }
+            out[i] = vd0[i] - a;
+        }
+        Ok(())
+    }
+
+    /// The internal part `λ − (Gᵀ)⁺ Gᵀ λ` of grasp forces `λ` (n̄) into `out` (n̄), with the
+    /// load-share weighted pseudo-inverse of the last [`Self::distribute`] and G_grasp of the last
+    /// update (the projector of [`Self::internal_projector`], applied without forming it); returns
+    /// its Euclidean norm.
+    pub fn internal_part(&self, grasp_forces: &[f64], out: &mut [f64]) -> Result<f64, SystemError> {
+        let (nb, d) = (self.asm.total_task, self.asm.dim);
+        check_len("grasp forces", grasp_forces.len(), nb)?;
+        check_len("internal force output", out.len(), nb)?;
+        let (pinv, gm) = (&self.dist.pseudo_inverse, &self.model.grasp_jacobian);
+        let mut gtl = [0.0; 6];
+        for j in 0..d {
+            let mut v = 0.0;
+            for r in 0..nb {
+                v += gm[(r, j)] * grasp_forces[r];
+            }
+            gtl[j] = v;
+        }
+        let mut norm2 = 0.0f64;
+        for r in 0..nb {
+            let mut v = grasp_forces[r];
+            for j in 0..d {
+                v -= pinv[(r, j)] * gtl[j];
+            }
+            out[r] = v;
+            norm2 += v * v;
+        }
+        Ok(norm2.sqrt())
+    }
+
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
     pub fn place_arms(
         &mut self,
@@ -883,6 +957,18 @@ impl CooperativeSystem {
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
+    }
+}
+
+fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), SystemError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(SystemError::WrongLength {
+            what,
+            got,
+            expected,
+        })
     }
 }
 

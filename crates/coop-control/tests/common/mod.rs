@@ -42,7 +42,7 @@ impl PlanarPlant {
     pub fn model(&self) -> CoupledModel<3> {
         CoupledModel {
             omega: self.omega,
-            psi_v: self.damping * self.v,
+            psi_v0: self.damping * self.v,
             gamma: self.gamma,
         }
     }
@@ -208,7 +208,7 @@ impl SpatialPlant {
     pub fn model(&self) -> CoupledModel<6> {
         CoupledModel {
             omega: self.omega,
-            psi_v: self.damping * self.v,
+            psi_v0: self.damping * self.v,
             gamma: self.gamma,
         }
     }

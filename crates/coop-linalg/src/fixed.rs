@@ -1,14 +1,15 @@
-//! Fixed-size versions of the factorisations in [`crate::linalg`], for the arm and object sizes
-//! that occur in practice (dispatched at run time): with the sizes known at compile time the loops
-//! are unrolled and free of bounds checks. Same algorithms and the same singularity tests as the
-//! runtime-sized routines. Allocation-free (everything on the stack).
+//! Fixed-size versions of the factorisations in [`crate::dense`], for the arm and object sizes
+//! that occur in practice (dispatched at run time by the callers): with the sizes known at compile
+//! time the loops are unrolled and free of bounds checks. Same algorithms and the same singularity
+//! policy ([`crate::negligible_pivot`]) as the runtime-sized routines. Allocation-free (everything
+//! on the stack).
 
 use nalgebra::SMatrix;
 
 /// A fixed-size matrix from the first R·C entries (column-major) of a runtime-sized buffer. The copy
 /// has a compile-time length, so it is a few vector moves rather than a `memcpy` call.
 #[inline(always)]
-pub(crate) fn load<const R: usize, const C: usize>(src: &[f64]) -> SMatrix<f64, R, C> {
+pub fn load<const R: usize, const C: usize>(src: &[f64]) -> SMatrix<f64, R, C> {
     debug_assert_eq!(src.len(), R * C);
     let mut m = SMatrix::<f64, R, C>::zeros();
     m.as_mut_slice().copy_from_slice(&src[..R * C]);
@@ -18,7 +19,7 @@ pub(crate) fn load<const R: usize, const C: usize>(src: &[f64]) -> SMatrix<f64, 
 /// Rows `r..r+R` of a runtime-sized matrix with C columns as a fixed-size matrix (one copy of
 /// compile-time length per column).
 #[inline(always)]
-pub(crate) fn load_rows<const R: usize, const C: usize>(
+pub fn load_rows<const R: usize, const C: usize>(
     src: &nalgebra::DMatrix<f64>,
     r: usize,
 ) -> SMatrix<f64, R, C> {
@@ -34,7 +35,7 @@ pub(crate) fn load_rows<const R: usize, const C: usize>(
 
 /// Writes a fixed-size matrix into rows `r..r+R` of a runtime-sized matrix with C columns.
 #[inline(always)]
-pub(crate) fn store_rows<const R: usize, const C: usize>(
+pub fn store_rows<const R: usize, const C: usize>(
     dst: &mut nalgebra::DMatrix<f64>,
     r: usize,
     m: &SMatrix<f64, R, C>,
@@ -51,18 +52,19 @@ pub(crate) fn store_rows<const R: usize, const C: usize>(
 /// Stores a fixed-size matrix into a runtime-sized buffer of R·C entries (column-major), with a
 /// compile-time length as in [`load`].
 #[inline(always)]
-pub(crate) fn store<const R: usize, const C: usize>(dst: &mut [f64], m: &SMatrix<f64, R, C>) {
+pub fn store<const R: usize, const C: usize>(dst: &mut [f64], m: &SMatrix<f64, R, C>) {
     debug_assert_eq!(dst.len(), R * C);
     dst[..R * C].copy_from_slice(m.as_slice());
 }
 
 /// In-place Cholesky factorisation `A = L Lᵀ` (lower triangle read; strict upper zeroed), as
-/// [`crate::linalg::cholesky_in_place`]. `false` when not (numerically) positive definite.
+/// [`crate::dense::cholesky_in_place`]. `false` when not (numerically) positive definite.
 #[inline(always)]
-pub(crate) fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>) -> bool {
+pub fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>) -> bool {
+    let scale = crate::max_abs((0..N).map(|i| &a.as_slice()[i * N + i]));
     for j in 0..N {
         let d = a[(j, j)];
-        if d.is_nan() || d <= 0.0 {
+        if crate::negligible_pivot(d, scale, N) {
             return false;
         }
         let ljj = d.sqrt();
@@ -87,7 +89,7 @@ pub(crate) fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>) -> bool {
 
 /// `L y = b` in place for every column of `b` (L lower triangular from [`cholesky`]).
 #[inline(always)]
-pub(crate) fn forward_solve<const N: usize, const K: usize>(
+pub fn forward_solve<const N: usize, const K: usize>(
     l: &SMatrix<f64, N, N>,
     b: &mut SMatrix<f64, N, K>,
 ) {
@@ -105,7 +107,7 @@ pub(crate) fn forward_solve<const N: usize, const K: usize>(
 
 /// `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky`].
 #[inline(always)]
-pub(crate) fn cholesky_solve<const N: usize, const K: usize>(
+pub fn cholesky_solve<const N: usize, const K: usize>(
     l: &SMatrix<f64, N, N>,
     b: &mut SMatrix<f64, N, K>,
 ) {
@@ -125,7 +127,7 @@ pub(crate) fn cholesky_solve<const N: usize, const K: usize>(
 /// `(L Lᵀ)⁻¹` with `l` from [`cholesky`], as `L⁻ᵀ L⁻¹` from the triangular `L⁻¹` (about a third of
 /// the work of solving against the identity); symmetric by construction.
 #[inline(always)]
-pub(crate) fn cholesky_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+pub fn cholesky_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
     // Y = L⁻¹, lower triangular: column c is zero above row c.
     let mut y = SMatrix::<f64, N, N>::zeros();
     let inv: [f64; N] = std::array::from_fn(|k| 1.0 / l[(k, k)]);
@@ -155,14 +157,10 @@ pub(crate) fn cholesky_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatri
 }
 
 /// In-place LU factorisation with partial pivoting and the relative singularity test of
-/// [`crate::linalg::lu_in_place`]. `false` when singular.
+/// [`crate::dense::lu_in_place`]. `false` when singular.
 #[inline(always)]
-pub(crate) fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N]) -> bool {
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if !scale.is_finite() {
-        return false;
-    }
-    let tiny = scale * (N as f64) * f64::EPSILON;
+pub fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N]) -> bool {
+    let scale = crate::max_abs(a.iter());
     for k in 0..N {
         let mut p = k;
         let mut best = a[(k, k)].abs();
@@ -174,7 +172,7 @@ pub(crate) fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N
             }
         }
         piv[k] = p;
-        if best.is_nan() || best <= tiny {
+        if crate::negligible_pivot(best, scale, N) {
             return false;
         }
         if p != k {
@@ -195,7 +193,7 @@ pub(crate) fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N
 
 /// `A x = b` in place for every column of `b`, with `lu`, `piv` from [`lu`].
 #[inline(always)]
-pub(crate) fn lu_solve<const N: usize, const K: usize>(
+pub fn lu_solve<const N: usize, const K: usize>(
     lu: &SMatrix<f64, N, N>,
     piv: &[usize; N],
     b: &mut SMatrix<f64, N, K>,
@@ -223,6 +221,41 @@ pub(crate) fn lu_solve<const N: usize, const K: usize>(
     }
 }
 
+/// An LU factorisation (partial pivoting) of a fixed-size square matrix held by value, for a
+/// matrix factorised once and solved against several times (the controllers' Ω, which need not be
+/// symmetric: the paper's M0 is not). Generic over a `const D` (nalgebra's `LU` needs typenum
+/// bounds that a generic const cannot name).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lu<const D: usize> {
+    factors: SMatrix<f64, D, D>,
+    piv: [usize; D],
+}
+
+impl<const D: usize> Lu<D> {
+    /// Factorises `a`; `None` when it is singular under [`crate::negligible_pivot`] or not finite.
+    #[inline(always)]
+    pub fn new(a: &SMatrix<f64, D, D>) -> Option<Self> {
+        let mut factors = *a;
+        let mut piv = [0usize; D];
+        lu(&mut factors, &mut piv).then_some(Self { factors, piv })
+    }
+
+    /// `A⁻¹ b`.
+    #[inline(always)]
+    pub fn solve(&self, b: &nalgebra::SVector<f64, D>) -> nalgebra::SVector<f64, D> {
+        let mut x = *b;
+        lu_solve(&self.factors, &self.piv, &mut x);
+        x
+    }
+
+    /// `A⁻¹` (D solves).
+    pub fn inverse(&self) -> SMatrix<f64, D, D> {
+        let mut m = SMatrix::<f64, D, D>::identity();
+        lu_solve(&self.factors, &self.piv, &mut m);
+        m
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -242,7 +275,7 @@ mod tests {
         assert!((spd * inv - Matrix4::identity()).amax() < 1e-12);
         assert_eq!(inv, inv.transpose());
         let mut ld = DMatrix::from_column_slice(4, 4, spd.as_slice());
-        assert!(crate::linalg::cholesky_in_place(&mut ld));
+        assert!(crate::dense::cholesky_in_place(&mut ld));
         assert!((ld - DMatrix::from_column_slice(4, 4, l.as_slice())).amax() < 1e-14);
 
         let a = b + Matrix4::identity() * 0.2;
@@ -261,5 +294,21 @@ mod tests {
         nan[(0, 0)] = f64::NAN;
         assert!(!cholesky(&mut nan.clone()));
         assert!(!lu(&mut nan, &mut piv));
+    }
+
+    #[test]
+    fn lu_by_value_solves_non_symmetric_and_pivoting_systems() {
+        use nalgebra::{Matrix3, Vector3};
+        // The paper's (non-symmetric) M0 shape, a matrix that needs row swaps, and their product.
+        let a = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0);
+        let b = Matrix3::new(0.0, 2.0, 1.0, 1.0, 0.0, 3.0, 4.0, 1.0, 0.0);
+        for m in [a, b, a * b + Matrix3::identity()] {
+            let f = Lu::new(&m).unwrap();
+            let x = Vector3::new(0.3, -1.2, 2.0);
+            assert!((f.solve(&(m * x)) - x).amax() < 1e-12);
+            assert!((f.inverse() * m - Matrix3::identity()).amax() < 1e-12);
+        }
+        assert!(Lu::new(&Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0)).is_none());
+        assert!(Lu::new(&Matrix3::from_element(f64::NAN)).is_none());
     }
 }

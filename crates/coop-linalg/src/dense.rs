@@ -1,14 +1,13 @@
-//! Small dense factorisations that work in place on preallocated storage.
-//!
-//! nalgebra's decompositions take their matrix by value (and drop it on failure), which does not fit a
-//! preallocated per-step workspace; the matrices here are small (≤ 20), so plain loops are as fast.
-//! All routines are allocation-free.
+//! Runtime-sized dense products and factorisations in place on preallocated storage (the matrices
+//! are small, ≤ 20 or so, so plain loops are as fast as blocked code). All routines are
+//! allocation-free; the factorisations follow the crate's singularity policy
+//! ([`crate::negligible_pivot`]).
 
 use nalgebra::{DMatrix, DVector};
 
 /// `c = alpha · a · b + beta · c` on contiguous column-major storage (nalgebra's `gemm` hands sizes
 /// > 5 to matrixmultiply, which allocates packing buffers). `beta == 0` overwrites `c`.
-pub(crate) fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+pub fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     debug_assert_eq!(b.nrows(), k);
     debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
@@ -36,7 +35,7 @@ pub(crate) fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix
 }
 
 /// `c = alpha · aᵀ · b + beta · c` on contiguous column-major storage.
-pub(crate) fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+pub fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
     let (k, m, n) = (a.nrows(), a.ncols(), b.ncols());
     debug_assert_eq!(b.nrows(), k);
     debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
@@ -61,16 +60,17 @@ pub(crate) fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatri
 /// In-place Cholesky factorisation `A = L Lᵀ` of the symmetric matrix `a` (only the lower triangle is
 /// read). On success the lower triangle holds `L` and the strict upper triangle is zeroed.
 /// Returns `false` when `a` is not (numerically) positive definite.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
+    let scale = crate::max_abs((0..n).map(|i| &a.as_slice()[i * n + i]));
     let data = a.as_mut_slice();
     // Right-looking, column by column on the contiguous columns of the lower triangle.
     for j in 0..n {
         let (left, right) = data.split_at_mut((j + 1) * n);
         let cj = &mut left[j * n..];
         let d = cj[j];
-        if d.is_nan() || d <= 0.0 {
+        if crate::negligible_pivot(d, scale, n) {
             return false;
         }
         let ljj = d.sqrt();
@@ -98,7 +98,7 @@ pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 const STACK: usize = 64;
 
 /// Solves `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky_in_place`].
-pub(crate) fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = l.nrows();
     if n == 0 {
         return;
@@ -152,7 +152,7 @@ fn cholesky_solve_slice(ls: &[f64], n: usize, inv: Option<&[f64]>, x: &mut [f64]
 }
 
 /// Solves `L Lᵀ x = b` in place for a vector `b`.
-pub(crate) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+pub fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
     cholesky_solve_slice(l.as_slice(), n, None, b.as_mut_slice());
 }
@@ -160,19 +160,11 @@ pub(crate) fn cholesky_solve_vector(l: &DMatrix<f64>, b: &mut DVector<f64>) {
 /// In-place LU factorisation with partial pivoting, `P A = L U` (unit lower `L` below the diagonal,
 /// `U` on and above it); `piv[k]` is the row swapped with row `k` at step `k`.
 /// Returns `false` when a pivot is zero or not finite (singular matrix).
-pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
+pub fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
     debug_assert!(piv.len() >= n);
-    // Scale for a relative singularity test.
-    let mut scale = 0.0f64;
-    for v in a.iter() {
-        scale = scale.max(v.abs());
-    }
-    if !scale.is_finite() {
-        return false;
-    }
-    let tiny = scale * (n as f64) * f64::EPSILON;
+    let scale = crate::max_abs(a.iter());
     for k in 0..n {
         let mut p = k;
         let mut best = a[(k, k)].abs();
@@ -184,7 +176,7 @@ pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
             }
         }
         piv[k] = p;
-        if best.is_nan() || best <= tiny {
+        if crate::negligible_pivot(best, scale, n) {
             return false;
         }
         if p != k {
@@ -206,7 +198,7 @@ pub(crate) fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
 }
 
 /// Solves `A x = b` in place for every column of `b`, with `lu`, `piv` from [`lu_in_place`].
-pub(crate) fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix<f64>) {
+pub fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix<f64>) {
     let n = lu.nrows();
     if n == 0 {
         return;
@@ -228,6 +220,12 @@ pub(crate) fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix
             col,
         );
     }
+}
+
+/// Solves `A x = b` in place for a right-hand side held in a slice, with `lu`, `piv` from
+/// [`lu_in_place`].
+pub fn lu_solve_in_slice(lu: &DMatrix<f64>, piv: &[usize], b: &mut [f64]) {
+    lu_solve_slice(lu.as_slice(), lu.nrows(), piv, None, b);
 }
 
 /// `A x = b` for one right-hand side in a slice (column-major LU factors).
@@ -265,14 +263,14 @@ fn lu_solve_slice(ls: &[f64], n: usize, piv: &[usize], inv: Option<&[f64]>, x: &
 }
 
 /// Solves `A x = b` in place for a vector `b`, with `lu`, `piv` from [`lu_in_place`].
-pub(crate) fn lu_solve_vector(lu: &DMatrix<f64>, piv: &[usize], b: &mut DVector<f64>) {
+pub fn lu_solve_vector(lu: &DMatrix<f64>, piv: &[usize], b: &mut DVector<f64>) {
     let n = lu.nrows();
     lu_solve_slice(lu.as_slice(), n, piv, None, b.as_mut_slice());
 }
 
 /// Smallest eigenvalue of the symmetric matrix held in `a` (destroyed), by cyclic Jacobi rotations.
 /// Accurate to a few ulps of the largest eigenvalue; `a` is small (≤ 6 here).
-pub(crate) fn symmetric_min_eigenvalue(a: &mut DMatrix<f64>) -> f64 {
+pub fn symmetric_min_eigenvalue(a: &mut DMatrix<f64>) -> f64 {
     let n = a.nrows();
     if n == 0 {
         return f64::INFINITY;
