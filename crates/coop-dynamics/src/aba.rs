@@ -1,6 +1,6 @@
 use nalgebra::{Matrix3, Vector3};
 
-use crate::spatial::{check_input, check_workspace, cross_ez, skew, Force, Motion};
+use crate::spatial::{check_args, cross_ez, skew, Force, Motion};
 use crate::workspace::ArticulatedInertia;
 use crate::{Chain, DynamicsError, JointKind, Workspace};
 
@@ -17,11 +17,8 @@ pub fn aba(
     qd: &[f64],
     tau: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
+    check_args(chain, ws, &[("q", q), ("qd", qd), ("tau", tau)])?;
     let n = chain.dof();
-    check_input("q", q, n)?;
-    check_input("qd", qd, n)?;
-    check_input("tau", tau, n)?;
     let b = &mut ws.bodies;
     // Pass 1: velocities, bias accelerations c, rigid inertias and bias forces pA.
     let mut w_p = Vector3::zeros();

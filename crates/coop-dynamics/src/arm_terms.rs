@@ -2,7 +2,7 @@ use crate::coriolis_matrix::fill_coriolis;
 use crate::forward_kinematics::write_tip_pose;
 use crate::jacobian::fill_jacobians_from_axes;
 use crate::passes::{base_axes_and_inertias, tip_frame};
-use crate::spatial::{check_input, check_workspace};
+use crate::spatial::check_args;
 use crate::{Chain, DynamicsError, Workspace};
 
 /// Every term of the joint-space model (eq. 8) and of the tip kinematics at (q, q̇) in one pass:
@@ -23,9 +23,7 @@ pub fn arm_terms(
     q: &[f64],
     qd: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    check_input("q", q, chain.dof())?;
-    check_input("qd", qd, chain.dof())?;
+    check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     let last = base_axes_and_inertias(chain, &mut ws.bodies, q);
     tip_frame(chain, &mut ws.bodies, &last);
     write_tip_pose(chain, ws);

@@ -3,7 +3,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use crate::passes::{
     base_axes_and_inertias, base_velocities, composite_inertias, mass_matrix_column,
 };
-use crate::spatial::{check_input, check_workspace, skew, Motion};
+use crate::spatial::{check_args, skew, Motion};
 use crate::workspace::{BodyData, CoriolisBlocks};
 use crate::{Chain, DynamicsError, SpatialInertia, Workspace};
 
@@ -23,10 +23,7 @@ pub fn coriolis_matrix(
     q: &[f64],
     qd: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    let n = chain.dof();
-    check_input("q", q, n)?;
-    check_input("qd", qd, n)?;
+    check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     base_axes_and_inertias(chain, &mut ws.bodies, q);
     fill_coriolis(chain, &mut ws.bodies, &mut ws.coriolis, qd, None);
     Ok(())

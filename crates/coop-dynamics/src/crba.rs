@@ -1,5 +1,5 @@
 use crate::passes::{base_axes_and_inertias, composite_inertias, mass_matrix_column};
-use crate::spatial::{check_input, check_workspace};
+use crate::spatial::check_args;
 use crate::{Chain, DynamicsError, Workspace};
 
 /// Featherstone's composite rigid-body algorithm (CRBA): full symmetric M(q) into
@@ -9,8 +9,7 @@ use crate::{Chain, DynamicsError, Workspace};
 /// inertias about the base origin, the composite-inertia pass sums them (plain sums in this
 /// frame), and M_ji = S_jᵀ I_c,i S_i for j ≤ i by independent dot products.
 pub fn crba(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    check_input("q", q, chain.dof())?;
+    check_args(chain, ws, &[("q", q)])?;
     let b = &mut ws.bodies;
     base_axes_and_inertias(chain, b, q);
     let m = ws.mass_matrix.as_mut_slice();

@@ -1,5 +1,5 @@
 use crate::passes::base_poses;
-use crate::spatial::{check_input, check_workspace, isometry};
+use crate::spatial::{check_args, isometry};
 use crate::{Chain, DynamicsError, Workspace};
 
 /// Forward kinematics: fills `ws.body_poses` and `ws.tip_pose`.
@@ -11,8 +11,7 @@ pub fn forward_kinematics(
     ws: &mut Workspace,
     q: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    check_input("q", q, chain.dof())?;
+    check_args(chain, ws, &[("q", q)])?;
     base_poses(chain, &mut ws.bodies, q);
     write_poses(chain, ws);
     Ok(())

@@ -1,6 +1,6 @@
 use nalgebra::Vector3;
 
-use crate::spatial::{check_input, check_workspace};
+use crate::spatial::check_args;
 use crate::{Chain, DynamicsError, JointKind, Workspace};
 
 /// Generalised gravity G(q) into `ws.gravity_torque` (the paper's g_r in eq. 8).
@@ -9,9 +9,8 @@ use crate::{Chain, DynamicsError, JointKind, Workspace};
 /// revolute joint and m_c,i axis_iᵀ(−g_i) for a prismatic one, where h_c,i and m_c,i are the
 /// first moment and mass of everything outboard of joint i and g_i is gravity in body i's frame.
 pub fn gravity(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
+    check_args(chain, ws, &[("q", q)])?;
     let n = chain.dof();
-    check_input("q", q, n)?;
     let b = &mut ws.bodies;
     // Forward: gravity in each body's frame, local transforms.
     let mut g = chain.gravity_base;

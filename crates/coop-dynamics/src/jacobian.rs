@@ -2,7 +2,7 @@ use nalgebra::Vector3;
 
 use crate::forward_kinematics::write_poses;
 use crate::passes::base_poses;
-use crate::spatial::{check_input, check_workspace, Motion};
+use crate::spatial::{check_args, Motion};
 use crate::{Chain, DynamicsError, JointKind, Workspace};
 
 /// Tip Jacobian (LOCAL_WORLD_ALIGNED, linear rows first); also runs forward kinematics.
@@ -10,8 +10,7 @@ use crate::{Chain, DynamicsError, JointKind, Workspace};
 /// Column i maps q̇_i to the tip origin's linear velocity (rows 0–2) and the tip's angular
 /// velocity (rows 3–5), both in world axes.
 pub fn jacobian(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    check_input("q", q, chain.dof())?;
+    check_args(chain, ws, &[("q", q)])?;
     base_poses(chain, &mut ws.bodies, q);
     write_poses(chain, ws);
     fill_jacobian(chain, ws);
@@ -30,13 +29,7 @@ pub(crate) fn fill_jacobian(chain: &Chain, ws: &mut Workspace) {
             JointKind::Prismatic => (a, Vector3::zeros()),
         };
         let (lin, ang) = (rb * lin, rb * ang);
-        let mut col = ws.jacobian.column_mut(i);
-        col[0] = lin.x;
-        col[1] = lin.y;
-        col[2] = lin.z;
-        col[3] = ang.x;
-        col[4] = ang.y;
-        col[5] = ang.z;
+        write_column(&mut ws.jacobian, i, &lin, &ang);
     }
 }
 
@@ -50,9 +43,7 @@ pub fn jacobian_dot(
     q: &[f64],
     qd: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    check_input("q", q, chain.dof())?;
-    check_input("qd", qd, chain.dof())?;
+    check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     base_poses(chain, &mut ws.bodies, q);
     write_poses(chain, ws);
     fill_jacobian(chain, ws);
@@ -105,13 +96,7 @@ pub(crate) fn fill_jacobian_dot(chain: &Chain, ws: &mut Workspace, qd: &[f64]) {
         acc_lin += lin * qd[i];
         acc_ang += ang * qd[i];
         let (lin, ang) = (rb * lin, rb * ang);
-        let mut col = ws.jacobian_dot.column_mut(i);
-        col[0] = lin.x;
-        col[1] = lin.y;
-        col[2] = lin.z;
-        col[3] = ang.x;
-        col[4] = ang.y;
-        col[5] = ang.z;
+        write_column(&mut ws.jacobian_dot, i, &lin, &ang);
     }
     let (acc_lin, acc_ang) = (rb * acc_lin, rb * acc_ang);
     ws.jdot_qdot = nalgebra::Vector6::new(
@@ -176,4 +161,13 @@ fn jacobians_from_axes(
     ws.jdot_qdot = nalgebra::Vector6::new(
         acc_lin.x, acc_lin.y, acc_lin.z, acc_ang.x, acc_ang.y, acc_ang.z,
     );
+}
+
+/// Column `i` of a 6-row matrix (J or J̇) from its linear and angular parts, linear rows first
+/// (LOCAL_WORLD_ALIGNED layout).
+#[inline(always)]
+fn write_column(m: &mut nalgebra::DMatrix<f64>, i: usize, lin: &Vector3<f64>, ang: &Vector3<f64>) {
+    let mut col = m.column_mut(i);
+    col.fixed_rows_mut::<3>(0).copy_from(lin);
+    col.fixed_rows_mut::<3>(3).copy_from(ang);
 }

@@ -3,7 +3,7 @@ use crate::jacobian::fill_jacobians_from_axes;
 use crate::passes::{
     base_axes_and_inertias, base_velocities, composite_inertias, mass_matrix_column, tip_frame,
 };
-use crate::spatial::{check_input, check_workspace, Force, Motion};
+use crate::spatial::{check_args, Force, Motion};
 use crate::{Chain, DynamicsError, Workspace};
 
 /// What a forward-dynamics plant needs from one arm at (q, q̇), in one kinematics pass: the tip
@@ -25,10 +25,7 @@ pub fn plant_terms(
     q: &[f64],
     qd: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    let n = chain.dof();
-    check_input("q", q, n)?;
-    check_input("qd", qd, n)?;
+    check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     let b = &mut ws.bodies;
     let last = base_axes_and_inertias(chain, b, q);
     tip_frame(chain, b, &last);

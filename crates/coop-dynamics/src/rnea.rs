@@ -1,6 +1,6 @@
 use nalgebra::{DVector, Vector3};
 
-use crate::spatial::{check_input, check_workspace, cross_ez, Force};
+use crate::spatial::{check_args, cross_ez, Force};
 use crate::workspace::BodyData;
 use crate::{Chain, DynamicsError, JointKind, Workspace};
 
@@ -13,11 +13,7 @@ pub fn rnea(
     qd: &[f64],
     qdd: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    let n = chain.dof();
-    check_input("q", q, n)?;
-    check_input("qd", qd, n)?;
-    check_input("qdd", qdd, n)?;
+    check_args(chain, ws, &[("q", q), ("qd", qd), ("qdd", qdd)])?;
     rnea_impl(chain, &mut ws.bodies, &mut ws.tau, q, qd, Some(qdd));
     Ok(())
 }
@@ -29,10 +25,7 @@ pub fn nonlinear_effects(
     q: &[f64],
     qd: &[f64],
 ) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    let n = chain.dof();
-    check_input("q", q, n)?;
-    check_input("qd", qd, n)?;
+    check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     rnea_impl(chain, &mut ws.bodies, &mut ws.nonlinear, q, qd, None);
     Ok(())
 }

@@ -23,6 +23,20 @@ pub(crate) fn cross_ez(a: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(a.y, -a.x, 0.0)
 }
 
+/// The checks every algorithm makes of its arguments: the workspace was made for this chain, and
+/// each named input (`("q", q)`, …) has one finite entry per joint.
+pub(crate) fn check_args(
+    chain: &crate::Chain,
+    ws: &crate::Workspace,
+    inputs: &[(&'static str, &[f64])],
+) -> Result<(), DynamicsError> {
+    check_workspace(chain, ws)?;
+    for &(what, x) in inputs {
+        check_input(what, x, chain.dof())?;
+    }
+    Ok(())
+}
+
 /// Checks that the workspace was made for a chain of this size.
 #[inline]
 pub(crate) fn check_workspace(

@@ -274,212 +274,38 @@ fn internal_dtd(xml: &str) -> Option<(String, bool)> {
 
 /// Builds the chain `base` → `tip` from a URDF document.
 pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
-    if let Some((doctype, entity)) = internal_dtd(xml) {
-        return Err(UrdfError::DtdNotSupported { doctype, entity });
-    }
-    match root_element_name(xml) {
-        Some("robot") => {}
-        Some(other) => {
-            return Err(UrdfError::RootNotRobot {
-                found: other.to_string(),
-            })
-        }
-        None => {
-            return Err(UrdfError::RootNotRobot {
-                found: String::new(),
-            })
-        }
-    }
+    check_document(xml)?;
     let robot = urdf_rs::read_from_string(xml).map_err(|e| UrdfError::Parse {
         message: e.to_string(),
     })?;
-    let links = &robot.links;
-    let joints = &robot.joints;
-
-    // Names.
-    let mut link_index: HashMap<&str, usize> = HashMap::with_capacity(links.len());
-    for (i, l) in links.iter().enumerate() {
-        if link_index.insert(l.name.as_str(), i).is_some() {
-            return Err(UrdfError::DuplicateLink {
-                link: l.name.clone(),
-            });
-        }
-    }
-    let mut joint_names: HashSet<&str> = HashSet::with_capacity(joints.len());
-    for j in joints {
-        if !joint_names.insert(j.name.as_str()) {
-            return Err(UrdfError::DuplicateJoint {
-                joint: j.name.clone(),
-            });
-        }
-    }
-
-    // Tree structure.
-    let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
-    let mut joint_parent: Vec<usize> = Vec::with_capacity(joints.len());
-    let mut joint_child: Vec<usize> = Vec::with_capacity(joints.len());
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
-    for (ji, j) in joints.iter().enumerate() {
-        let find = |name: &str, role| {
-            link_index
-                .get(name)
-                .copied()
-                .ok_or_else(|| UrdfError::UnknownLink {
-                    joint: j.name.clone(),
-                    link: name.to_string(),
-                    role,
-                })
-        };
-        let p = find(&j.parent.link, "parent")?;
-        let c = find(&j.child.link, "child")?;
-        if p == c {
-            return Err(UrdfError::Cycle {
-                link: links[c].name.clone(),
-                joint: j.name.clone(),
-            });
-        }
-        if let Some(first) = parent_joint[c] {
-            return Err(UrdfError::TwoParents {
-                link: links[c].name.clone(),
-                first: joints[first].name.clone(),
-                second: j.name.clone(),
-            });
-        }
-        parent_joint[c] = Some(ji);
-        joint_parent.push(p);
-        joint_child.push(c);
-        children[p].push(ji);
-    }
-
-    // Cycles: with at most one parent per link, walking up from any link either reaches a root
-    // or comes back to a link of the same walk.
-    let mut state = vec![0u8; links.len()]; // 0 unseen, 1 on the current walk, 2 done
-    let mut walk: Vec<usize> = Vec::new();
-    for start in 0..links.len() {
-        walk.clear();
-        let mut cur = start;
-        loop {
-            match state[cur] {
-                2 => break,
-                1 => {
-                    let joint = parent_joint[cur]
-                        .map(|j| joints[j].name.clone())
-                        .unwrap_or_default();
-                    return Err(UrdfError::Cycle {
-                        link: links[cur].name.clone(),
-                        joint,
-                    });
-                }
-                _ => {}
-            }
-            state[cur] = 1;
-            walk.push(cur);
-            match parent_joint[cur] {
-                Some(j) => cur = joint_parent[j],
-                None => break,
-            }
-        }
-        for &l in &walk {
-            state[l] = 2;
-        }
-    }
-
-    let no_such = |link: &str, role| UrdfError::NoSuchLink {
-        link: link.to_string(),
-        role,
-        available: links.iter().map(|l| l.name.clone()).collect(),
-    };
-    let base_i = *link_index.get(base).ok_or_else(|| no_such(base, "base"))?;
-    let tip_i = *link_index.get(tip).ok_or_else(|| no_such(tip, "tip"))?;
-
-    // The path base -> tip (joint indices).
-    let mut path = Vec::new();
-    let mut cur = tip_i;
-    while cur != base_i {
-        match parent_joint[cur] {
-            Some(j) => {
-                path.push(j);
-                cur = joint_parent[j];
-            }
-            None => {
-                return Err(UrdfError::TipNotBelowBase {
-                    base: base.to_string(),
-                    tip: tip.to_string(),
-                })
-            }
-        }
-    }
-    path.reverse();
+    let tree = Tree::new(&robot)?;
+    let path = tree.path(&robot, base, tip)?;
+    let (links, joints) = (&robot.links, &robot.joints);
 
     let mut bodies: Vec<Body> = Vec::new();
-    let mut names = Vec::new();
-    let mut link_names = Vec::new();
-    let mut kinds = Vec::new();
-    let mut limits = Vec::new();
+    let (mut names, mut link_names, mut kinds, mut limits) = (vec![], vec![], vec![], vec![]);
     // Pose of the current link frame in the current body's internal frame (or the base frame).
     let mut acc = Frame::identity();
     let mut stack: Vec<(usize, Frame)> = Vec::new();
-
     for (k, &ji) in path.iter().enumerate() {
         let j = &joints[ji];
         let origin = joint_origin(j)?;
-        match j.joint_type {
-            urdf_rs::JointType::Fixed => acc = acc.then(&origin),
-            urdf_rs::JointType::Revolute
-            | urdf_rs::JointType::Continuous
-            | urdf_rs::JointType::Prismatic => {
-                if let Some(m) = &j.mimic {
-                    return Err(UrdfError::MimicOnChain {
-                        joint: j.name.clone(),
-                        mimicked: m.joint.clone(),
-                    });
-                }
-                let axis = Vector3::from(j.axis.xyz.0);
-                check_joint_numbers(&j.name, "axis", &j.axis.xyz.0)?;
-                let norm = axis.norm();
-                if norm < 1e-9 {
-                    return Err(UrdfError::ZeroAxis {
-                        joint: j.name.clone(),
-                        x: axis.x,
-                        y: axis.y,
-                        z: axis.z,
-                    });
-                }
-                let axis = axis / norm;
-                let q = axis_frame(&axis);
-                let fixed = match &q {
-                    Some(q) => acc.then(&origin).then(&Frame::rotation(*q)),
-                    None => acc.then(&origin),
-                };
-                let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-                let kind = if j.joint_type == urdf_rs::JointType::Prismatic {
-                    JointKind::Prismatic
-                } else {
-                    JointKind::Revolute
-                };
-                limits.push(joint_limits(j, continuous)?);
-                bodies.push(Body {
-                    rot: fixed.r,
-                    pos: fixed.t,
-                    kind,
-                    inertia: SpatialInertia::zero(),
-                    factors: InertiaFactors::new(&SpatialInertia::zero()),
-                    to_urdf_frame: q.map(|q| q.transpose()),
-                });
-                names.push(j.name.clone());
-                link_names.push(links[joint_child[ji]].name.clone());
-                kinds.push(kind);
-                acc = match q {
-                    Some(q) => Frame::rotation(q.transpose()),
-                    None => Frame::identity(),
-                };
-            }
-            ref other => {
-                return Err(UrdfError::UnsupportedJoint {
-                    joint: j.name.clone(),
-                    kind: joint_type_name(other),
-                });
-            }
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            acc = acc.then(&origin);
+        } else {
+            let (body, q) = moving_body(j, &acc, &origin)?;
+            limits.push(joint_limits(
+                j,
+                j.joint_type == urdf_rs::JointType::Continuous,
+            )?);
+            names.push(j.name.clone());
+            link_names.push(links[tree.joint_child[ji]].name.clone());
+            kinds.push(body.kind);
+            bodies.push(body);
+            acc = match q {
+                Some(q) => Frame::rotation(q.transpose()),
+                None => Frame::identity(),
+            };
         }
         // Lump the child link and everything hanging off it (except the rest of the path).
         let Some(body) = bodies.last_mut() else {
@@ -487,16 +313,16 @@ pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, Urd
         };
         let next = path.get(k + 1).copied();
         stack.clear();
-        stack.push((joint_child[ji], acc));
+        stack.push((tree.joint_child[ji], acc));
         while let Some((l, f)) = stack.pop() {
             let inertia = link_inertia(&links[l])?;
             add_inertia(&mut body.inertia, &f, &inertia);
-            for &cj in &children[l] {
+            for &cj in &tree.children[l] {
                 if Some(cj) == next {
                     continue;
                 }
                 let o = joint_origin(&joints[cj])?;
-                stack.push((joint_child[cj], f.then(&o)));
+                stack.push((tree.joint_child[cj], f.then(&o)));
             }
         }
     }
@@ -521,4 +347,221 @@ pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, Urd
         gravity,
         gravity_base: gravity,
     })
+}
+
+/// Refuses what urdf-rs would misread: a DTD internal subset (entity expansion) and a root element
+/// other than `<robot>`.
+fn check_document(xml: &str) -> Result<(), UrdfError> {
+    if let Some((doctype, entity)) = internal_dtd(xml) {
+        return Err(UrdfError::DtdNotSupported { doctype, entity });
+    }
+    match root_element_name(xml) {
+        Some("robot") => Ok(()),
+        other => Err(UrdfError::RootNotRobot {
+            found: other.unwrap_or_default().to_string(),
+        }),
+    }
+}
+
+/// The kinematic tree of a URDF: unique names, one parent per link, no cycles.
+struct Tree<'a> {
+    link_index: HashMap<&'a str, usize>,
+    /// The joint whose child each link is (None for a root).
+    parent_joint: Vec<Option<usize>>,
+    /// Parent and child link of each joint.
+    joint_parent: Vec<usize>,
+    joint_child: Vec<usize>,
+    /// The joints below each link.
+    children: Vec<Vec<usize>>,
+}
+
+impl<'a> Tree<'a> {
+    fn new(robot: &'a urdf_rs::Robot) -> Result<Self, UrdfError> {
+        let (links, joints) = (&robot.links, &robot.joints);
+        let mut link_index: HashMap<&str, usize> = HashMap::with_capacity(links.len());
+        for (i, l) in links.iter().enumerate() {
+            if link_index.insert(l.name.as_str(), i).is_some() {
+                return Err(UrdfError::DuplicateLink {
+                    link: l.name.clone(),
+                });
+            }
+        }
+        let mut joint_names: HashSet<&str> = HashSet::with_capacity(joints.len());
+        for j in joints {
+            if !joint_names.insert(j.name.as_str()) {
+                return Err(UrdfError::DuplicateJoint {
+                    joint: j.name.clone(),
+                });
+            }
+        }
+        let mut tree = Tree {
+            link_index,
+            parent_joint: vec![None; links.len()],
+            joint_parent: Vec::with_capacity(joints.len()),
+            joint_child: Vec::with_capacity(joints.len()),
+            children: vec![Vec::new(); links.len()],
+        };
+        for (ji, j) in joints.iter().enumerate() {
+            tree.add_joint(robot, ji, j)?;
+        }
+        tree.check_acyclic(robot)?;
+        Ok(tree)
+    }
+
+    fn add_joint(
+        &mut self,
+        robot: &urdf_rs::Robot,
+        ji: usize,
+        j: &urdf_rs::Joint,
+    ) -> Result<(), UrdfError> {
+        let find = |name: &str, role| {
+            self.link_index
+                .get(name)
+                .copied()
+                .ok_or_else(|| UrdfError::UnknownLink {
+                    joint: j.name.clone(),
+                    link: name.to_string(),
+                    role,
+                })
+        };
+        let p = find(&j.parent.link, "parent")?;
+        let c = find(&j.child.link, "child")?;
+        if p == c {
+            return Err(UrdfError::Cycle {
+                link: robot.links[c].name.clone(),
+                joint: j.name.clone(),
+            });
+        }
+        if let Some(first) = self.parent_joint[c] {
+            return Err(UrdfError::TwoParents {
+                link: robot.links[c].name.clone(),
+                first: robot.joints[first].name.clone(),
+                second: j.name.clone(),
+            });
+        }
+        self.parent_joint[c] = Some(ji);
+        self.joint_parent.push(p);
+        self.joint_child.push(c);
+        self.children[p].push(ji);
+        Ok(())
+    }
+
+    /// With at most one parent per link, walking up from any link either reaches a root or comes
+    /// back to a link of the same walk.
+    fn check_acyclic(&self, robot: &urdf_rs::Robot) -> Result<(), UrdfError> {
+        let n = self.parent_joint.len();
+        let mut state = vec![0u8; n]; // 0 unseen, 1 on the current walk, 2 done
+        let mut walk: Vec<usize> = Vec::new();
+        for start in 0..n {
+            walk.clear();
+            let mut cur = start;
+            loop {
+                match state[cur] {
+                    2 => break,
+                    1 => {
+                        let joint = self.parent_joint[cur]
+                            .map(|j| robot.joints[j].name.clone())
+                            .unwrap_or_default();
+                        return Err(UrdfError::Cycle {
+                            link: robot.links[cur].name.clone(),
+                            joint,
+                        });
+                    }
+                    _ => {}
+                }
+                state[cur] = 1;
+                walk.push(cur);
+                match self.parent_joint[cur] {
+                    Some(j) => cur = self.joint_parent[j],
+                    None => break,
+                }
+            }
+            for &l in &walk {
+                state[l] = 2;
+            }
+        }
+        Ok(())
+    }
+
+    /// The joints from `base` down to `tip`, in that order.
+    fn path(&self, robot: &urdf_rs::Robot, base: &str, tip: &str) -> Result<Vec<usize>, UrdfError> {
+        let no_such = |link: &str, role| UrdfError::NoSuchLink {
+            link: link.to_string(),
+            role,
+            available: robot.links.iter().map(|l| l.name.clone()).collect(),
+        };
+        let base_i = *self
+            .link_index
+            .get(base)
+            .ok_or_else(|| no_such(base, "base"))?;
+        let tip_i = *self
+            .link_index
+            .get(tip)
+            .ok_or_else(|| no_such(tip, "tip"))?;
+        let mut path = Vec::new();
+        let mut cur = tip_i;
+        while cur != base_i {
+            let Some(j) = self.parent_joint[cur] else {
+                return Err(UrdfError::TipNotBelowBase {
+                    base: base.to_string(),
+                    tip: tip.to_string(),
+                });
+            };
+            path.push(j);
+            cur = self.joint_parent[j];
+        }
+        path.reverse();
+        Ok(path)
+    }
+}
+
+/// The body of a moving joint `j` (revolute, continuous, prismatic) whose origin follows `acc`,
+/// with no inertia yet, and the rotation taking its axis to the internal frame's z (None when the
+/// axis already is z).
+fn moving_body(
+    j: &urdf_rs::Joint,
+    acc: &Frame,
+    origin: &Frame,
+) -> Result<(Body, Option<Matrix3<f64>>), UrdfError> {
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        ref other => {
+            return Err(UrdfError::UnsupportedJoint {
+                joint: j.name.clone(),
+                kind: joint_type_name(other),
+            })
+        }
+    };
+    if let Some(m) = &j.mimic {
+        return Err(UrdfError::MimicOnChain {
+            joint: j.name.clone(),
+            mimicked: m.joint.clone(),
+        });
+    }
+    let axis = Vector3::from(j.axis.xyz.0);
+    check_joint_numbers(&j.name, "axis", &j.axis.xyz.0)?;
+    let norm = axis.norm();
+    if norm < 1e-9 {
+        return Err(UrdfError::ZeroAxis {
+            joint: j.name.clone(),
+            x: axis.x,
+            y: axis.y,
+            z: axis.z,
+        });
+    }
+    let q = axis_frame(&(axis / norm));
+    let fixed = match &q {
+        Some(q) => acc.then(origin).then(&Frame::rotation(*q)),
+        None => acc.then(origin),
+    };
+    let body = Body {
+        rot: fixed.r,
+        pos: fixed.t,
+        kind,
+        inertia: SpatialInertia::zero(),
+        factors: InertiaFactors::new(&SpatialInertia::zero()),
+        to_urdf_frame: q.map(|q| q.transpose()),
+    };
+    Ok((body, q))
 }
