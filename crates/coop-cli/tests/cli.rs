@@ -22,6 +22,22 @@ fn coop(args: &[&str]) -> Output {
         .expect("run coop")
 }
 
+/// `coop dynamics` of robots/two_link.urdf from `base_link` to `tool`, with `rest` after.
+fn two_link_dynamics(rest: &[&str]) -> Output {
+    let urdf = two_link();
+    let mut args = vec![
+        "dynamics",
+        "--urdf",
+        &urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool",
+    ];
+    args.extend_from_slice(rest);
+    coop(&args)
+}
+
 fn stdout(o: &Output) -> String {
     String::from_utf8(o.stdout.clone()).unwrap()
 }
@@ -71,14 +87,7 @@ fn vector(v: &Value) -> Vec<f64> {
 #[test]
 fn dynamics_json_matches_the_library() {
     let urdf = two_link();
-    let o = coop(&[
-        "dynamics",
-        "--urdf",
-        &urdf,
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
+    let o = two_link_dynamics(&[
         "--q",
         "-0.5,1.2",
         "--qd",
@@ -135,19 +144,7 @@ fn dynamics_json_matches_the_library() {
 
 #[test]
 fn defaults_are_zero_rates_and_gravity_along_minus_z() {
-    let urdf = two_link();
-    let o = coop(&[
-        "dynamics",
-        "--urdf",
-        &urdf,
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
-        "--q",
-        "0.3,0.2",
-        "--json",
-    ]);
+    let o = two_link_dynamics(&["--q", "0.3,0.2", "--json"]);
     let obj = one_json_object(&o);
     // The arm moves in the x–y plane: gravity along −z does no work, and q̇ = q̈ = 0.
     assert_eq!(vector(&obj["G"]), vec![0.0, 0.0]);
@@ -194,18 +191,7 @@ fn chain_without_joints_takes_an_empty_q() {
 
 #[test]
 fn table_output_is_readable() {
-    let urdf = two_link();
-    let o = coop(&[
-        "dynamics",
-        "--urdf",
-        &urdf,
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
-        "--q",
-        "0.1,0.2",
-    ]);
+    let o = two_link_dynamics(&["--q", "0.1,0.2"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     for s in [

@@ -1,4 +1,8 @@
 //! The paper's baselines in object space: PD plus gravity compensation (A1) and computed torque (B3).
+//!
+//! Both are a static PD law on the error kinematics with validated [`PdGains`]; they differ only in
+//! the wrench the law produces ([`PdLaw::wrench`]), so one generic [`Pd`] carries the gains, the
+//! logged signals and the [`Controller`] implementation for both.
 
 use nalgebra::SVector;
 
@@ -7,83 +11,73 @@ use crate::error::{ControlError, GainError};
 use crate::ftismc::{check_output, checked_error_kinematics};
 use crate::gains::PdGains;
 use crate::model::CoupledModel;
-use crate::pose::{ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample};
+use crate::pose::{ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample};
+
+/// The wrench of one PD baseline from the gains, the error kinematics and the model.
+pub trait PdLaw: std::fmt::Debug + Clone + PartialEq {
+    /// The controller's name (as in scenario files and logs).
+    const NAME: &'static str;
+    /// The object-space wrench u.
+    fn wrench<const D: usize>(
+        gains: &PdGains,
+        ek: &ErrorKinematics<D>,
+        model: &CoupledModel<D>,
+    ) -> SVector<f64, D>;
+}
 
 /// PD+G (A1): `u = Kp e_q + Kd ė_q + Γ`, `e_q = x0d − x0 = −e` (tangent-space error for spatial objects).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PdGravity<const D: usize> {
-    gains: PdGains,
-    signals: Signals<D>,
-}
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GravityCompensation;
 
-impl<const D: usize> PdGravity<D> {
-    /// A new controller; gains validated.
-    pub fn new(gains: PdGains) -> Result<Self, GainError> {
-        gains.validate()?;
-        Ok(Self {
-            gains,
-            signals: Signals::default(),
-        })
-    }
-
-    /// Signals of the last step (e, ė, u).
-    pub fn signals(&self) -> &Signals<D> {
-        &self.signals
-    }
-
-    /// Clears the logged signals (the law is static).
-    pub fn reset(&mut self) {
-        self.signals = Signals::default();
-    }
-}
-
-impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for PdGravity<D> {
-    fn name(&self) -> &'static str {
-        "pd_g"
-    }
-
-    fn reset(&mut self) {
-        PdGravity::reset(self);
-    }
-
-    fn step(
-        &mut self,
-        _t: f64,
-        dt: f64,
-        state: &ObjectState<P, D>,
-        reference: &ReferenceSample<P, D>,
+impl PdLaw for GravityCompensation {
+    const NAME: &'static str = "pd_g";
+    fn wrench<const D: usize>(
+        gains: &PdGains,
+        ek: &ErrorKinematics<D>,
         model: &CoupledModel<D>,
-    ) -> Result<SVector<f64, D>, ControlError> {
-        let ek = checked_error_kinematics(dt, state, reference, model)?;
-        let u = -self.gains.kp * ek.e - self.gains.kd * ek.e_dot + model.gamma;
-        check_output("pd_g", "u", &u)?;
-        self.signals.e = ek.e;
-        self.signals.e_dot = ek.e_dot;
-        self.signals.u = u;
-        Ok(u)
-    }
-
-    fn signals(&self) -> &Signals<D> {
-        &self.signals
+    ) -> SVector<f64, D> {
+        -gains.kp * ek.e - gains.kd * ek.e_dot + model.gamma
     }
 }
 
 /// CTC (B3): `u = Ω(ẍ0d + Kp e_q + Kd ė_q) + Ψ v0 + Γ`, written in error coordinates as
 /// `u = Ω_e(−Kp e − Kd ė − Υ_e) = Ω_e(−Kp e − Kd ė − h) + Ψ v0 + Γ` (identical for planar objects; exact tangent-space linearisation for
 /// spatial ones).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ComputedTorque<const D: usize> {
-    gains: PdGains,
-    signals: Signals<D>,
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ComputedTorqueLaw;
+
+impl PdLaw for ComputedTorqueLaw {
+    const NAME: &'static str = "ctc";
+    fn wrench<const D: usize>(
+        gains: &PdGains,
+        ek: &ErrorKinematics<D>,
+        model: &CoupledModel<D>,
+    ) -> SVector<f64, D> {
+        ErrorSpaceModel::new(model, ek).wrench_for(&(-gains.kp * ek.e - gains.kd * ek.e_dot))
+    }
 }
 
-impl<const D: usize> ComputedTorque<D> {
+/// A static PD baseline: the law `L` with validated gains and the signals of its last step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pd<const D: usize, L: PdLaw> {
+    gains: PdGains,
+    signals: Signals<D>,
+    law: std::marker::PhantomData<L>,
+}
+
+/// PD plus gravity compensation (A1).
+pub type PdGravity<const D: usize> = Pd<D, GravityCompensation>;
+/// Computed torque (B3).
+pub type ComputedTorque<const D: usize> = Pd<D, ComputedTorqueLaw>;
+
+impl<const D: usize, L: PdLaw> Pd<D, L> {
     /// A new controller; gains validated.
     pub fn new(gains: PdGains) -> Result<Self, GainError> {
         gains.validate()?;
         Ok(Self {
             gains,
             signals: Signals::default(),
+            law: std::marker::PhantomData,
         })
     }
 
@@ -98,13 +92,13 @@ impl<const D: usize> ComputedTorque<D> {
     }
 }
 
-impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for ComputedTorque<D> {
+impl<P: ObjectPose<D>, const D: usize, L: PdLaw> Controller<P, D> for Pd<D, L> {
     fn name(&self) -> &'static str {
-        "ctc"
+        L::NAME
     }
 
     fn reset(&mut self) {
-        ComputedTorque::reset(self);
+        Pd::reset(self);
     }
 
     fn step(
@@ -116,9 +110,8 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for ComputedTorque<D> {
         model: &CoupledModel<D>,
     ) -> Result<SVector<f64, D>, ControlError> {
         let ek = checked_error_kinematics(dt, state, reference, model)?;
-        let em = ErrorSpaceModel::new(model, &ek);
-        let u = em.wrench_for(&(-self.gains.kp * ek.e - self.gains.kd * ek.e_dot));
-        check_output("ctc", "u", &u)?;
+        let u = L::wrench(&self.gains, &ek, model);
+        check_output(L::NAME, "u", &u)?;
         self.signals.e = ek.e;
         self.signals.e_dot = ek.e_dot;
         self.signals.u = u;

@@ -22,7 +22,7 @@ pub mod observer;
 pub mod pose;
 pub mod trajectory;
 
-pub use baselines::{ComputedTorque, PdGravity};
+pub use baselines::{ComputedTorque, ComputedTorqueLaw, GravityCompensation, Pd, PdGravity, PdLaw};
 pub use controller::{Controller, Signals, SIGNAL_COUNT, SIGNAL_NAMES};
 pub use differentiator::{LevantDifferentiator, NonRecursiveDifferentiator};
 pub use error::{ControlError, GainError, TrajectoryError};

@@ -160,6 +160,58 @@ pub struct RunLog {
     tree: FrameTree,
 }
 
+/// What [`RunLog::from_logger`] refuses: no arms, an arm name that is empty, holds '/' (it
+/// prefixes frame names) or appears twice.
+fn check_layout(logger: &Logger, layout: &RunLayout) -> Result<(), LogError> {
+    let invalid = |logger: &Logger, topic: &str, reason: String| LogError::InvalidChannel {
+        path: logger.path().to_path_buf(),
+        topic: topic.to_string(),
+        reason,
+    };
+    if layout.arms.is_empty() {
+        return Err(invalid(logger, topics::TF, "the run has no arms".into()));
+    }
+    for (i, arm) in layout.arms.iter().enumerate() {
+        if arm.name.is_empty() || arm.name.contains('/') {
+            return Err(invalid(
+                logger,
+                topics::TF,
+                format!("arm #{i}: name {:?} is empty or contains '/'", arm.name),
+            ));
+        }
+        if layout.arms[..i].iter().any(|a| a.name == arm.name) {
+            return Err(invalid(
+                logger,
+                topics::TF,
+                format!("arm name {:?} appears twice", arm.name),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The /tf frame tree (world, object, each arm's links chained from the world) and the scene
+/// that draws it (one coloured chain per arm, the object as a box).
+fn frames_and_scene(layout: &RunLayout) -> (FrameTree, SceneLayout) {
+    let mut tree = FrameTree::new();
+    let object = tree.add(OBJECT_FRAME, WORLD_FRAME);
+    let mut scene = SceneLayout::new();
+    for (k, arm) in layout.arms.iter().enumerate() {
+        let mut parent = WORLD_FRAME.to_string();
+        let mut frames = Vec::with_capacity(arm.links.len());
+        for link in &arm.links {
+            let name = format!("{}/{}", arm.name, link);
+            frames.push(tree.add(&name, &parent));
+            parent = name;
+        }
+        if !frames.is_empty() {
+            scene = scene.chain(&arm.name, frames, ARM_COLORS[k % ARM_COLORS.len()]);
+        }
+    }
+    scene = scene.cube("object", object, layout.object_size, [0.6, 0.6, 0.6, 0.8]);
+    (tree, scene)
+}
+
 impl RunLog {
     /// Creates `path` and registers the run's channels, with default logger options.
     pub fn create(path: impl AsRef<Path>, layout: &RunLayout) -> Result<RunLog, LogError> {
@@ -178,30 +230,7 @@ impl RunLog {
     /// Registers the run's channels on an existing logger.
     pub fn from_logger(mut logger: Logger, layout: &RunLayout) -> Result<RunLog, LogError> {
         let s = layout.space;
-        let invalid = |logger: &Logger, topic: &str, reason: String| LogError::InvalidChannel {
-            path: logger.path().to_path_buf(),
-            topic: topic.to_string(),
-            reason,
-        };
-        if layout.arms.is_empty() {
-            return Err(invalid(&logger, topics::TF, "the run has no arms".into()));
-        }
-        for (i, arm) in layout.arms.iter().enumerate() {
-            if arm.name.is_empty() || arm.name.contains('/') {
-                return Err(invalid(
-                    &logger,
-                    topics::TF,
-                    format!("arm #{i}: name {:?} is empty or contains '/'", arm.name),
-                ));
-            }
-            if layout.arms[..i].iter().any(|a| a.name == arm.name) {
-                return Err(invalid(
-                    &logger,
-                    topics::TF,
-                    format!("arm name {:?} appears twice", arm.name),
-                ));
-            }
-        }
+        check_layout(&logger, layout)?;
         let axes = s.axis_names();
         let wrench = s.wrench_names();
         let pose = logger.add_signal(
@@ -295,22 +324,7 @@ impl RunLog {
         )?;
         let events = logger.add_log_channel(topics::EVENTS)?;
 
-        let mut tree = FrameTree::new();
-        let object = tree.add(OBJECT_FRAME, WORLD_FRAME);
-        let mut scene = SceneLayout::new();
-        for (k, arm) in layout.arms.iter().enumerate() {
-            let mut parent = WORLD_FRAME.to_string();
-            let mut frames = Vec::with_capacity(arm.links.len());
-            for link in &arm.links {
-                let name = format!("{}/{}", arm.name, link);
-                frames.push(tree.add(&name, &parent));
-                parent = name;
-            }
-            if !frames.is_empty() {
-                scene = scene.chain(&arm.name, frames, ARM_COLORS[k % ARM_COLORS.len()]);
-            }
-        }
-        scene = scene.cube("object", object, layout.object_size, [0.6, 0.6, 0.6, 0.8]);
+        let (tree, scene) = frames_and_scene(layout);
         let tf = logger.add_transforms(topics::TF, &tree)?;
         let scene = logger.add_scene(topics::SCENE, &tree, WORLD_FRAME, scene)?;
         Ok(RunLog {

@@ -4,27 +4,13 @@
 
 use std::path::Path;
 
-use coop_log::{planar_isometry, read, ArmSpec, LogLevel, ObjectSpace, RunLayout, RunLog};
+use coop_log::{planar_isometry, read, LogLevel, RunLog};
+
+mod common;
 
 #[test]
 fn layout_paths_resolve_in_a_run_log() {
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["joint1".into(), "joint2".into()],
-        links: vec![
-            "base_link".into(),
-            "link1".into(),
-            "link2".into(),
-            "tool".into(),
-        ],
-        grasp_force: vec!["fx".into(), "fy".into()],
-    };
-    let layout = RunLayout {
-        space: ObjectSpace::Planar,
-        arms: vec![arm("left"), arm("right")],
-        observer: true,
-        object_size: [0.3, 0.05, 0.05],
-    };
+    let layout = common::two_arm_layout();
     let file = std::env::temp_dir().join(format!("coop-log-layout-{}.mcap", std::process::id()));
     {
         let mut log = RunLog::create(&file, &layout).unwrap();

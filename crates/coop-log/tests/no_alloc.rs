@@ -6,7 +6,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use coop_log::{planar_isometry, ArmSpec, LogLevel, ObjectSpace, RunLayout, RunLog};
+use coop_log::{planar_isometry, LogLevel, RunLog};
+
+mod common;
 
 struct Counting;
 
@@ -42,23 +44,7 @@ static ALLOCATOR: Counting = Counting;
 
 #[test]
 fn logging_a_step_does_not_allocate() {
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["joint1".into(), "joint2".into()],
-        links: vec![
-            "base_link".into(),
-            "link1".into(),
-            "link2".into(),
-            "tool".into(),
-        ],
-        grasp_force: vec!["fx".into(), "fy".into()],
-    };
-    let layout = RunLayout {
-        space: ObjectSpace::Planar,
-        arms: vec![arm("left"), arm("right")],
-        observer: true,
-        object_size: [0.3, 0.05, 0.05],
-    };
+    let layout = common::two_arm_layout();
     let path = std::env::temp_dir().join(format!("coop-log-noalloc-{}.mcap", std::process::id()));
     let mut log = RunLog::create(&path, &layout).unwrap();
     let mut poses = Vec::with_capacity(9);

@@ -8,9 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use coop_log::{
-    planar_isometry, read, topics, ArmSpec, LogLevel, LoggerOptions, ObjectSpace, RunLayout, RunLog,
-};
+use coop_log::{planar_isometry, read, topics, LogLevel, LoggerOptions, RunLog};
+
+mod common;
 
 fn python() -> String {
     std::env::var("COOP_PYTHON").unwrap_or_else(|_| "python3".to_string())
@@ -25,23 +25,7 @@ fn mcap_importable(py: &str) -> Result<(), String> {
 }
 
 fn write_run(path: &Path, steps: u64) {
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["joint1".into(), "joint2".into()],
-        links: vec![
-            "base_link".into(),
-            "link1".into(),
-            "link2".into(),
-            "tool".into(),
-        ],
-        grasp_force: vec!["fx".into(), "fy".into()],
-    };
-    let layout = RunLayout {
-        space: ObjectSpace::Planar,
-        arms: vec![arm("left"), arm("right")],
-        observer: true,
-        object_size: [0.3, 0.05, 0.05],
-    };
+    let layout = common::two_arm_layout();
     // With chunk CRCs, so that the Python reader validates them too.
     let options = LoggerOptions {
         chunk_crcs: true,

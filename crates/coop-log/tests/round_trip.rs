@@ -10,6 +10,8 @@ use coop_log::{
 };
 use serde::{Deserialize, Serialize};
 
+mod common;
+
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("coop-log-tests-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -166,30 +168,6 @@ fn every_compression_reads_back() {
     }
 }
 
-fn two_arm_layout() -> RunLayout {
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["joint1".into(), "joint2".into()],
-        links: vec![
-            "base_link".into(),
-            "link1".into(),
-            "link2".into(),
-            "tool".into(),
-        ],
-        grasp_force: ObjectSpace::Planar
-            .grasp_force_names(false)
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-    };
-    RunLayout {
-        space: ObjectSpace::Planar,
-        arms: vec![arm("left"), arm("right")],
-        observer: true,
-        object_size: [0.3, 0.05, 0.05],
-    }
-}
-
 /// Logs `steps` steps of every run channel; the poses are those of a planar two-link pair.
 fn log_steps(log: &mut RunLog, steps: u64) -> Result<(), LogError> {
     for k in 0..steps {
@@ -227,7 +205,7 @@ fn log_steps(log: &mut RunLog, steps: u64) -> Result<(), LogError> {
 #[test]
 fn run_log_channels_and_foxglove_messages() {
     let path = tmp("run.mcap");
-    let mut log = RunLog::create(&path, &two_arm_layout()).unwrap();
+    let mut log = RunLog::create(&path, &common::two_arm_layout()).unwrap();
     assert_eq!(log.frame_names()[0], "object");
     assert_eq!(log.frame_names()[2], "left/link1");
     log_steps(&mut log, 250).unwrap();
@@ -331,7 +309,7 @@ fn run_log_channels_and_foxglove_messages() {
 fn run_dropped_by_an_error_return_is_readable() {
     let path = tmp("error_return.mcap");
     fn run(path: &std::path::Path) -> Result<(), LogError> {
-        let mut log = RunLog::create(path, &two_arm_layout())?;
+        let mut log = RunLog::create(path, &common::two_arm_layout())?;
         log_steps(&mut log, 120)?;
         // A wrong-length input part-way: an error, and the `?` drops the log unfinished.
         log.sigma(121_000_000, &[1.0, 2.0])?;
@@ -360,7 +338,7 @@ fn run_dropped_by_a_panic_is_readable() {
     let path = tmp("panic.mcap");
     let p = path.clone();
     let result = std::panic::catch_unwind(move || {
-        let mut log = RunLog::create(&p, &two_arm_layout()).unwrap();
+        let mut log = RunLog::create(&p, &common::two_arm_layout()).unwrap();
         log_steps(&mut log, 300).unwrap();
         panic!("simulated divergence");
     });
@@ -403,7 +381,7 @@ fn file_cut_short_is_read_up_to_its_last_complete_chunk() {
         compression_threads: 0,
         ..LoggerOptions::default()
     };
-    let mut log = RunLog::create_with(&path, &two_arm_layout(), &opts).unwrap();
+    let mut log = RunLog::create_with(&path, &common::two_arm_layout(), &opts).unwrap();
     log_steps(&mut log, 400).unwrap();
     log.finish().unwrap();
     drop(log);
@@ -448,10 +426,10 @@ fn bad_inputs_are_errors_not_panics() {
     assert_eq!(time_ns(59.999).unwrap(), 59_999_000_000);
     drop(log);
 
-    let mut bad = two_arm_layout();
+    let mut bad = common::two_arm_layout();
     bad.arms[1].name = "left".into();
     assert!(RunLog::create(tmp("bad2.mcap"), &bad).is_err());
-    let mut no_obs = two_arm_layout();
+    let mut no_obs = common::two_arm_layout();
     no_obs.observer = false;
     let mut run = RunLog::create(tmp("bad3.mcap"), &no_obs).unwrap();
     assert!(run.observer(0, &[0.0; 3], &[0.0; 3]).is_err());

@@ -246,56 +246,59 @@ fn tick(v: f64) -> String {
     }
 }
 
-fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    data: &Data,
-    spec: &ResultsPlot,
-) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let boxes = data
-        .groups
-        .iter()
-        .any(|g| g.values.values().any(|(_, v)| v.len() > 1));
-    let xs: Vec<f64> = {
-        let mut v: Vec<f64> = data
+/// The axes' extents of a results plot and the x spacing of its points (1 for categories).
+struct Ranges {
+    slot: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Ranges {
+    fn of(data: &Data, log_y: bool) -> Ranges {
+        let xs: Vec<f64> = {
+            let mut v: Vec<f64> = data
+                .groups
+                .iter()
+                .flat_map(|g| g.values.values().map(|p| p.0))
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let slot = match &data.categories {
+            Some(_) => 1.0,
+            None => xs
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min),
+        };
+        let slot = if slot.is_finite() && slot > 0.0 {
+            slot
+        } else {
+            xs[0].abs().max(1.0)
+        };
+        let (x0, x1) = match &data.categories {
+            Some(c) => (-0.5, c.len() as f64 - 0.5),
+            None => (xs[0] - 0.5 * slot, xs[xs.len() - 1] + 0.5 * slot),
+        };
+        let ys = data
             .groups
             .iter()
-            .flat_map(|g| g.values.values().map(|p| p.0))
-            .collect();
-        v.sort_by(f64::total_cmp);
-        v.dedup();
-        v
-    };
-    let slot = match &data.categories {
-        Some(_) => 1.0,
-        None => xs
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .fold(f64::INFINITY, f64::min),
-    };
-    let slot = if slot.is_finite() && slot > 0.0 {
-        slot
-    } else {
-        xs[0].abs().max(1.0)
-    };
-    let (x0, x1) = match &data.categories {
-        Some(c) => (-0.5, c.len() as f64 - 0.5),
-        None => (xs[0] - 0.5 * slot, xs[xs.len() - 1] + 0.5 * slot),
-    };
-    let ys = data
-        .groups
-        .iter()
-        .flat_map(|g| g.values.values().flat_map(|p| p.1.iter().copied()));
-    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let pad = ((hi - lo) * 0.06).max(if spec.log_y {
-        0.1
-    } else {
-        1e-12 + 0.05 * hi.abs()
-    });
-    let (y0, y1) = (lo - pad, hi + pad);
+            .flat_map(|g| g.values.values().flat_map(|p| p.1.iter().copied()));
+        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        let pad = ((hi - lo) * 0.06).max(if log_y { 0.1 } else { 1e-12 + 0.05 * hi.abs() });
+        Ranges {
+            slot,
+            x: (x0, x1),
+            y: (lo - pad, hi + pad),
+        }
+    }
+}
+
+/// "y by x, per group (N runs; K not ok, left out)".
+fn title(data: &Data, spec: &ResultsPlot) -> String {
     let mut title = format!("{} by {}", spec.y, spec.x);
     if let Some(g) = &spec.group {
         title.push_str(&format!(", per {g}"));
@@ -310,6 +313,26 @@ fn draw<DB: DrawingBackend>(
         title.push_str(&format!("; {} not ok, left out", data.not_ok));
     }
     title.push(')');
+    title
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    data: &Data,
+    spec: &ResultsPlot,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let boxes = data
+        .groups
+        .iter()
+        .any(|g| g.values.values().any(|(_, v)| v.len() > 1));
+    let Ranges {
+        slot,
+        x: (x0, x1),
+        y: (y0, y1),
+    } = Ranges::of(data, spec.log_y);
+    let title = title(data, spec);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 24))
         .margin(14)
