@@ -2,7 +2,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::spatial::{check_args, cross_ez, skew, Force, Motion};
 use crate::workspace::ArticulatedInertia;
-use crate::{Chain, DynamicsError, JointKind, Workspace};
+use crate::{Chain, DynamicsError, JointKind, Result, Workspace};
 
 /// Articulated-body forward dynamics q̈ = M⁻¹(τ − C q̇ − G) into `ws.qdd`
 /// (the paper's eq. 8 solved for q̈, without the contact term).
@@ -10,13 +10,7 @@ use crate::{Chain, DynamicsError, JointKind, Workspace};
 /// Featherstone's articulated-body algorithm in the bodies' local frames. Articulated inertias
 /// are kept as their three 3×3 blocks `[[A, B], [Bᵀ, D]]` and moved to the parent with 3×3
 /// products only. Fails with [`DynamicsError::SingularInertia`] when a joint moves no inertia.
-pub fn aba(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-    tau: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn aba(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd), ("tau", tau)])?;
     let n = chain.dof();
     let b = &mut ws.bodies;

@@ -3,7 +3,7 @@ use crate::forward_kinematics::write_tip_pose;
 use crate::jacobian::fill_jacobians_from_axes;
 use crate::passes::{base_axes_and_inertias, tip_frame};
 use crate::spatial::check_args;
-use crate::{Chain, DynamicsError, Workspace};
+use crate::{Chain, Result, Workspace};
 
 /// Every term of the joint-space model (eq. 8) and of the tip kinematics at (q, q̇) in one pass:
 /// the forward kinematics runs once instead of once per algorithm.
@@ -17,12 +17,7 @@ use crate::{Chain, DynamicsError, Workspace};
 /// their rates. `ws.body_poses` is left untouched: the per-body poses cost a
 /// rotation-to-quaternion conversion each and the task-space models need only the tip; call
 /// [`forward_kinematics`](crate::forward_kinematics) for them. Allocation-free.
-pub fn arm_terms(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn arm_terms(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     let last = base_axes_and_inertias(chain, &mut ws.bodies, q);
     tip_frame(chain, &mut ws.bodies, &last);

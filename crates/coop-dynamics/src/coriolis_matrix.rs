@@ -5,7 +5,7 @@ use crate::passes::{
 };
 use crate::spatial::{check_args, skew, Motion};
 use crate::workspace::{BodyData, CoriolisBlocks};
-use crate::{Chain, DynamicsError, SpatialInertia, Workspace};
+use crate::{Chain, Result, SpatialInertia, Workspace};
 
 /// Coriolis matrix C(q, q̇) into `ws.coriolis`, Christoffel-consistent: Ṁ − 2C is skew-symmetric
 /// (the paper's C_r in eq. 8 and its Property 2).
@@ -17,12 +17,7 @@ use crate::{Chain, DynamicsError, SpatialInertia, Workspace};
 /// C_ji = S_jᵀ(I_c,i Ṡ_i + B_c,i S_i) (j ≤ i), C_ij = Ṡ_jᵀ I_c,i S_i + S_jᵀ B_c,iᵀ S_i (j < i),
 /// with Ṡ_i = v_i × S_i. B has only two non-zero 3×3 blocks (its columns for the linear part of
 /// the motion vanish), which this code exploits.
-pub fn coriolis_matrix(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn coriolis_matrix(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     base_axes_and_inertias(chain, &mut ws.bodies, q);
     fill_coriolis(chain, &mut ws.bodies, &mut ws.coriolis, qd, None);

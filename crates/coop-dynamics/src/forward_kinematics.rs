@@ -1,16 +1,12 @@
 use crate::passes::base_poses;
 use crate::spatial::{check_args, isometry};
-use crate::{Chain, DynamicsError, Workspace};
+use crate::{Chain, Result, Workspace};
 
 /// Forward kinematics: fills `ws.body_poses` and `ws.tip_pose`.
 ///
 /// Poses are in the world frame (the chain's base pose applied); `body_poses[i]` is the URDF frame
 /// of moving joint i (its child link's frame).
-pub fn forward_kinematics(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn forward_kinematics(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q)])?;
     base_poses(chain, &mut ws.bodies, q);
     write_poses(chain, ws);

@@ -1,14 +1,14 @@
 use nalgebra::Vector3;
 
 use crate::spatial::check_args;
-use crate::{Chain, DynamicsError, JointKind, Workspace};
+use crate::{Chain, JointKind, Result, Workspace};
 
 /// Generalised gravity G(q) into `ws.gravity_torque` (the paper's g_r in eq. 8).
 ///
 /// Computed from composite masses and first moments: G_i = axis_iᵀ (h_c,i × (−g_i)) for a
 /// revolute joint and m_c,i axis_iᵀ(−g_i) for a prismatic one, where h_c,i and m_c,i are the
 /// first moment and mass of everything outboard of joint i and g_i is gravity in body i's frame.
-pub fn gravity(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
+pub fn gravity(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q)])?;
     let n = chain.dof();
     let b = &mut ws.bodies;

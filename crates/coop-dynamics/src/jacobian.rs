@@ -3,13 +3,13 @@ use nalgebra::Vector3;
 use crate::forward_kinematics::write_poses;
 use crate::passes::base_poses;
 use crate::spatial::{check_args, Motion};
-use crate::{Chain, DynamicsError, JointKind, Workspace};
+use crate::{Chain, JointKind, Result, Workspace};
 
 /// Tip Jacobian (LOCAL_WORLD_ALIGNED, linear rows first); also runs forward kinematics.
 ///
 /// Column i maps q̇_i to the tip origin's linear velocity (rows 0–2) and the tip's angular
 /// velocity (rows 3–5), both in world axes.
-pub fn jacobian(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<(), DynamicsError> {
+pub fn jacobian(chain: &Chain, ws: &mut Workspace, q: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q)])?;
     base_poses(chain, &mut ws.bodies, q);
     write_poses(chain, ws);
@@ -37,12 +37,7 @@ pub(crate) fn fill_jacobian(chain: &Chain, ws: &mut Workspace) {
 ///
 /// J̇ is the time derivative of the LOCAL_WORLD_ALIGNED tip Jacobian along q̇; J̇q̇ is the tip's
 /// classical acceleration (linear, angular; world axes) at q̈ = 0.
-pub fn jacobian_dot(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn jacobian_dot(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     base_poses(chain, &mut ws.bodies, q);
     write_poses(chain, ws);

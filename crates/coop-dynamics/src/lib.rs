@@ -41,3 +41,7 @@ pub use jacobian::{jacobian, jacobian_dot};
 pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
 pub use workspace::Workspace;
+
+/// What every dynamics algorithm returns: `Ok(())` with its outputs in the [`Workspace`], or the
+/// [`DynamicsError`] naming the input it refused.
+pub type Result<T> = std::result::Result<T, DynamicsError>;

@@ -4,7 +4,7 @@ use crate::passes::{
     base_axes_and_inertias, base_velocities, composite_inertias, mass_matrix_column, tip_frame,
 };
 use crate::spatial::{check_args, Force, Motion};
-use crate::{Chain, DynamicsError, Workspace};
+use crate::{Chain, Result, Workspace};
 
 /// What a forward-dynamics plant needs from one arm at (q, q̇), in one kinematics pass: the tip
 /// kinematics (`ws.tip_pose`, `ws.jacobian`, `ws.jacobian_dot`, `ws.jdot_qdot`),
@@ -19,12 +19,7 @@ use crate::{Chain, DynamicsError, Workspace};
 /// the Coriolis matrix. Leaves `ws.coriolis`, `ws.gravity_torque` and `ws.body_poses` untouched
 /// (the per-body poses cost a rotation-to-quaternion conversion each; call
 /// [`forward_kinematics`](crate::forward_kinematics) for them). Allocation-free.
-pub fn plant_terms(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn plant_terms(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     let b = &mut ws.bodies;
     let last = base_axes_and_inertias(chain, b, q);

@@ -2,29 +2,18 @@ use nalgebra::{DVector, Vector3};
 
 use crate::spatial::{check_args, cross_ez, Force};
 use crate::workspace::BodyData;
-use crate::{Chain, DynamicsError, JointKind, Workspace};
+use crate::{Chain, JointKind, Result, Workspace};
 
 /// Recursive Newton–Euler inverse dynamics τ = M q̈ + C q̇ + G into `ws.tau`
 /// (the paper's joint-space model, eq. 8, without the contact term).
-pub fn rnea(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn rnea(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd), ("qdd", qdd)])?;
     rnea_impl(chain, &mut ws.bodies, &mut ws.tau, q, qd, Some(qdd));
     Ok(())
 }
 
 /// Nonlinear effects C(q, q̇) q̇ + G(q) (RNEA at q̈ = 0) into `ws.nonlinear`.
-pub fn nonlinear_effects(
-    chain: &Chain,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-) -> Result<(), DynamicsError> {
+pub fn nonlinear_effects(chain: &Chain, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<()> {
     check_args(chain, ws, &[("q", q), ("qd", qd)])?;
     rnea_impl(chain, &mut ws.bodies, &mut ws.nonlinear, q, qd, None);
     Ok(())
