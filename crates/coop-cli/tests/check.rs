@@ -1,7 +1,10 @@
 //! `coop check` on test scenarios (tests/data/): it passes a good one and names the problem in a
 //! bad one, with exit status 1.
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::coop;
 
 fn data(name: &str) -> String {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -11,11 +14,16 @@ fn data(name: &str) -> String {
         .to_string()
 }
 
-fn coop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(args)
-        .output()
-        .expect("run coop")
+/// tests/data/common.toml with its relative paths (the URDF, the object file) made absolute, so
+/// that a variant of it can be written anywhere.
+fn common_toml() -> String {
+    std::fs::read_to_string(data("common.toml"))
+        .unwrap()
+        .replace(
+            "../../../../robots/two_link.urdf",
+            &format!("{}/../../robots/two_link.urdf", env!("CARGO_MANIFEST_DIR")),
+        )
+        .replace("\"bar.toml\"", &format!("\"{}\"", data("bar.toml")))
 }
 
 fn text(o: &Output) -> (String, String) {
@@ -98,13 +106,7 @@ fn catches_a_singular_configuration() {
 fn names_a_bad_grasp_and_a_missing_urdf() {
     let dir = std::env::temp_dir().join(format!("coop-check-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let common = std::fs::read_to_string(data("common.toml"))
-        .unwrap()
-        .replace(
-            "../../../../robots/two_link.urdf",
-            &format!("{}/../../robots/two_link.urdf", env!("CARGO_MANIFEST_DIR")),
-        )
-        .replace("\"bar.toml\"", &format!("\"{}\"", data("bar.toml")))
+    let common = common_toml()
         .replacen("grasp = \"right\"", "grasp = \"rihgt\"", 1)
         .replacen("robots/two_link.urdf", "robots/missing.urdf", 1);
     let p = dir.join("bad.toml");
@@ -239,14 +241,7 @@ fn json_report() {
 fn a_wrong_link_name_lists_the_links() {
     let dir = std::env::temp_dir().join(format!("coop-check-link-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let common = std::fs::read_to_string(data("common.toml"))
-        .unwrap()
-        .replace(
-            "../../../../robots/two_link.urdf",
-            &format!("{}/../../robots/two_link.urdf", env!("CARGO_MANIFEST_DIR")),
-        )
-        .replace("\"bar.toml\"", &format!("\"{}\"", data("bar.toml")))
-        .replacen("base_link = \"base_link\"", "base_link = \"base\"", 1);
+    let common = common_toml().replacen("base_link = \"base_link\"", "base_link = \"base\"", 1);
     let p = dir.join("link.toml");
     std::fs::write(
         &p,

@@ -1,41 +1,38 @@
 //! The `coop` binary, run as a user would.
 #![allow(clippy::needless_range_loop)] // matrices read clearer with (i, j) loops
-use std::path::PathBuf;
-use std::process::{Command, Output};
+
+use std::process::Output;
 
 use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian, rnea, Chain, Workspace};
 use nalgebra::Vector3;
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{coop, repo};
 
 fn two_link() -> String {
     repo().join("robots/two_link.urdf").display().to_string()
 }
 
-fn coop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(args)
-        .output()
-        .expect("run coop")
-}
-
 /// `coop dynamics` of robots/two_link.urdf from `base_link` to `tool`, with `rest` after.
 fn two_link_dynamics(rest: &[&str]) -> Output {
     let urdf = two_link();
-    let mut args = vec![
-        "dynamics",
-        "--urdf",
-        &urdf,
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
-    ];
-    args.extend_from_slice(rest);
-    coop(&args)
+    coop(&chain_args(&["dynamics"], &urdf, "base_link", "tool", rest))
+}
+
+/// `cmd --urdf URDF --base BASE --tip TIP rest…`: the chain selection every `dynamics` call
+/// starts with, then the rest of the arguments.
+fn chain_args<'a>(
+    cmd: &[&'a str],
+    urdf: &'a str,
+    base: &'a str,
+    tip: &'a str,
+    rest: &[&'a str],
+) -> Vec<&'a str> {
+    let mut v = cmd.to_vec();
+    v.extend(["--urdf", urdf, "--base", base, "--tip", tip]);
+    v.extend_from_slice(rest);
+    v
 }
 
 fn stdout(o: &Output) -> String {
@@ -155,16 +152,7 @@ fn defaults_are_zero_rates_and_gravity_along_minus_z() {
 #[test]
 fn negative_values_both_spellings() {
     let urdf = two_link();
-    let base = [
-        "dynamics",
-        "--urdf",
-        &urdf,
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
-        "--json",
-    ];
+    let base = chain_args(&["dynamics"], &urdf, "base_link", "tool", &["--json"]);
     let mut a = base.to_vec();
     a.extend(["--q", "-0.5,1.2", "--qd", "-1,-2", "--gravity", "0,-9.81,0"]);
     let mut b = base.to_vec();
@@ -233,15 +221,7 @@ fn fails_with(args: &[&str], message: &str) {
 #[test]
 fn bad_inputs_are_clear_errors() {
     let urdf = two_link();
-    let chain = [
-        "dynamics",
-        "--urdf",
-        urdf.as_str(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
-    ];
+    let chain = chain_args(&["dynamics"], &urdf, "base_link", "tool", &[]);
     let with = |extra: &[&'static str]| {
         let mut v: Vec<&str> = chain.to_vec();
         v.extend_from_slice(extra);
@@ -265,42 +245,18 @@ fn bad_inputs_are_clear_errors() {
         "--gravity has 2 values, expected 3",
     );
     fails_with(&with(&["--q", ""]), "--q has 0 values, expected 2");
-    let bad_tip = [
-        "dynamics",
-        "--urdf",
-        urdf.as_str(),
-        "--base",
+    let bad_tip = chain_args(
+        &["dynamics"],
+        &urdf,
         "base_link",
-        "--tip",
         "nowhere",
-        "--q",
-        "0,0",
-    ];
+        &["--q", "0,0"],
+    );
     fails_with(&bad_tip, "tip link 'nowhere' does not exist");
-    let bad_base = [
-        "dynamics",
-        "--urdf",
-        urdf.as_str(),
-        "--base",
-        "link2",
-        "--tip",
-        "link1",
-        "--q",
-        "0",
-    ];
+    let bad_base = chain_args(&["dynamics"], &urdf, "link2", "link1", &["--q", "0"]);
     fails_with(&bad_base, "tip link 'link1' is not below base link 'link2'");
     fails_with(
-        &[
-            "dynamics",
-            "--urdf",
-            "/no/such.urdf",
-            "--base",
-            "a",
-            "--tip",
-            "b",
-            "--q",
-            "0",
-        ],
+        &chain_args(&["dynamics"], "/no/such.urdf", "a", "b", &["--q", "0"]),
         "cannot read URDF file",
     );
 }
@@ -316,31 +272,11 @@ fn a_broken_urdf_file_is_named() {
     std::fs::write(&path, text).unwrap();
     let p = path.display().to_string();
     fails_with(
-        &[
-            "dynamics",
-            "--urdf",
-            &p,
-            "--base",
-            "base_link",
-            "--tip",
-            "tool",
-            "--q",
-            "0,0",
-        ],
+        &chain_args(&["dynamics"], &p, "base_link", "tool", &["--q", "0,0"]),
         "negative_mass.urdf",
     );
     fails_with(
-        &[
-            "dynamics",
-            "--urdf",
-            &p,
-            "--base",
-            "base_link",
-            "--tip",
-            "tool",
-            "--q",
-            "0,0",
-        ],
+        &chain_args(&["dynamics"], &p, "base_link", "tool", &["--q", "0,0"]),
         "link 'link2' has negative mass",
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -349,21 +285,13 @@ fn a_broken_urdf_file_is_named() {
 #[test]
 fn bench_dynamics_json_is_one_flat_object() {
     let urdf = two_link();
-    let o = coop(&[
-        "bench",
-        "dynamics",
-        "--urdf",
+    let o = coop(&chain_args(
+        &["bench", "dynamics"],
         &urdf,
-        "--base",
         "base_link",
-        "--tip",
         "tool",
-        "--iters",
-        "200",
-        "--reps",
-        "3",
-        "--json",
-    ]);
+        &["--iters", "200", "--reps", "3", "--json"],
+    ));
     let obj = one_json_object(&o);
     let keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
     assert_eq!(keys.len(), 6, "{keys:?}");
@@ -386,16 +314,7 @@ fn bench_dynamics_json_is_one_flat_object() {
 #[test]
 fn bench_dynamics_rejects_bad_options() {
     let urdf = two_link();
-    let base = [
-        "bench",
-        "dynamics",
-        "--urdf",
-        urdf.as_str(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool",
-    ];
+    let base = chain_args(&["bench", "dynamics"], &urdf, "base_link", "tool", &[]);
     let mut a = base.to_vec();
     a.extend(["--iters", "0"]);
     fails_with(&a, "--iters: must be at least 1");

@@ -1,20 +1,10 @@
 //! `coop inspect` on the shipped URDFs.
-use std::path::PathBuf;
-use std::process::{Command, Output};
+
+mod common;
+use common::{coop, repo};
 
 fn robot(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../robots")
-        .join(name)
-        .display()
-        .to_string()
-}
-
-fn coop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(args)
-        .output()
-        .expect("run coop")
+    repo().join("robots").join(name).display().to_string()
 }
 
 #[test]

@@ -1,13 +1,8 @@
 //! `coop run` then `coop plot` on a short test scenario, as a user would.
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn coop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(args)
-        .output()
-        .expect("run coop")
-}
+mod common;
+use common::coop;
 
 fn png_size(p: &Path) -> (u32, u32) {
     let b = std::fs::read(p).unwrap();

@@ -2,19 +2,15 @@
 //! coop_sim::validate, through `Scenario::load` and the shared setup), and command-line values are
 //! checked as their scenario keys are.
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::coop;
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data")
         .join(name)
-}
-
-fn coop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(args)
-        .output()
-        .expect("run coop")
 }
 
 fn all_text(o: &Output) -> String {

@@ -1,10 +1,8 @@
 //! `coop run`, run as a user would: the files it writes and the errors it prints.
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{coop, repo};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("coop-cli-run-{}-{name}", std::process::id()));
@@ -23,13 +21,6 @@ fn scenario(dir: &Path) -> PathBuf {
     );
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn coop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(args)
-        .output()
-        .expect("run coop")
 }
 
 fn counts(mcap: &Path) -> std::collections::BTreeMap<String, u64> {
