@@ -13,9 +13,12 @@
 use std::time::Instant;
 
 use coop_log::{
-    planar_isometry, read, ArmSpec, Compression, LogLevel, LoggerOptions, ObjectSpace, Precision,
-    RunLayout, RunLog, SignalLayout,
+    planar_isometry, read, Compression, LogLevel, LoggerOptions, Precision, RunLog, SignalLayout,
 };
+
+// The tests' two-arm planar layout (the paper's pair).
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
     args.iter()
@@ -97,23 +100,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // 2. A whole run.
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["joint1".into(), "joint2".into()],
-        links: vec![
-            "base_link".into(),
-            "link1".into(),
-            "link2".into(),
-            "tool".into(),
-        ],
-        grasp_force: vec!["fx".into(), "fy".into()],
-    };
-    let layout = RunLayout {
-        space: ObjectSpace::Planar,
-        arms: vec![arm("left"), arm("right")],
-        observer: true,
-        object_size: [0.3, 0.05, 0.05],
-    };
+    let layout = common::two_arm_layout();
     let path = dir.join("run.mcap");
     let mut poses = Vec::with_capacity(9);
     let cpu0 = thread_cpu_ns();

@@ -6,7 +6,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use coop_log::{planar_isometry, LogLevel, RunLog};
+use coop_log::{LogLevel, RunLog};
 
 mod common;
 
@@ -49,29 +49,8 @@ fn logging_a_step_does_not_allocate() {
     let mut log = RunLog::create(&path, &layout).unwrap();
     let mut poses = Vec::with_capacity(9);
     let mut step = |log: &mut RunLog, k: u64| {
+        common::log_step(log, k, &mut poses);
         let t = k * 1_000_000;
-        let s = k as f64 * 1e-3;
-        let v = [s.sin(), s.cos(), s];
-        log.object_pose(t, &v).unwrap();
-        log.object_velocity(t, &v).unwrap();
-        log.reference(t, &v, &v, &v).unwrap();
-        log.tracking_error(t, &v, &v).unwrap();
-        log.control(t, &v, &v, &v, &v).unwrap();
-        log.sigma(t, &v).unwrap();
-        log.observer(t, &v, &v).unwrap();
-        log.joint_state(t, 0, &v[..2], &v[..2], &v[..2]).unwrap();
-        log.joint_state(t, 1, &v[..2], &v[..2], &v[..2]).unwrap();
-        log.grasp_forces(t, &[1.0, 2.0, 3.0, 4.0]).unwrap();
-        log.internal_forces(t, &[1.0, 0.0, -1.0, 0.0]).unwrap();
-        poses.clear();
-        poses.push(planar_isometry(v[0], v[1], s));
-        for bx in [0.0, 0.6] {
-            let b = planar_isometry(bx, 0.0, 0.0);
-            let l1 = b * planar_isometry(0.0, 0.0, s);
-            let l2 = l1 * planar_isometry(0.3, 0.0, -s);
-            poses.extend([b, l1, l2, l2 * planar_isometry(0.3, 0.0, 0.0)]);
-        }
-        log.frames(t, &poses).unwrap();
         if k % 500 == 0 {
             log.event(t, LogLevel::Warning, "saturation on left/joint2")
                 .unwrap();

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use coop_log::{planar_isometry, read, topics, LogLevel, LoggerOptions, RunLog};
+use coop_log::{read, topics, LogLevel, LoggerOptions, RunLog};
 
 mod common;
 
@@ -35,30 +35,10 @@ fn write_run(path: &Path, steps: u64) {
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/two_link.urdf");
     log.attach_urdf("left.urdf", &urdf).unwrap();
     log.attach_urdf("right.urdf", &urdf).unwrap();
+    let mut poses = Vec::new();
     for k in 0..steps {
+        common::log_step(&mut log, k, &mut poses);
         let t = k * 1_000_000;
-        let s = k as f64 * 1e-3;
-        let v = [s.sin(), s.cos(), s];
-        log.object_pose(t, &v).unwrap();
-        log.object_velocity(t, &v).unwrap();
-        log.reference(t, &v, &v, &v).unwrap();
-        log.tracking_error(t, &v, &v).unwrap();
-        log.control(t, &v, &v, &v, &v).unwrap();
-        log.sigma(t, &v).unwrap();
-        log.observer(t, &v, &v).unwrap();
-        for a in 0..2 {
-            log.joint_state(t, a, &v[..2], &v[..2], &v[..2]).unwrap();
-        }
-        log.grasp_forces(t, &[1.0, 2.0, 3.0, 4.0]).unwrap();
-        log.internal_forces(t, &[1.0, 0.0, -1.0, 0.0]).unwrap();
-        let mut poses = vec![planar_isometry(0.3, 0.0, s)];
-        for bx in [0.0, 0.6] {
-            let b = planar_isometry(bx, 0.0, 0.0);
-            let l1 = b * planar_isometry(0.0, 0.0, s);
-            let l2 = l1 * planar_isometry(0.3, 0.0, s);
-            poses.extend([b, l1, l2, l2 * planar_isometry(0.3, 0.0, 0.0)]);
-        }
-        log.frames(t, &poses).unwrap();
         if k % 1000 == 0 {
             log.event(t, LogLevel::Warning, "checkpoint").unwrap();
         }
