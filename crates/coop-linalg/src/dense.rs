@@ -97,6 +97,18 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 
 const STACK: usize = 64;
 
+/// The reciprocals of the diagonal of the column-major n×n factor `ls`, on the stack, for solves
+/// against several right-hand sides (multiplications instead of divisions); None above `STACK`.
+fn diagonal_reciprocals(ls: &[f64], n: usize) -> Option<[f64; STACK]> {
+    (n <= STACK).then(|| {
+        let mut inv = [0.0f64; STACK];
+        for k in 0..n {
+            inv[k] = 1.0 / ls[k * n + k];
+        }
+        inv
+    })
+}
+
 /// Solves `L Lᵀ x = b` in place for every column of `b`, with `l` from [`cholesky_in_place`].
 pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = l.nrows();
@@ -104,15 +116,9 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
         return;
     }
     let ls = l.as_slice();
-    let mut inv = [0.0f64; STACK];
-    let use_inv = n <= STACK;
-    if use_inv {
-        for k in 0..n {
-            inv[k] = 1.0 / ls[k * n + k];
-        }
-    }
+    let inv = diagonal_reciprocals(ls, n);
     for col in b.as_mut_slice().chunks_exact_mut(n) {
-        cholesky_solve_slice(ls, n, if use_inv { Some(&inv[..n]) } else { None }, col);
+        cholesky_solve_slice(ls, n, inv.as_ref().map(|v| &v[..n]), col);
     }
 }
 
@@ -204,21 +210,9 @@ pub fn lu_solve_columns(lu: &DMatrix<f64>, piv: &[usize], b: &mut DMatrix<f64>) 
         return;
     }
     let ls = lu.as_slice();
-    let mut inv = [0.0f64; STACK];
-    let use_inv = n <= STACK;
-    if use_inv {
-        for k in 0..n {
-            inv[k] = 1.0 / ls[k * n + k];
-        }
-    }
+    let inv = diagonal_reciprocals(ls, n);
     for col in b.as_mut_slice().chunks_exact_mut(n) {
-        lu_solve_slice(
-            ls,
-            n,
-            piv,
-            if use_inv { Some(&inv[..n]) } else { None },
-            col,
-        );
+        lu_solve_slice(ls, n, piv, inv.as_ref().map(|v| &v[..n]), col);
     }
 }
 
