@@ -28,8 +28,8 @@ use std::path::{Component, Path, PathBuf};
 use coop_control::Trajectory;
 use coop_dynamics::{Chain, JointLimits};
 use coop_system::{
-    task_dimension, CooperativeSystem, GraspKind, GraspSpec, IkOptions, Object, ObjectKind,
-    ObjectModel, SystemError, SystemOptions,
+    task_dimension, CooperativeSystem, GraspKind, IkOptions, Object, ObjectKind, ObjectModel,
+    SystemError, SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, Vector3};
 use serde::Serialize;
@@ -397,14 +397,7 @@ fn check_typed<P: SimPose<D>, const D: usize>(
             return;
         }
     };
-    let grasps: Vec<GraspSpec> = s
-        .arms
-        .iter()
-        .map(|a| GraspSpec {
-            frame: a.grasp.clone(),
-            kind: a.grasp_kind.into(),
-        })
-        .collect();
+    let grasps = crate::setup::grasp_specs(s);
     let mut sys = match CooperativeSystem::new(
         chains,
         object,

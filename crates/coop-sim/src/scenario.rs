@@ -455,6 +455,47 @@ struct Loaded {
     text: String,
 }
 
+/// Merges one file's `[controllers.*]` entries into `controllers`: a later file's keys replace an
+/// earlier one's, and the entry remembers the file and line it was last given in.
+fn merge_controllers(
+    l: &Loaded,
+    controllers: &mut BTreeMap<String, ControllerEntry>,
+) -> Result<(), ScenarioError> {
+    for (name, t) in l.file.controllers.iter().flatten() {
+        let (line, _) = line_col(&l.text, t.span().start);
+        let mut params = t.get_ref().clone();
+        let kind = params.remove("kind");
+        let entry = controllers
+            .entry(name.clone())
+            .or_insert_with(|| ControllerEntry {
+                name: name.clone(),
+                kind: String::new(),
+                params: toml::Table::new(),
+                file: l.path.clone(),
+                line,
+            });
+        entry.file = l.path.clone();
+        entry.line = line;
+        match kind {
+            Some(toml::Value::String(k)) => entry.kind = k,
+            Some(other) => {
+                return Err(ScenarioError::Toml {
+                    file: l.path.clone(),
+                    line,
+                    column: 1,
+                    key: format!("controllers.{name}.kind"),
+                    message: format!("expected a string, found {}", other.type_str()),
+                })
+            }
+            None => {}
+        }
+        for (k, v) in params {
+            entry.params.insert(k, v);
+        }
+    }
+    Ok(())
+}
+
 fn read_file(
     path: &Path,
     what: &'static str,
@@ -583,38 +624,7 @@ impl Scenario {
             if let Some(s) = &f.logging {
                 merge_fields!(log, s; rate, frame_transforms);
             }
-            for (name, t) in f.controllers.iter().flatten() {
-                let (line, _) = line_col(&l.text, t.span().start);
-                let mut params = t.get_ref().clone();
-                let kind = params.remove("kind");
-                let entry = controllers
-                    .entry(name.clone())
-                    .or_insert_with(|| ControllerEntry {
-                        name: name.clone(),
-                        kind: String::new(),
-                        params: toml::Table::new(),
-                        file: l.path.clone(),
-                        line,
-                    });
-                entry.file = l.path.clone();
-                entry.line = line;
-                match kind {
-                    Some(toml::Value::String(k)) => entry.kind = k,
-                    Some(other) => {
-                        return Err(ScenarioError::Toml {
-                            file: l.path.clone(),
-                            line,
-                            column: 1,
-                            key: format!("controllers.{name}.kind"),
-                            message: format!("expected a string, found {}", other.type_str()),
-                        })
-                    }
-                    None => {}
-                }
-                for (k, v) in params {
-                    entry.params.insert(k, v);
-                }
-            }
+            merge_controllers(l, &mut controllers)?;
         }
         let mut merged = overrides::Merged {
             top: &top,

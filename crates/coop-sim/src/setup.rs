@@ -52,22 +52,25 @@ pub fn build(s: &Scenario) -> Result<Built, SimError> {
     let (nominal_object, true_object) = objects(s)?;
     let dofs: Vec<usize> = nominal_chains.iter().map(Chain::dof).collect();
     crate::validate::against_model(s, &dofs, nominal_object.kind)?;
-    let grasps = s
-        .arms
-        .iter()
-        .map(|a| GraspSpec {
-            frame: a.grasp.clone(),
-            kind: a.grasp_kind.into(),
-        })
-        .collect();
     Ok(Built {
         nominal_chains,
         true_chains,
         nominal_object,
         true_object,
-        grasps,
+        grasps: grasp_specs(s),
         gravity: Vector3::from(s.gravity),
     })
+}
+
+/// Each arm's grasp (frame and kind) as coop-system takes it, in arm order.
+pub fn grasp_specs(s: &Scenario) -> Vec<GraspSpec> {
+    s.arms
+        .iter()
+        .map(|a| GraspSpec {
+            frame: a.grasp.clone(),
+            kind: a.grasp_kind.into(),
+        })
+        .collect()
 }
 
 /// One arm's chain as the controller's model has it and as the plant has it.

@@ -268,7 +268,13 @@ fn values(s: &Scenario) -> Result<(), Invalid> {
     log_rate(s.logging.rate).map_err(|m| Invalid::new("logging.rate", m))?;
     finite("gravity", &s.gravity)?;
     mismatch(s)?;
-    let mut dim = ObjectDim::new(None);
+    object_vectors(s, None, ObjectDim::new(None))
+}
+
+/// The lengths of the object-space vectors (initial state, disturbance, faults) agree with each
+/// other, and with the object's dimension when `dim` knows it; fault arms and joints exist
+/// (joint indices checked against `dofs` when given).
+fn object_vectors(s: &Scenario, dofs: Option<&[usize]>, mut dim: ObjectDim) -> Result<(), Invalid> {
     let o = &s.object;
     for (key, v) in [
         ("object.initial_pose", &o.initial_pose),
@@ -281,7 +287,7 @@ fn values(s: &Scenario) -> Result<(), Invalid> {
     }
     disturbance_in(&s.disturbance, &mut dim)?;
     let names: Vec<String> = s.arms.iter().map(|a| a.name.clone()).collect();
-    faults_in(&s.faults, &names, None, &mut dim)
+    faults_in(&s.faults, &names, dofs, &mut dim)
 }
 
 fn arms(s: &Scenario) -> Result<(), Invalid> {
@@ -439,20 +445,5 @@ fn model_values(s: &Scenario, dofs: &[usize], object: ObjectKind) -> Result<(), 
             }
         }
     }
-    let mut dim = ObjectDim::new(Some(d));
-    let o = &s.object;
-    if let Some(v) = &o.initial_pose {
-        dim.check("object.initial_pose", v)?;
-    }
-    for (key, v) in [
-        ("object.initial_pose_error", &o.initial_pose_error),
-        ("object.initial_velocity", &o.initial_velocity),
-    ] {
-        if let Some(v) = v {
-            dim.check(key, v)?;
-        }
-    }
-    disturbance_in(&s.disturbance, &mut dim)?;
-    let names: Vec<String> = s.arms.iter().map(|a| a.name.clone()).collect();
-    faults_in(&s.faults, &names, Some(dofs), &mut dim)
+    object_vectors(s, Some(dofs), ObjectDim::new(Some(d)))
 }

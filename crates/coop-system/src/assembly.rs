@@ -223,14 +223,7 @@ impl Assembly {
         check_vector("q", q, self.total_dof)?;
         check_vector("qd", qd, self.total_dof)?;
         check_vector("v0", v0, self.dim)?;
-        if x0.kind() != self.object.kind {
-            return Err(SystemError::WrongPoseKind {
-                object: self.object.name.clone(),
-                expected: self.object.kind.name(),
-                got: x0.kind().name(),
-            });
-        }
-        x0.check_finite()
+        self.check_pose(x0)
     }
 
     /// Inverse kinematics: joint angles (flat, Σ n_i) that put every arm's tip on its grasp frame for
