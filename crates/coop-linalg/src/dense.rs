@@ -63,14 +63,14 @@ pub fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>,
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
-    let scale = crate::max_abs((0..n).map(|i| &a.as_slice()[i * n + i]));
+    let floor = crate::pivot_floor(crate::max_abs((0..n).map(|i| &a.as_slice()[i * n + i])), n);
     let data = a.as_mut_slice();
     // Right-looking, column by column on the contiguous columns of the lower triangle.
     for j in 0..n {
         let (left, right) = data.split_at_mut((j + 1) * n);
         let cj = &mut left[j * n..];
         let d = cj[j];
-        if crate::negligible_pivot(d, scale, n) {
+        if crate::below_floor(d, floor) {
             return false;
         }
         let ljj = d.sqrt();
@@ -170,7 +170,7 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
     debug_assert!(piv.len() >= n);
-    let scale = crate::max_abs(a.iter());
+    let floor = crate::pivot_floor(crate::max_abs(a.iter()), n);
     for k in 0..n {
         let mut p = k;
         let mut best = a[(k, k)].abs();
@@ -182,7 +182,7 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
             }
         }
         piv[k] = p;
-        if crate::negligible_pivot(best, scale, n) {
+        if crate::below_floor(best, floor) {
             return false;
         }
         if p != k {

@@ -61,10 +61,10 @@ pub fn store<const R: usize, const C: usize>(dst: &mut [f64], m: &SMatrix<f64, R
 /// [`crate::dense::cholesky_in_place`]. `false` when not (numerically) positive definite.
 #[inline(always)]
 pub fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>) -> bool {
-    let scale = crate::max_abs((0..N).map(|i| &a.as_slice()[i * N + i]));
+    let floor = crate::pivot_floor(crate::max_abs((0..N).map(|i| &a.as_slice()[i * N + i])), N);
     for j in 0..N {
         let d = a[(j, j)];
-        if crate::negligible_pivot(d, scale, N) {
+        if crate::below_floor(d, floor) {
             return false;
         }
         let ljj = d.sqrt();
@@ -160,7 +160,7 @@ pub fn cholesky_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, 
 /// [`crate::dense::lu_in_place`]. `false` when singular.
 #[inline(always)]
 pub fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N]) -> bool {
-    let scale = crate::max_abs(a.iter());
+    let floor = crate::pivot_floor(crate::max_abs(a.iter()), N);
     for k in 0..N {
         let mut p = k;
         let mut best = a[(k, k)].abs();
@@ -172,7 +172,7 @@ pub fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N]) -> b
             }
         }
         piv[k] = p;
-        if crate::negligible_pivot(best, scale, N) {
+        if crate::below_floor(best, floor) {
             return false;
         }
         if p != k {

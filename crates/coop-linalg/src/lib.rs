@@ -40,20 +40,40 @@ pub mod fixed;
 /// non-finite `scale` makes every pivot negligible.
 #[inline(always)]
 pub fn negligible_pivot(pivot: f64, scale: f64, n: usize) -> bool {
-    !scale.is_finite() || pivot.is_nan() || pivot <= scale * (n as f64) * f64::EPSILON
+    below_floor(pivot, pivot_floor(scale, n))
+}
+
+/// The bound of [`negligible_pivot`], computed once per factorisation: `n · ε · scale`, or +∞ when
+/// `scale` is not finite (then every pivot is negligible).
+#[inline(always)]
+pub(crate) fn pivot_floor(scale: f64, n: usize) -> f64 {
+    if scale.is_finite() {
+        scale * (n as f64) * f64::EPSILON
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// [`negligible_pivot`] against a bound from [`pivot_floor`]: NaN or at most `floor`.
+#[inline(always)]
+pub(crate) fn below_floor(pivot: f64, floor: f64) -> bool {
+    pivot.is_nan() || pivot <= floor
 }
 
 /// The largest magnitude in `values` (0 for none); NaN when any value is NaN, so that
 /// [`negligible_pivot`] refuses a matrix with a NaN anywhere, not only in a pivot position.
 #[inline(always)]
 pub(crate) fn max_abs<'a>(values: impl IntoIterator<Item = &'a f64>) -> f64 {
-    values.into_iter().fold(0.0f64, |m, v| {
-        if v.is_nan() || v.abs() > m {
-            v.abs()
-        } else {
-            m
-        }
-    })
+    // Branch-free: `f64::max` skips NaN, so a NaN is caught by the sum of the magnitudes instead
+    // (a sum of non-negative terms is NaN only when a term is).
+    let (max, sum) = values
+        .into_iter()
+        .fold((0.0f64, 0.0f64), |(m, s), v| (m.max(v.abs()), s + v.abs()));
+    if sum.is_nan() {
+        f64::NAN
+    } else {
+        max
+    }
 }
 
 #[cfg(test)]
