@@ -3,6 +3,12 @@
 //! time the loops are unrolled and free of bounds checks. Same algorithms and the same singularity
 //! policy ([`crate::negligible_pivot`]) as the runtime-sized routines. Allocation-free (everything
 //! on the stack).
+//!
+//! Why both exist: with coop-system's fixed-size dispatch removed (every size through
+//! [`crate::dense`]), the paper pair's `CooperativeSystem::update` takes 28 789 instead of 10 615
+//! instructions and the Panda pair's 151 150 instead of 49 722; `constrained_accelerations` 16 837
+//! instead of 9 602 and 82 931 instead of 48 177 (callgrind, `cpu_time` bench; docs/performance.md,
+//! "System").
 
 use nalgebra::SMatrix;
 
