@@ -12,15 +12,15 @@
 
 use std::marker::PhantomData;
 
-use coop_dynamics::{jacobian, Workspace};
-use coop_system::{grasp_error, grasp_world_pose, ConstrainedPlant, CooperativeSystem};
+use coop_system::{
+    grasp_world_pose, ConstrainedPlant, CooperativeSystem, GraspNewton, SystemError,
+};
 use nalgebra::{DMatrix, DVector};
 
 use crate::disturbance::Disturbance;
 use crate::integrator::OdeSystem;
 use crate::pose::SimPose;
 use crate::SimError;
-use coop_linalg::dense::{lu_in_place, lu_solve_in_slice as lu_solve};
 
 /// What a plant reports at the start of each control period (its first evaluation).
 #[derive(Debug, Clone)]
@@ -58,11 +58,7 @@ pub struct ConstrainedSim<P, const D: usize> {
     record: bool,
     /// Values at the last period start.
     pub sample: PlantSample,
-    proj: Option<Vec<IkArm>>,
-    g: DMatrix<f64>,
-    gdot: DMatrix<f64>,
-    v0: DVector<f64>,
-    xd: DVector<f64>,
+    projection: bool,
     /// Largest grasp constraint violation found after a step, before the projection, since the
     /// last [`ConstrainedSim::take_drift`].
     drift: f64,
@@ -71,14 +67,12 @@ pub struct ConstrainedSim<P, const D: usize> {
 
 impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     /// Wraps a plant built with the TRUE parameters. With `projection`, every accepted step ends
-    /// with a projection of the joints back onto the grasp constraints (Gauss–Newton on q at the
-    /// object's pose, then the least-norm correction of q̇ so that J q̇ = G v0), on top of the
-    /// plant's Baumgarte stabilisation.
+    /// with [`ConstrainedPlant::project`] (the joints back onto the grasp constraints), on top of
+    /// the plant's Baumgarte stabilisation.
     pub fn new(plant: ConstrainedPlant, dist: Disturbance, projection: bool) -> Self {
         let asm = plant.assembly();
         let n = asm.total_dof;
         let nb = asm.total_task;
-        let proj = projection.then(|| asm.arms.iter().map(IkArm::new).collect());
         ConstrainedSim {
             plant,
             n,
@@ -87,11 +81,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             dist,
             record: false,
             sample: PlantSample::new(nb, D),
-            proj,
-            g: DMatrix::zeros(nb, D),
-            gdot: DMatrix::zeros(nb, D),
-            v0: DVector::zeros(D),
-            xd: DVector::zeros(nb),
+            projection,
             drift: 0.0,
             _p: PhantomData,
         }
@@ -171,134 +161,35 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
         let n = self.n;
         let o = 2 * n;
         P::normalize_flat(&mut x[o..o + P::FLAT]);
-        let Some(arms) = &mut self.proj else {
+        if !self.projection {
             return Ok(());
-        };
+        }
         let x0 = P::read_flat(&x[o..o + P::FLAT]).to_system();
-        self.v0.copy_from_slice(&x[o + P::FLAT..]);
-        let asm = self.plant.assembly();
-        asm.grasp_jacobian(&x0, &self.v0, &mut self.g, &mut self.gdot);
-        self.g.mul_to(&self.v0, &mut self.xd);
-        let kind = asm.object.kind;
-        for (i, slot) in asm.arms.iter().enumerate() {
-            let ik = &mut arms[i];
-            let (jo, dof, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
-            let target = grasp_world_pose(&x0, &slot.grasp_frame);
-            ik.q.copy_from_slice(&x[jo..jo + dof]);
-            for iter in 0..4 {
-                jacobian(&slot.chain, &mut ik.ws, &ik.q).map_err(|source| SimError::Dynamics {
-                    arm: format!("#{i}"),
-                    source,
-                })?;
-                grasp_error(kind, slot.grasp.kind, &ik.ws.tip_pose, &target, &mut ik.e);
-                let norm = ik.e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                if iter == 0 {
-                    self.drift = self.drift.max(norm);
-                }
-                for (k, &src) in slot.rows.iter().enumerate() {
-                    for c in 0..dof {
-                        ik.jt[(k, c)] = ik.ws.jacobian[(src, c)];
-                    }
-                }
-                if norm < 1e-15 || iter == 3 {
-                    break;
-                }
-                if !ik.solve_min_norm_e() {
-                    return Err(SimError::Diverged(format!(
-                        "constrained plant: arm #{i} singular in the projection at t = {t:.6} s"
-                    )));
-                }
-                for c in 0..dof {
-                    ik.q[c] -= ik.dq[c];
-                }
-            }
-            x[jo..jo + dof].copy_from_slice(&ik.q);
-            // q̇ ← q̇ − J⁺ (J q̇ − G v0)
-            for k in 0..tdim {
-                let mut s = -self.xd[r + k];
-                for c in 0..dof {
-                    s += ik.jt[(k, c)] * x[n + jo + c];
-                }
-                ik.e[k] = s;
-            }
-            if !ik.solve_min_norm_e() {
-                return Err(SimError::Diverged(format!(
-                    "constrained plant: arm #{i} singular in the projection at t = {t:.6} s"
-                )));
-            }
-            for c in 0..dof {
-                x[n + jo + c] -= ik.dq[c];
-            }
-        }
+        let (q, rest) = x.split_at_mut(n);
+        let (qd, rest) = rest.split_at_mut(n);
+        let v0 = &rest[P::FLAT..];
+        let drift = self.plant.project(q, qd, &x0, v0).map_err(|e| match e {
+            SystemError::Dynamics { arm, source } => SimError::Dynamics {
+                arm: format!("#{arm}"),
+                source,
+            },
+            SystemError::ProjectionSingular { arm } => SimError::Diverged(format!(
+                "constrained plant: arm #{arm} singular in the projection at t = {t:.6} s"
+            )),
+            source => SimError::System {
+                context: format!("constrained plant projection at t = {t:.6} s"),
+                source,
+            },
+        })?;
+        self.drift = self.drift.max(drift);
         Ok(())
-    }
-}
-
-/// `a = j jᵀ` without temporaries.
-fn gram(j: &DMatrix<f64>, a: &mut DMatrix<f64>) {
-    let (t, n) = j.shape();
-    for k in 0..t {
-        for l in 0..t {
-            let mut s = 0.0;
-            for c in 0..n {
-                s += j[(k, c)] * j[(l, c)];
-            }
-            a[(k, l)] = s;
-        }
-    }
-}
-
-struct IkArm {
-    ws: Workspace,
-    jt: DMatrix<f64>,
-    a: DMatrix<f64>,
-    piv: Vec<usize>,
-    e: Vec<f64>,
-    y: Vec<f64>,
-    f: Vec<f64>,
-    q: Vec<f64>,
-    dq: Vec<f64>,
-}
-
-impl IkArm {
-    fn new(a: &coop_system::ArmSlot) -> IkArm {
-        IkArm {
-            ws: Workspace::new(&a.chain),
-            jt: DMatrix::zeros(a.task_dim, a.dof),
-            a: DMatrix::zeros(a.task_dim, a.task_dim),
-            piv: vec![0; a.task_dim],
-            e: vec![0.0; a.task_dim],
-            y: vec![0.0; a.task_dim],
-            f: vec![0.0; a.task_dim],
-            q: vec![0.0; a.dof],
-            dq: vec![0.0; a.dof],
-        }
-    }
-
-    /// `dq = Jᵀ (J Jᵀ)⁻¹ e` with the J in `jt`; false when J J ᵀ is singular.
-    fn solve_min_norm_e(&mut self) -> bool {
-        gram(&self.jt, &mut self.a);
-        if !lu_in_place(&mut self.a, &mut self.piv) {
-            return false;
-        }
-        self.y.copy_from_slice(&self.e);
-        lu_solve(&self.a, &self.piv, &mut self.y);
-        let (t, n) = self.jt.shape();
-        for c in 0..n {
-            let mut s = 0.0;
-            for k in 0..t {
-                s += self.jt[(k, c)] * self.y[k];
-            }
-            self.dq[c] = s;
-        }
-        true
     }
 }
 
 /// The reduced (object-space) plant as an ODE.
 pub struct ReducedSim<P, const D: usize> {
     sys: CooperativeSystem,
-    arms: Vec<IkArm>,
+    arms: Vec<GraspNewton>,
     q_acc: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -307,6 +198,8 @@ pub struct ReducedSim<P, const D: usize> {
     v0: DVector<f64>,
     xd: DVector<f64>,
     xdd: DVector<f64>,
+    /// J̄_iᵀ τ_i of every arm, stacked (n̄).
+    f_task: Vec<f64>,
     rhs: DVector<f64>,
     acc: DVector<f64>,
     /// Held joint torques (flat).
@@ -326,7 +219,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
     pub fn new(sys: CooperativeSystem, dist: Disturbance, q0: &[f64]) -> Self {
         let asm = sys.assembly();
         let (nq, nb) = (asm.total_dof, asm.total_task);
-        let arms = asm.arms.iter().map(IkArm::new).collect();
+        let arms = asm.arms.iter().map(GraspNewton::new).collect();
         ReducedSim {
             arms,
             q_acc: q0.to_vec(),
@@ -337,6 +230,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
             v0: DVector::zeros(D),
             xd: DVector::zeros(nb),
             xdd: DVector::zeros(nb),
+            f_task: vec![0.0; nb],
             rhs: DVector::zeros(D),
             acc: DVector::zeros(D),
             tau: vec![0.0; nq],
@@ -386,41 +280,29 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
         let kind = asm.object.kind;
         let mut worst = 0.0f64;
         for (i, slot) in asm.arms.iter().enumerate() {
-            let ik = &mut self.arms[i];
+            let gn = &mut self.arms[i];
             let (o, n, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
             let target = grasp_world_pose(&x0, &slot.grasp_frame);
             let qi = &mut self.q[o..o + n];
             let mut norm = f64::INFINITY;
             for _ in 0..40 {
-                jacobian(&slot.chain, &mut ik.ws, qi).map_err(|source| SimError::Dynamics {
-                    arm: format!("#{i}"),
-                    source,
-                })?;
-                grasp_error(kind, slot.grasp.kind, &ik.ws.tip_pose, &target, &mut ik.e);
-                norm = ik.e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for (k, &src) in slot.rows.iter().enumerate() {
-                    for c in 0..n {
-                        ik.jt[(k, c)] = ik.ws.jacobian[(src, c)];
-                    }
-                }
+                norm =
+                    gn.linearize(kind, slot, qi, &target)
+                        .map_err(|source| SimError::Dynamics {
+                            arm: format!("#{i}"),
+                            source,
+                        })?;
                 if norm < 1e-14 {
                     break;
                 }
                 // q ← q − Jᵀ (J Jᵀ)⁻¹ e
-                gram(&ik.jt, &mut ik.a);
-                if !lu_in_place(&mut ik.a, &mut ik.piv) {
-                    return Err(SimError::Diverged(format!(
+                let dq = gn.solve().ok_or_else(|| {
+                    SimError::Diverged(format!(
                         "reduced plant: arm #{i} singular in IK at t = {t:.6} s"
-                    )));
-                }
-                ik.y.copy_from_slice(&ik.e);
-                lu_solve(&ik.a, &ik.piv, &mut ik.y);
-                for c in 0..n {
-                    let mut s = 0.0;
-                    for k in 0..tdim {
-                        s += ik.jt[(k, c)] * ik.y[k];
-                    }
-                    qi[c] -= s;
+                    ))
+                })?;
+                for (qc, d) in qi.iter_mut().zip(dq) {
+                    *qc -= d;
                 }
             }
             if norm.is_nan() || norm >= 1e-9 {
@@ -430,23 +312,12 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
             }
             worst = worst.max(norm);
             // q̇ = Jᵀ (J Jᵀ)⁻¹ G v0 (exact for square arms).
-            gram(&ik.jt, &mut ik.a);
-            if !lu_in_place(&mut ik.a, &mut ik.piv) {
-                return Err(SimError::Diverged(format!(
-                    "reduced plant: arm #{i} singular at t = {t:.6} s"
-                )));
-            }
-            for k in 0..tdim {
-                ik.y[k] = self.xd[r + k];
-            }
-            lu_solve(&ik.a, &ik.piv, &mut ik.y);
-            for c in 0..n {
-                let mut s = 0.0;
-                for k in 0..tdim {
-                    s += ik.jt[(k, c)] * ik.y[k];
-                }
-                self.qd[o + c] = s;
-            }
+            gn.rhs_mut()
+                .copy_from_slice(&self.xd.as_slice()[r..r + tdim]);
+            let qd = gn.solve().ok_or_else(|| {
+                SimError::Diverged(format!("reduced plant: arm #{i} singular at t = {t:.6} s"))
+            })?;
+            self.qd[o..o + n].copy_from_slice(qd);
         }
         self.ik_residual = worst;
         Ok(())
@@ -478,18 +349,17 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ReducedSim<P, D> {
         for (i, slot) in asm.arms.iter().enumerate() {
             let am = self.sys.arm_model(i);
             let (o, n, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
-            let ik = &mut self.arms[i];
             for k in 0..tdim {
                 let mut s = 0.0;
                 for c in 0..n {
                     s += am.jacobian_inverse[(c, k)] * self.tau[o + c];
                 }
-                ik.f[k] = s;
+                self.f_task[r + k] = s;
             }
             for j in 0..D {
                 let mut s = 0.0;
                 for k in 0..tdim {
-                    s += model.grasp_jacobian[(r + k, j)] * ik.f[k];
+                    s += model.grasp_jacobian[(r + k, j)] * self.f_task[r + k];
                 }
                 self.rhs[j] += s;
             }
@@ -511,7 +381,7 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ReducedSim<P, D> {
                         m += am.mass[(k, c)] * self.xdd[r + c];
                     }
                     self.sample.grasp_forces[r + k] =
-                        self.arms[i].f[k] - m - am.bias[k] - am.gravity[k];
+                        self.f_task[r + k] - m - am.bias[k] - am.gravity[k];
                 }
             }
             self.sample.constraint_violation = self.ik_residual;

@@ -156,6 +156,12 @@ pub enum SystemError {
         "distribute and update_body_poses need a successful update() at the current state first"
     )]
     NotUpdated,
+    /// The post-step projection onto the grasp constraints met a singular J Jᵀ.
+    #[error("arm {arm}: J Jᵀ is singular in the projection onto the grasp constraints")]
+    ProjectionSingular {
+        /// Index of the arm.
+        arm: usize,
+    },
     /// A dynamics algorithm refused its input.
     #[error("arm {arm}: {source}")]
     Dynamics {

@@ -26,6 +26,7 @@ mod error;
 mod grasp;
 mod object;
 mod plant;
+mod projection;
 mod system;
 
 pub use arm::ArmTaskModel;
@@ -37,4 +38,5 @@ pub use grasp::{
 };
 pub use object::{GraspFrame, Object, ObjectKind, ObjectModel, ObjectPose, ObjectTerms};
 pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions};
+pub use projection::GraspNewton;
 pub use system::{CooperativeSystem, CoupledTerms, Distribution, Posture, SystemOptions};

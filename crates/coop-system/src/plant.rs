@@ -22,6 +22,7 @@ use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
 use crate::object::{Object, ObjectPose, ObjectTerms};
+use crate::projection::DriftProjection;
 use coop_linalg::dense as linalg;
 use coop_linalg::fixed;
 
@@ -94,6 +95,7 @@ pub struct ConstrainedPlant {
     rhs: DVector<f64>,
     v0: DVector<f64>,
     nb: DVector<f64>,
+    projection: DriftProjection,
 }
 
 impl ConstrainedPlant {
@@ -156,6 +158,7 @@ impl ConstrainedPlant {
             rhs: DVector::zeros(nb),
             v0: DVector::zeros(d),
             nb: DVector::zeros(nb),
+            projection: DriftProjection::new(&asm),
             asm,
         })
     }
@@ -176,6 +179,25 @@ impl ConstrainedPlant {
     /// The last solution.
     pub fn solution(&self) -> &ConstrainedSolution {
         &self.sol
+    }
+
+    /// Projects a state (flat `q`, `qd`; object `x0`, `v0`) onto the grasp constraints, in place:
+    /// what an integrator runs after each accepted step, on top of the Baumgarte stabilisation, to
+    /// keep the drift of a long run bounded. The object state stays as it is; each arm's joints take
+    /// Gauss–Newton least-norm corrections toward its grasp pose (up to three, stopping below
+    /// 1e-15), then q̇_i ← q̇_i − J_i⁺ (J_i q̇_i − G_i v0) so that J q̇ = G v0. Returns the largest
+    /// |grasp constraint violation| before the projection (m, or rad for rigid grasps).
+    /// Allocation-free. Errors: a bad state as in [`Self::constrained_accelerations`],
+    /// [`SystemError::ProjectionSingular`] where an arm's J Jᵀ is singular.
+    pub fn project(
+        &mut self,
+        q: &mut [f64],
+        qd: &mut [f64],
+        x0: &ObjectPose,
+        v0: &[f64],
+    ) -> Result<f64, SystemError> {
+        self.asm.check_state(q, qd, x0, v0)?;
+        self.projection.project(&self.asm, q, qd, x0, v0)
     }
 
     /// Solves the constrained dynamics at the state (flat `q`, `qd`; object `x0`, `v0`) under joint

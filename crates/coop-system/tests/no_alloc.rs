@@ -1,4 +1,4 @@
-//! `CooperativeSystem::update`, `distribute` and `ConstrainedPlant::constrained_accelerations` allocate
+//! `CooperativeSystem::update`, `distribute`, `ConstrainedPlant::constrained_accelerations` and `project` allocate
 //! nothing: counted by a global allocator (this test binary holds a single test so that no other
 //! thread allocates while counting).
 
@@ -100,5 +100,9 @@ fn hot_paths_do_not_allocate() {
             "{}: constrained_accelerations allocated {n} times",
             case.name
         );
+        let (mut q, mut qd) = (s.q.clone(), s.qd.clone());
+        let (r, n) = count(|| plant.project(&mut q, &mut qd, &s.x0, &s.v0).map(|_| ()));
+        r.unwrap();
+        assert_eq!(n, 0, "{}: project allocated {n} times", case.name);
     }
 }

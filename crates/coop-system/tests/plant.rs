@@ -82,3 +82,65 @@ fn constrained_solution_satisfies_its_equations() {
         }
     }
 }
+
+/// `ConstrainedPlant::project` puts a perturbed state back on the grasp constraints (positions to
+/// the Gauss–Newton tolerance, joint rates so that J q̇ = G v0), leaves a consistent state where it
+/// is, and refuses bad input with an error.
+#[test]
+fn projection_restores_the_grasp_constraints() {
+    for case in [paper_pair(), three_arm(), ur5_pair(), panda_pair()] {
+        let mut sys = system(&case, SystemOptions::default());
+        let mut plant = plant(&case);
+        let qn = nominal_q(&case, &mut sys);
+        let mut rng = Lcg(33);
+        let (d, nq) = (sys.object_dim(), sys.total_dof());
+        let (tau, f_d) = (vec![0.0; nq], vec![0.0; d]);
+        for _ in 0..5 {
+            let s = random_state(&case, &mut sys, &qn, &mut rng);
+            // A consistent state stays (up to rounding).
+            let (mut q, mut qd) = (s.q.clone(), s.qd.clone());
+            let drift = plant.project(&mut q, &mut qd, &s.x0, &s.v0).unwrap();
+            assert!(
+                drift < 1e-9,
+                "{}: drift {drift} of a consistent state",
+                case.name
+            );
+            let moved = q
+                .iter()
+                .zip(&s.q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(moved < 1e-9, "{}: consistent q moved by {moved}", case.name);
+            // A drifted state comes back.
+            let mut q: Vec<f64> = s.q.iter().map(|v| v + 1e-3 * rng.next()).collect();
+            let mut qd: Vec<f64> = s.qd.iter().map(|v| v + 1e-2 * rng.next()).collect();
+            let before = plant
+                .constrained_accelerations(&q, &qd, &s.x0, &s.v0, &tau, &f_d)
+                .unwrap()
+                .position_violation
+                .amax();
+            let drift = plant.project(&mut q, &mut qd, &s.x0, &s.v0).unwrap();
+            assert!(
+                (drift - before).abs() <= 1e-12 * (1.0 + before),
+                "{}: reported drift {drift} against the violation {before}",
+                case.name
+            );
+            let sol = plant
+                .constrained_accelerations(&q, &qd, &s.x0, &s.v0, &tau, &f_d)
+                .unwrap();
+            let (pos, vel) = (sol.position_violation.amax(), sol.velocity_violation.amax());
+            assert!(pos < 1e-12, "{}: position violation {pos} after", case.name);
+            assert!(vel < 1e-10, "{}: velocity violation {vel} after", case.name);
+        }
+        // Bad input: an error naming it, never a panic.
+        let s = random_state(&case, &mut sys, &qn, &mut rng);
+        let (mut q, mut qd) = (s.q.clone(), s.qd.clone());
+        let err = plant
+            .project(&mut q[..nq - 1], &mut qd, &s.x0, &s.v0)
+            .unwrap_err();
+        assert!(err.to_string().contains("q has length"), "{err}");
+        qd[0] = f64::NAN;
+        let err = plant.project(&mut q, &mut qd, &s.x0, &s.v0).unwrap_err();
+        assert!(err.to_string().contains("qd[0] is not finite"), "{err}");
+    }
+}

@@ -3,7 +3,8 @@
 //!
 //! The plant is coop-system's constrained multibody model of the arms and the object with the
 //! scenario's true parameters (no disturbance), integrated here by classic RK4 at the control
-//! rate; the controller sees only the joint states (it estimates the object from the arms'
+//! rate, each step followed by `ConstrainedPlant::project` (the joints back onto the grasps, as
+//! coop's own loop does); the controller sees only the joint states (it estimates the object from the arms'
 //! forward kinematics) and returns joint torques. Prints the controller's step time (p50, p99,
 //! max) and the tracking error beside coop's own `Simulation` of the same scenario.
 //!
@@ -126,6 +127,11 @@ fn main() -> Result<(), Box<dyn Error>> {
         let e = ctl.tracking_error();
         sum_e2 += e[0] * e[0] + e[1] * e[1];
         plant.rk4(&mut x, dt, &mut k)?;
+        // What coop's own loop does after each step: the joints back onto the grasps.
+        let (q, rest) = x.split_at_mut(n);
+        let (qd, object) = rest.split_at_mut(n);
+        let pose = ObjectPose::planar(object[0], object[1], object[2]);
+        plant.model.project(q, qd, &pose, &object[3..])?;
     }
     reference.run()?;
     times.sort();
