@@ -76,3 +76,56 @@ fn plot_names_a_bad_file() {
     let o = coop(&["plot", "--out", "/tmp/never"]);
     assert!(!o.status.success(), "no run given");
 }
+
+/// A planar and a spatial run in one `coop plot`: refused, naming both (their axes differ), and
+/// `--label` once per run names the legends.
+#[test]
+fn plot_refuses_mixed_object_spaces_and_takes_labels() {
+    let dir = std::env::temp_dir().join(format!("coop-plot-mixed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = common::repo();
+    let mut logs = Vec::new();
+    for (name, example) in [("planar", "dual_two_link"), ("spatial", "dual_arm_spatial")] {
+        let common = root.join("examples").join(example).join("common.toml");
+        let p = dir.join(format!("{name}.toml"));
+        let text = format!(
+            "include = {:?}\nname = \"{name}\"\ncontroller = \"ctc\"\n[simulation]\nduration = 0.1\n",
+            common.display().to_string()
+        );
+        std::fs::write(&p, text).unwrap();
+        let out = dir.join(name);
+        let o = coop(&[
+            "run",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        logs.push(out.join("run.mcap").display().to_string());
+    }
+    let figs = dir.join("figs").display().to_string();
+    let o = coop(&["plot", &logs[0], &logs[1], "--out", &figs]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("planar/run.mcap` is a planar run")
+            && e.contains("spatial/run.mcap` a spatial one"),
+        "{e}"
+    );
+    let o = coop(&[
+        "plot", &logs[0], &logs[0], "--out", &figs, "--label", "first", "--label", "second",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(dir.join("figs/tracking_error.svg")).unwrap();
+    assert!(
+        svg.contains("first") && svg.contains("second"),
+        "legend labels"
+    );
+    let o = coop(&[
+        "plot", &logs[0], "--out", &figs, "--label", "a", "--label", "b",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("2 label(s) for 1 run(s)"));
+}

@@ -47,6 +47,26 @@ pub enum PlotError {
         /// The MCAP file.
         path: PathBuf,
     },
+    /// `labels` was given with a count other than the runs'.
+    #[error("{labels} label(s) for {runs} run(s): give one label per run, in the runs' order")]
+    LabelCount {
+        /// Labels given.
+        labels: usize,
+        /// Runs given.
+        runs: usize,
+    },
+    /// Planar and spatial runs in one call: their axes differ (x, y, θ against x, y, z, rx, ry, rz).
+    #[error(
+        "`{}` is a planar run and `{}` a spatial one: plot planar and spatial runs in separate calls",
+        planar.display(),
+        spatial.display()
+    )]
+    MixedObjectSpaces {
+        /// A planar run's log.
+        planar: PathBuf,
+        /// A spatial run's log.
+        spatial: PathBuf,
+    },
     /// The output directory could not be created.
     #[error("cannot create the output directory `{}`: {source}", path.display())]
     OutputDir {
@@ -70,7 +90,7 @@ pub enum PlotError {
 }
 
 /// The figures [`plot_runs`] writes (file stem, what, paper figure), each as `.png` and `.svg`.
-/// `<run>` is the run's label (its scenario name, made unique and file-safe).
+/// `<run>` is the run's legend label ([`legend_labels`]), file-safe and unique.
 pub const FIGURES: &[(&str, &str, &str)] = &[
     (
         "path",
@@ -180,16 +200,19 @@ fn time_panel(y_label: String, lines: Vec<Line>) -> Panel {
 /// File-safe, unique labels.
 fn unique_slugs(labels: &[String]) -> Vec<String> {
     let slug = |s: &str| -> String {
-        let v: String = s
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
+        // Other characters become '_', a run of them one '_' ("cli / ctc" → "cli_ctc").
+        let mut v = String::with_capacity(s.len());
+        for c in s.chars() {
+            let c = if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            };
+            if !(c == '_' && v.ends_with('_')) {
+                v.push(c);
+            }
+        }
+        let v = v.trim_end_matches('_').to_string();
         if v.is_empty() {
             "run".into()
         } else {
@@ -213,25 +236,110 @@ fn unique_slugs(labels: &[String]) -> Vec<String> {
 /// Reads every run log in `mcaps` (written by `coop run` / coop-sim) and writes the figures listed
 /// in [`FIGURES`] into `out_dir` (created), each as PNG and SVG. Returns the files written, in order.
 ///
-/// Runs are labelled by their scenario name (from the log's `summary.json` attachment), made unique.
+/// Runs are labelled as [`legend_labels`] says. Planar and spatial runs are refused together.
 pub fn plot_runs<P: AsRef<Path>>(
     mcaps: &[P],
+    out_dir: impl AsRef<Path>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    plot_runs_labelled(mcaps, &[], out_dir)
+}
+
+/// [`plot_runs`] with the legend labels given, one per run in order (`labels` empty: automatic).
+pub fn plot_runs_labelled<P: AsRef<Path>>(
+    mcaps: &[P],
+    labels: &[String],
     out_dir: impl AsRef<Path>,
 ) -> Result<Vec<PathBuf>, PlotError> {
     if mcaps.is_empty() {
         return Err(PlotError::NoRuns);
     }
+    if !labels.is_empty() && labels.len() != mcaps.len() {
+        return Err(PlotError::LabelCount {
+            labels: labels.len(),
+            runs: mcaps.len(),
+        });
+    }
     let runs = mcaps
         .iter()
         .map(|p| RunData::load(p.as_ref()))
         .collect::<Result<Vec<_>, _>>()?;
-    let out_dir = out_dir.as_ref();
+    if let (Some(p), Some(s)) = (
+        runs.iter().find(|r| !r.spatial),
+        runs.iter().find(|r| r.spatial),
+    ) {
+        return Err(PlotError::MixedObjectSpaces {
+            planar: p.path.clone(),
+            spatial: s.path.clone(),
+        });
+    }
+    let labels = if labels.is_empty() {
+        legend_labels(&runs)
+    } else {
+        labels.to_vec()
+    };
+    draw_runs(&runs, &labels, out_dir.as_ref())
+}
+
+/// Legend labels of runs plotted together: each run's scenario name; where runs share it,
+/// "scenario / controller" (when the controller name says more than the scenario's); where that
+/// is shared too, the log's directory name in brackets, or its file name when the directories
+/// are the same ("scenario / controller (dir)").
+pub fn legend_labels(runs: &[RunData]) -> Vec<String> {
+    let shared =
+        |labels: &[String], i: usize| labels.iter().filter(|x| **x == labels[i]).count() > 1;
+    let names: Vec<String> = runs.iter().map(|r| r.label.clone()).collect();
+    let labels: Vec<String> = (0..runs.len())
+        .map(|i| {
+            let c = &runs[i].controller;
+            if shared(&names, i) && !c.is_empty() && *c != names[i] {
+                format!("{} / {c}", names[i])
+            } else {
+                names[i].clone()
+            }
+        })
+        .collect();
+    let dir = |r: &RunData| {
+        r.path
+            .parent()
+            .and_then(Path::file_name)
+            .map(|d| d.to_owned())
+    };
+    let stem = |r: &RunData| r.path.file_stem().map(|d| d.to_owned());
+    (0..runs.len())
+        .map(|i| {
+            if !shared(&labels, i) {
+                return labels[i].clone();
+            }
+            // The path part that tells this run from the others with its label.
+            let group: Vec<&RunData> = (0..runs.len())
+                .filter(|&j| labels[j] == labels[i])
+                .map(|j| &runs[j])
+                .collect();
+            let dirs_differ = group.iter().any(|r| dir(r) != dir(&runs[i]));
+            let part = if dirs_differ {
+                dir(&runs[i])
+            } else {
+                stem(&runs[i])
+            };
+            match part {
+                Some(p) => format!("{} ({})", labels[i], p.to_string_lossy()),
+                None => labels[i].clone(),
+            }
+        })
+        .collect()
+}
+
+/// The figures of [`plot_runs_labelled`] for loaded runs.
+fn draw_runs(
+    runs: &[RunData],
+    labels: &[String],
+    out_dir: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
     std::fs::create_dir_all(out_dir).map_err(|source| PlotError::OutputDir {
         path: out_dir.to_path_buf(),
         source,
     })?;
-    let labels: Vec<String> = runs.iter().map(|r| r.label.clone()).collect();
-    let slugs = unique_slugs(&labels);
+    let slugs = unique_slugs(labels);
     let mut files = Vec::new();
     let color = |i: usize| PALETTE[i % PALETTE.len()];
 
@@ -379,7 +487,10 @@ fn run_figures(
     out: &Path,
 ) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
-    let ctl = if r.controller.is_empty() || r.controller == label {
+    let ctl = if r.controller.is_empty()
+        || label == r.controller
+        || label.contains(&format!(" / {}", r.controller))
+    {
         String::new()
     } else {
         format!(" ({})", r.controller)

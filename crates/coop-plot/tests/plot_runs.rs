@@ -13,6 +13,15 @@ fn tmp(name: &str) -> PathBuf {
 
 /// A planar two-arm run of `n` samples at 100 Hz; `observer` adds Θ̂/Θ and σ.
 fn write_log(path: &Path, scenario: &str, observer: bool, n: usize) {
+    write_log_full(path, scenario, scenario, observer, n)
+}
+
+/// [`write_log`] without an observer, with a controller name of its own.
+fn write_log_as(path: &Path, scenario: &str, controller: &str, n: usize) {
+    write_log_full(path, scenario, controller, false, n)
+}
+
+fn write_log_full(path: &Path, scenario: &str, controller: &str, observer: bool, n: usize) {
     let arm = |name: &str| ArmSpec {
         name: name.into(),
         joints: vec!["j1".into(), "j2".into()],
@@ -58,7 +67,7 @@ fn write_log(path: &Path, scenario: &str, observer: bool, n: usize) {
     }
     log.summary(&serde_json::json!({
         "scenario": scenario,
-        "controller": scenario,
+        "controller": controller,
         "max_abs_sigma": if observer { serde_json::json!([1e-4, 1e-4, 1e-4]) } else { serde_json::Value::Null },
     }))
     .unwrap();
@@ -144,8 +153,54 @@ fn same_scenario_twice_gets_unique_names() {
     write_log(&a, "same", false, 100);
     write_log(&b, "same", false, 100);
     let files = coop_plot::plot_runs(&[&a, &b], d.join("f")).unwrap();
-    assert!(files.iter().any(|f| f.ends_with("same_control.png")));
-    assert!(files.iter().any(|f| f.ends_with("same_2_control.png")));
+    // Same scenario, same controller, same directory: the file names tell them apart.
+    assert!(files.iter().any(|f| f.ends_with("same_a_control.png")));
+    assert!(files.iter().any(|f| f.ends_with("same_b_control.png")));
+    let svg = std::fs::read_to_string(d.join("f/tracking_error.svg")).unwrap();
+    assert!(
+        svg.contains("same (a)") && svg.contains("same (b)"),
+        "legend"
+    );
+    // The same file twice still gets two file names.
+    let files = coop_plot::plot_runs(&[&a, &a], d.join("g")).unwrap();
+    assert!(files.iter().any(|f| f.ends_with("same_a_control.png")));
+    assert!(files.iter().any(|f| f.ends_with("same_a_2_control.png")));
+}
+
+/// Three controllers of one scenario: the legends say which is which ("scenario / controller"),
+/// and labels given by the caller replace them (one per run, or an error).
+#[test]
+fn runs_of_one_scenario_are_labelled_by_controller() {
+    let d = tmp("ctl");
+    let mut paths = Vec::new();
+    for c in ["ftismc", "ctc", "pd_g"] {
+        let p = d.join(c).join("run.mcap");
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        write_log_as(&p, "paper", c, 100);
+        paths.push(p);
+    }
+    let files = coop_plot::plot_runs(&paths, d.join("f")).unwrap();
+    let svg = std::fs::read_to_string(d.join("f/tracking_error.svg")).unwrap();
+    for l in ["paper / ftismc", "paper / ctc", "paper / pd_g"] {
+        assert!(svg.contains(l), "legend lacks {l}");
+    }
+    assert!(files.iter().any(|f| f.ends_with("paper_pd_g_control.png")));
+    let svg = std::fs::read_to_string(d.join("f/paper_ctc_control.svg")).unwrap();
+    assert!(
+        svg.contains("paper / ctc") && !svg.contains("(ctc)"),
+        "title names it once"
+    );
+    let labels: Vec<String> = ["A", "B", "C"].map(String::from).to_vec();
+    coop_plot::plot_runs_labelled(&paths, &labels, d.join("g")).unwrap();
+    let svg = std::fs::read_to_string(d.join("g/tracking_error.svg")).unwrap();
+    assert!(
+        svg.contains("\nA\n") && svg.contains("\nC\n"),
+        "given labels in the legend"
+    );
+    let e = coop_plot::plot_runs_labelled(&paths, &labels[..2], d.join("h"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("2 label(s) for 3 run(s)"), "{e}");
 }
 
 #[test]

@@ -53,6 +53,10 @@ pub struct PlotArgs {
     /// Directory for the figures (created).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Legend label of a run, once per run in the runs' order (default: the scenario name, with
+    /// the controller and the log's directory where runs share it).
+    #[arg(long = "label", value_name = "NAME")]
+    pub labels: Vec<String>,
     /// With a sweep's results.csv (`coop sweep`; docs/sweeps.md): the column on the x axis.
     #[arg(long, value_name = "KEY")]
     pub x: Option<String>,
@@ -74,6 +78,11 @@ fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, PlotCommandError> {
             "a results.csv is plotted alone, with --x KEY and --y FIELD".into(),
         ));
     };
+    if !args.labels.is_empty() {
+        return Err(PlotCommandError::Usage(
+            "--label is for run logs; a sweep's lines are named by --group".into(),
+        ));
+    }
     let spec = coop_plot::ResultsPlot {
         x: x.clone(),
         y: y.clone(),
@@ -96,7 +105,7 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
             "--x, --y, --group and --log-y are for a sweep's results.csv".into(),
         ));
     } else {
-        coop_plot::plot_runs(&args.runs, &args.out)?
+        coop_plot::plot_runs_labelled(&args.runs, &args.labels, &args.out)?
     };
     let mut text = String::new();
     for f in &files {
