@@ -1,6 +1,8 @@
-//! `coop run SCENARIO.toml [--out DIR] [--controller NAME]`: runs a scenario with a progress bar,
-//! writes `DIR/run.mcap` and `DIR/summary.json`, and prints a short summary. The run itself is
-//! coop-sim's `run_scenario` (a `Simulation` with the default sinks).
+//! `coop run SCENARIO.toml [--out DIR] [--controller NAME] [--force]`: runs a scenario with a
+//! progress bar, writes `DIR/run.mcap` and `DIR/summary.json` (default `DIR` =
+//! `runs/<scenario>/<controller>`), and prints a short summary. A `DIR` that holds a previous run
+//! is refused unless `--force`. The run itself is coop-sim's `run_scenario` (a `Simulation` with
+//! the default sinks).
 
 use std::path::PathBuf;
 
@@ -13,9 +15,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 pub struct RunArgs {
     /// Scenario file (TOML; see docs/scenario.md).
     pub scenario: PathBuf,
-    /// Output directory for run.mcap and summary.json (default: runs/<scenario name>).
+    /// Output directory for run.mcap and summary.json (default: runs/<scenario name>/<controller>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace a previous run in the output directory (refused without it).
+    #[arg(long)]
+    pub force: bool,
     /// Controller entry to run (`[controllers.NAME]`), overriding the file's `controller`.
     #[arg(long)]
     pub controller: Option<String>,
@@ -43,6 +48,16 @@ pub enum RunError {
         flag: &'static str,
         /// Why.
         message: String,
+    },
+    /// The output directory holds a previous run and `--force` was not given.
+    #[error(
+        "{dir} holds a previous run ({file}): pass --force to replace it, or choose another --out"
+    )]
+    PreviousRun {
+        /// The output directory.
+        dir: String,
+        /// The file found there.
+        file: &'static str,
     },
     /// The run started but stopped early (`ok: false` in the summary, which is still written).
     #[error("the run stopped at t = {t:.3} s: {reason} (summary: {summary})")]
@@ -78,10 +93,22 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             other => RunError::Sim(other.into()),
         })?;
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs")
+            .join(&scenario.name)
+            .join(&scenario.controller)
+    });
+    if !args.force {
+        if let Some(file) = ["summary.json", "run.mcap"]
+            .into_iter()
+            .find(|f| out.join(f).exists())
+        {
+            return Err(RunError::PreviousRun {
+                dir: out.display().to_string(),
+                file,
+            });
+        }
+    }
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {

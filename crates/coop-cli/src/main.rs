@@ -11,7 +11,7 @@ mod vectors;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 use crate::error::CliError;
 
@@ -45,6 +45,14 @@ enum Command {
         #[command(subcommand)]
         what: BenchCommand,
     },
+    /// Shell completion script for coop, on stdout.
+    #[command(
+        after_help = "Example (bash):\n  coop completions bash > ~/.local/share/bash-completion/completions/coop"
+    )]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -64,6 +72,11 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Bench {
             what: BenchCommand::Dynamics(args),
         } => commands::bench_dynamics::run(&args)?,
+        Command::Completions { shell } => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "coop", &mut script);
+            output::print(&String::from_utf8_lossy(&script))?;
+        }
     }
     Ok(())
 }

@@ -322,3 +322,24 @@ fn bench_dynamics_rejects_bad_options() {
     b[7] = "tip_missing";
     fails_with(&b, "tip link 'tip_missing' does not exist");
 }
+
+/// `coop completions SHELL` prints a completion script that knows the subcommands and flags;
+/// an unknown shell is refused.
+#[test]
+fn completions_for_each_shell() {
+    for shell in ["bash", "zsh", "fish", "elvish", "powershell"] {
+        let o = coop(&["completions", shell]);
+        assert!(
+            o.status.success(),
+            "{shell}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let s = String::from_utf8_lossy(&o.stdout);
+        for word in ["sweep", "check", "controller", "force"] {
+            assert!(s.contains(word), "{shell} script lacks {word}");
+        }
+    }
+    let o = coop(&["completions", "tcsh"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("invalid value 'tcsh'"));
+}

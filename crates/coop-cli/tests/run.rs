@@ -126,3 +126,60 @@ fn coop_run_json_is_the_stepped_simulation() {
         assert_eq!(physics(printed), physics(stepped), "{controller}");
     }
 }
+
+/// Runs do not overwrite each other: the default directory is runs/<scenario>/<controller>, and a
+/// directory that holds a previous run is refused (naming it) unless `--force`.
+#[test]
+fn coop_run_keeps_previous_runs() {
+    let dir = tmp("keep");
+    let s = scenario(&dir);
+    let s = s.to_str().unwrap();
+    let in_dir = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_coop"))
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    for controller in ["ctc", "pd_g"] {
+        let o = in_dir(&[
+            "run",
+            s,
+            "--controller",
+            controller,
+            "--quiet",
+            "--log-rate",
+            "0",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for controller in ["ctc", "pd_g"] {
+        let p = dir.join("runs/cli").join(controller).join("summary.json");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        assert_eq!(v["controller"], controller, "{}", p.display());
+    }
+    // Again into ctc's directory: refused, the first run left as it was.
+    let summary = dir.join("runs/cli/ctc/summary.json");
+    let before = std::fs::read(&summary).unwrap();
+    let o = in_dir(&[
+        "run",
+        s,
+        "--controller",
+        "ctc",
+        "--quiet",
+        "--log-rate",
+        "0",
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("holds a previous run (summary.json)") && e.contains("--force"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&summary).unwrap(), before);
+    // With --force it is replaced.
+    let o = in_dir(&["run", s, "--controller", "ctc", "--quiet", "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.join("runs/cli/ctc/run.mcap").exists());
+}
