@@ -93,6 +93,9 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             other => RunError::Sim(other.into()),
         })?;
     }
+    if let Some(w) = scenario.log_rate_warning() {
+        eprintln!("warning: {w}");
+    }
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs")
             .join(&scenario.name)

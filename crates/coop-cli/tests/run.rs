@@ -183,3 +183,33 @@ fn coop_run_keeps_previous_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(dir.join("runs/cli/ctc/run.mcap").exists());
 }
+
+/// `--log-rate` the control rate cannot honour runs, with a warning that says the rate logged.
+#[test]
+fn coop_run_warns_of_a_log_rate_it_cannot_honour() {
+    let dir = tmp("rate-warn");
+    let s = scenario(&dir);
+    let out = dir.join("out");
+    let args = [
+        "run",
+        s.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    let o = coop(&[&args[..], &["--log-rate", "333"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("warning: logging.rate 333 Hz is logged at 333.333333 Hz"),
+        "{e}"
+    );
+    let c = counts(&out.join("run.mcap"));
+    assert_eq!(
+        c["/object/pose"], 167,
+        "0.5 s, every 3rd of 500 steps: {c:?}"
+    );
+    let o = coop(&[&args[..], &["--log-rate", "250", "--force"]].concat());
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
+}

@@ -237,6 +237,9 @@ pub fn check(s: &Scenario, samples: usize) -> Result<Feasibility, SimError> {
         files.len(),
         files.join(", ")
     ));
+    if let Some(w) = s.log_rate_warning() {
+        r.warn(w);
+    }
     let Some((chains, object)) = arms_and_object(s, &mut r) else {
         r.info("(further checks need the arms and the object)");
         return Ok(r);

@@ -105,7 +105,7 @@ impl McapSink {
         }
         let links_per_arm = lay.arms.iter().map(|a| a.links.len()).collect::<Vec<_>>();
         let total = 1 + links_per_arm.iter().sum::<usize>();
-        let every = ((1.0 / (rate * sim.control_period())).round() as u64).max(1);
+        let every = log_interval(rate, sim.control_period());
         let lumped = match sim.has_observer() {
             true => Some(lumped_channel(&mut log, space)?),
             false => None,
@@ -256,4 +256,11 @@ impl Sink for McapSink {
         summary.mcap_messages = stats.messages;
         Ok(())
     }
+}
+
+/// Control steps between two logged samples at `rate` Hz (> 0) with the control period
+/// `control_period` s: the nearest whole number, at least 1. The rate honoured is
+/// 1 / (interval · control_period); [`crate::Scenario::log_rate_warning`] says when it differs.
+pub fn log_interval(rate: f64, control_period: f64) -> u64 {
+    ((1.0 / (rate * control_period)).round() as u64).max(1)
 }

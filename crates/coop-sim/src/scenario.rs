@@ -728,6 +728,25 @@ impl Scenario {
         Ok(())
     }
 
+    /// A warning when `logging.rate` is not a whole fraction of the control rate and the log
+    /// therefore samples at another rate (333 Hz at 1 kHz logs every 3rd step, at 333.33 Hz;
+    /// 5000 Hz logs every step, at 1000 Hz); `None` when the rate is honoured or logging is off.
+    pub fn log_rate_warning(&self) -> Option<String> {
+        let (rate, dt) = (self.logging.rate, self.simulation.control_period);
+        if rate <= 0.0 {
+            return None;
+        }
+        let every = crate::mcap_sink::log_interval(rate, dt);
+        let honoured = 1.0 / (every as f64 * dt);
+        ((honoured - rate).abs() > 1e-9 * rate).then(|| {
+            format!(
+                "logging.rate {rate} Hz is logged at {honoured:.6} Hz (every {every} control step(s) of {dt} s): \
+                 the log samples whole control steps, so choose {} Hz / k (k = 1, 2, …)",
+                1.0 / dt
+            )
+        })
+    }
+
     /// The selected controller entry.
     pub fn controller_entry(&self) -> &ControllerEntry {
         &self.controllers[&self.controller]

@@ -210,3 +210,34 @@ fn impossible_values_and_cycles() {
     let e = Scenario::load(&p, None).unwrap_err().to_string();
     assert!(e.contains("include cycle"), "{e}");
 }
+
+/// A logging rate the control rate cannot honour is said, with the rate the log will have; a rate
+/// it honours, or logging off, says nothing.
+#[test]
+fn log_rate_the_control_rate_cannot_honour_is_said() {
+    let d = dir("lograte");
+    write(&d, "common.toml", COMMON);
+    let p = write(
+        &d,
+        "run.toml",
+        "include = \"common.toml\"\nname = \"x\"\n[simulation]\ncontrol_period = 0.001\n",
+    );
+    let mut s = Scenario::load(&p, None).unwrap();
+    for ok in [0.0, 1000.0, 500.0, 100.0, 250.0] {
+        s.set_log_rate(ok).unwrap();
+        assert_eq!(s.log_rate_warning(), None, "{ok} Hz");
+    }
+    s.set_log_rate(333.0).unwrap();
+    let w = s.log_rate_warning().unwrap();
+    assert!(
+        w.contains("logging.rate 333 Hz is logged at 333.333333 Hz (every 3 control step(s)"),
+        "{w}"
+    );
+    s.set_log_rate(5000.0).unwrap();
+    let w = s.log_rate_warning().unwrap();
+    assert!(
+        w.contains("5000 Hz is logged at 1000.000000 Hz (every 1"),
+        "{w}"
+    );
+    assert!(w.contains("choose 1000 Hz / k"), "{w}");
+}
