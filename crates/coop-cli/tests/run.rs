@@ -26,6 +26,13 @@ fn scenario(dir: &Path) -> PathBuf {
 fn counts(mcap: &Path) -> std::collections::BTreeMap<String, u64> {
     let log = coop_log::read(mcap).unwrap();
     assert!(log.is_complete());
+    // In one file a schema name stands for one schema.
+    let mut by_name = std::collections::BTreeMap::new();
+    for c in log.channels() {
+        if let Some(prev) = by_name.insert(c.schema_name.clone(), c.schema.clone()) {
+            assert_eq!(prev, c.schema, "schema `{}` defined twice", c.schema_name);
+        }
+    }
     log.message_counts()
 }
 

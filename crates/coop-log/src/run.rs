@@ -29,7 +29,7 @@ pub mod topics {
     pub const OBSERVER: &str = "/observer/theta";
     /// Stacked grasp forces f_ee (`coop.GraspForces`).
     pub const GRASP_FORCES: &str = "/grasp/forces";
-    /// Internal (squeeze) part of the grasp forces (`coop.GraspForces`).
+    /// Internal (squeeze) part of the grasp forces (`coop.InternalForces`).
     pub const INTERNAL_FORCES: &str = "/grasp/internal_forces";
     /// Events: singularities, saturation, faults, divergence (`foxglove.Log`).
     pub const EVENTS: &str = "/events";
@@ -38,7 +38,7 @@ pub mod topics {
     /// Arms as line strips and the object as a box (`foxglove.SceneUpdate`).
     pub const SCENE: &str = "/scene";
 
-    /// Joint-state topic of arm `arm` (`coop.JointState`).
+    /// Joint-state topic of arm `arm` (schema `coop.JointState.<arm>`).
     pub fn joint_state(arm: &str) -> String {
         format!("/arms/{arm}/joint_state")
     }
@@ -295,9 +295,11 @@ impl RunLog {
                 ("arm".to_string(), arm.name.clone()),
                 ("joints".to_string(), arm.joints.join(",")),
             ]);
+            // One schema name per arm: arms with different joints have different schemas, and
+            // a schema name stands for one schema in the file.
             joints.push(logger.add_signal_with_metadata(
                 &topics::joint_state(&arm.name),
-                "coop.JointState",
+                &format!("coop.JointState.{}", arm.name),
                 "Joint states of one arm, one field per joint: position (rad or m), velocity, effort (applied joint torque, N m or N).",
                 &SignalLayout::new()
                     .group("position", &arm.joints)
@@ -318,7 +320,7 @@ impl RunLog {
         )?;
         let internal_forces = logger.add_signal(
             topics::INTERNAL_FORCES,
-            "coop.GraspForces",
+            "coop.InternalForces",
             "Internal (squeeze) part of the grasp forces: the component in the null space of the grasp map, which moves nothing (N, N m).",
             &grasp,
         )?;

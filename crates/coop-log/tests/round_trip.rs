@@ -510,3 +510,31 @@ fn spatial_run_uses_spatial_field_names() {
     assert_eq!(tf["parent_frame_id"], "a/base");
     assert_eq!(tf["translation"]["y"], 2.0);
 }
+
+/// Arms with different joints (a 7-joint arm beside a 2-joint gripper, as in the Baxter log) get
+/// schemas of different names: in one file, a schema name stands for one schema.
+#[test]
+fn one_schema_per_schema_name() {
+    let path = tmp("schemas.mcap");
+    let mut layout = common::two_arm_layout();
+    layout.arms[1].joints = (1..=7).map(|j| format!("j{j}")).collect();
+    let mut log = RunLog::create(&path, &layout).unwrap();
+    log.finish().unwrap();
+    drop(log);
+    let file = read(&path).unwrap();
+    let mut by_name: std::collections::BTreeMap<&str, &str> = Default::default();
+    for c in file.channels() {
+        if let Some(prev) = by_name.insert(&c.schema_name, &c.schema) {
+            assert_eq!(
+                prev, c.schema,
+                "schema `{}` has two definitions",
+                c.schema_name
+            );
+        }
+    }
+    let left = file.channel(&topics::joint_state("left")).unwrap();
+    let right = file.channel(&topics::joint_state("right")).unwrap();
+    assert_eq!(left.schema_name, "coop.JointState.left");
+    assert_eq!(right.schema_name, "coop.JointState.right");
+    assert!(right.schema.contains("\"j7\"") && !left.schema.contains("\"j7\""));
+}
