@@ -40,6 +40,8 @@ enum Command {
     Inspect(commands::inspect::InspectArgs),
     /// Joint-space dynamics (M, C, G, τ), tip pose and tip Jacobian of a URDF chain at one state.
     Dynamics(commands::dynamics::DynamicsArgs),
+    /// A run log's signal channels as CSV files, one per channel.
+    Export(commands::export::ExportArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -69,6 +71,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Check(args) => commands::check::run(&args)?,
         Command::Inspect(args) => commands::inspect::run(&args)?,
         Command::Dynamics(args) => commands::dynamics::run(&args)?,
+        Command::Export(args) => commands::export::run(&args)?,
         Command::Bench {
             what: BenchCommand::Dynamics(args),
         } => commands::bench_dynamics::run(&args)?,

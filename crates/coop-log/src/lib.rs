@@ -17,6 +17,7 @@
 #![warn(missing_docs)]
 
 mod error;
+mod export;
 pub mod foxglove;
 mod reader;
 pub mod run;
@@ -24,6 +25,7 @@ mod signal;
 mod writer;
 
 pub use error::LogError;
+pub use export::export_csv;
 pub use foxglove::{FrameTree, LogLevel, SceneLayout, Timestamp};
 pub use reader::{read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord};
 pub use run::{

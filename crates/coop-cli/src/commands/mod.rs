@@ -2,6 +2,7 @@
 pub mod bench_dynamics;
 pub mod check;
 pub mod dynamics;
+pub mod export;
 pub mod inspect;
 pub mod plot;
 pub mod sweep;

@@ -1,0 +1,38 @@
+//! `coop export RUN.mcap --csv DIR`: the run log's signal channels as CSV files, one per channel
+//! (coop-log's `export_csv`), for users who plot elsewhere; lists the files on stdout.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::output::print;
+
+/// Arguments of `coop export`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+One CSV per signal channel, named after its topic (/arms/left/joint_state → arms_left_joint_state.csv):
+the log time t in s, then one column per field in the channel's order (position.joint1, ...).
+
+Example:
+  coop export runs/dual_two_link/ctc/run.mcap --csv runs/dual_two_link/ctc/csv")]
+pub struct ExportArgs {
+    /// A run log written by `coop run` (run.mcap).
+    #[arg(value_name = "RUN.mcap")]
+    pub log: PathBuf,
+    /// Directory for the CSV files (created; files of the same names are replaced).
+    #[arg(long, value_name = "DIR")]
+    pub csv: PathBuf,
+}
+
+/// Runs `coop export`.
+pub fn run(args: &ExportArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let log = coop_log::read(&args.log)?;
+    let files = coop_log::export_csv(&log, &args.csv)?;
+    let mut text = String::new();
+    for f in &files {
+        text.push_str(&f.display().to_string());
+        text.push('\n');
+    }
+    print(&text)?;
+    Ok(())
+}
