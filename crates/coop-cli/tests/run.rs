@@ -58,6 +58,23 @@ fn coop_run_writes_mcap_and_summary() {
     assert_eq!(summary["control_steps"], 500);
     let c = counts(&out.join("run.mcap"));
     assert_eq!(c["/object/pose"], 50, "0.5 s at 100 Hz");
+    // The log is self-contained: every input file attached, and the summary inside it is the
+    // summary on disk (message count included).
+    let log = coop_log::read(out.join("run.mcap")).unwrap();
+    let names: Vec<&str> = log.attachments().iter().map(|a| a.name.as_str()).collect();
+    for f in [
+        "cli.toml",
+        "common.toml",
+        "object.toml",
+        "two_link.urdf",
+        "summary.json",
+    ] {
+        assert!(names.contains(&f), "{f} not attached: {names:?}");
+    }
+    let embedded: serde_json::Value =
+        serde_json::from_slice(&log.attachment("summary.json").unwrap().data).unwrap();
+    assert_eq!(embedded, summary);
+    assert_eq!(embedded["mcap_messages"], c.values().sum::<u64>());
     assert!(!c.contains_key("/observer/theta"), "CTC runs no observer");
     // With an observer, both observer channels are there.
     let out2 = dir.join("out-ftismc");

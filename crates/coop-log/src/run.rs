@@ -545,6 +545,11 @@ impl RunLog {
             .attach("summary.json", "application/json", &text)
     }
 
+    /// Messages logged so far (see [`Logger::messages_logged`]).
+    pub fn messages_logged(&self) -> u64 {
+        self.logger.messages_logged()
+    }
+
     /// Finishes the file (see [`Logger::finish`]).
     pub fn finish(&mut self) -> Result<WriteStats, LogError> {
         self.logger.finish()

@@ -174,6 +174,8 @@ pub struct Logger {
     recycled: Receiver<Vec<u8>>,
     thread: Option<JoinHandle<Result<WriteStats, LogError>>>,
     last_log_time: u64,
+    /// Messages handed to the writer so far (what [`WriteStats::messages`] will say).
+    messages: u64,
     precision: Precision,
     stats: Option<WriteStats>,
     /// Start of the message being encoded: set while an encoder runs, so that a panic inside it
@@ -252,6 +254,7 @@ impl Logger {
             recycled,
             thread: Some(thread),
             last_log_time: 0,
+            messages: 0,
             precision: options.precision,
             stats: None,
             open_frame: None,
@@ -261,6 +264,12 @@ impl Logger {
     /// The file being written.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Messages logged so far, all channels: before [`Logger::finish`], the count its
+    /// [`WriteStats::messages`] will report (so that a summary written before the end can say it).
+    pub fn messages_logged(&self) -> u64 {
+        self.messages
     }
 
     /// True once [`Logger::finish`] has run.
@@ -452,6 +461,7 @@ impl Logger {
         }
         self.batch[start + 12..start + 16].copy_from_slice(&(len as u32).to_le_bytes());
         self.last_log_time = self.last_log_time.max(log_time_ns);
+        self.messages += 1;
         if self.batch.len() >= BATCH_BYTES {
             self.flush_batch()?;
         }
