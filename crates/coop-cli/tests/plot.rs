@@ -124,6 +124,26 @@ fn plot_refuses_mixed_object_spaces_and_takes_labels() {
         "legend labels"
     );
     let o = coop(&[
+        "plot",
+        &logs[0],
+        "--out",
+        &figs,
+        "--window",
+        "0:0.05",
+        "--only",
+        "pose,control",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let listed = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        listed.lines().count(),
+        4,
+        "pose and planar_control, png and svg: {listed}"
+    );
+    let o = coop(&["plot", &logs[0], "--out", &figs, "--window", "1..2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give T0:T1 in seconds"));
+    let o = coop(&[
         "plot", &logs[0], "--out", &figs, "--label", "a", "--label", "b",
     ]);
     assert_eq!(o.status.code(), Some(1));

@@ -18,6 +18,16 @@ pub struct Series {
     pub v: Vec<f64>,
 }
 
+impl Series {
+    /// Keeps the samples with t0 ≤ t ≤ t1.
+    fn window(&mut self, t0: f64, t1: f64) {
+        let keep: Vec<bool> = self.t.iter().map(|&t| t >= t0 && t <= t1).collect();
+        let mut k = keep.iter();
+        self.v.retain(|_| *k.next().unwrap_or(&false));
+        self.t.retain(|&t| t >= t0 && t <= t1);
+    }
+}
+
 /// Everything the figures need from one run.
 #[derive(Debug, Clone)]
 pub struct RunData {
@@ -121,6 +131,34 @@ fn force_fields(log: &LogFile, topic: &str, group: &str) -> Result<Vec<String>, 
 }
 
 impl RunData {
+    /// Keeps only the samples with t0 ≤ t ≤ t1 (s) in every series.
+    pub fn window(&mut self, t0: f64, t1: f64) {
+        let groups = [
+            &mut self.pose,
+            &mut self.reference,
+            &mut self.error,
+            &mut self.control,
+        ];
+        for g in groups {
+            g.iter_mut().for_each(|s| s.window(t0, t1));
+        }
+        for g in self.sigma.iter_mut() {
+            g.iter_mut().for_each(|s| s.window(t0, t1));
+        }
+        if let Some((est, truth)) = &mut self.disturbance {
+            est.iter_mut()
+                .chain(truth.iter_mut())
+                .for_each(|s| s.window(t0, t1));
+        }
+        for (_, g) in self
+            .joint_torques
+            .iter_mut()
+            .chain(self.internal_forces.iter_mut())
+        {
+            g.iter_mut().for_each(|s| s.window(t0, t1));
+        }
+    }
+
     /// Reads the run at `path`.
     pub fn load(path: &Path) -> Result<RunData, PlotError> {
         let log = coop_log::read(path).map_err(|source| PlotError::Log {

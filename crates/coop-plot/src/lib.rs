@@ -55,6 +55,32 @@ pub enum PlotError {
         /// Runs given.
         runs: usize,
     },
+    /// A figure name [`PlotOptions::only`] does not know.
+    #[error("no figure `{name}`: the figures are {known}")]
+    UnknownFigure {
+        /// The name given.
+        name: String,
+        /// The names there are.
+        known: String,
+    },
+    /// A time window that is empty or not finite.
+    #[error("time window {t0}:{t1}: give finite times with t0 < t1 (s)")]
+    BadWindow {
+        /// Start (s).
+        t0: f64,
+        /// End (s).
+        t1: f64,
+    },
+    /// A run with no sample inside the time window.
+    #[error("`{}` has no sample between {t0} s and {t1} s", path.display())]
+    EmptyWindow {
+        /// The MCAP file.
+        path: PathBuf,
+        /// Start (s).
+        t0: f64,
+        /// End (s).
+        t1: f64,
+    },
     /// Planar and spatial runs in one call: their axes differ (x, y, θ against x, y, z, rx, ry, rz).
     #[error(
         "`{}` is a planar run and `{}` a spatial one: plot planar and spatial runs in separate calls",
@@ -241,25 +267,65 @@ pub fn plot_runs<P: AsRef<Path>>(
     mcaps: &[P],
     out_dir: impl AsRef<Path>,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    plot_runs_labelled(mcaps, &[], out_dir)
+    plot_runs_with(mcaps, &PlotOptions::default(), out_dir)
 }
 
-/// [`plot_runs`] with the legend labels given, one per run in order (`labels` empty: automatic).
-pub fn plot_runs_labelled<P: AsRef<Path>>(
+/// The figure names [`PlotOptions::only`] takes: [`FIGURES`]' stems, `run_` for `<run>_`.
+pub const FIGURE_NAMES: &[&str] = &[
+    "path",
+    "pose",
+    "tracking_error",
+    "run_tracking_error",
+    "disturbance",
+    "sigma",
+    "control",
+    "joint_torques",
+    "internal_forces",
+];
+
+/// Options of [`plot_runs_with`]; the default draws every figure of every sample.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlotOptions {
+    /// Legend labels, one per run in order (empty: [`legend_labels`]).
+    pub labels: Vec<String>,
+    /// Only the samples with t0 ≤ t ≤ t1 (s).
+    pub window: Option<(f64, f64)>,
+    /// Only these figures (names from [`FIGURE_NAMES`]; empty: all).
+    pub only: Vec<String>,
+}
+
+/// [`plot_runs`] with options: legend labels, a time window, a choice of figures.
+pub fn plot_runs_with<P: AsRef<Path>>(
     mcaps: &[P],
-    labels: &[String],
+    opts: &PlotOptions,
     out_dir: impl AsRef<Path>,
 ) -> Result<Vec<PathBuf>, PlotError> {
     if mcaps.is_empty() {
         return Err(PlotError::NoRuns);
     }
+    let labels = &opts.labels;
     if !labels.is_empty() && labels.len() != mcaps.len() {
         return Err(PlotError::LabelCount {
             labels: labels.len(),
             runs: mcaps.len(),
         });
     }
-    let runs = mcaps
+    if let Some(bad) = opts
+        .only
+        .iter()
+        .find(|n| !FIGURE_NAMES.contains(&n.as_str()))
+    {
+        return Err(PlotError::UnknownFigure {
+            name: bad.clone(),
+            known: FIGURE_NAMES.join(", "),
+        });
+    }
+    if let Some((t0, t1)) = opts.window {
+        if !(t0.is_finite() && t1.is_finite() && t0 < t1) {
+            return Err(PlotError::BadWindow { t0, t1 });
+        }
+    }
+    let mut runs = mcaps
         .iter()
         .map(|p| RunData::load(p.as_ref()))
         .collect::<Result<Vec<_>, _>>()?;
@@ -272,12 +338,29 @@ pub fn plot_runs_labelled<P: AsRef<Path>>(
             spatial: s.path.clone(),
         });
     }
+    if let Some((t0, t1)) = opts.window {
+        for r in &mut runs {
+            r.window(t0, t1);
+            if r.error.iter().all(|s| s.t.is_empty()) {
+                return Err(PlotError::EmptyWindow {
+                    path: r.path.clone(),
+                    t0,
+                    t1,
+                });
+            }
+        }
+    }
     let labels = if labels.is_empty() {
         legend_labels(&runs)
     } else {
         labels.to_vec()
     };
-    draw_runs(&runs, &labels, out_dir.as_ref())
+    draw_runs(&runs, &labels, &opts.only, out_dir.as_ref())
+}
+
+/// True when `name` is among the chosen figures (all when none are chosen).
+fn keep(only: &[String], name: &str) -> bool {
+    only.is_empty() || only.iter().any(|n| n == name)
 }
 
 /// Legend labels of runs plotted together: each run's scenario name; where runs share it,
@@ -329,10 +412,11 @@ pub fn legend_labels(runs: &[RunData]) -> Vec<String> {
         .collect()
 }
 
-/// The figures of [`plot_runs_labelled`] for loaded runs.
+/// The figures of [`plot_runs_with`] for loaded runs.
 fn draw_runs(
     runs: &[RunData],
     labels: &[String],
+    only: &[String],
     out_dir: &Path,
 ) -> Result<Vec<PathBuf>, PlotError> {
     std::fs::create_dir_all(out_dir).map_err(|source| PlotError::OutputDir {
@@ -373,7 +457,9 @@ fn draw_runs(
             width: 900,
             panel_height: 820,
         };
-        files.extend(render(&fig, out_dir, "path")?);
+        if keep(only, "path") {
+            files.extend(render(&fig, out_dir, "path")?);
+        }
     }
     // Fig. 4 over time: each pose coordinate (positions, and θ for planar objects).
     {
@@ -403,7 +489,9 @@ fn draw_runs(
             width: WIDTH,
             panel_height: PANEL_H,
         };
-        files.extend(render(&fig, out_dir, "pose")?);
+        if keep(only, "pose") {
+            files.extend(render(&fig, out_dir, "pose")?);
+        }
     }
     // Figs. 5–7 overlaid.
     {
@@ -431,10 +519,12 @@ fn draw_runs(
             width: WIDTH,
             panel_height: PANEL_H,
         };
-        files.extend(render(&fig, out_dir, "tracking_error")?);
+        if keep(only, "tracking_error") {
+            files.extend(render(&fig, out_dir, "tracking_error")?);
+        }
     }
     for (i, r) in runs.iter().enumerate() {
-        files.extend(run_figures(r, &labels[i], &slugs[i], out_dir)?);
+        files.extend(run_figures(r, &labels[i], &slugs[i], out_dir, only)?);
     }
     Ok(files)
 }
@@ -485,6 +575,7 @@ fn run_figures(
     label: &str,
     slug: &str,
     out: &Path,
+    only: &[String],
 ) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
     let ctl = if r.controller.is_empty()
@@ -502,7 +593,9 @@ fn run_figures(
         |n| format!("e_{} ({})", axis_label(n), axis_unit(n)),
         false,
     );
-    files.extend(render(&fig, out, &format!("{slug}_tracking_error"))?);
+    if keep(only, "run_tracking_error") {
+        files.extend(render(&fig, out, &format!("{slug}_tracking_error"))?);
+    }
     // Fig. 3.
     if let Some((est, truth)) = &r.disturbance {
         let panels = est
@@ -529,7 +622,9 @@ fn run_figures(
             width: WIDTH,
             panel_height: PANEL_H,
         };
-        files.extend(render(&fig, out, &format!("{slug}_disturbance"))?);
+        if keep(only, "disturbance") {
+            files.extend(render(&fig, out, &format!("{slug}_disturbance"))?);
+        }
     }
     // Fig. 8.
     if let Some(sigma) = &r.sigma {
@@ -539,7 +634,9 @@ fn run_figures(
             |n| format!("σ_{} ({}/s)", axis_label(n), axis_unit(n)),
             false,
         );
-        files.extend(render(&fig, out, &format!("{slug}_sigma"))?);
+        if keep(only, "sigma") {
+            files.extend(render(&fig, out, &format!("{slug}_sigma"))?);
+        }
     }
     // Figs. 9–11.
     let fig = per_component(
@@ -548,7 +645,9 @@ fn run_figures(
         |n| format!("u_{n} ({})", force_unit(n)),
         true,
     );
-    files.extend(render(&fig, out, &format!("{slug}_control"))?);
+    if keep(only, "control") {
+        files.extend(render(&fig, out, &format!("{slug}_control"))?);
+    }
     // Joint torques and internal forces.
     let arms_fig = |title: String,
                     what: &str,
@@ -583,7 +682,9 @@ fn run_figures(
             &r.joint_torques,
             &|_| "N·m or N".to_string(),
         );
-        files.extend(render(&fig, out, &format!("{slug}_joint_torques"))?);
+        if keep(only, "joint_torques") {
+            files.extend(render(&fig, out, &format!("{slug}_joint_torques"))?);
+        }
     }
     if !r.internal_forces.is_empty() {
         let fig = arms_fig(
@@ -598,7 +699,9 @@ fn run_figures(
                 }
             },
         );
-        files.extend(render(&fig, out, &format!("{slug}_internal_forces"))?);
+        if keep(only, "internal_forces") {
+            files.extend(render(&fig, out, &format!("{slug}_internal_forces"))?);
+        }
     }
     Ok(files)
 }

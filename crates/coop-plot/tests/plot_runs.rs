@@ -191,13 +191,17 @@ fn runs_of_one_scenario_are_labelled_by_controller() {
         "title names it once"
     );
     let labels: Vec<String> = ["A", "B", "C"].map(String::from).to_vec();
-    coop_plot::plot_runs_labelled(&paths, &labels, d.join("g")).unwrap();
+    let with = |labels: &[String]| coop_plot::PlotOptions {
+        labels: labels.to_vec(),
+        ..Default::default()
+    };
+    coop_plot::plot_runs_with(&paths, &with(&labels), d.join("g")).unwrap();
     let svg = std::fs::read_to_string(d.join("g/tracking_error.svg")).unwrap();
     assert!(
         svg.contains("\nA\n") && svg.contains("\nC\n"),
         "given labels in the legend"
     );
-    let e = coop_plot::plot_runs_labelled(&paths, &labels[..2], d.join("h"))
+    let e = coop_plot::plot_runs_with(&paths, &with(&labels[..2]), d.join("h"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("2 label(s) for 3 run(s)"), "{e}");
@@ -230,4 +234,67 @@ fn errors_name_the_file() {
         e.contains("other.mcap") && e.contains("/object/pose"),
         "{e}"
     );
+}
+
+/// `window` keeps the samples in [t0, t1] in every figure, `only` draws the figures named; bad
+/// values are errors that say what is allowed.
+#[test]
+fn window_and_only() {
+    let d = tmp("window");
+    let a = d.join("a.mcap");
+    write_log(&a, "w", true, 600); // 6 s at 100 Hz
+    let opts = coop_plot::PlotOptions {
+        window: Some((1.0, 2.0)),
+        only: vec!["tracking_error".into(), "control".into()],
+        ..Default::default()
+    };
+    let files = coop_plot::plot_runs_with(&[&a], &opts, d.join("f")).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "tracking_error.png",
+            "tracking_error.svg",
+            "w_control.png",
+            "w_control.svg"
+        ]
+    );
+    // The time axis covers the window, not the run: ticks of 1.x s, none of 3 or 5 s.
+    let svg = std::fs::read_to_string(d.join("f/tracking_error.svg")).unwrap();
+    assert!(svg.contains("\n1.4\n"), "ticks inside the window");
+    assert!(
+        !svg.contains("\n5\n") && !svg.contains("\n3\n"),
+        "no tick outside it"
+    );
+    let mut r = coop_plot::RunData::load(&a).unwrap();
+    r.window(1.0, 2.0);
+    assert_eq!(r.error[0].t.len(), 101, "1.00 … 2.00 s at 100 Hz");
+    assert_eq!(r.error[0].t.len(), r.error[0].v.len());
+    assert!(r.error[0].t.iter().all(|&t| (1.0..=2.0).contains(&t)));
+    let bad = |opts: coop_plot::PlotOptions| {
+        coop_plot::plot_runs_with(&[&a], &opts, d.join("g"))
+            .unwrap_err()
+            .to_string()
+    };
+    let e = bad(coop_plot::PlotOptions {
+        only: vec!["nope".into()],
+        ..Default::default()
+    });
+    assert!(
+        e.contains("no figure `nope`") && e.contains("run_tracking_error"),
+        "{e}"
+    );
+    let e = bad(coop_plot::PlotOptions {
+        window: Some((2.0, 1.0)),
+        ..Default::default()
+    });
+    assert!(e.contains("time window 2:1"), "{e}");
+    let e = bad(coop_plot::PlotOptions {
+        window: Some((100.0, 200.0)),
+        ..Default::default()
+    });
+    assert!(e.contains("no sample between 100 s and 200 s"), "{e}");
 }

@@ -57,6 +57,13 @@ pub struct PlotArgs {
     /// the controller and the log's directory where runs share it).
     #[arg(long = "label", value_name = "NAME")]
     pub labels: Vec<String>,
+    /// Only the samples between T0 and T1 s (e.g. 0:1 for the transients of the first second).
+    #[arg(long, value_name = "T0:T1", value_parser = parse_window)]
+    pub window: Option<(f64, f64)>,
+    /// Only these figures, comma-separated (path, pose, tracking_error, run_tracking_error,
+    /// disturbance, sigma, control, joint_torques, internal_forces).
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub only: Vec<String>,
     /// With a sweep's results.csv (`coop sweep`; docs/sweeps.md): the column on the x axis.
     #[arg(long, value_name = "KEY")]
     pub x: Option<String>,
@@ -78,9 +85,10 @@ fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, PlotCommandError> {
             "a results.csv is plotted alone, with --x KEY and --y FIELD".into(),
         ));
     };
-    if !args.labels.is_empty() {
+    if !args.labels.is_empty() || args.window.is_some() || !args.only.is_empty() {
         return Err(PlotCommandError::Usage(
-            "--label is for run logs; a sweep's lines are named by --group".into(),
+            "--label, --window and --only are for run logs (a sweep's lines are named by --group)"
+                .into(),
         ));
     }
     let spec = coop_plot::ResultsPlot {
@@ -105,7 +113,12 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
             "--x, --y, --group and --log-y are for a sweep's results.csv".into(),
         ));
     } else {
-        coop_plot::plot_runs_labelled(&args.runs, &args.labels, &args.out)?
+        let opts = coop_plot::PlotOptions {
+            labels: args.labels.clone(),
+            window: args.window,
+            only: args.only.clone(),
+        };
+        coop_plot::plot_runs_with(&args.runs, &opts, &args.out)?
     };
     let mut text = String::new();
     for f in &files {
@@ -114,4 +127,13 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
     }
     print(&text)?;
     Ok(())
+}
+
+/// `T0:T1` in seconds.
+fn parse_window(text: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("`{text}`: give T0:T1 in seconds, e.g. 0:1.5");
+    let (a, b) = text.split_once(':').ok_or_else(bad)?;
+    let t0: f64 = a.trim().parse().map_err(|_| bad())?;
+    let t1: f64 = b.trim().parse().map_err(|_| bad())?;
+    Ok((t0, t1))
 }
