@@ -103,6 +103,7 @@ fn plot_refuses_mixed_object_spaces_and_takes_labels() {
             "--quiet",
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(common::check_layout(&out) > 20, "{name}");
         logs.push(out.join("run.mcap").display().to_string());
     }
     let figs = dir.join("figs").display().to_string();

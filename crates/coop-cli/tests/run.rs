@@ -75,6 +75,7 @@ fn coop_run_writes_mcap_and_summary() {
         serde_json::from_slice(&log.attachment("summary.json").unwrap().data).unwrap();
     assert_eq!(embedded, summary);
     assert_eq!(embedded["mcap_messages"], c.values().sum::<u64>());
+    assert!(common::check_layout(&out) > 20);
     assert!(!c.contains_key("/observer/theta"), "CTC runs no observer");
     // With an observer, both observer channels are there.
     let out2 = dir.join("out-ftismc");

@@ -55,7 +55,7 @@ pub fn export_csv(log: &LogFile, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
 
 /// The number fields of a JSON schema as paths, in the schema's `required` order (which is the
 /// order coop-log writes the fields in).
-fn number_fields(schema: &Value, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+pub(crate) fn number_fields(schema: &Value, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
     match schema.get("type").and_then(Value::as_str) {
         Some("number") => out.push(prefix.clone()),
         Some("object") => {

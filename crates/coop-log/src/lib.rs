@@ -19,6 +19,7 @@
 mod error;
 mod export;
 pub mod foxglove;
+mod layout;
 mod reader;
 pub mod run;
 mod signal;
@@ -27,6 +28,7 @@ mod writer;
 pub use error::LogError;
 pub use export::export_csv;
 pub use foxglove::{FrameTree, LogLevel, SceneLayout, Timestamp};
+pub use layout::foxglove_layout;
 pub use reader::{read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord};
 pub use run::{
     planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace, RunLayout, RunLog,

@@ -262,7 +262,30 @@ impl Sink for McapSink {
                 summary.mcap_messages
             )));
         }
-        Ok(())
+        self.write_layout()
+    }
+}
+
+impl McapSink {
+    /// `layout.json` beside the log: a Foxglove layout made from the finished log's own channels
+    /// (coop-log's `foxglove_layout`), so its plots name this run's arms, joints and axes.
+    fn write_layout(&self) -> Result<(), SimError> {
+        let file = coop_log::read(&self.path).map_err(out_err)?;
+        let layout = coop_log::foxglove_layout(&file);
+        // run.mcap → layout.json; another name.mcap → name.layout.json.
+        let stem = self
+            .path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned());
+        let name = match stem.as_deref() {
+            Some("run") | None => "layout.json".to_string(),
+            Some(s) => format!("{s}.layout.json"),
+        };
+        let path = self.path.with_file_name(name);
+        let text =
+            serde_json::to_vec_pretty(&layout).map_err(|e| SimError::Output(e.to_string()))?;
+        std::fs::write(&path, text)
+            .map_err(|e| SimError::Output(format!("cannot write `{}`: {e}", path.display())))
     }
 }
 

@@ -16,3 +16,48 @@ pub fn coop(args: &[&str]) -> Output {
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
+
+/// The layout.json beside a run log: every plotted path names a number field of a message on its
+/// topic, and the panels cover each arm's joints; returns the number of paths.
+pub fn check_layout(run_dir: &std::path::Path) -> usize {
+    let layout: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("layout.json")).unwrap())
+            .unwrap();
+    let log = coop_log::read(run_dir.join("run.mcap")).unwrap();
+    let mut n = 0;
+    for (id, panel) in layout["configById"].as_object().unwrap() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            let path = p["value"].as_str().unwrap();
+            let (topic, field) = path.split_once('.').unwrap();
+            let msgs = log
+                .messages(topic)
+                .unwrap_or_else(|e| panic!("{id}: {path}: {e}"));
+            let first = &msgs
+                .first()
+                .unwrap_or_else(|| panic!("{path}: no message"))
+                .value;
+            let v = field.split('.').try_fold(first, |v, k| v.get(k));
+            assert!(
+                v.is_some_and(|v| v.is_number()),
+                "{id}: {path} is not a number field"
+            );
+            n += 1;
+        }
+    }
+    for c in log.channels() {
+        if c.topic.ends_with("/joint_state") {
+            for j in c.metadata["joints"].split(',') {
+                let want = format!("{}.effort.{j}", c.topic);
+                assert!(
+                    layout["configById"]["Plot!torques"]["paths"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .any(|p| p["value"] == want.as_str()),
+                    "{want} not plotted"
+                );
+            }
+        }
+    }
+    n
+}
