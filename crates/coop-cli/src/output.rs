@@ -25,3 +25,13 @@ pub fn ordered_json_object(entries: &[(&str, serde_json::Value)]) -> String {
         .collect();
     format!("{{{}}}", body.join(","))
 }
+
+/// Prints one path per line (the files a command wrote), as [`print`].
+pub fn print_paths(files: &[std::path::PathBuf]) -> Result<(), CliError> {
+    let mut text = String::new();
+    for f in files {
+        text.push_str(&f.display().to_string());
+        text.push('\n');
+    }
+    print(&text)
+}

@@ -3,23 +3,14 @@
 use std::path::PathBuf;
 
 mod common;
-use common::{coop, repo};
+use common::coop;
 
 #[test]
 fn export_writes_one_csv_per_signal_channel() {
     let dir = std::env::temp_dir().join(format!("coop-export-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let common = repo().join("examples/dual_two_link/common.toml");
-    let scenario = dir.join("e.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "include = {:?}\nname = \"e\"\ncontroller = \"ftismc_tuned\"\n[simulation]\nduration = 0.2\n",
-            common.display().to_string()
-        ),
-    )
-    .unwrap();
+    let scenario = common::short_scenario(&dir, "e", "dual_two_link", Some("ftismc_tuned"), 0.2);
     let run = dir.join("run");
     let o = coop(&[
         "run",

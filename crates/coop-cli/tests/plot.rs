@@ -84,16 +84,9 @@ fn plot_refuses_mixed_object_spaces_and_takes_labels() {
     let dir = std::env::temp_dir().join(format!("coop-plot-mixed-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let root = common::repo();
     let mut logs = Vec::new();
     for (name, example) in [("planar", "dual_two_link"), ("spatial", "dual_arm_spatial")] {
-        let common = root.join("examples").join(example).join("common.toml");
-        let p = dir.join(format!("{name}.toml"));
-        let text = format!(
-            "include = {:?}\nname = \"{name}\"\ncontroller = \"ctc\"\n[simulation]\nduration = 0.1\n",
-            common.display().to_string()
-        );
-        std::fs::write(&p, text).unwrap();
+        let p = common::short_scenario(&dir, name, example, Some("ctc"), 0.1);
         let out = dir.join(name);
         let o = coop(&[
             "run",

@@ -13,14 +13,7 @@ fn tmp(name: &str) -> PathBuf {
 
 /// A 0.5-s scenario including the dual_two_link example's common part.
 fn scenario(dir: &Path) -> PathBuf {
-    let common = repo().join("examples/dual_two_link/common.toml");
-    let p = dir.join("cli.toml");
-    let text = format!(
-        "include = {:?}\nname = \"cli\"\n[simulation]\nduration = 0.5\n",
-        common.display().to_string()
-    );
-    std::fs::write(&p, text).unwrap();
-    p
+    common::short_scenario(dir, "cli", "dual_two_link", None, 0.5)
 }
 
 fn counts(mcap: &Path) -> std::collections::BTreeMap<String, u64> {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::output::print;
+use crate::output::print_paths;
 
 /// Arguments of `coop export`.
 #[derive(Debug, Args)]
@@ -28,11 +28,6 @@ pub struct ExportArgs {
 pub fn run(args: &ExportArgs) -> Result<(), Box<dyn std::error::Error>> {
     let log = coop_log::read(&args.log)?;
     let files = coop_log::export_csv(&log, &args.csv)?;
-    let mut text = String::new();
-    for f in &files {
-        text.push_str(&f.display().to_string());
-        text.push('\n');
-    }
-    print(&text)?;
+    print_paths(&files)?;
     Ok(())
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::error::CliError;
-use crate::output::print;
+use crate::output::print_paths;
 
 /// What can go wrong in `coop plot`.
 #[derive(Debug, thiserror::Error)]
@@ -120,12 +120,7 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
         };
         coop_plot::plot_runs_with(&args.runs, &opts, &args.out)?
     };
-    let mut text = String::new();
-    for f in &files {
-        text.push_str(&f.display().to_string());
-        text.push('\n');
-    }
-    print(&text)?;
+    print_paths(&files)?;
     Ok(())
 }
 

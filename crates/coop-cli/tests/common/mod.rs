@@ -61,3 +61,23 @@ pub fn check_layout(run_dir: &std::path::Path) -> usize {
     }
     n
 }
+
+/// A scenario file `dir/<name>.toml` that includes `examples/<example>/common.toml`, named `name`,
+/// running `controller` (or the example's default) for `duration` s.
+pub fn short_scenario(
+    dir: &std::path::Path,
+    name: &str,
+    example: &str,
+    controller: Option<&str>,
+    duration: f64,
+) -> PathBuf {
+    let common = repo().join("examples").join(example).join("common.toml");
+    let controller = controller.map_or(String::new(), |c| format!("controller = \"{c}\"\n"));
+    let text = format!(
+        "include = {:?}\nname = \"{name}\"\n{controller}[simulation]\nduration = {duration:?}\n",
+        common.display().to_string()
+    );
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
