@@ -300,6 +300,18 @@ pub fn plot_runs_with<P: AsRef<Path>>(
     opts: &PlotOptions,
     out_dir: impl AsRef<Path>,
 ) -> Result<Vec<PathBuf>, PlotError> {
+    plot_runs_reporting(mcaps, opts, out_dir, &mut |_| {})
+}
+
+/// [`plot_runs_with`] that says what it does as it goes: `report` gets "reading FILE" before each
+/// log is read and "drawing the figures of RUN" before each run's figures (a progress display for
+/// large logs).
+pub fn plot_runs_reporting<P: AsRef<Path>>(
+    mcaps: &[P],
+    opts: &PlotOptions,
+    out_dir: impl AsRef<Path>,
+    report: &mut dyn FnMut(&str),
+) -> Result<Vec<PathBuf>, PlotError> {
     if mcaps.is_empty() {
         return Err(PlotError::NoRuns);
     }
@@ -327,7 +339,10 @@ pub fn plot_runs_with<P: AsRef<Path>>(
     }
     let mut runs = mcaps
         .iter()
-        .map(|p| RunData::load(p.as_ref()))
+        .map(|p| {
+            report(&format!("reading {}", p.as_ref().display()));
+            RunData::load(p.as_ref())
+        })
         .collect::<Result<Vec<_>, _>>()?;
     if let (Some(p), Some(s)) = (
         runs.iter().find(|r| !r.spatial),
@@ -355,7 +370,7 @@ pub fn plot_runs_with<P: AsRef<Path>>(
     } else {
         labels.to_vec()
     };
-    draw_runs(&runs, &labels, &opts.only, out_dir.as_ref())
+    draw_runs(&runs, &labels, &opts.only, out_dir.as_ref(), report)
 }
 
 /// True when `name` is among the chosen figures (all when none are chosen).
@@ -418,6 +433,7 @@ fn draw_runs(
     labels: &[String],
     only: &[String],
     out_dir: &Path,
+    report: &mut dyn FnMut(&str),
 ) -> Result<Vec<PathBuf>, PlotError> {
     std::fs::create_dir_all(out_dir).map_err(|source| PlotError::OutputDir {
         path: out_dir.to_path_buf(),
@@ -427,6 +443,7 @@ fn draw_runs(
     let mut files = Vec::new();
     let color = |i: usize| PALETTE[i % PALETTE.len()];
 
+    report("drawing the figures of all runs");
     // Fig. 4: path in the plane, all runs.
     {
         let mut lines = vec![Line {
@@ -524,6 +541,7 @@ fn draw_runs(
         }
     }
     for (i, r) in runs.iter().enumerate() {
+        report(&format!("drawing the figures of {}", labels[i]));
         files.extend(run_figures(r, &labels[i], &slugs[i], out_dir, only)?);
     }
     Ok(files)

@@ -298,3 +298,25 @@ fn window_and_only() {
     });
     assert!(e.contains("no sample between 100 s and 200 s"), "{e}");
 }
+
+/// `plot_runs_reporting` says what it reads and draws, in order.
+#[test]
+fn reporting_says_what_it_does() {
+    let d = tmp("report");
+    let (a, b) = (d.join("a.mcap"), d.join("b.mcap"));
+    write_log(&a, "one", false, 50);
+    write_log(&b, "two", false, 50);
+    let mut said = Vec::new();
+    coop_plot::plot_runs_reporting(&[&a, &b], &Default::default(), d.join("f"), &mut |m| {
+        said.push(m.to_string())
+    })
+    .unwrap();
+    assert_eq!(said.len(), 5, "{said:?}");
+    assert!(said[0].starts_with("reading ") && said[0].ends_with("a.mcap"));
+    assert!(said[1].ends_with("b.mcap"));
+    assert_eq!(said[2], "drawing the figures of all runs");
+    assert_eq!(
+        said[3..],
+        ["drawing the figures of one", "drawing the figures of two"]
+    );
+}

@@ -118,7 +118,15 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
             window: args.window,
             only: args.only.clone(),
         };
-        coop_plot::plot_runs_with(&args.runs, &opts, &args.out)?
+        // A spinner with what is being read or drawn (large logs take a while); indicatif draws
+        // nothing when stderr is not a terminal.
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        let files = coop_plot::plot_runs_reporting(&args.runs, &opts, &args.out, &mut |m| {
+            bar.set_message(m.to_string())
+        });
+        bar.finish_and_clear();
+        files?
     };
     print_paths(&files)?;
     Ok(())
