@@ -8,9 +8,9 @@ use nalgebra::{DMatrix, DVector};
 /// `c = alpha · a · b + beta · c` on contiguous column-major storage (nalgebra's `gemm` hands sizes
 /// > 5 to matrixmultiply, which allocates packing buffers). `beta == 0` overwrites `c`.
 pub fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
-    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    let (m, k) = (a.nrows(), a.ncols());
     debug_assert_eq!(b.nrows(), k);
-    debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
+    debug_assert_eq!((c.nrows(), c.ncols()), (m, b.ncols()));
     let (a_s, b_s) = (a.as_slice(), b.as_slice());
     for (cj, bj) in c
         .as_mut_slice()
@@ -31,14 +31,13 @@ pub fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, 
             }
         }
     }
-    let _ = n;
 }
 
 /// `c = alpha · aᵀ · b + beta · c` on contiguous column-major storage.
 pub fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
-    let (k, m, n) = (a.nrows(), a.ncols(), b.ncols());
+    let (k, m) = (a.nrows(), a.ncols());
     debug_assert_eq!(b.nrows(), k);
-    debug_assert_eq!((c.nrows(), c.ncols()), (m, n));
+    debug_assert_eq!((c.nrows(), c.ncols()), (m, b.ncols()));
     let (a_s, b_s) = (a.as_slice(), b.as_slice());
     for (cj, bj) in c
         .as_mut_slice()
@@ -54,7 +53,6 @@ pub fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>,
             };
         }
     }
-    let _ = n;
 }
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of the symmetric matrix `a` (only the lower triangle is

@@ -32,12 +32,10 @@ pub fn export_csv(log: &LogFile, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
     let mut files = Vec::with_capacity(channels.len());
     for c in channels {
         let schema: Value =
-            serde_json::from_str(&c.schema).map_err(|source| LogError::BadMessage {
+            serde_json::from_str(&c.schema).map_err(|e| LogError::InvalidChannel {
                 path: log.path().to_path_buf(),
                 topic: c.topic.clone(),
-                index: 0,
-                log_time: 0,
-                source,
+                reason: format!("the JSON Schema is not valid JSON: {e}"),
             })?;
         let mut columns = Vec::new();
         number_fields(&schema, &mut Vec::new(), &mut columns);

@@ -1,12 +1,12 @@
 //! A Foxglove layout for one run log, made from the log's own channels and schemas, so that every
 //! plotted path names a field the log has (the arms', joints' and axes' own names, whatever the
-//! robot). coop-sim writes it as `layout.json` beside `run.mcap`; Foxglove imports it with
-//! "Import layout from file". docs/foxglove_layout.json is the same layout for the paper's pair.
+//! robot). coop-sim writes it as `layout.json` beside `run.mcap` ([`crate::RunLog::foxglove_layout`],
+//! from the channels as registered); Foxglove imports it with "Import layout from file".
+//! docs/foxglove_layout.json is the same layout for the paper's pair.
 
 use serde_json::{json, Value};
 
 use crate::export::number_fields;
-use crate::reader::LogFile;
 use crate::run::topics;
 
 const COLORS: [&str; 10] = [
@@ -14,21 +14,21 @@ const COLORS: [&str; 10] = [
     "#9c755f", "#bab0ab",
 ];
 
-/// The Foxglove layout of `log`: a 3D panel (`/tf`, `/scene`), the events, and plot panels of
-/// the tracking error, the pose against the reference, the control wrench, σ (FTISMC runs), the
-/// observer (runs with one), each arm's joint efforts and the grasp forces. Plot paths are
-/// `topic.field.subfield` of fields the log's schemas declare; a channel the log lacks gives no
-/// panel.
-pub fn foxglove_layout(log: &LogFile) -> Value {
+/// The Foxglove layout of a log with `channels` (topic, JSON Schema): a 3D panel (`/tf`,
+/// `/scene`), the events, and plot panels of the tracking error, the pose against the reference,
+/// the control wrench, σ (FTISMC runs), the observer (runs with one), each arm's joint efforts and
+/// the grasp forces. Plot paths are `topic.field.subfield` of fields the schemas declare; a
+/// channel the log lacks gives no panel. A log being written gives its channels with
+/// [`crate::RunLog::foxglove_layout`]; for a finished file, pair each [`crate::ChannelInfo`]'s
+/// topic with its parsed `schema`.
+pub fn foxglove_layout<'a>(channels: impl IntoIterator<Item = (&'a str, &'a Value)>) -> Value {
+    let channels: Vec<(&str, &Value)> = channels.into_iter().collect();
     let paths = |topic: &str, group: Option<&str>| -> Vec<String> {
-        let Some(c) = log.channel(topic) else {
-            return Vec::new();
-        };
-        let Ok(schema) = serde_json::from_str::<Value>(&c.schema) else {
+        let Some((_, schema)) = channels.iter().find(|(t, _)| *t == topic) else {
             return Vec::new();
         };
         let mut fields = Vec::new();
-        number_fields(&schema, &mut Vec::new(), &mut fields);
+        number_fields(schema, &mut Vec::new(), &mut fields);
         fields
             .into_iter()
             .filter(|f| group.map_or(true, |g| f.first().is_some_and(|h| h == g)))
@@ -72,10 +72,10 @@ pub fn foxglove_layout(log: &LogFile) -> Value {
         (
             "Plot!torques",
             "Joint efforts (N m, N)",
-            log.channels()
+            channels
                 .iter()
-                .filter(|c| c.topic.starts_with("/arms/") && c.topic.ends_with("/joint_state"))
-                .flat_map(|c| paths(&c.topic, Some("effort")))
+                .filter(|(t, _)| t.starts_with("/arms/") && t.ends_with("/joint_state"))
+                .flat_map(|(t, _)| paths(t, Some("effort")))
                 .collect(),
         ),
         (

@@ -545,6 +545,12 @@ impl RunLog {
             .attach("summary.json", "application/json", &text)
     }
 
+    /// A Foxglove layout for this log, from its channels as registered
+    /// ([`crate::foxglove_layout`]).
+    pub fn foxglove_layout(&self) -> serde_json::Value {
+        crate::foxglove_layout(self.logger.channels())
+    }
+
     /// Messages logged so far (see [`Logger::messages_logged`]).
     pub fn messages_logged(&self) -> u64 {
         self.logger.messages_logged()

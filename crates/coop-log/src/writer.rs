@@ -169,6 +169,8 @@ enum Command {
 pub struct Logger {
     path: PathBuf,
     topics: Vec<String>,
+    /// The JSON Schema of each channel, as registered (same order as `topics`).
+    schemas: Vec<serde_json::Value>,
     batch: Vec<u8>,
     commands: Option<SyncSender<Command>>,
     recycled: Receiver<Vec<u8>>,
@@ -249,6 +251,7 @@ impl Logger {
         Ok(Logger {
             path,
             topics: Vec::new(),
+            schemas: Vec::new(),
             batch: Vec::with_capacity(BATCH_BYTES + 4096),
             commands: Some(commands),
             recycled,
@@ -264,6 +267,11 @@ impl Logger {
     /// The file being written.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The channels registered so far: topic and JSON Schema, in registration order.
+    pub fn channels(&self) -> impl Iterator<Item = (&str, &serde_json::Value)> {
+        self.topics.iter().map(String::as_str).zip(&self.schemas)
     }
 
     /// Messages logged so far, all channels: before [`Logger::finish`], the count its
@@ -371,11 +379,11 @@ impl Logger {
         if self.topics.len() >= usize::from(u16::MAX) - 1 {
             return Err(invalid("too many channels".into()));
         }
-        match serde_json::from_str::<serde_json::Value>(schema) {
-            Ok(serde_json::Value::Object(_)) => {}
+        let parsed = match serde_json::from_str::<serde_json::Value>(schema) {
+            Ok(v @ serde_json::Value::Object(_)) => v,
             Ok(_) => return Err(invalid("the JSON Schema is not a JSON object".into())),
             Err(e) => return Err(invalid(format!("the JSON Schema is not valid JSON: {e}"))),
-        }
+        };
         self.flush_batch()?;
         self.send(
             Command::AddChannel {
@@ -387,6 +395,7 @@ impl Logger {
             || format!("register channel {topic}"),
         )?;
         self.topics.push(topic.to_string());
+        self.schemas.push(parsed);
         Ok(ChannelId {
             index: self.topics.len() - 1,
         })

@@ -21,10 +21,13 @@ pub struct Series {
 impl Series {
     /// Keeps the samples with t0 ≤ t ≤ t1.
     fn window(&mut self, t0: f64, t1: f64) {
-        let keep: Vec<bool> = self.t.iter().map(|&t| t >= t0 && t <= t1).collect();
-        let mut k = keep.iter();
-        self.v.retain(|_| *k.next().unwrap_or(&false));
-        self.t.retain(|&t| t >= t0 && t <= t1);
+        (self.t, self.v) = self
+            .t
+            .iter()
+            .zip(&self.v)
+            .filter(|(t, _)| (t0..=t1).contains(*t))
+            .map(|(t, v)| (*t, *v))
+            .unzip();
     }
 }
 

@@ -253,6 +253,7 @@ impl Sink for McapSink {
         summary.mcap_messages = self.log.messages_logged();
         let json = serde_json::to_value(&*summary).map_err(|e| SimError::Output(e.to_string()))?;
         self.log.summary(&json).map_err(out_err)?;
+        let layout = self.log.foxglove_layout();
         let stats = self.log.finish().map_err(out_err)?;
         if stats.messages != summary.mcap_messages {
             return Err(SimError::Output(format!(
@@ -262,16 +263,14 @@ impl Sink for McapSink {
                 summary.mcap_messages
             )));
         }
-        self.write_layout()
+        self.write_layout(&layout)
     }
 }
 
 impl McapSink {
-    /// `layout.json` beside the log: a Foxglove layout made from the finished log's own channels
+    /// `layout.json` beside the log: `layout`, a Foxglove layout made from the log's own channels
     /// (coop-log's `foxglove_layout`), so its plots name this run's arms, joints and axes.
-    fn write_layout(&self) -> Result<(), SimError> {
-        let file = coop_log::read(&self.path).map_err(out_err)?;
-        let layout = coop_log::foxglove_layout(&file);
+    fn write_layout(&self, layout: &serde_json::Value) -> Result<(), SimError> {
         // run.mcap → layout.json; another name.mcap → name.layout.json.
         let stem = self
             .path
@@ -283,7 +282,7 @@ impl McapSink {
         };
         let path = self.path.with_file_name(name);
         let text =
-            serde_json::to_vec_pretty(&layout).map_err(|e| SimError::Output(e.to_string()))?;
+            serde_json::to_vec_pretty(layout).map_err(|e| SimError::Output(e.to_string()))?;
         std::fs::write(&path, text)
             .map_err(|e| SimError::Output(format!("cannot write `{}`: {e}", path.display())))
     }
