@@ -7,7 +7,9 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use coop_sim::{run_scenario, RunOptions, Scenario, ScenarioError, SimError};
+use coop_sim::{
+    run_scenario, LoadOptions, Override, RunOptions, Scenario, ScenarioError, SimError,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// Arguments of `coop run`.
@@ -27,6 +29,10 @@ pub struct RunArgs {
     /// Logging rate in Hz (overrides `logging.rate`; 0 writes no MCAP file).
     #[arg(long)]
     pub log_rate: Option<f64>,
+    /// Override a scenario key by its dotted path after includes (repeatable), e.g.
+    /// `--set controllers.ctc.kp=20 --set simulation.duration=5`; type-checked as in the file.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -80,10 +86,28 @@ fn fmt_axes(names: &[String], v: &[f64]) -> String {
         .join(", ")
 }
 
+/// Loads `path` with the `--controller` and `--set KEY=VALUE` options of `coop run` and `coop
+/// check` (one path: `Scenario::load_with` validates both as it validates the file).
+pub fn load_scenario(
+    path: &std::path::Path,
+    controller: Option<&str>,
+    sets: &[String],
+) -> Result<Scenario, ScenarioError> {
+    let sets = sets
+        .iter()
+        .map(|s| Override::parse(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let options = LoadOptions {
+        controller,
+        sets: &sets,
+    };
+    Scenario::load_with(path, &options)
+}
+
 /// Runs `coop run`.
 pub fn run(args: RunArgs) -> Result<(), RunError> {
-    let mut scenario =
-        Scenario::load(&args.scenario, args.controller.as_deref()).map_err(SimError::from)?;
+    let mut scenario = load_scenario(&args.scenario, args.controller.as_deref(), &args.set)
+        .map_err(SimError::from)?;
     if let Some(rate) = args.log_rate {
         scenario.set_log_rate(rate).map_err(|e| match e {
             ScenarioError::Invalid { message, .. } => RunError::Flag {

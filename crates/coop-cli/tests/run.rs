@@ -231,3 +231,53 @@ fn coop_run_warns_of_a_log_rate_it_cannot_honour() {
     assert!(o.status.success());
     assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
 }
+
+/// `--set KEY=VALUE` overrides a key after the includes, checked as the file's key is: a typo
+/// names the key, a wrong type is refused, and `coop check` takes the same flags.
+#[test]
+fn coop_run_set_overrides_keys_as_the_file_would() {
+    let d = tmp("set");
+    let file = repo().join("examples/dual_two_link/ctc.toml");
+    let f = file.to_str().unwrap();
+    let out = d.join("run");
+    let o = coop(&[
+        "run",
+        f,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--json",
+        "--log-rate",
+        "0",
+        "--set",
+        "simulation.duration=0.25",
+        "--set",
+        "controllers.ctc.kp=20",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["duration_s"], 0.25);
+    assert_eq!(v["control_steps"], 250);
+    assert_eq!(v["gains"]["kp"], 20.0, "{}", v["gains"]);
+
+    for (set, needle) in [
+        ("controllers.ctc.kpp=20", "kpp"),
+        ("simulation.duraton=1", "duraton"),
+        ("simulation.duration=long", "simulation.duration"),
+        ("nokey", "expected KEY=VALUE"),
+    ] {
+        let run = ["run", f, "--set", set, "--out", out.to_str().unwrap()];
+        for args in [&run[..], &["check", f, "--set", set][..]] {
+            let o = coop(args);
+            let cmd = args[0];
+            assert!(!o.status.success(), "{cmd} --set {set}");
+            let e = String::from_utf8_lossy(&o.stderr);
+            assert!(
+                e.contains(&format!("--set {set}")) && e.contains(needle),
+                "{cmd} --set {set}: {e}"
+            );
+        }
+    }
+    let o = coop(&["check", f, "--set", "simulation.duration=2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use coop_sim::feasibility::{self, Feasibility, Level};
-use coop_sim::{Scenario, SimError};
+use coop_sim::SimError;
 
 use crate::error::CliError;
 use crate::output::print;
@@ -40,6 +40,9 @@ pub struct CheckArgs {
     /// Check with this controller entry selected (as `coop run --controller`).
     #[arg(long)]
     pub controller: Option<String>,
+    /// Override a scenario key by its dotted path (repeatable; as `coop run --set`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Print the whole report as JSON (findings, and per arm the start joints, reach, σ_min and
     /// per-joint torque headroom) instead of the text.
     #[arg(long)]
@@ -97,7 +100,8 @@ pub fn run(args: &CheckArgs) -> Result<(), CheckError> {
         arg: "--samples",
         message,
     })?;
-    let s = Scenario::load(&args.scenario, args.controller.as_deref()).map_err(SimError::from)?;
+    let s = crate::cmd_run::load_scenario(&args.scenario, args.controller.as_deref(), &args.set)
+        .map_err(SimError::from)?;
     let f = feasibility::check(&s, args.samples)?;
     if args.json {
         let json = serde_json::to_string_pretty(&f)
