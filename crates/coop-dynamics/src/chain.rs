@@ -295,6 +295,17 @@ impl Chain {
         Some(out)
     }
 
+    /// Unit axis of moving joint `index` (base → tip) in its URDF joint frame (the child link
+    /// frame): the URDF `<axis>`, normalised. `None` if out of range.
+    pub fn joint_axis(&self, index: usize) -> Option<Vector3<f64>> {
+        let b = self.bodies.get(index)?;
+        Some(match &b.to_urdf_frame {
+            // `qt` = B_R_J and the axis is B's z: in J it is J_R_B e_z = qtᵀ e_z.
+            Some(qt) => qt.tr_mul(&Vector3::z()),
+            None => Vector3::z(),
+        })
+    }
+
     /// Pose of the tip link frame relative to the last moving joint's frame (the child link frame
     /// of the last moving joint), or relative to the base link when the chain has no joints.
     pub fn tip_offset(&self) -> Isometry3<f64> {

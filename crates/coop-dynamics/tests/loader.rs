@@ -265,3 +265,32 @@ fn body_poses_are_the_child_link_frames() {
         }
     }
 }
+
+#[test]
+fn joint_axes_are_the_urdf_axes_normalised() {
+    let ur5 = Chain::from_urdf_file(repo().join("robots/ur5.urdf"), "base_link", "tool0").unwrap();
+    let expected = [
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    ];
+    for (i, e) in expected.iter().enumerate() {
+        let a = ur5.joint_axis(i).unwrap();
+        assert!((a - Vector3::from(*e)).norm() < 1e-15, "joint {i}: {a:?}");
+    }
+    assert!(ur5.joint_axis(6).is_none());
+    // A tilted, unnormalised axis: the unit vector along it.
+    let mixed = Chain::from_urdf_file(
+        repo().join("tests/fixtures/urdf/mixed.urdf"),
+        "base_link",
+        "tool",
+    )
+    .unwrap();
+    for i in 0..mixed.dof() {
+        let a = mixed.joint_axis(i).unwrap();
+        assert!((a.norm() - 1.0).abs() < 1e-15, "joint {i}: {a:?}");
+    }
+}
