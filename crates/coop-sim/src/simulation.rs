@@ -297,6 +297,13 @@ impl Simulation {
         b.downcast::<T>().ok()
     }
 
+    /// The attached sink `id` as its own type, left in place (None if the id or the type is
+    /// wrong): a [`TraceSink`]'s traces so far, say.
+    pub fn sink<T: Sink>(&self, id: SinkId) -> Option<&T> {
+        let sink = self.sinks.get(id.0)?.as_ref()?;
+        (sink.as_ref() as &dyn Any).downcast_ref::<T>()
+    }
+
     /// True once the run reached its duration or stopped early.
     pub fn finished(&self) -> bool {
         let s = self.engine.state();
