@@ -74,10 +74,16 @@ fn sinks_do_not_change_the_physics() {
     // A trace sink attached by hand and taken back.
     let mut sim = Simulation::new(&s).unwrap();
     let id = sim.add_sink(Box::new(TraceSink::default()));
+    sim.step().unwrap();
+    // Read in place while attached (and only as its own type).
+    assert_eq!(sim.sink::<TraceSink>(id).unwrap().trace.t.len(), 1);
+    assert!(sim.sink::<coop_sim::McapSink>(id).is_none());
     sim.run().unwrap();
+    assert_eq!(sim.sink::<TraceSink>(id).unwrap().trace.t.len(), 500);
     let tr = sim.remove_sink::<TraceSink>(id).unwrap().trace;
     assert_eq!(tr.q.len(), 500);
     assert!(sim.remove_sink::<TraceSink>(id).is_none(), "taken once");
+    assert!(sim.sink::<TraceSink>(id).is_none(), "gone");
 }
 
 /// Largest |a − b| / max(1, |b|) over the entries.
