@@ -1,0 +1,591 @@
+//! `coop.Scenario`, `coop.Simulation` and `coop.CooperativeController`: coop-sim's step API.
+//!
+//! The Rust objects sit behind a mutex (PyO3 classes must be `Sync`; the simulation is `Send`),
+//! so [`PySimulation::run`] can release the GIL for the whole run.
+
+use std::path::PathBuf;
+use std::sync::{Mutex, MutexGuard};
+
+use coop_sim::disturbance::Disturbance;
+use coop_sim::{
+    CooperativeController, McapSink, Override, Scenario, SimError, Simulation, SinkId, TraceSink,
+};
+use coop_system::ObjectKind;
+use nalgebra::DMatrix;
+use numpy::PyArray1;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+use crate::arrays::{out_matrix, out_vector, vector, with_slice};
+use crate::errors::{scenario_err, sim_err};
+
+/// Steps run between two looks at Python's signal handlers (Ctrl-C) in [`PySimulation::run`].
+const STEPS_PER_SIGNAL_CHECK: u64 = 500;
+
+/// A scenario file with its includes, validated (the same checks as `coop check` and `coop run`).
+#[pyclass(name = "Scenario", module = "coop", frozen)]
+pub struct PyScenario {
+    pub(crate) inner: Scenario,
+}
+
+/// A Python value as a TOML value of an override (`origin` names it in errors).
+fn toml_value(obj: &Bound<'_, PyAny>, origin: &str) -> PyResult<toml::Value> {
+    if obj.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let items: PyResult<Vec<toml::Value>> =
+            obj.try_iter()?.map(|x| toml_value(&x?, origin)).collect();
+        return Ok(toml::Value::Array(items?));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, v) in d.iter() {
+            t.insert(k.extract::<String>()?, toml_value(&v, origin)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    if let Ok(x) = obj.extract::<f64>() {
+        // numpy scalars and other floats.
+        return Ok(toml::Value::Float(x));
+    }
+    Err(PyTypeError::new_err(format!(
+        "{origin}: a value must be a bool, int, float, str, list or dict, got {}",
+        obj.get_type().name()?
+    )))
+}
+
+/// `overrides`: a dict `{dotted key: value}` or a list of `"KEY=VALUE"` texts (as `--set`).
+fn parse_overrides(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Override>> {
+    let Some(obj) = obj else {
+        return Ok(Vec::new());
+    };
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut out = Vec::new();
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            let origin = format!("overrides[{key:?}]");
+            out.push(Override::new(key, toml_value(&v, &origin)?, origin));
+        }
+        return Ok(out);
+    }
+    let texts: Vec<String> = obj.extract().map_err(|_| {
+        PyTypeError::new_err("overrides: expected a dict {key: value} or a list of \"KEY=VALUE\"")
+    })?;
+    texts
+        .iter()
+        .map(|t| Override::parse(t).map_err(scenario_err))
+        .collect()
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads `path` and its includes. `controller` replaces the file's `controller` key (as
+    /// `--controller`); `overrides` sets keys by their dotted path after the includes (as `--set`).
+    #[staticmethod]
+    #[pyo3(signature = (path, controller=None, overrides=None))]
+    fn load(
+        path: PathBuf,
+        controller: Option<&str>,
+        overrides: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyScenario> {
+        let sets = parse_overrides(overrides)?;
+        let options = coop_sim::LoadOptions {
+            controller,
+            sets: &sets,
+        };
+        let inner = Scenario::load_with(&path, &options).map_err(scenario_err)?;
+        Ok(PyScenario { inner })
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// The top file, absolute.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.inner.path.clone()
+    }
+
+    /// Every file read (includes first, the top file last).
+    #[getter]
+    fn files(&self) -> Vec<PathBuf> {
+        self.inner.files.clone()
+    }
+
+    /// The selected controller entry.
+    #[getter]
+    fn controller(&self) -> String {
+        self.inner.controller.clone()
+    }
+
+    /// Every controller entry's name.
+    #[getter]
+    fn controllers(&self) -> Vec<String> {
+        self.inner.controllers.keys().cloned().collect()
+    }
+
+    /// The arms' names, in order (the order of every flat joint array).
+    #[getter]
+    fn arm_names(&self) -> Vec<String> {
+        self.inner.arms.iter().map(|a| a.name.clone()).collect()
+    }
+
+    /// The arms as the scenario gives them (after includes and overrides; paths absolute): a
+    /// list of dicts with `name`, `urdf`, `base_link`, `tip_link`, `base_position`, `base_rpy`,
+    /// `grasp`, `grasp_kind`, `initial_joints`, `posture`.
+    #[getter]
+    fn arms<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.inner.arms)
+    }
+
+    /// Gravity in the world frame, m/s².
+    #[getter]
+    fn gravity(&self) -> [f64; 3] {
+        self.inner.gravity
+    }
+
+    /// The control period, s.
+    #[getter]
+    fn control_period(&self) -> f64 {
+        self.inner.simulation.control_period
+    }
+
+    /// The run's duration, s.
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.simulation.duration
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "coop.Scenario({:?}, controller={:?})",
+            self.inner.name, self.inner.controller
+        )
+    }
+}
+
+/// A simulation and the sinks the Python side attached.
+struct SimState {
+    sim: Simulation,
+    trace: Option<SinkId>,
+    /// The scenario's environment wrench F_d(t), for an external plant to apply.
+    disturbance: Disturbance,
+}
+
+/// A scenario's plant and controller, stepped from Python (or run to the end, GIL released).
+#[pyclass(name = "Simulation", module = "coop")]
+pub struct PySimulation {
+    state: Mutex<SimState>,
+}
+
+/// A summary (or any serialisable value) as the Python object `json.loads` makes of it.
+fn to_python<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+impl PySimulation {
+    fn lock(&self) -> PyResult<MutexGuard<'_, SimState>> {
+        self.state.lock().map_err(|_| {
+            PyRuntimeError::new_err("coop.Simulation: an earlier call failed inside a step")
+        })
+    }
+
+    /// A flat state vector of the simulation, copied into a new array.
+    fn read<'py>(
+        &self,
+        py: Python<'py>,
+        f: impl FnOnce(&Simulation) -> &[f64],
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let g = self.lock()?;
+        Ok(out_vector(py, f(&g.sim)))
+    }
+}
+
+/// Steps `sim` up to `max_steps` times or to its end; a stop (singularity, divergence) ends the
+/// run, as in `coop run`.
+fn step_chunk(sim: &mut Simulation, max_steps: u64) -> Result<(), SimError> {
+    let mut k = 0;
+    while !sim.finished() && k < max_steps {
+        match sim.step() {
+            Ok(()) | Err(SimError::Stopped { .. }) => {}
+            Err(e) => return Err(e),
+        }
+        k += 1;
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl PySimulation {
+    /// Builds the plant, the controller and the start state of `scenario` (writes no file).
+    /// `trace=True` keeps per-step traces for [`Self::trace`]; `log` is a path for an MCAP log
+    /// (the `coop run` log, Foxglove-ready) at `log_rate` Hz (default: the scenario's rate).
+    #[new]
+    #[pyo3(signature = (scenario, trace=false, log=None, log_rate=None))]
+    fn new(
+        scenario: &PyScenario,
+        trace: bool,
+        log: Option<PathBuf>,
+        log_rate: Option<f64>,
+    ) -> PyResult<PySimulation> {
+        let mut sc = scenario.inner.clone();
+        if let Some(rate) = log_rate {
+            sc.set_log_rate(rate).map_err(scenario_err)?;
+        }
+        let mut sim = Simulation::new(&sc).map_err(sim_err)?;
+        if let Some(path) = log {
+            let rate = sc.logging.rate;
+            if rate <= 0.0 {
+                return Err(sim_err(SimError::Config(
+                    "log: the log rate is 0 (logging.rate or log_rate); give a positive rate"
+                        .into(),
+                )));
+            }
+            let sink = McapSink::create(&path, &sim, rate).map_err(sim_err)?;
+            sim.add_sink(Box::new(sink));
+        }
+        let trace = trace.then(|| sim.add_sink(Box::new(TraceSink::default())));
+        let disturbance =
+            Disturbance::new(&sc.disturbance, sim.system().object_dim()).map_err(sim_err)?;
+        Ok(PySimulation {
+            state: Mutex::new(SimState {
+                sim,
+                trace,
+                disturbance,
+            }),
+        })
+    }
+
+    /// True once the run reached its duration or stopped early.
+    #[getter]
+    fn finished(&self) -> PyResult<bool> {
+        Ok(self.lock()?.sim.finished())
+    }
+
+    /// Time of the current sample, s.
+    #[getter]
+    fn time(&self) -> PyResult<f64> {
+        Ok(self.lock()?.sim.time())
+    }
+
+    /// (control steps taken, in all).
+    #[getter]
+    fn steps(&self) -> PyResult<(u64, u64)> {
+        Ok(self.lock()?.sim.steps())
+    }
+
+    /// The control period, s.
+    #[getter]
+    fn control_period(&self) -> PyResult<f64> {
+        Ok(self.lock()?.sim.control_period())
+    }
+
+    /// Total joint count N (all arms).
+    #[getter]
+    fn dof(&self) -> PyResult<usize> {
+        Ok(self.lock()?.sim.joint_positions().len())
+    }
+
+    /// Joint angles of all arms at the current sample (N,), rad (arm order).
+    #[getter]
+    fn joint_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.read(py, Simulation::joint_positions)
+    }
+
+    /// Joint velocities (N,), rad/s.
+    #[getter]
+    fn joint_velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.read(py, Simulation::joint_velocities)
+    }
+
+    /// True object pose (planar `[x, y, θ]`; spatial `[x, y, z, qx, qy, qz, qw]`).
+    #[getter]
+    fn object_pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.read(py, Simulation::object_pose)
+    }
+
+    /// True object velocity v0 (d,).
+    #[getter]
+    fn object_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.read(py, Simulation::object_velocity)
+    }
+
+    /// The controller's joint torques of the last step (N,), before faults and limits, N m.
+    #[getter]
+    fn commanded_torques<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.read(py, Simulation::commanded_torques)
+    }
+
+    /// The joint torques the plant received in the last step (N,), after faults and limits.
+    #[getter]
+    fn applied_torques<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.read(py, Simulation::applied_torques)
+    }
+
+    /// The scenario's disturbance F_d(t) (d,): planar `[Fx, Fy, Mz]`, spatial `[f; τ]`, world
+    /// axes, at the object frame's origin. It enters the object's equation as −F_d
+    /// (M0 v̇0 + C0 v0 + g0 = Σ Gᵀλ − F_d), so the wrench an external plant applies is −F_d(t).
+    fn disturbance<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let g = self.lock()?;
+        let mut out = [0.0; 6];
+        let d = g.disturbance.dim();
+        g.disturbance.eval(t, &mut out[..d]);
+        Ok(out_vector(py, &out[..d]))
+    }
+
+    /// The controller's nominal object: a dict with `name`, `kind` ("planar" / "spatial"),
+    /// `mass`, `com` (3,), `inertia` (3, 3) about the centre of mass, `size` (3,) and `grasps`
+    /// (grasp name → object_T_grasp, 4×4).
+    #[getter]
+    fn object<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let g = self.lock()?;
+        let o = g.sim.system().object();
+        let d = PyDict::new(py);
+        d.set_item("name", &o.name)?;
+        let kind = match o.kind {
+            ObjectKind::Planar => "planar",
+            ObjectKind::Spatial => "spatial",
+        };
+        d.set_item("kind", kind)?;
+        d.set_item("mass", o.mass)?;
+        d.set_item("com", out_vector(py, o.com.as_slice()))?;
+        let inertia = DMatrix::from_fn(3, 3, |i, j| o.inertia[(i, j)]);
+        d.set_item("inertia", out_matrix(py, &inertia))?;
+        d.set_item("size", out_vector(py, o.size.as_slice()))?;
+        let grasps = PyDict::new(py);
+        for gr in &o.grasps {
+            let h = gr.pose.to_homogeneous();
+            grasps.set_item(
+                &gr.name,
+                out_matrix(py, &DMatrix::from_fn(4, 4, |i, j| h[(i, j)])),
+            )?;
+        }
+        d.set_item("grasps", grasps)?;
+        Ok(d)
+    }
+
+    /// One control period. Raises `coop.SimulationStopped` when the run stops early at this step
+    /// (the summary then says why); after the duration, a `coop.ConfigError`.
+    fn step(&self) -> PyResult<()> {
+        self.lock()?.sim.step().map_err(sim_err)
+    }
+
+    /// Runs to the end with the GIL released, finishes the sinks (closes the log) and returns
+    /// the summary (the dict of summary.json). An early stop is not an exception here: the
+    /// summary has ok = False and its reason, as `coop run --json`. Ctrl-C stops the run with
+    /// reason "interrupted", closes the log and raises KeyboardInterrupt.
+    fn run<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        loop {
+            let done = py.detach(|| -> PyResult<bool> {
+                let mut g = self.lock()?;
+                step_chunk(&mut g.sim, STEPS_PER_SIGNAL_CHECK).map_err(sim_err)?;
+                Ok(g.sim.finished())
+            })?;
+            if let Err(interrupt) = py.check_signals() {
+                let mut g = self.lock()?;
+                g.sim.stop("interrupted");
+                // The interrupt is what the caller sees; the log is closed either way.
+                let _ = g.sim.finish();
+                return Err(interrupt);
+            }
+            if done {
+                break;
+            }
+        }
+        self.finish(py)
+    }
+
+    /// The summary so far (final once finished), as a dict.
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.lock()?.sim.summary();
+        to_python(py, &s)
+    }
+
+    /// Ends the run: every sink finishes (the MCAP log is closed) and the final summary is
+    /// returned as a dict. Idempotent.
+    fn finish<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.lock()?.sim.finish().map_err(sim_err)?;
+        to_python(py, &s)
+    }
+
+    /// Stops the run here (the summary then has ok = False and `reason`).
+    fn stop(&self, reason: &str) -> PyResult<()> {
+        self.lock()?.sim.stop(reason);
+        Ok(())
+    }
+
+    /// The per-step traces so far (needs `trace=True`): a dict of arrays `t` (K,), `pose` (K, 3
+    /// or 7), `error` and `u` (K, d), `internal_force` (K,), `q` and `qd` (K, N).
+    fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let g = self.lock()?;
+        let Some(tr) = g
+            .trace
+            .and_then(|id| g.sim.sink::<TraceSink>(id))
+            .map(|s| &s.trace)
+        else {
+            return Err(PyRuntimeError::new_err(
+                "coop.Simulation.trace: this simulation keeps no trace; build it with trace=True",
+            ));
+        };
+        let d = PyDict::new(py);
+        d.set_item("t", out_vector(py, &tr.t))?;
+        d.set_item("pose", rows(py, &tr.pose)?)?;
+        d.set_item("error", rows(py, &tr.error)?)?;
+        d.set_item("u", rows(py, &tr.u)?)?;
+        d.set_item("internal_force", out_vector(py, &tr.internal_force))?;
+        d.set_item("q", rows(py, &tr.q)?)?;
+        d.set_item("qd", rows(py, &tr.qd)?)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        let g = self.lock()?;
+        let (k, n) = g.sim.steps();
+        Ok(format!(
+            "coop.Simulation({:?}, controller={:?}, step {k} of {n})",
+            g.sim.scenario().name,
+            g.sim.scenario().controller
+        ))
+    }
+}
+
+/// Equal-length rows as a (K, width) array (K = 0: shape (0, 0)).
+fn rows<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyAny>> {
+    let width = rows.first().map_or(0, Vec::len);
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let arr = PyArray1::from_vec(py, flat);
+    arr.call_method1("reshape", (rows.len(), width))
+}
+
+/// A new 1-D float64 array.
+type Array<'py> = Bound<'py, PyArray1<f64>>;
+
+/// coop's cooperative controller alone: measured joints in, joint torques out, one call per
+/// control period (for a robot's loop or another simulator, e.g. MuJoCo).
+#[pyclass(name = "CooperativeController", module = "coop")]
+pub struct PyController {
+    inner: Mutex<CooperativeController>,
+    control_period: f64,
+}
+
+impl PyController {
+    fn lock(&self) -> PyResult<MutexGuard<'_, CooperativeController>> {
+        self.inner.lock().map_err(|_| {
+            PyRuntimeError::new_err("coop.CooperativeController: an earlier call failed")
+        })
+    }
+}
+
+#[pymethods]
+impl PyController {
+    /// Builds the controller of `scenario`'s selected entry (arms, object, grasps, nominal
+    /// parameters, reference, internal-force and posture tasks; the plant sections are unused).
+    #[new]
+    fn new(scenario: &PyScenario) -> PyResult<PyController> {
+        let inner = CooperativeController::new(&scenario.inner).map_err(sim_err)?;
+        Ok(PyController {
+            inner: Mutex::new(inner),
+            control_period: scenario.inner.simulation.control_period,
+        })
+    }
+
+    /// Total joint count N (the length of q, qd and the torques).
+    #[getter]
+    fn dof(&self) -> PyResult<usize> {
+        Ok(self.lock()?.dof())
+    }
+
+    /// Object dimension d (3 planar, 6 spatial).
+    #[getter]
+    fn object_dim(&self) -> PyResult<usize> {
+        Ok(self.lock()?.object_dim())
+    }
+
+    /// The period the controller's internal states advance by per step, s.
+    #[getter]
+    fn control_period(&self) -> f64 {
+        self.control_period
+    }
+
+    /// Joint torques (N,) at time `t` from the measured joint angles `q` and velocities `qd`
+    /// (N,), the object state estimated from the arms' kinematics and the grasps.
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut c = self.lock()?;
+        let n = c.dof();
+        let (q, qd) = (vector(q, "q", n)?, vector(qd, "qd", n)?);
+        with_slice(&q, |q| {
+            with_slice(&qd, |qd| c.step(t, q, qd).map(|tau| out_vector(py, tau)))
+        })
+        .map_err(sim_err)
+    }
+
+    /// [`Self::step`] with a measured object pose (planar `[x, y, θ]`; spatial `[x, y, z, qx,
+    /// qy, qz, qw]`) and velocity (d,).
+    fn step_with_object<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        pose: &Bound<'py, PyAny>,
+        velocity: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut c = self.lock()?;
+        let (n, d) = (c.dof(), c.object_dim());
+        let pose_len = if d == 3 { 3 } else { 7 };
+        let (q, qd) = (vector(q, "q", n)?, vector(qd, "qd", n)?);
+        let (pose, vel) = (
+            vector(pose, "pose", pose_len)?,
+            vector(velocity, "velocity", d)?,
+        );
+        with_slice(&q, |q| {
+            with_slice(&qd, |qd| {
+                with_slice(&pose, |p| {
+                    with_slice(&vel, |v| {
+                        c.step_with_object(t, q, qd, p, v)
+                            .map(|tau| out_vector(py, tau))
+                    })
+                })
+            })
+        })
+        .map_err(sim_err)
+    }
+
+    /// The tracking error e = x0 − x0d of the last step (d,).
+    fn tracking_error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(out_vector(py, self.lock()?.tracking_error()))
+    }
+
+    /// The last object pose and velocity the controller estimated, as two arrays.
+    fn object_estimate<'py>(&self, py: Python<'py>) -> PyResult<(Array<'py>, Array<'py>)> {
+        let (p, v) = self.lock()?.object_estimate();
+        Ok((out_vector(py, &p), out_vector(py, &v)))
+    }
+
+    /// Restarts the internal states (integrals, observer, differentiators) and the estimate.
+    fn reset(&self) -> PyResult<()> {
+        self.lock()?.reset();
+        Ok(())
+    }
+}

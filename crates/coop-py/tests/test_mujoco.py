@@ -1,0 +1,41 @@
+"""coop's controller driving a MuJoCo plant (examples/mujoco): the model starts on the grasps at
+coop's start state, and on a 5-s run the paper's ordering FTISMC < CTC < PD+G holds in MuJoCo."""
+
+import sys
+
+import numpy as np
+import pytest
+
+import coop
+from conftest import REPO
+
+sys.path.insert(0, str(REPO / "examples" / "mujoco"))
+from coop_mujoco import MujocoPlant, run_mujoco  # noqa: E402
+
+DUAL = REPO / "examples" / "dual_two_link" / "common.toml"
+
+
+def scenario(controller, duration=5.0):
+    return coop.Scenario.load(DUAL, controller=controller, overrides={"simulation.duration": duration})
+
+
+def test_model_starts_at_coops_start_state_on_the_grasps():
+    sc = scenario("ctc")
+    plant = MujocoPlant(sc)
+    sim = coop.Simulation(sc)
+    np.testing.assert_array_equal(plant.joint_positions, sim.joint_positions)
+    np.testing.assert_allclose(plant.object_position()[:2], sim.object_pose[:2], atol=1e-15)
+    assert plant.constraint_violation() < 1e-12
+    # Two point grasps: `connect` constraints, 3 rows each; the arms' inertias are coop's.
+    assert plant.model.neq == 2
+    assert plant.model.nv == 4 + 3
+    assert plant.model.body_mass.sum() == pytest.approx(2 * (2.0 + 1.0) + 0.2, rel=1e-14)
+
+
+def test_ordering_holds_in_mujoco():
+    results = {c: run_mujoco(scenario(c)) for c in ["ftismc_tuned", "ctc", "pd_g"]}
+    rms = {c: r["rms_error_norm_position"] for c, r in results.items()}
+    assert all(r["ok"] for r in results.values()), results
+    assert rms["ftismc_tuned"] < rms["ctc"] < rms["pd_g"], rms
+    # The grasps hold to well under a millimetre.
+    assert max(r["max_constraint_violation"] for r in results.values()) < 1e-3, results
