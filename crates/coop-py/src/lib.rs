@@ -1,14 +1,14 @@
 //! Python bindings of coop: the extension module `coop._coop`, re-exported by the Python package
 //! `coop` (crates/coop-py/python/coop). docs/python.md is the user's page.
 //!
-//! - [`chain::PyChain`] (`coop.Chain`): a URDF chain and its workspace; RNEA, CRBA, the Coriolis
+//! - `chain::PyChain` (`coop.Chain`): a URDF chain and its workspace; RNEA, CRBA, the Coriolis
 //!   matrix, gravity, ABA, FK and the tip Jacobian, numpy in and out (names as Pinocchio's).
-//! - [`sim::PyScenario`], [`sim::PySimulation`], [`sim::PyController`] (`coop.Scenario`,
+//! - `sim::PyScenario`, `sim::PySimulation`, `sim::PyController` (`coop.Scenario`,
 //!   `coop.Simulation`, `coop.CooperativeController`): coop-sim's step API.
-//! - [`sweep::PySweep`] (`coop.Sweep`): a sweep's runs, one call each, for Dask, Ray or a pool.
+//! - `sweep::PySweep` (`coop.Sweep`): a sweep's runs, one call each, for Dask, Ray or a pool.
 //!
-//! Every error is a Python exception with the message the CLI prints ([`errors`]); wrong shapes
-//! and dtypes are refused with the expected and the actual shape ([`arrays`]).
+//! Every error is a Python exception with the message the CLI prints (`errors`); wrong shapes
+//! and dtypes are refused with the expected and the actual shape (`arrays`).
 
 use pyo3::prelude::*;
 
