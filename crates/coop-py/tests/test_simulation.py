@@ -114,3 +114,12 @@ def test_early_stop_is_a_summary_in_run_and_an_exception_in_step():
             sim.step()
     assert isinstance(e.value, RuntimeError)
     assert sim.finished and sim.summary()["ok"] is False
+
+
+def test_no_step_after_finish(tmp_path):
+    sim = coop.Simulation(load("ctc", 0.1), log=tmp_path / "run.mcap")
+    sim.step()
+    assert sim.finish()["control_steps"] == 1
+    with pytest.raises(coop.ConfigError, match="was finished"):
+        sim.step()
+    assert sim.steps[0] == 1 and sim.summary()["control_steps"] == 1

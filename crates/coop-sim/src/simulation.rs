@@ -374,7 +374,8 @@ impl Simulation {
     }
 
     /// One control period. `Err(SimError::Stopped)` when the run stops early (singularity,
-    /// divergence, controller failure, [`Simulation::stop`]); the summary then says why.
+    /// divergence, controller failure, [`Simulation::stop`]); the summary then says why. After the
+    /// duration or after [`Simulation::finish`], an `Err(SimError::Config)`.
     pub fn step(&mut self) -> Result<(), SimError> {
         if let Some(r) = self.engine.state().stopped {
             return Err(SimError::Stopped {
@@ -385,6 +386,12 @@ impl Simulation {
         if self.finished() {
             return Err(SimError::Config(
                 "the simulation has reached its duration; there is no further step".into(),
+            ));
+        }
+        if self.closed.is_some() {
+            return Err(SimError::Config(
+                "the simulation was finished (its sinks are closed); there is no further step"
+                    .into(),
             ));
         }
         self.engine.step(&mut self.sinks)

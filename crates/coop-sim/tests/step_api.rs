@@ -204,3 +204,16 @@ initial_joints = [0.5, -1.0]
         "{e}"
     );
 }
+
+#[test]
+fn no_step_after_finish() {
+    let s = example("ctc", 0.1);
+    let mut sim = Simulation::new(&s).unwrap();
+    sim.step().unwrap();
+    let summary = sim.finish().unwrap();
+    assert_eq!(summary.control_steps, 1);
+    let e = sim.step().unwrap_err().to_string();
+    assert!(e.contains("was finished"), "{e}");
+    assert_eq!(sim.steps().0, 1);
+    assert_eq!(sim.summary().control_steps, 1);
+}
