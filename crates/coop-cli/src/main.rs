@@ -61,6 +61,8 @@ enum Command {
 enum BenchCommand {
     /// Median time per call of the rigid-body algorithms on a URDF chain.
     Dynamics(commands::bench_dynamics::BenchDynamicsArgs),
+    /// µs per control step of generated rings of m arms, per arm, and the fitted exponent in m.
+    Scaling(commands::bench_scaling::BenchScalingArgs),
 }
 
 fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
@@ -75,6 +77,9 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Bench {
             what: BenchCommand::Dynamics(args),
         } => commands::bench_dynamics::run(&args)?,
+        Command::Bench {
+            what: BenchCommand::Scaling(args),
+        } => commands::bench_scaling::run(&args)?,
         Command::Completions { shell } => {
             let mut script = Vec::new();
             clap_complete::generate(shell, &mut Cli::command(), "coop", &mut script);
@@ -100,6 +105,12 @@ fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
         || matches!(
             e.downcast_ref::<commands::check::CheckError>(),
             Some(commands::check::CheckError::Cli(CliError::BrokenPipe))
+        )
+        || matches!(
+            e.downcast_ref::<commands::bench_scaling::BenchScalingError>(),
+            Some(commands::bench_scaling::BenchScalingError::Cli(
+                CliError::BrokenPipe
+            ))
         )
         || matches!(
             e.downcast_ref::<commands::inspect::InspectError>(),

@@ -15,6 +15,7 @@
 //! - [`faults`]: actuator effectiveness loss / lock-in-place, torque limits, sensor noise.
 //! - [`rng`]: counter-based deterministic random numbers.
 //! - [`validate`]: scenario validation shared by the loader, the setup, `coop check` and `coop run`.
+//! - [`ring`]: generated rings of m arms around one object (the scaling benchmark).
 //! - [`sweep`]: sweeps and Monte Carlo over scenario keys, in parallel, sharded, resumable.
 
 // Numerical kernels index several equally long buffers in one loop; iterator chains hide that.
@@ -31,6 +32,7 @@ pub mod mcap_sink;
 pub mod metrics;
 pub mod plant;
 pub mod pose;
+pub mod ring;
 pub mod rng;
 pub mod run;
 pub mod scenario;

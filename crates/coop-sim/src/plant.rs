@@ -114,6 +114,10 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     pub fn record_next(&mut self) {
         self.record = true;
     }
+    /// Selects the plant's grasp-force solve ([`ConstrainedPlant::set_solver`]).
+    pub fn set_solver(&mut self, solver: coop_system::PlantSolver) {
+        self.plant.set_solver(solver);
+    }
     /// The wrapped plant (its workspaces hold the tip kinematics of the last evaluation).
     pub fn plant(&self) -> &ConstrainedPlant {
         &self.plant

@@ -12,7 +12,8 @@ use std::any::Any;
 use std::time::{Duration, Instant};
 
 use coop_system::{
-    ConstrainedPlant, CooperativeSystem, ObjectKind, ObjectModel, PlantOptions, SystemOptions,
+    ConstrainedPlant, CooperativeSystem, ObjectKind, ObjectModel, PlantOptions, PlantSolver,
+    SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, Vector3};
 
@@ -214,6 +215,7 @@ trait Engine: Send {
     fn state(&self) -> EngineState<'_>;
     fn summary(&self, s: &Scenario, built: &BuiltInfo) -> Summary;
     fn stop_event(&self) -> Option<&Event>;
+    fn set_plant_solver(&mut self, solver: PlantSolver) -> bool;
 }
 
 /// Borrowed views of an engine's current state.
@@ -364,6 +366,13 @@ impl Simulation {
     /// The scenario this simulation was built from.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
+    }
+
+    /// Selects how the constrained plant solves for its grasp forces (default
+    /// [`PlantSolver::Structured`], O(m); [`PlantSolver::Dense`] is the stacked O(m³) oracle, for
+    /// tests and the scaling benchmark). `false` (and nothing changes) with the reduced plant.
+    pub fn set_plant_solver(&mut self, solver: PlantSolver) -> bool {
+        self.engine.set_plant_solver(solver)
     }
 
     /// One control period. `Err(SimError::Stopped)` when the run stops early (singularity,
@@ -875,6 +884,16 @@ fn make_plant<P: SimPose<D>, const D: usize>(
 }
 
 impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
+    fn set_plant_solver(&mut self, solver: PlantSolver) -> bool {
+        match &mut self.plant {
+            PlantSim::Constrained(c) => {
+                c.set_solver(solver);
+                true
+            }
+            PlantSim::Reduced(_) => false,
+        }
+    }
+
     fn step(&mut self, sinks: &mut Sinks) -> Result<(), SimError> {
         let started = Instant::now();
         let r = self.step_inner(sinks);

@@ -138,3 +138,30 @@ fn simulation_and_controller_steps_allocate_nothing() {
         );
     }
 }
+
+/// The many-arm path (structured plant solve, per-arm blocks) allocates nothing per step either:
+/// generated rings of 8 planar and 4 spatial arms.
+#[test]
+fn ring_steps_allocate_nothing() {
+    use coop_sim::ring::{ring_scenario, RingKind, RingSpec};
+    let robots = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    for (kind, m) in [(RingKind::Planar, 8), (RingKind::Spatial, 4)] {
+        let spec = RingSpec {
+            kind,
+            arms: m,
+            duration: 1.0,
+            robots_dir: robots.clone(),
+        };
+        let s = ring_scenario(&spec, &common::tmp(&format!("alloc-ring-{m}"))).unwrap();
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        let n = allocations(|| {
+            for _ in 0..100 {
+                sim.step().unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{kind:?} ring of {m}: Simulation::step without sinks");
+    }
+}

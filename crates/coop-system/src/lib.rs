@@ -37,6 +37,6 @@ pub use grasp::{
     GraspKind, GraspSpec,
 };
 pub use object::{GraspFrame, Object, ObjectKind, ObjectModel, ObjectPose, ObjectTerms};
-pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions};
+pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions, PlantSolver};
 pub use projection::GraspNewton;
 pub use system::{CooperativeSystem, CoupledTerms, Distribution, Posture, SystemOptions};

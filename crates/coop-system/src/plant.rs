@@ -11,12 +11,15 @@
 //! ```
 //!
 //! for (q̈, v̇0, λ), λ_i being the force (rigid: wrench) arm i applies on the object at its grasp, in
-//! world axes. The KKT system is solved by its Schur complement: with the block-diagonal M_big,
-//! `(A M_big⁻¹ Aᵀ) λ = …` is n̄×n̄, then the accelerations follow. The plant owns its chains and object,
-//! so it can carry parameters that differ from the controller's model.
+//! world axes. The arms couple only through the object, so the KKT system is eliminated onto the
+//! object in O(m) work ([`PlantSolver::Structured`], the default): each arm's t_i×t_i block
+//! D_i = J_i M_i⁻¹ J_iᵀ, one d×d system for v̇0, then λ_i and q̈_i arm by arm. The stacked n̄×n̄ Schur
+//! complement `(A M_big⁻¹ Aᵀ) λ = …` ([`PlantSolver::Dense`], O(m³)) is the test oracle and the
+//! fallback for a singular arm block. The plant owns its chains and object, so it can carry
+//! parameters that differ from the controller's model.
 
 use coop_dynamics::{plant_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
 use crate::error::{check_vector, SystemError};
@@ -70,6 +73,10 @@ struct PlantArm {
     tt: DMatrix<f64>,
     qdd_free: DVector<f64>,
     jdq: DVector<f64>,
+    /// D_i⁻¹ G_i (t×d) and D_i⁻¹ a_i (t) of the structured solve.
+    w: DMatrix<f64>,
+    wv: DVector<f64>,
+    ld: DMatrix<f64>,
     err: Vec<f64>,
     /// World pose of the arm's grasp frame at the current evaluation.
     target: Isometry3<f64>,
@@ -90,12 +97,30 @@ pub struct ConstrainedPlant {
     m0_piv: Vec<usize>,
     m0inv_gt: DMatrix<f64>,
     vd0_free: DVector<f64>,
+    f0: DVector<f64>,
+    kk: DMatrix<f64>,
+    kk_piv: Vec<usize>,
+    kv: DVector<f64>,
     s: DMatrix<f64>,
     s_piv: Vec<usize>,
     rhs: DVector<f64>,
     v0: DVector<f64>,
     nb: DVector<f64>,
+    gdv: DVector<f64>,
+    solver: PlantSolver,
     projection: DriftProjection,
+}
+
+/// How [`ConstrainedPlant::constrained_accelerations`] solves for the grasp forces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlantSolver {
+    /// Block elimination onto the object, O(m): per-arm t×t blocks and one d×d system. An arm
+    /// whose block J M⁻¹ Jᵀ is not positive definite (a singular arm) falls back to `Dense` for
+    /// that evaluation.
+    #[default]
+    Structured,
+    /// The stacked n̄×n̄ Schur complement, O(m³): the test oracle.
+    Dense,
 }
 
 impl ConstrainedPlant {
@@ -131,6 +156,9 @@ impl ConstrainedPlant {
                 tt: DMatrix::zeros(a.task_dim, a.task_dim),
                 qdd_free: DVector::zeros(a.dof),
                 jdq: DVector::zeros(a.task_dim),
+                w: DMatrix::zeros(a.task_dim, d),
+                wv: DVector::zeros(a.task_dim),
+                ld: DMatrix::zeros(a.task_dim, a.task_dim),
                 err: vec![0.0; a.task_dim],
                 target: Isometry3::identity(),
             })
@@ -153,11 +181,17 @@ impl ConstrainedPlant {
             m0_piv: vec![0; d],
             m0inv_gt: DMatrix::zeros(d, nb),
             vd0_free: DVector::zeros(d),
+            f0: DVector::zeros(d),
+            kk: DMatrix::zeros(d, d),
+            kk_piv: vec![0; d],
+            kv: DVector::zeros(d),
             s: DMatrix::zeros(nb, nb),
             s_piv: vec![0; nb],
             rhs: DVector::zeros(nb),
             v0: DVector::zeros(d),
             nb: DVector::zeros(nb),
+            gdv: DVector::zeros(nb),
+            solver: PlantSolver::Structured,
             projection: DriftProjection::new(&asm),
             asm,
         })
@@ -231,16 +265,7 @@ impl ConstrainedPlant {
             .grasp_kinematics(x0, &self.v0, &mut self.g, &mut self.gdot, |i, pose| {
                 arms[i].target = *pose
             });
-        let ok = match (self.asm.dim, self.asm.total_task) {
-            (3, 4) => self.object_block_fixed::<3, 4>(f_d),
-            (3, 6) => self.object_block_fixed::<3, 6>(f_d),
-            (6, 6) => self.object_block_fixed::<6, 6>(f_d),
-            (6, 12) => self.object_block_fixed::<6, 12>(f_d),
-            _ => self.object_block_dynamic(f_d),
-        };
-        if !ok {
-            return Err(SystemError::SingularMatrix { what: "object M0" });
-        }
+        self.object_terms(f_d);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
             let (qi, qdi) = (&q[o..o + n], &qd[o..o + n]);
@@ -259,7 +284,7 @@ impl ConstrainedPlant {
             for k in 0..n {
                 pa.qdd_free[k] = tau[o + k] - ws.nonlinear[k];
             }
-            // Y = M⁻¹ Jᵀ, q̈_free, and the S block J M⁻¹ Jᵀ; fixed-size for the common sizes.
+            // Y = M⁻¹ Jᵀ, q̈_free, and the arm's block D_i = J M⁻¹ Jᵀ; fixed-size for the common sizes.
             let ok = match (n, t) {
                 (2, 2) => arm_block_fixed::<2, 2>(&ws.mass_matrix, pa),
                 (3, 2) => arm_block_fixed::<3, 2>(&ws.mass_matrix, pa),
@@ -275,12 +300,8 @@ impl ConstrainedPlant {
                     what: "arm mass matrix",
                 });
             }
-            for c in 0..t {
-                for k in 0..t {
-                    self.s[(r + k, r + c)] += pa.tt[(k, c)];
-                }
-            }
-            // constraint residuals and rhs
+            // Constraint residuals and the arm's right-hand side
+            // a_i = J q̈_free + J̇ q̇ − Ġ_i v0 + α ċ + β c.
             grasp_error(kind, a.grasp.kind, &ws.tip_pose, &pa.target, &mut pa.err);
             for k in 0..t {
                 let mut jq = 0.0;
@@ -292,25 +313,19 @@ impl ConstrainedPlant {
                 let cdot = jq - self.nb[r + k];
                 self.sol.position_violation[r + k] = pa.err[k];
                 self.sol.velocity_violation[r + k] = cdot;
-                self.rhs[r + k] += jqdd + pa.jdq[k] + alpha * cdot + beta * pa.err[k];
+                self.rhs[r + k] =
+                    jqdd + pa.jdq[k] - self.gdv[r + k] + alpha * cdot + beta * pa.err[k];
             }
         }
-        let ok = match self.asm.total_task {
-            4 => self.grasp_forces_fixed::<4>(),
-            6 => self.grasp_forces_fixed::<6>(),
-            12 => self.grasp_forces_fixed::<12>(),
-            _ => self.grasp_forces_dynamic(),
-        };
-        if !ok {
-            return Err(SystemError::SingularMatrix {
-                what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
-            });
+        let structured = self.solver == PlantSolver::Structured && self.solve_structured();
+        if !structured {
+            if !self.solve_dense() {
+                return Err(SystemError::SingularMatrix {
+                    what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
+                });
+            }
         }
-        // Accelerations.
-        self.sol.vd0.copy_from(&self.vd0_free);
-        self.sol
-            .vd0
-            .gemv(1.0, &self.m0inv_gt, &self.sol.grasp_forces, 1.0);
+        // Accelerations q̈_i = q̈_free,i − M_i⁻¹ J_iᵀ λ_i.
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
             let pa = &self.arms[i];
@@ -321,72 +336,107 @@ impl ConstrainedPlant {
         Ok(&self.sol)
     }
 
-    /// Object part of the Schur complement, runtime-sized: LU of M0, `vd0_free` = M0⁻¹ (−C0 v0 − g0 −
-    /// F_d), `m0inv_gt` = M0⁻¹ Gᵀ, S = G M0⁻¹ Gᵀ, rhs = −(G v̇0_free + Ġ v0), `nb` = G v0. `false`
-    /// when M0 is singular.
-    fn object_block_dynamic(&mut self, f_d: &[f64]) -> bool {
+    /// The object's side: `f0` = −C0 v0 − g0 − F_d, `nb` = G v0 and `gdv` = Ġ v0 (row by row, O(m)).
+    fn object_terms(&mut self, f_d: &[f64]) {
+        for k in 0..self.asm.dim {
+            self.f0[k] = -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k];
+        }
+        self.g.mul_to(&self.v0, &mut self.nb);
+        self.gdot.mul_to(&self.v0, &mut self.gdv);
+    }
+
+    /// The O(m) solve (docs/simulation.md, "Constrained plant"): with the arm blocks
+    /// D_i = J_i M_i⁻¹ J_iᵀ (t_i×t_i) the constraints give λ_i = D_i⁻¹ (a_i − G_i v̇0), and the
+    /// object's equation becomes the d×d system
+    /// `(M0 + Σ G_iᵀ D_i⁻¹ G_i) v̇0 = f0 + Σ G_iᵀ D_i⁻¹ a_i`
+    /// (block elimination of the KKT system onto the object: D_i⁻¹ is arm i's task-space inertia,
+    /// so the matrix is the plant's Ω). `false` when some D_i is not positive definite (an arm at a
+    /// singularity: the caller then solves the stacked system) or the d×d matrix is singular.
+    fn solve_structured(&mut self) -> bool {
+        let d = self.asm.dim;
+        self.kk.copy_from(&self.obj.m0);
+        self.kv.copy_from(&self.f0);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, t) = (a.task_offset, a.task_dim);
+            let pa = &mut self.arms[i];
+            let (g, rhs, kk, kv) = (&self.g, &self.rhs, &mut self.kk, &mut self.kv);
+            let ok = match (t, d) {
+                (2, 3) => arm_schur_fixed::<2, 3>(pa, g, r, rhs, kk, kv),
+                (3, 3) => arm_schur_fixed::<3, 3>(pa, g, r, rhs, kk, kv),
+                (3, 6) => arm_schur_fixed::<3, 6>(pa, g, r, rhs, kk, kv),
+                (6, 6) => arm_schur_fixed::<6, 6>(pa, g, r, rhs, kk, kv),
+                _ => arm_schur_dynamic(pa, g, r, rhs, kk, kv),
+            };
+            if !ok {
+                return false;
+            }
+        }
+        if !linalg::lu_in_place(&mut self.kk, &mut self.kk_piv) {
+            return false;
+        }
+        self.sol.vd0.copy_from(&self.kv);
+        linalg::lu_solve_vector(&self.kk, &self.kk_piv, &mut self.sol.vd0);
+        // λ_i = D_i⁻¹ a_i − (D_i⁻¹ G_i) v̇0
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, t) = (a.task_offset, a.task_dim);
+            let pa = &self.arms[i];
+            for k in 0..t {
+                let mut v = pa.wv[k];
+                for c in 0..d {
+                    v -= pa.w[(k, c)] * self.sol.vd0[c];
+                }
+                self.sol.grasp_forces[r + k] = v;
+            }
+        }
+        true
+    }
+
+    /// The stacked solve, O(m³): the Schur complement `S = blkdiag(D_i) + G M0⁻¹ Gᵀ` (n̄×n̄) of the
+    /// KKT system, `S λ = a − G M0⁻¹ f0`, `v̇0 = M0⁻¹ (f0 + Gᵀ λ)`. The test oracle of
+    /// [`Self::solve_structured`] ([`PlantSolver::Dense`]) and its fallback. `false` when M0 or S is
+    /// singular.
+    fn solve_dense(&mut self) -> bool {
         self.m0_lu.copy_from(&self.obj.m0);
         if !linalg::lu_in_place(&mut self.m0_lu, &mut self.m0_piv) {
             return false;
         }
-        for k in 0..self.asm.dim {
-            self.vd0_free[k] = -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k];
-        }
+        self.vd0_free.copy_from(&self.f0);
         linalg::lu_solve_vector(&self.m0_lu, &self.m0_piv, &mut self.vd0_free);
         self.m0inv_gt.tr_copy_from(&self.g);
         linalg::lu_solve_columns(&self.m0_lu, &self.m0_piv, &mut self.m0inv_gt);
         linalg::mm(&mut self.s, 1.0, &self.g, &self.m0inv_gt, 0.0);
-        self.rhs.gemv(-1.0, &self.g, &self.vd0_free, 0.0);
-        self.rhs.gemv(-1.0, &self.gdot, &self.v0, 1.0);
-        self.g.mul_to(&self.v0, &mut self.nb);
-        true
-    }
-
-    /// [`Self::object_block_dynamic`] with the object dimension D and the number of grasp rows NB
-    /// known at compile time: same algorithm, on the stack.
-    fn object_block_fixed<const D: usize, const NB: usize>(&mut self, f_d: &[f64]) -> bool {
-        let mut lu = SMatrix::<f64, D, D>::from_fn(|i, j| self.obj.m0[(i, j)]);
-        let mut piv = [0usize; D];
-        if !fixed::lu(&mut lu, &mut piv) {
-            return false;
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, t) = (a.task_offset, a.task_dim);
+            let tt = &self.arms[i].tt;
+            for c in 0..t {
+                for k in 0..t {
+                    self.s[(r + k, r + c)] += tt[(k, c)];
+                }
+            }
         }
-        let g = SMatrix::<f64, NB, D>::from_fn(|i, j| self.g[(i, j)]);
-        let gdot = SMatrix::<f64, NB, D>::from_fn(|i, j| self.gdot[(i, j)]);
-        let v0 = SVector::<f64, D>::from_fn(|i, _| self.v0[i]);
-        let mut vf =
-            SVector::<f64, D>::from_fn(|k, _| -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k]);
-        fixed::lu_solve(&lu, &piv, &mut vf);
-        let mut mg = g.transpose();
-        fixed::lu_solve(&lu, &piv, &mut mg);
-        self.vd0_free.copy_from(&vf);
-        self.m0inv_gt.copy_from(&mg);
-        self.s.copy_from(&(g * mg));
-        self.rhs.copy_from(&(-(g * vf) - gdot * v0));
-        self.nb.copy_from(&(g * v0));
-        true
-    }
-
-    /// λ = S⁻¹ rhs by LU, runtime-sized. `false` when S is singular.
-    fn grasp_forces_dynamic(&mut self) -> bool {
+        let lambda = &mut self.sol.grasp_forces;
+        lambda.copy_from(&self.rhs);
+        lambda.gemv(-1.0, &self.g, &self.vd0_free, 1.0);
         if !linalg::lu_in_place(&mut self.s, &mut self.s_piv) {
             return false;
         }
-        self.sol.grasp_forces.copy_from(&self.rhs);
-        linalg::lu_solve_vector(&self.s, &self.s_piv, &mut self.sol.grasp_forces);
+        linalg::lu_solve_vector(&self.s, &self.s_piv, lambda);
+        self.sol.vd0.copy_from(&self.vd0_free);
+        self.sol
+            .vd0
+            .gemv(1.0, &self.m0inv_gt, &self.sol.grasp_forces, 1.0);
         true
     }
 
-    /// [`Self::grasp_forces_dynamic`] with NB known at compile time.
-    fn grasp_forces_fixed<const NB: usize>(&mut self) -> bool {
-        let mut lu = SMatrix::<f64, NB, NB>::from_fn(|i, j| self.s[(i, j)]);
-        let mut piv = [0usize; NB];
-        if !fixed::lu(&mut lu, &mut piv) {
-            return false;
-        }
-        let mut x = SVector::<f64, NB>::from_fn(|i, _| self.rhs[i]);
-        fixed::lu_solve(&lu, &piv, &mut x);
-        self.sol.grasp_forces.copy_from(&x);
-        true
+    /// Which solve of the grasp forces [`Self::constrained_accelerations`] uses (default
+    /// [`PlantSolver::Structured`]).
+    pub fn solver(&self) -> PlantSolver {
+        self.solver
+    }
+
+    /// Selects the solve of the grasp forces (the dense one is the test oracle).
+    pub fn set_solver(&mut self, solver: PlantSolver) {
+        self.solver = solver;
     }
 
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
@@ -441,4 +491,136 @@ fn arm_block_fixed<const N: usize, const T: usize>(m: &DMatrix<f64>, pa: &mut Pl
     pa.y.copy_from(&y);
     pa.tt.copy_from(&tt);
     true
+}
+
+/// Arm i's share of the structured solve with its task size T and the object dimension D known at
+/// compile time: Cholesky of D_i = J M⁻¹ Jᵀ (`pa.tt`), `pa.w` = D_i⁻¹ G_i, `pa.wv` = D_i⁻¹ a_i
+/// (a_i = rows r.. of `rhs`), `kk` += G_iᵀ D_i⁻¹ G_i, `kv` += G_iᵀ D_i⁻¹ a_i. `false` when D_i is
+/// not positive definite.
+fn arm_schur_fixed<const T: usize, const D: usize>(
+    pa: &mut PlantArm,
+    g: &DMatrix<f64>,
+    r: usize,
+    rhs: &DVector<f64>,
+    kk: &mut DMatrix<f64>,
+    kv: &mut DVector<f64>,
+) -> bool {
+    let mut l = fixed::load::<T, T>(pa.tt.as_slice());
+    if !fixed::cholesky(&mut l) {
+        return false;
+    }
+    let gi = fixed::load_rows::<T, D>(g, r);
+    let mut w = gi;
+    fixed::cholesky_solve(&l, &mut w);
+    let mut wv = fixed::load::<T, 1>(&rhs.as_slice()[r..r + T]);
+    fixed::cholesky_solve(&l, &mut wv);
+    let k = gi.tr_mul(&w);
+    let kvi = gi.tr_mul(&wv);
+    let (ks, kvs) = (kk.as_mut_slice(), kv.as_mut_slice());
+    for (a, b) in ks.iter_mut().zip(k.as_slice()) {
+        *a += b;
+    }
+    for (a, b) in kvs.iter_mut().zip(kvi.as_slice()) {
+        *a += b;
+    }
+    fixed::store(pa.w.as_mut_slice(), &w);
+    fixed::store(pa.wv.as_mut_slice(), &wv);
+    true
+}
+
+/// [`arm_schur_fixed`] for any sizes (runtime-sized loops; the factor of D_i goes to `pa.ld`, so
+/// that `pa.tt` stays for the stacked fallback).
+fn arm_schur_dynamic(
+    pa: &mut PlantArm,
+    g: &DMatrix<f64>,
+    r: usize,
+    rhs: &DVector<f64>,
+    kk: &mut DMatrix<f64>,
+    kv: &mut DVector<f64>,
+) -> bool {
+    let (t, d) = pa.w.shape();
+    pa.ld.copy_from(&pa.tt);
+    if !linalg::cholesky_in_place(&mut pa.ld) {
+        return false;
+    }
+    pa.w.copy_from(&g.rows(r, t));
+    linalg::cholesky_solve_columns(&pa.ld, &mut pa.w);
+    pa.wv.copy_from(&rhs.rows(r, t));
+    linalg::cholesky_solve_vector(&pa.ld, &mut pa.wv);
+    for c in 0..d {
+        for k in 0..t {
+            let gkc = g[(r + k, c)];
+            for j in 0..d {
+                kk[(c, j)] += gkc * pa.w[(k, j)];
+            }
+            kv[c] += gkc * pa.wv[k];
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arm(t: usize, n: usize, d: usize, seed: f64) -> PlantArm {
+        let mut pa = PlantArm {
+            j: DMatrix::zeros(t, n),
+            l: DMatrix::zeros(n, n),
+            y: DMatrix::zeros(n, t),
+            tt: DMatrix::zeros(t, t),
+            qdd_free: DVector::zeros(n),
+            jdq: DVector::zeros(t),
+            w: DMatrix::zeros(t, d),
+            wv: DVector::zeros(t),
+            ld: DMatrix::zeros(t, t),
+            err: vec![0.0; t],
+            target: Isometry3::identity(),
+        };
+        // A symmetric positive definite D_i.
+        let a = DMatrix::from_fn(t, t, |i, j| ((i * 7 + j * 3) as f64 * seed).sin());
+        pa.tt = &a * a.transpose() + DMatrix::identity(t, t) * 0.5;
+        pa
+    }
+
+    /// The runtime-sized share of the structured solve equals the fixed-size one.
+    #[test]
+    fn dynamic_arm_schur_matches_the_fixed_size_one() {
+        fn check<const T: usize, const D: usize>() {
+            let nb = 2 * T + 1;
+            let g = DMatrix::from_fn(nb, D, |i, j| ((i * 5 + j) as f64 * 0.37).cos());
+            let rhs = DVector::from_fn(nb, |i, _| (i as f64 * 0.9).sin());
+            let (mut a, mut b) = (arm(T, T + 1, D, 0.3), arm(T, T + 1, D, 0.3));
+            let (mut k1, mut k2) = (DMatrix::zeros(D, D), DMatrix::zeros(D, D));
+            let (mut v1, mut v2) = (DVector::zeros(D), DVector::zeros(D));
+            assert!(arm_schur_fixed::<T, D>(
+                &mut a, &g, T, &rhs, &mut k1, &mut v1
+            ));
+            assert!(arm_schur_dynamic(&mut b, &g, T, &rhs, &mut k2, &mut v2));
+            assert!((&k1 - &k2).amax() < 1e-12 * k1.amax().max(1.0));
+            assert!((&v1 - &v2).amax() < 1e-12 * v1.amax().max(1.0));
+            assert!((&a.w - &b.w).amax() < 1e-12 * a.w.amax().max(1.0));
+            assert!((&a.wv - &b.wv).amax() < 1e-12 * a.wv.amax().max(1.0));
+            // The stacked fallback still finds D_i.
+            assert_eq!(a.tt, b.tt);
+        }
+        check::<2, 3>();
+        check::<3, 3>();
+        check::<3, 6>();
+        check::<6, 6>();
+    }
+
+    /// A D_i that is not positive definite is refused (the caller falls back to the stacked solve).
+    #[test]
+    fn a_singular_arm_block_is_refused() {
+        let g = DMatrix::from_element(6, 3, 1.0);
+        let rhs = DVector::zeros(6);
+        let mut a = arm(3, 3, 3, 0.3);
+        a.tt.fill(0.0);
+        let (mut k, mut v) = (DMatrix::zeros(3, 3), DVector::zeros(3));
+        assert!(!arm_schur_fixed::<3, 3>(
+            &mut a, &g, 0, &rhs, &mut k, &mut v
+        ));
+        assert!(!arm_schur_dynamic(&mut a, &g, 0, &rhs, &mut k, &mut v));
+    }
 }

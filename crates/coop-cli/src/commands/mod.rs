@@ -1,5 +1,6 @@
 //! One module per subcommand.
 pub mod bench_dynamics;
+pub mod bench_scaling;
 pub mod check;
 pub mod dynamics;
 pub mod export;

@@ -1,0 +1,236 @@
+//! `coop bench scaling`: µs per control step of generated rings of m arms (coop_sim::ring), per
+//! arm, and the fitted exponent of cost against m (docs/performance.md, "Many arms").
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use coop_sim::ring::{fitted_exponent, time_ring, RingKind, RingSpec, RingTiming};
+use coop_sim::SimError;
+use coop_system::PlantSolver;
+use serde_json::{json, Value};
+
+use crate::error::CliError;
+use crate::output::print;
+
+/// Which rings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Rings {
+    /// Planar 3-joint arms around a disk.
+    Planar,
+    /// UR5 arms around a large box.
+    Spatial,
+    /// Both.
+    Both,
+}
+
+/// The constrained plant's grasp-force solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Solver {
+    /// Block elimination onto the object, O(m) (the default of every run).
+    Structured,
+    /// The stacked n̄×n̄ system, O(m³) (the test oracle).
+    Dense,
+}
+
+/// Arguments of `coop bench scaling`.
+#[derive(Debug, Args)]
+pub struct BenchScalingArgs {
+    /// Rings to time.
+    #[arg(long, value_enum, default_value_t = Rings::Both)]
+    pub rings: Rings,
+    /// Numbers of arms, comma-separated (each ≥ 2).
+    #[arg(long, value_name = "M,…", default_value = "2,3,4,8,16,32,64")]
+    pub arms: String,
+    /// Control steps per timed batch.
+    #[arg(long, default_value_t = 200)]
+    pub steps: usize,
+    /// Timed batches per ring (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub batches: usize,
+    /// Untimed control steps before the first batch.
+    #[arg(long, default_value_t = 20)]
+    pub warmup: usize,
+    /// Grasp-force solve of the constrained plant.
+    #[arg(long, value_enum, default_value_t = Solver::Structured)]
+    pub solver: Solver,
+    /// Directory holding three_link.urdf and ur5.urdf.
+    #[arg(long, value_name = "DIR", default_value = "robots")]
+    pub robots: PathBuf,
+    /// Keep the generated scenario files in DIR (e.g. to `coop run` one); without it they go to a
+    /// temporary directory that is removed at the end.
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
+    /// Print one JSON object instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What makes `coop bench scaling` fail.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchScalingError {
+    /// A ring did not generate, load or run.
+    #[error("ring of {arms} {kind} arms: {source}")]
+    Ring {
+        /// Planar or spatial.
+        kind: &'static str,
+        /// m.
+        arms: usize,
+        /// Why.
+        source: SimError,
+    },
+    /// A command-line value is impossible, or printing failed.
+    #[error(transparent)]
+    Cli(#[from] CliError),
+}
+
+fn parse_arms(text: &str) -> Result<Vec<usize>, CliError> {
+    let mut out = Vec::new();
+    for (index, item) in text.split(',').map(str::trim).enumerate() {
+        match item.parse::<usize>() {
+            Ok(m) if m >= 2 => out.push(m),
+            _ => {
+                return Err(CliError::BadOption {
+                    arg: "--arms",
+                    message: format!("entry {index} ('{item}') is not a whole number ≥ 2"),
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A directory of our own under the system's temporary directory, removed on drop.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Times every ring of one kind.
+fn time_kind(
+    args: &BenchScalingArgs,
+    kind: RingKind,
+    arms: &[usize],
+    dir: &std::path::Path,
+) -> Result<Vec<RingTiming>, BenchScalingError> {
+    let solver = match args.solver {
+        Solver::Structured => PlantSolver::Structured,
+        Solver::Dense => PlantSolver::Dense,
+    };
+    let mut out = Vec::new();
+    for &m in arms {
+        let spec = RingSpec {
+            kind,
+            arms: m,
+            duration: 1e-3,
+            robots_dir: args.robots.clone(),
+        };
+        let t = time_ring(&spec, dir, solver, args.warmup, args.steps, args.batches).map_err(
+            |source| BenchScalingError::Ring {
+                kind: kind.name(),
+                arms: m,
+                source,
+            },
+        )?;
+        out.push(t);
+    }
+    Ok(out)
+}
+
+/// Per-arm cost at the largest m over that at m = 4 (when both were timed).
+fn per_arm_ratio(timings: &[RingTiming]) -> Option<f64> {
+    let at4 = timings.iter().find(|t| t.arms == 4)?;
+    let last = timings.iter().max_by_key(|t| t.arms)?;
+    Some(last.us_per_arm() / at4.us_per_arm())
+}
+
+fn table(kind: RingKind, timings: &[RingTiming], s: &mut String) {
+    let _ = writeln!(s, "{} ring", kind.name());
+    let _ = writeln!(
+        s,
+        "{:>6} {:>14} {:>14} {:>16} {:>14}",
+        "arms", "µs/step", "min µs/step", "µs/step/arm", "real time ×"
+    );
+    for t in timings {
+        let _ = writeln!(
+            s,
+            "{:>6} {:>14.1} {:>14.1} {:>16.2} {:>14.2}",
+            t.arms,
+            t.us_per_step,
+            t.min_us_per_step,
+            t.us_per_arm(),
+            1e3 / t.us_per_step
+        );
+    }
+    let pts: Vec<(usize, f64)> = timings.iter().map(|t| (t.arms, t.us_per_step)).collect();
+    if let Some(p) = fitted_exponent(&pts) {
+        let _ = writeln!(s, "fitted exponent of µs/step against m: {p:.2}");
+    }
+    if let Some(r) = per_arm_ratio(timings) {
+        let m = timings.iter().map(|t| t.arms).max().unwrap_or(0);
+        let _ = writeln!(s, "per-arm cost at m = {m} / at m = 4: {r:.2}");
+    }
+}
+
+fn json_kind(timings: &[RingTiming]) -> Value {
+    let pts: Vec<(usize, f64)> = timings.iter().map(|t| (t.arms, t.us_per_step)).collect();
+    json!({
+        "arms": timings.iter().map(|t| t.arms).collect::<Vec<_>>(),
+        "us_per_step": timings.iter().map(|t| t.us_per_step).collect::<Vec<_>>(),
+        "min_us_per_step": timings.iter().map(|t| t.min_us_per_step).collect::<Vec<_>>(),
+        "us_per_step_per_arm": timings.iter().map(|t| t.us_per_arm()).collect::<Vec<_>>(),
+        "exponent": fitted_exponent(&pts),
+        "per_arm_ratio_to_m4": per_arm_ratio(timings),
+    })
+}
+
+/// Runs `coop bench scaling`.
+pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
+    if cfg!(debug_assertions) {
+        eprintln!("warning: this is a debug build; time a release build (cargo run --release -p coop-cli -- bench scaling …)");
+    }
+    let arms = parse_arms(&args.arms)?;
+    if args.steps == 0 || args.batches == 0 {
+        return Err(CliError::BadOption {
+            arg: "--steps/--batches",
+            message: "need at least one batch of at least one step".into(),
+        }
+        .into());
+    }
+    let kinds: &[RingKind] = match args.rings {
+        Rings::Planar => &[RingKind::Planar],
+        Rings::Spatial => &[RingKind::Spatial],
+        Rings::Both => &[RingKind::Planar, RingKind::Spatial],
+    };
+    let _temp;
+    let dir = match &args.keep {
+        Some(d) => d.clone(),
+        None => {
+            let d = std::env::temp_dir().join(format!("coop-bench-scaling-{}", std::process::id()));
+            _temp = TempDir(d.clone());
+            d
+        }
+    };
+    let mut text = String::new();
+    let mut json_out = serde_json::Map::new();
+    for &kind in kinds {
+        let timings = time_kind(args, kind, &arms, &dir)?;
+        if args.json {
+            json_out.insert(kind.name().to_string(), json_kind(&timings));
+        } else {
+            table(kind, &timings, &mut text);
+            text.push('\n');
+        }
+    }
+    if args.json {
+        return Ok(print(&format!("{}\n", Value::Object(json_out)))?);
+    }
+    let _ = writeln!(
+        text,
+        "{} steps × {} batches after {} warm-up steps, {:?} solve, wall clock per control step",
+        args.steps, args.batches, args.warmup, args.solver
+    );
+    Ok(print(&text)?)
+}
