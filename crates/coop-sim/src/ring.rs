@@ -266,6 +266,16 @@ pub struct RingTiming {
     pub us_per_step: f64,
     /// Fastest batch, µs per step.
     pub min_us_per_step: f64,
+    /// Median over the batches of the thread's on-CPU time per step, µs (Linux's
+    /// /proc/thread-self/schedstat; excludes the time spent waiting for a core on a shared
+    /// machine). None where it cannot be read.
+    pub cpu_us_per_step: Option<f64>,
+}
+
+/// The running thread's on-CPU time so far, ns (Linux).
+fn on_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
 }
 
 impl RingTiming {
@@ -275,26 +285,25 @@ impl RingTiming {
     }
 }
 
-/// Generates the ring `spec` in `dir`, builds its [`crate::Simulation`] with the plant's grasp
-/// forces solved by `solver`, runs `warmup` control steps, then times `batches` batches of `steps`
-/// steps each (`spec.duration` is raised to cover them). Writes only the two files of
-/// [`write_ring`].
+/// Generates the ring `spec` in `dir` (its duration raised to 10⁵ s, so that the run does not end
+/// while it is timed), builds its [`crate::Simulation`] with the plant's grasp forces solved by
+/// `solver`, runs `warmup` control steps, then times `batches` batches, each of as many steps as
+/// take at least `batch_seconds` of wall clock. Writes only the two files of [`write_ring`].
 pub fn time_ring(
     spec: &RingSpec,
     dir: &Path,
     solver: coop_system::PlantSolver,
     warmup: usize,
-    steps: usize,
+    batch_seconds: f64,
     batches: usize,
 ) -> Result<RingTiming, SimError> {
-    if steps == 0 || batches == 0 {
-        return Err(SimError::Output(
-            "the ring timing needs at least one batch of at least one step".into(),
-        ));
+    if batches == 0 || !(batch_seconds.is_finite() && batch_seconds > 0.0) {
+        return Err(SimError::Output(format!(
+            "the ring timing needs at least one batch of a positive finite length, got {batches} of {batch_seconds} s"
+        )));
     }
-    let total = warmup + steps * batches;
     let spec = RingSpec {
-        duration: spec.duration.max((total + 2) as f64 * 1e-3),
+        duration: 1e5,
         ..spec.clone()
     };
     let scenario = ring_scenario(&spec, dir)?;
@@ -304,18 +313,29 @@ pub fn time_ring(
         sim.step()?;
     }
     let mut per_step = Vec::with_capacity(batches);
+    let mut cpu = Vec::with_capacity(batches);
     for _ in 0..batches {
-        let start = std::time::Instant::now();
-        for _ in 0..steps {
-            sim.step()?;
+        let (start, cpu0) = (std::time::Instant::now(), on_cpu_ns());
+        let mut steps = 0u64;
+        while start.elapsed().as_secs_f64() < batch_seconds {
+            for _ in 0..10 {
+                sim.step()?;
+            }
+            steps += 10;
         }
-        per_step.push(start.elapsed().as_secs_f64() * 1e6 / steps as f64);
+        let wall = start.elapsed().as_secs_f64();
+        per_step.push(wall * 1e6 / steps as f64);
+        if let (Some(a), Some(b)) = (cpu0, on_cpu_ns()) {
+            cpu.push(b.saturating_sub(a) as f64 * 1e-3 / steps as f64);
+        }
     }
     per_step.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
     Ok(RingTiming {
         arms: spec.arms,
         us_per_step: per_step[per_step.len() / 2],
         min_us_per_step: per_step[0],
+        cpu_us_per_step: (cpu.len() == batches).then(|| cpu[cpu.len() / 2]),
     })
 }
 

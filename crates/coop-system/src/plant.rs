@@ -345,7 +345,7 @@ impl ConstrainedPlant {
         self.gdot.mul_to(&self.v0, &mut self.gdv);
     }
 
-    /// The O(m) solve (docs/simulation.md, "Constrained plant"): with the arm blocks
+    /// The O(m) solve (docs/system.md, "Constrained multibody plant"): with the arm blocks
     /// D_i = J_i M_i⁻¹ J_iᵀ (t_i×t_i) the constraints give λ_i = D_i⁻¹ (a_i − G_i v̇0), and the
     /// object's equation becomes the d×d system
     /// `(M0 + Σ G_iᵀ D_i⁻¹ G_i) v̇0 = f0 + Σ G_iᵀ D_i⁻¹ a_i`
@@ -353,30 +353,21 @@ impl ConstrainedPlant {
     /// so the matrix is the plant's Ω). `false` when some D_i is not positive definite (an arm at a
     /// singularity: the caller then solves the stacked system) or the d×d matrix is singular.
     fn solve_structured(&mut self) -> bool {
-        let d = self.asm.dim;
-        self.kk.copy_from(&self.obj.m0);
-        self.kv.copy_from(&self.f0);
-        for (i, a) in self.asm.arms.iter().enumerate() {
-            let (r, t) = (a.task_offset, a.task_dim);
-            let pa = &mut self.arms[i];
-            let (g, rhs, kk, kv) = (&self.g, &self.rhs, &mut self.kk, &mut self.kv);
-            let ok = match (t, d) {
-                (2, 3) => arm_schur_fixed::<2, 3>(pa, g, r, rhs, kk, kv),
-                (3, 3) => arm_schur_fixed::<3, 3>(pa, g, r, rhs, kk, kv),
-                (3, 6) => arm_schur_fixed::<3, 6>(pa, g, r, rhs, kk, kv),
-                (6, 6) => arm_schur_fixed::<6, 6>(pa, g, r, rhs, kk, kv),
-                _ => arm_schur_dynamic(pa, g, r, rhs, kk, kv),
-            };
-            if !ok {
-                return false;
-            }
-        }
-        if !linalg::lu_in_place(&mut self.kk, &mut self.kk_piv) {
+        let fixed_tasks = self
+            .asm
+            .arms
+            .iter()
+            .all(|a| matches!(a.task_dim, 2 | 3 | 6));
+        let ok = match self.asm.dim {
+            3 if fixed_tasks => self.structured_fixed::<3>(),
+            6 if fixed_tasks => self.structured_fixed::<6>(),
+            _ => self.structured_dynamic(),
+        };
+        if !ok {
             return false;
         }
-        self.sol.vd0.copy_from(&self.kv);
-        linalg::lu_solve_vector(&self.kk, &self.kk_piv, &mut self.sol.vd0);
         // λ_i = D_i⁻¹ a_i − (D_i⁻¹ G_i) v̇0
+        let d = self.asm.dim;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t) = (a.task_offset, a.task_dim);
             let pa = &self.arms[i];
@@ -388,6 +379,50 @@ impl ConstrainedPlant {
                 self.sol.grasp_forces[r + k] = v;
             }
         }
+        true
+    }
+
+    /// The d×d system of [`Self::solve_structured`] with D and every task size (2, 3 or 6) known
+    /// at compile time; v̇0 into `sol.vd0`.
+    fn structured_fixed<const D: usize>(&mut self) -> bool {
+        let mut kk = fixed::load::<D, D>(self.obj.m0.as_slice());
+        let mut kv = fixed::load::<D, 1>(self.f0.as_slice());
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, pa) = (a.task_offset, &mut self.arms[i]);
+            let (g, rhs) = (&self.g, &self.rhs);
+            let ok = match a.task_dim {
+                2 => arm_schur_fixed::<2, D>(pa, g, r, rhs, &mut kk, &mut kv),
+                3 => arm_schur_fixed::<3, D>(pa, g, r, rhs, &mut kk, &mut kv),
+                _ => arm_schur_fixed::<6, D>(pa, g, r, rhs, &mut kk, &mut kv),
+            };
+            if !ok {
+                return false;
+            }
+        }
+        let mut piv = [0usize; D];
+        if !fixed::lu(&mut kk, &mut piv) {
+            return false;
+        }
+        fixed::lu_solve(&kk, &piv, &mut kv);
+        self.sol.vd0.copy_from(&kv);
+        true
+    }
+
+    /// [`Self::structured_fixed`] for any sizes (runtime-sized loops).
+    fn structured_dynamic(&mut self) -> bool {
+        self.kk.copy_from(&self.obj.m0);
+        self.kv.copy_from(&self.f0);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let (r, pa) = (a.task_offset, &mut self.arms[i]);
+            if !arm_schur_dynamic(pa, &self.g, r, &self.rhs, &mut self.kk, &mut self.kv) {
+                return false;
+            }
+        }
+        if !linalg::lu_in_place(&mut self.kk, &mut self.kk_piv) {
+            return false;
+        }
+        self.sol.vd0.copy_from(&self.kv);
+        linalg::lu_solve_vector(&self.kk, &self.kk_piv, &mut self.sol.vd0);
         true
     }
 
@@ -502,8 +537,8 @@ fn arm_schur_fixed<const T: usize, const D: usize>(
     g: &DMatrix<f64>,
     r: usize,
     rhs: &DVector<f64>,
-    kk: &mut DMatrix<f64>,
-    kv: &mut DVector<f64>,
+    kk: &mut SMatrix<f64, D, D>,
+    kv: &mut SMatrix<f64, D, 1>,
 ) -> bool {
     let mut l = fixed::load::<T, T>(pa.tt.as_slice());
     if !fixed::cholesky(&mut l) {
@@ -514,15 +549,8 @@ fn arm_schur_fixed<const T: usize, const D: usize>(
     fixed::cholesky_solve(&l, &mut w);
     let mut wv = fixed::load::<T, 1>(&rhs.as_slice()[r..r + T]);
     fixed::cholesky_solve(&l, &mut wv);
-    let k = gi.tr_mul(&w);
-    let kvi = gi.tr_mul(&wv);
-    let (ks, kvs) = (kk.as_mut_slice(), kv.as_mut_slice());
-    for (a, b) in ks.iter_mut().zip(k.as_slice()) {
-        *a += b;
-    }
-    for (a, b) in kvs.iter_mut().zip(kvi.as_slice()) {
-        *a += b;
-    }
+    *kk += gi.tr_mul(&w);
+    *kv += gi.tr_mul(&wv);
     fixed::store(pa.w.as_mut_slice(), &w);
     fixed::store(pa.wv.as_mut_slice(), &wv);
     true

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use coop_sim::ring::{fitted_exponent, time_ring, RingKind, RingSpec, RingTiming};
+use coop_sim::ring::{fitted_exponent, time_ring, write_ring, RingKind, RingSpec, RingTiming};
 use coop_sim::SimError;
 use coop_system::PlantSolver;
 use serde_json::{json, Value};
@@ -41,11 +41,11 @@ pub struct BenchScalingArgs {
     /// Numbers of arms, comma-separated (each ≥ 2).
     #[arg(long, value_name = "M,…", default_value = "2,3,4,8,16,32,64")]
     pub arms: String,
-    /// Control steps per timed batch.
-    #[arg(long, default_value_t = 200)]
-    pub steps: usize,
+    /// Wall-clock length of a timed batch, s (as many control steps as fit).
+    #[arg(long, default_value_t = 0.2)]
+    pub batch_seconds: f64,
     /// Timed batches per ring (the median is reported).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 5)]
     pub batches: usize,
     /// Untimed control steps before the first batch.
     #[arg(long, default_value_t = 20)]
@@ -56,10 +56,13 @@ pub struct BenchScalingArgs {
     /// Directory holding three_link.urdf and ur5.urdf.
     #[arg(long, value_name = "DIR", default_value = "robots")]
     pub robots: PathBuf,
-    /// Keep the generated scenario files in DIR (e.g. to `coop run` one); without it they go to a
-    /// temporary directory that is removed at the end.
+    /// Also write every ring's scenario files, with `--duration`, into DIR (e.g. to `coop run`
+    /// one). The timed runs always use a temporary directory, removed at the end.
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
+    /// Duration of the scenarios written by `--keep`, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub duration: f64,
     /// Print one JSON object instead of the tables.
     #[arg(long)]
     pub json: bool,
@@ -127,62 +130,103 @@ fn time_kind(
             duration: 1e-3,
             robots_dir: args.robots.clone(),
         };
-        let t = time_ring(&spec, dir, solver, args.warmup, args.steps, args.batches).map_err(
-            |source| BenchScalingError::Ring {
-                kind: kind.name(),
-                arms: m,
-                source,
-            },
-        )?;
+        let err = |source| BenchScalingError::Ring {
+            kind: kind.name(),
+            arms: m,
+            source,
+        };
+        if let Some(keep) = &args.keep {
+            let kept = RingSpec {
+                duration: args.duration,
+                ..spec.clone()
+            };
+            write_ring(&kept, keep).map_err(err)?;
+        }
+        let t = time_ring(
+            &spec,
+            dir,
+            solver,
+            args.warmup,
+            args.batch_seconds,
+            args.batches,
+        )
+        .map_err(err)?;
         out.push(t);
     }
     Ok(out)
 }
 
 /// Per-arm cost at the largest m over that at m = 4 (when both were timed).
-fn per_arm_ratio(timings: &[RingTiming]) -> Option<f64> {
+fn per_arm_ratio(timings: &[RingTiming], wall: bool) -> Option<f64> {
     let at4 = timings.iter().find(|t| t.arms == 4)?;
     let last = timings.iter().max_by_key(|t| t.arms)?;
-    Some(last.us_per_arm() / at4.us_per_arm())
+    Some((cost(last, wall)? / last.arms as f64) / (cost(at4, wall)? / 4.0))
 }
 
 fn table(kind: RingKind, timings: &[RingTiming], s: &mut String) {
     let _ = writeln!(s, "{} ring", kind.name());
     let _ = writeln!(
         s,
-        "{:>6} {:>14} {:>14} {:>16} {:>14}",
-        "arms", "µs/step", "min µs/step", "µs/step/arm", "real time ×"
+        "{:>6} {:>12} {:>12} {:>13} {:>12} {:>16}",
+        "arms", "µs/step", "min µs/step", "µs/step/arm", "on-CPU µs", "on-CPU µs/arm"
     );
     for t in timings {
+        let cpu = |v: Option<f64>, w: usize, p: usize| {
+            v.map_or(format!("{:>w$}", "-"), |c| format!("{c:>w$.p$}"))
+        };
         let _ = writeln!(
             s,
-            "{:>6} {:>14.1} {:>14.1} {:>16.2} {:>14.2}",
+            "{:>6} {:>12.1} {:>12.1} {:>13.2} {} {}",
             t.arms,
             t.us_per_step,
             t.min_us_per_step,
             t.us_per_arm(),
-            1e3 / t.us_per_step
+            cpu(t.cpu_us_per_step, 12, 1),
+            cpu(t.cpu_us_per_step.map(|c| c / t.arms as f64), 16, 2)
         );
     }
-    let pts: Vec<(usize, f64)> = timings.iter().map(|t| (t.arms, t.us_per_step)).collect();
-    if let Some(p) = fitted_exponent(&pts) {
-        let _ = writeln!(s, "fitted exponent of µs/step against m: {p:.2}");
-    }
-    if let Some(r) = per_arm_ratio(timings) {
-        let m = timings.iter().map(|t| t.arms).max().unwrap_or(0);
-        let _ = writeln!(s, "per-arm cost at m = {m} / at m = 4: {r:.2}");
+    let m = timings.iter().map(|t| t.arms).max().unwrap_or(0);
+    for (what, wall) in [("wall clock", true), ("on-CPU", false)] {
+        let (p, r) = (exponent(timings, wall), per_arm_ratio(timings, wall));
+        if let (Some(p), Some(r)) = (p, r) {
+            let _ = writeln!(
+                s,
+                "{what}: fitted exponent of µs/step against m {p:.2}; per-arm cost at m = {m} / at m = 4: {r:.2}"
+            );
+        } else if let Some(p) = p {
+            let _ = writeln!(s, "{what}: fitted exponent of µs/step against m {p:.2}");
+        }
     }
 }
 
+/// µs per step, wall clock or on-CPU.
+fn cost(t: &RingTiming, wall: bool) -> Option<f64> {
+    if wall {
+        Some(t.us_per_step)
+    } else {
+        t.cpu_us_per_step
+    }
+}
+
+fn exponent(timings: &[RingTiming], wall: bool) -> Option<f64> {
+    let pts: Option<Vec<(usize, f64)>> = timings
+        .iter()
+        .map(|t| cost(t, wall).map(|c| (t.arms, c)))
+        .collect();
+    fitted_exponent(&pts?)
+}
+
 fn json_kind(timings: &[RingTiming]) -> Value {
-    let pts: Vec<(usize, f64)> = timings.iter().map(|t| (t.arms, t.us_per_step)).collect();
     json!({
         "arms": timings.iter().map(|t| t.arms).collect::<Vec<_>>(),
         "us_per_step": timings.iter().map(|t| t.us_per_step).collect::<Vec<_>>(),
         "min_us_per_step": timings.iter().map(|t| t.min_us_per_step).collect::<Vec<_>>(),
         "us_per_step_per_arm": timings.iter().map(|t| t.us_per_arm()).collect::<Vec<_>>(),
-        "exponent": fitted_exponent(&pts),
-        "per_arm_ratio_to_m4": per_arm_ratio(timings),
+        "cpu_us_per_step": timings.iter().map(|t| t.cpu_us_per_step).collect::<Vec<_>>(),
+        "exponent": exponent(timings, true),
+        "per_arm_ratio_to_m4": per_arm_ratio(timings, true),
+        "cpu_exponent": exponent(timings, false),
+        "cpu_per_arm_ratio_to_m4": per_arm_ratio(timings, false),
     })
 }
 
@@ -192,10 +236,17 @@ pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
         eprintln!("warning: this is a debug build; time a release build (cargo run --release -p coop-cli -- bench scaling …)");
     }
     let arms = parse_arms(&args.arms)?;
-    if args.steps == 0 || args.batches == 0 {
+    if args.batches == 0 || !(args.batch_seconds.is_finite() && args.batch_seconds > 0.0) {
         return Err(CliError::BadOption {
-            arg: "--steps/--batches",
-            message: "need at least one batch of at least one step".into(),
+            arg: "--batches/--batch-seconds",
+            message: "need at least one batch of a positive finite length".into(),
+        }
+        .into());
+    }
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        return Err(CliError::BadOption {
+            arg: "--duration",
+            message: format!("must be a finite number > 0, got {}", args.duration),
         }
         .into());
     }
@@ -204,15 +255,8 @@ pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
         Rings::Spatial => &[RingKind::Spatial],
         Rings::Both => &[RingKind::Planar, RingKind::Spatial],
     };
-    let _temp;
-    let dir = match &args.keep {
-        Some(d) => d.clone(),
-        None => {
-            let d = std::env::temp_dir().join(format!("coop-bench-scaling-{}", std::process::id()));
-            _temp = TempDir(d.clone());
-            d
-        }
-    };
+    let dir = std::env::temp_dir().join(format!("coop-bench-scaling-{}", std::process::id()));
+    let _temp = TempDir(dir.clone());
     let mut text = String::new();
     let mut json_out = serde_json::Map::new();
     for &kind in kinds {
@@ -229,8 +273,8 @@ pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
     }
     let _ = writeln!(
         text,
-        "{} steps × {} batches after {} warm-up steps, {:?} solve, wall clock per control step",
-        args.steps, args.batches, args.warmup, args.solver
+        "median of {} batches of ≥ {} s after {} warm-up steps, {:?} solve; per control step",
+        args.batches, args.batch_seconds, args.warmup, args.solver
     );
     Ok(print(&text)?)
 }
