@@ -342,7 +342,10 @@ pub fn time_ring(
 /// The least-squares slope of ln(cost) against ln(m) over `points` (m, cost): the exponent p of
 /// cost ∝ m^p. `None` for fewer than two distinct m or a cost that is not positive.
 pub fn fitted_exponent(points: &[(usize, f64)]) -> Option<f64> {
-    if points.iter().any(|&(m, c)| m == 0 || !(c > 0.0)) {
+    if points
+        .iter()
+        .any(|&(m, c)| m == 0 || c.is_nan() || c <= 0.0)
+    {
         return None;
     }
     let n = points.len() as f64;

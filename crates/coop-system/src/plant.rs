@@ -318,12 +318,10 @@ impl ConstrainedPlant {
             }
         }
         let structured = self.solver == PlantSolver::Structured && self.solve_structured();
-        if !structured {
-            if !self.solve_dense() {
-                return Err(SystemError::SingularMatrix {
-                    what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
-                });
-            }
+        if !structured && !self.solve_dense() {
+            return Err(SystemError::SingularMatrix {
+                what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
+            });
         }
         // Accelerations q̈_i = q̈_free,i − M_i⁻¹ J_iᵀ λ_i.
         for (i, a) in self.asm.arms.iter().enumerate() {
@@ -619,14 +617,16 @@ mod tests {
             let g = DMatrix::from_fn(nb, D, |i, j| ((i * 5 + j) as f64 * 0.37).cos());
             let rhs = DVector::from_fn(nb, |i, _| (i as f64 * 0.9).sin());
             let (mut a, mut b) = (arm(T, T + 1, D, 0.3), arm(T, T + 1, D, 0.3));
-            let (mut k1, mut k2) = (DMatrix::zeros(D, D), DMatrix::zeros(D, D));
-            let (mut v1, mut v2) = (DVector::zeros(D), DVector::zeros(D));
+            let (mut k1, mut k2) = (SMatrix::<f64, D, D>::zeros(), DMatrix::zeros(D, D));
+            let (mut v1, mut v2) = (SMatrix::<f64, D, 1>::zeros(), DVector::zeros(D));
             assert!(arm_schur_fixed::<T, D>(
                 &mut a, &g, T, &rhs, &mut k1, &mut v1
             ));
             assert!(arm_schur_dynamic(&mut b, &g, T, &rhs, &mut k2, &mut v2));
-            assert!((&k1 - &k2).amax() < 1e-12 * k1.amax().max(1.0));
-            assert!((&v1 - &v2).amax() < 1e-12 * v1.amax().max(1.0));
+            let k2 = fixed::load::<D, D>(k2.as_slice());
+            let v2 = fixed::load::<D, 1>(v2.as_slice());
+            assert!((k1 - k2).amax() < 1e-12 * k1.amax().max(1.0));
+            assert!((v1 - v2).amax() < 1e-12 * v1.amax().max(1.0));
             assert!((&a.w - &b.w).amax() < 1e-12 * a.w.amax().max(1.0));
             assert!((&a.wv - &b.wv).amax() < 1e-12 * a.wv.amax().max(1.0));
             // The stacked fallback still finds D_i.
@@ -645,10 +645,11 @@ mod tests {
         let rhs = DVector::zeros(6);
         let mut a = arm(3, 3, 3, 0.3);
         a.tt.fill(0.0);
-        let (mut k, mut v) = (DMatrix::zeros(3, 3), DVector::zeros(3));
+        let (mut k, mut v) = (SMatrix::<f64, 3, 3>::zeros(), SMatrix::<f64, 3, 1>::zeros());
         assert!(!arm_schur_fixed::<3, 3>(
             &mut a, &g, 0, &rhs, &mut k, &mut v
         ));
+        let (mut k, mut v) = (DMatrix::zeros(3, 3), DVector::zeros(3));
         assert!(!arm_schur_dynamic(&mut a, &g, 0, &rhs, &mut k, &mut v));
     }
 }

@@ -79,7 +79,7 @@ pub enum BenchScalingError {
         /// m.
         arms: usize,
         /// Why.
-        source: SimError,
+        source: Box<SimError>,
     },
     /// A command-line value is impossible, or printing failed.
     #[error(transparent)]
@@ -133,7 +133,7 @@ fn time_kind(
         let err = |source| BenchScalingError::Ring {
             kind: kind.name(),
             arms: m,
-            source,
+            source: Box::new(source),
         };
         if let Some(keep) = &args.keep {
             let kept = RingSpec {
