@@ -40,7 +40,10 @@ fn time(iters: usize, reps: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    println!("{:>5} {:>14} {:>14} {:>14}", "n", "coop-linalg µs", "nalgebra µs", "faer µs");
+    println!(
+        "{:>5} {:>14} {:>14} {:>14}",
+        "n", "coop-linalg µs", "nalgebra µs", "faer µs"
+    );
     for n in [6, 12, 24, 48, 96, 192, 384] {
         let a = matrix(n);
         let b = DVector::from_fn(n, |i, _| i as f64 - 1.0);
@@ -96,9 +99,19 @@ fn main() {
             black_box(&rhs);
         });
         for i in 0..n {
-            let e = (rhs[(i, 0)] - reference[i]).abs().max((y[i] - reference[i]).abs());
-            assert!(e < 1e-9 * reference.amax().max(1.0), "n = {n}: the solves disagree");
+            let e = (rhs[(i, 0)] - reference[i])
+                .abs()
+                .max((y[i] - reference[i]).abs());
+            assert!(
+                e < 1e-9 * reference.amax().max(1.0),
+                "n = {n}: the solves disagree"
+            );
         }
-        println!("{n:>5} {:>14.2} {:>14.2} {:>14.2}", coop / 1e3, na / 1e3, fe / 1e3);
+        println!(
+            "{n:>5} {:>14.2} {:>14.2} {:>14.2}",
+            coop / 1e3,
+            na / 1e3,
+            fe / 1e3
+        );
     }
 }
