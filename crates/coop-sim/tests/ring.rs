@@ -240,3 +240,34 @@ fn the_spatial_ring_holds_its_grasps() {
         summary.max_constraint_violation
     );
 }
+
+/// An arm at a singularity (stretched out: its block J M⁻¹ Jᵀ is not positive definite) makes the
+/// structured solve fall back to the stacked one, whose system the object still makes regular.
+#[test]
+fn a_singular_arm_falls_back_to_the_stacked_solve() {
+    let s = ring(RingKind::Planar, 3, 1.0);
+    let built = coop_sim::setup::build(&s).unwrap();
+    let options = PlantOptions {
+        gravity: built.gravity,
+        ..PlantOptions::default()
+    };
+    let mut plant =
+        ConstrainedPlant::new(built.true_chains, built.true_object, built.grasps, options).unwrap();
+    let x0 = ObjectPose::planar(0.0, 0.0, 0.0);
+    let guess = coop_sim::setup::joint_guess(&s, &[3, 3, 3]);
+    let mut q = plant.place_arms(&x0, &guess).unwrap();
+    q[0..3].copy_from_slice(&[0.3, 0.0, 0.0]); // arm 0 stretched: J has rank 2
+    let (qd, v0, tau, fd) = (vec![0.1; 9], vec![0.0; 3], vec![1.0; 9], vec![0.0; 3]);
+    plant.set_solver(PlantSolver::Dense);
+    let dense = plant
+        .constrained_accelerations(&q, &qd, &x0, &v0, &tau, &fd)
+        .unwrap()
+        .clone();
+    plant.set_solver(PlantSolver::Structured);
+    let fast = plant
+        .constrained_accelerations(&q, &qd, &x0, &v0, &tau, &fd)
+        .unwrap();
+    assert_eq!(fast.qdd, dense.qdd);
+    assert_eq!(fast.grasp_forces, dense.grasp_forces);
+    assert!(fast.qdd.iter().all(|v| v.is_finite()));
+}
