@@ -5,10 +5,15 @@
 //! the default sinks).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use clap::Args;
-use coop_sim::{run_scenario, RunOptions, Scenario, ScenarioError, SimError};
+use coop_sim::{
+    run_scenario, LoadOptions, Override, RunOptions, Scenario, ScenarioError, SimError,
+};
 use indicatif::{ProgressBar, ProgressStyle};
+use signal_hook::consts::{SIGINT, SIGTERM};
 
 /// Arguments of `coop run`.
 #[derive(Debug, Clone, Args)]
@@ -27,6 +32,9 @@ pub struct RunArgs {
     /// Logging rate in Hz (overrides `logging.rate`; 0 writes no MCAP file).
     #[arg(long)]
     pub log_rate: Option<f64>,
+    /// Run even beyond the plant-step limit (`simulation.max_plant_steps`, default 10⁹ steps).
+    #[arg(long)]
+    pub allow_long: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -59,6 +67,20 @@ pub enum RunError {
         /// The file found there.
         file: &'static str,
     },
+    /// SIGINT or SIGTERM stopped the run; the log and the summary (ok = false, reason
+    /// "interrupted") were still finished. The exit status is 128 + the signal (130, 143).
+    #[error("interrupted by signal {signal} at t = {t:.3} s; the log and the summary are complete (summary: {summary})")]
+    Interrupted {
+        /// The signal number (SIGINT 2, SIGTERM 15).
+        signal: i32,
+        /// Time reached.
+        t: f64,
+        /// Path of summary.json.
+        summary: String,
+    },
+    /// The signal handlers could not be installed.
+    #[error("cannot install the SIGINT/SIGTERM handlers: {0}")]
+    Signal(std::io::Error),
     /// The run started but stopped early (`ok: false` in the summary, which is still written).
     #[error("the run stopped at t = {t:.3} s: {reason} (summary: {summary})")]
     Stopped {
@@ -80,10 +102,44 @@ fn fmt_axes(names: &[String], v: &[f64]) -> String {
         .join(", ")
 }
 
+/// SIGINT and SIGTERM set the returned flag (the run stops at its next control step and finishes
+/// its log and summary) and record which signal came; a second signal while the first is being
+/// honoured exits at once with 128 + its number.
+fn interrupt_handlers() -> Result<(Arc<AtomicBool>, Arc<AtomicUsize>), RunError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let which = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
+            .map_err(RunError::Signal)?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize)
+            .map_err(RunError::Signal)?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(RunError::Signal)?;
+    }
+    Ok((stop, which))
+}
+
+impl RunError {
+    /// The exit status: 128 + the signal for an interrupted run (130 for SIGINT, 143 for
+    /// SIGTERM, as a shell reports a process the signal ended), 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RunError::Interrupted { signal, .. } => (128 + signal).clamp(0, 255) as u8,
+            _ => 1,
+        }
+    }
+}
+
 /// Runs `coop run`.
 pub fn run(args: RunArgs) -> Result<(), RunError> {
-    let mut scenario =
-        Scenario::load(&args.scenario, args.controller.as_deref()).map_err(SimError::from)?;
+    let sets = match args.allow_long {
+        true => vec![Override::allow_long()],
+        false => vec![],
+    };
+    let load = LoadOptions {
+        controller: args.controller.as_deref(),
+        sets: &sets,
+    };
+    let mut scenario = Scenario::load_with(&args.scenario, &load).map_err(SimError::from)?;
     if let Some(rate) = args.log_rate {
         scenario.set_log_rate(rate).map_err(|e| match e {
             ScenarioError::Invalid { message, .. } => RunError::Flag {
@@ -134,10 +190,12 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             bar.set_position(done);
         }
     };
+    let (stop, signal) = interrupt_handlers()?;
     let opts = RunOptions {
         out_dir: Some(out.clone()),
         log_rate: None,
         progress: Some(&mut progress),
+        interrupt: Some(&stop),
         ..RunOptions::default()
     };
     let outcome = run_scenario(&scenario, opts)?;
@@ -197,6 +255,14 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             println!("event        t = {:.3} s  {}: {}", e.t, e.kind, e.message);
         }
         println!("written      {}", out.display());
+    }
+    let signal = signal.load(Ordering::Relaxed) as i32;
+    if !s.ok && signal != 0 && s.reason.as_deref() == Some("interrupted") {
+        return Err(RunError::Interrupted {
+            signal,
+            t: s.duration_s,
+            summary: out.join("summary.json").display().to_string(),
+        });
     }
     if !s.ok {
         return Err(RunError::Stopped {

@@ -50,6 +50,15 @@ pub enum CliError {
         /// What is wrong.
         message: String,
     },
+    /// A computed quantity is not finite although every input was: the chain's inertial
+    /// parameters are too large for f64 (they overflow when summed or multiplied by lever arms).
+    #[error("{what} is not finite: the inertial parameters overflow f64; the links with the largest ones: {links}")]
+    Overflow {
+        /// Which outputs (`M`, `C`, `G`, `tau`, `jacobian`, `pose`).
+        what: String,
+        /// The links with the largest |mass|, |m c| or |I| entries, with that value.
+        links: String,
+    },
     /// Writing the output failed.
     #[error("cannot write output: {0}")]
     Output(std::io::Error),

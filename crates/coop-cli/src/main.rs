@@ -42,6 +42,8 @@ enum Command {
     Dynamics(commands::dynamics::DynamicsArgs),
     /// A run log's signal channels as CSV files, one per channel.
     Export(commands::export::ExportArgs),
+    /// Run-log tools: `coop log recover FILE` rebuilds a log cut short by a killed run.
+    Log(commands::log::LogArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -72,6 +74,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Inspect(args) => commands::inspect::run(&args)?,
         Command::Dynamics(args) => commands::dynamics::run(&args)?,
         Command::Export(args) => commands::export::run(&args)?,
+        Command::Log(args) => commands::log::run(&args)?,
         Command::Bench {
             what: BenchCommand::Dynamics(args),
         } => commands::bench_dynamics::run(&args)?,
@@ -114,7 +117,10 @@ fn main() -> ExitCode {
         Err(e) if is_broken_pipe(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            match e.downcast_ref::<cmd_run::RunError>() {
+                Some(r) => ExitCode::from(r.exit_code()),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }

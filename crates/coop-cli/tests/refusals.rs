@@ -191,3 +191,166 @@ fn check_sample_count_is_bounded() {
         "refused at once, not after a sweep"
     );
 }
+
+/// Bounded work: a run of more than `simulation.max_plant_steps` (default 10⁹) plant steps is
+/// refused at load by both commands, with the number, at once; `--allow-long` lifts the limit.
+#[test]
+fn unbounded_work_is_refused_by_both() {
+    for (name, edit, steps) in [
+        ("duration", "duration = 1e12", "1.000e15 plant steps"),
+        (
+            "period",
+            "duration = 2.0\ncontrol_period = 1e-12",
+            "2.000e12 plant steps",
+        ),
+        (
+            "substeps",
+            "duration = 2.0\nsubsteps = 1000000000",
+            "2.000e12 plant steps",
+        ),
+    ] {
+        let t0 = std::time::Instant::now();
+        both_refuse(
+            name,
+            &[("duration = 2.0", edit)],
+            "",
+            &[
+                "`simulation`",
+                steps,
+                "more than the limit of 1.000e9",
+                "--allow-long",
+            ],
+        );
+        assert!(t0.elapsed().as_secs() < 30, "{name}: not refused at once");
+    }
+    // The key lowers (or raises) the limit; --allow-long lifts it for check as for run.
+    let (p, _) = scenario(
+        "limit",
+        &[("duration = 2.0", "duration = 2.0\nmax_plant_steps = 100")],
+        "",
+    );
+    let o = coop(&["check", &p.display().to_string()]);
+    let t = all_text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("2.000e3 plant steps, more than the limit of 1.000e2"),
+        "{t}"
+    );
+    let o = coop(&["check", &p.display().to_string(), "--allow-long"]);
+    assert!(o.status.success(), "{}", all_text(&o));
+}
+
+/// Bounded reads: a URDF, object file, include, scenario or `coop inspect` argument that is
+/// `/dev/zero`, a FIFO, a directory or a (sparse) 5 GiB file is refused at once with an error
+/// naming the file (coop_dynamics::read_text, the one reader of input text files); a run log
+/// given to `coop export` must be a regular file.
+#[test]
+fn unbounded_inputs_are_refused_naming_the_file() {
+    let d = tmp("inputs");
+    let big = d.join("big.urdf");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(5 << 30)
+        .unwrap();
+    let fifo = d.join("fifo.toml");
+    let c = std::ffi::CString::new(fifo.display().to_string()).unwrap();
+    // SAFETY: mkfifo(3) with a NUL-terminated path this test owns.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let dir = d.join("a_directory");
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = format!("{}/../../robots/two_link.urdf", env!("CARGO_MANIFEST_DIR"));
+    let bar = data("bar.toml").display().to_string();
+    let cases = [
+        (
+            "zero",
+            PathBuf::from("/dev/zero"),
+            "a character device, not a regular file",
+        ),
+        ("fifo", fifo, "a FIFO, not a regular file"),
+        ("dir", dir, "a directory, not a regular file"),
+        ("big", big, "5368709120 bytes, more than the 64 MiB limit"),
+    ];
+    for (name, bad, says) in &cases {
+        let t0 = std::time::Instant::now();
+        let b = bad.display().to_string();
+        let quoted = format!("\"{b}\"");
+        both_refuse(
+            &format!("urdf-{name}"),
+            &[(&format!("\"{urdf}\""), &quoted)],
+            "",
+            &["arm `left`", &b, says],
+        );
+        both_refuse(
+            &format!("object-{name}"),
+            &[(&format!("\"{bar}\""), &quoted)],
+            "",
+            &["object file", &b, says],
+        );
+        both_refuse(
+            &format!("include-{name}"),
+            &[("gravity = ", &format!("include = {quoted}\ngravity = "))],
+            "",
+            &["include", &b, says],
+        );
+        for args in [
+            vec!["check", &b],
+            vec!["run", &b, "--quiet", "--out"],
+            vec!["inspect", &b],
+        ] {
+            let out = d.join("out").display().to_string();
+            let mut args = args.clone();
+            if args[0] == "run" {
+                args.push(&out);
+            }
+            let o = coop(&args);
+            let t = all_text(&o);
+            assert_eq!(o.status.code(), Some(1), "{args:?}: {t}");
+            assert!(t.contains(&b) && t.contains(says), "{args:?}: {t}");
+        }
+        if *name != "big" {
+            let csv = d.join("csv").display().to_string();
+            let o = coop(&["export", &b, "--csv", &csv]);
+            let t = all_text(&o);
+            assert_eq!(o.status.code(), Some(1), "export: {t}");
+            assert!(
+                t.contains(&b) && t.contains("not a regular file"),
+                "export: {t}"
+            );
+        }
+        assert!(t0.elapsed().as_secs() < 60, "{name}: not refused at once");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Confined outputs: a scenario `name` (or controller) that is not one path component is refused
+/// at load, so `coop run` without `--out` cannot write outside `runs/`.
+#[test]
+fn names_that_escape_the_output_directory_are_refused() {
+    for (case, name) in [
+        ("up", "../escaped"),
+        ("abs", "/tmp/coop-escaped"),
+        ("sep", "a/b"),
+        ("dotdot", ".."),
+        ("empty", ""),
+        ("back", "a\\\\b"),
+    ] {
+        let (p, d) = scenario(case, &[], &format!("name = \"{name}\"\n"));
+        // `name` must be a top-level key: put it first.
+        let text = std::fs::read_to_string(&p).unwrap();
+        let (body, _) = text.rsplit_once("name = ").unwrap();
+        std::fs::write(&p, format!("name = \"{name}\"\n{body}")).unwrap();
+        for cmd in ["check", "run"] {
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_coop"))
+                .args([cmd, &p.display().to_string()])
+                .current_dir(&d)
+                .output()
+                .unwrap();
+            let t = all_text(&o);
+            assert_eq!(o.status.code(), Some(1), "{case}: coop {cmd}: {t}");
+            assert!(t.contains("`name`"), "{case}: coop {cmd}: {t}");
+        }
+        assert!(!d.join("runs").exists(), "{case}: wrote runs/");
+        assert!(!d.join("escaped").exists() && !d.parent().unwrap().join("escaped").exists());
+        assert!(!std::path::Path::new("/tmp/coop-escaped").exists());
+    }
+}

@@ -195,7 +195,7 @@ impl Chain {
         tip: &str,
     ) -> Result<Chain, UrdfError> {
         let path = path.as_ref();
-        let xml = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
+        let xml = crate::input::read_text(path).map_err(|source| UrdfError::Io {
             path: path.to_path_buf(),
             source,
         })?;

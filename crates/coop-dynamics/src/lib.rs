@@ -14,6 +14,7 @@
 
 mod chain;
 mod error;
+pub mod input;
 mod passes;
 mod spatial;
 mod urdf;
@@ -37,9 +38,11 @@ pub use crba::crba;
 pub use error::{DynamicsError, UrdfError};
 pub use forward_kinematics::forward_kinematics;
 pub use gravity::gravity;
+pub use input::{read_text, MAX_INPUT_BYTES};
 pub use jacobian::{jacobian, jacobian_dot};
 pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
+pub use urdf::check_document as check_urdf_document;
 pub use workspace::Workspace;
 
 /// What every dynamics algorithm returns: `Ok(())` with its outputs in the [`Workspace`], or the

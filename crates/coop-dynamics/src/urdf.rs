@@ -350,8 +350,9 @@ pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, Urd
 }
 
 /// Refuses what urdf-rs would misread: a DTD internal subset (entity expansion) and a root element
-/// other than `<robot>`.
-fn check_document(xml: &str) -> Result<(), UrdfError> {
+/// other than `<robot>`. Every reader of a URDF calls it before urdf-rs (the chain builder here,
+/// `coop inspect`).
+pub fn check_document(xml: &str) -> Result<(), UrdfError> {
     if let Some((doctype, entity)) = internal_dtd(xml) {
         return Err(UrdfError::DtdNotSupported { doctype, entity });
     }

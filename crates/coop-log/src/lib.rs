@@ -10,6 +10,7 @@
 //! - [`RunLog`]: the typed channels of a simulation run (object pose and velocity, reference,
 //!   tracking error, control wrench and its parts, σ, Θ̂ beside Θ, joint states, grasp and
 //!   internal forces, events, transforms of every link and the object).
+//! - [`recover`]: an indexed file rebuilt from a log cut short (a killed run).
 //! - [`read`]: per-channel message counts, a channel's JSON messages, attachments and metadata.
 //!
 //! Channels, schemas and topics are documented in docs/mcap.md.
@@ -21,6 +22,7 @@ mod export;
 pub mod foxglove;
 mod layout;
 mod reader;
+mod recover;
 pub mod run;
 mod signal;
 mod writer;
@@ -30,6 +32,7 @@ pub use export::export_csv;
 pub use foxglove::{FrameTree, LogLevel, SceneLayout, Timestamp};
 pub use layout::foxglove_layout;
 pub use reader::{read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord};
+pub use recover::{recover, recovered_path, Recovered};
 pub use run::{
     planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace, RunLayout, RunLog,
 };

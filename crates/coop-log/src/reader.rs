@@ -73,6 +73,20 @@ pub struct LogFile {
     truncated: bool,
 }
 
+/// The bytes of the log at `path`, which must be a regular file (checked before it is opened:
+/// `/dev/zero` or a FIFO given to `coop plot` is refused, not read without end). A log has no
+/// size cap (a long run writes a large one); it is read whole.
+pub(crate) fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    std::fs::read(path)
+}
+
 /// Reads the MCAP file at `path` (see [`LogFile`]).
 pub fn read(path: impl AsRef<Path>) -> Result<LogFile, LogError> {
     LogFile::open(path)
@@ -103,7 +117,7 @@ impl LogFile {
     /// Loads the file and its summary; without a summary, scans it linearly.
     pub fn open(path: impl AsRef<Path>) -> Result<LogFile, LogError> {
         let path = path.as_ref().to_path_buf();
-        let data = std::fs::read(&path).map_err(|source| LogError::Io {
+        let data = read_log_file(&path).map_err(|source| LogError::Io {
             action: "read",
             path: path.clone(),
             source,

@@ -225,7 +225,14 @@ impl Logger {
             .compression_threads(options.compression_threads)
             .chunk_size(Some(options.chunk_size.max(1)))
             .calculate_chunk_crcs(options.chunk_crcs)
-            .calculate_data_section_crc(options.chunk_crcs);
+            .calculate_data_section_crc(options.chunk_crcs)
+            // Each chunk is compressed into memory and written whole: with seeking, the mcap
+            // writer streams a chunk out behind a placeholder length and seeks back to fill it
+            // in, so a run killed mid-chunk (SIGKILL, power loss) left a record whose length the
+            // official readers reject (`RecordLengthLimitExceeded`). Now the file is, at any
+            // moment, whole records followed by at most one cut one: every complete chunk reads
+            // in a streaming reader, and `coop_log::recover` rebuilds an indexed file from them.
+            .disable_seeking(true);
         let writer = write_options
             .create(BufWriter::with_capacity(256 * 1024, file))
             .map_err(|source| LogError::Mcap {

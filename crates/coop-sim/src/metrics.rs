@@ -115,6 +115,116 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The names of the number fields that are not finite (NaN or ±inf), scalars and vectors (with
+    /// the index), optional ones when present, and event times.
+    pub fn non_finite_fields(&self) -> Vec<String> {
+        let mut bad = Vec::new();
+        let scalars = [
+            ("duration_s", self.duration_s),
+            ("requested_duration_s", self.requested_duration_s),
+            ("control_period_s", self.control_period_s),
+            ("wall_time_s", self.wall_time_s),
+            ("realtime_factor", self.realtime_factor),
+            ("rms_error_norm_position", self.rms_error_norm_position),
+            ("max_error_norm_position", self.max_error_norm_position),
+            ("settling_tolerance_m", self.settling_tolerance_m),
+            ("control_chatter", self.control_chatter),
+            ("max_abs_joint_torque", self.max_abs_joint_torque),
+            ("max_internal_force", self.max_internal_force),
+            ("max_constraint_violation", self.max_constraint_violation),
+            ("max_velocity_violation", self.max_velocity_violation),
+        ];
+        let optional = [
+            ("settling_time_s", self.settling_time_s),
+            ("final_error_norm_position", self.final_error_norm_position),
+            (
+                "observer_relative_rms_error",
+                self.observer_relative_rms_error,
+            ),
+            (
+                "observer_relative_rms_error_lumped",
+                self.observer_relative_rms_error_lumped,
+            ),
+        ];
+        for (k, v) in scalars
+            .into_iter()
+            .chain(optional.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))))
+        {
+            if !v.is_finite() {
+                bad.push(k.to_string());
+            }
+        }
+        let vectors: [(&str, Option<&Vec<f64>>); 10] = [
+            ("rms_error", Some(&self.rms_error)),
+            ("max_error", Some(&self.max_error)),
+            ("final_error", self.final_error.as_ref()),
+            ("observer_rms_error", self.observer_rms_error.as_ref()),
+            ("theta_rms", Some(&self.theta_rms)),
+            (
+                "observer_rms_error_lumped",
+                self.observer_rms_error_lumped.as_ref(),
+            ),
+            ("theta_lumped_rms", Some(&self.theta_lumped_rms)),
+            ("max_abs_sigma", self.max_abs_sigma.as_ref()),
+            (
+                "max_abs_sigma_first_second",
+                self.max_abs_sigma_first_second.as_ref(),
+            ),
+            ("max_abs_u", Some(&self.max_abs_u)),
+        ];
+        for (k, v) in vectors {
+            for (i, x) in v.into_iter().flatten().enumerate() {
+                if !x.is_finite() {
+                    bad.push(format!("{k}[{i}]"));
+                }
+            }
+        }
+        for (i, e) in self.events.iter().enumerate() {
+            if !e.t.is_finite() {
+                bad.push(format!("events[{i}].t"));
+            }
+        }
+        bad
+    }
+
+    /// The verdict on numbers a run that ran to its end may still get wrong (docs/simulation.md,
+    /// "ok"): samples that held non-finite numbers (`non_finite_samples`, left out of the metrics),
+    /// a non-finite number in the summary itself, or a grasp constraint violation above
+    /// `constraint_tolerance` (m) make the run ok = false with a reason. A run already stopped
+    /// keeps its reason, extended only when a field is non-finite. A non-finite field is written
+    /// as `null` (JSON has no NaN) and the reason names it.
+    pub fn judge(&mut self, constraint_tolerance: f64, non_finite_samples: u64) {
+        let bad = self.non_finite_fields();
+        let mut reasons = Vec::new();
+        if !bad.is_empty() {
+            reasons.push(format!(
+                "non-finite numbers in the summary ({}, written as null): the state or the forces blew up",
+                bad.join(", ")
+            ));
+        }
+        if non_finite_samples > 0 {
+            reasons.push(format!(
+                "{non_finite_samples} sample(s) held non-finite numbers (the state or the forces blew up) and are left out of the metrics"
+            ));
+        }
+        if self.max_constraint_violation > constraint_tolerance {
+            reasons.push(format!(
+                "the grasp constraint violation reached {:.3e} m, above simulation.constraint_tolerance = {constraint_tolerance:e} m: the plant did not hold the grasps (control_period or substeps too coarse?)",
+                self.max_constraint_violation
+            ));
+        }
+        if reasons.is_empty() {
+            return;
+        }
+        if self.ok {
+            self.ok = false;
+            self.reason = Some(reasons.join("; "));
+        } else if !bad.is_empty() {
+            let r = self.reason.take().unwrap_or_default();
+            self.reason = Some(format!("{r}; {}", reasons[0]));
+        }
+    }
+
     /// A summary with every metric zero (filled by the run).
     pub(crate) fn blank() -> Summary {
         Summary {
@@ -171,6 +281,8 @@ impl Summary {
 /// Accumulates per-sample metrics without allocating.
 #[derive(Debug, Clone)]
 pub struct Accumulator {
+    /// Samples left out because they held a non-finite number.
+    pub non_finite_samples: u64,
     d: usize,
     pos_dim: usize,
     n: u64,
@@ -245,6 +357,7 @@ impl Accumulator {
             max_viol: 0.0,
             max_vviol: 0.0,
             saturated_steps: 0,
+            non_finite_samples: 0,
             first_time: None,
             last_time: 0.0,
         }

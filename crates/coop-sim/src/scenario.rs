@@ -223,6 +223,11 @@ pub struct SimulationSpecFile {
     pub baumgarte: Option<[f64; 2]>,
     /// Project the constrained plant's joints back onto the grasps after every step.
     pub projection: Option<bool>,
+    /// The most plant steps the run may take (bounded work; default
+    /// [`crate::validate::MAX_PLANT_STEPS`]).
+    pub max_plant_steps: Option<u64>,
+    /// The largest grasp constraint violation (m) a run may show and be ok.
+    pub constraint_tolerance: Option<f64>,
 }
 
 /// `[simulation]` resolved with defaults.
@@ -254,6 +259,12 @@ pub struct SimulationSpec {
     pub baumgarte: [f64; 2],
     /// Post-step projection onto the grasp constraints (default true).
     pub projection: bool,
+    /// The most plant steps (control steps × RK4 substeps) the run may take; a scenario beyond it
+    /// is refused at load (default [`crate::validate::MAX_PLANT_STEPS`]).
+    pub max_plant_steps: u64,
+    /// The largest grasp constraint violation, m, of a run that is ok (default 1e-3; summary
+    /// `max_constraint_violation` above it makes the run ok = false with a reason).
+    pub constraint_tolerance: f64,
 }
 
 /// `[logging]` as written.
@@ -399,7 +410,7 @@ pub(crate) fn locate_key(
         .and_then(|r| r.split('`').next())
         .map(str::to_string)
         .or_else(|| (!key.is_empty()).then(|| key.to_string()));
-    let (Some(name), Ok(text)) = (named, std::fs::read_to_string(file)) else {
+    let (Some(name), Ok(text)) = (named, coop_dynamics::read_text(file)) else {
         return (header_line, 1);
     };
     for (i, line) in text.lines().enumerate().skip(header_line) {
@@ -502,7 +513,7 @@ fn read_file(
     stack: &mut Vec<PathBuf>,
     out: &mut Vec<Loaded>,
 ) -> Result<(), ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+    let text = coop_dynamics::read_text(path).map_err(|source| ScenarioError::Io {
         what,
         path: path.to_path_buf(),
         source,
@@ -618,7 +629,7 @@ impl Scenario {
             if let Some(s) = &f.simulation {
                 merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
                     settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte,
-                    projection
+                    projection, max_plant_steps, constraint_tolerance
                 );
             }
             if let Some(s) = &f.logging {
@@ -684,6 +695,10 @@ impl Scenario {
             internal_force: sim.internal_force.clone(),
             baumgarte: sim.baumgarte.unwrap_or([20.0, 100.0]),
             projection: sim.projection.unwrap_or(true),
+            max_plant_steps: sim
+                .max_plant_steps
+                .unwrap_or(crate::validate::MAX_PLANT_STEPS),
+            constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
         };
         let logging = LoggingSpec {
             rate: log.rate.unwrap_or(100.0),

@@ -183,6 +183,26 @@ struct Metrics {
 impl Metrics {
     fn record(&mut self, s: &StepView<'_>) {
         let acc = &mut self.acc;
+        // A sample holding a non-finite number (the step the state blew up in) is counted, not
+        // added: the metrics stay those of the finite samples, and the summary says the run is
+        // not ok (Summary::judge).
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let all_finite = finite(s.error)
+            && s.theta_hat.map_or(true, finite)
+            && finite(s.theta)
+            && finite(s.theta_lumped)
+            && (!self.has_sigma || finite(s.sigma))
+            && finite(s.u)
+            && finite(s.torques)
+            && finite(&[
+                s.internal_force_norm,
+                s.constraint_violation,
+                s.velocity_violation,
+            ]);
+        if !all_finite {
+            acc.non_finite_samples += 1;
+            return;
+        }
         acc.error(s.t, s.error);
         acc.observer(s.theta_hat, s.theta);
         acc.observer_lumped(s.theta_hat, s.theta_lumped);
@@ -957,13 +977,17 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         summary.realtime_factor = if wall_s > 0.0 {
             self.t_reached / wall_s
         } else {
-            f64::INFINITY
+            0.0
         };
         summary.plant_evaluations = self.integ.evaluations();
         summary.observer = info.observer.map(str::to_string);
         summary.events = self.events.clone();
         summary.ok = self.stop_reason.is_none();
         summary.reason = self.stop_reason.clone();
+        summary.judge(
+            sim.constraint_tolerance,
+            self.metrics.acc.non_finite_samples,
+        );
         summary
     }
 }

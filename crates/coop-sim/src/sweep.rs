@@ -477,7 +477,7 @@ impl Sweep {
     /// e.g. a negative mass scale, is left to that run's row).
     pub fn load(path: impl AsRef<Path>) -> Result<Sweep, SweepError> {
         let path = path.as_ref().to_path_buf();
-        let text = std::fs::read_to_string(&path).map_err(|source| SweepError::Io {
+        let text = coop_dynamics::read_text(&path).map_err(|source| SweepError::Io {
             what: "cannot read sweep file",
             path: path.clone(),
             source,
@@ -744,12 +744,12 @@ impl Sweep {
             source,
         })?;
         for f in &scenario.files {
-            let bytes = std::fs::read(f).map_err(|source| SweepError::Io {
+            let bytes = coop_dynamics::read_text(f).map_err(|source| SweepError::Io {
                 what: "cannot read scenario file",
                 path: f.clone(),
                 source,
             })?;
-            h = rng::splitmix64(h ^ fnv1a(&bytes));
+            h = rng::splitmix64(h ^ fnv1a(bytes.as_bytes()));
         }
         h = rng::splitmix64(h ^ self.runs.len() as u64);
         Ok(format!("{h:016x}"))

@@ -20,7 +20,8 @@ use coop_system::{task_dimension, GraspKind, ObjectKind};
 
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::{ActuatorFaultKind, FaultSpec, TorqueLimit};
-use crate::scenario::Scenario;
+use crate::integrator::IntegratorKind;
+use crate::scenario::{Scenario, SimulationSpec};
 use crate::ScenarioError;
 
 /// A rejected value: the dotted scenario key and why.
@@ -54,6 +55,43 @@ impl Invalid {
             message: self.message,
         }
     }
+}
+
+/// The default limit on a run's plant steps (control steps × RK4 substeps), `simulation.max_plant_steps`:
+/// 10⁹ steps take roughly 15 min to several hours here (docs/reliability.md), so a scenario beyond it is
+/// a typo (`duration = 1e12`, `control_period = 1e-12`, `substeps = 1e9`) more often than a wish.
+/// `coop run --allow-long` / `coop check --allow-long` (or the key) lift it.
+pub const MAX_PLANT_STEPS: u64 = 1_000_000_000;
+
+/// The plant steps a run takes: round(duration / control_period) control steps, times `substeps`
+/// with RK4 (Dormand–Prince takes at least one per control step). As f64, so that an absurd value
+/// cannot overflow.
+pub fn plant_steps(sim: &SimulationSpec) -> f64 {
+    let control = (sim.duration / sim.control_period).round();
+    match sim.integrator {
+        IntegratorKind::Rk4 => control * sim.substeps as f64,
+        IntegratorKind::Dopri5 => control,
+    }
+}
+
+/// Bounded work: [`plant_steps`] within `simulation.max_plant_steps`.
+fn work(sim: &SimulationSpec) -> Result<(), Invalid> {
+    let steps = plant_steps(sim);
+    if steps > sim.max_plant_steps as f64 {
+        let per = match sim.integrator {
+            IntegratorKind::Rk4 => format!(" × substeps {}", sim.substeps),
+            IntegratorKind::Dopri5 => String::new(),
+        };
+        return Err(Invalid::new(
+            "simulation",
+            format!(
+                "duration {} s / control_period {} s{per} = {steps:.3e} plant steps, more than the limit of {:.3e} \
+                 (simulation.max_plant_steps; pass --allow-long to lift it)",
+                sim.duration, sim.control_period, sim.max_plant_steps as f64
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A log rate (`logging.rate`, `coop run --log-rate`), Hz: finite and ≥ 0 (0 writes no MCAP file).
@@ -262,7 +300,39 @@ pub fn scenario_values(s: &Scenario) -> Result<(), ScenarioError> {
     values(s).map_err(|e| e.in_file(s))
 }
 
+/// A name that becomes one component of an output path (`runs/<name>/<controller>`): not empty,
+/// not `.` or `..`, and no path separator (`/`, `\`), NUL or other control character — so that it
+/// can neither be absolute nor climb out of the output directory. Refused, not rewritten: the
+/// summary and the directory then carry the name as written.
+pub fn path_name(key: &str, name: &str) -> Result<(), Invalid> {
+    if name.is_empty() {
+        return Err(Invalid::new(key, "is empty"));
+    }
+    if name == "." || name == ".." {
+        return Err(Invalid::new(
+            key,
+            format!("\"{name}\" is not a name (`.` and `..` are a directory and its parent)"),
+        ));
+    }
+    match name
+        .chars()
+        .find(|c| matches!(c, '/' | '\\') || c.is_control())
+    {
+        Some(c) => Err(Invalid::new(
+            key,
+            format!(
+                "\"{}\" holds {c:?}: a name is one path component (it names the output directory \
+                 runs/<name>/<controller>), without path separators or control characters",
+                name.escape_debug()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn values(s: &Scenario) -> Result<(), Invalid> {
+    path_name("name", &s.name)?;
+    path_name("controller", &s.controller)?;
     arms(s)?;
     simulation(s)?;
     log_rate(s.logging.rate).map_err(|m| Invalid::new("logging.rate", m))?;
@@ -333,6 +403,7 @@ fn simulation(s: &Scenario) -> Result<(), Invalid> {
         ("simulation.atol", sim.atol),
         ("simulation.settling_tolerance", sim.settling_tolerance),
         ("simulation.divergence_bound", sim.divergence_bound),
+        ("simulation.constraint_tolerance", sim.constraint_tolerance),
     ] {
         if !(v.is_finite() && v > 0.0) {
             return Err(Invalid::new(
@@ -357,6 +428,19 @@ fn simulation(s: &Scenario) -> Result<(), Invalid> {
         return Err(Invalid::new(
             "simulation.control_period",
             "is longer than the duration",
+        ));
+    }
+    work(sim)?;
+    let periods = sim.duration / sim.control_period;
+    if (periods - periods.round()).abs() > 1e-6 {
+        return Err(Invalid::new(
+            "simulation.control_period",
+            format!(
+                "duration {} s is {periods:.4} control periods of {} s, not a whole number: the run would end at {:.6} s",
+                sim.duration,
+                sim.control_period,
+                periods.round() * sim.control_period
+            ),
         ));
     }
     let [alpha, beta] = sim.baumgarte;

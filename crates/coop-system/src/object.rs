@@ -233,7 +233,7 @@ impl Object {
     /// Reads an object description from a TOML file (format: docs/system.md).
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Object, SystemError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SystemError::ObjectFileIo {
+        let text = coop_dynamics::read_text(path).map_err(|source| SystemError::ObjectFileIo {
             path: path.to_path_buf(),
             source,
         })?;

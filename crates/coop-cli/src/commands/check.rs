@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use coop_sim::feasibility::{self, Feasibility, Level};
-use coop_sim::{Scenario, SimError};
+use coop_sim::{LoadOptions, Override, Scenario, SimError};
 
 use crate::error::CliError;
 use crate::output::print;
@@ -40,6 +40,10 @@ pub struct CheckArgs {
     /// Check with this controller entry selected (as `coop run --controller`).
     #[arg(long)]
     pub controller: Option<String>,
+    /// Check a run beyond the plant-step limit (`simulation.max_plant_steps`) as `coop run
+    /// --allow-long` would run it.
+    #[arg(long)]
+    pub allow_long: bool,
     /// Print the whole report as JSON (findings, and per arm the start joints, reach, σ_min and
     /// per-joint torque headroom) instead of the text.
     #[arg(long)]
@@ -97,7 +101,15 @@ pub fn run(args: &CheckArgs) -> Result<(), CheckError> {
         arg: "--samples",
         message,
     })?;
-    let s = Scenario::load(&args.scenario, args.controller.as_deref()).map_err(SimError::from)?;
+    let sets = match args.allow_long {
+        true => vec![Override::allow_long()],
+        false => vec![],
+    };
+    let load = LoadOptions {
+        controller: args.controller.as_deref(),
+        sets: &sets,
+    };
+    let s = Scenario::load_with(&args.scenario, &load).map_err(SimError::from)?;
     let f = feasibility::check(&s, args.samples)?;
     if args.json {
         let json = serde_json::to_string_pretty(&f)

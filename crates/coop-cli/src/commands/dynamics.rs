@@ -2,7 +2,7 @@
 use std::fmt::Write as _;
 
 use clap::Args;
-use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian, rnea, Workspace};
+use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian, rnea, Chain, Workspace};
 use nalgebra::{DMatrix, Vector3};
 use serde_json::{json, Value};
 
@@ -71,6 +71,25 @@ pub fn evaluate(args: &DynamicsArgs) -> Result<DynamicsReport, CliError> {
     rnea(&chain, &mut ws, &q, &qd, &qdd)?;
     jacobian(&chain, &mut ws, &q)?;
     let h = ws.tip_pose.to_homogeneous();
+    let outputs: [(&str, &[f64]); 6] = [
+        ("M", ws.mass_matrix.as_slice()),
+        ("C", ws.coriolis.as_slice()),
+        ("G", ws.gravity_torque.as_slice()),
+        ("tau", ws.tau.as_slice()),
+        ("pose", h.as_slice()),
+        ("jacobian", ws.jacobian.as_slice()),
+    ];
+    let bad: Vec<&str> = outputs
+        .iter()
+        .filter(|(_, v)| v.iter().any(|x| !x.is_finite()))
+        .map(|(k, _)| *k)
+        .collect();
+    if !bad.is_empty() {
+        return Err(CliError::Overflow {
+            what: bad.join(", "),
+            links: largest_inertias(&chain),
+        });
+    }
     Ok(DynamicsReport {
         joints: chain.joint_names().to_vec(),
         mass_matrix: ws.mass_matrix.clone(),
@@ -80,6 +99,31 @@ pub fn evaluate(args: &DynamicsArgs) -> Result<DynamicsReport, CliError> {
         pose: DMatrix::from_fn(4, 4, |i, j| h[(i, j)]),
         jacobian: ws.jacobian.clone(),
     })
+}
+
+/// "link2 (1.0e300), link1 (2.0e0)": the moving bodies by their largest inertial parameter
+/// (|mass|, |m c| or |I| entry), largest first, at most three.
+fn largest_inertias(chain: &Chain) -> String {
+    let mut v: Vec<(String, f64)> = chain
+        .body_link_names()
+        .iter()
+        .enumerate()
+        .filter_map(|(i, name)| {
+            let b = chain.body_inertia(i)?;
+            let m = b
+                .first_moment
+                .iter()
+                .chain(b.rotational.iter())
+                .fold(b.mass.abs(), |a, x| a.max(x.abs()));
+            Some((name.clone(), m))
+        })
+        .collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1));
+    v.iter()
+        .take(3)
+        .map(|(n, m)| format!("{n} ({m:.1e})"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn rows(m: &DMatrix<f64>) -> Value {

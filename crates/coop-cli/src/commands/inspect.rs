@@ -190,7 +190,15 @@ pub fn run(args: &InspectArgs) -> Result<(), InspectError> {
 
 fn inspect(args: &InspectArgs) -> Result<Inspection, InspectError> {
     let path = &args.urdf;
-    let robot = urdf_rs::read_file(path).map_err(|e| InspectError::Read {
+    let xml = coop_dynamics::read_text(path).map_err(|e| InspectError::Read {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    coop_dynamics::check_urdf_document(&xml).map_err(|e| InspectError::Read {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let robot = urdf_rs::read_from_string(&xml).map_err(|e| InspectError::Read {
         path: path.clone(),
         message: e.to_string(),
     })?;

@@ -4,6 +4,7 @@ pub mod check;
 pub mod dynamics;
 pub mod export;
 pub mod inspect;
+pub mod log;
 pub mod plot;
 pub mod sweep;
 

@@ -61,6 +61,16 @@ impl Override {
         }
     }
 
+    /// `simulation.max_plant_steps` without limit: the CLI's `--allow-long`, for a run meant to
+    /// exceed [`crate::validate::MAX_PLANT_STEPS`].
+    pub fn allow_long() -> Override {
+        Override::new(
+            "simulation.max_plant_steps",
+            toml::Value::Integer(i64::MAX),
+            "--allow-long",
+        )
+    }
+
     /// Parses the CLI's `KEY=VALUE`. VALUE is a TOML value (`20`, `5.0`, `true`, `[0.0, 0.1]`,
     /// `"text"`, `{ left = 1.1 }`); text that is not one is taken as a string (`controller=ctc`).
     pub fn parse(arg: &str) -> Result<Override, ScenarioError> {

@@ -1,0 +1,159 @@
+//! [`recover`]: an indexed MCAP file rebuilt from what a cut-short log holds (a run killed with
+//! SIGKILL, a power loss): every record up to the last complete one — schemas, channels, the
+//! messages of every complete chunk, attachments, metadata — written again with a summary section
+//! and indexes. The [`crate::Logger`] writes each chunk whole, so everything but the chunk being
+//! filled when the process died is there.
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+
+use crate::LogError;
+
+/// What [`recover`] found and wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Recovered {
+    /// Messages written to the new file.
+    pub messages: u64,
+    /// Channels written.
+    pub channels: usize,
+    /// Attachments written.
+    pub attachments: usize,
+    /// Metadata records written.
+    pub metadata: usize,
+    /// True when the input was a complete file (it had its footer); false when it was cut short.
+    pub complete: bool,
+    /// Why reading stopped before a footer (the reader's error at the cut), when it did.
+    pub cut: Option<String>,
+}
+
+/// Reads `input` record by record up to its first damaged or missing record, and writes what it
+/// holds to `output` (zstd chunks, with the summary section and indexes). `output` must differ from
+/// `input`. An input that does not even start with the MCAP magic is an error.
+pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Recovered, LogError> {
+    let (input, output) = (input.as_ref(), output.as_ref());
+    let same = match (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        return Err(LogError::Io {
+            action: "recover into itself",
+            path: input.to_path_buf(),
+            source: std::io::Error::other("choose another output file"),
+        });
+    }
+    let data = crate::reader::read_log_file(input).map_err(|source| LogError::Io {
+        action: "read",
+        path: input.to_path_buf(),
+        source,
+    })?;
+    let mcap_err = |path: &Path, action: &str, source| LogError::Mcap {
+        action: action.to_string(),
+        path: path.to_path_buf(),
+        source,
+    };
+    let records = ChunkFlattener::new_with_options(&data, Options::IgnoreEndMagic.into())
+        .map_err(|e| mcap_err(input, "checking the start magic", e))?;
+    let file = File::create(output).map_err(|source| LogError::Io {
+        action: "create",
+        path: output.to_path_buf(),
+        source,
+    })?;
+    let mut writer = mcap::WriteOptions::new()
+        .library(concat!("coop-log/", env!("CARGO_PKG_VERSION"), " recover"))
+        .compression(Some(mcap::Compression::Zstd))
+        .disable_seeking(true)
+        .create(BufWriter::new(file))
+        .map_err(|e| mcap_err(output, "writing the header", e))?;
+    let mut out = Recovered {
+        messages: 0,
+        channels: 0,
+        attachments: 0,
+        metadata: 0,
+        complete: false,
+        cut: None,
+    };
+    let mut schemas: BTreeMap<u16, u16> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
+    let write_err = |e| mcap_err(output, "writing the recovered records", e);
+    for record in records {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                out.cut = Some(e.to_string());
+                break;
+            }
+        };
+        match record {
+            Record::Schema { header, data } => {
+                let id = writer
+                    .add_schema(&header.name, &header.encoding, &data)
+                    .map_err(write_err)?;
+                schemas.insert(header.id, id);
+            }
+            Record::Channel(c) => {
+                // Schema id 0 means "no schema" in MCAP.
+                let schema = match c.schema_id {
+                    0 => 0,
+                    s => *schemas.get(&s).unwrap_or(&0),
+                };
+                let id = writer
+                    .add_channel(schema, &c.topic, &c.message_encoding, &c.metadata)
+                    .map_err(write_err)?;
+                channels.insert(c.id, id);
+                out.channels += 1;
+            }
+            Record::Message { mut header, data } => {
+                // A message on a channel the cut file never declared cannot be written.
+                if let Some(&id) = channels.get(&header.channel_id) {
+                    header.channel_id = id;
+                    writer
+                        .write_to_known_channel(&header, &data)
+                        .map_err(write_err)?;
+                    out.messages += 1;
+                }
+            }
+            Record::Attachment { header, data, .. } => {
+                writer
+                    .attach(&mcap::Attachment {
+                        log_time: header.log_time,
+                        create_time: header.create_time,
+                        name: header.name,
+                        media_type: header.media_type,
+                        data: Cow::Borrowed(&data),
+                    })
+                    .map_err(write_err)?;
+                out.attachments += 1;
+            }
+            Record::Metadata(m) => {
+                writer.write_metadata(&m).map_err(write_err)?;
+                out.metadata += 1;
+            }
+            Record::Footer(_) => {
+                out.complete = true;
+                break;
+            }
+            _ => {}
+        }
+    }
+    writer
+        .finish()
+        .map_err(|e| mcap_err(output, "finishing the file", e))?;
+    Ok(out)
+}
+
+/// The default output of `coop log recover FILE`: `FILE` with `.recovered.mcap` in place of its
+/// extension (`run.mcap` → `run.recovered.mcap`), beside it.
+pub fn recovered_path(input: &Path) -> PathBuf {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "log".into());
+    input.with_file_name(format!("{stem}.recovered.mcap"))
+}
