@@ -17,6 +17,17 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
+    /// A record of the file is damaged in a way that reading it would not survive (a length field
+    /// beyond [`crate::MAX_CHUNK_BYTES`]: reading the record would allocate that much).
+    #[error("{path}: damaged record (read up to byte {offset}): {message}")]
+    Damaged {
+        /// The file concerned.
+        path: PathBuf,
+        /// How far the file had been read when the damage showed.
+        offset: u64,
+        /// What is wrong.
+        message: String,
+    },
     /// The mcap crate reported an error.
     #[error("MCAP error in {path} while {action}: {source}")]
     Mcap {

@@ -31,7 +31,9 @@ pub use error::LogError;
 pub use export::export_csv;
 pub use foxglove::{FrameTree, LogLevel, SceneLayout, Timestamp};
 pub use layout::foxglove_layout;
-pub use reader::{read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord};
+pub use reader::{
+    read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord, MAX_CHUNK_BYTES,
+};
 pub use recover::{recover, recovered_path, Recovered};
 pub use run::{
     planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace, RunLayout, RunLog,

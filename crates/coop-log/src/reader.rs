@@ -87,6 +87,108 @@ pub(crate) fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
     std::fs::read(path)
 }
 
+/// The longest record the reader accepts, inside a chunk or outside: 1 GiB. The mcap crate's
+/// high-level readers allocate a record's declared length before reading it, so a damaged length
+/// field (found by the reader fuzz test: 7.4e18 bytes, inside a chunk) aborted the process.
+pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
+/// The record length limit for a file of `len` bytes: 16 times its size (a chunk decompresses to
+/// more than it takes), at least 64 MiB, at most [`MAX_CHUNK_BYTES`].
+fn record_limit(len: usize) -> usize {
+    len.saturating_mul(16)
+        .clamp(64 << 20, MAX_CHUNK_BYTES as usize)
+}
+
+/// Where the first record (in file order, chunks decompressed) longer than [`record_limit`] is,
+/// with why; None when there is none before the end or the first other damage (which the readers
+/// report or stop at themselves). A pass of mcap's sans-io reader, which checks every length
+/// against the limit before it allocates.
+pub(crate) fn implausible_chunk(data: &[u8]) -> Option<(u64, String)> {
+    // mcap 0.26's sans-io reader subtracts a record's length from its uncompressed chunk's
+    // remaining size without a check (an arithmetic-overflow panic in debug builds, found by the
+    // reader fuzz test): a panic in the pass is a damaged file too.
+    match std::panic::catch_unwind(|| implausible_chunk_pass(data)) {
+        Ok(r) => r,
+        Err(_) => Some((0, "a record's length overruns its chunk".into())),
+    }
+}
+
+fn implausible_chunk_pass(data: &[u8]) -> Option<(u64, String)> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let options = LinearReaderOptions::default()
+        .with_skip_end_magic(true)
+        .with_record_length_limit(record_limit(data.len()));
+    let mut reader = LinearReader::new_with_options(options);
+    let mut pos = 0usize;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(data.len() - pos);
+                reader.insert(n).copy_from_slice(&data[pos..pos + n]);
+                reader.notify_read(n);
+                pos += n;
+            }
+            Ok(LinearReadEvent::Record { .. }) => {}
+            Err(
+                e @ (mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_)),
+            ) => {
+                return Some((pos as u64, e.to_string()));
+            }
+            Err(_) => return None,
+        }
+    }
+    None
+}
+
+/// Calls `f` with every record of `data` in file order, chunks decompressed, each length checked
+/// against [`record_limit`] before anything is allocated (mcap's sans-io reader), until `f`
+/// returns false, the file ends, or a record is damaged or cut; returns the reader's error in the
+/// last two cases (None at a clean end).
+pub(crate) fn for_each_record(
+    data: &[u8],
+    mut f: impl FnMut(mcap::records::Record<'_>) -> bool,
+) -> Option<String> {
+    // A panic inside the mcap crate's reader (see `implausible_chunk`) ends the pass as damage.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        for_each_record_pass(data, &mut f)
+    }))
+    .unwrap_or_else(|_| Some("a record's length overruns its chunk".into()))
+}
+
+fn for_each_record_pass(
+    data: &[u8],
+    f: &mut impl FnMut(mcap::records::Record<'_>) -> bool,
+) -> Option<String> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let options = LinearReaderOptions::default()
+        .with_skip_end_magic(true)
+        .with_record_length_limit(record_limit(data.len()));
+    let mut reader = LinearReader::new_with_options(options);
+    let mut pos = 0usize;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(data.len() - pos);
+                reader.insert(n).copy_from_slice(&data[pos..pos + n]);
+                reader.notify_read(n);
+                pos += n;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                match mcap::parse_record(opcode, data) {
+                    Ok(r) => {
+                        if !f(r) {
+                            return None;
+                        }
+                    }
+                    Err(e) => return Some(e.to_string()),
+                }
+            }
+            Err(e) => return Some(e.to_string()),
+        }
+    }
+    None
+}
+
 /// Reads the MCAP file at `path` (see [`LogFile`]).
 pub fn read(path: impl AsRef<Path>) -> Result<LogFile, LogError> {
     LogFile::open(path)
@@ -132,6 +234,13 @@ impl LogFile {
                 "checking the start magic",
                 mcap::McapError::BadMagic,
             ));
+        }
+        if let Some((offset, message)) = implausible_chunk(&data) {
+            return Err(LogError::Damaged {
+                path: path.clone(),
+                offset,
+                message,
+            });
         }
         // A file cut short has no footer: Summary::read then fails or finds nothing.
         let summary = mcap::Summary::read(&data).ok().flatten();

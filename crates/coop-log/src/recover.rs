@@ -10,7 +10,6 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 
 use crate::LogError;
@@ -58,8 +57,13 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
         path: path.to_path_buf(),
         source,
     };
-    let records = ChunkFlattener::new_with_options(&data, Options::IgnoreEndMagic.into())
-        .map_err(|e| mcap_err(input, "checking the start magic", e))?;
+    if !data.starts_with(mcap::MAGIC) {
+        return Err(mcap_err(
+            input,
+            "checking the start magic",
+            mcap::McapError::BadMagic,
+        ));
+    }
     let file = File::create(output).map_err(|source| LogError::Io {
         action: "create",
         path: output.to_path_buf(),
@@ -82,20 +86,16 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
     let mut schemas: BTreeMap<u16, u16> = BTreeMap::new();
     let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
     let write_err = |e| mcap_err(output, "writing the recovered records", e);
-    for record in records {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => {
-                out.cut = Some(e.to_string());
-                break;
-            }
-        };
+    let mut failed = None;
+    let cut = crate::reader::for_each_record(&data, |record| {
         match record {
             Record::Schema { header, data } => {
-                let id = writer
-                    .add_schema(&header.name, &header.encoding, &data)
-                    .map_err(write_err)?;
-                schemas.insert(header.id, id);
+                match writer.add_schema(&header.name, &header.encoding, &data) {
+                    Ok(id) => {
+                        schemas.insert(header.id, id);
+                    }
+                    Err(e) => failed = Some(e),
+                }
             }
             Record::Channel(c) => {
                 // Schema id 0 means "no schema" in MCAP.
@@ -103,44 +103,54 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                     0 => 0,
                     s => *schemas.get(&s).unwrap_or(&0),
                 };
-                let id = writer
-                    .add_channel(schema, &c.topic, &c.message_encoding, &c.metadata)
-                    .map_err(write_err)?;
-                channels.insert(c.id, id);
-                out.channels += 1;
+                match writer.add_channel(schema, &c.topic, &c.message_encoding, &c.metadata) {
+                    Ok(id) => {
+                        channels.insert(c.id, id);
+                        out.channels += 1;
+                    }
+                    Err(e) => failed = Some(e),
+                }
             }
             Record::Message { mut header, data } => {
                 // A message on a channel the cut file never declared cannot be written.
                 if let Some(&id) = channels.get(&header.channel_id) {
                     header.channel_id = id;
-                    writer
-                        .write_to_known_channel(&header, &data)
-                        .map_err(write_err)?;
-                    out.messages += 1;
+                    match writer.write_to_known_channel(&header, &data) {
+                        Ok(()) => out.messages += 1,
+                        Err(e) => failed = Some(e),
+                    }
                 }
             }
             Record::Attachment { header, data, .. } => {
-                writer
-                    .attach(&mcap::Attachment {
-                        log_time: header.log_time,
-                        create_time: header.create_time,
-                        name: header.name,
-                        media_type: header.media_type,
-                        data: Cow::Borrowed(&data),
-                    })
-                    .map_err(write_err)?;
-                out.attachments += 1;
+                let a = mcap::Attachment {
+                    log_time: header.log_time,
+                    create_time: header.create_time,
+                    name: header.name,
+                    media_type: header.media_type,
+                    data: Cow::Borrowed(&data),
+                };
+                match writer.attach(&a) {
+                    Ok(()) => out.attachments += 1,
+                    Err(e) => failed = Some(e),
+                }
             }
-            Record::Metadata(m) => {
-                writer.write_metadata(&m).map_err(write_err)?;
-                out.metadata += 1;
-            }
+            Record::Metadata(m) => match writer.write_metadata(&m) {
+                Ok(()) => out.metadata += 1,
+                Err(e) => failed = Some(e),
+            },
             Record::Footer(_) => {
                 out.complete = true;
-                break;
+                return false;
             }
             _ => {}
         }
+        failed.is_none()
+    });
+    if let Some(e) = failed {
+        return Err(write_err(e));
+    }
+    if !out.complete {
+        out.cut = cut;
     }
     writer
         .finish()

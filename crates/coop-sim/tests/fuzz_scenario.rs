@@ -1,0 +1,282 @@
+//! Fuzzing the scenario and object loaders with includes (docs/reliability.md, "Fuzzing"):
+//! structure-aware mutations of the dual two-link example — its `common.toml` (included), the
+//! three-line scenario that includes it, and its object file — and `--set`-style overrides must
+//! load or fail with an error, never panic; a scenario that loads must set up (`Simulation::new`)
+//! or fail cleanly, and take three control steps without a panic.
+//!
+//! `cargo test --workspace --test fuzz_scenario` runs 128 cases; `COOP_FUZZ_CASES=1000000 cargo
+//! test --release --workspace --test fuzz_scenario` runs a million. A failing case is shrunk and
+//! kept by proptest in tests/fuzz_scenario.proptest-regressions (committed).
+use std::path::{Path, PathBuf};
+
+use coop_sim::{LoadOptions, Override, Scenario, Simulation};
+use proptest::prelude::*;
+
+fn cases() -> u32 {
+    std::env::var("COOP_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(128)
+}
+
+/// Values a TOML value may be replaced by.
+const VALUES: &[&str] = &[
+    "nan",
+    "inf",
+    "-inf",
+    "0",
+    "-0.0",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "-1",
+    "1e12",
+    "1e-12",
+    "4294967296",
+    "9223372036854775807",
+    "\"x\"",
+    "\"../x\"",
+    "\"/dev/zero\"",
+    "[]",
+    "[1.0]",
+    "[nan, 0.0, 0.0]",
+    "[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+    "{}",
+    "true",
+    "\"\"",
+    "2",
+];
+
+/// Text an edit may insert (at a line start).
+const SNIPPETS: &[&str] = &[
+    "include = \"common.toml\"\n",
+    "include = \"s.toml\"\n",
+    "include = [\"object.toml\"]\n",
+    "[simulation]\nsubsteps = 0\n",
+    "[simulation]\nintegrator = \"dopri5\"\n",
+    "[[arms]]\nname = \"left\"\n",
+    "name = \"../escaped\"\n",
+    "[faults]\ntorque_limit = -1.0\n",
+    "[[faults.actuator]]\narm = \"left\"\njoint = 7\nkind = \"lock\"\nfrom = 0.0\n",
+    "[faults.sensor_noise]\nposition_std = [1.0, 1.0, 1.0]\nvelocity_std = [-1.0, 0.0, 0.0]\n",
+    "[mismatch]\nobject_mass_scale = 0.0\n",
+    "[disturbance]\nnoise = { std = [1.0, 1.0, 1.0], sample_rate = 0.0 }\n",
+    "[grasps.extra]\nposition = [0.0, 0.0]\n",
+    "kind = \"spatial\"\n",
+    "[logging]\nrate = 1e9\n",
+    "posture = { kp = 1.0, kd = 1.0 }\n",
+    "\u{0}",
+    "[",
+    "\"",
+];
+
+#[derive(Debug, Clone)]
+enum Edit {
+    Value(usize, &'static str),
+    DeleteLine(usize),
+    DuplicateLine(usize),
+    Insert(usize, &'static str),
+    Truncate(usize),
+    Byte(usize, u8),
+}
+
+fn edit() -> impl Strategy<Value = Edit> {
+    prop_oneof![
+        4 => (any::<usize>(), prop::sample::select(VALUES)).prop_map(|(i, v)| Edit::Value(i, v)),
+        1 => any::<usize>().prop_map(Edit::DeleteLine),
+        1 => any::<usize>().prop_map(Edit::DuplicateLine),
+        2 => (any::<usize>(), prop::sample::select(SNIPPETS)).prop_map(|(i, s)| Edit::Insert(i, s)),
+        1 => any::<usize>().prop_map(Edit::Truncate),
+        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Byte(i, b)),
+    ]
+}
+
+/// The byte ranges of the values of `key = value` lines (to the end of the line, comments kept
+/// out).
+fn values(text: &str) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for line in text.split_inclusive('\n') {
+        if let Some(eq) = line.find(" = ") {
+            let body = line[eq + 3..].trim_end_matches('\n');
+            let end = body.find(" #").unwrap_or(body.len());
+            out.push((start + eq + 3, start + eq + 3 + end));
+        }
+        start += line.len();
+    }
+    out
+}
+
+fn apply(text: &str, edits: &[Edit]) -> String {
+    let mut t = text.to_string();
+    for e in edits {
+        let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
+        match e {
+            Edit::Value(i, v) => {
+                let vs = values(&t);
+                if !vs.is_empty() {
+                    let (a, b) = vs[i % vs.len()];
+                    t.replace_range(a..b, v);
+                }
+                continue;
+            }
+            Edit::DeleteLine(i) if !lines.is_empty() => {
+                lines.remove(i % lines.len());
+            }
+            Edit::DuplicateLine(i) if !lines.is_empty() => {
+                let k = i % lines.len();
+                lines.insert(k, lines[k].clone());
+            }
+            Edit::Insert(i, s) => {
+                let k = i % (lines.len() + 1);
+                lines.insert(k, s.trim_end_matches('\n').to_string());
+            }
+            Edit::Truncate(i) => {
+                let mut at = i % (t.len() + 1);
+                while !t.is_char_boundary(at) {
+                    at -= 1;
+                }
+                t.truncate(at);
+                continue;
+            }
+            Edit::Byte(i, b) => {
+                let mut bytes = std::mem::take(&mut t).into_bytes();
+                if !bytes.is_empty() {
+                    let k = i % bytes.len();
+                    bytes[k] = *b;
+                }
+                t = String::from_utf8_lossy(&bytes).into_owned();
+                continue;
+            }
+            _ => {}
+        }
+        t = lines.join("\n");
+        t.push('\n');
+    }
+    t
+}
+
+struct Base {
+    common: String,
+    object: String,
+    top: String,
+}
+
+fn base() -> &'static Base {
+    static BASE: std::sync::OnceLock<Base> = std::sync::OnceLock::new();
+    BASE.get_or_init(|| {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let ex = root.join("examples/dual_two_link");
+        let urdf = root.join("robots/two_link.urdf");
+        Base {
+            common: std::fs::read_to_string(ex.join("common.toml"))
+                .unwrap()
+                .replace("../../robots/two_link.urdf", &urdf.display().to_string()),
+            object: std::fs::read_to_string(ex.join("object.toml")).unwrap(),
+            top: "include = \"common.toml\"\nname = \"fuzz\"\ncontroller = \"ftismc_tuned\"\n\
+                  [simulation]\nduration = 0.01\n"
+                .to_string(),
+        }
+    })
+}
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "coop-fuzz-scenario-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Loads, sets up and takes three steps; any result but a panic is fine. Stepping is skipped for a
+/// scenario of more than 64 plant steps per control step (a mutant may ask for 10⁸ substeps within
+/// the run's step limit; that is bounded work, but not for a fuzzer's case).
+fn exercise(top: &Path, sets: &[Override]) {
+    let options = LoadOptions {
+        controller: None,
+        sets,
+    };
+    let Ok(s) = Scenario::load_with(top, &options) else {
+        return;
+    };
+    if s.simulation.substeps > 64 {
+        return;
+    }
+    let Ok(mut sim) = Simulation::new(&s) else {
+        return;
+    };
+    for _ in 0..3 {
+        if sim.finished() || sim.step().is_err() {
+            break;
+        }
+    }
+    let _ = sim.finish();
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_scenarios_load_or_fail_cleanly(
+        which in 0usize..3,
+        edits in prop::collection::vec(edit(), 1..5),
+    ) {
+        let b = base();
+        let d = dir();
+        let (mut common, mut object, mut top) = (b.common.clone(), b.object.clone(), b.top.clone());
+        match which {
+            0 => common = apply(&common, &edits),
+            1 => object = apply(&object, &edits),
+            _ => top = apply(&top, &edits),
+        }
+        std::fs::write(d.join("common.toml"), common).unwrap();
+        std::fs::write(d.join("object.toml"), object).unwrap();
+        std::fs::write(d.join("s.toml"), top).unwrap();
+        exercise(&d.join("s.toml"), &[]);
+    }
+
+    #[test]
+    fn overrides_load_or_fail_cleanly(
+        key in prop::sample::select(&[
+            "simulation.duration", "simulation.substeps", "simulation.control_period",
+            "arms.left.initial_joints", "arms.0.base_rpy", "controllers.ftismc_tuned.lambda",
+            "object.initial_pose_error", "mismatch.link_mass_scale.left", "logging.rate",
+            "name", "controller", "faults.torque_limit", "simulation", "arms.9.name", "x.y",
+        ][..]),
+        value in prop::sample::select(VALUES),
+        junk in "[ -~]{0,12}",
+    ) {
+        let b = base();
+        let d = dir();
+        std::fs::write(d.join("common.toml"), &b.common).unwrap();
+        std::fs::write(d.join("object.toml"), &b.object).unwrap();
+        std::fs::write(d.join("s.toml"), &b.top).unwrap();
+        for text in [format!("{key}={value}"), format!("{key}={junk}"), junk.clone()] {
+            if let Ok(o) = Override::parse(&text) {
+                exercise(&d.join("s.toml"), &[o]);
+            }
+        }
+    }
+}
+
+/// The mutations reach both outcomes: over a fixed sample some mutants load and some are refused.
+#[test]
+fn mutants_both_load_and_fail() {
+    let b = base();
+    let d = dir().join("both");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("object.toml"), &b.object).unwrap();
+    std::fs::write(d.join("s.toml"), &b.top).unwrap();
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..100usize {
+        let common = apply(&b.common, &[Edit::Value(i * 5, VALUES[i % VALUES.len()])]);
+        std::fs::write(d.join("common.toml"), common).unwrap();
+        match Scenario::load(d.join("s.toml"), None) {
+            Ok(_) => ok += 1,
+            Err(_) => err += 1,
+        }
+    }
+    assert!(ok > 5 && err > 5, "{ok} loaded, {err} refused");
+}
