@@ -25,7 +25,8 @@ pub struct Recovered {
     pub attachments: usize,
     /// Metadata records written.
     pub metadata: usize,
-    /// True when the input was a complete file (it had its footer); false when it was cut short.
+    /// True when the input was a complete file (its data section ended); false when it was cut
+    /// short.
     pub complete: bool,
     /// Why reading stopped before a footer (the reader's error at the cut), when it did.
     pub cut: Option<String>,
@@ -138,7 +139,9 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                 Ok(()) => out.metadata += 1,
                 Err(e) => failed = Some(e),
             },
-            Record::Footer(_) => {
+            // The end of the data section: what follows (the summary section) repeats schemas
+            // and channels, which the new file's own summary section holds.
+            Record::DataEnd(_) | Record::Footer(_) => {
                 out.complete = true;
                 return false;
             }

@@ -58,8 +58,9 @@ impl Invalid {
 }
 
 /// The default limit on a run's plant steps (control steps × RK4 substeps), `simulation.max_plant_steps`:
-/// 10⁹ steps take roughly 15 min to several hours here (docs/reliability.md), so a scenario beyond it is
-/// a typo (`duration = 1e12`, `control_period = 1e-12`, `substeps = 1e9`) more often than a wish.
+/// 10⁹ steps are hours of work even for the smallest shipped scenario (docs/reliability.md), so a
+/// scenario beyond it is a typo (`duration = 1e12`, `control_period = 1e-12`, `substeps = 1e9`) more
+/// often than a wish.
 /// `coop run --allow-long` / `coop check --allow-long` (or the key) lift it.
 pub const MAX_PLANT_STEPS: u64 = 1_000_000_000;
 
