@@ -2,7 +2,7 @@
 //! (tuned) run of the paper's Section 6 (examples/dual_two_link/ftismc_tuned.toml, 60 s) under each
 //! fault or mismatch coop models, one run each, as a Markdown table on stdout.
 //!
-//! `cargo run --release --example fault_table` (or without `--release`: the same numbers, slower)
+//! `cargo run --example fault_table` (add `--release` for speed)
 //!
 //! Each case is a set of overrides (the `KEY=VALUE` form of docs/sweeps.md) applied by
 //! `Scenario::load_with`, so every value goes through the scenario loader's checks. Faults coop has
