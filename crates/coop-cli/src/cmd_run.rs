@@ -5,12 +5,15 @@
 //! the default sinks).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use clap::Args;
 use coop_sim::{
     run_scenario, LoadOptions, Override, RunOptions, Scenario, ScenarioError, SimError,
 };
 use indicatif::{ProgressBar, ProgressStyle};
+use signal_hook::consts::{SIGINT, SIGTERM};
 
 /// Arguments of `coop run`.
 #[derive(Debug, Clone, Args)]
@@ -33,6 +36,9 @@ pub struct RunArgs {
     /// `--set controllers.ctc.kp=20 --set simulation.duration=5`; type-checked as in the file.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Run even beyond the plant-step limit (`simulation.max_plant_steps`, default 10⁹ steps).
+    #[arg(long)]
+    pub allow_long: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -65,6 +71,20 @@ pub enum RunError {
         /// The file found there.
         file: &'static str,
     },
+    /// SIGINT or SIGTERM stopped the run; the log and the summary (ok = false, reason
+    /// "interrupted") were still finished. The exit status is 128 + the signal (130, 143).
+    #[error("interrupted by signal {signal} at t = {t:.3} s; the log and the summary are complete (summary: {summary})")]
+    Interrupted {
+        /// The signal number (SIGINT 2, SIGTERM 15).
+        signal: i32,
+        /// Time reached.
+        t: f64,
+        /// Path of summary.json.
+        summary: String,
+    },
+    /// The signal handlers could not be installed.
+    #[error("cannot install the SIGINT/SIGTERM handlers: {0}")]
+    Signal(std::io::Error),
     /// The run started but stopped early (`ok: false` in the summary, which is still written).
     #[error("the run stopped at t = {t:.3} s: {reason} (summary: {summary})")]
     Stopped {
@@ -86,17 +106,21 @@ fn fmt_axes(names: &[String], v: &[f64]) -> String {
         .join(", ")
 }
 
-/// Loads `path` with the `--controller` and `--set KEY=VALUE` options of `coop run` and `coop
+/// Loads `path` with the `--controller`, `--set KEY=VALUE` and `--allow-long` options of `coop run` and `coop
 /// check` (one path: `Scenario::load_with` validates both as it validates the file).
 pub fn load_scenario(
     path: &std::path::Path,
     controller: Option<&str>,
     sets: &[String],
+    allow_long: bool,
 ) -> Result<Scenario, ScenarioError> {
-    let sets = sets
+    let mut sets = sets
         .iter()
         .map(|s| Override::parse(s))
         .collect::<Result<Vec<_>, _>>()?;
+    if allow_long {
+        sets.push(Override::allow_long());
+    }
     let options = LoadOptions {
         controller,
         sets: &sets,
@@ -104,10 +128,42 @@ pub fn load_scenario(
     Scenario::load_with(path, &options)
 }
 
+/// SIGINT and SIGTERM set the returned flag (the run stops at its next control step and finishes
+/// its log and summary) and record which signal came; a second signal while the first is being
+/// honoured exits at once with 128 + its number.
+fn interrupt_handlers() -> Result<(Arc<AtomicBool>, Arc<AtomicUsize>), RunError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let which = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
+            .map_err(RunError::Signal)?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize)
+            .map_err(RunError::Signal)?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(RunError::Signal)?;
+    }
+    Ok((stop, which))
+}
+
+impl RunError {
+    /// The exit status: 128 + the signal for an interrupted run (130 for SIGINT, 143 for
+    /// SIGTERM, as a shell reports a process the signal ended), 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RunError::Interrupted { signal, .. } => (128 + signal).clamp(0, 255) as u8,
+            _ => 1,
+        }
+    }
+}
+
 /// Runs `coop run`.
 pub fn run(args: RunArgs) -> Result<(), RunError> {
-    let mut scenario = load_scenario(&args.scenario, args.controller.as_deref(), &args.set)
-        .map_err(SimError::from)?;
+    let mut scenario = load_scenario(
+        &args.scenario,
+        args.controller.as_deref(),
+        &args.set,
+        args.allow_long,
+    )
+    .map_err(SimError::from)?;
     if let Some(rate) = args.log_rate {
         scenario.set_log_rate(rate).map_err(|e| match e {
             ScenarioError::Invalid { message, .. } => RunError::Flag {
@@ -158,10 +214,12 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             bar.set_position(done);
         }
     };
+    let (stop, signal) = interrupt_handlers()?;
     let opts = RunOptions {
         out_dir: Some(out.clone()),
         log_rate: None,
         progress: Some(&mut progress),
+        interrupt: Some(&stop),
         ..RunOptions::default()
     };
     let outcome = run_scenario(&scenario, opts)?;
@@ -221,6 +279,14 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             println!("event        t = {:.3} s  {}: {}", e.t, e.kind, e.message);
         }
         println!("written      {}", out.display());
+    }
+    let signal = signal.load(Ordering::Relaxed) as i32;
+    if !s.ok && signal != 0 && s.reason.as_deref() == Some("interrupted") {
+        return Err(RunError::Interrupted {
+            signal,
+            t: s.duration_s,
+            summary: out.join("summary.json").display().to_string(),
+        });
     }
     if !s.ok {
         return Err(RunError::Stopped {

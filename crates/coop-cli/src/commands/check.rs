@@ -43,6 +43,10 @@ pub struct CheckArgs {
     /// Override a scenario key by its dotted path (repeatable; as `coop run --set`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Check a run beyond the plant-step limit (`simulation.max_plant_steps`) as `coop run
+    /// --allow-long` would run it.
+    #[arg(long)]
+    pub allow_long: bool,
     /// Print the whole report as JSON (findings, and per arm the start joints, reach, σ_min and
     /// per-joint torque headroom) instead of the text.
     #[arg(long)]
@@ -100,8 +104,13 @@ pub fn run(args: &CheckArgs) -> Result<(), CheckError> {
         arg: "--samples",
         message,
     })?;
-    let s = crate::cmd_run::load_scenario(&args.scenario, args.controller.as_deref(), &args.set)
-        .map_err(SimError::from)?;
+    let s = crate::cmd_run::load_scenario(
+        &args.scenario,
+        args.controller.as_deref(),
+        &args.set,
+        args.allow_long,
+    )
+    .map_err(SimError::from)?;
     let f = feasibility::check(&s, args.samples)?;
     if args.json {
         let json = serde_json::to_string_pretty(&f)
