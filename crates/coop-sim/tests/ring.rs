@@ -25,7 +25,10 @@ fn ring_with(kind: RingKind, m: usize, duration: f64, controller: Option<&str>) 
         duration,
         robots_dir: robots(),
     };
-    let dir = common::tmp(&format!("ring-{}-{m}-{duration}", kind.name()));
+    // One directory per call: tests run in parallel and may build the same ring.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = common::tmp(&format!("ring-{}-{m}-{duration}-{call}", kind.name()));
     let path = coop_sim::ring::write_ring(&spec, &dir).unwrap();
     Scenario::load(&path, controller).unwrap()
 }
