@@ -1,9 +1,12 @@
-//! Actuator faults, torque limits and sensor noise (scenario section `[faults]`).
+//! Actuator faults, torque limits, sensor faults and grasp slips (scenario section `[faults]`).
 //!
 //! Applied in the run loop after wrench distribution, on the commanded joint torques, in this order:
 //! actuator faults (loss of effectiveness `τ ← ρ τ`, or lock-in-place `τ ← τ(t_f)`, the torque the
-//! joint had when the fault struck), then the torque limit `|τ| ≤ τ_max`. Sensor noise is added to
-//! the object pose and velocity the controller measures (not to the plant state).
+//! joint had when the fault struck), then the torque limit `|τ| ≤ τ_max`. On the measurement side,
+//! before the control step: the delay (the controller sees the sample of `delay` ago), then joint
+//! (encoder) noise on q and q̇ and sensor noise on the object pose and velocity — on what the
+//! controller measures, not on the plant state. A grasp slip moves the plant's grasp frame (the
+//! controller's model keeps the grasp it was given).
 
 use serde::{Deserialize, Serialize};
 
@@ -50,6 +53,34 @@ pub struct SensorNoise {
     pub seed: u64,
 }
 
+/// Seeded Gaussian noise on the measured joints (`[faults.joint_noise]`): encoder noise, the
+/// same standard deviation on every joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointNoise {
+    /// Standard deviation of each measured joint position (rad or m, ≥ 0).
+    pub position_std: f64,
+    /// Standard deviation of each measured joint velocity (rad/s or m/s, ≥ 0).
+    pub velocity_std: f64,
+    /// Seed.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// A grasp slipping (`[[faults.grasp_slip]]`): at `from`, the arm's grasp point on the object
+/// moves by `offset` (a step change of the grasp offset, in the object frame). Constrained plant
+/// only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspSlip {
+    /// Arm name (as in `[[arms]]`).
+    pub arm: String,
+    /// Time in s of the slip.
+    pub from: f64,
+    /// The grasp frame's displacement in the object frame, m (3 values).
+    pub offset: Vec<f64>,
+}
+
 /// Torque limit: one value for every joint, or the URDF's `effort` limits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -73,6 +104,16 @@ pub struct FaultSpec {
     /// Sensor noise on the measured object state.
     #[serde(default)]
     pub sensor_noise: Option<SensorNoise>,
+    /// Encoder noise on the measured joint positions and velocities.
+    #[serde(default)]
+    pub joint_noise: Option<JointNoise>,
+    /// Measurement-to-actuation delay in s, a whole number of control periods: the command the
+    /// plant receives at t is computed from the measurements of t − delay (of t = 0 before that).
+    #[serde(default)]
+    pub delay: Option<f64>,
+    /// Grasp slips.
+    #[serde(default)]
+    pub grasp_slip: Vec<GraspSlip>,
 }
 
 #[derive(Debug, Clone)]
@@ -95,12 +136,23 @@ pub struct FaultReport {
     pub activated: Option<(usize, usize)>,
 }
 
+/// A grasp slip resolved against the arms: (arm index, time, offset, done).
+#[derive(Debug, Clone)]
+struct ResolvedSlip {
+    arm: usize,
+    from: f64,
+    offset: nalgebra::Vector3<f64>,
+    done: bool,
+}
+
 /// Fault stage, resolved against the arms of a scenario.
 #[derive(Debug, Clone)]
 pub struct Faults {
     faults: Vec<ResolvedFault>,
     limits: Vec<Vec<f64>>,
     noise: Option<(Vec<f64>, Vec<f64>, u64)>,
+    joint_noise: Option<JointNoise>,
+    slips: Vec<ResolvedSlip>,
 }
 
 impl Faults {
@@ -143,18 +195,61 @@ impl Faults {
             .sensor_noise
             .as_ref()
             .map(|n| (n.position_std.clone(), n.velocity_std.clone(), n.seed));
+        let slips = spec
+            .grasp_slip
+            .iter()
+            .map(|g| ResolvedSlip {
+                arm: arm_names.iter().position(|n| *n == g.arm).unwrap_or(0),
+                from: g.from,
+                offset: nalgebra::Vector3::from_column_slice(&g.offset),
+                done: false,
+            })
+            .collect();
         Ok(Faults {
             faults,
             limits,
             noise,
+            joint_noise: spec.joint_noise.clone(),
+            slips,
         })
     }
 
-    /// True when no fault, limit or noise is configured.
+    /// True when no fault, limit or noise is configured (the delay is not a fault of this stage).
     pub fn is_empty(&self) -> bool {
         self.faults.is_empty()
             && self.noise.is_none()
+            && self.joint_noise.is_none()
+            && self.slips.is_empty()
             && self.limits.iter().flatten().all(|l| l.is_infinite())
+    }
+
+    /// The grasp slips due at time `t` that have not happened yet, marked as done: (arm index,
+    /// offset in the object frame).
+    pub fn due_slips(
+        &mut self,
+        t: f64,
+    ) -> impl Iterator<Item = (usize, nalgebra::Vector3<f64>)> + '_ {
+        self.slips.iter_mut().filter_map(move |s| {
+            (!s.done && t >= s.from).then(|| {
+                s.done = true;
+                (s.arm, s.offset)
+            })
+        })
+    }
+
+    /// Adds the seeded encoder noise of control step `k` to the measured joints `q` and `qd`.
+    pub fn add_joint_noise(&self, k: u64, q: &mut [f64], qd: &mut [f64]) {
+        if let Some(n) = &self.joint_noise {
+            // Channels above the object's (0..12) so that one seed gives independent streams.
+            let base = 1 << 20;
+            let len = q.len() as u64;
+            for (i, v) in q.iter_mut().enumerate() {
+                *v += n.position_std * rng::gaussian(n.seed, k, base + i as u64);
+            }
+            for (i, v) in qd.iter_mut().enumerate() {
+                *v += n.velocity_std * rng::gaussian(n.seed, k, base + len + i as u64);
+            }
+        }
     }
 
     /// Applies faults and limits at time `t` to the commanded torques `tau[arm]` in place.
@@ -198,6 +293,59 @@ impl Faults {
     }
 }
 
+/// The measurement delay of `faults.delay`: a ring of the last d + 1 samples of the measured
+/// quantities (q, q̇, the object pose and velocity), preallocated; the controller at step k reads
+/// the sample of step max(k − d, 0).
+#[derive(Debug, Clone)]
+pub struct MeasurementDelay {
+    periods: u64,
+    lens: [usize; 4],
+    stride: usize,
+    ring: Vec<f64>,
+}
+
+impl MeasurementDelay {
+    /// A delay of `periods` control periods over samples made of four parts of lengths `lens`.
+    pub fn new(periods: u64, lens: [usize; 4]) -> MeasurementDelay {
+        let stride = lens.iter().sum();
+        let slots = if periods == 0 {
+            0
+        } else {
+            periods as usize + 1
+        };
+        MeasurementDelay {
+            periods,
+            lens,
+            stride,
+            ring: vec![0.0; slots * stride],
+        }
+    }
+
+    /// Stores the sample `now` of step `k` and copies into `out` the one the controller sees at
+    /// step k: the sample of step max(k − d, 0), whose index it returns.
+    pub fn sample(&mut self, k: u64, now: [&[f64]; 4], out: [&mut [f64]; 4]) -> u64 {
+        if self.periods == 0 {
+            for (o, n) in out.into_iter().zip(now) {
+                o.copy_from_slice(n);
+            }
+            return k;
+        }
+        let slots = self.periods + 1;
+        let mut at = (k % slots) as usize * self.stride;
+        for (n, len) in now.iter().zip(self.lens) {
+            self.ring[at..at + len].copy_from_slice(n);
+            at += len;
+        }
+        let seen = k.saturating_sub(self.periods);
+        let mut at = (seen % slots) as usize * self.stride;
+        for (o, len) in out.into_iter().zip(self.lens) {
+            o.copy_from_slice(&self.ring[at..at + len]);
+            at += len;
+        }
+        seen
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,7 +375,7 @@ mod tests {
                     effectiveness: None,
                 },
             ],
-            sensor_noise: None,
+            ..Default::default()
         };
         let mut f =
             Faults::new(&spec, &names(), &[2, 2], &[vec![None; 2], vec![None; 2]], 3).unwrap();
@@ -280,6 +428,71 @@ mod tests {
         assert!(e(mk("left", 2, Some(0.5))).contains("has 2 joints"));
         assert!(e(mk("left", 0, Some(1.5))).contains("outside [0, 1]"));
         assert!(e(mk("left", 0, None)).contains("needs `effectiveness`"));
+    }
+
+    #[test]
+    fn the_delay_line_returns_the_sample_of_d_steps_ago() {
+        let mut d = MeasurementDelay::new(3, [1, 2, 0, 1]);
+        let mut seen = Vec::new();
+        for k in 0..8u64 {
+            let v = k as f64;
+            let (mut a, mut b, mut c, mut e) = ([0.0], [0.0; 2], [0.0; 0], [0.0]);
+            let s = d.sample(
+                k,
+                [&[v], &[v, -v], &[], &[2.0 * v]],
+                [&mut a, &mut b, &mut c, &mut e],
+            );
+            assert_eq!(
+                (a[0], b, e[0]),
+                (s as f64, [s as f64, -(s as f64)], 2.0 * s as f64)
+            );
+            seen.push(s);
+        }
+        assert_eq!(seen, [0, 0, 0, 0, 1, 2, 3, 4]);
+        let mut none = MeasurementDelay::new(0, [1, 0, 0, 0]);
+        let mut a = [0.0];
+        assert_eq!(
+            none.sample(
+                7,
+                [&[7.0], &[], &[], &[]],
+                [&mut a, &mut [], &mut [], &mut []]
+            ),
+            7
+        );
+        assert_eq!(a, [7.0]);
+    }
+
+    #[test]
+    fn joint_noise_and_slips() {
+        let spec = FaultSpec {
+            joint_noise: Some(JointNoise {
+                position_std: 1e-4,
+                velocity_std: 0.0,
+                seed: 3,
+            }),
+            grasp_slip: vec![GraspSlip {
+                arm: "right".into(),
+                from: 1.0,
+                offset: vec![0.0, 0.005, 0.0],
+            }],
+            ..Default::default()
+        };
+        let mut f =
+            Faults::new(&spec, &names(), &[2, 2], &[vec![None; 2], vec![None; 2]], 3).unwrap();
+        assert!(!f.is_empty());
+        let (mut q, mut qd) = ([0.0; 4], [0.0; 4]);
+        f.add_joint_noise(2, &mut q, &mut qd);
+        assert!(q.iter().all(|v| *v != 0.0 && v.abs() < 1e-3), "{q:?}");
+        assert_eq!(qd, [0.0; 4]);
+        let (mut q2, mut qd2) = ([0.0; 4], [0.0; 4]);
+        f.add_joint_noise(2, &mut q2, &mut qd2);
+        assert_eq!(q, q2, "a pure function of the seed and the step");
+        assert_eq!(f.due_slips(0.5).count(), 0);
+        let due: Vec<_> = f.due_slips(1.0).collect();
+        assert_eq!(due.len(), 1);
+        assert_eq!(due[0].0, 1);
+        assert_eq!(due[0].1.y, 0.005);
+        assert_eq!(f.due_slips(2.0).count(), 0, "a slip happens once");
     }
 
     #[test]

@@ -168,6 +168,38 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
         if !self.projection {
             return Ok(());
         }
+        let drift = self.project(t, x)?;
+        self.drift = self.drift.max(drift);
+        Ok(())
+    }
+}
+
+impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
+    /// A grasp slipping (`[[faults.grasp_slip]]`): arm `arm`'s grasp frame moves by `offset` on
+    /// the object (object frame, m), and the state `x` is projected onto the moved grasp — the
+    /// object's pose and velocity stay as they are, arm `arm`'s joints jump onto the new grasp
+    /// point and its joint velocities onto J q̇ = G v0. Returns the size of the jump
+    /// (the constraint violation the move made, m).
+    pub fn slip_grasp(
+        &mut self,
+        t: f64,
+        arm: usize,
+        offset: &nalgebra::Vector3<f64>,
+        x: &mut [f64],
+    ) -> Result<f64, SimError> {
+        self.plant
+            .shift_grasp(arm, offset)
+            .map_err(|source| SimError::System {
+                context: format!("grasp slip at t = {t:.6} s"),
+                source,
+            })?;
+        self.project(t, x)
+    }
+
+    /// [`ConstrainedPlant::project`] of the state `x` in place; returns the violation before.
+    fn project(&mut self, t: f64, x: &mut [f64]) -> Result<f64, SimError> {
+        let n = self.n;
+        let o = 2 * n;
         let x0 = P::read_flat(&x[o..o + P::FLAT]).to_system();
         let (q, rest) = x.split_at_mut(n);
         let (qd, rest) = rest.split_at_mut(n);
@@ -185,8 +217,7 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
                 source,
             },
         })?;
-        self.drift = self.drift.max(drift);
-        Ok(())
+        Ok(drift)
     }
 }
 

@@ -19,7 +19,7 @@ use nalgebra::{DVector, Isometry3, Vector3};
 
 use crate::cooperative::{ControlCore, ControlFailure};
 use crate::disturbance::Disturbance;
-use crate::faults::Faults;
+use crate::faults::{Faults, MeasurementDelay};
 use crate::integrator::{DormandPrince, IntegratorKind, OdeSystem, Rk4};
 use crate::metrics::{Accumulator, Event, Summary};
 use crate::plant::{ConstrainedSim, ReducedSim};
@@ -509,6 +509,9 @@ struct StepBuffers {
     tau_arms: Vec<DVector<f64>>,
     tau: Vec<f64>,
     lumped: [f64; 6],
+    meas_q: Vec<f64>,
+    meas_qd: Vec<f64>,
+    meas_pose: Vec<f64>,
     meas_v: [f64; 6],
     ref_pose: [f64; 7],
 }
@@ -518,6 +521,7 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     ctl: ControlCore<P, D>,
     arm_names: Vec<String>,
     faults: Faults,
+    delay: MeasurementDelay,
     disturbance: Disturbance,
     plant: PlantSim<P, D>,
     integ: Integ,
@@ -559,6 +563,13 @@ where
             .map(|c| c.joint_limits().iter().map(|l| l.effort).collect())
             .collect();
         let faults = Faults::new(&s.faults, &arm_names, &dofs, &efforts, D)?;
+        let delay_periods = (s.faults.delay.unwrap_or(0.0) / dt).round();
+        if !(0.0..=crate::validate::MAX_DELAY_PERIODS).contains(&delay_periods) {
+            return Err(SimError::Config(format!(
+                "faults.delay: {delay_periods} control periods, outside 0 to {}",
+                crate::validate::MAX_DELAY_PERIODS
+            )));
+        }
         let (plant, x) = make_plant::<P, D>(s, &built, &disturbance, &start)?;
         let integ = match sim.integrator {
             IntegratorKind::Rk4 => Integ::Rk4(Rk4::new(x.len()), sim.substeps),
@@ -568,6 +579,7 @@ where
         };
         let nq = ctl.nominal.total_dof();
         let nb = ctl.nominal.total_task_dim();
+        let delay = MeasurementDelay::new(delay_periods as u64, [nq, nq, P::FLAT, D]);
         let metrics = Metrics {
             acc: Accumulator::new(
                 D,
@@ -581,6 +593,7 @@ where
             ctl,
             arm_names,
             faults,
+            delay,
             disturbance,
             plant,
             integ,
@@ -596,6 +609,9 @@ where
                 tau_arms: dofs.iter().map(|&n| DVector::zeros(n)).collect(),
                 tau: vec![0.0; nq],
                 lumped: [0.0; 6],
+                meas_q: vec![0.0; nq],
+                meas_qd: vec![0.0; nq],
+                meas_pose: vec![0.0; P::FLAT],
                 meas_v: [0.0; 6],
                 ref_pose: [0.0; 7],
             },
@@ -648,21 +664,56 @@ where
         self.stop_reason = Some(message);
     }
 
-    /// Sensor noise on what the controller measures, then the control step.
+    /// What the controller measures — the sample of `faults.delay` ago, with encoder noise on
+    /// the joints and sensor noise on the object — then the control step.
     fn control(&mut self, t: f64) -> Result<(), ControlFailure> {
-        let true_pose = P::read_flat(&self.pose);
         let b = &mut self.buf;
-        b.meas_v[..D].copy_from_slice(&self.v0[..D]);
+        let seen = self.delay.sample(
+            self.k,
+            [&self.q, &self.qd, &self.pose, &self.v0[..D]],
+            [
+                &mut b.meas_q,
+                &mut b.meas_qd,
+                &mut b.meas_pose,
+                &mut b.meas_v[..D],
+            ],
+        );
+        self.faults
+            .add_joint_noise(seen, &mut b.meas_q, &mut b.meas_qd);
+        let pose = P::read_flat(&b.meas_pose);
         let mut noisy = [0.0; 6];
         self.faults
-            .add_sensor_noise(self.k, &mut noisy[..D], &mut b.meas_v[..D]);
+            .add_sensor_noise(seen, &mut noisy[..D], &mut b.meas_v[..D]);
         let meas = if noisy[..D].iter().any(|v| *v != 0.0) {
-            true_pose.perturbed(&noisy[..D])
+            pose.perturbed(&noisy[..D])
         } else {
-            true_pose
+            pose
         };
         let meas_v = b.meas_v;
-        self.ctl.step(t, &self.q, &self.qd, &meas, &meas_v[..D])
+        self.ctl.step(t, &b.meas_q, &b.meas_qd, &meas, &meas_v[..D])
+    }
+
+    /// Grasp slips due at `t`: the plant's grasp frame moves and the state is projected onto it
+    /// (an event per slip). Returns whether one did.
+    fn apply_slips(&mut self, t: f64) -> Result<bool, SimError> {
+        let PlantSim::Constrained(c) = &mut self.plant else {
+            return Ok(false);
+        };
+        let mut slipped = false;
+        for (arm, offset) in self.faults.due_slips(t) {
+            let jump = c.slip_grasp(t, arm, &offset, &mut self.x)?;
+            self.events.push(Event {
+                t,
+                kind: "fault".into(),
+                message: format!(
+                    "grasp of arm `{}` slipped by [{:.3e}, {:.3e}, {:.3e}] m (object frame); \
+                     the arm moved {jump:.3e} m onto it",
+                    self.arm_names[arm], offset.x, offset.y, offset.z
+                ),
+            });
+            slipped = true;
+        }
+        Ok(slipped)
     }
 
     /// Faults and limits on the commanded torques → `buf.tau`; returns whether a limit clipped.
@@ -746,6 +797,9 @@ where
     fn step_inner(&mut self, sinks: &mut Sinks) -> Result<(), SimError> {
         let k = self.k;
         let t = k as f64 * self.dt;
+        if self.apply_slips(t)? {
+            self.read_state(t)?;
+        }
         if let Err(f) = self.control(t) {
             self.halt(t, f.event, f.message);
             return Ok(());

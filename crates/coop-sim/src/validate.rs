@@ -21,7 +21,7 @@ use coop_system::{task_dimension, GraspKind, ObjectKind};
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::{ActuatorFaultKind, FaultSpec, TorqueLimit};
 use crate::integrator::IntegratorKind;
-use crate::scenario::{Scenario, SimulationSpec};
+use crate::scenario::{PlantKind, Scenario, SimulationSpec};
 use crate::ScenarioError;
 
 /// A rejected value: the dotted scenario key and why.
@@ -284,6 +284,38 @@ fn faults_in(
         }
         _ => {}
     }
+    if let Some(n) = &spec.joint_noise {
+        for (key, v) in [
+            ("faults.joint_noise.position_std", n.position_std),
+            ("faults.joint_noise.velocity_std", n.velocity_std),
+        ] {
+            finite_non_negative(key, &[v])?;
+        }
+    }
+    for (k, g) in spec.grasp_slip.iter().enumerate() {
+        let key = |field: &str| format!("faults.grasp_slip[{k}].{field}");
+        if !arm_names.contains(&g.arm) {
+            return Err(Invalid::new(
+                key("arm"),
+                format!(
+                    "\"{}\" names no arm (arms: {})",
+                    g.arm,
+                    arm_names.join(", ")
+                ),
+            ));
+        }
+        finite(&key("from"), &[g.from])?;
+        if g.offset.len() != 3 {
+            return Err(Invalid::new(
+                key("offset"),
+                format!(
+                    "has {} values; expected 3 (x, y, z in the object frame, m)",
+                    g.offset.len()
+                ),
+            ));
+        }
+        finite(&key("offset"), &g.offset)?;
+    }
     if let Some(n) = &spec.sensor_noise {
         for (key, v) in [
             ("faults.sensor_noise.position_std", &n.position_std),
@@ -339,7 +371,49 @@ fn values(s: &Scenario) -> Result<(), Invalid> {
     log_rate(s.logging.rate).map_err(|m| Invalid::new("logging.rate", m))?;
     finite("gravity", &s.gravity)?;
     mismatch(s)?;
+    fault_timing(s)?;
     object_vectors(s, None, ObjectDim::new(None))
+}
+
+/// The most control periods `faults.delay` may span (the delay line holds one sample per period).
+pub const MAX_DELAY_PERIODS: f64 = 1e4;
+
+/// `faults.delay` against the control period, and grasp slips against the plant.
+fn fault_timing(s: &Scenario) -> Result<(), Invalid> {
+    let dt = s.simulation.control_period;
+    if let Some(delay) = s.faults.delay {
+        let periods = delay / dt;
+        if !(delay.is_finite() && delay >= 0.0) {
+            return Err(Invalid::new(
+                "faults.delay",
+                format!("must be a finite number >= 0 (s), got {delay}"),
+            ));
+        }
+        if (periods - periods.round()).abs() > 1e-6 {
+            return Err(Invalid::new(
+                "faults.delay",
+                format!(
+                    "{delay} s is {periods:.4} control periods of {dt} s: the delay must be a whole number of them"
+                ),
+            ));
+        }
+        if periods.round() > MAX_DELAY_PERIODS {
+            return Err(Invalid::new(
+                "faults.delay",
+                format!(
+                    "{delay} s is {:.0} control periods, more than the limit of {MAX_DELAY_PERIODS:.0}",
+                    periods.round()
+                ),
+            ));
+        }
+    }
+    if !s.faults.grasp_slip.is_empty() && s.simulation.plant != PlantKind::Constrained {
+        return Err(Invalid::new(
+            "faults.grasp_slip",
+            "needs simulation.plant = \"constrained\" (the reduced plant has no grasps to slip)",
+        ));
+    }
+    Ok(())
 }
 
 /// The lengths of the object-space vectors (initial state, disturbance, faults) agree with each

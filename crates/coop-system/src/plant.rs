@@ -472,6 +472,26 @@ impl ConstrainedPlant {
         self.solver = solver;
     }
 
+    /// Moves arm `arm`'s grasp frame on the object by `offset` (object frame, m): a grasp that
+    /// slips. The state is not touched; [`Self::project`] then puts the arm on the moved grasp.
+    /// Errors: [`SystemError::CountMismatch`] for an arm index out of range,
+    /// [`SystemError::NotFinite`] for a non-finite offset.
+    pub fn shift_grasp(&mut self, arm: usize, offset: &Vector3<f64>) -> Result<(), SystemError> {
+        let arms = self.asm.arms.len();
+        let slot = self
+            .asm
+            .arms
+            .get_mut(arm)
+            .ok_or(SystemError::CountMismatch {
+                what: "arm index (the number of arms)",
+                got: arm,
+                expected: arms,
+            })?;
+        check_vector("grasp offset", offset.as_slice(), 3)?;
+        slot.grasp_frame.translation.vector += offset;
+        Ok(())
+    }
+
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
     pub fn place_arms(
         &mut self,
