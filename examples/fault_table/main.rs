@@ -5,8 +5,7 @@
 //! `cargo run --example fault_table` (add `--release` for speed)
 //!
 //! Each case is a set of overrides (the `KEY=VALUE` form of docs/sweeps.md) applied by
-//! `Scenario::load_with`, so every value goes through the scenario loader's checks. Faults coop has
-//! no model of yet are listed with "not modelled".
+//! `Scenario::load_with`, so every value goes through the scenario loader's checks.
 
 use std::path::Path;
 
@@ -40,22 +39,32 @@ const CASES: &[(&str, &[&str])] = &[
         "measured object pose noise σ = 1e-5 m / rad, velocity σ = 1e-3 m/s / rad/s",
         &["faults.sensor_noise={ position_std = [1e-5, 1e-5, 1e-5], velocity_std = [1e-3, 1e-3, 1e-3], seed = 1 }"],
     ),
-];
-
-/// Faults the issue asks for that coop has no model of.
-const NOT_MODELLED: &[&str] = &[
-    "joint encoder noise on q and q̇ (coop's sensor noise is on the measured object pose and velocity)",
-    "a 5-ms control delay",
-    "a grasp slipping (a step change of the grasp offset)",
+    (
+        "17-bit joint encoders: σ_q = 1.4e-5 rad (quantisation), σ_q̇ = 2e-2 rad/s (1-kHz difference)",
+        &["faults.joint_noise={ position_std = 1.4e-5, velocity_std = 2e-2, seed = 1 }"],
+    ),
+    (
+        "12-bit joint encoders: σ_q = 4.4e-4 rad, σ_q̇ = 0.63 rad/s",
+        &["faults.joint_noise={ position_std = 4.4e-4, velocity_std = 0.63, seed = 1 }"],
+    ),
+    ("a 5-ms control delay (5 periods)", &["faults.delay=0.005"]),
+    (
+        "the right grasp slips 5 mm along the object's y axis at t = 30 s",
+        &["faults.grasp_slip=[{ arm = \"right\", from = 30.0, offset = [0.0, 0.005, 0.0] }]"],
+    ),
+    (
+        "the right grasp slips 5 mm along the object's x axis at t = 30 s",
+        &["faults.grasp_slip=[{ arm = \"right\", from = 30.0, offset = [0.005, 0.0, 0.0] }]"],
+    ),
 ];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let file =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/dual_two_link/ftismc_tuned.toml");
     println!(
-        "| case | ok | RMS ‖e_pos‖ (m) | max ‖e_pos‖ (m) | max constraint violation (m) | reason |"
+        "| case | ok | RMS ‖e_pos‖ (m) | max ‖e_pos‖ (m) | RMS e_θ (rad) | max abs(e_θ) (rad) | max internal force (N) | max constraint violation (m) | reason |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (case, sets) in CASES {
         let sets = sets
             .iter()
@@ -68,17 +77,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = Scenario::load_with(&file, &options)?;
         let out = run_scenario(&s, RunOptions::default())?;
         let m = &out.summary;
+        // The planar object's coordinates are (x, y, θ): θ is the last.
+        let theta = m.rms_error.len() - 1;
         println!(
-            "| {case} | {} | {:.3e} | {:.3e} | {:.1e} | {} |",
+            "| {case} | {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.1e} | {} |",
             m.ok,
             m.rms_error_norm_position,
             m.max_error_norm_position,
+            m.rms_error[theta],
+            m.max_error[theta],
+            m.max_internal_force,
             m.max_constraint_violation,
             m.reason.as_deref().unwrap_or("")
         );
-    }
-    for case in NOT_MODELLED {
-        println!("| {case} | not modelled | | | | |");
     }
     Ok(())
 }
