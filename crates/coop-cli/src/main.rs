@@ -6,6 +6,8 @@
 mod cmd_run;
 mod commands;
 mod error;
+#[cfg(test)]
+mod fuzz_args;
 mod output;
 mod vectors;
 
