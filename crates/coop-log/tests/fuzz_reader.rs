@@ -31,13 +31,14 @@ fn dir() -> PathBuf {
     d
 }
 
-/// A valid log of 40 steps in small (4 KiB) chunks, with an attachment and the summary.
+/// A valid log of 10 steps in small (1 KiB) chunks — several chunks, message indexes, an
+/// attachment, metadata and the summary section, small enough for a million cases in an hour.
 fn valid() -> &'static [u8] {
     static LOG: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     LOG.get_or_init(|| {
         let p = dir().join("valid.mcap");
         let options = LoggerOptions {
-            chunk_size: 4 * 1024,
+            chunk_size: 1024,
             ..LoggerOptions::default()
         };
         let mut log = RunLog::create_with(&p, &common::two_arm_layout(), &options).unwrap();
@@ -45,7 +46,7 @@ fn valid() -> &'static [u8] {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/two_link.urdf");
         log.attach_urdf("left.urdf", &urdf).unwrap();
         let mut poses = Vec::new();
-        for k in 0..40 {
+        for k in 0..10 {
             common::log_step(&mut log, k, &mut poses);
         }
         log.summary(&serde_json::json!({"ok": true})).unwrap();
