@@ -140,6 +140,17 @@ fn implausible_chunk_pass(data: &[u8]) -> Option<(u64, String)> {
     None
 }
 
+/// Whether the range `offset .. offset + length` of a summary index lies inside a file of `len`
+/// bytes. mcap 0.26's `read::attachment` and `read::metadata` add the two unchecked (an overflow
+/// panic in debug builds, a slice panic in release, found by the reader fuzz test), so every
+/// index is checked here first.
+fn index_in_file(offset: u64, length: u64, len: usize) -> Result<(), ()> {
+    match offset.checked_add(length) {
+        Some(end) if end <= len as u64 => Ok(()),
+        _ => Err(()),
+    }
+}
+
 /// Calls `f` with every record of `data` in file order, chunks decompressed, each length checked
 /// against [`record_limit`] before anything is allocated (mcap's sans-io reader), until `f`
 /// returns false, the file ends, or a record is damaged or cut; returns the reader's error in the
@@ -243,7 +254,11 @@ impl LogFile {
             });
         }
         // A file cut short has no footer: Summary::read then fails or finds nothing.
-        let summary = mcap::Summary::read(&data).ok().flatten();
+        // A panic inside the mcap crate's summary reader (offsets from a damaged footer) is a
+        // summary that cannot be used, as an error is.
+        let summary = std::panic::catch_unwind(|| mcap::Summary::read(&data).ok().flatten())
+            .ok()
+            .flatten();
         let mut file = LogFile {
             path: path.clone(),
             data,
@@ -266,7 +281,14 @@ impl LogFile {
                     .map(|c| channel_info(c, counts.get(&c.id).copied().unwrap_or(0)))
                     .collect();
                 channels.sort_by_key(|c| c.id);
+                let len = file.data.len();
                 for index in &summary.attachment_indexes {
+                    index_in_file(index.offset, index.length, len).map_err(|_| {
+                        mcap_err(
+                            &format!("reading attachment {}", index.name),
+                            mcap::McapError::BadIndex,
+                        )
+                    })?;
                     let a = mcap::read::attachment(&file.data, index)
                         .map_err(|e| mcap_err(&format!("reading attachment {}", index.name), e))?;
                     file.attachments.push(AttachmentRecord {
@@ -277,6 +299,12 @@ impl LogFile {
                     });
                 }
                 for index in &summary.metadata_indexes {
+                    index_in_file(index.offset, index.length, len).map_err(|_| {
+                        mcap_err(
+                            &format!("reading metadata {}", index.name),
+                            mcap::McapError::BadIndex,
+                        )
+                    })?;
                     let m = mcap::read::metadata(&file.data, index)
                         .map_err(|e| mcap_err(&format!("reading metadata {}", index.name), e))?;
                     file.metadata.push(MetadataRecord {

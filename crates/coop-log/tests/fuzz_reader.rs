@@ -184,3 +184,26 @@ fn a_huge_length_anywhere_is_an_error_not_an_abort() {
     }
     assert!(refused > 0);
 }
+
+/// The second crash the fuzzer found, kept as a regression case: a summary's attachment index
+/// whose offset + length overflows u64 made mcap 0.26's `read::attachment` panic (an overflow in
+/// debug builds, an out-of-range slice in release). It is an error naming the attachment now.
+#[test]
+fn an_attachment_index_past_the_end_is_an_error_not_a_panic() {
+    let data = valid();
+    let summary = mcap::Summary::read(data).unwrap().unwrap();
+    let index = &summary.attachment_indexes[0];
+    // The AttachmentIndex record: opcode 0x0A, an 8-byte record length, then its offset field.
+    let at = (0..data.len() - 17)
+        .find(|&p| data[p] == 0x0A && data[p + 9..p + 17] == index.offset.to_le_bytes())
+        .expect("the attachment index record");
+    let d = dir();
+    for offset in [u64::MAX - 100, u64::MAX, data.len() as u64] {
+        let mut bad = data.to_vec();
+        bad[at + 9..at + 17].copy_from_slice(&offset.to_le_bytes());
+        let p = d.join("bad_index.mcap");
+        std::fs::write(&p, &bad).unwrap();
+        let e = coop_log::read(&p).err().expect("refused").to_string();
+        assert!(e.contains("attachment left.urdf"), "{e}");
+    }
+}
