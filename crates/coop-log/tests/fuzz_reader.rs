@@ -203,7 +203,10 @@ fn an_attachment_index_past_the_end_is_an_error_not_a_panic() {
         bad[at + 9..at + 17].copy_from_slice(&offset.to_le_bytes());
         let p = d.join("bad_index.mcap");
         std::fs::write(&p, &bad).unwrap();
-        let e = coop_log::read(&p).err().expect("refused").to_string();
+        let e = match coop_log::read(&p) {
+            Ok(_) => panic!("offset {offset}: read, not refused"),
+            Err(e) => e.to_string(),
+        };
         assert!(e.contains("attachment left.urdf"), "{e}");
     }
 }
