@@ -1,16 +1,20 @@
-//! The Python front, run from `cargo test`: builds and installs the `coop` Python package with
-//! `pip install ./crates/coop-py` (maturin, the user's command) into `target/python/site`, then
-//! runs its pytest suite (crates/coop-py/tests: the bindings against the Pinocchio fixtures, the
-//! simulation against this crate's `coop run --json`, the controller path, the errors, MuJoCo, the
-//! Dask sweep against `coop sweep`).
+//! The Python front, run from `cargo test`: puts the `coop` Python package together in
+//! `target/python/site` from the extension module this very build made (coop-py is a
+//! dev-dependency of coop-cli, so cargo builds its `cdylib`, `lib_coop.so`, beside this test) and
+//! the pure-Python part (crates/coop-py/python/coop), then runs its pytest suite
+//! (crates/coop-py/tests: the bindings against the Pinocchio fixtures, the simulation against this
+//! crate's `coop run --json`, the controller path, the errors, MuJoCo, the Dask sweep against
+//! `coop sweep`).
+//!
+//! The module is the one maturin would put in the wheel: the same crate, profile and features,
+//! built with `PYO3_BUILD_EXTENSION_MODULE=1` (.cargo/config.toml, as maturin sets it), so no
+//! second build of the dependencies is needed. The user's install path, `pip install
+//! ./crates/coop-py` (maturin packaging the same crate), is checked by its own stage of .ci/run.
 //!
 //! The interpreter is `$COOP_PYTHON` or `python3`; it needs the packages of .ci/requirements.txt
-//! (maturin, numpy, pytest, mujoco, dask). Without them the test FAILS, naming the command that
-//! installs them: the README's test command runs the Python tests too. `COOP_SKIP_PYTHON=1`
-//! skips it explicitly (and says so).
-//!
-//! The wheel builds in its own target directory (`target/python/cargo`), so that it never waits
-//! on the lock of the build that runs this test; rebuilds are incremental.
+//! (numpy, pytest, mujoco, dask). Without them the test FAILS, naming the command that installs
+//! them: the README's test command runs the Python tests too. `COOP_SKIP_PYTHON=1` skips it
+//! explicitly (and says so).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,6 +43,48 @@ fn run(cmd: &mut Command, what: &str) {
     eprintln!("{}", String::from_utf8_lossy(&out.stdout));
 }
 
+/// The extension module cargo built for this test (coop-py's `cdylib`, in the `deps` directory
+/// beside the test executable) and the file name Python imports it by.
+fn extension_module() -> (PathBuf, &'static str) {
+    let exe = std::env::current_exe().expect("the test executable's path");
+    let deps = exe.parent().expect("the test executable's directory");
+    let (built, installed) = if cfg!(target_os = "windows") {
+        ("_coop.dll", "_coop.pyd")
+    } else if cfg!(target_os = "macos") {
+        ("lib_coop.dylib", "_coop.abi3.so")
+    } else {
+        ("lib_coop.so", "_coop.abi3.so")
+    };
+    let path = deps.join(built);
+    assert!(
+        path.is_file(),
+        "coop-py's extension module {} was not built (coop-py is a dev-dependency of coop-cli; \
+         run through `cargo test`)",
+        path.display()
+    );
+    (path, installed)
+}
+
+/// `site/coop`: the pure-Python files of crates/coop-py/python/coop and the extension module,
+/// replacing what an earlier run left.
+fn assemble_package(site: &Path) {
+    let package = site.join("coop");
+    if package.exists() {
+        std::fs::remove_dir_all(&package).expect("remove the previous target/python/site/coop");
+    }
+    std::fs::create_dir_all(&package).expect("create target/python/site/coop");
+    let source = repo().join("crates/coop-py/python/coop");
+    for entry in std::fs::read_dir(&source).expect("read crates/coop-py/python/coop") {
+        let entry = entry.expect("a directory entry");
+        if entry.file_type().expect("its type").is_file() {
+            std::fs::copy(entry.path(), package.join(entry.file_name()))
+                .expect("copy a file of crates/coop-py/python/coop");
+        }
+    }
+    let (module, name) = extension_module();
+    std::fs::copy(&module, package.join(name)).expect("copy the extension module");
+}
+
 #[test]
 fn python_bindings_pytest() {
     if std::env::var("COOP_SKIP_PYTHON").is_ok_and(|v| v == "1") {
@@ -47,15 +93,12 @@ fn python_bindings_pytest() {
     }
     let py = python();
     let probe = Command::new(&py)
-        .args([
-            "-c",
-            "import maturin, numpy, pytest, mujoco, dask.distributed",
-        ])
+        .args(["-c", "import numpy, pytest, mujoco, dask.distributed"])
         .output();
     match probe {
         Ok(out) if out.status.success() => {}
         Ok(out) => panic!(
-            "the Python tests need maturin, numpy, pytest, mujoco and dask[distributed] ({}); install them with \
+            "the Python tests need numpy, pytest, mujoco and dask[distributed] ({}); install them with \
              `{py} -m pip install -r .ci/requirements.txt` (or set COOP_SKIP_PYTHON=1 to skip)",
             String::from_utf8_lossy(&out.stderr).trim()
         ),
@@ -63,22 +106,7 @@ fn python_bindings_pytest() {
     }
     let repo = repo();
     let site = repo.join("target/python/site");
-    run(
-        Command::new(&py)
-            .current_dir(&repo)
-            .env("CARGO_TARGET_DIR", repo.join("target/python/cargo"))
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-            ])
-            .args(["--no-deps", "--no-build-isolation", "--upgrade", "--target"])
-            .arg(&site)
-            .arg("./crates/coop-py"),
-        "pip install ./crates/coop-py",
-    );
+    assemble_package(&site);
     run(
         Command::new(&py)
             .current_dir(&repo)

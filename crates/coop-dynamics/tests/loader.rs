@@ -1,8 +1,20 @@
 //! Loader behaviour: lumping, frames, limits, base pose, size.
-use std::time::Instant;
 
 use coop_dynamics::{crba, forward_kinematics, gravity, Chain, JointKind, Workspace};
 use nalgebra::{Isometry3, Vector3};
+
+/// This thread's CPU time in seconds (`CLOCK_THREAD_CPUTIME_ID`): the loader's own work, which a
+/// machine loaded by other processes does not inflate as it does wall time.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
 
 fn repo() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -29,17 +41,17 @@ fn long_urdf(n: usize) -> String {
 #[test]
 fn thousands_of_links_load_quickly() {
     let xml = long_urdf(1500); // 3001 links, 3000 joints
-    let t0 = Instant::now();
+    let t0 = thread_cpu_s();
     let chain = Chain::from_urdf_str(&xml, "l0", "l1500").unwrap();
-    let elapsed = t0.elapsed();
+    let elapsed = thread_cpu_s() - t0;
     assert_eq!(chain.dof(), 1500);
     assert!((chain.total_mass() - 1500.0 * 0.2).abs() < 1e-9);
-    // The issue asks for "well under a second"; about 0.3–0.45 s is measured here (urdf-rs's XML
-    // parsing is nearly all of it). The bound leaves room for a loaded machine.
-    println!("loading 3001 links took {elapsed:?}");
+    // The issue asks for "well under a second" of work (urdf-rs's XML parsing is nearly all of
+    // it). On-CPU time, not wall time: a shared machine's load does not make the loader slower.
+    println!("loading 3001 links took {elapsed:.3} s on CPU");
     assert!(
-        elapsed.as_secs_f64() < 1.0,
-        "loading 3001 links took {elapsed:?}"
+        elapsed < 1.0,
+        "loading 3001 links took {elapsed:.3} s on CPU"
     );
     // A chain through part of it, and the algorithms on a long chain.
     let part = Chain::from_urdf_str(&xml, "l100", "l150").unwrap();
