@@ -32,6 +32,12 @@ pub enum UrdfError {
         /// The parser's message.
         message: String,
     },
+    /// A URDF could not be written back as text.
+    #[error("cannot write the URDF: {message}")]
+    Write {
+        /// The writer's message.
+        message: String,
+    },
     /// The root element is not `<robot>`.
     #[error("the root element is <{found}>, expected <robot>")]
     RootNotRobot {

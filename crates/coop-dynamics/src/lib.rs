@@ -15,6 +15,7 @@
 mod chain;
 mod error;
 pub mod input;
+mod links;
 mod passes;
 mod spatial;
 mod urdf;
@@ -40,6 +41,7 @@ pub use forward_kinematics::forward_kinematics;
 pub use gravity::gravity;
 pub use input::{read_text, MAX_INPUT_BYTES};
 pub use jacobian::{jacobian, jacobian_dot};
+pub use links::ChainLinks;
 pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
 pub use urdf::check_document as check_urdf_document;

@@ -1,4 +1,4 @@
-//! Building a [`Chain`] from a URDF document (the one module that uses urdf-rs).
+//! Building a [`Chain`] from a URDF document (with `links.rs`, the modules that use urdf-rs).
 //!
 //! Rules (see the crate docs): the chain is the path from `base` down to `tip`. Fixed joints on the
 //! path are merged into the body above them. Every link that hangs off a chain link (fingers,
@@ -16,13 +16,13 @@ use crate::UrdfError;
 
 /// A rigid transform as rotation + translation (exact 3×3 algebra, no quaternion round trip).
 #[derive(Debug, Clone, Copy)]
-struct Frame {
-    r: Matrix3<f64>,
-    t: Vector3<f64>,
+pub(crate) struct Frame {
+    pub(crate) r: Matrix3<f64>,
+    pub(crate) t: Vector3<f64>,
 }
 
 impl Frame {
-    fn identity() -> Self {
+    pub(crate) fn identity() -> Self {
         Frame {
             r: Matrix3::identity(),
             t: Vector3::zeros(),
@@ -34,7 +34,7 @@ impl Frame {
             t: Vector3::zeros(),
         }
     }
-    fn then(&self, other: &Frame) -> Frame {
+    pub(crate) fn then(&self, other: &Frame) -> Frame {
         Frame {
             r: self.r * other.r,
             t: self.r * other.t + self.t,
@@ -105,7 +105,7 @@ fn check_link_numbers(link: &str, field: &'static str, values: &[f64]) -> Result
 }
 
 /// The joint's `<origin>` as a frame (parent link frame → joint frame), validated.
-fn joint_origin(j: &urdf_rs::Joint) -> Result<Frame, UrdfError> {
+pub(crate) fn joint_origin(j: &urdf_rs::Joint) -> Result<Frame, UrdfError> {
     check_joint_numbers(&j.name, "origin xyz", &j.origin.xyz.0)?;
     check_joint_numbers(&j.name, "origin rpy", &j.origin.rpy.0)?;
     Ok(Frame {
@@ -365,19 +365,19 @@ pub fn check_document(xml: &str) -> Result<(), UrdfError> {
 }
 
 /// The kinematic tree of a URDF: unique names, one parent per link, no cycles.
-struct Tree<'a> {
-    link_index: HashMap<&'a str, usize>,
+pub(crate) struct Tree<'a> {
+    pub(crate) link_index: HashMap<&'a str, usize>,
     /// The joint whose child each link is (None for a root).
-    parent_joint: Vec<Option<usize>>,
+    pub(crate) parent_joint: Vec<Option<usize>>,
     /// Parent and child link of each joint.
-    joint_parent: Vec<usize>,
-    joint_child: Vec<usize>,
+    pub(crate) joint_parent: Vec<usize>,
+    pub(crate) joint_child: Vec<usize>,
     /// The joints below each link.
-    children: Vec<Vec<usize>>,
+    pub(crate) children: Vec<Vec<usize>>,
 }
 
 impl<'a> Tree<'a> {
-    fn new(robot: &'a urdf_rs::Robot) -> Result<Self, UrdfError> {
+    pub(crate) fn new(robot: &'a urdf_rs::Robot) -> Result<Self, UrdfError> {
         let (links, joints) = (&robot.links, &robot.joints);
         let mut link_index: HashMap<&str, usize> = HashMap::with_capacity(links.len());
         for (i, l) in links.iter().enumerate() {
@@ -485,7 +485,12 @@ impl<'a> Tree<'a> {
     }
 
     /// The joints from `base` down to `tip`, in that order.
-    fn path(&self, robot: &urdf_rs::Robot, base: &str, tip: &str) -> Result<Vec<usize>, UrdfError> {
+    pub(crate) fn path(
+        &self,
+        robot: &urdf_rs::Robot,
+        base: &str,
+        tip: &str,
+    ) -> Result<Vec<usize>, UrdfError> {
         let no_such = |link: &str, role| UrdfError::NoSuchLink {
             link: link.to_string(),
             role,

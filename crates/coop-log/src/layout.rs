@@ -15,7 +15,7 @@ const COLORS: [&str; 10] = [
 ];
 
 /// The Foxglove layout of a log with `channels` (topic, JSON Schema): a 3D panel (`/tf`,
-/// `/scene`), the events, and plot panels of the tracking error, the pose against the reference,
+/// `/scene`, a URDF layer per `/arms/<arm>/robot_description` topic), the events, and plot panels of the tracking error, the pose against the reference,
 /// the control wrench, σ (FTISMC runs), the observer (runs with one), each arm's joint efforts and
 /// the grasp forces. Plot paths are `topic.field.subfield` of fields the schemas declare; a
 /// channel the log lacks gives no panel. A log being written gives its channels with
@@ -90,7 +90,7 @@ pub fn foxglove_layout<'a>(channels: impl IntoIterator<Item = (&'a str, &'a Valu
     ];
     plots.retain(|(_, _, p)| !p.is_empty());
     let mut config = serde_json::Map::new();
-    config.insert("3D!arms".into(), three_d());
+    config.insert("3D!arms".into(), three_d(&urdf_layers(&channels)));
     config.insert(
         "RosOut!events".into(),
         json!({"searchTerms": [], "minLogLevel": 1, "topicToRender": topics::EVENTS}),
@@ -160,7 +160,45 @@ fn plot(title: &str, paths: &[String]) -> Value {
     })
 }
 
-fn three_d() -> Value {
+/// One Foxglove URDF layer (`foxglove.Urdf`, source "topic") per robot-description channel, in
+/// the colour of the arm's line strip (the arm's place among the joint-state channels).
+fn urdf_layers(channels: &[(&str, &Value)]) -> Vec<(String, Value)> {
+    let arms: Vec<&str> = channels
+        .iter()
+        .filter_map(|(t, _)| t.strip_prefix("/arms/")?.strip_suffix("/joint_state"))
+        .collect();
+    channels
+        .iter()
+        .filter_map(|(t, _)| t.strip_prefix("/arms/")?.strip_suffix("/robot_description"))
+        .enumerate()
+        .map(|(i, arm)| {
+            let k = arms.iter().position(|a| *a == arm).unwrap_or(i);
+            let id = format!("urdf-{arm}");
+            let layer = json!({
+                "layerId": "foxglove.Urdf", "instanceId": id, "label": format!("{arm} (URDF)"),
+                "visible": true, "frameLocked": true, "sourceType": "topic",
+                "topic": topics::robot_description(arm), "url": "", "filePath": "", "parameter": "",
+                "framePrefix": "", "displayMode": "auto",
+                "fallbackColor": crate::run::arm_color_hex(k), "order": 2 + i
+            });
+            (id, layer)
+        })
+        .collect()
+}
+
+fn three_d(urdf_layers: &[(String, Value)]) -> Value {
+    let mut layers = serde_json::Map::new();
+    layers.insert(
+        "grid".into(),
+        json!({
+            "layerId": "foxglove.Grid", "instanceId": "grid", "label": "Grid (x-y plane, 0.1 m)",
+            "visible": true, "frameLocked": true, "size": 2, "divisions": 20, "lineWidth": 1,
+            "color": "#248eff", "position": [0, 0, 0], "rotation": [0, 0, 0], "order": 1
+        }),
+    );
+    for (id, layer) in urdf_layers {
+        layers.insert(id.clone(), layer.clone());
+    }
     json!({
         "followTf": "world",
         "followMode": "follow-none",
@@ -171,10 +209,6 @@ fn three_d() -> Value {
             "fovy": 45, "near": 0.01, "far": 100
         },
         "topics": {topics::TF: {"visible": true}, topics::SCENE: {"visible": true}},
-        "layers": {"grid": {
-            "layerId": "foxglove.Grid", "instanceId": "grid", "label": "Grid (x-y plane, 0.1 m)",
-            "visible": true, "frameLocked": true, "size": 2, "divisions": 20, "lineWidth": 1,
-            "color": "#248eff", "position": [0, 0, 0], "rotation": [0, 0, 0], "order": 1
-        }}
+        "layers": layers
     })
 }

@@ -36,7 +36,8 @@ pub use reader::{
 };
 pub use recover::{recover, recovered_path, Recovered};
 pub use run::{
-    planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace, RunLayout, RunLog,
+    frame_prefix, link_frame, planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace,
+    RunLayout, RunLog, ROBOT_DESCRIPTION_SCHEMA,
 };
 pub use signal::{SignalChannel, SignalLayout};
 pub use writer::{

@@ -42,12 +42,20 @@ pub mod topics {
     pub fn joint_state(arm: &str) -> String {
         format!("/arms/{arm}/joint_state")
     }
+
+    /// Robot-description topic of arm `arm` (schema `std_msgs/msg/String`, `{data: <URDF>}`).
+    pub fn robot_description(arm: &str) -> String {
+        format!("/arms/{arm}/robot_description")
+    }
 }
 
 /// Name of the world frame in `/tf`.
 pub const WORLD_FRAME: &str = "world";
 /// Name of the object frame in `/tf`.
 pub const OBJECT_FRAME: &str = "object";
+/// Schema name of the robot-description channels: ROS's `std_msgs/msg/String`, one of the two
+/// names Foxglove's URDF layer lists for a topic source.
+pub const ROBOT_DESCRIPTION_SCHEMA: &str = "std_msgs/msg/String";
 
 /// Whether the object moves in the plane (d = 3) or in space (d = 6); fixes the field names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,11 +119,49 @@ pub struct ArmSpec {
     pub name: String,
     /// Joint names, in the order of q.
     pub joints: Vec<String>,
-    /// Link names from the base link to the tip link, in chain order: their frames are published
-    /// as `<arm>/<link>`, the first with parent `world`, each next one with the previous as parent.
+    /// Link names, each after its parent: their frames are published in `/tf` as
+    /// [`link_frame`]`(arm, link)`, `<arm>/<link>`.
     pub links: Vec<String>,
+    /// The parent of each link: an index into `links` (of an earlier link), or `None` for a
+    /// link whose parent frame is `world` (the arm's base link, placed by the base pose).
+    pub parents: Vec<Option<usize>>,
+    /// The links the arm's line strip in `/scene` goes through, in order (indices into `links`):
+    /// the base link, each moving joint's child link, the tip.
+    pub chain: Vec<usize>,
+    /// The arm's robot description: URDF text whose link names are the frame names
+    /// `<arm>/<link>` of `links`, published once at t = 0 on
+    /// [`topics::robot_description`] (Foxglove's URDF layer draws it on `/tf`); `None`: none.
+    pub description: Option<String>,
     /// Field names of this arm's grasp force (see [`ObjectSpace::grasp_force_names`]).
     pub grasp_force: Vec<String>,
+}
+
+impl ArmSpec {
+    /// An arm whose links form a serial chain: each link's parent is the previous one (the
+    /// first's is `world`), the line strip goes through all of them, no description.
+    pub fn serial(name: &str, joints: &[&str], links: &[&str], grasp_force: &[&str]) -> ArmSpec {
+        let own = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        ArmSpec {
+            name: name.to_string(),
+            joints: own(joints),
+            links: own(links),
+            parents: (0..links.len()).map(|i| i.checked_sub(1)).collect(),
+            chain: (0..links.len()).collect(),
+            description: None,
+            grasp_force: own(grasp_force),
+        }
+    }
+}
+
+/// The `/tf` frame of link `link` of arm `arm`: `<arm>/<link>` ([`frame_prefix`] + link).
+pub fn link_frame(arm: &str, link: &str) -> String {
+    format!("{}{link}", frame_prefix(arm))
+}
+
+/// The prefix of arm `arm`'s link frames, `<arm>/`; a robot description published for the arm
+/// names its links with it.
+pub fn frame_prefix(arm: &str) -> String {
+    format!("{arm}/")
 }
 
 /// What a run logs: the object space, the arms, and whether an observer runs.
@@ -161,55 +207,111 @@ pub struct RunLog {
 }
 
 /// What [`RunLog::from_logger`] refuses: no arms, an arm name that is empty, holds '/' (it
-/// prefixes frame names) or appears twice.
+/// prefixes frame names) or appears twice, links whose parents or chain indices do not fit.
 fn check_layout(logger: &Logger, layout: &RunLayout) -> Result<(), LogError> {
-    let invalid = |logger: &Logger, topic: &str, reason: String| LogError::InvalidChannel {
+    let invalid = |topic: &str, reason: String| LogError::InvalidChannel {
         path: logger.path().to_path_buf(),
         topic: topic.to_string(),
         reason,
     };
     if layout.arms.is_empty() {
-        return Err(invalid(logger, topics::TF, "the run has no arms".into()));
+        return Err(invalid(topics::TF, "the run has no arms".into()));
     }
     for (i, arm) in layout.arms.iter().enumerate() {
         if arm.name.is_empty() || arm.name.contains('/') {
             return Err(invalid(
-                logger,
                 topics::TF,
                 format!("arm #{i}: name {:?} is empty or contains '/'", arm.name),
             ));
         }
         if layout.arms[..i].iter().any(|a| a.name == arm.name) {
             return Err(invalid(
-                logger,
                 topics::TF,
                 format!("arm name {:?} appears twice", arm.name),
             ));
         }
+        check_links(arm)
+            .map_err(|reason| invalid(topics::TF, format!("arm {:?}: {reason}", arm.name)))?;
     }
     Ok(())
 }
 
-/// The /tf frame tree (world, object, each arm's links chained from the world) and the scene
-/// that draws it (one coloured chain per arm, the object as a box).
+/// An arm's links: one parent entry per link, each parent an earlier link, chain indices in range.
+fn check_links(arm: &ArmSpec) -> Result<(), String> {
+    let n = arm.links.len();
+    if arm.parents.len() != n {
+        return Err(format!("{} links but {} parents", n, arm.parents.len()));
+    }
+    for (i, p) in arm.parents.iter().enumerate() {
+        if p.is_some_and(|p| p >= i) {
+            return Err(format!(
+                "link {:?}: its parent must be an earlier link",
+                arm.links[i]
+            ));
+        }
+    }
+    match arm.chain.iter().find(|&&c| c >= n) {
+        Some(c) => Err(format!("chain index {c} is not one of the {n} links")),
+        None => Ok(()),
+    }
+}
+
+/// The /tf frame tree (world, object, each arm's links under their parents, the base links
+/// under the world) and the scene that draws it (one coloured line strip per arm through its
+/// chain links, the object as a box).
 fn frames_and_scene(layout: &RunLayout) -> (FrameTree, SceneLayout) {
     let mut tree = FrameTree::new();
     let object = tree.add(OBJECT_FRAME, WORLD_FRAME);
     let mut scene = SceneLayout::new();
     for (k, arm) in layout.arms.iter().enumerate() {
-        let mut parent = WORLD_FRAME.to_string();
-        let mut frames = Vec::with_capacity(arm.links.len());
-        for link in &arm.links {
-            let name = format!("{}/{}", arm.name, link);
-            frames.push(tree.add(&name, &parent));
-            parent = name;
-        }
-        if !frames.is_empty() {
-            scene = scene.chain(&arm.name, frames, ARM_COLORS[k % ARM_COLORS.len()]);
+        let names: Vec<String> = arm.links.iter().map(|l| link_frame(&arm.name, l)).collect();
+        let frames: Vec<usize> = names
+            .iter()
+            .zip(&arm.parents)
+            .map(|(name, p)| tree.add(name, p.map_or(WORLD_FRAME, |p| names[p].as_str())))
+            .collect();
+        let strip: Vec<usize> = arm.chain.iter().map(|&c| frames[c]).collect();
+        if !strip.is_empty() {
+            scene = scene.chain(&arm.name, strip, ARM_COLORS[k % ARM_COLORS.len()]);
         }
     }
     scene = scene.cube("object", object, layout.object_size, [0.6, 0.6, 0.6, 0.8]);
     (tree, scene)
+}
+
+/// The colour of arm `k`'s line strip, `#rrggbb` (for the layout's URDF layers).
+pub(crate) fn arm_color_hex(k: usize) -> String {
+    let c = ARM_COLORS[k % ARM_COLORS.len()];
+    let byte = |v: f64| (v * 255.0).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", byte(c[0]), byte(c[1]), byte(c[2]))
+}
+
+/// JSON Schema of a robot description message, `{data: <URDF text>}`: the shape of ROS's
+/// `std_msgs/msg/String`, the schema Foxglove's URDF layer reads from a topic.
+fn robot_description_schema() -> serde_json::Value {
+    serde_json::json!({
+        "title": ROBOT_DESCRIPTION_SCHEMA,
+        "description": "Robot description: the URDF of one arm, its link names prefixed with the arm name as in /tf (<arm>/<link>)",
+        "type": "object",
+        "properties": {"data": {"type": "string", "description": "URDF XML text"}},
+        "required": ["data"]
+    })
+}
+
+/// Logs each arm's robot description once, at t = 0, on its own topic.
+fn log_descriptions(logger: &mut Logger, layout: &RunLayout) -> Result<(), LogError> {
+    let schema = robot_description_schema().to_string();
+    for arm in &layout.arms {
+        if let Some(text) = &arm.description {
+            let id = logger.add_channel(
+                &topics::robot_description(&arm.name),
+                ROBOT_DESCRIPTION_SCHEMA,
+                &schema,
+            )?;
+            logger.log(id, 0, &serde_json::json!({ "data": text }))?;
+        }
+    }
+    Ok(())
 }
 
 impl RunLog {
@@ -329,6 +431,7 @@ impl RunLog {
         let (tree, scene) = frames_and_scene(layout);
         let tf = logger.add_transforms(topics::TF, &tree)?;
         let scene = logger.add_scene(topics::SCENE, &tree, WORLD_FRAME, scene)?;
+        log_descriptions(&mut logger, layout)?;
         Ok(RunLog {
             logger,
             layout: layout.clone(),
@@ -360,7 +463,7 @@ impl RunLog {
     }
 
     /// The frames of `/tf`, in the order [`RunLog::frames`] takes their poses: `object` first,
-    /// then each arm's links (`<arm>/<link>`) arm by arm.
+    /// then each arm's links (`<arm>/<link>`, in [`ArmSpec::links`] order) arm by arm.
     pub fn frame_names(&self) -> &[String] {
         self.tree.names()
     }

@@ -1,6 +1,6 @@
 //! docs/foxglove_layout.json plots paths that exist: every Plot series names a topic and a field
 //! of a run log written for the paper's two-arm case (arms `left` and `right`), and the 3D and
-//! Log panels name topics of that log.
+//! Log panels (and the 3D panel's URDF layers) name topics of that log.
 
 use std::path::Path;
 
@@ -10,7 +10,11 @@ mod common;
 
 #[test]
 fn layout_paths_resolve_in_a_run_log() {
-    let layout = common::two_arm_layout();
+    // The arms publish descriptions (as coop-sim's do), which the 3D panel's URDF layers read.
+    let mut layout = common::two_arm_layout();
+    for arm in &mut layout.arms {
+        arm.description = Some(format!("<robot name=\"{}\"/>", arm.name));
+    }
     let file = std::env::temp_dir().join(format!("coop-log-layout-{}.mcap", std::process::id()));
     {
         let mut log = RunLog::create(&file, &layout).unwrap();
@@ -39,6 +43,7 @@ fn layout_paths_resolve_in_a_run_log() {
     let panels = doc["configById"].as_object().unwrap();
     let mut series = 0;
     let mut logs = 0;
+    let mut urdfs = 0;
     for (id, cfg) in panels {
         if id.starts_with("Plot!") {
             for p in cfg["paths"].as_array().unwrap() {
@@ -58,6 +63,16 @@ fn layout_paths_resolve_in_a_run_log() {
             for topic in cfg["topics"].as_object().unwrap().keys() {
                 assert!(log.channel(topic).is_some(), "{id}: no topic {topic}");
             }
+            for (name, layer) in cfg["layers"].as_object().unwrap() {
+                if layer["layerId"] == "foxglove.Urdf" {
+                    urdfs += 1;
+                    let topic = layer["topic"].as_str().unwrap();
+                    let ch = log
+                        .channel(topic)
+                        .unwrap_or_else(|| panic!("{id}: layer {name}: no topic {topic}"));
+                    assert_eq!(ch.schema_name, "std_msgs/msg/String");
+                }
+            }
         } else if id.starts_with("RosOut!") {
             // Foxglove's Log panel keeps its legacy panel type name, RosOut.
             logs += 1;
@@ -67,5 +82,6 @@ fn layout_paths_resolve_in_a_run_log() {
     }
     assert!(series >= 20, "{series} series");
     assert_eq!(logs, 1, "one Log panel");
+    assert_eq!(urdfs, 2, "one URDF layer per arm");
     let _ = std::fs::remove_file(&file);
 }

@@ -457,16 +457,12 @@ fn bad_inputs_are_errors_not_panics() {
 fn spatial_run_uses_spatial_field_names() {
     use coop_log::spatial_pose_fields;
     use nalgebra::{Isometry3, Vector3};
-    let arm = ArmSpec {
-        name: "a".into(),
-        joints: (1..=6).map(|i| format!("j{i}")).collect(),
-        links: vec!["base".into(), "tip".into()],
-        grasp_force: ObjectSpace::Spatial
-            .grasp_force_names(true)
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-    };
+    let arm = ArmSpec::serial(
+        "a",
+        &["j1", "j2", "j3", "j4", "j5", "j6"],
+        &["base", "tip"],
+        ObjectSpace::Spatial.grasp_force_names(true),
+    );
     let layout = RunLayout {
         space: ObjectSpace::Spatial,
         arms: vec![arm],
@@ -537,4 +533,87 @@ fn one_schema_per_schema_name() {
     assert_eq!(left.schema_name, "coop.JointState.left");
     assert_eq!(right.schema_name, "coop.JointState.right");
     assert!(right.schema.contains("\"j7\"") && !left.schema.contains("\"j7\""));
+}
+
+/// An arm whose links form a tree (a side link on `l1`) and that carries a description: `/tf`
+/// parents follow the tree, the description is one message at t = 0 in Foxglove's
+/// `std_msgs/msg/String` shape, and the layout gets a URDF layer reading it.
+#[test]
+fn robot_description_is_published_once_and_tf_follows_the_link_tree() {
+    use nalgebra::Isometry3;
+    let urdf = "<robot name=\"r\"><link name=\"a/base\"/><link name=\"a/l1\"/><link name=\"a/side\"/></robot>";
+    let mut arm = ArmSpec::serial("a", &["j1"], &["base", "l1", "side"], &["fx", "fy"]);
+    arm.parents = vec![None, Some(0), Some(1)];
+    arm.chain = vec![0, 1];
+    arm.description = Some(urdf.to_string());
+    let layout = RunLayout {
+        space: ObjectSpace::Planar,
+        arms: vec![arm.clone()],
+        observer: false,
+        object_size: [0.1, 0.1, 0.1],
+    };
+    let path = tmp("description.mcap");
+    let mut log = RunLog::create(&path, &layout).unwrap();
+    let l1 = planar_isometry(0.1, 0.0, 0.5);
+    let side = l1 * planar_isometry(0.0, 0.2, 0.0);
+    log.frames(5, &[Isometry3::identity(), Isometry3::identity(), l1, side])
+        .unwrap();
+    let fox = log.foxglove_layout();
+    log.finish().unwrap();
+    drop(log);
+    let file = read(&path).unwrap();
+    let topic = topics::robot_description("a");
+    let ch = file.channel(&topic).unwrap();
+    assert_eq!(ch.schema_name, "std_msgs/msg/String");
+    assert_eq!(ch.message_encoding, "json");
+    let msgs = file.messages(&topic).unwrap();
+    assert_eq!(msgs.len(), 1);
+    assert_eq!(msgs[0].log_time, 0);
+    assert_eq!(msgs[0].value["data"], urdf);
+    let tf = &file.messages(topics::TF).unwrap()[0].value["transforms"];
+    let parent_of = |child: &str| {
+        tf.as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["child_frame_id"] == child)
+            .map(|t| t["parent_frame_id"].as_str().unwrap().to_string())
+            .unwrap()
+    };
+    assert_eq!(parent_of("a/base"), "world");
+    assert_eq!(parent_of("a/l1"), "a/base");
+    assert_eq!(parent_of("a/side"), "a/l1");
+    // a/side relative to a/l1: the 0.2 m offset along l1's y axis.
+    let t = tf
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["child_frame_id"] == "a/side")
+        .unwrap();
+    approx(&t["translation"]["y"], 0.2);
+    let layer = &fox["configById"]["3D!arms"]["layers"]["urdf-a"];
+    assert_eq!(layer["layerId"], "foxglove.Urdf");
+    assert_eq!(layer["sourceType"], "topic");
+    assert_eq!(layer["topic"], topic.as_str());
+    assert_eq!(layer["framePrefix"], "");
+    let _ = std::fs::remove_file(&path);
+
+    // Parents that do not fit the links are refused, naming the arm and the link.
+    for (parents, chain, what) in [
+        (vec![None, Some(0)], vec![0], "3 links but 2 parents"),
+        (
+            vec![None, Some(2), Some(1)],
+            vec![0],
+            "\"l1\": its parent must be an earlier link",
+        ),
+        (vec![None, Some(0), Some(1)], vec![3], "chain index 3"),
+    ] {
+        let mut bad = layout.clone();
+        bad.arms[0].parents = parents;
+        bad.arms[0].chain = chain;
+        let e = RunLog::create(tmp("bad_links.mcap"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("arm \"a\"") && e.contains(what), "{e}");
+    }
+    let _ = std::fs::remove_file(tmp("bad_links.mcap"));
 }

@@ -22,12 +22,8 @@ fn write_log_as(path: &Path, scenario: &str, controller: &str, n: usize) {
 }
 
 fn write_log_full(path: &Path, scenario: &str, controller: &str, observer: bool, n: usize) {
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["j1".into(), "j2".into()],
-        links: vec!["base".into(), "l1".into(), "l2".into()],
-        grasp_force: vec!["fx".into(), "fy".into()],
-    };
+    let arm =
+        |name: &str| ArmSpec::serial(name, &["j1", "j2"], &["base", "l1", "l2"], &["fx", "fy"]);
     let layout = RunLayout {
         space: ObjectSpace::Planar,
         arms: vec![arm("left"), arm("right")],

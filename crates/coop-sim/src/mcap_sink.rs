@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use coop_dynamics::ChainLinks;
 use coop_log::{ArmSpec as LogArm, LogLevel, ObjectSpace, RunLayout, RunLog, SignalChannel};
 use coop_system::{CooperativeSystem, GraspKind};
 use nalgebra::Isometry3;
@@ -22,40 +23,60 @@ fn out_err(e: coop_log::LogError) -> SimError {
     SimError::Output(e.to_string())
 }
 
-/// The log's layout: every arm's joints, links (base, bodies, tip) and grasp-force names.
-fn layout(sim: &Simulation, space: ObjectSpace) -> RunLayout {
+/// The links of arm `a`'s URDF that move with its chain (coop-dynamics' [`ChainLinks`]).
+fn chain_links(a: &crate::scenario::ArmSpec) -> Result<ChainLinks, SimError> {
+    let xml = coop_dynamics::read_text(&a.urdf).map_err(|source| SimError::UrdfFile {
+        arm: a.name.clone(),
+        path: a.urdf.clone(),
+        source,
+    })?;
+    let urdf_err = |source| SimError::Urdf {
+        arm: a.name.clone(),
+        path: a.urdf.clone(),
+        source,
+    };
+    ChainLinks::from_urdf_str(&xml, &a.base_link, &a.tip_link).map_err(urdf_err)
+}
+
+/// The log's layout: every arm's joints, links (the base link and every link below the chain's
+/// first joint, under their URDF parents), robot description (the URDF of those links, named as
+/// their frames) and grasp-force names; and each arm's [`ChainLinks`].
+fn layout(sim: &Simulation, space: ObjectSpace) -> Result<(RunLayout, Vec<ChainLinks>), SimError> {
     let sys = sim.system();
-    let arms = sim
-        .scenario()
-        .arms
-        .iter()
-        .zip(&sys.assembly().arms)
-        .map(|(a, slot)| {
-            let c = &slot.chain;
-            let mut links = vec![c.base_link().to_string()];
-            links.extend(c.body_link_names().iter().cloned());
-            if links.last().map(String::as_str) != Some(c.tip_link()) {
-                links.push(c.tip_link().to_string());
-            }
-            LogArm {
-                name: a.name.clone(),
-                joints: c.joint_names().to_vec(),
-                links,
-                grasp_force: space
-                    .grasp_force_names(slot.grasp.kind == GraspKind::Rigid)
-                    .iter()
-                    .map(|n| n.to_string())
-                    .collect(),
-            }
-        })
-        .collect();
+    let mut arms = Vec::new();
+    let mut links = Vec::new();
+    for (a, slot) in sim.scenario().arms.iter().zip(&sys.assembly().arms) {
+        let l = chain_links(a)?;
+        let description = l
+            .description(&coop_log::frame_prefix(&a.name))
+            .map_err(|source| SimError::Urdf {
+                arm: a.name.clone(),
+                path: a.urdf.clone(),
+                source,
+            })?;
+        arms.push(LogArm {
+            name: a.name.clone(),
+            joints: slot.chain.joint_names().to_vec(),
+            links: l.names().to_vec(),
+            parents: l.parents().to_vec(),
+            chain: l.chain_indices(),
+            description: Some(description),
+            grasp_force: space
+                .grasp_force_names(slot.grasp.kind == GraspKind::Rigid)
+                .iter()
+                .map(|n| n.to_string())
+                .collect(),
+        });
+        links.push(l);
+    }
     let size = sys.object().size;
-    RunLayout {
+    let layout = RunLayout {
         space,
         arms,
         observer: sim.has_observer(),
         object_size: [size.x, size.y, size.z],
-    }
+    };
+    Ok((layout, links))
 }
 
 /// Writes `run.mcap`: every channel each `every`-th step, events as they happen, the scenario
@@ -67,7 +88,7 @@ pub struct McapSink {
     frames: bool,
     space: ObjectSpace,
     poses: Vec<Isometry3<f64>>,
-    links_per_arm: Vec<usize>,
+    links: Vec<ChainLinks>,
     lumped: Option<SignalChannel>,
     err: [f64; 6],
 }
@@ -82,7 +103,7 @@ impl McapSink {
         } else {
             ObjectSpace::Spatial
         };
-        let lay = layout(sim, space);
+        let (lay, links) = layout(sim, space)?;
         let mut log = RunLog::create(path, &lay).map_err(out_err)?;
         // Every input file, each once, under its file name (made unique): the scenario with its
         // includes and the object file (TOML), the URDFs.
@@ -102,8 +123,7 @@ impl McapSink {
                 log.attach_urdf(&name, &a.urdf).map_err(out_err)?;
             }
         }
-        let links_per_arm = lay.arms.iter().map(|a| a.links.len()).collect::<Vec<_>>();
-        let total = 1 + links_per_arm.iter().sum::<usize>();
+        let total = 1 + links.iter().map(ChainLinks::len).sum::<usize>();
         let every = log_interval(rate, sim.control_period());
         let lumped = match sim.has_observer() {
             true => Some(lumped_channel(&mut log, space)?),
@@ -116,13 +136,13 @@ impl McapSink {
             frames: s.logging.frame_transforms,
             space,
             poses: vec![Isometry3::identity(); total],
-            links_per_arm,
+            links,
             lumped,
             err: [0.0; 6],
         })
     }
 
-    /// The link frames of every arm (base, bodies, tip) after the object's.
+    /// The link frames of every arm (its [`ChainLinks`], in order) after the object's.
     fn write_frames(
         &mut self,
         tn: u64,
@@ -131,17 +151,15 @@ impl McapSink {
     ) -> Result<(), SimError> {
         self.poses[0] = *pose;
         let mut idx = 1;
-        for (i, slot) in sys.assembly().arms.iter().enumerate() {
-            let ws = sys.workspace(i);
-            let nl = self.links_per_arm[i];
-            self.poses[idx] = *slot.chain.base_pose();
-            for (b, p) in ws.body_poses.iter().enumerate().take(nl.saturating_sub(1)) {
-                self.poses[idx + 1 + b] = *p;
-            }
-            if nl > ws.body_poses.len() + 1 {
-                self.poses[idx + nl - 1] = ws.tip_pose;
-            }
-            idx += nl;
+        for (i, (slot, links)) in sys.assembly().arms.iter().zip(&self.links).enumerate() {
+            let out = &mut self.poses[idx..idx + links.len()];
+            links
+                .world_poses(&slot.chain, sys.workspace(i), out)
+                .map_err(|source| SimError::Dynamics {
+                    arm: self.log.layout().arms[i].name.clone(),
+                    source,
+                })?;
+            idx += links.len();
         }
         self.log.frames(tn, &self.poses).map_err(out_err)
     }

@@ -6,20 +6,13 @@
 use coop_log::{planar_isometry, ArmSpec, ObjectSpace, RunLayout, RunLog};
 
 pub fn two_arm_layout() -> RunLayout {
-    let arm = |name: &str| ArmSpec {
-        name: name.into(),
-        joints: vec!["joint1".into(), "joint2".into()],
-        links: vec![
-            "base_link".into(),
-            "link1".into(),
-            "link2".into(),
-            "tool".into(),
-        ],
-        grasp_force: ObjectSpace::Planar
-            .grasp_force_names(false)
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
+    let arm = |name: &str| {
+        ArmSpec::serial(
+            name,
+            &["joint1", "joint2"],
+            &["base_link", "link1", "link2", "tool"],
+            ObjectSpace::Planar.grasp_force_names(false),
+        )
     };
     RunLayout {
         space: ObjectSpace::Planar,
