@@ -12,9 +12,21 @@
   The `tool` link is fixed at the end of link 2 (the end-effector / grasp point).
   Joint limits are not given by the paper; the ones below are generous placeholders
   (+-pi rad, 100 N m, 10 rad/s).
+  The <visual> elements (a disc at the base, a 3 cm bar along each link) are for display only
+  (Foxglove's URDF layer); the chain builder reads no visual geometry.
 -->
 <robot name="two_link">
-  <link name="base_link"/>
+  <material name="base_grey"><color rgba="0.35 0.35 0.35 1"/></material>
+  <material name="link_blue"><color rgba="0.2 0.55 0.95 1"/></material>
+  <material name="link_orange"><color rgba="0.95 0.45 0.15 1"/></material>
+
+  <link name="base_link">
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.04" length="0.02"/></geometry>
+      <material name="base_grey"/>
+    </visual>
+  </link>
 
   <joint name="joint1" type="revolute">
     <parent link="base_link"/>
@@ -31,6 +43,11 @@
       <mass value="2.0"/>
       <inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.047" iyz="0" izz="0.047"/>
     </inertial>
+    <visual>
+      <origin xyz="0.15 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.3 0.03 0.03"/></geometry>
+      <material name="link_blue"/>
+    </visual>
   </link>
 
   <joint name="joint2" type="revolute">
@@ -48,6 +65,11 @@
       <mass value="1.0"/>
       <inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.0021" iyz="0" izz="0.0021"/>
     </inertial>
+    <visual>
+      <origin xyz="0.15 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.3 0.025 0.025"/></geometry>
+      <material name="link_orange"/>
+    </visual>
   </link>
 
   <joint name="tool_joint" type="fixed">
