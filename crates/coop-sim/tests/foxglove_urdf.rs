@@ -1,7 +1,8 @@
 //! The robot descriptions a run publishes match its `/tf` (issue 16, item 4): for the two-link
 //! pair, the two UR5s and Baxter's two arms (one URDF), every link each arm's description names
-//! has a transform in `/tf` whose parents reach `world`, and the moving links' composed transforms
-//! are the chain's forward kinematics of the logged joint positions.
+//! has a transform in `/tf` whose parents reach `world`, each joint's transform is the joint's
+//! origin and motion at the logged position, and the moving links' composed transforms are the
+//! chain's forward kinematics of the logged joint positions.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -9,7 +10,7 @@ use std::path::Path;
 use coop_dynamics::{forward_kinematics, Workspace};
 use coop_log::topics;
 use coop_sim::{run_scenario, RunOptions, Scenario};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 mod common;
 
@@ -89,6 +90,26 @@ fn world_pose(tf: &HashMap<String, (String, Isometry3<f64>)>, frame: &str) -> Is
     panic!("{frame}: its /tf parents do not reach world");
 }
 
+/// The URDF joint `j` at position `q`: its origin, then the rotation about (translation along)
+/// its axis.
+fn joint_transform(j: &urdf_rs::Joint, q: f64) -> Isometry3<f64> {
+    let [x, y, z] = j.origin.xyz.0;
+    let [r, p, yaw] = j.origin.rpy.0;
+    let origin = Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, p, yaw),
+    );
+    let axis = Vector3::from(j.axis.xyz.0).normalize();
+    let motion = match j.joint_type {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+            Isometry3::rotation(axis * q)
+        }
+        urdf_rs::JointType::Prismatic => Isometry3::translation(axis.x * q, axis.y * q, axis.z * q),
+        _ => Isometry3::identity(),
+    };
+    origin * motion
+}
+
 fn assert_close(what: &str, got: &Isometry3<f64>, want: &Isometry3<f64>) {
     let dp = (got.translation.vector - want.translation.vector).norm();
     let dr = got.rotation.angle_to(&want.rotation);
@@ -135,14 +156,23 @@ fn check_descriptions_against_tf(s: &Scenario, dir: &Path) -> usize {
             for l in &robot.links {
                 world_pose(&tf, &l.name);
             }
-            for j in &robot.joints {
-                assert_eq!(tf[&j.child.link].0, j.parent.link, "{}", j.name);
-            }
-            // The moving links and the tip: the forward kinematics of the logged q.
             let state = states
                 .iter()
                 .find(|m| m.log_time == tf_msg.log_time)
                 .expect("a joint state at the /tf time");
+            // Each joint's transform is what the description says: its origin, then its motion
+            // at the logged position (joints off the chain, e.g. fingers, at zero).
+            for j in &robot.joints {
+                let (parent, t) = &tf[&j.child.link];
+                assert_eq!(parent, &j.parent.link, "{}", j.name);
+                let q = match chain.joint_names().contains(&j.name) {
+                    true => state.value["position"][&j.name].as_f64().unwrap(),
+                    false => 0.0,
+                };
+                let what = format!("{}: joint {} at {} ns", a.name, j.name, tf_msg.log_time);
+                assert_close(&what, t, &joint_transform(j, q));
+            }
+            // The moving links, base and tip: the forward kinematics of the logged q.
             let q: Vec<f64> = chain
                 .joint_names()
                 .iter()
