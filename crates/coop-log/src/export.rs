@@ -1,7 +1,8 @@
 //! Export of a run log's signal channels to CSV, for users who plot elsewhere (`coop export`).
 //!
 //! One file per signal channel (every channel whose schema is a `coop.*` JSON schema; the
-//! Foxglove channels `/tf`, `/scene` and `/events` are nested records, not columns), named after
+//! Foxglove channels `/tf`, `/scene` and `/events` are nested records, not columns, and the robot
+//! descriptions are text), named after
 //! its topic (`/arms/left/joint_state` → `arms_left_joint_state.csv`). The first column is the log
 //! time `t` in s, then one column per number field in the channel's own order, named by its path
 //! (`position.joint1`). A field a message lacks is an empty cell.
