@@ -5,8 +5,8 @@
 //! `cargo run --release --example dual_two_link [-- NAME...]` runs every scenario (or the named
 //! ones), writes `runs/dual_two_link/<name>/run.mcap` and `summary.json`, and prints one
 //! comparison table per group, then draws the paper-case figures (Figs. 3–11 equivalents) from the
-//! MCAP logs into `runs/dual_two_link/figures/`. `--no-log` skips the MCAP files (timing without
-//! logging) and so the figures; `--no-plot` skips only the figures.
+//! MCAP logs into `runs/dual_two_link/figures/`, in coop-plot's paper style. `--no-log` skips the
+//! MCAP files (timing without logging) and so the figures; `--no-plot` skips only the figures.
 
 use std::path::{Path, PathBuf};
 
@@ -35,6 +35,17 @@ fn runs() -> Vec<(String, &'static str, Option<&'static str>)> {
         }
     }
     v
+}
+
+/// A run's name in the figures' legends (and file names): what tells it from the others.
+fn legend_label(run: &str) -> String {
+    match run {
+        "ftismc_paper" => "FTISMC (paper gains)".into(),
+        "ftismc_tuned" => "FTISMC (tuned gains)".into(),
+        "ctc" => "CTC".into(),
+        "pd_g" => "PD+G".into(),
+        other => other.into(),
+    }
 }
 
 fn fmt_opt(v: Option<f64>, prec: usize) -> String {
@@ -185,16 +196,22 @@ fn main() {
     println!("observer: RMS ‖Θ̂ − Θ‖ / RMS ‖Θ‖ with Θ = −Ω⁻¹F_d, then the same against the lumped Θ = v̇0 − (Ω⁻¹u + Υ);\nchatter: RMS of ‖Δu‖/Δt (N/s).");
     println!("Runs written under {}/", out_root.display());
     if !no_plot {
-        // The paper-case runs, all in one set of figures (coop plot does the same from the CLI).
-        let mcaps: Vec<PathBuf> = results
+        // The paper-case runs, all in one set of figures, in the paper style (coop plot does the
+        // same from the CLI: --style paper --label NAME …).
+        let (mcaps, labels): (Vec<PathBuf>, Vec<String>) = results
             .iter()
             .filter(|(n, _)| !n.starts_with("mismatch_") && !n.starts_with("fault_"))
-            .map(|(n, _)| out_root.join(n).join("run.mcap"))
-            .filter(|p| p.exists())
-            .collect();
+            .map(|(n, _)| (out_root.join(n).join("run.mcap"), legend_label(n)))
+            .filter(|(p, _)| p.exists())
+            .unzip();
         if !mcaps.is_empty() {
             let fig_dir = out_root.join("figures");
-            match coop::plot::plot_runs(&mcaps, &fig_dir) {
+            let opts = coop::plot::PlotOptions {
+                labels,
+                style: coop::plot::Style::Paper,
+                ..Default::default()
+            };
+            match coop::plot::plot_runs_with(&mcaps, &opts, &fig_dir) {
                 Ok(files) => println!(
                     "{} figures written under {}/",
                     files.len(),

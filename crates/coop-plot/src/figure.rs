@@ -1,10 +1,9 @@
-//! Drawing: a figure is a title and a column of panels, each with labelled axes and a legend;
-//! rendered once to PNG (bitmap backend, text from the embedded DejaVu Sans) and once to SVG.
+//! What a figure holds: a title and a column of panels of lines, each with its look; and the
+//! preparation of a panel for one time range (decimation, log or clipped y axis). The layout is in
+//! `layout.rs`, the drawing in `draw.rs`.
 
-use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::PlotError;
@@ -26,7 +25,7 @@ pub(crate) fn register_font() -> Result<(), PlotError> {
     }
 }
 
-/// Colours for runs / components: distinguishable, print-friendly (Tableau 10).
+/// Colours for runs / components on screen: distinguishable, print-friendly (Tableau 10).
 pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -38,6 +37,25 @@ pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Colours for the paper style, ordered by lightness (Rec. 601 luma ≈ 40, 97, 140, 183 of 255) so
+/// that they stay apart in greyscale print; with [`PAPER_STROKES`] and [`PAPER_MARKERS`].
+pub(crate) const PAPER_PALETTE: [RGBColor; 4] = [
+    RGBColor(0, 45, 120),
+    RGBColor(210, 50, 40),
+    RGBColor(60, 180, 140),
+    RGBColor(240, 180, 40),
+];
+/// Line styles of the paper style, by run (or component) index.
+pub(crate) const PAPER_STROKES: [Stroke; 4] =
+    [Stroke::Solid, Stroke::Dashed, Stroke::Dotted, Stroke::Solid];
+/// Markers of the paper style, by run (or component) index.
+pub(crate) const PAPER_MARKERS: [Marker; 4] = [
+    Marker::Circle,
+    Marker::Square,
+    Marker::Triangle,
+    Marker::Cross,
+];
+
 /// How a line is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Stroke {
@@ -45,15 +63,36 @@ pub(crate) enum Stroke {
     Solid,
     /// Dashed (references, true values).
     Dashed,
+    /// Dotted (short dashes).
+    Dotted,
+}
+
+/// A marker repeated along a line (paper style: tells lines apart in greyscale).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Marker {
+    Circle,
+    Square,
+    Triangle,
+    Cross,
+}
+
+/// How one line looks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Look {
+    pub(crate) color: RGBColor,
+    pub(crate) stroke: Stroke,
+    /// Line width in pixels.
+    pub(crate) width: u32,
+    pub(crate) marker: Option<Marker>,
 }
 
 /// One line of a panel.
 #[derive(Debug, Clone)]
 pub(crate) struct Line {
     pub(crate) name: String,
-    pub(crate) color: RGBColor,
-    pub(crate) stroke: Stroke,
-    pub(crate) width: u32,
+    pub(crate) look: Look,
+    /// Finite points; for time panels in time order and not decimated (each panel view decimates
+    /// its own time range, so that a zoom keeps the detail).
     pub(crate) points: Vec<(f64, f64)>,
 }
 
@@ -63,20 +102,197 @@ pub(crate) struct Panel {
     pub(crate) x_label: String,
     pub(crate) y_label: String,
     pub(crate) lines: Vec<Line>,
-    /// Same scale on both axes (paths in the plane).
+    /// Same scale on both axes (paths in the plane); other panels are time series.
     pub(crate) equal_aspect: bool,
     /// Clip the y axis to the bulk of the samples when a few extreme ones (start-up peaks) would
     /// flatten everything else; the panel then says so and gives the peak.
     pub(crate) robust: bool,
+    /// An error panel: in the paper style, when its values span decades ([`log_decades`]), it
+    /// shows |v| on a log axis under this y label.
+    pub(crate) magnitude_label: Option<String>,
+}
+
+/// A figure: a title above a column of panels.
+#[derive(Debug, Clone)]
+pub(crate) struct Figure {
+    pub(crate) title: String,
+    pub(crate) panels: Vec<Panel>,
+    /// Width in pixels (screen style).
+    pub(crate) width: u32,
+    /// Height of one panel in pixels (screen style).
+    pub(crate) panel_height: u32,
+}
+
+/// One panel over one time range, ready to draw: decimated (and, on a log axis, log10 |v|)
+/// points per line, the axis ranges, and the peak beyond a clipped y axis.
+#[derive(Debug, Clone)]
+pub(crate) struct View {
+    pub(crate) x: (f64, f64),
+    pub(crate) y: (f64, f64),
+    /// The y values are log10 |v|.
+    pub(crate) log: bool,
+    /// The y axis is clipped to the bulk of the samples: (t, v) of the largest |v|.
+    pub(crate) peak: Option<(f64, f64)>,
+    pub(crate) lines: Vec<Vec<(f64, f64)>>,
+}
+
+/// The figure's values span more than 100× (two decades) when the largest |v| over all lines is
+/// more than 100 times the median |v| of the quietest line (the median, not the minimum: a signal
+/// crossing zero has arbitrarily small samples without spanning decades). Returns the log axis'
+/// decades then: from the 1 % quantile of the nonzero |v| (at most 10 decades below the peak) to
+/// the peak, rounded out to whole decades.
+pub(crate) fn log_decades(lines: &[&[(f64, f64)]]) -> Option<(i32, i32)> {
+    let mut all: Vec<f64> = Vec::new();
+    let mut quietest = f64::INFINITY;
+    for pts in lines {
+        let mut a: Vec<f64> = pts
+            .iter()
+            .map(|p| p.1.abs())
+            .filter(|v| *v > 0.0 && v.is_finite())
+            .collect();
+        if a.is_empty() {
+            continue;
+        }
+        a.sort_by(f64::total_cmp);
+        quietest = quietest.min(a[a.len() / 2]);
+        all.extend(a);
+    }
+    if all.len() < 10 {
+        return None;
+    }
+    all.sort_by(f64::total_cmp);
+    let peak = all[all.len() - 1];
+    if peak <= 100.0 * quietest {
+        return None;
+    }
+    let top = peak.log10().ceil() as i32;
+    let low = all[(all.len() - 1) / 100].log10().floor() as i32;
+    Some((low.max(top - 10), top))
+}
+
+/// The time range of the time panels' points (`None` when there are none).
+pub(crate) fn time_range(panels: &[Panel]) -> Option<(f64, f64)> {
+    let mut r = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in panels
+        .iter()
+        .filter(|p| !p.equal_aspect)
+        .flat_map(|p| &p.lines)
+    {
+        if let (Some(a), Some(b)) = (l.points.first(), l.points.last()) {
+            r = (r.0.min(a.0), r.1.max(b.0));
+        }
+    }
+    r.0.is_finite().then_some(r)
+}
+
+/// `panel` over the time range `x` (`None`: the points' own range), decimated to `buckets`
+/// min/max pairs per line; `log` (decades) plots log10 |v| clamped to the lower decade (a `zoom`
+/// narrows the decades to its own samples').
+pub(crate) fn prepare(
+    panel: &Panel,
+    x: Option<(f64, f64)>,
+    log: Option<(i32, i32)>,
+    buckets: usize,
+    zoom: bool,
+) -> View {
+    let lines: Vec<Vec<(f64, f64)>> = panel
+        .lines
+        .iter()
+        .map(|l| {
+            if panel.equal_aspect {
+                return l.points.clone();
+            }
+            let inside: Vec<(f64, f64)> = match x {
+                Some((a, b)) => {
+                    let lo = l.points.partition_point(|p| p.0 < a);
+                    let hi = l.points.partition_point(|p| p.0 <= b);
+                    l.points[lo..hi.max(lo)].to_vec()
+                }
+                None => l.points.clone(),
+            };
+            let (t, v): (Vec<f64>, Vec<f64>) = inside.into_iter().unzip();
+            let pts = decimate(&t, &v, buckets);
+            match log {
+                Some((low, _)) => {
+                    let floor = 10f64.powi(low);
+                    pts.iter()
+                        .map(|p| (p.0, p.1.abs().max(floor).log10()))
+                        .collect()
+                }
+                None => pts,
+            }
+        })
+        .collect();
+    let ((x0, x1), (y0, y1)) = bounds(&lines);
+    let (x0, mut x1) = match x {
+        Some(r) if !panel.equal_aspect => r,
+        _ if x0.is_finite() => (x0, x1),
+        _ => (0.0, 1.0),
+    };
+    if x1 - x0 <= 0.0 {
+        x1 = x0 + 1.0;
+    }
+    let mut view = View {
+        x: (x0, x1),
+        y: padded(y0, y1),
+        log: log.is_some(),
+        peak: None,
+        lines,
+    };
+    if let Some((low, top)) = log {
+        view.y = if zoom {
+            // The decades of the zoom's own samples (at least one), within the full view's.
+            let ((_, _), (lo, hi)) = bounds(&view.lines);
+            let hi = if hi.is_finite() {
+                hi.ceil().min(top as f64)
+            } else {
+                top as f64
+            };
+            let lo = if lo.is_finite() {
+                lo.floor().max(low as f64)
+            } else {
+                low as f64
+            };
+            (lo.min(hi - 1.0), hi)
+        } else {
+            (low as f64, top as f64)
+        };
+    } else if panel.robust {
+        if let Some((r, peak)) = robust_range(&view.lines, view.y) {
+            view.y = r;
+            view.peak = Some(peak);
+            // Points beyond a clipped axis are drawn on its edge (the backends do not clip).
+            for l in &mut view.lines {
+                l.iter_mut().for_each(|p| p.1 = p.1.clamp(r.0, r.1));
+            }
+        }
+    }
+    view
+}
+
+/// Widens the tighter axis of an equal-aspect view so that a metre is as long on both axes in a
+/// data area of `w` × `h` pixels.
+pub(crate) fn equal_aspect(view: &mut View, w: f64, h: f64) {
+    let (x0, x1) = padded(view.x.0, view.x.1);
+    let (y0, y1) = view.y;
+    let (w, h) = (w.max(1.0), h.max(1.0));
+    let mx = (x1 - x0) / w;
+    let my = (y1 - y0) / h;
+    if mx > my {
+        let (c, half) = (0.5 * (y0 + y1), 0.5 * mx * h);
+        view.x = (x0, x1);
+        view.y = (c - half, c + half);
+    } else {
+        let (c, half) = (0.5 * (x0 + x1), 0.5 * my * w);
+        view.x = (c - half, c + half);
+        view.y = (y0, y1);
+    }
 }
 
 /// The y range that holds the bulk of the values (0.5–99.5 % quantiles, widened by half their span
-/// each way), and a note with the peak, when the full range is more than 3× wider; else `None`.
-fn robust_range(lines: &[Line], full: (f64, f64)) -> Option<((f64, f64), String)> {
-    let mut vals: Vec<f64> = lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.1))
-        .collect();
+/// each way), and the peak (t, v), when the full range is more than 3× wider; else `None`.
+fn robust_range(lines: &[Vec<(f64, f64)>], full: (f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+    let mut vals: Vec<f64> = lines.iter().flat_map(|l| l.iter().map(|p| p.1)).collect();
     if vals.len() < 50 {
         return None;
     }
@@ -89,32 +305,12 @@ fn robust_range(lines: &[Line], full: (f64, f64)) -> Option<((f64, f64), String)
         return None;
     }
     let mut peak = (0.0f64, 0.0f64);
-    for l in lines {
-        for &(t, v) in &l.points {
-            if v.abs() > peak.1.abs() {
-                peak = (t, v);
-            }
+    for &(t, v) in lines.iter().flatten() {
+        if v.abs() > peak.1.abs() {
+            peak = (t, v);
         }
     }
-    Some((
-        (a, b),
-        format!(
-            "y axis clipped to the bulk of the samples; peak {:.4e} at t = {} s",
-            peak.1,
-            fmt_tick(peak.0)
-        ),
-    ))
-}
-
-/// A figure: a title above a column of panels.
-#[derive(Debug, Clone)]
-pub(crate) struct Figure {
-    pub(crate) title: String,
-    pub(crate) panels: Vec<Panel>,
-    /// Width in pixels.
-    pub(crate) width: u32,
-    /// Height of one panel in pixels.
-    pub(crate) panel_height: u32,
+    Some(((a, b), peak))
 }
 
 /// Keeps at most about `2 * buckets` points: per bucket of consecutive samples, the minimum and the
@@ -154,7 +350,7 @@ pub(crate) fn decimate(t: &[f64], v: &[f64], buckets: usize) -> Vec<(f64, f64)> 
 /// True when more than 5 % of the interior points reverse the direction of the line by steps of
 /// more than 0.2 % of the panel's y span `span` (chattering, noise, min/max decimation of an
 /// oscillating signal; not the rounding noise of a flat line).
-fn zigzag(pts: &[(f64, f64)], span: f64) -> bool {
+pub(crate) fn zigzag(pts: &[(f64, f64)], span: f64) -> bool {
     if pts.len() < 50 {
         return false;
     }
@@ -182,11 +378,11 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-fn bounds(lines: &[Line]) -> ((f64, f64), (f64, f64)) {
+fn bounds(lines: &[Vec<(f64, f64)>]) -> ((f64, f64), (f64, f64)) {
     let mut x = (f64::INFINITY, f64::NEG_INFINITY);
     let mut y = (f64::INFINITY, f64::NEG_INFINITY);
     for l in lines {
-        for &(a, b) in &l.points {
+        for &(a, b) in l {
             x = (x.0.min(a), x.1.max(a));
             y = (y.0.min(b), y.1.max(b));
         }
@@ -194,141 +390,8 @@ fn bounds(lines: &[Line]) -> ((f64, f64), (f64, f64)) {
     (x, y)
 }
 
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    panel: &Panel,
-    scale: f64,
-) -> Result<(), String> {
-    let ((x0, x1), (y0, y1)) = bounds(&panel.lines);
-    let (mut x0, mut x1) = if x0.is_finite() { (x0, x1) } else { (0.0, 1.0) };
-    if x1 - x0 <= 0.0 {
-        x1 = x0 + 1.0;
-    }
-    let (mut y0, mut y1) = padded(y0, y1);
-    let mut note = None;
-    if panel.robust {
-        if let Some(((a, b), n)) = robust_range(&panel.lines, (y0, y1)) {
-            y0 = a;
-            y1 = b;
-            note = Some(n);
-        }
-    }
-    if panel.equal_aspect {
-        let (px0, px1) = padded(x0, x1);
-        x0 = px0;
-        x1 = px1;
-        let (w, h) = area.dim_in_pixel();
-        let (w, h) = (
-            (w as f64 - 160.0 * scale).max(1.0),
-            (h as f64 - 110.0 * scale).max(1.0),
-        );
-        // metres per pixel must match: widen the tighter axis.
-        let mx = (x1 - x0) / w;
-        let my = (y1 - y0) / h;
-        if mx > my {
-            let c = 0.5 * (y0 + y1);
-            let half = 0.5 * mx * h;
-            y0 = c - half;
-            y1 = c + half;
-        } else {
-            let c = 0.5 * (x0 + x1);
-            let half = 0.5 * my * w;
-            x0 = c - half;
-            x1 = c + half;
-        }
-    }
-    let px = |v: f64| (v * scale).round() as i32;
-    let mut chart = ChartBuilder::on(area)
-        .margin(px(12.0))
-        .margin_right(px(24.0))
-        .x_label_area_size(px(52.0))
-        .y_label_area_size(px(100.0))
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(panel.x_label.as_str())
-        .y_desc(panel.y_label.as_str())
-        .label_style((FONT, px(17.0)))
-        .axis_desc_style((FONT, px(19.0)))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(205, 205, 205))
-        .x_labels(10)
-        .y_labels(7)
-        .y_label_formatter(&|v| fmt_tick(*v))
-        .x_label_formatter(&|v| fmt_tick(*v))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    // References and true values (dashed) go on top of the runs they are compared with.
-    let order = panel
-        .lines
-        .iter()
-        .filter(|l| l.stroke == Stroke::Solid)
-        .chain(panel.lines.iter().filter(|l| l.stroke == Stroke::Dashed));
-    for l in order {
-        // Points beyond a clipped axis are drawn on its edge (the backends do not clip).
-        let clamp = |p: &(f64, f64)| (p.0, p.1.clamp(y0, y1));
-        let pts: Vec<(f64, f64)> = if note.is_some() {
-            l.points.iter().map(clamp).collect()
-        } else {
-            l.points.clone()
-        };
-        // Thick polylines are drawn as polygons with mitred joins, which spike far out of the panel
-        // at the sharp reversals of a chattering signal: draw those 1 px wide.
-        let width = if zigzag(&pts, y1 - y0) { 1 } else { l.width };
-        let style =
-            ShapeStyle::from(l.color).stroke_width((width as f64 * scale).round().max(1.0) as u32);
-        let anno = match l.stroke {
-            Stroke::Solid => chart
-                .draw_series(LineSeries::new(pts.iter().copied(), style))
-                .map_err(|e| e.to_string())?,
-            Stroke::Dashed => chart
-                .draw_series(DashedLineSeries::new(
-                    pts.iter().copied(),
-                    px(9.0),
-                    px(6.0),
-                    style,
-                ))
-                .map_err(|e| e.to_string())?,
-        };
-        let c = l.color;
-        let w = style.stroke_width;
-        let dashed = l.stroke == Stroke::Dashed;
-        let seg = px(24.0);
-        anno.label(l.name.as_str()).legend(move |(x, y)| {
-            let s = ShapeStyle::from(c).stroke_width(w);
-            if dashed {
-                PathElement::new(vec![(x, y), (x + seg / 3, y)], s)
-            } else {
-                PathElement::new(vec![(x, y), (x + seg, y)], s)
-            }
-        });
-    }
-    if let Some(n) = &note {
-        let (xr, yr) = (x1 - x0, y1 - y0);
-        chart
-            .draw_series(std::iter::once(Text::new(
-                n.clone(),
-                (x0 + 0.01 * xr, y1 - 0.03 * yr),
-                (FONT, px(15.0)).into_font().color(&RGBColor(120, 120, 120)),
-            )))
-            .map_err(|e| e.to_string())?;
-    }
-    if panel.lines.iter().any(|l| !l.name.is_empty()) {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, px(16.0)))
-            .draw()
-            .map_err(|e| e.to_string())?;
-    }
-    Ok(())
-}
-
 /// Tick labels: plain for ordinary magnitudes, scientific for very small or large ones.
-fn fmt_tick(v: f64) -> String {
+pub(crate) fn fmt_tick(v: f64) -> String {
     let a = v.abs();
     if a < 1e-12 {
         "0".into()
@@ -339,48 +402,6 @@ fn fmt_tick(v: f64) -> String {
         let s = s.trim_end_matches('0').trim_end_matches('.');
         s.to_string()
     }
-}
-
-fn draw_figure<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    fig: &Figure,
-    scale: f64,
-) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let title_h = (48.0 * scale) as u32;
-    let (top, body) = root.split_vertically(title_h);
-    top.titled(&fig.title, (FONT, (24.0 * scale) as i32))
-        .map_err(|e| e.to_string())?;
-    let parts = body.split_evenly((fig.panels.len().max(1), 1));
-    for (area, panel) in parts.iter().zip(&fig.panels) {
-        draw_panel(area, panel, scale)?;
-    }
-    root.present().map_err(|e| e.to_string())
-}
-
-/// Renders `fig` to `dir/stem.png` and `dir/stem.svg`; returns both paths.
-pub(crate) fn render(fig: &Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
-    register_font()?;
-    let h = 48 + fig.panel_height * fig.panels.len().max(1) as u32;
-    let png = dir.join(format!("{stem}.png"));
-    let svg = dir.join(format!("{stem}.svg"));
-    let draw_err = |file: &Path, message: String| PlotError::Draw {
-        file: file.to_path_buf(),
-        message,
-    };
-    draw_figure(
-        BitMapBackend::new(&png, (fig.width, h)).into_drawing_area(),
-        fig,
-        1.0,
-    )
-    .map_err(|m| draw_err(&png, m))?;
-    draw_figure(
-        SVGBackend::new(&svg, (fig.width, h)).into_drawing_area(),
-        fig,
-        1.0,
-    )
-    .map_err(|m| draw_err(&svg, m))?;
-    Ok(vec![png, svg])
 }
 
 #[cfg(test)]
@@ -432,5 +453,44 @@ mod tests {
         assert!(a < 0.0 && b > 0.0);
         let (a, b) = padded(1.0, 2.0);
         assert!((a - 0.95).abs() < 1e-12 && (b - 2.05).abs() < 1e-12);
+    }
+
+    /// `n` samples of `f` over [0, t1].
+    fn samples(n: usize, t1: f64, f: impl Fn(f64) -> f64) -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|k| {
+                let t = t1 * k as f64 / (n - 1) as f64;
+                (t, f(t))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn log_scale_when_the_error_spans_decades() {
+        // 0.02·e^−t over 10 s: peak 2e-2, median 2e-2·e^−5 = 1.3e-4 (148×): log, decades of the
+        // 1 % quantile (≈ 1.1e-6) to the peak.
+        let decay = samples(1001, 10.0, |t| -0.02 * (-t).exp());
+        assert_eq!(log_decades(&[&decay]), Some((-6, -1)));
+        // Over 3 s the median is only 4.5× below the peak: linear.
+        let short = samples(301, 3.0, |t| 0.02 * (-t).exp());
+        assert_eq!(log_decades(&[&short]), None);
+        // A sine crosses zero (arbitrarily small samples) without spanning decades: linear.
+        let sine = samples(1001, 60.0, |t| 0.01 * t.sin());
+        assert!(
+            sine.iter().any(|p| p.1.abs() < 1e-5),
+            "it does come close to 0"
+        );
+        assert_eq!(log_decades(&[&sine]), None);
+        // Two runs on one panel, 1e-2 and 1e-7: the quietest run's median decides.
+        let loud = samples(1001, 60.0, |t| 0.01 * (1.0 + 0.5 * t.sin()));
+        let quiet = samples(1001, 60.0, |t| 1e-7 * (1.0 + 0.5 * t.cos()));
+        assert_eq!(log_decades(&[&loud, &quiet]), Some((-8, -1)));
+        assert_eq!(log_decades(&[&loud]), None);
+        // All zero: nothing to put on a log axis.
+        let zero = samples(100, 1.0, |_| 0.0);
+        assert_eq!(log_decades(&[&zero]), None);
+        // At most 10 decades below the peak.
+        let deep = samples(1001, 10.0, |t| 10f64.powf(-3.0 * t));
+        assert_eq!(log_decades(&[&deep]), Some((-10, 0)));
     }
 }

@@ -8,13 +8,18 @@
 #![warn(missing_docs)]
 
 mod data;
+mod draw;
 mod figure;
+mod layout;
 mod results;
 
 use std::path::{Path, PathBuf};
 
 pub use data::{RunData, Series};
-use figure::{decimate, render, Figure, Line, Panel, Stroke, PALETTE};
+use draw::render;
+use figure::{
+    Figure, Line, Look, Panel, Stroke, PALETTE, PAPER_MARKERS, PAPER_PALETTE, PAPER_STROKES,
+};
 use plotters::style::RGBColor;
 pub use results::{plot_results, ResultsError, ResultsPlot};
 
@@ -70,6 +75,31 @@ pub enum PlotError {
         t0: f64,
         /// End (s).
         t1: f64,
+    },
+    /// A zoom window that is empty or not finite.
+    #[error("zoom window {t0}:{t1}: give finite times with t0 < t1 (s)")]
+    BadZoom {
+        /// Start (s).
+        t0: f64,
+        /// End (s).
+        t1: f64,
+    },
+    /// A zoom window with no plotted sample of a run inside.
+    #[error(
+        "zoom window {t0}:{t1} s holds no sample of `{}` (its plotted samples run from {first} s to {last} s)",
+        path.display()
+    )]
+    ZoomOutside {
+        /// The MCAP file.
+        path: PathBuf,
+        /// Start (s).
+        t0: f64,
+        /// End (s).
+        t1: f64,
+        /// The run's first plotted sample time (s).
+        first: f64,
+        /// Its last (s).
+        last: f64,
     },
     /// A run with no sample inside the time window.
     #[error("`{}` has no sample between {t0} s and {t1} s", path.display())]
@@ -167,9 +197,105 @@ pub const FIGURES: &[(&str, &str, &str)] = &[
 
 const WIDTH: u32 = 1200;
 const PANEL_H: u32 = 300;
-/// Min/max buckets per series (at most about twice as many points are drawn).
-const BUCKETS: usize = 1500;
+/// Points of a path in the plane kept (every k-th sample).
+const PATH_POINTS: usize = 4500;
 const REF_COLOR: RGBColor = RGBColor(0, 0, 0);
+
+/// How the figures look.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Style {
+    /// For a screen: 1200 px wide, 300 px per panel, a title, a legend in each panel, colours.
+    #[default]
+    Screen,
+    /// For a journal's single column: 3.5 in wide at 300 dpi (1050 px); tick labels and legend
+    /// 8 pt, axis labels 9 pt; no title (the caption's job); one legend strip above the panels;
+    /// lines told apart by lightness, dashes and markers (greyscale print); |e| on a log axis
+    /// for tracking-error panels whose values span more than two decades; a zoom panel beside
+    /// each time panel.
+    Paper,
+}
+
+impl std::str::FromStr for Style {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Style, String> {
+        match s {
+            "screen" => Ok(Style::Screen),
+            "paper" => Ok(Style::Paper),
+            other => Err(format!("no style `{other}`: the styles are screen, paper")),
+        }
+    }
+}
+
+/// The zoom panel beside each time panel.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum Zoom {
+    /// Paper style: the first second of the plotted samples, when they span more than 2 s;
+    /// screen style: none.
+    #[default]
+    Auto,
+    /// No zoom panel.
+    Off,
+    /// The samples with t0 ≤ t ≤ t1 (s).
+    Window(f64, f64),
+}
+
+/// What every figure of one call shares: style, zoom, the figures chosen, the directory.
+struct Ctx<'a> {
+    style: Style,
+    zoom: Option<(f64, f64)>,
+    only: &'a [String],
+    out: &'a Path,
+}
+
+impl Ctx<'_> {
+    /// Renders `fig` as `stem` if the figure `name` is among those chosen.
+    fn render(&self, name: &str, fig: &Figure, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
+        if keep(self.only, name) {
+            render(fig, self.out, stem, self.style, self.zoom)
+        } else {
+            Ok(Vec::new())
+        }
+    }
+
+    /// The look of run (or component) `i` of several.
+    fn look(&self, i: usize) -> Look {
+        match self.style {
+            Style::Screen => Look {
+                color: PALETTE[i % PALETTE.len()],
+                stroke: Stroke::Solid,
+                width: 2,
+                marker: None,
+            },
+            Style::Paper => Look {
+                color: PAPER_PALETTE[i % PAPER_PALETTE.len()],
+                stroke: PAPER_STROKES[i % PAPER_STROKES.len()],
+                width: 4,
+                marker: Some(PAPER_MARKERS[i % PAPER_MARKERS.len()]),
+            },
+        }
+    }
+
+    /// The look of the one line of a per-component panel (`k`: the component).
+    fn single(&self, k: usize) -> Look {
+        match self.style {
+            Style::Screen => self.look(k),
+            Style::Paper => Look {
+                marker: None,
+                ..self.look(0)
+            },
+        }
+    }
+
+    /// References and true values: black, dashed.
+    fn reference(&self) -> Look {
+        Look {
+            color: REF_COLOR,
+            stroke: Stroke::Dashed,
+            width: if self.style == Style::Paper { 3 } else { 2 },
+            marker: None,
+        }
+    }
+}
 
 fn axis_label(name: &str) -> &str {
     match name {
@@ -199,16 +325,19 @@ fn force_unit(name: &str) -> &'static str {
     }
 }
 
+/// The finite samples of `s` (decimated when drawn, per time range).
 fn points(s: &Series) -> Vec<(f64, f64)> {
-    decimate(&s.t, &s.v, BUCKETS)
+    s.t.iter()
+        .zip(&s.v)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .collect()
 }
 
-fn line(name: impl Into<String>, color: RGBColor, stroke: Stroke, s: &Series) -> Line {
+fn line(name: impl Into<String>, look: Look, s: &Series) -> Line {
     Line {
         name: name.into(),
-        color,
-        stroke,
-        width: 2,
+        look,
         points: points(s),
     }
 }
@@ -220,7 +349,17 @@ fn time_panel(y_label: String, lines: Vec<Line>) -> Panel {
         lines,
         equal_aspect: false,
         robust: false,
+        magnitude_label: None,
     }
+}
+
+/// A tracking-error panel of axis `name`: e on a linear axis, or |e| on a log one (paper style,
+/// when its values span decades).
+fn error_panel(name: &str, lines: Vec<Line>) -> Panel {
+    let (a, u) = (axis_label(name), axis_unit(name));
+    let mut p = time_panel(format!("e_{a} ({u})"), lines);
+    p.magnitude_label = Some(format!("|e_{a}| ({u}, log)"));
+    p
 }
 
 /// File-safe, unique labels.
@@ -292,6 +431,10 @@ pub struct PlotOptions {
     pub window: Option<(f64, f64)>,
     /// Only these figures (names from [`FIGURE_NAMES`]; empty: all).
     pub only: Vec<String>,
+    /// How the figures look.
+    pub style: Style,
+    /// The zoom panel beside each time panel.
+    pub zoom: Zoom,
 }
 
 /// [`plot_runs`] with options: legend labels, a time window, a choice of figures.
@@ -370,7 +513,63 @@ pub fn plot_runs_reporting<P: AsRef<Path>>(
     } else {
         labels.to_vec()
     };
-    draw_runs(&runs, &labels, &opts.only, out_dir.as_ref(), report)
+    let ctx = Ctx {
+        style: opts.style,
+        zoom: zoom_window(&runs, opts.zoom, opts.style)?,
+        only: &opts.only,
+        out: out_dir.as_ref(),
+    };
+    draw_runs(&runs, &labels, &ctx, report)
+}
+
+/// First and last plotted tracking-error sample time of a run.
+fn time_span(r: &RunData) -> Option<(f64, f64)> {
+    let s = r.error.iter().find(|s| !s.t.is_empty())?;
+    Some((s.t[0], s.t[s.t.len() - 1]))
+}
+
+/// The zoom's time range: checked against every run when given; for [`Zoom::Auto`] in the paper
+/// style the first second of the plotted samples, when they span more than 2 s.
+fn zoom_window(
+    runs: &[RunData],
+    zoom: Zoom,
+    style: Style,
+) -> Result<Option<(f64, f64)>, PlotError> {
+    match zoom {
+        Zoom::Off => Ok(None),
+        Zoom::Auto if style == Style::Screen => Ok(None),
+        Zoom::Auto => {
+            let span = runs
+                .iter()
+                .filter_map(time_span)
+                .fold(None, |a: Option<(f64, f64)>, b| {
+                    Some(a.map_or(b, |a| (a.0.min(b.0), a.1.max(b.1))))
+                });
+            Ok(span.filter(|s| s.1 - s.0 > 2.0).map(|s| (s.0, s.0 + 1.0)))
+        }
+        Zoom::Window(t0, t1) => {
+            if !(t0.is_finite() && t1.is_finite() && t0 < t1) {
+                return Err(PlotError::BadZoom { t0, t1 });
+            }
+            for r in runs {
+                let inside = r
+                    .error
+                    .iter()
+                    .any(|s| s.t.iter().any(|t| (t0..=t1).contains(t)));
+                if !inside {
+                    let (first, last) = time_span(r).unwrap_or((f64::NAN, f64::NAN));
+                    return Err(PlotError::ZoomOutside {
+                        path: r.path.clone(),
+                        t0,
+                        t1,
+                        first,
+                        last,
+                    });
+                }
+            }
+            Ok(Some((t0, t1)))
+        }
+    }
 }
 
 /// True when `name` is among the chosen figures (all when none are chosen).
@@ -431,118 +630,92 @@ pub fn legend_labels(runs: &[RunData]) -> Vec<String> {
 fn draw_runs(
     runs: &[RunData],
     labels: &[String],
-    only: &[String],
-    out_dir: &Path,
+    ctx: &Ctx,
     report: &mut dyn FnMut(&str),
 ) -> Result<Vec<PathBuf>, PlotError> {
-    std::fs::create_dir_all(out_dir).map_err(|source| PlotError::OutputDir {
-        path: out_dir.to_path_buf(),
+    std::fs::create_dir_all(ctx.out).map_err(|source| PlotError::OutputDir {
+        path: ctx.out.to_path_buf(),
         source,
     })?;
     let slugs = unique_slugs(labels);
     let mut files = Vec::new();
-    let color = |i: usize| PALETTE[i % PALETTE.len()];
 
     report("drawing the figures of all runs");
     // Fig. 4: path in the plane, all runs.
-    {
-        let mut lines = vec![Line {
-            name: "reference".into(),
-            color: REF_COLOR,
-            stroke: Stroke::Dashed,
-            width: 2,
-            points: xy(&runs[0].reference),
-        }];
-        for (i, r) in runs.iter().enumerate() {
-            lines.push(Line {
-                name: labels[i].clone(),
-                color: color(i),
-                stroke: Stroke::Solid,
-                width: 2,
-                points: xy(&r.pose),
-            });
-        }
-        let fig = Figure {
-            title: "Object path in the x–y plane".into(),
-            panels: vec![Panel {
-                x_label: "x (m)".into(),
-                y_label: "y (m)".into(),
-                lines,
-                equal_aspect: true,
-                robust: false,
-            }],
-            width: 900,
-            panel_height: 820,
-        };
-        if keep(only, "path") {
-            files.extend(render(&fig, out_dir, "path")?);
-        }
+    let mut lines = vec![Line {
+        name: "reference".into(),
+        look: ctx.reference(),
+        points: xy(&runs[0].reference),
+    }];
+    for (i, r) in runs.iter().enumerate() {
+        lines.push(Line {
+            name: labels[i].clone(),
+            look: ctx.look(i),
+            points: xy(&r.pose),
+        });
     }
+    let fig = Figure {
+        title: "Object path in the x–y plane".into(),
+        panels: vec![Panel {
+            x_label: "x (m)".into(),
+            y_label: "y (m)".into(),
+            lines,
+            equal_aspect: true,
+            robust: false,
+            magnitude_label: None,
+        }],
+        width: 900,
+        panel_height: 820,
+    };
+    files.extend(ctx.render("path", &fig, "path")?);
     // Fig. 4 over time: each pose coordinate (positions, and θ for planar objects).
-    {
-        // Planar x, y, θ; spatial x, y, z (the quaternion is left to the error figures).
-        let mut panels = Vec::new();
-        for k in 0..3.min(runs[0].pose.len()) {
-            let name = runs[0].pose[k].name.clone();
-            let mut lines = vec![line(
-                "reference",
-                REF_COLOR,
-                Stroke::Dashed,
-                &runs[0].reference[k],
-            )];
-            for (i, r) in runs.iter().enumerate() {
-                if let Some(s) = r.pose.get(k) {
-                    lines.push(line(labels[i].clone(), color(i), Stroke::Solid, s));
-                }
+    // Planar x, y, θ; spatial x, y, z (the quaternion is left to the error figures).
+    let mut panels = Vec::new();
+    for k in 0..3.min(runs[0].pose.len()) {
+        let name = runs[0].pose[k].name.clone();
+        let mut lines = vec![line("reference", ctx.reference(), &runs[0].reference[k])];
+        for (i, r) in runs.iter().enumerate() {
+            if let Some(s) = r.pose.get(k) {
+                lines.push(line(labels[i].clone(), ctx.look(i), s));
             }
-            panels.push(time_panel(
-                format!("{} ({})", axis_label(&name), axis_unit(&name)),
-                lines,
-            ));
         }
-        let fig = Figure {
-            title: "Object pose against the reference".into(),
-            panels,
-            width: WIDTH,
-            panel_height: PANEL_H,
-        };
-        if keep(only, "pose") {
-            files.extend(render(&fig, out_dir, "pose")?);
-        }
+        panels.push(time_panel(
+            format!("{} ({})", axis_label(&name), axis_unit(&name)),
+            lines,
+        ));
     }
+    let fig = Figure {
+        title: "Object pose against the reference".into(),
+        panels,
+        width: WIDTH,
+        panel_height: PANEL_H,
+    };
+    files.extend(ctx.render("pose", &fig, "pose")?);
     // Figs. 5–7 overlaid.
-    {
-        let d = runs[0].error.len();
-        let mut panels = Vec::new();
-        for k in 0..d {
-            let name = runs[0].error[k].name.clone();
+    let panels = (0..runs[0].error.len())
+        .map(|k| {
             let lines = runs
                 .iter()
                 .enumerate()
                 .filter_map(|(i, r)| {
                     r.error
                         .get(k)
-                        .map(|s| line(labels[i].clone(), color(i), Stroke::Solid, s))
+                        .map(|s| line(labels[i].clone(), ctx.look(i), s))
                 })
                 .collect();
-            panels.push(time_panel(
-                format!("e_{} ({})", axis_label(&name), axis_unit(&name)),
-                lines,
-            ));
-        }
-        let fig = Figure {
-            title: "Tracking error e = x0 − x0d, all runs".into(),
-            panels,
-            width: WIDTH,
-            panel_height: PANEL_H,
-        };
-        if keep(only, "tracking_error") {
-            files.extend(render(&fig, out_dir, "tracking_error")?);
-        }
-    }
+            error_panel(&runs[0].error[k].name, lines)
+        })
+        .collect();
+    let fig = Figure {
+        title: "Tracking error e = x0 − x0d, all runs".into(),
+        panels,
+        width: WIDTH,
+        panel_height: PANEL_H,
+    };
+    files.extend(ctx.render("tracking_error", &fig, "tracking_error")?);
     for (i, r) in runs.iter().enumerate() {
         report(&format!("drawing the figures of {}", labels[i]));
-        files.extend(run_figures(r, &labels[i], &slugs[i], out_dir, only)?);
+        files.extend(run_figures(r, &labels[i], &slugs[i], ctx)?);
     }
     Ok(files)
 }
@@ -558,26 +731,54 @@ fn xy(pose: &[Series]) -> Vec<(f64, f64)> {
             .filter(|(a, b)| a.is_finite() && b.is_finite())
             .map(|(a, b)| (*a, *b))
             .collect();
-    let step = pts.len().div_ceil(3 * BUCKETS).max(1);
+    let step = pts.len().div_ceil(PATH_POINTS).max(1);
     pts.into_iter().step_by(step).collect()
 }
 
+/// One panel per component of `series`, one line each; `panel` makes a component's panel.
 fn per_component(
     title: String,
     series: &[Series],
-    y_label: impl Fn(&str) -> String,
-    robust: bool,
+    ctx: &Ctx,
+    panel: impl Fn(&str, Vec<Line>) -> Panel,
 ) -> Figure {
     let panels = series
         .iter()
         .enumerate()
-        .map(|(k, s)| {
-            let mut p = time_panel(
-                y_label(&s.name),
-                vec![line("", PALETTE[k % PALETTE.len()], Stroke::Solid, s)],
-            );
-            p.robust = robust;
-            p
+        .map(|(k, s)| panel(&s.name, vec![line("", ctx.single(k), s)]))
+        .collect();
+    Figure {
+        title,
+        panels,
+        width: WIDTH,
+        panel_height: PANEL_H,
+    }
+}
+
+/// A time panel that clips start-up peaks ([`Panel::robust`]).
+fn robust_panel(y_label: String, lines: Vec<Line>) -> Panel {
+    let mut p = time_panel(y_label, lines);
+    p.robust = true;
+    p
+}
+
+/// One panel per arm, one line per joint or component.
+fn arms_figure(
+    title: String,
+    what: &str,
+    arms: &[(String, Vec<Series>)],
+    unit: &dyn Fn(&[Series]) -> String,
+    ctx: &Ctx,
+) -> Figure {
+    let panels = arms
+        .iter()
+        .map(|(arm, s)| {
+            let lines = s
+                .iter()
+                .enumerate()
+                .map(|(k, j)| line(j.name.clone(), ctx.look(k), j))
+                .collect();
+            robust_panel(format!("{what} {arm} ({})", unit(s)), lines)
         })
         .collect();
     Figure {
@@ -588,13 +789,7 @@ fn per_component(
     }
 }
 
-fn run_figures(
-    r: &RunData,
-    label: &str,
-    slug: &str,
-    out: &Path,
-    only: &[String],
-) -> Result<Vec<PathBuf>, PlotError> {
+fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
     let ctl = if r.controller.is_empty()
         || label == r.controller
@@ -608,12 +803,14 @@ fn run_figures(
     let fig = per_component(
         format!("Tracking error e = x0 − x0d: {label}{ctl}"),
         &r.error,
-        |n| format!("e_{} ({})", axis_label(n), axis_unit(n)),
-        false,
+        ctx,
+        error_panel,
     );
-    if keep(only, "run_tracking_error") {
-        files.extend(render(&fig, out, &format!("{slug}_tracking_error"))?);
-    }
+    files.extend(ctx.render(
+        "run_tracking_error",
+        &fig,
+        &format!("{slug}_tracking_error"),
+    )?);
     // Fig. 3.
     if let Some((est, truth)) = &r.disturbance {
         let panels = est
@@ -628,8 +825,8 @@ fn run_figures(
                 time_panel(
                     format!("Θ_{} ({unit})", axis_label(&e.name)),
                     vec![
-                        line("true Θ = −Ω⁻¹F_d", REF_COLOR, Stroke::Dashed, t),
-                        line("observer estimate", PALETTE[0], Stroke::Solid, e),
+                        line("true Θ = −Ω⁻¹F_d", ctx.reference(), t),
+                        line("observer estimate", ctx.single(0), e),
                     ],
                 )
             })
@@ -640,72 +837,39 @@ fn run_figures(
             width: WIDTH,
             panel_height: PANEL_H,
         };
-        if keep(only, "disturbance") {
-            files.extend(render(&fig, out, &format!("{slug}_disturbance"))?);
-        }
+        files.extend(ctx.render("disturbance", &fig, &format!("{slug}_disturbance"))?);
     }
     // Fig. 8.
     if let Some(sigma) = &r.sigma {
         let fig = per_component(
             format!("Sliding variable σ: {label}{ctl}"),
             sigma,
-            |n| format!("σ_{} ({}/s)", axis_label(n), axis_unit(n)),
-            false,
+            ctx,
+            |n, lines| time_panel(format!("σ_{} ({}/s)", axis_label(n), axis_unit(n)), lines),
         );
-        if keep(only, "sigma") {
-            files.extend(render(&fig, out, &format!("{slug}_sigma"))?);
-        }
+        files.extend(ctx.render("sigma", &fig, &format!("{slug}_sigma"))?);
     }
     // Figs. 9–11.
     let fig = per_component(
         format!("Control wrench u on the object: {label}{ctl}"),
         &r.control,
-        |n| format!("u_{n} ({})", force_unit(n)),
-        true,
+        ctx,
+        |n, lines| robust_panel(format!("u_{n} ({})", force_unit(n)), lines),
     );
-    if keep(only, "control") {
-        files.extend(render(&fig, out, &format!("{slug}_control"))?);
-    }
+    files.extend(ctx.render("control", &fig, &format!("{slug}_control"))?);
     // Joint torques and internal forces.
-    let arms_fig = |title: String,
-                    what: &str,
-                    arms: &[(String, Vec<Series>)],
-                    unit: &dyn Fn(&[Series]) -> String| {
-        let panels = arms
-            .iter()
-            .map(|(arm, s)| {
-                let lines = s
-                    .iter()
-                    .enumerate()
-                    .map(|(k, j)| {
-                        line(j.name.clone(), PALETTE[k % PALETTE.len()], Stroke::Solid, j)
-                    })
-                    .collect();
-                let mut p = time_panel(format!("{what} {arm} ({})", unit(s)), lines);
-                p.robust = true;
-                p
-            })
-            .collect();
-        Figure {
-            title,
-            panels,
-            width: WIDTH,
-            panel_height: PANEL_H,
-        }
-    };
     if !r.joint_torques.is_empty() {
-        let fig = arms_fig(
+        let fig = arms_figure(
             format!("Joint torques τ: {label}{ctl}"),
             "τ",
             &r.joint_torques,
             &|_| "N·m or N".to_string(),
+            ctx,
         );
-        if keep(only, "joint_torques") {
-            files.extend(render(&fig, out, &format!("{slug}_joint_torques"))?);
-        }
+        files.extend(ctx.render("joint_torques", &fig, &format!("{slug}_joint_torques"))?);
     }
     if !r.internal_forces.is_empty() {
-        let fig = arms_fig(
+        let fig = arms_figure(
             format!("Internal (squeeze) grasp forces: {label}{ctl}"),
             "f_int",
             &r.internal_forces,
@@ -716,10 +880,9 @@ fn run_figures(
                     "N".to_string()
                 }
             },
+            ctx,
         );
-        if keep(only, "internal_forces") {
-            files.extend(render(&fig, out, &format!("{slug}_internal_forces"))?);
-        }
+        files.extend(ctx.render("internal_forces", &fig, &format!("{slug}_internal_forces"))?);
     }
     Ok(files)
 }

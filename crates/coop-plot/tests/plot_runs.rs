@@ -320,3 +320,132 @@ fn reporting_says_what_it_does() {
         ["drawing the figures of one", "drawing the figures of two"]
     );
 }
+
+fn paper(zoom: coop_plot::Zoom) -> coop_plot::PlotOptions {
+    coop_plot::PlotOptions {
+        style: coop_plot::Style::Paper,
+        zoom,
+        ..Default::default()
+    }
+}
+
+/// The paper style: 3.5 in at 300 dpi, rows of a fixed height (a figure of three panels is one
+/// unlabelled row taller than one of two), a zoom on the first second, no title; |e| on a log axis
+/// when the error decays over decades (10 s of e^−t), a linear e when it does not (3 s).
+#[test]
+fn paper_style() {
+    let d = tmp("paper");
+    let (a, b) = (d.join("a.mcap"), d.join("b.mcap"));
+    write_log(&a, "ftismc", true, 1000); // 10 s at 100 Hz
+    write_log(&b, "ctc", false, 1000);
+    let out = d.join("f");
+    let files = coop_plot::plot_runs_with(&[&a, &b], &paper(Default::default()), &out).unwrap();
+    assert_eq!(files.len(), 26, "the same figures as on screen");
+    for f in files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "png"))
+    {
+        assert_eq!(png_size(f).0, 1050, "{}: 3.5 in at 300 dpi", f.display());
+    }
+    // Three time panels (x, y, θ) against two (two arms), the same two-entry legend strip.
+    let (_, h3) = png_size(&out.join("tracking_error.png"));
+    let (_, h2) = png_size(&out.join("ftismc_joint_torques.png"));
+    assert_eq!(h3 - h2, 367, "an unlabelled row: 3 + 79 + 6 pt at 300 dpi");
+    let svg = std::fs::read_to_string(out.join("tracking_error.svg")).unwrap();
+    assert!(
+        !svg.contains("Tracking error e = x0"),
+        "no title in the paper style"
+    );
+    assert!(
+        svg.contains("|e_x| (m, log)") && svg.contains("|e_y| (m, log)"),
+        "log axes"
+    );
+    assert!(svg.contains("e_θ (rad)"), "e_θ = 0 stays linear");
+    assert!(svg.contains("10⁻⁴"), "decade tick labels");
+    assert!(svg.contains("zoom (s)"), "a zoom panel");
+    assert_eq!(
+        svg.matches("\nftismc\n").count(),
+        1,
+        "one legend, not one per panel"
+    );
+    // 3 s of e^−t spans a factor 20: linear, and no zoom (the samples span less than 2 s … 3 s).
+    let c = d.join("c.mcap");
+    write_log(&c, "short", false, 300);
+    coop_plot::plot_runs_with(&[&c], &paper(Default::default()), d.join("g")).unwrap();
+    let svg = std::fs::read_to_string(d.join("g/tracking_error.svg")).unwrap();
+    assert!(svg.contains("e_x (m)") && !svg.contains("log)"), "linear");
+    assert!(
+        svg.contains("zoom (s)"),
+        "2.99 s of samples: zoom on the first second"
+    );
+    let c2 = d.join("c2.mcap");
+    write_log(&c2, "shorter", false, 150);
+    coop_plot::plot_runs_with(&[&c2], &paper(Default::default()), d.join("h")).unwrap();
+    let svg = std::fs::read_to_string(d.join("h/tracking_error.svg")).unwrap();
+    assert!(
+        !svg.contains("zoom (s)"),
+        "1.49 s of samples: nothing to zoom into"
+    );
+    // `Zoom::Off` and an explicit window.
+    coop_plot::plot_runs_with(&[&a], &paper(coop_plot::Zoom::Off), d.join("i")).unwrap();
+    let svg = std::fs::read_to_string(d.join("i/tracking_error.svg")).unwrap();
+    assert!(!svg.contains("zoom (s)"));
+    let w = paper(coop_plot::Zoom::Window(0.0, 0.25));
+    coop_plot::plot_runs_with(&[&a], &w, d.join("j")).unwrap();
+    let svg = std::fs::read_to_string(d.join("j/tracking_error.svg")).unwrap();
+    assert!(
+        svg.contains("zoom (s)") && svg.contains("\n0.1\n"),
+        "zoom ticks of 0.1 s"
+    );
+    assert!(!svg.contains("\n0.5\n"), "none past 0.25 s");
+}
+
+/// A zoom window that is empty, reversed, not finite, or holds no plotted sample of a run is an
+/// error saying so (naming the run and its time span), in either style.
+#[test]
+fn zoom_window_refused() {
+    let d = tmp("zoom");
+    let a = d.join("a.mcap");
+    write_log(&a, "z", false, 300); // 0 … 2.99 s
+    let err = |zoom, window| {
+        let opts = coop_plot::PlotOptions {
+            zoom,
+            window,
+            ..Default::default()
+        };
+        coop_plot::plot_runs_with(&[&a], &opts, d.join("f"))
+            .unwrap_err()
+            .to_string()
+    };
+    use coop_plot::Zoom::Window;
+    let e = err(Window(1.0, 1.0), None);
+    assert!(
+        e.contains("zoom window 1:1: give finite times with t0 < t1"),
+        "{e}"
+    );
+    let e = err(Window(2.0, 1.0), None);
+    assert!(e.contains("zoom window 2:1"), "{e}");
+    let e = err(Window(f64::NAN, 1.0), None);
+    assert!(e.contains("zoom window NaN:1"), "{e}");
+    let e = err(Window(5.0, 6.0), None);
+    assert!(
+        e.contains("zoom window 5:6 s holds no sample of")
+            && e.contains("a.mcap")
+            && e.contains("from 0 s to 2.99 s"),
+        "{e}"
+    );
+    // Inside the run but outside the plotted window.
+    let e = err(Window(0.0, 0.5), Some((1.0, 2.0)));
+    assert!(
+        e.contains("holds no sample") && e.contains("from 1 s to 2 s"),
+        "{e}"
+    );
+    // Inside: fine, on screen too.
+    let opts = coop_plot::PlotOptions {
+        zoom: Window(0.0, 0.5),
+        only: vec!["tracking_error".into()],
+        ..Default::default()
+    };
+    coop_plot::plot_runs_with(&[&a], &opts, d.join("g")).unwrap();
+    assert_eq!(png_size(&d.join("g/tracking_error.png")), (1200, 948));
+}

@@ -41,6 +41,9 @@ Figures (each as PNG and SVG; paper figure numbers of Van, Ge & Ceglarek, Sectio
 Example:
   coop plot runs/dual_two_link/ftismc_tuned/run.mcap runs/dual_two_link/ctc/run.mcap \\
             runs/dual_two_link/pd_g/run.mcap --out runs/dual_two_link/figures
+  for a paper (single column, zoom on the first second):
+  coop plot runs/dual_two_link/ftismc_tuned/run.mcap runs/dual_two_link/ctc/run.mcap \\
+            --style paper --label "FTISMC (tuned gains)" --label CTC --out figures
 
 A sweep's results.csv (coop sweep; docs/sweeps.md) instead: <FIELD>_by_<KEY> (lines for a grid, box
 plots for Monte Carlo samples):
@@ -64,6 +67,15 @@ pub struct PlotArgs {
     /// disturbance, sigma, control, joint_torques, internal_forces).
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub only: Vec<String>,
+    /// How the figures look: screen (1200 px wide, a legend in each panel) or paper (a journal's
+    /// single column: 3.5 in at 300 dpi, 8/9-pt text, one legend strip above the panels, lines
+    /// told apart in greyscale, |e| on a log axis where the error spans decades, a zoom panel).
+    #[arg(long, value_name = "STYLE", default_value = "screen")]
+    pub style: coop_plot::Style,
+    /// A zoom panel of the samples between T0 and T1 s beside each time panel, or `off` (default:
+    /// with --style paper the first second of the plotted samples, none on screen).
+    #[arg(long, value_name = "T0:T1|off", value_parser = parse_zoom)]
+    pub zoom: Option<coop_plot::Zoom>,
     /// With a sweep's results.csv (`coop sweep`; docs/sweeps.md): the column on the x axis.
     #[arg(long, value_name = "KEY")]
     pub x: Option<String>,
@@ -85,9 +97,15 @@ fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, PlotCommandError> {
             "a results.csv is plotted alone, with --x KEY and --y FIELD".into(),
         ));
     };
-    if !args.labels.is_empty() || args.window.is_some() || !args.only.is_empty() {
+    if !args.labels.is_empty()
+        || args.window.is_some()
+        || !args.only.is_empty()
+        || args.zoom.is_some()
+        || args.style != coop_plot::Style::Screen
+    {
         return Err(PlotCommandError::Usage(
-            "--label, --window and --only are for run logs (a sweep's lines are named by --group)"
+            "--label, --window, --only, --style and --zoom are for run logs (a sweep's lines are \
+             named by --group)"
                 .into(),
         ));
     }
@@ -117,6 +135,8 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
             labels: args.labels.clone(),
             window: args.window,
             only: args.only.clone(),
+            style: args.style,
+            zoom: args.zoom.unwrap_or_default(),
         };
         // A spinner with what is being read or drawn (large logs take a while); indicatif draws
         // nothing when stderr is not a terminal.
@@ -130,6 +150,15 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
     };
     print_paths(&files)?;
     Ok(())
+}
+
+/// `T0:T1` in seconds, or `off`.
+fn parse_zoom(text: &str) -> Result<coop_plot::Zoom, String> {
+    if text == "off" {
+        return Ok(coop_plot::Zoom::Off);
+    }
+    let (t0, t1) = parse_window(text).map_err(|e| format!("{e}, or off"))?;
+    Ok(coop_plot::Zoom::Window(t0, t1))
 }
 
 /// `T0:T1` in seconds.
