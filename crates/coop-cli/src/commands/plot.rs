@@ -43,7 +43,7 @@ Example:
             runs/dual_two_link/pd_g/run.mcap --out runs/dual_two_link/figures
   for a paper (single column, zoom on the first second):
   coop plot runs/dual_two_link/ftismc_tuned/run.mcap runs/dual_two_link/ctc/run.mcap \\
-            --style paper --label "FTISMC (tuned gains)" --label CTC --out figures
+            --style paper --label 'FTISMC (tuned gains)' --label CTC --out figures
 
 A sweep's results.csv (coop sweep; docs/sweeps.md) instead: <FIELD>_by_<KEY> (lines for a grid, box
 plots for Monte Carlo samples):
