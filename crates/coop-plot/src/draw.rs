@@ -13,7 +13,7 @@ use crate::figure::{
     equal_aspect, fmt_tick, log_decades, prepare, register_font, time_range, zigzag, Figure, Look,
     Marker, Panel, Stroke, View, FONT,
 };
-use crate::layout::{layout, Cell, Geometry, Layout};
+use crate::layout::{layout, Cell, Geometry, Layout, Rect};
 use crate::{PlotError, Style};
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -47,10 +47,7 @@ pub(crate) fn plan(fig: &Figure, g: &Geometry, zoom: Option<(f64, f64)>) -> Plan
             (full, z)
         })
         .collect();
-    let notes: Vec<bool> = views
-        .iter()
-        .map(|(f, z)| f.peak.is_some() || z.as_ref().is_some_and(|z| z.peak.is_some()))
-        .collect();
+    let notes: Vec<bool> = views.iter().map(|(f, _)| f.peak.is_some()).collect();
     let lay = layout(fig, g, zoom.is_some(), &notes);
     for ((full, _), (p, row)) in views.iter_mut().zip(fig.panels.iter().zip(&lay.rows)) {
         if p.equal_aspect {
@@ -88,27 +85,45 @@ fn dashes(stroke: Stroke, g: &Geometry) -> (i32, i32) {
     }
 }
 
-/// Times at which line `i` of `n` marked lines gets its markers: `m` per range, staggered so that
-/// lines do not put theirs at the same times.
-fn marker_points(
-    pts: &[(f64, f64)],
-    x: (f64, f64),
-    i: usize,
-    n: usize,
-    m: usize,
-) -> Vec<(f64, f64)> {
+/// Where line `i` of `n` marked lines gets its markers: `m` along its points (time-ordered and
+/// evenly decimated for time panels, so evenly in time; along the path for a path), staggered so
+/// that the lines do not put theirs at the same places.
+fn marker_points(pts: &[(f64, f64)], i: usize, n: usize, m: usize) -> Vec<(f64, f64)> {
     if pts.is_empty() || m == 0 {
         return Vec::new();
     }
-    let step = (x.1 - x.0) / m as f64;
+    let step = pts.len() as f64 / m as f64;
     (0..m)
-        .filter_map(|j| {
-            let t = x.0 + (j as f64 + (i + 1) as f64 / (n + 1) as f64) * step;
-            let k = pts.partition_point(|p| p.0 < t).min(pts.len() - 1);
-            let p = pts[k];
-            (p.0 >= x.0 && p.0 <= x.1).then_some(p)
+        .map(|j| {
+            let k = ((j as f64 + (i + 1) as f64 / (n + 1) as f64) * step) as usize;
+            pts[k.min(pts.len() - 1)]
         })
         .collect()
+}
+
+/// Splits a polyline where it turns back by more than 120° on the page (`sx`, `sy`: pixels per
+/// unit): thick polylines are drawn as polygons with mitred joins, whose spikes at such turns reach
+/// far out of the panel. The pieces share their end points.
+fn split_sharp(pts: &[(f64, f64)], sx: f64, sy: f64) -> Vec<&[(f64, f64)]> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for k in 1..pts.len().saturating_sub(1) {
+        let a = (
+            (pts[k].0 - pts[k - 1].0) * sx,
+            (pts[k].1 - pts[k - 1].1) * sy,
+        );
+        let b = (
+            (pts[k + 1].0 - pts[k].0) * sx,
+            (pts[k + 1].1 - pts[k].1) * sy,
+        );
+        let dot = a.0 * b.0 + a.1 * b.1;
+        if dot < -0.5 * a.0.hypot(a.1) * b.0.hypot(b.1) {
+            out.push(&pts[start..=k]);
+            start = k;
+        }
+    }
+    out.push(&pts[start..]);
+    out
 }
 
 fn draw_markers<DB: DrawingBackend>(
@@ -144,7 +159,7 @@ fn draw_lines<DB: DrawingBackend>(
     panel: &Panel,
     view: &View,
     g: &Geometry,
-    per: usize,
+    (per, d): (usize, Rect),
 ) -> Result<(), String> {
     let paper = g.style == Style::Paper;
     let order: Vec<usize> = (0..panel.lines.len())
@@ -157,36 +172,50 @@ fn draw_lines<DB: DrawingBackend>(
         // at the sharp reversals of a chattering signal: draw those thin (and solid: dashes mean
         // nothing on a zigzag).
         let zig = zigzag(pts, view.y.1 - view.y.0);
-        let width = if zig {
-            1 + u32::from(paper)
-        } else {
-            l.look.width
-        };
+        let width = if zig { 1 } else { l.look.width };
         let style = ShapeStyle::from(l.look.color).stroke_width(width);
         let stroke = if zig && paper {
             Stroke::Solid
         } else {
             l.look.stroke
         };
-        let anno = match stroke {
-            Stroke::Solid => chart
-                .draw_series(LineSeries::new(pts.iter().copied(), style))
-                .map_err(|e| e.to_string())?,
-            Stroke::Dashed | Stroke::Dotted => {
-                let (d, s) = dashes(stroke, g);
-                chart
-                    .draw_series(DashedLineSeries::new(pts.iter().copied(), d, s, style))
-                    .map_err(|e| e.to_string())?
-            }
+        // Thick lines also turn back sharply where no zigzag is (a log axis' dips at zero
+        // crossings): draw them in pieces that meet at those turns.
+        let pieces = if width > 1 && !zig {
+            split_sharp(
+                pts,
+                d.w as f64 / (view.x.1 - view.x.0),
+                d.h as f64 / (view.y.1 - view.y.0),
+            )
+        } else {
+            vec![pts.as_slice()]
         };
-        if !paper {
-            let (c, w, seg) = (l.look.color, style.stroke_width, g.legend_sample);
-            let short = l.look.stroke != Stroke::Solid;
-            anno.label(l.name.as_str()).legend(move |(x, y)| {
-                let s = ShapeStyle::from(c).stroke_width(w);
-                let end = if short { x + seg / 3 } else { x + seg };
-                PathElement::new(vec![(x, y), (end, y)], s)
-            });
+        for (k, piece) in pieces.into_iter().enumerate() {
+            let anno = match stroke {
+                Stroke::Solid => chart
+                    .draw_series(LineSeries::new(piece.iter().copied(), style))
+                    .map_err(|e| e.to_string())?,
+                Stroke::Dashed | Stroke::Dotted => {
+                    let (dash, gap) = dashes(stroke, g);
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            piece.iter().copied(),
+                            dash,
+                            gap,
+                            style,
+                        ))
+                        .map_err(|e| e.to_string())?
+                }
+            };
+            if k == 0 && !paper {
+                let (c, w, seg) = (l.look.color, style.stroke_width, g.legend_sample);
+                let short = l.look.stroke != Stroke::Solid;
+                anno.label(l.name.as_str()).legend(move |(x, y)| {
+                    let s = ShapeStyle::from(c).stroke_width(w);
+                    let end = if short { x + seg / 3 } else { x + seg };
+                    PathElement::new(vec![(x, y), (end, y)], s)
+                });
+            }
         }
     }
     let marked: Vec<usize> = (0..panel.lines.len())
@@ -195,7 +224,7 @@ fn draw_lines<DB: DrawingBackend>(
     for (j, &i) in marked.iter().enumerate() {
         let l = &panel.lines[i];
         if let Some(m) = l.look.marker {
-            let at = marker_points(&view.lines[i], view.x, j, marked.len(), per);
+            let at = marker_points(&view.lines[i], j, marked.len(), per);
             draw_markers(chart, at, m, g.marker_size, l.look.color)?;
         }
     }
@@ -310,7 +339,7 @@ fn draw_cell<DB: DrawingBackend>(
         Side::Full => g.markers,
         Side::Zoom => g.markers.min(3),
     };
-    draw_lines(&mut chart, panel, view, g, per)?;
+    draw_lines(&mut chart, panel, view, g, (per, d))?;
     if paper {
         return Ok(());
     }
@@ -404,8 +433,8 @@ fn draw_outside<DB: DrawingBackend>(
         .into_font()
         .color(&RGBColor(90, 90, 90))
         .pos(Pos::new(HPos::Left, VPos::Bottom));
-    for (row, (full, zoom)) in plan.layout.rows.iter().zip(&plan.views) {
-        if let Some((t, v)) = full.peak.or(zoom.as_ref().and_then(|z| z.peak)) {
+    for (row, (full, _)) in plan.layout.rows.iter().zip(&plan.views) {
+        if let Some((t, v)) = full.peak {
             let short = format!("axis clipped; peak {v:.2e} at t = {} s", fmt_tick(t));
             let d = row.full.data;
             root.draw(&Text::new(short, (d.x, d.y - 6), note_font.clone()))
@@ -600,6 +629,17 @@ mod tests {
             }
         );
         assert_eq!(l.rows[2].full.data.y, 48 + 600 + 12);
+    }
+
+    #[test]
+    fn sharp_turns_split_lines() {
+        // Down and back up (a V): two pieces meeting at the tip; a gentle bend: one.
+        let v = [(0.0, 1.0), (1.0, -5.0), (2.0, 1.0)];
+        assert_eq!(split_sharp(&v, 1.0, 1.0), vec![&v[..2], &v[1..]]);
+        let bend = [(0.0, 0.0), (1.0, 1.0), (2.0, 1.5)];
+        assert_eq!(split_sharp(&bend, 1.0, 1.0), vec![&bend[..]]);
+        // The same V seen on a page 100× wider than tall is gentle.
+        assert_eq!(split_sharp(&v, 100.0, 1.0).len(), 1);
     }
 
     #[test]

@@ -187,7 +187,8 @@ pub(crate) fn time_range(panels: &[Panel]) -> Option<(f64, f64)> {
 
 /// `panel` over the time range `x` (`None`: the points' own range), decimated to `buckets`
 /// min/max pairs per line; `log` (decades) plots log10 |v| clamped to the lower decade (a `zoom`
-/// narrows the decades to its own samples').
+/// narrows the decades to its own samples', and is never clipped: it is where the start-up peaks
+/// are shown).
 pub(crate) fn prepare(
     panel: &Panel,
     x: Option<(f64, f64)>,
@@ -257,7 +258,7 @@ pub(crate) fn prepare(
         } else {
             (low as f64, top as f64)
         };
-    } else if panel.robust {
+    } else if panel.robust && !zoom {
         if let Some((r, peak)) = robust_range(&view.lines, view.y) {
             view.y = r;
             view.peak = Some(peak);

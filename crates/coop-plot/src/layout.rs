@@ -99,7 +99,7 @@ impl Geometry {
                 margin: pt(3.0),
                 margin_right: pt(8.0),
                 y_area: pt(39.0),
-                zoom_y_area: pt(30.0),
+                zoom_y_area: pt(33.0),
                 x_area: pt(24.0),
                 x_area_inner: pt(6.0),
                 row_gap: 0,
