@@ -143,3 +143,94 @@ fn plot_refuses_mixed_object_spaces_and_takes_labels() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("2 label(s) for 1 run(s)"));
 }
+
+/// `--style paper` writes 3.5-in figures at 300 dpi with a zoom; `--style bogus` and a malformed
+/// `--zoom` are usage errors (exit 2) naming what is allowed; a zoom outside the run is refused
+/// naming the log; `--zoom off` drops the zoom; style and zoom are refused for a results.csv.
+#[test]
+fn plot_style_and_zoom() {
+    let dir = std::env::temp_dir().join(format!("coop-plot-style-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = common::short_scenario(&dir, "short", "dual_two_link", Some("ctc"), 0.5);
+    let run = dir.join("run");
+    let o = coop(&[
+        "run",
+        p.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mcap = run.join("run.mcap").display().to_string();
+    let figs = dir.join("figs");
+    let f = figs.to_str().unwrap();
+    let plot = |extra: &[&str]| {
+        let mut a = vec![
+            "plot",
+            mcap.as_str(),
+            "--out",
+            f,
+            "--only",
+            "tracking_error",
+        ];
+        a.extend_from_slice(extra);
+        coop(&a)
+    };
+    let o = plot(&["--style", "paper", "--zoom", "0:0.1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(png_size(&figs.join("tracking_error.png")).0, 1050);
+    let svg = std::fs::read_to_string(figs.join("tracking_error.svg")).unwrap();
+    assert!(svg.contains("zoom (s)"), "a zoom panel");
+    let o = plot(&["--style", "paper", "--zoom", "off"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(figs.join("tracking_error.svg")).unwrap();
+    assert!(!svg.contains("zoom (s)"), "--zoom off");
+    let o = plot(&[]);
+    assert!(o.status.success());
+    assert_eq!(
+        png_size(&figs.join("tracking_error.png")),
+        (1200, 948),
+        "screen"
+    );
+    let o = plot(&["--style", "bogus"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("no style `bogus`: the styles are screen, paper"),
+        "{e}"
+    );
+    let o = plot(&["--zoom", "soon"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("give T0:T1 in seconds") && e.contains("or off"),
+        "{e}"
+    );
+    let o = plot(&["--style", "paper", "--zoom", "3:4"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("zoom window 3:4 s holds no sample of") && e.contains("run.mcap"),
+        "{e}"
+    );
+    let o = plot(&["--zoom", "0.2:0.1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("zoom window 0.2:0.1: give finite times"));
+    let csv = dir.join("results.csv");
+    std::fs::write(&csv, "controller,rms\nctc,1\n").unwrap();
+    let o = coop(&[
+        "plot",
+        csv.to_str().unwrap(),
+        "--x",
+        "controller",
+        "--y",
+        "rms",
+        "--style",
+        "paper",
+        "--out",
+        f,
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--style and --zoom are for run logs"));
+}
