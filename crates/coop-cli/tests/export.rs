@@ -50,7 +50,11 @@ fn export_writes_one_csv_per_signal_channel() {
     let rows: Vec<&str> = lines.collect();
     let msgs = log.messages("/object/pose").unwrap();
     assert_eq!(rows.len(), msgs.len());
-    assert_eq!(rows.len(), 20, "0.2 s at 100 Hz");
+    assert_eq!(
+        rows.len() as u64,
+        common::logged_samples(0.2, 100.0),
+        "0.2 s at 100 Hz"
+    );
     for (row, m) in rows.iter().zip(&msgs) {
         let cells: Vec<f64> = row.split(',').map(|c| c.parse().unwrap()).collect();
         assert_eq!(

@@ -50,7 +50,11 @@ fn coop_run_writes_mcap_and_summary() {
     assert_eq!(summary["ok"], true);
     assert_eq!(summary["control_steps"], 500);
     let c = counts(&out.join("run.mcap"));
-    assert_eq!(c["/object/pose"], 50, "0.5 s at 100 Hz");
+    assert_eq!(
+        c["/object/pose"],
+        common::logged_samples(0.5, 100.0),
+        "0.5 s at 100 Hz, 0 to 0.5 s"
+    );
     // The log is self-contained: every input file attached, and the summary inside it is the
     // summary on disk (message count included).
     let log = coop_log::read(out.join("run.mcap")).unwrap();
@@ -88,9 +92,10 @@ fn coop_run_writes_mcap_and_summary() {
     let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(printed["controller"], "ftismc_tuned");
     let c = counts(&out2.join("run.mcap"));
-    assert_eq!(c["/observer/theta"], 10, "0.5 s at 20 Hz: {c:?}");
-    assert_eq!(c["/observer/theta_lumped"], 10);
-    assert_eq!(c["/control/sigma"], 10);
+    let n = common::logged_samples(0.5, 20.0);
+    assert_eq!(c["/observer/theta"], n, "0.5 s at 20 Hz: {c:?}");
+    assert_eq!(c["/observer/theta_lumped"], n);
+    assert_eq!(c["/control/sigma"], n);
 }
 
 #[test]
@@ -223,9 +228,11 @@ fn coop_run_warns_of_a_log_rate_it_cannot_honour() {
         "{e}"
     );
     let c = counts(&out.join("run.mcap"));
+    // Steps 0, 3, …, 498 (⌈500 / 3⌉ of them) and the final state at 0.5 s.
     assert_eq!(
-        c["/object/pose"], 167,
-        "0.5 s, every 3rd of 500 steps: {c:?}"
+        c["/object/pose"],
+        500u64.div_ceil(3) + 1,
+        "0.5 s, every 3rd of 500 steps and T: {c:?}"
     );
     let o = coop(&[&args[..], &["--log-rate", "250", "--force"]].concat());
     assert!(o.status.success());

@@ -43,7 +43,7 @@ pub mod validate;
 
 pub use cooperative::CooperativeController;
 pub use error::{ScenarioError, SimError};
-pub use mcap_sink::{McapSink, LUMPED_TOPIC};
+pub use mcap_sink::{log_interval, McapSink, LUMPED_TOPIC};
 pub use metrics::{Event, Summary};
 pub use run::{run_scenario, RunOptions, RunOutcome};
 

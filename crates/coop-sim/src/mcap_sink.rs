@@ -58,12 +58,15 @@ fn layout(sim: &Simulation, space: ObjectSpace) -> RunLayout {
     }
 }
 
-/// Writes `run.mcap`: every channel each `every`-th step, events as they happen, the scenario
-/// files and URDFs as attachments, the summary at the end. A valid file also when dropped early.
+/// Writes `run.mcap`: every channel at each `every`-th control step (k = 0, every, 2·every, … <
+/// N) and at the final state (t = T = N · dt) of a run that reached its duration, events as they
+/// happen, the scenario files and URDFs as attachments, the summary at the end. A valid file also
+/// when dropped early.
 pub struct McapSink {
     log: RunLog,
     path: PathBuf,
     every: u64,
+    final_k: u64,
     frames: bool,
     space: ObjectSpace,
     poses: Vec<Isometry3<f64>>,
@@ -113,6 +116,7 @@ impl McapSink {
             log,
             path: path.to_path_buf(),
             every,
+            final_k: sim.steps().1,
             frames: s.logging.frame_transforms,
             space,
             poses: vec![Isometry3::identity(); total],
@@ -144,6 +148,17 @@ impl McapSink {
             idx += nl;
         }
         self.log.frames(tn, &self.poses).map_err(out_err)
+    }
+
+    /// The events raised since the previous view, at its time; returns that time in ns.
+    fn write_events(&mut self, s: &StepView<'_>) -> Result<u64, SimError> {
+        let tn = to_ns(s.t);
+        for ev in s.events {
+            self.log
+                .event(tn, level(&ev.kind), &format!("{}: {}", ev.kind, ev.message))
+                .map_err(out_err)?;
+        }
+        Ok(tn)
     }
 
     fn write_sample(&mut self, tn: u64, s: &StepView<'_>) -> Result<(), SimError> {
@@ -219,20 +234,22 @@ fn level(kind: &str) -> LogLevel {
 
 impl Sink for McapSink {
     fn wants_link_poses(&self, k: u64) -> bool {
-        self.frames && k % self.every == 0
+        self.frames && (k % self.every == 0 || k == self.final_k)
     }
 
     fn record(&mut self, s: &StepView<'_>) -> Result<(), SimError> {
-        let tn = to_ns(s.t);
-        for ev in s.events {
-            self.log
-                .event(tn, level(&ev.kind), &format!("{}: {}", ev.kind, ev.message))
-                .map_err(out_err)?;
-        }
+        let tn = self.write_events(s)?;
         if s.k % self.every == 0 {
             self.write_sample(tn, s)?;
         }
         Ok(())
+    }
+
+    fn record_final(&mut self, s: &StepView<'_>) -> Result<(), SimError> {
+        // The state at T, off the grid or on it: the grid's samples are those of the control
+        // steps 0 … N − 1, so T = N · dt is never logged twice.
+        let tn = self.write_events(s)?;
+        self.write_sample(tn, s)
     }
 
     fn finish(

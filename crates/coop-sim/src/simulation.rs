@@ -107,6 +107,14 @@ pub trait Sink: AsAny + Send {
     }
     /// One control step.
     fn record(&mut self, step: &StepView<'_>) -> Result<(), SimError>;
+    /// The final sample: the state the run reached at its duration T (after the last step, at
+    /// `k` = the number of steps), with what the controller commands there and the plant's grasp
+    /// forces for it; no plant step follows. Seen once, at the end of the last [`Simulation::step`]
+    /// of a run that reached its duration (not of one that stopped early). Not a control step:
+    /// the metrics leave it out, and so does [`TraceSink`].
+    fn record_final(&mut self, _step: &StepView<'_>) -> Result<(), SimError> {
+        Ok(())
+    }
     /// After the last step, with the run's summary (a sink may fill its own fields, as the MCAP
     /// sink does with `mcap` and `mcap_messages`) and the event that stopped the run, if any.
     fn finish(
@@ -514,6 +522,11 @@ struct StepBuffers {
     meas_pose: Vec<f64>,
     meas_v: [f64; 6],
     ref_pose: [f64; 7],
+    /// The plant's state derivative of the final sample (evaluated, not integrated).
+    dx: Vec<f64>,
+    /// The last step's commanded and applied torques, kept across the final sample.
+    last_commanded: Vec<f64>,
+    last_applied: Vec<f64>,
 }
 
 /// The simulation of one object dimension.
@@ -577,6 +590,7 @@ where
                 Integ::Dp(DormandPrince::new(x.len(), sim.rtol, sim.atol, dt))
             }
         };
+        let nx = x.len();
         let nq = ctl.nominal.total_dof();
         let nb = ctl.nominal.total_task_dim();
         let delay = MeasurementDelay::new(delay_periods as u64, [nq, nq, P::FLAT, D]);
@@ -614,6 +628,9 @@ where
                 meas_pose: vec![0.0; P::FLAT],
                 meas_v: [0.0; 6],
                 ref_pose: [0.0; 7],
+                dx: vec![0.0; nx],
+                last_commanded: vec![0.0; nq],
+                last_applied: vec![0.0; nq],
             },
             metrics,
             events: start.events,
@@ -800,9 +817,25 @@ where
         if self.apply_slips(t)? {
             self.read_state(t)?;
         }
+        let Some(saturated) = self.act(t)? else {
+            return Ok(());
+        };
+        let (res, drift) = self.advance(t);
+        let internal_force_norm = self.plant_side_terms()?;
+        let ek = self.error_kinematics();
+        self.record(sinks, t, saturated, drift, internal_force_norm, &ek, false)?;
+        self.k_done = k + 1;
+        self.t_reached = t;
+        self.k = k + 1;
+        self.check_divergence(t, res, ek.e.norm())
+    }
+
+    /// The controller at the sample `t`, the true Θ there, faults and limits on its torques.
+    /// Returns whether a limit clipped, or None when the controller failed (the run halted).
+    fn act(&mut self, t: f64) -> Result<Option<bool>, SimError> {
         if let Err(f) = self.control(t) {
             self.halt(t, f.event, f.message);
-            return Ok(());
+            return Ok(None);
         }
         // True Θ = −Ω⁻¹ F_d at the sample (nominal Ω, the one the observer works with).
         self.disturbance.eval(t, &mut self.buf.fd);
@@ -810,17 +843,46 @@ where
             .nominal
             .disturbance_term(&self.buf.fd, &mut self.buf.theta)
             .map_err(sys_err("disturbance term"))?;
-        let saturated = self.apply_faults(t);
-        let (res, drift) = self.advance(t);
-        let internal_force_norm = self.plant_side_terms()?;
+        Ok(Some(self.apply_faults(t)))
+    }
+
+    /// The tracking error of the true state against the controller's reference.
+    fn error_kinematics(&self) -> coop_control::ErrorKinematics<D> {
         let true_pose = P::read_flat(&self.pose);
         let v0 = svec::<D>(&self.v0);
-        let ek = true_pose.error_kinematics(&v0, &self.ctl.reference);
-        self.record(sinks, t, saturated, drift, internal_force_norm, &ek)?;
-        self.k_done = k + 1;
-        self.t_reached = t;
-        self.k = k + 1;
-        self.check_divergence(t, res, ek.e.norm())
+        true_pose.error_kinematics(&v0, &self.ctl.reference)
+    }
+
+    /// The final sample at T = steps · dt, after the last step ([`Sink::record_final`]): the
+    /// controller acts on the state reached, the plant's grasp forces are evaluated for those
+    /// torques (one derivative, no integration), and the sinks see it. The accessors keep the
+    /// last step's torques.
+    fn final_sample(&mut self, sinks: &mut Sinks) -> Result<(), SimError> {
+        let t = self.k as f64 * self.dt;
+        self.buf.last_commanded.copy_from_slice(&self.ctl.tau);
+        self.buf.last_applied.copy_from_slice(&self.buf.tau);
+        let Some(saturated) = self.act(t)? else {
+            return Ok(());
+        };
+        let b = &mut self.buf;
+        match &mut self.plant {
+            PlantSim::Constrained(c) => {
+                c.tau.copy_from_slice(&b.tau);
+                c.record_next();
+                c.derivative(t, &self.x, &mut b.dx)?;
+            }
+            PlantSim::Reduced(r) => {
+                r.tau.copy_from_slice(&b.tau);
+                r.record_next();
+                r.derivative(t, &self.x, &mut b.dx)?;
+            }
+        }
+        let internal_force_norm = self.plant_side_terms()?;
+        let ek = self.error_kinematics();
+        self.record(sinks, t, saturated, 0.0, internal_force_norm, &ek, true)?;
+        self.ctl.tau.copy_from_slice(&self.buf.last_commanded);
+        self.buf.tau.copy_from_slice(&self.buf.last_applied);
+        Ok(())
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -832,6 +894,7 @@ where
         drift: f64,
         internal_force_norm: f64,
         ek: &coop_control::ErrorKinematics<D>,
+        final_sample: bool,
     ) -> Result<(), SimError> {
         let k = self.k;
         if sinks.iter().flatten().any(|s| s.wants_link_poses(k)) {
@@ -881,9 +944,15 @@ where
             events: &self.events[self.events_seen..],
             system: &self.ctl.nominal,
         };
-        self.metrics.record(&view);
-        for s in sinks.iter_mut().flatten() {
-            s.record(&view)?;
+        if final_sample {
+            for s in sinks.iter_mut().flatten() {
+                s.record_final(&view)?;
+            }
+        } else {
+            self.metrics.record(&view);
+            for s in sinks.iter_mut().flatten() {
+                s.record(&view)?;
+            }
         }
         self.events_seen = self.events.len();
         Ok(())
@@ -918,10 +987,8 @@ where
             self.halt(t, Some("divergence"), msg);
             return Ok(());
         }
-        if self.k < self.steps {
-            self.read_state(self.k as f64 * self.dt)?;
-        }
-        Ok(())
+        // The state at the next sample (after the last step: the final state, at T).
+        self.read_state(self.k as f64 * self.dt)
     }
 }
 
@@ -984,7 +1051,10 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
 
     fn step(&mut self, sinks: &mut Sinks) -> Result<(), SimError> {
         let started = Instant::now();
-        let r = self.step_inner(sinks);
+        let mut r = self.step_inner(sinks);
+        if r.is_ok() && self.stop_reason.is_none() && self.k == self.steps {
+            r = self.final_sample(sinks);
+        }
         self.wall += started.elapsed();
         r?;
         match &self.stop_reason {

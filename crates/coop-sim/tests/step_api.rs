@@ -67,10 +67,12 @@ fn sinks_do_not_change_the_physics() {
     )
     .unwrap();
     assert_eq!(physics(&plain.summary), physics(&logged.summary));
-    assert_eq!(logged.trace.unwrap().t.len(), 500);
+    // The trace holds the control steps; the log them and the final state at T.
+    let steps = (s.simulation.duration / s.simulation.control_period).round() as u64;
+    assert_eq!(logged.trace.unwrap().t.len() as u64, steps);
     let log = coop_log::read(dir.join("run.mcap")).unwrap();
     assert!(log.is_complete());
-    assert_eq!(log.message_counts()["/object/pose"], 500);
+    assert_eq!(log.message_counts()["/object/pose"], steps + 1);
     // A trace sink attached by hand and taken back.
     let mut sim = Simulation::new(&s).unwrap();
     let id = sim.add_sink(Box::new(TraceSink::default()));
@@ -216,4 +218,93 @@ fn no_step_after_finish() {
     assert!(e.contains("was finished"), "{e}");
     assert_eq!(sim.steps().0, 1);
     assert_eq!(sim.summary().control_steps, 1);
+}
+
+/// The samples logged at `rate` Hz over a complete run of N control steps, by the documented rule
+/// (docs/mcap.md): the steps k = 0, e, 2e, … below N (e = the log interval), and the final state.
+fn logged_samples(s: &Scenario, rate: f64) -> u64 {
+    let dt = s.simulation.control_period;
+    let n = (s.simulation.duration / dt).round() as u64;
+    let e = coop_sim::log_interval(rate, dt);
+    n.div_ceil(e) + 1
+}
+
+#[test]
+fn the_log_ends_with_the_final_state() {
+    // T = 0.5 s on the 100-Hz grid (T logged once), and T = 0.505 s off it (the grid's last
+    // sample at 0.5 s, then T); with and without the frame transforms.
+    for (duration, frames) in [(0.5f64, true), (0.505, false)] {
+        let (s, _) = common::scenario(
+            &format!("final-{duration}"),
+            &format!(
+                "[simulation]\nduration = {duration}\n[logging]\nrate = 100\nframe_transforms = {frames}\n"
+            ),
+            Some("ftismc_tuned"),
+        );
+        let dir = common::tmp(&format!("final-out-{duration}"));
+        let run = coop_sim::run_scenario(
+            &s,
+            coop_sim::RunOptions {
+                out_dir: Some(dir.clone()),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(run.summary.ok, "{:?}", run.summary.reason);
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.run().unwrap();
+        let t_ns = (duration * 1e9).round() as u64;
+        assert_eq!(sim.time(), s.simulation.duration);
+        let log = coop_log::read(dir.join("run.mcap")).unwrap();
+        let counts = log.message_counts();
+        let want = logged_samples(&s, 100.0);
+        for topic in [
+            "/object/pose",
+            "/object/velocity",
+            "/reference",
+            "/tracking_error",
+            "/control/wrench",
+            "/control/sigma",
+            "/observer/theta",
+            "/observer/theta_lumped",
+            "/arms/left/joint_state",
+            "/arms/right/joint_state",
+            "/grasp/forces",
+            "/grasp/internal_forces",
+        ] {
+            assert_eq!(counts.get(topic), Some(&want), "{topic}: {counts:?}");
+            let msgs = log.messages(topic).unwrap();
+            let times: Vec<u64> = msgs.iter().map(|m| m.log_time).collect();
+            assert_eq!(times.last(), Some(&t_ns), "{topic}");
+            assert!(times.windows(2).all(|w| w[0] < w[1]), "{topic}: {times:?}");
+        }
+        let tf = counts.get("/tf").copied().unwrap_or(0);
+        assert_eq!(tf, if frames { want } else { 0 });
+        if frames {
+            let last = log.messages("/tf").unwrap().pop().unwrap();
+            assert_eq!(last.log_time, t_ns);
+        }
+        // The last pose logged is the state the stepped simulation ends in, bit for bit.
+        let last = log.messages("/object/pose").unwrap().pop().unwrap().value;
+        let logged: Vec<f64> = ["x", "y", "theta"]
+            .iter()
+            .map(|k| last[*k].as_f64().unwrap())
+            .collect();
+        assert_eq!(logged, sim.object_pose(), "T = {duration}");
+        let mut q = Vec::new();
+        for arm in ["left", "right"] {
+            let topic = format!("/arms/{arm}/joint_state");
+            let ch = log.channels().iter().find(|c| c.topic == topic).unwrap();
+            let js = log.messages(&topic).unwrap().pop().unwrap().value;
+            for j in ch.metadata["joints"].split(',') {
+                q.push(js["position"][j].as_f64().unwrap());
+            }
+        }
+        assert_eq!(q, sim.joint_positions());
+        // The embedded summary counts the final sample too.
+        let embedded: serde_json::Value =
+            serde_json::from_slice(&log.attachment("summary.json").unwrap().data).unwrap();
+        assert_eq!(embedded["mcap_messages"], counts.values().sum::<u64>());
+        assert_eq!(embedded["mcap_messages"], run.summary.mcap_messages);
+    }
 }

@@ -62,6 +62,12 @@ pub fn check_layout(run_dir: &std::path::Path) -> usize {
     n
 }
 
+/// The samples a complete run of `duration` s logs at `rate` Hz when the duration is a whole
+/// number of log periods (docs/mcap.md): t = 0, 1/rate, … up to T, both ends included.
+pub fn logged_samples(duration: f64, rate: f64) -> u64 {
+    (duration * rate).round() as u64 + 1
+}
+
 /// A scenario file `dir/<name>.toml` that includes `examples/<example>/common.toml`, named `name`,
 /// running `controller` (or the example's default) for `duration` s.
 pub fn short_scenario(
