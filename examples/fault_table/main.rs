@@ -73,6 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let options = LoadOptions {
             controller: None,
             sets: &sets,
+            relocate: None,
         };
         let s = Scenario::load_with(&file, &options)?;
         let out = run_scenario(&s, RunOptions::default())?;

@@ -1,16 +1,17 @@
 //! `coop run SCENARIO.toml [--out DIR] [--controller NAME] [--force]`: runs a scenario with a
 //! progress bar, writes `DIR/run.mcap` and `DIR/summary.json` (default `DIR` =
 //! `runs/<scenario>/<controller>`), and prints a short summary. A `DIR` that holds a previous run
-//! is refused unless `--force`. The run itself is coop-sim's `run_scenario` (a `Simulation` with
+//! is refused unless `--force`. `coop run --from RUN.mcap` re-runs the scenario attached to a log
+//! (coop-sim's `inputs`: its files extracted into `DIR/inputs/`, its recorded options applied). The run itself is coop-sim's `run_scenario` (a `Simulation` with
 //! the default sinks).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use clap::Args;
 use coop_sim::{
-    run_scenario, LoadOptions, Override, RunOptions, Scenario, ScenarioError, SimError,
+    run_scenario, LoadOptions, Override, Relocation, RunOptions, Scenario, ScenarioError, SimError,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use signal_hook::consts::{SIGINT, SIGTERM};
@@ -19,8 +20,14 @@ use signal_hook::consts::{SIGINT, SIGTERM};
 #[derive(Debug, Clone, Args)]
 pub struct RunArgs {
     /// Scenario file (TOML; see docs/scenario.md).
-    pub scenario: PathBuf,
-    /// Output directory for run.mcap and summary.json (default: runs/<scenario name>/<controller>).
+    #[arg(required_unless_present = "from", conflicts_with = "from")]
+    pub scenario: Option<PathBuf>,
+    /// Re-run the scenario attached to a run log (its input files, `--controller` and overrides),
+    /// extracted into DIR/inputs/; further --set / --controller / --log-rate apply on top.
+    #[arg(long, value_name = "RUN.mcap")]
+    pub from: Option<PathBuf>,
+    /// Output directory for run.mcap and summary.json (default: runs/<scenario name>/<controller>;
+    /// with --from, `rerun` beside the log).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Replace a previous run in the output directory (refused without it).
@@ -109,23 +116,140 @@ fn fmt_axes(names: &[String], v: &[f64]) -> String {
 /// Loads `path` with the `--controller`, `--set KEY=VALUE` and `--allow-long` options of `coop run` and `coop
 /// check` (one path: `Scenario::load_with` validates both as it validates the file).
 pub fn load_scenario(
-    path: &std::path::Path,
+    path: &Path,
     controller: Option<&str>,
     sets: &[String],
     allow_long: bool,
 ) -> Result<Scenario, ScenarioError> {
-    let mut sets = sets
-        .iter()
-        .map(|s| Override::parse(s))
-        .collect::<Result<Vec<_>, _>>()?;
+    load_with(path, controller, Vec::new(), sets, allow_long, None)
+}
+
+/// [`load_scenario`] after the overrides `first` (a log's recorded ones), reading moved inputs
+/// through `relocate`.
+fn load_with(
+    path: &Path,
+    controller: Option<&str>,
+    mut first: Vec<Override>,
+    sets: &[String],
+    allow_long: bool,
+    relocate: Option<&Relocation>,
+) -> Result<Scenario, ScenarioError> {
+    for s in sets {
+        first.push(Override::parse(s)?);
+    }
     if allow_long {
-        sets.push(Override::allow_long());
+        first.push(Override::allow_long());
     }
     let options = LoadOptions {
         controller,
-        sets: &sets,
+        sets: &first,
+        relocate,
     };
     Scenario::load_with(path, &options)
+}
+
+/// A directory that holds a previous run is refused unless `force`.
+fn check_previous(out: &Path, force: bool) -> Result<(), RunError> {
+    if force {
+        return Ok(());
+    }
+    match ["summary.json", "run.mcap", "inputs"]
+        .into_iter()
+        .find(|f| out.join(f).exists())
+    {
+        Some(file) => Err(RunError::PreviousRun {
+            dir: out.display().to_string(),
+            file,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// `coop run --from LOG`: the log's inputs extracted into `<out>/inputs/`, loaded with the
+/// recorded `--controller` and overrides (then the command line's), checked to read nothing
+/// else. Returns the scenario and the output directory.
+fn from_log(args: &RunArgs, log: &Path) -> Result<(Scenario, PathBuf), RunError> {
+    let inputs_err = |message: String| {
+        RunError::Sim(SimError::Inputs {
+            file: log.to_path_buf(),
+            message,
+        })
+    };
+    if !log.is_file() {
+        return Err(inputs_err("no such file".into()));
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| log.parent().unwrap_or(Path::new("")).join("rerun"));
+    let same = |a: &Path, b: &Path| {
+        std::fs::canonicalize(a)
+            .ok()
+            .is_some_and(|a| std::fs::canonicalize(b).ok() == Some(a))
+    };
+    if same(&out.join("run.mcap"), log) {
+        return Err(inputs_err(format!(
+            "the output directory `{}` is the log's own: choose another --out",
+            out.display()
+        )));
+    }
+    check_previous(&out, args.force)?;
+    let dir = out.join("inputs");
+    if args.force && dir.exists() {
+        std::fs::remove_dir_all(&dir)
+            .map_err(|e| inputs_err(format!("cannot remove `{}`: {e}", dir.display())))?;
+    }
+    // What this creates it removes again when the log cannot be re-run.
+    let made = from_inputs(args, log, &dir);
+    if made.is_err() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    Ok((made?, out))
+}
+
+/// The scenario of the log `log`, extracted into `dir` and loaded (see [`from_log`]).
+fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, RunError> {
+    let ex = coop_sim::inputs::extract(log, dir)?;
+    let recorded = ex
+        .loaded_with
+        .sets
+        .iter()
+        .map(|t| {
+            Override::parse(t).map(|mut o| {
+                o.origin = format!("{}: recorded override {t}", log.display());
+                o
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(SimError::from)?;
+    let controller = args
+        .controller
+        .as_deref()
+        .or(ex.loaded_with.controller.as_deref());
+    let s = load_with(
+        &ex.scenario,
+        controller,
+        recorded,
+        &args.set,
+        args.allow_long,
+        Some(&ex.relocation),
+    )
+    .map_err(SimError::from)?;
+    let root = coop_sim::inputs::normalize(dir);
+    let read = s.files.iter().chain([&s.object.file]);
+    if let Some(f) = read
+        .chain(s.arms.iter().map(|a| &a.urdf))
+        .find(|f| !coop_sim::inputs::normalize(f).starts_with(&root))
+    {
+        return Err(RunError::Sim(SimError::Inputs {
+            file: log.to_path_buf(),
+            message: format!(
+                "its scenario reads `{}`, which is not among the attached inputs",
+                f.display()
+            ),
+        }));
+    }
+    Ok(s)
 }
 
 /// SIGINT and SIGTERM set the returned flag (the run stops at its next control step and finishes
@@ -157,13 +281,25 @@ impl RunError {
 
 /// Runs `coop run`.
 pub fn run(args: RunArgs) -> Result<(), RunError> {
-    let mut scenario = load_scenario(
-        &args.scenario,
-        args.controller.as_deref(),
-        &args.set,
-        args.allow_long,
-    )
-    .map_err(SimError::from)?;
+    let (mut scenario, out) = match (&args.from, &args.scenario) {
+        (Some(log), _) => from_log(&args, log)?,
+        (None, Some(path)) => {
+            let s = load_scenario(path, args.controller.as_deref(), &args.set, args.allow_long)
+                .map_err(SimError::from)?;
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("runs").join(&s.name).join(&s.controller));
+            check_previous(&out, args.force)?;
+            (s, out)
+        }
+        (None, None) => {
+            return Err(RunError::Flag {
+                flag: "SCENARIO",
+                message: "give a scenario file or --from RUN.mcap".into(),
+            })
+        }
+    };
     if let Some(rate) = args.log_rate {
         scenario.set_log_rate(rate).map_err(|e| match e {
             ScenarioError::Invalid { message, .. } => RunError::Flag {
@@ -175,22 +311,6 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
     }
     if let Some(w) = scenario.log_rate_warning() {
         eprintln!("warning: {w}");
-    }
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs")
-            .join(&scenario.name)
-            .join(&scenario.controller)
-    });
-    if !args.force {
-        if let Some(file) = ["summary.json", "run.mcap"]
-            .into_iter()
-            .find(|f| out.join(f).exists())
-        {
-            return Err(RunError::PreviousRun {
-                dir: out.display().to_string(),
-                file,
-            });
-        }
     }
     let bar = if args.quiet {
         ProgressBar::hidden()

@@ -103,6 +103,7 @@ impl PyScenario {
         let options = coop_sim::LoadOptions {
             controller,
             sets: &sets,
+            relocate: None,
         };
         let inner = Scenario::load_with(&path, &options).map_err(scenario_err)?;
         Ok(PyScenario { inner })

@@ -159,4 +159,12 @@ pub enum SimError {
     /// Writing the log or the summary failed.
     #[error("output: {0}")]
     Output(String),
+    /// A run log's inputs cannot be extracted or re-run (`coop run --from`).
+    #[error("{}: {message}", file.display())]
+    Inputs {
+        /// The log.
+        file: std::path::PathBuf,
+        /// What is missing or refused.
+        message: String,
+    },
 }

@@ -27,6 +27,7 @@ pub mod disturbance;
 mod error;
 pub mod faults;
 pub mod feasibility;
+pub mod inputs;
 pub mod integrator;
 pub mod mcap_sink;
 pub mod metrics;
@@ -47,5 +48,5 @@ pub use mcap_sink::{log_interval, McapSink, LUMPED_TOPIC};
 pub use metrics::{Event, Summary};
 pub use run::{run_scenario, RunOptions, RunOutcome};
 
-pub use scenario::{LoadOptions, Override, Scenario};
+pub use scenario::{LoadOptions, LoadRecord, Override, Relocation, Scenario};
 pub use simulation::{AsAny, Simulation, Sink, SinkId, StepView, Trace, TraceSink};

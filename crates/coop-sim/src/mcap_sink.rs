@@ -87,24 +87,8 @@ impl McapSink {
         };
         let lay = layout(sim, space);
         let mut log = RunLog::create(path, &lay).map_err(out_err)?;
-        // Every input file, each once, under its file name (made unique): the scenario with its
-        // includes and the object file (TOML), the URDFs.
-        let mut names: Vec<String> = Vec::new();
-        let mut seen: Vec<&Path> = Vec::new();
-        for f in s.files.iter().chain([&s.object.file]) {
-            if !seen.contains(&f.as_path()) {
-                seen.push(f);
-                let name = attachment_name(&mut names, f);
-                log.attach_scenario(&name, f).map_err(out_err)?;
-            }
-        }
-        for a in &s.arms {
-            if !seen.contains(&a.urdf.as_path()) {
-                seen.push(&a.urdf);
-                let name = attachment_name(&mut names, &a.urdf);
-                log.attach_urdf(&name, &a.urdf).map_err(out_err)?;
-            }
-        }
+        // Every input file, each once, and where it came from (crate::inputs).
+        crate::inputs::attach(&mut log, s)?;
         let links_per_arm = lay.arms.iter().map(|a| a.links.len()).collect::<Vec<_>>();
         let total = 1 + links_per_arm.iter().sum::<usize>();
         let every = log_interval(rate, sim.control_period());
@@ -310,25 +294,4 @@ impl McapSink {
 /// 1 / (interval · control_period); [`crate::Scenario::log_rate_warning`] says when it differs.
 pub fn log_interval(rate: f64, control_period: f64) -> u64 {
     ((1.0 / (rate * control_period)).round() as u64).max(1)
-}
-
-/// The file name of `path`, with `_2`, `_3`, … before the extension when `taken` has it already
-/// (two includes named `common.toml` in different folders); recorded in `taken`.
-fn attachment_name(taken: &mut Vec<String>, path: &Path) -> String {
-    let stem = path
-        .file_stem()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "file".into());
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    let mut name = format!("{stem}{ext}");
-    let mut k = 2;
-    while taken.contains(&name) {
-        name = format!("{stem}_{k}{ext}");
-        k += 1;
-    }
-    taken.push(name.clone());
-    name
 }

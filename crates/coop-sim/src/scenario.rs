@@ -28,6 +28,45 @@ pub struct LoadOptions<'a> {
     pub controller: Option<&'a str>,
     /// Overrides applied in order after the includes are merged (a sweep's keys, `KEY=VALUE` texts).
     pub sets: &'a [Override],
+    /// Where a run's input files were extracted to (`coop run --from`): absolute references into
+    /// the original tree read the extracted copies instead.
+    pub relocate: Option<&'a Relocation>,
+}
+
+/// Input files moved from the tree under `from` to `to` (a log's attachments extracted with
+/// their layout, [`crate::inputs`]): a path the files name absolutely, lexically inside `from`,
+/// is read at the same place under `to`. Relative references need nothing (the layout is kept).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Relocation {
+    /// The original tree (absolute, without `.` or `..`).
+    pub from: PathBuf,
+    /// Where it is now.
+    pub to: PathBuf,
+}
+
+impl Relocation {
+    /// `p` moved, when it is an absolute path inside `from`.
+    fn apply(&self, p: &Path) -> Option<PathBuf> {
+        if !p.is_absolute() {
+            return None;
+        }
+        let rest = crate::inputs::normalize(p)
+            .strip_prefix(&self.from)
+            .ok()?
+            .to_path_buf();
+        Some(self.to.join(rest))
+    }
+}
+
+/// How a [`Scenario`] was loaded beyond its files: the options that change it, recorded in the
+/// run's log (`coop run --from` applies them again).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LoadRecord {
+    /// The `--controller` given, if any.
+    pub controller: Option<String>,
+    /// Every override applied, in order, as `KEY=VALUE` (VALUE a TOML value): `--set`,
+    /// `--allow-long`, a sweep's keys, `--log-rate` (as `logging.rate`).
+    pub sets: Vec<String>,
 }
 
 /// `include = "a.toml"` or `include = ["a.toml", "b.toml"]`.
@@ -356,6 +395,8 @@ pub struct Scenario {
     pub simulation: SimulationSpec,
     /// Logging settings.
     pub logging: LoggingSpec,
+    /// The load options that shaped it.
+    pub loaded_with: LoadRecord,
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -452,8 +493,10 @@ fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> ScenarioError {
     }
 }
 
-fn resolve(base: &Path, p: &Path) -> PathBuf {
-    if p.is_absolute() {
+pub(crate) fn resolve(base: &Path, p: &Path, relocate: Option<&Relocation>) -> PathBuf {
+    if let Some(moved) = relocate.and_then(|r| r.apply(p)) {
+        moved
+    } else if p.is_absolute() {
         p.to_path_buf()
     } else {
         base.join(p)
@@ -510,6 +553,7 @@ fn merge_controllers(
 fn read_file(
     path: &Path,
     what: &'static str,
+    relocate: Option<&Relocation>,
     stack: &mut Vec<PathBuf>,
     out: &mut Vec<Loaded>,
 ) -> Result<(), ScenarioError> {
@@ -528,11 +572,11 @@ fn read_file(
     let mut file: ScenarioFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     if let Some(o) = &mut file.object {
-        o.file = resolve(&dir, &o.file);
+        o.file = resolve(&dir, &o.file, relocate);
     }
     if let Some(arms) = &mut file.arms {
         for a in arms {
-            a.urdf = resolve(&dir, &a.urdf);
+            a.urdf = resolve(&dir, &a.urdf, relocate);
         }
     }
     let includes = match std::mem::take(&mut file.include) {
@@ -542,7 +586,8 @@ fn read_file(
     };
     stack.push(canon);
     for inc in includes {
-        read_file(&resolve(&dir, Path::new(&inc)), "include", stack, out)?;
+        let inc = resolve(&dir, Path::new(&inc), relocate);
+        read_file(&inc, "include", relocate, stack, out)?;
     }
     stack.pop();
     out.push(Loaded {
@@ -594,7 +639,7 @@ impl Scenario {
     ) -> Result<Scenario, ScenarioError> {
         let options = LoadOptions {
             controller: controller_override,
-            sets: &[],
+            ..LoadOptions::default()
         };
         Scenario::load_with(path, &options)
     }
@@ -608,7 +653,13 @@ impl Scenario {
         let controller_override = options.controller;
         let path = path.as_ref();
         let mut loaded = Vec::new();
-        read_file(path, "scenario", &mut Vec::new(), &mut loaded)?;
+        read_file(
+            path,
+            "scenario",
+            options.relocate,
+            &mut Vec::new(),
+            &mut loaded,
+        )?;
         let top = path.to_path_buf();
         let mut m = ScenarioFile::default();
         let mut sim = SimulationSpecFile::default();
@@ -644,6 +695,7 @@ impl Scenario {
             logging: &mut log,
             controllers: &mut controllers,
             reference: &mut reference,
+            relocate: options.relocate,
         };
         overrides::apply(&mut merged, options.sets)?;
         let missing = |key: &str| ScenarioError::Missing {
@@ -727,6 +779,14 @@ impl Scenario {
             faults: m.faults.clone().unwrap_or_default(),
             simulation,
             logging,
+            loaded_with: LoadRecord {
+                controller: controller_override.map(str::to_string),
+                sets: options
+                    .sets
+                    .iter()
+                    .map(|o| format!("{}={}", o.key, o.value))
+                    .collect(),
+            },
         };
         crate::validate::scenario_values(&scenario)?;
         Ok(scenario)
@@ -740,6 +800,8 @@ impl Scenario {
             message,
         })?;
         self.logging.rate = rate;
+        let value = toml::Value::Float(rate);
+        self.loaded_with.sets.push(format!("logging.rate={value}"));
         Ok(())
     }
 

@@ -680,6 +680,7 @@ impl Sweep {
                 &LoadOptions {
                     controller: None,
                     sets: &sets,
+                    relocate: None,
                 },
             ) {
                 Err(e @ ScenarioError::Override { .. }) => Err(SweepError::Scenario {
@@ -737,6 +738,7 @@ impl Sweep {
             &LoadOptions {
                 controller: None,
                 sets: &self.set,
+                relocate: None,
             },
         )
         .map_err(|source| SweepError::Scenario {
@@ -964,6 +966,7 @@ pub fn run_entry(
             &LoadOptions {
                 controller: None,
                 sets: &sets,
+                relocate: None,
             },
         )?;
         let opts = RunOptions {

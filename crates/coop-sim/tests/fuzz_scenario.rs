@@ -202,6 +202,7 @@ fn exercise(top: &Path, sets: &[Override]) {
     let options = LoadOptions {
         controller: None,
         sets,
+        relocate: None,
     };
     let Ok(s) = Scenario::load_with(top, &options) else {
         return;

@@ -15,6 +15,7 @@ fn load(sets: &[&str]) -> Result<Scenario, ScenarioError> {
         &LoadOptions {
             controller: None,
             sets: &sets,
+            relocate: None,
         },
     )
 }
@@ -76,6 +77,7 @@ fn overrides_set_one_key_and_keep_the_rest() {
         &LoadOptions {
             controller: Some("ftismc_tuned"),
             sets: &sets,
+            relocate: None,
         },
     )
     .unwrap();

@@ -116,6 +116,8 @@ pub(super) struct Merged<'a> {
     pub controllers: &'a mut BTreeMap<String, ControllerEntry>,
     /// `[reference]`.
     pub reference: &'a mut Option<RawSection>,
+    /// Where the input files were moved ([`super::Relocation`]).
+    pub relocate: Option<&'a super::Relocation>,
 }
 
 /// Applies `sets` in order.
@@ -154,7 +156,7 @@ fn apply_one(m: &mut Merged, o: &Override) -> Result<(), String> {
         "object" => {
             let mut new: ObjectSpec = set_typed(f.object.as_ref(), rest, value)?;
             if f.object.as_ref().map(|o| &o.file) != Some(&new.file) {
-                new.file = resolve(dir, &new.file);
+                new.file = resolve(dir, &new.file, m.relocate);
             }
             f.object = Some(new);
             Ok(())
@@ -164,7 +166,7 @@ fn apply_one(m: &mut Merged, o: &Override) -> Result<(), String> {
             let old = f.arms.as_deref().unwrap_or(&[]);
             for (i, a) in new.iter_mut().enumerate() {
                 if old.get(i).map(|o| &o.urdf) != Some(&a.urdf) {
-                    a.urdf = resolve(dir, &a.urdf);
+                    a.urdf = resolve(dir, &a.urdf, m.relocate);
                 }
             }
             f.arms = Some(new);
