@@ -29,7 +29,7 @@ struct Cli {
 enum Command {
     /// Run a scenario: writes DIR/run.mcap and DIR/summary.json and prints a summary.
     #[command(
-        after_help = "Example:\n  coop run examples/dual_two_link/ftismc_tuned.toml --out runs/dual_two_link/ftismc_tuned"
+        after_help = "Example:\n  coop run examples/dual_two_link/ftismc_tuned.toml --out runs/dual_two_link/ftismc_tuned\n  coop run --from runs/dual_two_link/ftismc_tuned/run.mcap   # again, into .../ftismc_tuned/rerun"
     )]
     Run(cmd_run::RunArgs),
     /// Figures (PNG and SVG) of one or more runs, read back from their MCAP logs.
