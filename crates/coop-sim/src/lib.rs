@@ -27,6 +27,7 @@ pub mod disturbance;
 mod error;
 pub mod faults;
 pub mod feasibility;
+pub mod inputs;
 pub mod integrator;
 pub mod mcap_sink;
 pub mod metrics;
@@ -43,9 +44,9 @@ pub mod validate;
 
 pub use cooperative::CooperativeController;
 pub use error::{ScenarioError, SimError};
-pub use mcap_sink::{McapSink, LUMPED_TOPIC};
+pub use mcap_sink::{log_interval, McapSink, LUMPED_TOPIC};
 pub use metrics::{Event, Summary};
 pub use run::{run_scenario, RunOptions, RunOutcome};
 
-pub use scenario::{LoadOptions, Override, Scenario};
+pub use scenario::{LoadOptions, LoadRecord, Override, Relocation, Scenario};
 pub use simulation::{AsAny, Simulation, Sink, SinkId, StepView, Trace, TraceSink};

@@ -79,12 +79,15 @@ fn layout(sim: &Simulation, space: ObjectSpace) -> Result<(RunLayout, Vec<ChainL
     Ok((layout, links))
 }
 
-/// Writes `run.mcap`: every channel each `every`-th step, events as they happen, the scenario
-/// files and URDFs as attachments, the summary at the end. A valid file also when dropped early.
+/// Writes `run.mcap`: every channel at each `every`-th control step (k = 0, every, 2·every, … <
+/// N) and at the final state (t = T = N · dt) of a run that reached its duration, events as they
+/// happen, the scenario files and URDFs as attachments, the summary at the end. A valid file also
+/// when dropped early.
 pub struct McapSink {
     log: RunLog,
     path: PathBuf,
     every: u64,
+    final_k: u64,
     frames: bool,
     space: ObjectSpace,
     poses: Vec<Isometry3<f64>>,
@@ -105,24 +108,8 @@ impl McapSink {
         };
         let (lay, links) = layout(sim, space)?;
         let mut log = RunLog::create(path, &lay).map_err(out_err)?;
-        // Every input file, each once, under its file name (made unique): the scenario with its
-        // includes and the object file (TOML), the URDFs.
-        let mut names: Vec<String> = Vec::new();
-        let mut seen: Vec<&Path> = Vec::new();
-        for f in s.files.iter().chain([&s.object.file]) {
-            if !seen.contains(&f.as_path()) {
-                seen.push(f);
-                let name = attachment_name(&mut names, f);
-                log.attach_scenario(&name, f).map_err(out_err)?;
-            }
-        }
-        for a in &s.arms {
-            if !seen.contains(&a.urdf.as_path()) {
-                seen.push(&a.urdf);
-                let name = attachment_name(&mut names, &a.urdf);
-                log.attach_urdf(&name, &a.urdf).map_err(out_err)?;
-            }
-        }
+        // Every input file, each once, and where it came from (crate::inputs).
+        crate::inputs::attach(&mut log, s)?;
         let total = 1 + links.iter().map(ChainLinks::len).sum::<usize>();
         let every = log_interval(rate, sim.control_period());
         let lumped = match sim.has_observer() {
@@ -133,6 +120,7 @@ impl McapSink {
             log,
             path: path.to_path_buf(),
             every,
+            final_k: sim.steps().1,
             frames: s.logging.frame_transforms,
             space,
             poses: vec![Isometry3::identity(); total],
@@ -162,6 +150,17 @@ impl McapSink {
             idx += links.len();
         }
         self.log.frames(tn, &self.poses).map_err(out_err)
+    }
+
+    /// The events raised since the previous view, at its time; returns that time in ns.
+    fn write_events(&mut self, s: &StepView<'_>) -> Result<u64, SimError> {
+        let tn = to_ns(s.t);
+        for ev in s.events {
+            self.log
+                .event(tn, level(&ev.kind), &format!("{}: {}", ev.kind, ev.message))
+                .map_err(out_err)?;
+        }
+        Ok(tn)
     }
 
     fn write_sample(&mut self, tn: u64, s: &StepView<'_>) -> Result<(), SimError> {
@@ -237,20 +236,22 @@ fn level(kind: &str) -> LogLevel {
 
 impl Sink for McapSink {
     fn wants_link_poses(&self, k: u64) -> bool {
-        self.frames && k % self.every == 0
+        self.frames && (k % self.every == 0 || k == self.final_k)
     }
 
     fn record(&mut self, s: &StepView<'_>) -> Result<(), SimError> {
-        let tn = to_ns(s.t);
-        for ev in s.events {
-            self.log
-                .event(tn, level(&ev.kind), &format!("{}: {}", ev.kind, ev.message))
-                .map_err(out_err)?;
-        }
+        let tn = self.write_events(s)?;
         if s.k % self.every == 0 {
             self.write_sample(tn, s)?;
         }
         Ok(())
+    }
+
+    fn record_final(&mut self, s: &StepView<'_>) -> Result<(), SimError> {
+        // The state at T, off the grid or on it: the grid's samples are those of the control
+        // steps 0 … N − 1, so T = N · dt is never logged twice.
+        let tn = self.write_events(s)?;
+        self.write_sample(tn, s)
     }
 
     fn finish(
@@ -311,25 +312,4 @@ impl McapSink {
 /// 1 / (interval · control_period); [`crate::Scenario::log_rate_warning`] says when it differs.
 pub fn log_interval(rate: f64, control_period: f64) -> u64 {
     ((1.0 / (rate * control_period)).round() as u64).max(1)
-}
-
-/// The file name of `path`, with `_2`, `_3`, … before the extension when `taken` has it already
-/// (two includes named `common.toml` in different folders); recorded in `taken`.
-fn attachment_name(taken: &mut Vec<String>, path: &Path) -> String {
-    let stem = path
-        .file_stem()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "file".into());
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    let mut name = format!("{stem}{ext}");
-    let mut k = 2;
-    while taken.contains(&name) {
-        name = format!("{stem}_{k}{ext}");
-        k += 1;
-    }
-    taken.push(name.clone());
-    name
 }
