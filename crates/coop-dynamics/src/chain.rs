@@ -194,15 +194,7 @@ impl Chain {
         base: &str,
         tip: &str,
     ) -> Result<Chain, UrdfError> {
-        let path = path.as_ref();
-        let xml = crate::input::read_text(path).map_err(|source| UrdfError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Chain::from_urdf_str(&xml, base, tip).map_err(|e| UrdfError::InFile {
-            path: path.to_path_buf(),
-            source: Box::new(e),
-        })
+        crate::urdf::with_urdf_file(path.as_ref(), |xml| Chain::from_urdf_str(xml, base, tip))
     }
 
     /// Loads the chain `base` → `tip` from a URDF document held in a string.

@@ -12,7 +12,7 @@ use nalgebra::Isometry3;
 use std::path::Path;
 
 use crate::spatial::isometry;
-use crate::urdf::{check_document, joint_origin, Frame, Tree};
+use crate::urdf::{joint_origin, parse_document, Frame, Tree};
 use crate::{Chain, DynamicsError, UrdfError, Workspace};
 
 /// The links of a chain's URDF that move with it, each with its URDF parent, and the rigid offset
@@ -41,23 +41,14 @@ impl ChainLinks {
         base: &str,
         tip: &str,
     ) -> Result<ChainLinks, UrdfError> {
-        let path = path.as_ref();
-        let xml = crate::input::read_text(path).map_err(|source| UrdfError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        ChainLinks::from_urdf_str(&xml, base, tip).map_err(|e| UrdfError::InFile {
-            path: path.to_path_buf(),
-            source: Box::new(e),
+        crate::urdf::with_urdf_file(path.as_ref(), |xml| {
+            ChainLinks::from_urdf_str(xml, base, tip)
         })
     }
 
     /// The links of the chain `base` → `tip` of a URDF document held in a string.
     pub fn from_urdf_str(xml: &str, base: &str, tip: &str) -> Result<ChainLinks, UrdfError> {
-        check_document(xml)?;
-        let robot = urdf_rs::read_from_string(xml).map_err(|e| UrdfError::Parse {
-            message: e.to_string(),
-        })?;
+        let robot = parse_document(xml)?;
         let tree = Tree::new(&robot)?;
         let path = tree.path(&robot, base, tip)?;
         let base_i = tree.link_index[base];

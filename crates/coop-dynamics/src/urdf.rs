@@ -272,12 +272,34 @@ fn internal_dtd(xml: &str) -> Option<(String, bool)> {
     }
 }
 
+/// Reads a URDF file (bounded, `crate::input::read_text`) and gives its text to `parse`; errors
+/// of either name the file. The one file path of [`Chain::from_urdf_file`] and
+/// `ChainLinks::from_urdf_file`.
+pub(crate) fn with_urdf_file<T>(
+    path: &std::path::Path,
+    parse: impl FnOnce(&str) -> Result<T, UrdfError>,
+) -> Result<T, UrdfError> {
+    let xml = crate::input::read_text(path).map_err(|source| UrdfError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&xml).map_err(|e| UrdfError::InFile {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    })
+}
+
+/// A URDF document checked (`check_document`) and parsed by urdf-rs.
+pub(crate) fn parse_document(xml: &str) -> Result<urdf_rs::Robot, UrdfError> {
+    check_document(xml)?;
+    urdf_rs::read_from_string(xml).map_err(|e| UrdfError::Parse {
+        message: e.to_string(),
+    })
+}
+
 /// Builds the chain `base` → `tip` from a URDF document.
 pub(crate) fn build_chain(xml: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
-    check_document(xml)?;
-    let robot = urdf_rs::read_from_string(xml).map_err(|e| UrdfError::Parse {
-        message: e.to_string(),
-    })?;
+    let robot = parse_document(xml)?;
     let tree = Tree::new(&robot)?;
     let path = tree.path(&robot, base, tip)?;
     let (links, joints) = (&robot.links, &robot.joints);
