@@ -498,14 +498,10 @@ pub(crate) fn render(
         file: file.to_path_buf(),
         message,
     };
-    draw_figure(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        fig,
-        &plan,
-        &g,
-        zoom,
-    )
-    .map_err(|m| draw_err(&png, m))?;
+    let dpi = (style == Style::Paper).then_some(crate::layout::PAPER_DPI);
+    write_png(&png, size, dpi, |area| {
+        draw_figure(area, fig, &plan, &g, zoom)
+    })?;
     draw_figure(
         SVGBackend::new(&svg, size).into_drawing_area(),
         fig,
@@ -515,6 +511,42 @@ pub(crate) fn render(
     )
     .map_err(|m| draw_err(&svg, m))?;
     Ok(vec![png, svg])
+}
+
+/// Draws with `draw` into an RGB buffer of `size` and writes it to `path` as a PNG, with its
+/// resolution (`dpi`, pixels per inch) recorded when given, so that a document places a paper-style
+/// figure at its intended width.
+pub(crate) fn write_png(
+    path: &Path,
+    size: (u32, u32),
+    dpi: Option<f64>,
+    draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<(), PlotError> {
+    let draw_err = |message: String| PlotError::Draw {
+        file: path.to_path_buf(),
+        message,
+    };
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err)?;
+    let file = std::fs::File::create(path).map_err(|e| draw_err(e.to_string()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    if let Some(dpi) = dpi {
+        let per_metre = (dpi / 0.0254).round() as u32;
+        encoder.set_pixel_dims(Some(png::PixelDimensions {
+            xppu: per_metre,
+            yppu: per_metre,
+            unit: png::Unit::Meter,
+        }));
+    }
+    let mut writer = encoder
+        .write_header()
+        .map_err(|e| draw_err(e.to_string()))?;
+    writer
+        .write_image_data(&rgb)
+        .and_then(|()| writer.finish())
+        .map_err(|e| draw_err(e.to_string()))
 }
 
 #[cfg(test)]

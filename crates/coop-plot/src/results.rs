@@ -226,12 +226,7 @@ pub fn plot_results(
         let file = file.to_path_buf();
         move |message: String| PlotError::Draw { file, message }
     };
-    draw(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        &data,
-        spec,
-    )
-    .map_err(err(&png))?;
+    crate::draw::write_png(&png, size, None, |area| draw(area, &data, spec))?;
     draw(SVGBackend::new(&svg, size).into_drawing_area(), &data, spec).map_err(err(&svg))?;
     Ok(vec![png, svg])
 }

@@ -342,6 +342,22 @@ fn paper_style() {
         .filter(|f| f.extension().is_some_and(|e| e == "png"))
     {
         assert_eq!(png_size(f).0, 1050, "{}: 3.5 in at 300 dpi", f.display());
+        // The file says so (pHYs), so that a document places it at 3.5 in, and decodes whole.
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(f).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let dims = reader.info().pixel_dims.expect("a pHYs chunk");
+        assert_eq!(
+            (dims.xppu, dims.yppu, dims.unit),
+            (11811, 11811, png::Unit::Meter)
+        );
+        let mut pixels = vec![0; reader.output_buffer_size()];
+        let frame = reader.next_frame(&mut pixels).unwrap();
+        assert_eq!(frame.color_type, png::ColorType::Rgb);
+        assert!(
+            pixels.chunks(3).any(|p| p != [255, 255, 255]),
+            "{}: blank",
+            f.display()
+        );
     }
     // Three time panels (x, y, θ) against two (two arms), the same two-entry legend strip.
     let (_, h3) = png_size(&out.join("tracking_error.png"));
