@@ -235,6 +235,13 @@ impl LogFile {
             path: path.clone(),
             source,
         })?;
+        LogFile::from_bytes(data, path)
+    }
+
+    /// Reads a log already in memory (a download, a buffer), as [`LogFile::open`] reads a file:
+    /// `path` names it in errors and is what [`LogFile::path`] returns.
+    pub fn from_bytes(data: Vec<u8>, path: impl Into<PathBuf>) -> Result<LogFile, LogError> {
+        let path = path.into();
         let mcap_err = |action: &str, source| LogError::Mcap {
             action: action.to_string(),
             path: path.clone(),

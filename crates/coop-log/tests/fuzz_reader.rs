@@ -4,15 +4,16 @@
 //! must read or fail with an error — never panic — and every channel of a file that opens must
 //! give its messages or an error.
 //!
-//! `cargo test --workspace --test fuzz_reader` runs 128 cases; `COOP_FUZZ_CASES=1000000 cargo test
-//! --release --workspace --test fuzz_reader` runs a million. A failing case is shrunk and kept by
+//! `cargo test -p coop-log --test integration fuzz_reader::` runs 128 cases;
+//! `COOP_FUZZ_CASES=1000000 cargo test --release --workspace --test integration fuzz_reader::`
+//! runs a million. A failing case is shrunk and kept by
 //! proptest in tests/fuzz_reader.proptest-regressions (committed).
 use std::path::PathBuf;
 
 use coop_log::{LoggerOptions, RunLog};
 use proptest::prelude::*;
 
-mod common;
+use crate::common;
 
 fn cases() -> u32 {
     std::env::var("COOP_FUZZ_CASES")
@@ -170,16 +171,17 @@ fn a_huge_length_anywhere_is_an_error_not_an_abort() {
     for at in 0..valid.len() - 8 {
         let mut bad = valid.clone();
         bad[at..at + 8].copy_from_slice(&0x2222_2222_2222_2222u64.to_le_bytes());
-        std::fs::write(&m, &bad).unwrap();
-        match coop_log::read(&m) {
+        // In memory (the reader is the same as for a file): ~40 000 mutants without writing each.
+        if at % 16 == 0 {
+            std::fs::write(&m, &bad).unwrap();
+            let _ = coop_log::recover(&m, d.join("plain_recovered.mcap"));
+        }
+        match coop_log::LogFile::from_bytes(bad, &m) {
             Ok(log) => {
                 let topics: Vec<&str> = log.channels().iter().map(|c| c.topic.as_str()).collect();
                 let _ = log.messages_of(&topics);
             }
             Err(_) => refused += 1,
-        }
-        if at % 16 == 0 {
-            let _ = coop_log::recover(&m, d.join("plain_recovered.mcap"));
         }
     }
     assert!(refused > 0);
