@@ -1,6 +1,6 @@
 //! `coop bench scaling`: its JSON, the scenarios `--keep` writes (which `coop run` runs) and its
 //! refusals.
-mod common;
+use crate::common;
 use common::{coop, repo};
 
 #[test]

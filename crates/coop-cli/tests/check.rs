@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::Output;
 
-mod common;
+use crate::common;
 use common::coop;
 
 fn data(name: &str) -> String {

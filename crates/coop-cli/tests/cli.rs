@@ -7,7 +7,7 @@ use coop_dynamics::{coriolis_matrix, crba, gravity, jacobian, rnea, Chain, Works
 use nalgebra::Vector3;
 use serde_json::Value;
 
-mod common;
+use crate::common;
 use common::{coop, repo};
 
 fn two_link() -> String {

@@ -2,7 +2,7 @@
 //! channel's field order, with the logged values.
 use std::path::PathBuf;
 
-mod common;
+use crate::common;
 use common::coop;
 
 #[test]

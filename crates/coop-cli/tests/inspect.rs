@@ -1,6 +1,6 @@
 //! `coop inspect` on the shipped URDFs.
 
-mod common;
+use crate::common;
 use common::{coop, repo};
 
 fn robot(name: &str) -> String {

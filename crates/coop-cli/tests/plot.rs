@@ -1,7 +1,7 @@
 //! `coop run` then `coop plot` on a short test scenario, as a user would.
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::coop;
 
 fn png_size(p: &Path) -> (u32, u32) {

@@ -1,7 +1,7 @@
 //! `coop run`, run as a user would: the files it writes and the errors it prints.
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::{coop, repo};
 
 fn tmp(name: &str) -> PathBuf {

@@ -1,7 +1,7 @@
 //! Closed-loop tests on synthetic plants: FTISMC (+FTDO) against PD+G and CTC, planar (d = 3) and
 //! spatial (d = 6), and σ(0) = 0 with no reaching phase.
 
-mod common;
+use crate::common;
 
 use common::*;
 use coop_control::*;

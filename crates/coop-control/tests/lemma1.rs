@@ -4,7 +4,7 @@
 //! `λ2 = min(l1, l2) 2^γ`, `γ = (1 + γ2)/2` (elementwise: `Σ|z_j|^(γ2+1) ≥ (Σ z_j²)^γ`), so the settling
 //! time is at most `T = ln((λ1 V0^(1−γ) + λ2)/λ2) / (λ1 (1 − γ))`.
 
-mod common;
+use crate::common;
 
 use common::*;
 use coop_control::*;

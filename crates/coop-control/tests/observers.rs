@@ -1,7 +1,7 @@
 //! FTDO against the linear (Chen 2004) observer on a known plant with a known smooth disturbance, and
 //! the differentiators on known signals.
 
-mod common;
+use crate::common;
 
 use common::*;
 use coop_control::*;

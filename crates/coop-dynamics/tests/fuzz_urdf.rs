@@ -4,8 +4,9 @@
 //! never a panic — and a chain that loads must evaluate (CRBA, RNEA, ABA, Jacobian) to a result or
 //! an error.
 //!
-//! `cargo test --workspace --test fuzz_urdf` runs 256 cases; `COOP_FUZZ_CASES=1000000 cargo test
-//! --release --workspace --test fuzz_urdf` runs a million. A failing case is shrunk and kept by
+//! `cargo test -p coop-dynamics --test integration fuzz_urdf::` runs 256 cases;
+//! `COOP_FUZZ_CASES=1000000 cargo test --release --workspace --test integration fuzz_urdf::` runs a
+//! million. A failing case is shrunk and kept by
 //! proptest in tests/fuzz_urdf.proptest-regressions (committed: every crash found stays a
 //! regression case).
 use coop_dynamics::{aba, crba, jacobian, rnea, Chain, Workspace};

@@ -9,7 +9,7 @@ use coop_dynamics::{
 use nalgebra::Isometry3;
 use proptest::prelude::*;
 
-mod support;
+use crate::support;
 use support::one_pass::{chains, rel_err};
 
 type Algorithm = fn(&Chain, &mut Workspace, &[f64], &[f64]) -> Result<(), DynamicsError>;

@@ -1,5 +1,5 @@
 //! coop-dynamics against Pinocchio 4.1 (tests/fixtures/*.json at the repository root).
-mod support;
+use crate::support;
 
 #[test]
 fn matches_pinocchio_fixtures() {

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use coop_log::{planar_isometry, read, LogLevel, RunLog};
 
-mod common;
+use crate::common;
 
 #[test]
 fn layout_paths_resolve_in_a_run_log() {

@@ -10,7 +10,7 @@ use std::process::Command;
 
 use coop_log::{read, topics, LogLevel, LoggerOptions, RunLog};
 
-mod common;
+use crate::common;
 
 fn python() -> String {
     std::env::var("COOP_PYTHON").unwrap_or_else(|_| "python3".to_string())

@@ -10,7 +10,7 @@ use coop_log::{
 };
 use serde::{Deserialize, Serialize};
 
-mod common;
+use crate::common;
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("coop-log-tests-{}", std::process::id()));

@@ -1,6 +1,6 @@
 //! Runs that cannot start give clear errors; runs that blow up stop with `ok: false`, a reason and a
 //! readable MCAP file.
-mod common;
+use crate::common;
 
 use coop_sim::{run_scenario, RunOptions, SimError};
 

@@ -12,7 +12,7 @@ use coop_log::topics;
 use coop_sim::{run_scenario, RunOptions, Scenario};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
-mod common;
+use crate::common;
 
 /// `/tf` is written at f32 precision (docs/mcap.md): each number is within 6e-8 (relative) of
 /// the f64 pose, and a link's world pose composes up to a dozen transforms of ~0.1–1 m.

@@ -1,5 +1,5 @@
 //! `Scenario::load_with` overrides (`KEY=VALUE` texts, a sweep's keys).
-mod common;
+use crate::common;
 
 use coop_sim::scenario::{LoadOptions, Override};
 use coop_sim::{Scenario, ScenarioError};

@@ -2,7 +2,7 @@
 //! examples/dual_two_link/README.md): FTISMC tracks better than CTC, CTC better than PD+G; σ stays
 //! near zero from t = 0; the tuned FTDO estimates Θ within 10 %; halving the plant step does not
 //! change FTISMC's RMS error.
-mod common;
+use crate::common;
 
 use coop_sim::{run_scenario, RunOptions};
 

@@ -1,5 +1,5 @@
 //! The constrained and the reduced plant agree; the constrained plant keeps its grasps.
-mod common;
+use crate::common;
 
 use coop_sim::{run_scenario, RunOptions};
 

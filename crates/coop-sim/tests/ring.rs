@@ -2,7 +2,7 @@
 //! the stacked dense oracle at random states, and the closed loop at scale: the ring is symmetric
 //! in the object's coordinates, so the object's tracking error must not depend on m; the grasps
 //! hold and the internal forces stay at their set-point up to 64 arms.
-mod common;
+use crate::common;
 
 use coop_sim::ring::{RingKind, RingSpec};
 use coop_sim::scenario::GraspKindSpec;

@@ -2,7 +2,7 @@
 //! controller command what a controller fed the samples of `delay` ago commands; encoder noise is
 //! the seeded Gaussian of coop_sim::rng on q and q̇; a slip moves the plant's grasp and the arm
 //! onto it. Each checked against an independent `CooperativeController` fed by hand, exactly.
-mod common;
+use crate::common;
 
 use coop_sim::{CooperativeController, Scenario, Simulation};
 

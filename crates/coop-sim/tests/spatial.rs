@@ -1,6 +1,6 @@
 //! A spatial scenario (d = 6): two UR5 arms hold the box rigidly and move it along a small circle.
 //! Both plants agree and the grasps hold.
-mod common;
+use crate::common;
 
 use coop_sim::{run_scenario, RunOptions, Scenario};
 

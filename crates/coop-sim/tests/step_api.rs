@@ -1,7 +1,7 @@
 //! The library step API: `Simulation` stepped by hand gives the summary `run_scenario` (and so
 //! `coop run`) gives, and `CooperativeController` fed the simulator's joint states commands the
 //! simulator's torques.
-mod common;
+use crate::common;
 
 use coop_sim::{CooperativeController, Scenario, Simulation, TraceSink};
 

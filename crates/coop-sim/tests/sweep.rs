@@ -1,5 +1,5 @@
 //! Sweeps: the file format, results.csv, determinism across jobs and shards, resume, failures.
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};

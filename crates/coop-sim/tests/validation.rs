@@ -1,6 +1,6 @@
 //! Scenario validation (coop_sim::validate): bad values are refused when the file loads, with the
 //! dotted key and the arm, never as an internal name (`q_guess[0]`, `x0[0]`) from deeper down.
-mod common;
+use crate::common;
 
 use coop_sim::{run_scenario, RunOptions, Scenario, ScenarioError, SimError};
 

@@ -2,7 +2,7 @@
 //! dynamics of arms + object driven by the distributed joint torques; task-space arm models against
 //! their definitions; Ω symmetric positive definite and Ω̇ − 2Ψ skew-symmetric.
 
-mod common;
+use crate::common;
 
 use common::*;
 use coop_system::{CooperativeSystem, ObjectPose, Posture, SystemOptions};

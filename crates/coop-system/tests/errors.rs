@@ -1,7 +1,7 @@
 //! Typed errors: out-of-reach grasps, singular arms, unknown grasp names, task spaces larger than the
 //! arm, grasps that leave the object free, bad inputs.
 
-mod common;
+use crate::common;
 
 use common::*;
 use coop_system::{

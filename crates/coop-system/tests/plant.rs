@@ -2,7 +2,7 @@
 //! states: each arm's joint-space dynamics with the grasp reaction, the object's Newton–Euler
 //! equation with the grasp forces and F_d, and the Baumgarte-stabilised constraint acceleration.
 
-mod common;
+use crate::common;
 
 use common::*;
 use coop_system::SystemOptions;

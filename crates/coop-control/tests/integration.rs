@@ -1,0 +1,12 @@
+//! The package's integration tests as one test binary (README, Development): a binary per
+//! file would compile and link the library's generic code once per file. Each file is a module;
+//! `cargo test -p coop-control --test integration <file>::` runs one file's tests.
+//! A new test file is added here (tests/test_targets.rs at the repository root checks that
+//! every file under tests/ is compiled).
+mod closed_loop;
+mod common;
+mod config;
+mod lemma1;
+mod observers;
+mod pose;
+mod trajectory;

@@ -1,0 +1,13 @@
+//! The package's integration tests as one test binary (README, Development): a binary per
+//! file would compile and link the library's generic code once per file. Each file is a module;
+//! `cargo test -p coop-dynamics --test integration <file>::` runs one file's tests.
+//! A new test file is added here (tests/test_targets.rs at the repository root checks that
+//! every file under tests/ is compiled).
+mod fuzz_urdf;
+mod links;
+mod loader;
+mod one_pass;
+mod pinocchio_fixtures;
+mod properties;
+mod support;
+mod urdf_errors;

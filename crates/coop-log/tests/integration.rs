@@ -1,0 +1,10 @@
+//! The package's integration tests as one test binary (README, Development): a binary per
+//! file would compile and link the library's generic code once per file. Each file is a module;
+//! `cargo test -p coop-log --test integration <file>::` runs one file's tests.
+//! A new test file is added here (tests/test_targets.rs at the repository root checks that
+//! every file under tests/ is compiled).
+mod common;
+mod fuzz_reader;
+mod layout_paths;
+mod python_check;
+mod round_trip;

@@ -1,0 +1,20 @@
+//! The package's integration tests as one test binary (README, Development): a binary per
+//! file would compile and link the library's generic code once per file. Each file is a module;
+//! `cargo test -p coop-sim --test integration <file>::` runs one file's tests.
+//! A new test file is added here (tests/test_targets.rs at the repository root checks that
+//! every file under tests/ is compiled).
+mod common;
+mod failures;
+mod foxglove_urdf;
+mod fuzz_scenario;
+mod overrides;
+mod paper_case;
+mod plants;
+mod posture;
+mod ring;
+mod scenario_files;
+mod sensor_faults;
+mod spatial;
+mod step_api;
+mod sweep;
+mod validation;
