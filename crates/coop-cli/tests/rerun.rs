@@ -142,19 +142,32 @@ fn walk(d: &Path) -> Vec<PathBuf> {
 }
 
 /// A log holding `attachments` and, when given, the `inputs` metadata record `meta`.
-fn crafted(path: &Path, attachments: &[(&str, &str)], meta: Option<&[(&str, &str)]>) {
+fn crafted(path: &Path, attachments: &[(&str, &str)], meta: Option<&[(String, String)]>) {
     let mut l = coop_log::Logger::create(path).unwrap();
     for (name, text) in attachments {
         l.attach(name, "application/toml", text.as_bytes()).unwrap();
     }
     if let Some(m) = meta {
-        let values: BTreeMap<String, String> = m
-            .iter()
-            .map(|(k, v)| (k.to_string(), v.to_string()))
-            .collect();
+        let values: BTreeMap<String, String> = m.iter().cloned().collect();
         l.add_metadata("inputs", &values).unwrap();
     }
     l.finish().unwrap();
+}
+
+/// Metadata pairs, owned.
+fn pairs(p: &[(&str, &str)]) -> Vec<(String, String)> {
+    p.iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+/// The `inputs` record of a log whose scenario `name` was read from `path`, with no overrides.
+fn inputs(name: &str, path: &str) -> Vec<(String, String)> {
+    pairs(&[
+        ("scenario", name),
+        (&format!("file:{name}"), path),
+        ("sets", "[]"),
+    ])
 }
 
 /// `coop run --from log --out out` fails, without a panic, with an error naming `log` and
@@ -187,76 +200,74 @@ fn from_refuses_logs_it_cannot_rerun() {
     let text = dir.join("text.mcap");
     std::fs::write(&text, "not a log\n").unwrap();
     refused(&text, &out, "not a readable MCAP log");
-    // An MCAP file without the record of its inputs (a log of an older coop, or another tool's).
-    let old = dir.join("old.mcap");
-    crafted(&old, &[("s.toml", "name = \"s\"\n")], None);
-    refused(&old, &out, "no `inputs` metadata record");
-    // The record names a scenario that is not attached, or none.
-    let missing = dir.join("missing.mcap");
-    crafted(
-        &missing,
-        &[],
-        Some(&[
-            ("scenario", "s.toml"),
-            ("file:s.toml", "/x/s.toml"),
-            ("sets", "[]"),
-        ]),
-    );
-    refused(
-        &missing,
-        &out,
-        "`s.toml` is listed in `inputs` but not attached",
-    );
-    let noscen = dir.join("noscenario.mcap");
-    crafted(
-        &noscen,
-        &[("s.toml", "")],
-        Some(&[("file:s.toml", "/x/s.toml")]),
-    );
-    refused(&noscen, &out, "names no `scenario` file");
-    // A log without the overrides' key.
-    let nosets = dir.join("nosets.mcap");
-    crafted(
-        &nosets,
-        &[("s.toml", "")],
-        Some(&[("scenario", "s.toml"), ("file:s.toml", "/x/s.toml")]),
-    );
-    refused(&nosets, &out, "has no `sets` key");
-    // Names that would write outside the extraction folder: refused, nothing written.
-    let evil_name = dir.join("evil-name.mcap");
-    crafted(
-        &evil_name,
-        &[("../evil.toml", "x")],
-        Some(&[
-            ("scenario", "../evil.toml"),
-            ("file:../evil.toml", "/x/evil.toml"),
-            ("sets", "[]"),
-        ]),
-    );
-    refused(&evil_name, &out, "is not a plain file name");
-    let sep = dir.join("separator.mcap");
-    crafted(
-        &sep,
-        &[("a/b.toml", "x")],
-        Some(&[
-            ("scenario", "a/b.toml"),
-            ("file:a/b.toml", "/x/a/b.toml"),
-            ("sets", "[]"),
-        ]),
-    );
-    refused(&sep, &out, "is not a plain file name");
-    for bad_path in ["/x/../../../evil.toml", "x/evil.toml", "/"] {
-        let f = dir.join("evil-path.mcap");
-        crafted(
-            &f,
-            &[("evil.toml", "x")],
-            Some(&[
-                ("scenario", "evil.toml"),
-                ("file:evil.toml", bad_path),
-                ("sets", "[]"),
-            ]),
-        );
-        refused(&f, &out, "is not an absolute path without `.` or `..`");
+    let path_refused = "is not an absolute path without `.` or `..`";
+    // Crafted logs: (file, attachments, `inputs` record, what the refusal says).
+    let cases: Vec<(&str, Vec<(&str, &str)>, Option<Vec<(String, String)>>, &str)> = vec![
+        // Without the record of its inputs (a log of an older coop, or another tool's).
+        (
+            "old",
+            vec![("s.toml", "name = \"s\"\n")],
+            None,
+            "no `inputs` metadata record",
+        ),
+        // The record names a scenario that is not attached, or none; it lacks the overrides.
+        (
+            "missing",
+            vec![],
+            Some(inputs("s.toml", "/x/s.toml")),
+            "`s.toml` is listed in `inputs` but not attached",
+        ),
+        (
+            "noscenario",
+            vec![("s.toml", "")],
+            Some(pairs(&[("file:s.toml", "/x/s.toml")])),
+            "names no `scenario` file",
+        ),
+        (
+            "nosets",
+            vec![("s.toml", "")],
+            Some(pairs(&[
+                ("scenario", "s.toml"),
+                ("file:s.toml", "/x/s.toml"),
+            ])),
+            "has no `sets` key",
+        ),
+        // Names and paths that would write outside the extraction folder.
+        (
+            "evil-name",
+            vec![("../evil.toml", "x")],
+            Some(inputs("../evil.toml", "/x/evil.toml")),
+            "is not a plain file name",
+        ),
+        (
+            "separator",
+            vec![("a/b.toml", "x")],
+            Some(inputs("a/b.toml", "/x/a/b.toml")),
+            "is not a plain file name",
+        ),
+        (
+            "dotdot",
+            vec![("evil.toml", "x")],
+            Some(inputs("evil.toml", "/x/../../../evil.toml")),
+            path_refused,
+        ),
+        (
+            "relative",
+            vec![("evil.toml", "x")],
+            Some(inputs("evil.toml", "x/evil.toml")),
+            path_refused,
+        ),
+        (
+            "root",
+            vec![("evil.toml", "x")],
+            Some(inputs("evil.toml", "/")),
+            path_refused,
+        ),
+    ];
+    for (file, attachments, meta, what) in &cases {
+        let log = dir.join(format!("{file}.mcap"));
+        crafted(&log, attachments, meta.as_deref());
+        refused(&log, &out, what);
     }
     assert!(!out.exists(), "nothing was written");
     assert!(!dir.join("evil.toml").exists());
@@ -272,11 +283,7 @@ fn from_refuses_logs_it_cannot_rerun() {
     crafted(
         &outside,
         &[("s.toml", &body)],
-        Some(&[
-            ("scenario", "s.toml"),
-            ("file:s.toml", "/x/s.toml"),
-            ("sets", "[]"),
-        ]),
+        Some(&inputs("s.toml", "/x/s.toml")),
     );
     refused(&outside, &out, "which is not among the attached inputs");
     assert!(
