@@ -674,11 +674,7 @@ fn draw_runs(
     for k in 0..3.min(runs[0].pose.len()) {
         let name = runs[0].pose[k].name.clone();
         let mut lines = vec![line("reference", ctx.reference(), &runs[0].reference[k])];
-        for (i, r) in runs.iter().enumerate() {
-            if let Some(s) = r.pose.get(k) {
-                lines.push(line(labels[i].clone(), ctx.look(i), s));
-            }
-        }
+        lines.extend(run_lines(runs, labels, ctx, |r| &r.pose, k));
         panels.push(time_panel(
             format!("{} ({})", axis_label(&name), axis_unit(&name)),
             lines,
@@ -694,15 +690,7 @@ fn draw_runs(
     // Figs. 5–7 overlaid.
     let panels = (0..runs[0].error.len())
         .map(|k| {
-            let lines = runs
-                .iter()
-                .enumerate()
-                .filter_map(|(i, r)| {
-                    r.error
-                        .get(k)
-                        .map(|s| line(labels[i].clone(), ctx.look(i), s))
-                })
-                .collect();
+            let lines = run_lines(runs, labels, ctx, |r| &r.error, k);
             error_panel(&runs[0].error[k].name, lines)
         })
         .collect();
@@ -718,6 +706,24 @@ fn draw_runs(
         files.extend(run_figures(r, &labels[i], &slugs[i], ctx)?);
     }
     Ok(files)
+}
+
+/// One line per run of coordinate `k` of the series `of` picks (a run without it is left out).
+fn run_lines(
+    runs: &[RunData],
+    labels: &[String],
+    ctx: &Ctx,
+    of: impl Fn(&RunData) -> &Vec<Series>,
+    k: usize,
+) -> Vec<Line> {
+    runs.iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            of(r)
+                .get(k)
+                .map(|s| line(labels[i].clone(), ctx.look(i), s))
+        })
+        .collect()
 }
 
 /// (x, y) points of a pose (fields 0 and 1), decimated.
