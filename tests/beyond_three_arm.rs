@@ -19,10 +19,8 @@ fn run(controller: &str, squeeze: f64) -> (coop::sim::RunOutcome, Scenario, std:
             *v *= squeeze;
         }
     }
-    let dir = std::env::temp_dir().join(format!(
-        "coop_beyond_three_arm_{}_{controller}_{squeeze}",
-        std::process::id()
-    ));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("coop_beyond_three_arm_{controller}_{squeeze}"));
     let out = run_scenario(
         &s,
         RunOptions {

@@ -6,7 +6,7 @@ use common::{coop, repo};
 #[test]
 fn scaling_bench_reports_every_ring_and_keeps_runnable_scenarios() {
     let robots = repo().join("robots").display().to_string();
-    let keep = std::env::temp_dir().join(format!("coop-cli-test-scaling-{}", std::process::id()));
+    let keep = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-cli-test-scaling");
     let _ = std::fs::remove_dir_all(&keep);
     let keep_s = keep.display().to_string();
     let o = coop(&[

@@ -104,7 +104,7 @@ fn catches_a_singular_configuration() {
 
 #[test]
 fn names_a_bad_grasp_and_a_missing_urdf() {
-    let dir = std::env::temp_dir().join(format!("coop-check-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-check");
     std::fs::create_dir_all(&dir).unwrap();
     let common = common_toml()
         .replacen("grasp = \"right\"", "grasp = \"rihgt\"", 1)
@@ -137,7 +137,7 @@ fn names_a_bad_grasp_and_a_missing_urdf() {
 
 #[test]
 fn reports_file_and_line_of_a_bad_key() {
-    let dir = std::env::temp_dir().join(format!("coop-check-key-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-check-key");
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("typo.toml");
     std::fs::write(&p, "include = \"x.toml\"\nnme = 1\n").unwrap();
@@ -239,7 +239,7 @@ fn json_report() {
 /// A wrong link name lists the links the URDF has, as `coop inspect` does.
 #[test]
 fn a_wrong_link_name_lists_the_links() {
-    let dir = std::env::temp_dir().join(format!("coop-check-link-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-check-link");
     std::fs::create_dir_all(&dir).unwrap();
     let common = common_toml().replacen("base_link = \"base_link\"", "base_link = \"base\"", 1);
     let p = dir.join("link.toml");

@@ -263,7 +263,7 @@ fn bad_inputs_are_clear_errors() {
 
 #[test]
 fn a_broken_urdf_file_is_named() {
-    let dir = std::env::temp_dir().join(format!("coop-cli-test-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-cli-test");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("negative_mass.urdf");
     let text = std::fs::read_to_string(two_link())

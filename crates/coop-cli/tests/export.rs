@@ -7,7 +7,7 @@ use common::coop;
 
 #[test]
 fn export_writes_one_csv_per_signal_channel() {
-    let dir = std::env::temp_dir().join(format!("coop-export-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-export");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let scenario = common::short_scenario(&dir, "e", "dual_two_link", Some("ftismc_tuned"), 0.2);

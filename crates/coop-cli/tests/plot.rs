@@ -14,7 +14,7 @@ fn png_size(p: &Path) -> (u32, u32) {
 
 #[test]
 fn run_then_plot() {
-    let dir = std::env::temp_dir().join(format!("coop-plot-cli-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-plot-cli");
     let _ = std::fs::remove_dir_all(&dir);
     let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/reachable.toml");
     let run_dir = dir.join("run");
@@ -81,7 +81,7 @@ fn plot_names_a_bad_file() {
 /// `--label` once per run names the legends.
 #[test]
 fn plot_refuses_mixed_object_spaces_and_takes_labels() {
-    let dir = std::env::temp_dir().join(format!("coop-plot-mixed-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-plot-mixed");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let mut logs = Vec::new();
@@ -149,7 +149,7 @@ fn plot_refuses_mixed_object_spaces_and_takes_labels() {
 /// naming the log; `--zoom off` drops the zoom; style and zoom are refused for a results.csv.
 #[test]
 fn plot_style_and_zoom() {
-    let dir = std::env::temp_dir().join(format!("coop-plot-style-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-plot-style");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let p = common::short_scenario(&dir, "short", "dual_two_link", Some("ctc"), 0.5);

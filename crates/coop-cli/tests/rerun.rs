@@ -7,7 +7,8 @@ use crate::common;
 use common::coop;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-cli-rerun-{}-{name}", std::process::id()));
+    let d =
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-cli-rerun-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -202,7 +203,13 @@ fn from_refuses_logs_it_cannot_rerun() {
     refused(&text, &out, "not a readable MCAP log");
     let path_refused = "is not an absolute path without `.` or `..`";
     // Crafted logs: (file, attachments, `inputs` record, what the refusal says).
-    let cases: Vec<(&str, Vec<(&str, &str)>, Option<Vec<(String, String)>>, &str)> = vec![
+    type Case<'a> = (
+        &'a str,
+        Vec<(&'a str, &'a str)>,
+        Option<Vec<(String, String)>>,
+        &'a str,
+    );
+    let cases: Vec<Case> = vec![
         // Without the record of its inputs (a log of an older coop, or another tool's).
         (
             "old",

@@ -527,7 +527,7 @@ fn file_errors_name_the_file() {
     let e = Chain::from_urdf_file("/nonexistent/arm.urdf", "base", "tool").unwrap_err();
     assert!(matches!(&e, UrdfError::Io { .. }), "{e:?}");
     assert_names(&e, &["/nonexistent/arm.urdf"]);
-    let dir = std::env::temp_dir().join(format!("coop-dynamics-test-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-dynamics-test");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bad.urdf");
     std::fs::write(

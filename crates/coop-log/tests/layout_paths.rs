@@ -15,7 +15,7 @@ fn layout_paths_resolve_in_a_run_log() {
     for arm in &mut layout.arms {
         arm.description = Some(format!("<robot name=\"{}\"/>", arm.name));
     }
-    let file = std::env::temp_dir().join(format!("coop-log-layout-{}.mcap", std::process::id()));
+    let file = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-log-layout.mcap");
     {
         let mut log = RunLog::create(&file, &layout).unwrap();
         let v = [0.1, 0.2, 0.3];

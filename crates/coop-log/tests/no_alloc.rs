@@ -45,7 +45,7 @@ static ALLOCATOR: Counting = Counting;
 #[test]
 fn logging_a_step_does_not_allocate() {
     let layout = common::two_arm_layout();
-    let path = std::env::temp_dir().join(format!("coop-log-noalloc-{}.mcap", std::process::id()));
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-log-noalloc.mcap");
     let mut log = RunLog::create(&path, &layout).unwrap();
     let mut poses = Vec::with_capacity(9);
     let mut step = |log: &mut RunLog, k: u64| {

@@ -62,7 +62,7 @@ fn official_python_reader_agrees() {
         eprintln!("SKIPPED official_python_reader_agrees: {msg}");
         return;
     }
-    let dir = std::env::temp_dir().join(format!("coop-log-py-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-log-py");
     std::fs::create_dir_all(&dir).unwrap();
     let path: PathBuf = dir.join("run.mcap");
     let steps = 3000;

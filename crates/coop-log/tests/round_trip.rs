@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::common;
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("coop-log-tests-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-log-tests");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use coop_log::{ArmSpec, ObjectSpace, RunLayout, RunLog};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-plot-{name}-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-plot-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

@@ -5,7 +5,7 @@ use coop_sim::scenario::{PlantKind, Scenario};
 use coop_sim::ScenarioError;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-sim-scn-{}-{name}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-sim-scn-{name}"));
     std::fs::create_dir_all(&d).unwrap();
     d
 }
