@@ -8,13 +8,20 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Newest modification time of the sources the `coop` binary is built from.
+/// Newest modification time of the sources the `coop` binary is built from: `.rs` and `.toml`
+/// files under `dir`, leaving out tests, benches and examples (editing a test does not make the
+/// binary stale).
 fn newest_source(dir: &Path) -> std::time::SystemTime {
     let mut newest = std::time::SystemTime::UNIX_EPOCH;
     if let Ok(entries) = std::fs::read_dir(dir) {
         for e in entries.flatten() {
             let p = e.path();
             let t = if p.is_dir() {
+                if p.file_name()
+                    .is_some_and(|n| n == "tests" || n == "benches" || n == "examples")
+                {
+                    continue;
+                }
                 newest_source(&p)
             } else if p.extension().is_some_and(|x| x == "rs" || x == "toml") {
                 e.metadata().and_then(|m| m.modified()).unwrap_or(newest)
@@ -29,7 +36,8 @@ fn newest_source(dir: &Path) -> std::time::SystemTime {
 
 /// The workspace's `coop` binary for this test's profile. `cargo test --workspace` has built it
 /// (coop-cli's own tests need it); when it is missing or older than a source file (e.g. under
-/// `cargo test -p coop`), it is built here with `cargo build -p coop-cli --bin coop`.
+/// `cargo test -p coop`), it is built here with `cargo build --workspace --bin coop` (the
+/// workspace's dependency features, as `cargo test --workspace` builds them).
 fn coop_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");
     // target/<profile>/deps/walkthrough-… → target/<profile>
@@ -48,12 +56,15 @@ fn coop_bin() -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
     cmd.current_dir(root())
-        .args(["build", "--quiet", "-p", "coop-cli", "--bin", "coop"]);
+        .args(["build", "--quiet", "--workspace", "--bin", "coop"]);
     if release {
         cmd.arg("--release");
     }
     let status = cmd.status().expect("run cargo build");
-    assert!(status.success(), "cargo build -p coop-cli failed");
+    assert!(
+        status.success(),
+        "cargo build --workspace --bin coop failed"
+    );
     assert!(bin.exists(), "{} not built", bin.display());
     bin
 }
@@ -77,7 +88,7 @@ fn run(bin: &Path, args: &[&str]) -> String {
 #[test]
 fn walkthrough() {
     let bin = coop_bin();
-    let out_dir = std::env::temp_dir().join(format!("coop-walkthrough-{}", std::process::id()));
+    let out_dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-walkthrough");
     let _ = std::fs::remove_dir_all(&out_dir);
     let run_dir = out_dir.join("run");
     let fig_dir = out_dir.join("figures");
