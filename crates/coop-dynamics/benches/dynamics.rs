@@ -1,5 +1,6 @@
 //! Criterion benches of the algorithms on the shipped arms (those whose URDF exists).
-//! `cargo bench -p coop-dynamics`; `coop bench dynamics` is the quicker command-line equivalent.
+//! `cargo bench -p coop-dynamics --features bench`; `coop bench dynamics` is the quicker
+//! command-line equivalent.
 use std::hint::black_box;
 use std::path::Path;
 

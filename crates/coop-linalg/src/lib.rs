@@ -25,8 +25,9 @@
 //! # Fixed-size paths
 //!
 //! [`fixed`] exists because the sizes are small and known per call site (an arm's 2–7 joints, the
-//! object's 3 or 6 coordinates): `cargo bench -p coop-system --bench update` measures the update
-//! with both paths (the runtime-sized path is what a size outside the dispatched set takes).
+//! object's 3 or 6 coordinates): `cargo bench -p coop-system --features bench --bench update`
+//! measures the update with both paths (the runtime-sized path is what a size outside the
+//! dispatched set takes).
 
 // Index loops over several arrays at once are the clearest form for these small dense kernels.
 #![allow(clippy::needless_range_loop)]
