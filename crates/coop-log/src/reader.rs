@@ -114,6 +114,23 @@ pub(crate) fn implausible_chunk(data: &[u8]) -> Option<(u64, String)> {
 }
 
 fn implausible_chunk_pass(data: &[u8]) -> Option<(u64, String)> {
+    match drive(data, |_, _| true) {
+        Err((
+            pos,
+            e @ (mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_)),
+        )) => Some((pos as u64, e.to_string())),
+        _ => None,
+    }
+}
+
+/// Feeds `data` to mcap's sans-io reader (end magic not required, every length checked against
+/// [`record_limit`] before it allocates) and calls `on_record` with each record's opcode and body
+/// in file order, chunks decompressed, until it returns false or the file ends (`Ok`), or the
+/// reader fails (`Err` with the bytes fed so far).
+fn drive(
+    data: &[u8],
+    mut on_record: impl FnMut(u8, &[u8]) -> bool,
+) -> Result<(), (usize, mcap::McapError)> {
     use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let options = LinearReaderOptions::default()
         .with_skip_end_magic(true)
@@ -128,16 +145,15 @@ fn implausible_chunk_pass(data: &[u8]) -> Option<(u64, String)> {
                 reader.notify_read(n);
                 pos += n;
             }
-            Ok(LinearReadEvent::Record { .. }) => {}
-            Err(
-                e @ (mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_)),
-            ) => {
-                return Some((pos as u64, e.to_string()));
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                if !on_record(opcode, data) {
+                    return Ok(());
+                }
             }
-            Err(_) => return None,
+            Err(e) => return Err((pos, e)),
         }
     }
-    None
+    Ok(())
 }
 
 /// Whether the range `offset .. offset + length` of a summary index lies inside a file of `len`
@@ -170,34 +186,20 @@ fn for_each_record_pass(
     data: &[u8],
     f: &mut impl FnMut(mcap::records::Record<'_>) -> bool,
 ) -> Option<String> {
-    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    let options = LinearReaderOptions::default()
-        .with_skip_end_magic(true)
-        .with_record_length_limit(record_limit(data.len()));
-    let mut reader = LinearReader::new_with_options(options);
-    let mut pos = 0usize;
-    while let Some(event) = reader.next_event() {
-        match event {
-            Ok(LinearReadEvent::ReadRequest(need)) => {
-                let n = need.min(data.len() - pos);
-                reader.insert(n).copy_from_slice(&data[pos..pos + n]);
-                reader.notify_read(n);
-                pos += n;
+    let mut damage = None;
+    let end = drive(data, |opcode, body| {
+        match mcap::parse_record(opcode, body) {
+            Ok(r) => f(r),
+            Err(e) => {
+                damage = Some(e.to_string());
+                false
             }
-            Ok(LinearReadEvent::Record { opcode, data }) => {
-                match mcap::parse_record(opcode, data) {
-                    Ok(r) => {
-                        if !f(r) {
-                            return None;
-                        }
-                    }
-                    Err(e) => return Some(e.to_string()),
-                }
-            }
-            Err(e) => return Some(e.to_string()),
         }
+    });
+    match end {
+        Ok(()) => damage,
+        Err((_, e)) => Some(e.to_string()),
     }
-    None
 }
 
 /// Reads the MCAP file at `path` (see [`LogFile`]).
