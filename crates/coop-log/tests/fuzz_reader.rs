@@ -22,14 +22,26 @@ fn cases() -> u32 {
         .unwrap_or(128)
 }
 
+/// This thread's scratch folder, under TMPDIR (so that a long run can put it on /dev/shm), removed
+/// when the thread ends: libtest runs each test on a thread of its own.
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "coop-fuzz-reader-{}-{:?}",
-        std::process::id(),
-        std::thread::current().id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    struct Scratch(PathBuf);
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+    thread_local! {
+        static SCRATCH: Scratch = Scratch(std::env::temp_dir().join(format!(
+            "coop-fuzz-reader-{}-{:?}",
+            std::process::id(),
+            std::thread::current().id()
+        )));
+    }
+    SCRATCH.with(|s| {
+        std::fs::create_dir_all(&s.0).unwrap();
+        s.0.clone()
+    })
 }
 
 /// A valid log of 10 steps in small (1 KiB) chunks — several chunks, message indexes, an

@@ -185,14 +185,26 @@ fn base() -> &'static Base {
     })
 }
 
+/// This thread's scratch folder, under TMPDIR (so that a long run can put it on /dev/shm), removed
+/// when the thread ends: libtest runs each test on a thread of its own.
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "coop-fuzz-scenario-{}-{:?}",
-        std::process::id(),
-        std::thread::current().id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    struct Scratch(PathBuf);
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+    thread_local! {
+        static SCRATCH: Scratch = Scratch(std::env::temp_dir().join(format!(
+            "coop-fuzz-scenario-{}-{:?}",
+            std::process::id(),
+            std::thread::current().id()
+        )));
+    }
+    SCRATCH.with(|s| {
+        std::fs::create_dir_all(&s.0).unwrap();
+        s.0.clone()
+    })
 }
 
 /// Loads, sets up and takes three steps; any result but a panic is fine. Stepping is skipped for a
