@@ -6,7 +6,8 @@
 //!
 //! `cargo test -p coop-sim --test integration fuzz_scenario::` runs 128 cases;
 //! `COOP_FUZZ_CASES=1000000 cargo test --release --workspace --test integration fuzz_scenario::`
-//! runs a million. A failing case is shrunk and kept by proptest in tests/fuzz_scenario.proptest-regressions (committed).
+//! runs a million. A failing case is shrunk and kept by proptest in
+//! tests/fuzz_scenario.proptest-regressions (committed).
 use std::path::{Path, PathBuf};
 
 use coop_sim::{LoadOptions, Override, Scenario, Simulation};
