@@ -121,4 +121,16 @@ impl<P: ObjectPose<D>, const D: usize, L: PdLaw> Controller<P, D> for Pd<D, L> {
     fn signals(&self) -> &Signals<D> {
         &self.signals
     }
+
+    /// The law is static: the state is the signals of the last step.
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        self.signals.save(out);
+        true
+    }
+
+    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
+        let mut r = crate::snapshot::StateReader::new(state, L::NAME);
+        self.signals.load(&mut r)?;
+        r.finish()
+    }
 }

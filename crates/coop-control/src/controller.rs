@@ -5,6 +5,7 @@ use nalgebra::SVector;
 use crate::error::ControlError;
 use crate::model::CoupledModel;
 use crate::pose::{ObjectPose, ObjectState, ReferenceSample};
+use crate::snapshot::{push, StateReader};
 
 /// Number of logged signals (length of [`SIGNAL_NAMES`]).
 pub const SIGNAL_COUNT: usize = 14;
@@ -103,6 +104,37 @@ impl<const D: usize> Signals<D> {
         ]
     }
 
+    /// Appends every signal to a state ([`Controller::save_state`]), in the order of
+    /// [`SIGNAL_NAMES`].
+    pub fn save(&self, out: &mut Vec<f64>) {
+        for v in self.values() {
+            push(out, v);
+        }
+    }
+
+    /// Reads the signals [`Signals::save`] wrote.
+    pub fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        for v in [
+            &mut self.e,
+            &mut self.e_dot,
+            &mut self.s,
+            &mut self.sigma,
+            &mut self.z1,
+            &mut self.z2,
+            &mut self.alpha1,
+            &mut self.alpha1_dot,
+            &mut self.theta_hat,
+            &mut self.u0,
+            &mut self.us,
+            &mut self.ud,
+            &mut self.u,
+            &mut self.alpha1_dot_analytic,
+        ] {
+            *v = r.vector()?;
+        }
+        Ok(())
+    }
+
     /// `(name, value)` pairs for loggers, without allocation.
     pub fn named(&self) -> impl Iterator<Item = (&'static str, &SVector<f64, D>)> {
         SIGNAL_NAMES.into_iter().zip(self.values())
@@ -144,5 +176,23 @@ pub trait Controller<P: ObjectPose<D>, const D: usize> {
     /// [`Controller::signal_names`].
     fn signal_values(&self) -> &[f64] {
         &[]
+    }
+
+    /// Appends the controller's internal state — everything its following steps depend on (σ
+    /// integral, differentiators, observer, the signals of the last step) — to `out`, for a
+    /// snapshot of a run (coop-sim's `Simulation::state`). `false` when the controller cannot
+    /// snapshot its state (the default): a snapshot of a run with it is then refused, not taken
+    /// without it. Not called in a control step.
+    fn save_state(&self, _out: &mut Vec<f64>) -> bool {
+        false
+    }
+
+    /// Restores a state [`Controller::save_state`] wrote (of a controller of the same kind and
+    /// gains). The default refuses ([`ControlError::State`]).
+    fn load_state(&mut self, _state: &[f64]) -> Result<(), ControlError> {
+        Err(ControlError::State {
+            controller: self.name(),
+            message: "the controller does not implement Controller::load_state".into(),
+        })
     }
 }

@@ -3,8 +3,9 @@
 
 use nalgebra::SVector;
 
-use crate::error::GainError;
+use crate::error::{ControlError, GainError};
 use crate::math::{sign, Power};
+use crate::snapshot::{push, push_flag, StateReader};
 
 /// Second-order non-recursive sliding-mode differentiator (eq. 25, Perruquetti et al. 2008):
 /// `ζ1̇ = ζ2 − k1 |ζ1 − f|^β1 sign(ζ1 − f)`, `ζ2̇ = −k2 |ζ1 − f|^β2 sign(ζ1 − f)`, β1 = β, β2 = 2β − 1.
@@ -64,6 +65,21 @@ impl<const D: usize> NonRecursiveDifferentiator<D> {
     /// Whether the state has been set (by `set_state` or a first `update`).
     pub fn is_initialized(&self) -> bool {
         self.initialized
+    }
+
+    /// Appends ζ1, ζ2 and the initialised flag to a controller state.
+    pub fn save(&self, out: &mut Vec<f64>) {
+        push(out, &self.zeta1);
+        push(out, &self.zeta2);
+        push_flag(out, self.initialized);
+    }
+
+    /// Reads what [`Self::save`] wrote.
+    pub fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.zeta1 = r.vector()?;
+        self.zeta2 = r.vector()?;
+        self.initialized = r.flag()?;
+        Ok(())
     }
 
     /// One Euler step of length `dt` driven by the sample `f` (taken at the start of the step).
@@ -127,6 +143,21 @@ impl<const D: usize> LevantDifferentiator<D> {
     /// Whether the state has been set.
     pub fn is_initialized(&self) -> bool {
         self.initialized
+    }
+
+    /// Appends β, μ and the initialised flag to a controller state.
+    pub fn save(&self, out: &mut Vec<f64>) {
+        push(out, &self.value);
+        push(out, &self.derivative);
+        push_flag(out, self.initialized);
+    }
+
+    /// Reads what [`Self::save`] wrote.
+    pub fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.value = r.vector()?;
+        self.derivative = r.vector()?;
+        self.initialized = r.flag()?;
+        Ok(())
     }
 
     /// Sets β = `value`, μ = `derivative` (e.g. from an analytic first guess).

@@ -105,6 +105,15 @@ pub enum ControlError {
     /// Gains failed validation.
     #[error(transparent)]
     Gain(#[from] GainError),
+    /// A controller state (a snapshot of a run) that does not fit the controller, or a controller
+    /// that cannot save or restore its state.
+    #[error("controller `{controller}` state: {message}")]
+    State {
+        /// Controller name.
+        controller: &'static str,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// Errors building or sampling a reference trajectory.

@@ -16,6 +16,7 @@ use crate::observer::{DisturbanceObserver, ObserverState};
 use crate::pose::{
     check_inputs, ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample,
 };
+use crate::snapshot::{push, push_flag, StateReader};
 
 /// Result of the nominal law at one sample (nothing stored yet).
 #[derive(Debug, Clone, Copy)]
@@ -176,6 +177,35 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for FiniteTimeBacksteppi
     fn signals(&self) -> &Signals<D> {
         &self.signals
     }
+
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        self.save(out);
+        true
+    }
+
+    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
+        let mut r = StateReader::new(state, "ft_backstepping");
+        self.load(&mut r)?;
+        r.finish()
+    }
+}
+
+impl<const D: usize> FiniteTimeBackstepping<D> {
+    /// Appends the Levant differentiator's state (if any) and the signals.
+    fn save(&self, out: &mut Vec<f64>) {
+        if let Some(l) = &self.levant {
+            l.save(out);
+        }
+        self.signals.save(out);
+    }
+
+    /// Reads what [`Self::save`] wrote.
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        if let Some(l) = &mut self.levant {
+            l.load(r)?;
+        }
+        self.signals.load(r)
+    }
 }
 
 /// Finite-time integral sliding mode control (eq. 30–40) with disturbance compensation:
@@ -329,6 +359,29 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Ftismc<D> {
 
     fn signals(&self) -> &Signals<D> {
         &self.signals
+    }
+
+    /// The nominal law's state, the observer's, s(0), the σ integral, the started flag and the
+    /// signals.
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        self.nominal.save(out);
+        self.observer.save(out);
+        push(out, &self.s0);
+        push(out, &self.sigma_integral);
+        push_flag(out, self.started);
+        self.signals.save(out);
+        true
+    }
+
+    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
+        let mut r = StateReader::new(state, "ftismc");
+        self.nominal.load(&mut r)?;
+        self.observer.load(&mut r)?;
+        self.s0 = r.vector()?;
+        self.sigma_integral = r.vector()?;
+        self.started = r.flag()?;
+        self.signals.load(&mut r)?;
+        r.finish()
     }
 }
 

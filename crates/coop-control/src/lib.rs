@@ -20,6 +20,7 @@ pub mod math;
 pub mod model;
 pub mod observer;
 pub mod pose;
+pub mod snapshot;
 pub mod trajectory;
 
 pub use baselines::{ComputedTorque, ComputedTorqueLaw, GravityCompensation, Pd, PdGravity, PdLaw};

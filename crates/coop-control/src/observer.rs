@@ -11,6 +11,7 @@ use crate::error::{ControlError, GainError};
 use crate::gains::{FtdoGains, LinearDobGains, ObserverConfig};
 use crate::math::{sign, Power};
 use crate::model::{check_finite, PreparedModel};
+use crate::snapshot::{push, push_flag, StateReader};
 
 /// The common interface of the disturbance observers.
 pub trait DisturbanceObserver<const D: usize> {
@@ -93,6 +94,34 @@ impl<const D: usize> Ftdo<D> {
     pub fn differentiator(&self) -> &NonRecursiveDifferentiator<D> {
         &self.differentiator
     }
+
+    /// Appends the observer's state (differentiator, v̂0, ê, the two integrals, Θ̂, the
+    /// initialised flag) to a controller state.
+    pub fn save(&self, out: &mut Vec<f64>) {
+        self.differentiator.save(out);
+        for v in [
+            &self.v_hat,
+            &self.e_hat,
+            &self.int_sign,
+            &self.int_pow,
+            &self.theta_hat,
+        ] {
+            push(out, v);
+        }
+        push_flag(out, self.initialized);
+    }
+
+    /// Reads what [`Self::save`] wrote.
+    pub fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.differentiator.load(r)?;
+        self.v_hat = r.vector()?;
+        self.e_hat = r.vector()?;
+        self.int_sign = r.vector()?;
+        self.int_pow = r.vector()?;
+        self.theta_hat = r.vector()?;
+        self.initialized = r.flag()?;
+        Ok(())
+    }
 }
 
 impl<const D: usize> DisturbanceObserver<D> for Ftdo<D> {
@@ -167,6 +196,21 @@ impl<const D: usize> LinearDob<D> {
     pub fn theta_hat(&self) -> &SVector<f64, D> {
         &self.theta_hat
     }
+
+    /// Appends ê, Θ̂ and the initialised flag to a controller state.
+    pub fn save(&self, out: &mut Vec<f64>) {
+        push(out, &self.e_hat);
+        push(out, &self.theta_hat);
+        push_flag(out, self.initialized);
+    }
+
+    /// Reads what [`Self::save`] wrote.
+    pub fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.e_hat = r.vector()?;
+        self.theta_hat = r.vector()?;
+        self.initialized = r.flag()?;
+        Ok(())
+    }
 }
 
 impl<const D: usize> DisturbanceObserver<D> for LinearDob<D> {
@@ -212,6 +256,24 @@ impl<const D: usize> ObserverState<D> {
             ObserverConfig::Linear(g) => Self::Linear(LinearDob::new(*g)?),
             ObserverConfig::Off {} => Self::Off,
         })
+    }
+
+    /// Appends the selected observer's state (nothing when off).
+    pub fn save(&self, out: &mut Vec<f64>) {
+        match self {
+            Self::Ftdo(o) => o.save(out),
+            Self::Linear(o) => o.save(out),
+            Self::Off => {}
+        }
+    }
+
+    /// Reads what [`Self::save`] wrote.
+    pub fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        match self {
+            Self::Ftdo(o) => o.load(r),
+            Self::Linear(o) => o.load(r),
+            Self::Off => Ok(()),
+        }
     }
 }
 

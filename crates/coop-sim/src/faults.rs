@@ -145,6 +145,15 @@ struct ResolvedSlip {
     done: bool,
 }
 
+/// What of the fault stage changes in a run (a part of a simulation's state): which actuator
+/// faults are active with their locked torques, and which grasp slips happened.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultState {
+    active: Vec<bool>,
+    locked: Vec<f64>,
+    slipped: Vec<bool>,
+}
+
 /// Fault stage, resolved against the arms of a scenario.
 #[derive(Debug, Clone)]
 pub struct Faults {
@@ -237,6 +246,37 @@ impl Faults {
         })
     }
 
+    /// The stage's state ([`FaultState`]). The noise streams have none: they are counter-based,
+    /// keyed on the control step.
+    pub fn save(&self) -> FaultState {
+        FaultState {
+            active: self.faults.iter().map(|f| f.active).collect(),
+            locked: self.faults.iter().map(|f| f.locked_value).collect(),
+            slipped: self.slips.iter().map(|s| s.done).collect(),
+        }
+    }
+
+    /// Restores a [`FaultState`] of the same scenario (same faults and slips).
+    pub fn load(&mut self, s: &FaultState) -> Result<(), SimError> {
+        let n = self.faults.len();
+        if s.active.len() != n || s.locked.len() != n || s.slipped.len() != self.slips.len() {
+            return Err(SimError::Config(format!(
+                "set_state: the state has {} actuator faults and {} grasp slips, the simulation {n} and {}",
+                s.active.len(),
+                s.slipped.len(),
+                self.slips.len()
+            )));
+        }
+        for (i, f) in self.faults.iter_mut().enumerate() {
+            f.active = s.active[i];
+            f.locked_value = s.locked[i];
+        }
+        for (sl, &done) in self.slips.iter_mut().zip(&s.slipped) {
+            sl.done = done;
+        }
+        Ok(())
+    }
+
     /// Adds the seeded encoder noise of control step `k` to the measured joints `q` and `qd`.
     pub fn add_joint_noise(&self, k: u64, q: &mut [f64], qd: &mut [f64]) {
         if let Some(n) = &self.joint_noise {
@@ -319,6 +359,24 @@ impl MeasurementDelay {
             stride,
             ring: vec![0.0; slots * stride],
         }
+    }
+
+    /// The stored samples (a part of a simulation's state; empty without a delay).
+    pub fn ring(&self) -> &[f64] {
+        &self.ring
+    }
+
+    /// Restores the stored samples of a state of the same scenario.
+    pub fn set_ring(&mut self, ring: &[f64]) -> Result<(), SimError> {
+        if ring.len() != self.ring.len() {
+            return Err(SimError::Config(format!(
+                "set_state: the state's delay line holds {} numbers, the simulation's {}",
+                ring.len(),
+                self.ring.len()
+            )));
+        }
+        self.ring.copy_from_slice(ring);
+        Ok(())
     }
 
     /// Stores the sample `now` of step `k` and copies into `out` the one the controller sees at

@@ -29,7 +29,7 @@ pub enum IntegratorKind {
 }
 
 /// Counters of an integrator (for the summary).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct IntegratorStats {
     /// Accepted steps.
     pub steps: u64,
@@ -179,6 +179,17 @@ impl DormandPrince {
             h: 0.0,
             stats: IntegratorStats::default(),
         }
+    }
+
+    /// The step size the next [`Self::advance`] starts with (0 before the first), s: with the
+    /// counters, the integrator's state across control periods.
+    pub fn step_size(&self) -> f64 {
+        self.h
+    }
+
+    /// Sets the step size the next [`Self::advance`] starts with (a restored state).
+    pub fn set_step_size(&mut self, h: f64) {
+        self.h = h;
     }
 
     /// Advances `x` from `t0` to exactly `t1` with adaptive steps (the last step is shortened).

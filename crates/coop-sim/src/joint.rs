@@ -51,7 +51,28 @@ pub trait JointController: Send {
     fn signals(&self) -> &[f64] {
         &[]
     }
+    /// The controller's state — everything its following steps depend on — as bytes in a
+    /// format of its choosing (serde_json, bincode, a Python pickle…), for a snapshot of the run
+    /// ([`crate::Simulation::state`]); a stateless controller returns an empty vector. The
+    /// default is an error: a simulation whose controller cannot save its state refuses the
+    /// snapshot with that error, instead of resuming later with a controller in another state.
+    /// Never called in a control step.
+    fn save_state(&self) -> Result<Vec<u8>, Box<dyn std::error::Error + Send + Sync>> {
+        Err(NO_STATE.into())
+    }
+    /// Restores a state [`JointController::save_state`] returned ([`crate::Simulation::set_state`]).
+    /// The default is an error.
+    fn load_state(
+        &mut self,
+        _state: &[u8],
+    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        Err(NO_STATE.into())
+    }
 }
+
+/// The error of the default [`JointController::save_state`] and `load_state`.
+pub const NO_STATE: &str =
+    "the controller does not implement JointController::save_state / load_state";
 
 impl JointController for crate::CooperativeController {
     /// coop's controller with the measured object state ([`Self::step_with_object`]).

@@ -52,4 +52,4 @@ pub use metrics::{Event, Summary};
 pub use run::{run_scenario, RunOptions, RunOutcome};
 
 pub use scenario::{LoadOptions, LoadRecord, Override, Relocation, Scenario};
-pub use simulation::{AsAny, Simulation, Sink, SinkId, StepView, Trace, TraceSink};
+pub use simulation::{AsAny, SimState, Simulation, Sink, SinkId, StepView, Trace, TraceSink};

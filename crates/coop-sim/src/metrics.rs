@@ -1,9 +1,9 @@
 //! Run metrics and the `summary.json` they end up in (docs/simulation.md lists every field).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One notable event of a run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     /// Simulation time, s.
     pub t: f64,
@@ -278,8 +278,9 @@ impl Summary {
     }
 }
 
-/// Accumulates per-sample metrics without allocating.
-#[derive(Debug, Clone)]
+/// Accumulates per-sample metrics without allocating. Serde: a part of a simulation's state
+/// (`Simulation::state`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Accumulator {
     /// Samples left out because they held a non-finite number.
     pub non_finite_samples: u64,
@@ -361,6 +362,28 @@ impl Accumulator {
             first_time: None,
             last_time: 0.0,
         }
+    }
+
+    /// Whether the accumulator (of a restored state) is one of `d` axes with `pos_dim` position
+    /// axes: every per-axis sum holds `d` numbers.
+    pub fn fits(&self, d: usize, pos_dim: usize) -> bool {
+        self.d == d
+            && self.pos_dim == pos_dim
+            && [
+                &self.sum_e2,
+                &self.max_e,
+                &self.final_e,
+                &self.sum_obs2,
+                &self.sum_theta2,
+                &self.sum_lobs2,
+                &self.sum_ltheta2,
+                &self.max_sigma,
+                &self.max_sigma_1s,
+                &self.max_u,
+                &self.prev_u,
+            ]
+            .iter()
+            .all(|v| v.len() == d)
     }
 
     /// Adds the tracking error `e` at time `t`.

@@ -15,7 +15,8 @@ use std::marker::PhantomData;
 use coop_system::{
     grasp_world_pose, ConstrainedPlant, CooperativeSystem, GraspNewton, SystemError,
 };
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Isometry3};
+use serde::{Deserialize, Serialize};
 
 use crate::disturbance::Disturbance;
 use crate::integrator::OdeSystem;
@@ -45,6 +46,34 @@ impl PlantSample {
             vd0: vec![0.0; d],
         }
     }
+}
+
+/// What of a plant changes in a run beyond its ODE state (a part of a simulation's state).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum PlantState {
+    /// [`ConstrainedSim`]: the joint-stop impacts so far, the time of the last accepted step's
+    /// end, the joints that reached a stop, and every arm's grasp frame (grasp slips move them).
+    Constrained {
+        /// Inelastic impacts at the joint stops.
+        impacts: u64,
+        /// The end of the last accepted step, s.
+        last_t: f64,
+        /// Joints that have reached a stop (flat).
+        reached: Vec<bool>,
+        /// The grasp frames on the object, arm order.
+        grasp_frames: Vec<Isometry3<f64>>,
+    },
+    /// [`ReducedSim`]: the joint angles of the last accepted solution (the IK's warm start).
+    Reduced {
+        /// Flat joint angles, rad.
+        q: Vec<f64>,
+    },
+}
+
+fn state_mismatch(what: &str, got: usize, expected: usize) -> SimError {
+    SimError::Config(format!(
+        "set_state: the state's {what} has {got} entries, the simulation's {expected}"
+    ))
 }
 
 /// The constrained multibody plant as an ODE.
@@ -142,6 +171,60 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     /// The wrapped plant (its workspaces hold the tip kinematics of the last evaluation).
     pub fn plant(&self) -> &ConstrainedPlant {
         &self.plant
+    }
+
+    /// The plant's state beyond the ODE state, between two control periods ([`PlantState`]).
+    /// The stops' active sets are not in it: each evaluation selects them from q.
+    pub fn save(&self) -> PlantState {
+        PlantState::Constrained {
+            impacts: self.impacts,
+            last_t: self.last_t,
+            reached: self.reached.clone(),
+            grasp_frames: self
+                .plant
+                .assembly()
+                .arms
+                .iter()
+                .map(|a| a.grasp_frame)
+                .collect(),
+        }
+    }
+
+    /// Restores a [`PlantState`] of the same scenario (and the time, [`Self::set_time`]).
+    pub fn load(&mut self, s: &PlantState) -> Result<(), SimError> {
+        let PlantState::Constrained {
+            impacts,
+            last_t,
+            reached,
+            grasp_frames,
+        } = s
+        else {
+            return Err(SimError::Config(
+                "set_state: the state is of the reduced plant, the simulation's is constrained"
+                    .into(),
+            ));
+        };
+        if reached.len() != self.reached.len() {
+            return Err(state_mismatch("joint-stop list", reached.len(), self.n));
+        }
+        let arms = self.plant.assembly().arms.len();
+        if grasp_frames.len() != arms {
+            return Err(state_mismatch("grasp frame list", grasp_frames.len(), arms));
+        }
+        for (i, f) in grasp_frames.iter().enumerate() {
+            self.plant
+                .set_grasp_frame(i, f)
+                .map_err(|source| SimError::System {
+                    context: "set_state: grasp frame".into(),
+                    source,
+                })?;
+        }
+        self.reached.copy_from_slice(reached);
+        self.impacts = *impacts;
+        self.set_time(*last_t);
+        self.pending.clear();
+        self.drift = 0.0;
+        Ok(())
     }
 }
 
@@ -396,6 +479,29 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
     /// The true cooperative system at the last evaluation.
     pub fn system(&self) -> &CooperativeSystem {
         &self.sys
+    }
+
+    /// The plant's state beyond the ODE state ([`PlantState::Reduced`]).
+    pub fn save(&self) -> PlantState {
+        PlantState::Reduced {
+            q: self.q_acc.clone(),
+        }
+    }
+
+    /// Restores a [`PlantState`] of the same scenario.
+    pub fn load(&mut self, s: &PlantState) -> Result<(), SimError> {
+        let PlantState::Reduced { q } = s else {
+            return Err(SimError::Config(
+                "set_state: the state is of the constrained plant, the simulation's is reduced"
+                    .into(),
+            ));
+        };
+        if q.len() != self.q_acc.len() {
+            return Err(state_mismatch("joint list", q.len(), self.q_acc.len()));
+        }
+        self.q_acc.copy_from_slice(q);
+        self.q.copy_from_slice(q);
+        Ok(())
     }
 
     /// IK + velocity projection at state `x`, warm-started from `self.q`.

@@ -30,6 +30,9 @@ use crate::scenario::{PlantKind, Scenario};
 use crate::setup::{build, sys_err, Built};
 use crate::SimError;
 
+mod snapshot;
+pub use snapshot::SimState;
+
 /// What a [`Sink`] sees of one control step: the sample at time `t` (the state before the plant
 /// advanced), what the controller made of it, and the plant's response over the period. Slices
 /// are flat: d = object dimension (3 planar, 6 spatial), N = total joints, n̄ = stacked task rows.
@@ -250,6 +253,8 @@ trait Engine: Send {
     fn stop_event(&self) -> Option<&Event>;
     fn set_plant_solver(&mut self, solver: PlantSolver) -> bool;
     fn signal_names(&self) -> Vec<String>;
+    fn save(&self, scenario: &str, fingerprint: &str) -> Result<SimState, SimError>;
+    fn load(&mut self, state: &SimState) -> Result<(), SimError>;
 }
 
 /// Borrowed views of an engine's current state.
@@ -303,6 +308,8 @@ pub struct Simulation {
     scenario: Scenario,
     info: BuiltInfo,
     closed: Option<Summary>,
+    /// The scenario's fingerprint ([`SimState`]).
+    fingerprint: String,
 }
 
 impl Simulation {
@@ -345,6 +352,7 @@ impl Simulation {
             scenario: scenario.clone(),
             info,
             closed: None,
+            fingerprint: snapshot::fingerprint(scenario),
         })
     }
 
@@ -1235,6 +1243,14 @@ fn make_plant<P: SimPose<D>, const D: usize>(
 }
 
 impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
+    fn save(&self, scenario: &str, fingerprint: &str) -> Result<SimState, SimError> {
+        SimCore::save(self, scenario, fingerprint)
+    }
+
+    fn load(&mut self, state: &SimState) -> Result<(), SimError> {
+        SimCore::load(self, state)
+    }
+
     fn signal_names(&self) -> Vec<String> {
         match &self.user {
             Some(u) => u.signal_names(),

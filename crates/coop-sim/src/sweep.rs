@@ -390,7 +390,7 @@ fn line_of(text: &str, offset: usize) -> usize {
 }
 
 /// FNV-1a, 64 bits: a stable hash of text (run ids, fingerprints).
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xCBF2_9CE4_8422_2325, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01B3)
     })

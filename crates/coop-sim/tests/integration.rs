@@ -17,6 +17,7 @@ mod registry;
 mod ring;
 mod scenario_files;
 mod sensor_faults;
+mod snapshot;
 mod spatial;
 mod step_api;
 mod sweep;

@@ -283,7 +283,7 @@ fn check_warns_about_a_redundant_arm_without_posture_with_the_run_text() {
 }
 
 /// The left elbow's values over a run of `s`: (start, min, max).
-fn elbow_range(s: &Scenario) -> (f64, f64, f64) {
+pub(crate) fn elbow_range(s: &Scenario) -> (f64, f64, f64) {
     let mut sim = Simulation::new(s).unwrap();
     let q0 = sim.joint_positions()[1];
     let (mut lo, mut hi) = (q0, q0);
@@ -297,7 +297,13 @@ fn elbow_range(s: &Scenario) -> (f64, f64, f64) {
 }
 
 /// The paper's pair for `duration` s with the left elbow limited to `[lower, upper]`.
-fn pair_with_elbow(name: &str, lower: f64, upper: f64, duration: f64, extra: &str) -> Scenario {
+pub(crate) fn pair_with_elbow(
+    name: &str,
+    lower: f64,
+    upper: f64,
+    duration: f64,
+    extra: &str,
+) -> Scenario {
     let d = tmp(name);
     let urdf = two_link_with_elbow_limits(&d, lower, upper);
     let s = pair(&d, &urdf, "[0.5, -1.0]");

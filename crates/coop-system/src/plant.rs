@@ -686,6 +686,33 @@ impl ConstrainedPlant {
         Ok(())
     }
 
+    /// Sets arm `arm`'s grasp frame on the object (object frame), as [`Self::shift_grasp`] moves
+    /// it: a restored snapshot of a run whose grasps slipped. Errors as `shift_grasp`.
+    pub fn set_grasp_frame(
+        &mut self,
+        arm: usize,
+        frame: &Isometry3<f64>,
+    ) -> Result<(), SystemError> {
+        let arms = self.asm.arms.len();
+        let slot = self
+            .asm
+            .arms
+            .get_mut(arm)
+            .ok_or(SystemError::CountMismatch {
+                what: "arm index (the number of arms)",
+                got: arm,
+                expected: arms,
+            })?;
+        check_vector(
+            "grasp frame translation",
+            frame.translation.vector.as_slice(),
+            3,
+        )?;
+        check_vector("grasp frame rotation", frame.rotation.coords.as_slice(), 4)?;
+        slot.grasp_frame = *frame;
+        Ok(())
+    }
+
     /// Inverse kinematics placing every arm on its grasp for object pose `x0`, from `q_guess` (flat).
     pub fn place_arms(
         &mut self,

@@ -1,0 +1,344 @@
+//! State snapshots (`Simulation::state` / `set_state`): run A to the end; run B to T/2, take
+//! its state, send it through serde_json and restore it into a fresh `Simulation` of the same
+//! scenario, run that to the end: its summary equals A's bit for bit, for every shipped
+//! controller and for faults, delay, noise, disturbances, the adaptive integrator, the reduced
+//! plant, joint stops, slips, a spatial scenario and a user controller with a state. A state of
+//! another scenario is refused, and so is the snapshot of a controller that cannot save one.
+use std::path::Path;
+
+use crate::common;
+
+use coop_sim::{JointController, Measurement, Scenario, SimState, Simulation, Summary};
+
+/// The summary as JSON text without the timing fields: serde_json prints every f64 so that it
+/// reads back to the same bits (the workspace enables `float_roundtrip`), so equal texts are
+/// equal bits.
+fn physics(s: &Summary) -> String {
+    let mut v = serde_json::to_value(s).unwrap();
+    let m = v.as_object_mut().unwrap();
+    for k in ["wall_time_s", "realtime_factor", "mcap", "mcap_messages"] {
+        m.remove(k);
+    }
+    serde_json::to_string(&v).unwrap()
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn dual(name: &str, controller: &str, body: &str) -> Scenario {
+    common::scenario(&format!("snap-{name}"), body, Some(controller)).0
+}
+
+fn load(file: &Path, controller: Option<&str>, duration: f64) -> Scenario {
+    let mut s = Scenario::load(file, controller).unwrap();
+    s.simulation.duration = duration;
+    s
+}
+
+/// The state of `s`'s run at T/2, sent through serde_json.
+fn state_at_half(mut sim: Simulation) -> SimState {
+    let (_, steps) = sim.steps();
+    while sim.steps().0 < steps / 2 {
+        sim.step().unwrap();
+    }
+    let state = sim.state().unwrap();
+    assert_eq!(state.steps_taken(), steps / 2);
+    let text = serde_json::to_string(&state).unwrap();
+    let back: SimState = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, state, "the serde_json round trip changed the state");
+    back
+}
+
+/// Runs `make()` straight to the end and from a restored state at T/2; asserts the two agree bit
+/// for bit and returns the straight run's summary and the state.
+fn resume_equals_straight(
+    label: &str,
+    make: impl Fn() -> Simulation,
+) -> (Summary, SimState, Simulation) {
+    let mut a = make();
+    a.run().unwrap();
+    let straight = a.summary();
+    assert!(straight.ok, "{label}: {:?}", straight.reason);
+    let state = state_at_half(make());
+    let mut c = make();
+    c.set_state(&state).unwrap();
+    assert_eq!(c.steps().0, state.steps_taken());
+    c.run().unwrap();
+    let resumed = c.summary();
+    assert_eq!(physics(&resumed), physics(&straight), "{label}");
+    assert_eq!(
+        bits(c.joint_positions()),
+        bits(a.joint_positions()),
+        "{label}"
+    );
+    assert_eq!(
+        bits(c.joint_velocities()),
+        bits(a.joint_velocities()),
+        "{label}"
+    );
+    assert_eq!(bits(c.object_pose()), bits(a.object_pose()), "{label}");
+    assert_eq!(
+        bits(c.applied_torques()),
+        bits(a.applied_torques()),
+        "{label}"
+    );
+    eprintln!(
+        "{label}: resumed at step {} of {}: summary equal bit for bit",
+        state.steps_taken(),
+        straight.control_steps
+    );
+    (straight, state, a)
+}
+
+fn builtin(s: &Scenario, label: &str) -> (Summary, SimState) {
+    let (summary, state, _) = resume_equals_straight(label, || Simulation::new(s).unwrap());
+    (summary, state)
+}
+
+/// The state with `key`'s numbers replaced by `value`.
+fn replaced(state: &SimState, key: &str, value: f64) -> SimState {
+    let mut v = serde_json::to_value(state).unwrap();
+    match v.get_mut(key).unwrap() {
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|n| *n = serde_json::json!(value)),
+        other => *other = serde_json::json!(value),
+    }
+    serde_json::from_value(v).unwrap()
+}
+
+/// The state with `key`'s numbers replaced by zeros.
+fn zeroed(state: &SimState, key: &str) -> SimState {
+    replaced(state, key, 0.0)
+}
+
+#[test]
+fn every_shipped_controller_resumes_bit_for_bit() {
+    for c in ["ftismc_tuned", "ftismc_paper", "ctc", "pd_g"] {
+        let s = dual(c, c, "[simulation]\nduration = 2.0\n");
+        let (straight, state) = builtin(&s, &format!("dual_two_link {c}"));
+        if c.starts_with("ftismc") {
+            // The controller's part of the state matters: without it (σ integral, FTDO,
+            // differentiators zeroed) the resumed run is another run.
+            let mut sim = Simulation::new(&s).unwrap();
+            sim.set_state(&zeroed(&state, "controller")).unwrap();
+            sim.run().unwrap();
+            assert_ne!(physics(&sim.summary()), physics(&straight), "{c}");
+        }
+    }
+}
+
+#[test]
+fn faults_delay_noise_and_disturbances_resume_bit_for_bit() {
+    let body = "[simulation]\nduration = 1.0\n\
+        [faults]\ntorque_limit = 12.0\ndelay = 0.003\n\
+        joint_noise = { position_std = 1e-5, velocity_std = 1e-3, seed = 3 }\n\
+        sensor_noise = { position_std = [1e-5, 1e-5, 1e-5], velocity_std = [1e-3, 1e-3, 1e-3], seed = 4 }\n\
+        grasp_slip = [{ arm = \"right\", from = 0.2, offset = [0.0, 0.003, 0.0] }]\n\
+        [[faults.actuator]]\narm = \"left\"\njoint = 1\nkind = \"lock\"\nfrom = 0.45\n\
+        [[faults.actuator]]\narm = \"right\"\njoint = 0\nkind = \"effectiveness\"\neffectiveness = 0.6\nfrom = 0.7\n\
+        [disturbance]\nsteps = [{ time = 0.4, value = [0.2, -0.1, 0.01] }]\n\
+        noise = { std = [0.1, 0.1, 0.01], sample_rate = 200.0, seed = 5 }\n";
+    for c in ["ftismc_tuned", "ctc"] {
+        let s = dual(&format!("faults-{c}"), c, body);
+        let (straight, state) = builtin(&s, &format!("faults, delay, noise, slip: {c}"));
+        let kinds: Vec<&str> = straight.events.iter().map(|e| e.kind.as_str()).collect();
+        assert!(kinds.contains(&"fault"), "{c}: no fault event: {kinds:?}");
+        if c == "ftismc_tuned" {
+            assert!(straight.saturated_steps > 0, "{c}: no torque clipped");
+        }
+        // The delay line matters: zeroed, the controller sees other samples.
+        let mut sim = Simulation::new(&s).unwrap();
+        sim.set_state(&zeroed(&state, "delay")).unwrap();
+        let _ = sim.run();
+        assert_ne!(physics(&sim.summary()), physics(&straight), "{c}");
+    }
+}
+
+#[test]
+fn adaptive_integrator_and_reduced_plant_resume_bit_for_bit() {
+    let s = dual(
+        "dopri5",
+        "ftismc_tuned",
+        "[simulation]\nduration = 1.0\nintegrator = \"dopri5\"\nrtol = 1e-13\natol = 1e-15\n",
+    );
+    let (straight, state) = builtin(&s, "dopri5 ftismc");
+    // The step size the integrator carries from one period to the next is in the state: the
+    // run from another one is another run.
+    let mut sim = Simulation::new(&s).unwrap();
+    sim.set_state(&replaced(&state, "integrator_step", 1e-5))
+        .unwrap();
+    sim.run().unwrap();
+    assert_ne!(
+        physics(&sim.summary()),
+        physics(&straight),
+        "dopri5 from another step size"
+    );
+    let s = dual(
+        "reduced",
+        "ftismc_tuned",
+        "[simulation]\nduration = 1.0\nplant = \"reduced\"\n",
+    );
+    builtin(&s, "reduced plant ftismc");
+}
+
+#[test]
+fn joint_stops_resume_bit_for_bit() {
+    let free = crate::joint_limits::pair_with_elbow("snap-stop-free", -3.2, 3.2, 3.0, "");
+    let (q0, lo, hi) = crate::joint_limits::elbow_range(&free);
+    // A stop the elbow reaches early, before the snapshot at T/2.
+    let (lower, upper) = if hi - q0 > q0 - lo {
+        (-3.2, q0 + 0.2 * (hi - q0))
+    } else {
+        (q0 - 0.2 * (q0 - lo), 3.2)
+    };
+    let s = crate::joint_limits::pair_with_elbow("snap-stop-on", lower, upper, 3.0, "");
+    assert!(s.simulation.joint_stops());
+    let (straight, _) = builtin(&s, "joint stops, ctc");
+    let hit: Vec<f64> = straight
+        .events
+        .iter()
+        .filter(|e| e.kind == "joint_limit")
+        .map(|e| e.t)
+        .collect();
+    assert!(
+        hit.first().is_some_and(|&t| t < 1.5),
+        "the elbow reaches its stop before T/2: {hit:?}"
+    );
+}
+
+#[test]
+fn spatial_scenarios_resume_bit_for_bit() {
+    let dir = common::example_dir().join("../dual_arm_spatial");
+    for c in ["ftismc", "ctc", "pd_g"] {
+        let s = load(&dir.join(format!("{c}.toml")), None, 0.6);
+        builtin(&s, &format!("dual_arm_spatial {c}"));
+    }
+}
+
+/// A joint PD with an integral term: a user controller with a state, saved as JSON.
+struct Pid {
+    integral: Vec<f64>,
+    q_ref: Vec<f64>,
+    dt: f64,
+}
+
+impl JointController for Pid {
+    fn step(
+        &mut self,
+        m: &Measurement<'_>,
+        tau: &mut [f64],
+    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        for i in 0..tau.len() {
+            let e = self.q_ref[i] - m.q[i];
+            self.integral[i] += e * self.dt;
+            tau[i] = 40.0 * e - 8.0 * m.qd[i] + 5.0 * self.integral[i];
+        }
+        Ok(())
+    }
+    fn save_state(&self) -> Result<Vec<u8>, Box<dyn std::error::Error + Send + Sync>> {
+        Ok(serde_json::to_vec(&self.integral)?)
+    }
+    fn load_state(&mut self, state: &[u8]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        let v: Vec<f64> = serde_json::from_slice(state)?;
+        if v.len() != self.integral.len() {
+            return Err(format!("{} integrals, expected {}", v.len(), self.integral.len()).into());
+        }
+        self.integral = v;
+        Ok(())
+    }
+}
+
+/// The same law without save_state.
+struct PidNoState(Pid);
+
+impl JointController for PidNoState {
+    fn step(
+        &mut self,
+        m: &Measurement<'_>,
+        tau: &mut [f64],
+    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        self.0.step(m, tau)
+    }
+}
+
+fn pid(s: &Scenario) -> Pid {
+    let q0 = Simulation::new(s).unwrap().joint_positions().to_vec();
+    Pid {
+        integral: vec![0.0; q0.len()],
+        q_ref: q0.iter().map(|q| q + 0.05).collect(),
+        dt: s.simulation.control_period,
+    }
+}
+
+#[test]
+fn a_user_controller_with_a_state_resumes_bit_for_bit() {
+    let s = dual("user", "ctc", "[simulation]\nduration = 1.0\n");
+    let (_, state, _) = resume_equals_straight("user PID", || {
+        Simulation::with_controller(&s, Box::new(pid(&s))).unwrap()
+    });
+    // Its state is the controller's: not restorable into the built-in controller's run.
+    let mut builtin = Simulation::new(&s).unwrap();
+    let e = builtin.set_state(&state).unwrap_err().to_string();
+    assert!(e.contains("user controller"), "{e}");
+    // A controller that cannot save its state: the snapshot is refused, with the reason.
+    let mut sim = Simulation::with_controller(&s, Box::new(PidNoState(pid(&s)))).unwrap();
+    sim.step().unwrap();
+    let e = sim.state().unwrap_err().to_string();
+    assert!(
+        e.contains("cannot save its state") && e.contains("JointController::save_state"),
+        "{e}"
+    );
+    // Restoring into it fails the same way, and leaves the run stopped (not half restored).
+    let mut sim = Simulation::with_controller(&s, Box::new(PidNoState(pid(&s)))).unwrap();
+    let e = sim.set_state(&state).unwrap_err().to_string();
+    assert!(e.contains("cannot restore its state"), "{e}");
+    assert!(sim.step().is_err());
+}
+
+#[test]
+fn a_state_of_another_scenario_is_refused() {
+    let ctc = dual("refuse-ctc", "ctc", "[simulation]\nduration = 0.2\n");
+    let pdg = dual("refuse-pdg", "pd_g", "[simulation]\nduration = 0.2\n");
+    let longer = dual("refuse-long", "ctc", "[simulation]\nduration = 0.4\n");
+    let mut a = Simulation::new(&ctc).unwrap();
+    for _ in 0..10 {
+        a.step().unwrap();
+    }
+    let state = a.state().unwrap();
+    for (other, label) in [(&pdg, "another controller"), (&longer, "another duration")] {
+        let mut b = Simulation::new(other).unwrap();
+        let before = b.summary();
+        let e = b.set_state(&state).unwrap_err().to_string();
+        assert!(
+            e.contains("another scenario") && e.contains("refuse-ctc"),
+            "{label}: {e}"
+        );
+        // Nothing changed.
+        assert_eq!(b.steps().0, 0, "{label}");
+        assert_eq!(physics(&b.summary()), physics(&before), "{label}");
+    }
+    // A spatial state into a planar simulation.
+    let spatial = load(
+        &common::example_dir().join("../dual_arm_spatial/ctc.toml"),
+        None,
+        0.2,
+    );
+    let sp = Simulation::new(&spatial).unwrap().state().unwrap();
+    let e = Simulation::new(&ctc).unwrap().set_state(&sp).unwrap_err();
+    assert!(e.to_string().contains("another scenario"), "{e}");
+    // The same scenario from another file restores (the fingerprint is of the physics).
+    let copy = dual("refuse-copy", "ctc", "[simulation]\nduration = 0.2\n");
+    let mut c = Simulation::new(&copy).unwrap();
+    c.set_state(&state).unwrap();
+    assert_eq!(c.steps().0, 10);
+    // A tampered state (a plant state of another length) is an error, not a panic.
+    let mut v = serde_json::to_value(&state).unwrap();
+    v["x"].as_array_mut().unwrap().pop();
+    let bad: SimState = serde_json::from_value(v).unwrap();
+    let e = Simulation::new(&ctc).unwrap().set_state(&bad).unwrap_err();
+    assert!(e.to_string().contains("plant state has"), "{e}");
+    // A finished simulation takes no state.
+    let mut done = Simulation::new(&ctc).unwrap();
+    done.finish().unwrap();
+    assert!(done.set_state(&state).is_err());
+}
