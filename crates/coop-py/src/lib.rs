@@ -16,6 +16,7 @@ mod arrays;
 mod chain;
 mod errors;
 mod sim;
+mod state;
 mod sweep;
 mod user;
 
@@ -29,6 +30,7 @@ fn _coop(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyController>()?;
     m.add_class::<sweep::PySweep>()?;
     m.add_class::<user::PyMeasurement>()?;
+    m.add_class::<state::PySimState>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -269,7 +269,10 @@ pub struct PySimulation {
 }
 
 /// A summary (or any serialisable value) as the Python object `json.loads` makes of it.
-fn to_python<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn to_python<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
     let text = serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     py.import("json")?.call_method1("loads", (text,))
 }
@@ -644,6 +647,39 @@ impl PySimulation {
     fn finish<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let finished = self.lock()?.sim.finish();
         to_python(py, &finished.map_err(sim_err)?)
+    }
+
+    /// A snapshot of the run between two control steps (a `coop.SimState`, picklable):
+    /// `set_state` on this or a fresh simulation of the same scenario continues the run bit for
+    /// bit from here. With a Python controller, its `get_state()` is pickled into the snapshot (a
+    /// controller without `get_state` / `set_state` methods: a `coop.ConfigError`, no snapshot).
+    fn state(&self) -> PyResult<crate::state::PySimState> {
+        let r = {
+            let g = self.lock()?;
+            let stepping = Stepping::new(self);
+            let r = g.sim.state();
+            drop(stepping);
+            r
+        };
+        Ok(crate::state::PySimState {
+            inner: r.map_err(sim_err)?,
+        })
+    }
+
+    /// Restores a `coop.SimState` of a simulation of the same scenario (a `coop.ConfigError`,
+    /// nothing changed, for one of another scenario).
+    fn set_state(&self, state: &Bound<'_, PyAny>) -> PyResult<()> {
+        let state = state.cast::<crate::state::PySimState>().map_err(|_| {
+            PyTypeError::new_err("set_state: expected a coop.SimState (from Simulation.state())")
+        })?;
+        let r = {
+            let mut g = self.lock()?;
+            let stepping = Stepping::new(self);
+            let r = g.sim.set_state(&state.get().inner);
+            drop(stepping);
+            r
+        };
+        r.map_err(sim_err)
     }
 
     /// Stops the run here (the summary then has ok = False and `reason`).

@@ -6,9 +6,15 @@ use std::path::PathBuf;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use coop_sim::sweep::{run_entry_interruptible, write_csv, RunSpec, Sweep, SweepError};
-use pyo3::exceptions::{PyKeyError, PyRuntimeError};
+use coop_sim::sweep::{
+    run_entry_interruptible, run_entry_with, write_csv, RunRecord, RunSpec, Sweep, SweepError,
+};
+use coop_sim::{JointController, Scenario, SimError};
+use pyo3::exceptions::{PyKeyError, PyKeyboardInterrupt, PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::user::{ErrorSlot, PyJointController};
 
 use crate::errors::raise;
 
@@ -32,6 +38,70 @@ impl PySweep {
         self.inner
             .run_by_id(run_id)
             .ok_or_else(|| PyKeyError::new_err(format!("no run `{run_id}` in this sweep")))
+    }
+
+    /// What `factory` is called with for a run: a dict of its `id`, `seed` and `values` (the
+    /// swept keys' values by key).
+    fn run_dict<'py>(py: Python<'py>, run: &RunSpec) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("id", &run.id)?;
+        d.set_item("seed", run.seed)?;
+        let values: serde_json::Map<String, serde_json::Value> = run
+            .values
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or_default()))
+            .collect();
+        d.set_item("values", crate::sim::to_python(py, &values)?)?;
+        Ok(d)
+    }
+
+    /// The run `spec` with the controller `factory(run)` makes, on this thread with the GIL
+    /// held (every step calls into Python). An exception of the factory is raised; one of the
+    /// controller's step ends the run (a row with ok = false and its message), except an
+    /// interrupt (Ctrl-C), which is raised.
+    fn run_with_factory(
+        &self,
+        py: Python<'_>,
+        spec: &RunSpec,
+        dir: &std::path::Path,
+        log: bool,
+        factory: &Bound<'_, PyAny>,
+    ) -> PyResult<Option<RunRecord>> {
+        let slot = ErrorSlot::default();
+        let mut factory_err: Option<PyErr> = None;
+        let r = {
+            let mut make = |run: &RunSpec,
+                            _s: &Scenario|
+             -> Result<Box<dyn JointController>, SimError> {
+                let made = (|| -> PyResult<Box<dyn JointController>> {
+                    let obj = factory.call1((Self::run_dict(py, run)?,))?;
+                    if !obj.hasattr("step")? {
+                        return Err(PyTypeError::new_err(format!(
+                                "controller factory: returned a {}, not an object with a step(m) method",
+                                obj.get_type().name()?
+                            )));
+                    }
+                    Ok(Box::new(PyJointController {
+                        obj: obj.unbind(),
+                        error: slot.clone(),
+                    }))
+                })();
+                made.map_err(|e| {
+                    let message = format!("controller factory: {e}");
+                    factory_err = Some(e);
+                    SimError::Config(message)
+                })
+            };
+            run_entry_with(&self.inner, spec, dir, log, None, Some(&mut make))
+        };
+        if let Some(e) = factory_err {
+            return Err(e);
+        }
+        let raised = slot.lock().ok().and_then(|mut s| s.take());
+        if let Some(e) = raised.filter(|e| e.is_instance_of::<PyKeyboardInterrupt>(py)) {
+            return Err(e);
+        }
+        r.map_err(sweep_err)
     }
 }
 
@@ -60,9 +130,34 @@ impl PySweep {
     /// Runs the run `run_id` into `dir` (created; `dir/summary.json`, and `dir/run.mcap` with
     /// `log=True`) with the GIL released, and returns its results.csv row (strings, in
     /// [`Self::columns`] order). A run that fails is a row with ok = false and its reason.
-    #[pyo3(signature = (run_id, dir, log=false))]
-    fn run(&self, py: Python<'_>, run_id: &str, dir: PathBuf, log: bool) -> PyResult<Vec<String>> {
+    ///
+    /// `controller` is a controller factory: a callable that gets the run as a dict (`id`,
+    /// `seed`, `values`: the swept keys' values by key) and returns the run's joint-level
+    /// controller (an object with `step(m)`, as `coop.Simulation(sc, controller=obj)` takes), in
+    /// place of the scenario's. The run then goes on this thread with the GIL held.
+    #[pyo3(signature = (run_id, dir, log=false, controller=None))]
+    fn run(
+        &self,
+        py: Python<'_>,
+        run_id: &str,
+        dir: PathBuf,
+        log: bool,
+        controller: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<Vec<String>> {
         let spec = self.spec(run_id)?;
+        if let Some(factory) = controller {
+            if !factory.is_callable() {
+                return Err(PyTypeError::new_err(
+                    "controller: expected a controller factory (a callable taking the run's dict)",
+                ));
+            }
+            return match self.run_with_factory(py, &spec, &dir, log, &factory)? {
+                Some(rec) => Ok(rec.row),
+                None => Err(PyRuntimeError::new_err(format!(
+                    "coop.Sweep.run: run `{run_id}` was interrupted"
+                ))),
+            };
+        }
         let (interrupt, done) = (AtomicBool::new(false), AtomicBool::new(false));
         // The run goes on a thread of its own; this one looks at Python's signal handlers every
         // SIGNAL_CHECK_INTERVAL (GIL released in between), so Ctrl-C stops the run at its next

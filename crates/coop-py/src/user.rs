@@ -55,6 +55,10 @@ fn read_only<'py>(py: Python<'py>, data: &[f64]) -> Py<PyArray1<f64>> {
     a.unbind()
 }
 
+/// Why a Python controller cannot be snapshot.
+const NO_STATE: &str = "a Python controller's state is saved by its get_state() method (any \
+     picklable value) and restored by set_state(value); this controller has no such methods";
+
 /// The Python object behind `controller=`.
 pub struct PyJointController {
     pub obj: Py<PyAny>,
@@ -111,6 +115,37 @@ impl JointController for PyJointController {
                 Err(message.into())
             }
         })
+    }
+
+    /// `pickle.dumps(obj.get_state())`.
+    fn save_state(&self) -> Result<Vec<u8>, Box<dyn std::error::Error + Send + Sync>> {
+        Python::attach(|py| -> PyResult<Vec<u8>> {
+            let obj = self.obj.bind(py);
+            if !obj.hasattr("get_state")? {
+                return Err(PyTypeError::new_err(NO_STATE));
+            }
+            let state = obj.call_method0("get_state")?;
+            py.import("pickle")?
+                .call_method1("dumps", (state,))?
+                .extract()
+        })
+        .map_err(|e| e.to_string().into())
+    }
+
+    /// `obj.set_state(pickle.loads(state))`.
+    fn load_state(&mut self, state: &[u8]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        Python::attach(|py| -> PyResult<()> {
+            let obj = self.obj.bind(py);
+            if !obj.hasattr("set_state")? {
+                return Err(PyTypeError::new_err(NO_STATE));
+            }
+            let value = py
+                .import("pickle")?
+                .call_method1("loads", (pyo3::types::PyBytes::new(py, state),))?;
+            obj.call_method1("set_state", (value,))?;
+            Ok(())
+        })
+        .map_err(|e| e.to_string().into())
     }
 
     fn reset(&mut self) {

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::joint::JointController;
 use crate::mcap_sink::McapSink;
 use crate::metrics::Summary;
 use crate::scenario::Scenario;
@@ -25,6 +26,8 @@ pub struct RunOptions<'a> {
     /// Checked once per control step: when set, the run stops there with ok = false and reason
     /// "interrupted" (the log and the summary are still finished and written).
     pub interrupt: Option<&'a AtomicBool>,
+    /// A joint-level controller in place of the scenario's ([`Simulation::with_controller`]).
+    pub controller: Option<Box<dyn JointController>>,
 }
 
 /// The result of a run that got past setup (it may still have stopped early: `summary.ok`).
@@ -38,7 +41,10 @@ pub struct RunOutcome {
 
 /// Loads, builds and runs a scenario to its end (or its early stop).
 pub fn run_scenario(s: &Scenario, mut opts: RunOptions) -> Result<RunOutcome, SimError> {
-    let mut sim = Simulation::new(s)?;
+    let mut sim = match opts.controller.take() {
+        Some(c) => Simulation::with_controller(s, c)?,
+        None => Simulation::new(s)?,
+    };
     let rate = opts.log_rate.unwrap_or(s.logging.rate);
     if let Some(d) = &opts.out_dir {
         std::fs::create_dir_all(d)

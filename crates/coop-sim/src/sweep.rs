@@ -1305,6 +1305,27 @@ pub fn run_entry_interruptible(
     log: bool,
     interrupt: Option<&AtomicBool>,
 ) -> Result<Option<RunRecord>, SweepError> {
+    run_entry_with(sweep, run, dir, log, interrupt, None)
+}
+
+/// Makes a run's joint-level controller from the run and its loaded scenario
+/// ([`run_entry_with`]); an error fails the run (a row with ok = false and the reason).
+pub type ControllerFactory<'a> =
+    &'a mut dyn FnMut(
+        &RunSpec,
+        &Scenario,
+    ) -> Result<Box<dyn crate::JointController>, crate::SimError>;
+
+/// [`run_entry_interruptible`] with the run's controller made by `factory` (coop.Sweep's
+/// controller factory) in place of the scenario's, when given.
+pub fn run_entry_with(
+    sweep: &Sweep,
+    run: &RunSpec,
+    dir: &Path,
+    log: bool,
+    interrupt: Option<&AtomicBool>,
+    mut factory: Option<ControllerFactory<'_>>,
+) -> Result<Option<RunRecord>, SweepError> {
     let start = Instant::now();
     std::fs::create_dir_all(dir).map_err(io("cannot create", dir))?;
     let sets = sweep.overrides(run);
@@ -1317,9 +1338,14 @@ pub fn run_entry_interruptible(
                 relocate: None,
             },
         )?;
+        let controller = match factory.as_mut() {
+            Some(make) => Some(make(run, &scenario)?),
+            None => None,
+        };
         let opts = RunOptions {
             out_dir: log.then(|| dir.to_path_buf()),
             interrupt,
+            controller,
             ..RunOptions::default()
         };
         run_scenario(&scenario, opts)

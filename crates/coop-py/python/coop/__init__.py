@@ -19,6 +19,7 @@ from ._errors import (
 )
 from ._coop import Chain, CooperativeController, Scenario, Simulation, Sweep, __version__
 from ._coop import Measurement
+from ._coop import SimState
 
 __all__ = [
     "Chain",
@@ -27,6 +28,7 @@ __all__ = [
     "CooperativeController",
     "Sweep",
     "Measurement",
+    "SimState",
     "CoopError",
     "ConfigError",
     "DynamicsError",
