@@ -59,6 +59,68 @@ pub struct RunData {
     pub joint_torques: Vec<(String, Vec<Series>)>,
     /// Internal forces per arm: (arm name, one series per component).
     pub internal_forces: Vec<(String, Vec<Series>)>,
+    /// The controller's own signals (`/controller/signals`, named by the controller), in the
+    /// order of the log's fields; empty when the log has none.
+    pub controller_signals: Vec<Series>,
+}
+
+/// The topic of a controller's own signals (coop-sim's `CONTROLLER_SIGNALS_TOPIC`): one flat
+/// JSON object of numbers per message, its keys the names the controller declared.
+pub const CONTROLLER_SIGNALS_TOPIC: &str = "/controller/signals";
+
+/// The keys of a flat JSON object, in the order of the text (serde_json's map sorts them).
+fn object_keys(text: &[u8]) -> Vec<String> {
+    let mut keys = Vec::new();
+    let (mut depth, mut i) = (0usize, 0usize);
+    while i < text.len() {
+        match text[i] {
+            b'{' | b'[' => depth += 1,
+            b'}' | b']' => depth = depth.saturating_sub(1),
+            b'"' => {
+                let start = i + 1;
+                i += 1;
+                while i < text.len() && text[i] != b'"' {
+                    i += if text[i] == b'\\' { 2 } else { 1 };
+                }
+                let end = i.min(text.len());
+                let next = text[end.saturating_add(1).min(text.len())..]
+                    .iter()
+                    .find(|c| !c.is_ascii_whitespace());
+                if depth == 1 && next == Some(&b':') {
+                    // The key as JSON decodes it (escapes included).
+                    let quoted = &text[start - 1..(end + 1).min(text.len())];
+                    if let Ok(k) = serde_json::from_slice::<String>(quoted) {
+                        keys.push(k);
+                    }
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    keys
+}
+
+/// The controller's signals of `log`: the fields of the first message, every message read.
+fn controller_signals(log: &LogFile) -> Result<Vec<Series>, PlotError> {
+    if log.channel(CONTROLLER_SIGNALS_TOPIC).is_none() {
+        return Ok(Vec::new());
+    }
+    let mut names = None;
+    log.for_each_raw(CONTROLLER_SIGNALS_TOPIC, |_, data| {
+        if names.is_none() {
+            names = Some(object_keys(data));
+        }
+        Ok(())
+    })
+    .map_err(|source| PlotError::Log {
+        path: log.path().to_path_buf(),
+        source,
+    })?;
+    match names {
+        Some(n) if !n.is_empty() => read_fields(log, CONTROLLER_SIGNALS_TOPIC, None, &n),
+        _ => Ok(Vec::new()),
+    }
 }
 
 const FORCE_ORDER: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
@@ -160,6 +222,9 @@ impl RunData {
         {
             g.iter_mut().for_each(|s| s.window(t0, t1));
         }
+        self.controller_signals
+            .iter_mut()
+            .for_each(|s| s.window(t0, t1));
     }
 
     /// Reads the run at `path`.
@@ -272,6 +337,7 @@ impl RunData {
                 }
             }
         }
+        let controller_signals = controller_signals(&log)?;
         if pose.first().map_or(true, |s| s.t.is_empty()) {
             return Err(PlotError::Empty {
                 path: path.to_path_buf(),
@@ -290,6 +356,7 @@ impl RunData {
             disturbance,
             joint_torques,
             internal_forces,
+            controller_signals,
         })
     }
 }

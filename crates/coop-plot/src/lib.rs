@@ -15,7 +15,7 @@ mod results;
 
 use std::path::{Path, PathBuf};
 
-pub use data::{RunData, Series};
+pub use data::{RunData, Series, CONTROLLER_SIGNALS_TOPIC};
 use draw::render;
 use figure::{
     Figure, Line, Look, Panel, Stroke, PALETTE, PAPER_MARKERS, PAPER_PALETTE, PAPER_STROKES,
@@ -191,6 +191,11 @@ pub const FIGURES: &[(&str, &str, &str)] = &[
     (
         "<run>_internal_forces",
         "internal (squeeze) grasp forces, one panel per arm",
+        "—",
+    ),
+    (
+        "<run>_controller_signals",
+        "the controller's own signals (/controller/signals), one panel per name prefix",
         "—",
     ),
 ];
@@ -420,6 +425,7 @@ pub const FIGURE_NAMES: &[&str] = &[
     "control",
     "joint_torques",
     "internal_forces",
+    "controller_signals",
 ];
 
 /// Options of [`plot_runs_with`]; the default draws every figure of every sample.
@@ -770,6 +776,53 @@ fn per_component(
     }
 }
 
+/// The controller's signals grouped into panels: the names sharing the part before their last
+/// `_` (`spring_x`, `spring_y` → `spring`) share a panel, in the order of their first name;
+/// the others have one each. (group name, the signals' indices.)
+fn signal_groups(signals: &[Series]) -> Vec<(String, Vec<usize>)> {
+    let prefix = |n: &str| n.rsplit_once('_').map(|(p, _)| p.to_string());
+    let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
+    for (i, s) in signals.iter().enumerate() {
+        let shared = prefix(&s.name).filter(|p| {
+            signals
+                .iter()
+                .filter(|o| prefix(&o.name).as_deref() == Some(p))
+                .count()
+                > 1
+        });
+        match shared {
+            Some(p) => match groups.iter_mut().find(|(g, _)| *g == p) {
+                Some((_, members)) => members.push(i),
+                None => groups.push((p, vec![i])),
+            },
+            None => groups.push((s.name.clone(), vec![i])),
+        }
+    }
+    groups
+}
+
+/// The controller's own signals, one panel per [`signal_groups`] group (units are the
+/// controller's: the log does not carry them).
+fn signals_figure(title: String, signals: &[Series], ctx: &Ctx) -> Figure {
+    let panels = signal_groups(signals)
+        .into_iter()
+        .map(|(group, members)| {
+            let lines = members
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| line(signals[i].name.clone(), ctx.look(k), &signals[i]))
+                .collect();
+            robust_panel(group, lines)
+        })
+        .collect();
+    Figure {
+        title,
+        panels,
+        width: WIDTH,
+        panel_height: PANEL_H,
+    }
+}
+
 /// A time panel that clips start-up peaks ([`Panel::robust`]).
 fn robust_panel(y_label: String, lines: Vec<Line>) -> Panel {
     let mut p = time_panel(y_label, lines);
@@ -903,6 +956,19 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
             ctx,
         );
         files.extend(ctx.render("internal_forces", &fig, &format!("{slug}_internal_forces"))?);
+    }
+    // The controller's own signals, whatever it names them.
+    if !r.controller_signals.is_empty() {
+        let fig = signals_figure(
+            format!("Controller signals: {label}{ctl}"),
+            &r.controller_signals,
+            ctx,
+        );
+        files.extend(ctx.render(
+            "controller_signals",
+            &fig,
+            &format!("{slug}_controller_signals"),
+        )?);
     }
     Ok(files)
 }

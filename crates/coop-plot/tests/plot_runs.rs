@@ -510,3 +510,81 @@ fn has_label(svg: &str, label: &str) -> bool {
         .collect();
     contents.windows(runs.len()).any(|w| w == runs.as_slice())
 }
+
+/// A controller's own signals (`/controller/signals`, names coop does not know) are a figure
+/// of their own: the names sharing a prefix in one panel, in the log's order, the others alone.
+#[test]
+fn a_controllers_own_signals_are_plotted() {
+    let d = tmp("signals");
+    let a = d.join("imp.mcap");
+    let arm =
+        |name: &str| ArmSpec::serial(name, &["j1", "j2"], &["base", "l1", "l2"], &["fx", "fy"]);
+    let layout = RunLayout {
+        space: ObjectSpace::Planar,
+        arms: vec![arm("left"), arm("right")],
+        observer: false,
+        object_size: [0.1, 0.1, 0.1],
+    };
+    let mut log = RunLog::create(&a, &layout).unwrap();
+    let names = ["spring_x", "spring_y", "spring_theta", "stiffness"];
+    let ch = log
+        .logger()
+        .add_signal(
+            coop_plot::CONTROLLER_SIGNALS_TOPIC,
+            "coop.ControllerSignals",
+            "test",
+            &coop_log::SignalLayout::flat(&names),
+        )
+        .unwrap();
+    for k in 0..200 {
+        let t = k as f64 * 0.01;
+        let tn = (t * 1e9).round() as u64;
+        log.object_pose(tn, &[0.0; 3]).unwrap();
+        log.reference(tn, &[0.0; 3], &[0.0; 3], &[0.0; 3]).unwrap();
+        log.tracking_error(tn, &[0.0; 3], &[0.0; 3]).unwrap();
+        log.control(tn, &[0.0; 3], &[0.0; 3], &[0.0; 3], &[0.0; 3])
+            .unwrap();
+        log.logger()
+            .log_signal(&ch, tn, &[t.sin(), t.cos(), 0.1 * t, 42.0 + t])
+            .unwrap();
+    }
+    log.summary(&serde_json::json!({ "scenario": "imp", "controller": "impedance" }))
+        .unwrap();
+    log.finish().unwrap();
+    let run = coop_plot::RunData::load(&a).unwrap();
+    let got: Vec<&str> = run
+        .controller_signals
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
+    assert_eq!(got, names, "in the log's order");
+    assert_eq!(run.controller_signals[3].v[10], 42.1);
+    let out = d.join("figs");
+    let files = coop_plot::plot_runs(&[&a], &out).unwrap();
+    assert!(
+        files
+            .iter()
+            .any(|f| f.ends_with("imp_controller_signals.png")),
+        "{files:?}"
+    );
+    // Two panels (spring_*, stiffness) of 300 px under a 48 px title.
+    assert_eq!(
+        png_size(&out.join("imp_controller_signals.png")),
+        (1200, 648)
+    );
+    let svg = std::fs::read_to_string(out.join("imp_controller_signals.svg")).unwrap();
+    for n in ["spring", "stiffness", "spring_x", "spring_theta"] {
+        assert!(svg.contains(n), "{n} missing");
+    }
+    // --only picks it by name; a run without the channel has no such figure.
+    let only = coop_plot::PlotOptions {
+        only: vec!["controller_signals".into()],
+        ..Default::default()
+    };
+    let files = coop_plot::plot_runs_with(&[&a], &only, d.join("only")).unwrap();
+    assert_eq!(files.len(), 2, "{files:?}");
+    let b = d.join("plain.mcap");
+    write_log(&b, "plain", false, 50);
+    let files = coop_plot::plot_runs_with(&[&b], &only, d.join("none")).unwrap();
+    assert!(files.is_empty(), "{files:?}");
+}

@@ -36,6 +36,7 @@ Figures (each as PNG and SVG; paper figure numbers of Van, Ge & Ceglarek, Sectio
   <run>_control           control wrench u (Figs. 9-11)
   <run>_joint_torques     joint torques per arm
   <run>_internal_forces   internal (squeeze) grasp forces per arm
+  <run>_controller_signals the controller's own signals (/controller/signals), when it logs any
 <run> is the run's scenario name.
 
 Example:
@@ -64,7 +65,7 @@ pub struct PlotArgs {
     #[arg(long, value_name = "T0:T1", value_parser = parse_window)]
     pub window: Option<(f64, f64)>,
     /// Only these figures, comma-separated (path, pose, tracking_error, run_tracking_error,
-    /// disturbance, sigma, control, joint_torques, internal_forces).
+    /// disturbance, sigma, control, joint_torques, internal_forces, controller_signals).
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub only: Vec<String>,
     /// How the figures look: screen (1200 px wide, a legend in each panel) or paper (a journal's
