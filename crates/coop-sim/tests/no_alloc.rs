@@ -101,6 +101,17 @@ fn simulation_and_controller_steps_allocate_nothing() {
             }
         });
         assert_eq!(n, 0, "{plant}/{controller}: Simulation::step without sinks");
+        // After a snapshot restored into a fresh simulation (state() and set_state() allocate;
+        // the steps that follow do not).
+        let state = sim.state().unwrap();
+        let mut restored = coop_sim::Simulation::new(&s).unwrap();
+        restored.set_state(&state).unwrap();
+        let n = allocations(|| {
+            for _ in 0..200 {
+                restored.step().unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{plant}/{controller}: steps after set_state");
         // With the MCAP sink at every step: per chunk (compression), never per step.
         let mut sim = coop_sim::Simulation::new(&s).unwrap();
         let sink = coop_sim::McapSink::create(&dir.join("alloc.mcap"), &sim, 1000.0).unwrap();

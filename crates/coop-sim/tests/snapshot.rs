@@ -342,3 +342,60 @@ fn a_state_of_another_scenario_is_refused() {
     done.finish().unwrap();
     assert!(done.set_state(&state).is_err());
 }
+
+/// What a snapshot costs (docs/library.md, "Snapshots"): `state()`, `set_state()` and the
+/// serde_json text of a state, on the planar pair and the spatial UR5 pair with FTISMC, each
+/// timed over 2000 calls at T/2 (the run then continues from the restored state, checked).
+#[test]
+fn snapshot_cost() {
+    let spatial = load(
+        &common::example_dir().join("../dual_arm_spatial/ftismc.toml"),
+        None,
+        0.2,
+    );
+    let planar = dual("cost", "ftismc_tuned", "[simulation]\nduration = 0.2\n");
+    for (label, s) in [
+        ("dual_two_link ftismc_tuned", planar),
+        ("dual_arm_spatial ftismc", spatial),
+    ] {
+        let mut sim = Simulation::new(&s).unwrap();
+        for _ in 0..100 {
+            sim.step().unwrap();
+        }
+        let n = 2000;
+        let t0 = std::time::Instant::now();
+        let mut state = sim.state().unwrap();
+        for _ in 1..n {
+            state = sim.state().unwrap();
+        }
+        let save_us = t0.elapsed().as_secs_f64() * 1e6 / n as f64;
+        let mut fresh = Simulation::new(&s).unwrap();
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            fresh.set_state(&state).unwrap();
+        }
+        let load_us = t0.elapsed().as_secs_f64() * 1e6 / n as f64;
+        let t0 = std::time::Instant::now();
+        let text = serde_json::to_string(&state).unwrap();
+        let back: SimState = serde_json::from_str(&text).unwrap();
+        let json_us = t0.elapsed().as_secs_f64() * 1e6;
+        assert_eq!(back, state);
+        let t0 = std::time::Instant::now();
+        for _ in 0..100 {
+            fresh.step().unwrap();
+        }
+        let step_us = t0.elapsed().as_secs_f64() * 1e6 / 100.0;
+        sim.run().unwrap();
+        fresh.run().unwrap();
+        assert_eq!(
+            physics(&fresh.summary()),
+            physics(&sim.summary()),
+            "{label}"
+        );
+        eprintln!(
+            "{label}: state() {save_us:.2} µs, set_state() {load_us:.2} µs, serde_json round \
+             trip {json_us:.0} µs ({} bytes of JSON); one control step {step_us:.1} µs",
+            text.len()
+        );
+    }
+}
