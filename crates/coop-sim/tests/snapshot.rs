@@ -228,10 +228,10 @@ impl JointController for Pid {
         m: &Measurement<'_>,
         tau: &mut [f64],
     ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-        for i in 0..tau.len() {
+        for (i, t) in tau.iter_mut().enumerate() {
             let e = self.q_ref[i] - m.q[i];
             self.integral[i] += e * self.dt;
-            tau[i] = 40.0 * e - 8.0 * m.qd[i] + 5.0 * self.integral[i];
+            *t = 40.0 * e - 8.0 * m.qd[i] + 5.0 * self.integral[i];
         }
         Ok(())
     }
