@@ -409,17 +409,8 @@ impl PySimulation {
         let (mut sim, user_error) = match controller {
             None => (Simulation::new(&sc).map_err(sim_err)?, None),
             Some(obj) => {
-                if !obj.bind(py).hasattr("step")? {
-                    return Err(PyTypeError::new_err(format!(
-                        "controller: expected an object with a step(m) method, got {}",
-                        obj.bind(py).get_type().name()?
-                    )));
-                }
                 let slot = crate::user::ErrorSlot::default();
-                let user = crate::user::PyJointController {
-                    obj,
-                    error: slot.clone(),
-                };
+                let user = crate::user::PyJointController::new(obj.into_bound(py), slot.clone())?;
                 let sim = Simulation::with_controller(&sc, Box::new(user)).map_err(sim_err)?;
                 if let Some(e) = slot.lock().ok().and_then(|mut s| s.take()) {
                     return Err(e);

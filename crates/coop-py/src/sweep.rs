@@ -70,28 +70,18 @@ impl PySweep {
         let slot = ErrorSlot::default();
         let mut factory_err: Option<PyErr> = None;
         let r = {
-            let mut make = |run: &RunSpec,
-                            _s: &Scenario|
-             -> Result<Box<dyn JointController>, SimError> {
-                let made = (|| -> PyResult<Box<dyn JointController>> {
-                    let obj = factory.call1((Self::run_dict(py, run)?,))?;
-                    if !obj.hasattr("step")? {
-                        return Err(PyTypeError::new_err(format!(
-                                "controller factory: returned a {}, not an object with a step(m) method",
-                                obj.get_type().name()?
-                            )));
-                    }
-                    Ok(Box::new(PyJointController {
-                        obj: obj.unbind(),
-                        error: slot.clone(),
-                    }))
-                })();
-                made.map_err(|e| {
-                    let message = format!("controller factory: {e}");
-                    factory_err = Some(e);
-                    SimError::Config(message)
-                })
-            };
+            let mut make =
+                |run: &RunSpec, _s: &Scenario| -> Result<Box<dyn JointController>, SimError> {
+                    let made = (|| -> PyResult<Box<dyn JointController>> {
+                        let obj = factory.call1((Self::run_dict(py, run)?,))?;
+                        Ok(Box::new(PyJointController::new(obj, slot.clone())?))
+                    })();
+                    made.map_err(|e| {
+                        let message = format!("controller factory: {e}");
+                        factory_err = Some(e);
+                        SimError::Config(message)
+                    })
+                };
             run_entry_with(&self.inner, spec, dir, log, None, Some(&mut make))
         };
         if let Some(e) = factory_err {

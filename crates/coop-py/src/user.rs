@@ -61,11 +61,72 @@ const NO_STATE: &str = "a Python controller's state is saved by its get_state() 
 
 /// The Python object behind `controller=`.
 pub struct PyJointController {
-    pub obj: Py<PyAny>,
-    pub error: ErrorSlot,
+    obj: Py<PyAny>,
+    error: ErrorSlot,
+    /// `obj.signal_names` (a list of str, or a method returning one), read once.
+    signal_names: Vec<String>,
+    /// `obj.signals()` after the last step (one number per name).
+    signal_values: Vec<f64>,
 }
 
 impl PyJointController {
+    /// The controller `obj` (it must have `step`); its signal names are read here.
+    pub fn new(obj: Bound<'_, PyAny>, error: ErrorSlot) -> PyResult<PyJointController> {
+        if !obj.hasattr("step")? {
+            return Err(PyTypeError::new_err(format!(
+                "controller: expected an object with a step(m) method, got {}",
+                obj.get_type().name()?
+            )));
+        }
+        let signal_names: Vec<String> = match obj.getattr("signal_names") {
+            Err(_) => Vec::new(),
+            Ok(names) => {
+                let names = if names.is_callable() {
+                    names.call0()?
+                } else {
+                    names
+                };
+                names.extract().map_err(|_| {
+                    PyTypeError::new_err(
+                        "controller.signal_names: expected a list of str (or a method returning one)",
+                    )
+                })?
+            }
+        };
+        Ok(PyJointController {
+            obj: obj.unbind(),
+            error,
+            signal_values: vec![0.0; signal_names.len()],
+            signal_names,
+        })
+    }
+
+    /// `obj.signals()` into `signal_values` (when the controller names signals).
+    fn read_signals(&mut self, py: Python<'_>) -> PyResult<()> {
+        if self.signal_names.is_empty() {
+            return Ok(());
+        }
+        let n = self.signal_names.len();
+        let v: Vec<f64> = self
+            .obj
+            .bind(py)
+            .call_method0("signals")?
+            .extract()
+            .map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "controller.signals() must return {n} floats (one per signal_names entry)"
+                ))
+            })?;
+        if v.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "controller.signals() returned {} values, signal_names has {n}",
+                v.len()
+            )));
+        }
+        self.signal_values.copy_from_slice(&v);
+        Ok(())
+    }
+
     /// `obj.step(m)` into `tau`; a Python error as is.
     fn call(&self, py: Python<'_>, m: &Measurement<'_>, tau: &mut [f64]) -> PyResult<()> {
         let meas = PyMeasurement {
@@ -105,16 +166,26 @@ impl JointController for PyJointController {
         m: &Measurement<'_>,
         tau: &mut [f64],
     ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-        Python::attach(|py| match self.call(py, m, tau) {
-            Ok(()) => Ok(()),
-            Err(e) => {
-                let message = e.to_string();
-                if let Ok(mut slot) = self.error.lock() {
-                    slot.get_or_insert(e);
+        Python::attach(
+            |py| match self.call(py, m, tau).and_then(|()| self.read_signals(py)) {
+                Ok(()) => Ok(()),
+                Err(e) => {
+                    let message = e.to_string();
+                    if let Ok(mut slot) = self.error.lock() {
+                        slot.get_or_insert(e);
+                    }
+                    Err(message.into())
                 }
-                Err(message.into())
-            }
-        })
+            },
+        )
+    }
+
+    fn signal_names(&self) -> Vec<String> {
+        self.signal_names.clone()
+    }
+
+    fn signals(&self) -> &[f64] {
+        &self.signal_values
     }
 
     /// `pickle.dumps(obj.get_state())`.

@@ -182,3 +182,47 @@ def test_a_controller_calling_its_own_simulation_mid_step_gets_an_error():
 
     s = coop.Simulation(short(0.02), controller=Rollout()).run()
     assert s["ok"] and other.finished
+
+
+class Named:
+    """A joint PD that names two signals of its own."""
+
+    signal_names = ["gain_kp", "error_norm"]
+
+    def __init__(self, q0):
+        self.q0 = q0
+        self.e = 0.0
+
+    def step(self, m):
+        e = self.q0 - m.q
+        self.e = float(np.linalg.norm(e))
+        return 50.0 * e - 5.0 * m.qd
+
+    def signals(self):
+        return [50.0, self.e]
+
+
+def test_a_python_controllers_signals_are_logged_and_plotted(coop_bin, tmp_path):
+    sc = coop.Scenario.load(DUAL / "ctc.toml", overrides={"simulation.duration": 0.5})
+    q0 = coop.Simulation(sc).joint_positions + 0.02
+    log = tmp_path / "run" / "run.mcap"
+    sim = coop.Simulation(sc, controller=Named(q0), log=log, log_rate=100.0)
+    assert sim.run()["ok"]
+    out = subprocess.run(
+        [coop_bin, "plot", str(log), "--only", "controller_signals", "--out", str(tmp_path / "figs")],
+        capture_output=True, text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    svg = (tmp_path / "figs" / f"{sc.name}_controller_signals.svg").read_text()
+    assert "gain_kp" in svg and "error_norm" in svg
+
+    class Wrong(Named):
+        def signals(self):
+            return [1.0]
+    with pytest.raises(ValueError, match="signals\\(\\) returned 1 values, signal_names has 2"):
+        coop.Simulation(sc, controller=Wrong(q0)).run()
+
+    class BadNames(Named):
+        signal_names = 3
+    with pytest.raises(TypeError, match="signal_names"):
+        coop.Simulation(sc, controller=BadNames(q0))
