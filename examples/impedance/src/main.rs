@@ -24,6 +24,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use coop::control::snapshot::{push, StateReader};
 use coop::control::{
     ControlError, Controller, CoupledModel, ErrorSpaceModel, ObjectPose, ObjectState,
     ReferenceSample, Signals,
@@ -32,7 +33,8 @@ use coop::sim::controllers::{resolve, Built, ControllerInfo};
 use coop::sim::pose::SimPose;
 use coop::sim::scenario::ControllerEntry;
 use coop::sim::{
-    register_controller, run_scenario, ControllerKind, RunOptions, Scenario, SimError,
+    register_controller, run_scenario, ControllerKind, RunOptions, Scenario, SimError, Simulation,
+    Summary,
 };
 use nalgebra::{Isometry3, SVector, Vector3};
 
@@ -150,6 +152,21 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Impedance<D> {
     fn signal_values(&self) -> &[f64] {
         self.spring.as_slice()
     }
+
+    /// The law is static: its state is what it reports of the last step (the signals and the
+    /// spring–damper wrench), for a snapshot of a run (`Simulation::state`).
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        self.signals.save(out);
+        push(out, &self.spring);
+        true
+    }
+
+    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
+        let mut r = StateReader::new(state, "impedance");
+        self.signals.load(&mut r)?;
+        self.spring = r.vector()?;
+        r.finish()
+    }
 }
 
 fn gains(entry: &ControllerEntry) -> Result<ImpedanceGains, SimError> {
@@ -207,6 +224,41 @@ fn row(label: &str, file: &Path, out: Option<PathBuf>) -> Result<(String, bool),
         sum.max_abs_joint_torque,
     );
     Ok((line, sum.ok))
+}
+
+/// The summary as JSON text without the timing fields (exact: every f64 reads back the same).
+fn physics(s: &Summary) -> Result<String, SimError> {
+    let json = |e: serde_json::Error| SimError::Output(e.to_string());
+    let mut v = serde_json::to_value(s).map_err(json)?;
+    if let Some(m) = v.as_object_mut() {
+        for k in ["wall_time_s", "realtime_factor", "mcap", "mcap_messages"] {
+            m.remove(k);
+        }
+    }
+    serde_json::to_string(&v).map_err(json)
+}
+
+/// The run of `file` resumed from a snapshot at T/2 (`Simulation::state`, sent through
+/// serde_json, `set_state` on a fresh simulation) against the straight run: whether their
+/// summaries are equal bit for bit, and the step of the snapshot.
+fn resumes_bit_for_bit(file: &Path) -> Result<(bool, u64), SimError> {
+    let json = |e: serde_json::Error| SimError::Output(e.to_string());
+    let s = Scenario::load(file, None)?;
+    let mut straight = Simulation::new(&s)?;
+    straight.run()?;
+    let mut half = Simulation::new(&s)?;
+    let (_, steps) = half.steps();
+    while half.steps().0 < steps / 2 {
+        half.step()?;
+    }
+    let text = serde_json::to_string(&half.state()?).map_err(json)?;
+    let mut resumed = Simulation::new(&s)?;
+    resumed.set_state(&serde_json::from_str(&text).map_err(json)?)?;
+    resumed.run()?;
+    Ok((
+        physics(&resumed.summary())? == physics(&straight.summary())?,
+        steps / 2,
+    ))
 }
 
 fn main() -> ExitCode {
@@ -277,6 +329,26 @@ fn main() -> ExitCode {
             }
         }
         println!();
+    }
+    // A registered controller of the user's snapshots like the built-ins.
+    for file in [here("dual_two_link.toml"), here("dual_arm_spatial.toml")] {
+        match resumes_bit_for_bit(&file) {
+            Ok((true, k)) => println!(
+                "{}: resumed from a snapshot at step {k}: summary equal bit for bit",
+                file.display()
+            ),
+            Ok((false, k)) => {
+                eprintln!(
+                    "error: {}: the run resumed from a snapshot at step {k} differs from the straight run",
+                    file.display()
+                );
+                return ExitCode::FAILURE;
+            }
+            Err(e) => {
+                eprintln!("error: {}: {e}", file.display());
+                return ExitCode::FAILURE;
+            }
+        }
     }
     for log in &logs {
         let counted = coop::log::read(log).and_then(|l| {
