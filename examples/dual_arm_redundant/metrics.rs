@@ -158,6 +158,6 @@ pub fn run_redundant(
         max_self_motion_rate: max_smr,
         realtime_factor: sm.realtime_factor,
         drift_beyond_2pi_at: beyond,
-        event_kinds: sm.events.iter().map(|e| e.kind.clone()).collect(),
+        event_kinds: sm.events.iter().map(|e| e.kind.to_string()).collect(),
     })
 }

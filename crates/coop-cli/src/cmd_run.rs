@@ -16,6 +16,8 @@ use coop_sim::{
 use indicatif::{ProgressBar, ProgressStyle};
 use signal_hook::consts::{SIGINT, SIGTERM};
 
+use crate::error::CliError;
+
 /// Arguments of `coop run`.
 #[derive(Debug, Clone, Args)]
 pub struct RunArgs {
@@ -56,56 +58,6 @@ pub struct RunArgs {
     /// Print the whole summary as JSON instead of the short table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// What can go wrong in `coop run`.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// The scenario could not be loaded, built or written.
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    /// A command-line value is refused (by the check its scenario key has).
-    #[error("{flag}: {message}")]
-    Flag {
-        /// The flag.
-        flag: &'static str,
-        /// Why.
-        message: String,
-    },
-    /// The output directory holds a previous run and `--force` was not given.
-    #[error(
-        "{dir} holds a previous run ({file}): pass --force to replace it, or choose another --out"
-    )]
-    PreviousRun {
-        /// The output directory.
-        dir: String,
-        /// The file found there.
-        file: &'static str,
-    },
-    /// SIGINT or SIGTERM stopped the run; the log and the summary (ok = false, reason
-    /// "interrupted") were still finished. The exit status is 128 + the signal (130, 143).
-    #[error("interrupted by signal {signal} at t = {t:.3} s; the log and the summary are complete (summary: {summary})")]
-    Interrupted {
-        /// The signal number (SIGINT 2, SIGTERM 15).
-        signal: i32,
-        /// Time reached.
-        t: f64,
-        /// Path of summary.json.
-        summary: String,
-    },
-    /// The signal handlers could not be installed.
-    #[error("cannot install the SIGINT/SIGTERM handlers: {0}")]
-    Signal(std::io::Error),
-    /// The run started but stopped early (`ok: false` in the summary, which is still written).
-    #[error("the run stopped at t = {t:.3} s: {reason} (summary: {summary})")]
-    Stopped {
-        /// Time reached.
-        t: f64,
-        /// Why.
-        reason: String,
-        /// Path of summary.json.
-        summary: String,
-    },
 }
 
 fn fmt_axes(names: &[String], v: &[f64]) -> String {
@@ -153,7 +105,7 @@ fn load_with(
 }
 
 /// A directory that holds a previous run is refused unless `force`.
-fn check_previous(out: &Path, force: bool) -> Result<(), RunError> {
+fn check_previous(out: &Path, force: bool) -> Result<(), CliError> {
     if force {
         return Ok(());
     }
@@ -161,7 +113,7 @@ fn check_previous(out: &Path, force: bool) -> Result<(), RunError> {
         .into_iter()
         .find(|f| out.join(f).exists())
     {
-        Some(file) => Err(RunError::PreviousRun {
+        Some(file) => Err(CliError::PreviousRun {
             dir: out.display().to_string(),
             file,
         }),
@@ -172,9 +124,9 @@ fn check_previous(out: &Path, force: bool) -> Result<(), RunError> {
 /// `coop run --from LOG`: the log's inputs extracted into `<out>/inputs/`, loaded with the
 /// recorded `--controller` and overrides (then the command line's), checked to read nothing
 /// else. Returns the scenario and the output directory.
-fn from_log(args: &RunArgs, log: &Path) -> Result<(Scenario, PathBuf), RunError> {
+fn from_log(args: &RunArgs, log: &Path) -> Result<(Scenario, PathBuf), CliError> {
     let inputs_err = |message: String| {
-        RunError::Sim(SimError::Inputs {
+        CliError::Sim(SimError::Inputs {
             file: log.to_path_buf(),
             message,
         })
@@ -226,7 +178,7 @@ fn from_log(args: &RunArgs, log: &Path) -> Result<(Scenario, PathBuf), RunError>
 }
 
 /// The scenario of the log `log`, extracted into `dir` and loaded (see [`from_log`]).
-fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, RunError> {
+fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, CliError> {
     let ex = coop_sim::inputs::extract(log, dir)?;
     let recorded = ex
         .loaded_with
@@ -259,7 +211,7 @@ fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, RunEr
         .chain(s.arms.iter().map(|a| &a.urdf))
         .find(|f| !coop_sim::inputs::normalize(f).starts_with(&root))
     {
-        return Err(RunError::Sim(SimError::Inputs {
+        return Err(CliError::Sim(SimError::Inputs {
             file: log.to_path_buf(),
             message: format!(
                 "its scenario reads `{}`, which is not among the attached inputs",
@@ -273,32 +225,21 @@ fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, RunEr
 /// SIGINT and SIGTERM set the returned flag (the run stops at its next control step and finishes
 /// its log and summary) and record which signal came; a second signal while the first is being
 /// honoured exits at once with 128 + its number.
-fn interrupt_handlers() -> Result<(Arc<AtomicBool>, Arc<AtomicUsize>), RunError> {
+fn interrupt_handlers() -> Result<(Arc<AtomicBool>, Arc<AtomicUsize>), CliError> {
     let stop = Arc::new(AtomicBool::new(false));
     let which = Arc::new(AtomicUsize::new(0));
     for sig in [SIGINT, SIGTERM] {
         signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
-            .map_err(RunError::Signal)?;
+            .map_err(CliError::Signal)?;
         signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize)
-            .map_err(RunError::Signal)?;
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(RunError::Signal)?;
+            .map_err(CliError::Signal)?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(CliError::Signal)?;
     }
     Ok((stop, which))
 }
 
-impl RunError {
-    /// The exit status: 128 + the signal for an interrupted run (130 for SIGINT, 143 for
-    /// SIGTERM, as a shell reports a process the signal ended), 1 otherwise.
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            RunError::Interrupted { signal, .. } => (128 + signal).clamp(0, 255) as u8,
-            _ => 1,
-        }
-    }
-}
-
 /// Runs `coop run`.
-pub fn run(args: RunArgs) -> Result<(), RunError> {
+pub fn run(args: RunArgs) -> Result<(), CliError> {
     let (mut scenario, out) = match (&args.from, &args.scenario) {
         (Some(log), _) => from_log(&args, log)?,
         (None, Some(path)) => {
@@ -312,7 +253,7 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
             (s, out)
         }
         (None, None) => {
-            return Err(RunError::Flag {
+            return Err(CliError::Flag {
                 flag: "SCENARIO",
                 message: "give a scenario file or --from RUN.mcap".into(),
             })
@@ -320,11 +261,11 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
     };
     if let Some(rate) = args.log_rate {
         scenario.set_log_rate(rate).map_err(|e| match e {
-            ScenarioError::Invalid { message, .. } => RunError::Flag {
+            ScenarioError::Invalid { message, .. } => CliError::Flag {
                 flag: "--log-rate",
                 message,
             },
-            other => RunError::Sim(other.into()),
+            other => CliError::Sim(other.into()),
         })?;
     }
     if let Some(w) = scenario.log_rate_warning() {
@@ -420,14 +361,14 @@ pub fn run(args: RunArgs) -> Result<(), RunError> {
     }
     let signal = signal.load(Ordering::Relaxed) as i32;
     if !s.ok && signal != 0 && s.reason.as_deref() == Some("interrupted") {
-        return Err(RunError::Interrupted {
+        return Err(CliError::RunInterrupted {
             signal,
             t: s.duration_s,
             summary: out.join("summary.json").display().to_string(),
         });
     }
     if !s.ok {
-        return Err(RunError::Stopped {
+        return Err(CliError::Stopped {
             t: s.duration_s,
             reason: s.reason.clone().unwrap_or_default(),
             summary: out.join("summary.json").display().to_string(),

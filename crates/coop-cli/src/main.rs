@@ -122,7 +122,7 @@ fn check_input_kinds(command: &Command) -> Result<(), kinds::WrongKind> {
     kinds::expect_all(&inputs, name)
 }
 
-fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
+fn run(cli: Cli) -> Result<(), CliError> {
     check_input_kinds(&cli.command)?;
     match cli.command {
         Command::Run(args) => cmd_run::run(args)?,
@@ -152,50 +152,15 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// True for a closed stdout (`| head`), which is not an error for the user.
-fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
-    matches!(e.downcast_ref::<CliError>(), Some(CliError::BrokenPipe))
-        || matches!(
-            e.downcast_ref::<commands::plot::PlotCommandError>(),
-            Some(commands::plot::PlotCommandError::Cli(CliError::BrokenPipe))
-        )
-        || matches!(
-            e.downcast_ref::<commands::sweep::SweepCommandError>(),
-            Some(commands::sweep::SweepCommandError::Cli(
-                CliError::BrokenPipe
-            ))
-        )
-        || matches!(
-            e.downcast_ref::<commands::check::CheckError>(),
-            Some(commands::check::CheckError::Cli(CliError::BrokenPipe))
-        )
-        || matches!(
-            e.downcast_ref::<commands::bench_scaling::BenchScalingError>(),
-            Some(commands::bench_scaling::BenchScalingError::Cli(
-                CliError::BrokenPipe
-            ))
-        )
-        || matches!(
-            e.downcast_ref::<commands::ros::RosCommandError>(),
-            Some(commands::ros::RosCommandError::Cli(CliError::BrokenPipe))
-        )
-        || matches!(
-            e.downcast_ref::<commands::inspect::InspectError>(),
-            Some(commands::inspect::InspectError::Cli(CliError::BrokenPipe))
-        )
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if is_broken_pipe(e.as_ref()) => ExitCode::SUCCESS,
+        // A closed stdout (`| head`) is not an error for the user.
+        Err(CliError::BrokenPipe) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            match e.downcast_ref::<cmd_run::RunError>() {
-                Some(r) => ExitCode::from(r.exit_code()),
-                None => ExitCode::FAILURE,
-            }
+            ExitCode::from(e.exit_code())
         }
     }
 }

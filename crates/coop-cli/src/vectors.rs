@@ -1,4 +1,6 @@
 //! Comma-separated number lists on the command line (`--q "0.1,-0.5"`).
+use coop_dynamics::{check_finite, check_len};
+
 use crate::error::CliError;
 
 /// Parses `text` as comma-separated finite numbers. An empty (or all-blank) string is the empty
@@ -7,21 +9,23 @@ pub fn parse_list(arg: &'static str, text: &str) -> Result<Vec<f64>, CliError> {
     if text.trim().is_empty() {
         return Ok(Vec::new());
     }
-    text.split(',')
+    let v = text
+        .split(',')
         .enumerate()
         .map(|(index, item)| {
             let item = item.trim();
-            let value: f64 = item.parse().map_err(|_| CliError::NotANumber {
+            item.parse().map_err(|_| CliError::NotANumber {
                 arg,
                 index,
                 text: item.to_string(),
-            })?;
-            if !value.is_finite() {
-                return Err(CliError::NotFinite { arg, index, value });
-            }
-            Ok(value)
+            })
         })
-        .collect()
+        .collect::<Result<Vec<f64>, _>>()?;
+    check_finite(arg, &v).map_err(|source| CliError::List {
+        source,
+        expected: String::new(),
+    })?;
+    Ok(v)
 }
 
 /// Parses a list that must have `expected` entries; `what` says why (for the error).
@@ -32,20 +36,17 @@ pub fn parse_sized(
     what: &str,
 ) -> Result<Vec<f64>, CliError> {
     let v = parse_list(arg, text)?;
-    if v.len() != expected {
-        return Err(CliError::WrongLength {
-            arg,
-            got: v.len(),
-            expected,
-            what: what.to_string(),
-        });
-    }
+    check_len(arg, v.len(), expected).map_err(|source| CliError::List {
+        source,
+        expected: what.to_string(),
+    })?;
     Ok(v)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use coop_dynamics::InputError;
 
     #[test]
     fn parses_negative_and_blank() {
@@ -67,17 +68,26 @@ mod tests {
         ));
         assert!(matches!(
             parse_list("--q", "nan"),
-            Err(CliError::NotFinite { index: 0, .. })
+            Err(CliError::List {
+                source: InputError::NotFinite { index: 0, .. },
+                ..
+            })
         ));
         assert!(matches!(
             parse_list("--q", "1,-inf"),
-            Err(CliError::NotFinite { index: 1, .. })
+            Err(CliError::List {
+                source: InputError::NotFinite { index: 1, .. },
+                ..
+            })
         ));
         assert!(matches!(
             parse_sized("--q", "1,2", 3, "x"),
-            Err(CliError::WrongLength {
-                got: 2,
-                expected: 3,
+            Err(CliError::List {
+                source: InputError::WrongLength {
+                    got: 2,
+                    expected: 3,
+                    ..
+                },
                 ..
             })
         ));

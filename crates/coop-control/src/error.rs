@@ -1,5 +1,6 @@
 //! Typed errors of the controllers, observers, gains and trajectories.
 
+use coop_linalg::InputError;
 use thiserror::Error;
 
 /// A gain or option that fails validation; `gain` is the dotted path of the field
@@ -61,14 +62,11 @@ pub enum GainError {
 /// Errors of one control step.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ControlError {
-    /// An input (state, reference or model) holds NaN or an infinity.
-    #[error("{what}[{index}] is not finite")]
-    NonFiniteInput {
-        /// Which input, e.g. `state.velocity`, `model.omega`.
-        what: &'static str,
-        /// Flat (column-major) index of the first bad element.
-        index: usize,
-    },
+    /// An input (state, reference or model, e.g. `state.velocity`, `model.omega`) holds NaN or an
+    /// infinity: [`InputError::NotFinite`] with the flat (column-major) index of the first bad
+    /// element.
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The control period is not a positive finite number.
     #[error("control period dt = {dt} must be finite and > 0")]
     BadTimeStep {

@@ -24,6 +24,8 @@ pub mod trajectory;
 
 pub use baselines::{ComputedTorque, ComputedTorqueLaw, GravityCompensation, Pd, PdGravity, PdLaw};
 pub use controller::{Controller, Signals, SIGNAL_COUNT, SIGNAL_NAMES};
+/// The shared input check that [`ControlError::Input`] wraps.
+pub use coop_linalg::InputError;
 pub use differentiator::{LevantDifferentiator, NonRecursiveDifferentiator};
 pub use error::{ControlError, GainError, TrajectoryError};
 pub use ftismc::{FiniteTimeBackstepping, Ftismc};

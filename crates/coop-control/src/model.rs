@@ -110,10 +110,7 @@ pub(crate) fn check_finite(what: &'static str, xs: &[f64]) -> Result<(), Control
     if xs.iter().sum::<f64>().is_finite() {
         return Ok(());
     }
-    match xs.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(ControlError::NonFiniteInput { what, index }),
-        None => Ok(()),
-    }
+    Ok(coop_linalg::check_finite(what, xs)?)
 }
 
 #[cfg(test)]

@@ -278,39 +278,41 @@ fn nan_inputs_are_errors_and_leave_state_untouched() {
 
         let mut s2 = s;
         s2.velocity.y = f64::NAN;
-        assert_eq!(
+        assert!(matches!(
             c.step(1e-3, 1e-3, &s2, &r, &m),
-            Err(ControlError::NonFiniteInput {
+            Err(ControlError::Input(InputError::NotFinite {
                 what: "state.velocity",
-                index: 1
-            })
-        );
+                index: 1,
+                ..
+            }))
+        ));
         let mut m2 = m;
         m2.omega[(2, 1)] = f64::INFINITY;
-        assert_eq!(
+        assert!(matches!(
             c.step(1e-3, 1e-3, &s, &r, &m2),
-            Err(ControlError::NonFiniteInput {
+            Err(ControlError::Input(InputError::NotFinite {
                 what: "model.omega",
-                index: 5
-            })
-        );
+                index: 5,
+                ..
+            }))
+        ));
         let mut r2 = r;
         r2.acceleration.x = f64::NAN;
         assert!(matches!(
             c.step(1e-3, 1e-3, &s, &r2, &m),
-            Err(ControlError::NonFiniteInput {
+            Err(ControlError::Input(InputError::NotFinite {
                 what: "reference.acceleration",
                 ..
-            })
+            }))
         ));
         let mut s3 = s;
         s3.pose.z = f64::NAN;
         assert!(matches!(
             c.step(1e-3, 1e-3, &s3, &r, &m),
-            Err(ControlError::NonFiniteInput {
+            Err(ControlError::Input(InputError::NotFinite {
                 what: "state.pose",
                 ..
-            })
+            }))
         ));
         assert_eq!(
             c.step(1e-3, 0.0, &s, &r, &m),

@@ -1,6 +1,7 @@
 //! Typed errors.
 use std::path::PathBuf;
 
+use coop_linalg::InputError;
 use thiserror::Error;
 
 /// Errors raised while building a chain from a URDF.
@@ -201,26 +202,10 @@ impl UrdfError {
 /// Errors raised by the algorithms on bad inputs.
 #[derive(Debug, Error)]
 pub enum DynamicsError {
-    /// An input vector has the wrong length.
-    #[error("{what} has length {got}, expected {expected}")]
-    WrongLength {
-        /// Which input ("q", "qd", "qdd", "tau").
-        what: &'static str,
-        /// Its length.
-        got: usize,
-        /// The chain's dof.
-        expected: usize,
-    },
-    /// An input holds NaN or an infinite value.
-    #[error("{what}[{index}] is not finite ({value})")]
-    NotFinite {
-        /// Which input.
-        what: &'static str,
-        /// Index of the bad entry.
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+    /// An input vector (`q`, `qd`, `qdd`, `tau`, an output slice) has the wrong length or a
+    /// non-finite entry.
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The articulated inertia about a joint's axis is not positive (the joint moves no mass):
     /// M(q) is singular and forward dynamics is undefined.
     #[error("joint {index} moves no inertia (articulated inertia {value} about its axis): forward dynamics is undefined")]

@@ -34,6 +34,8 @@ mod rnea;
 pub use aba::aba;
 pub use arm_terms::arm_terms;
 pub use chain::{Chain, JointKind, JointLimits, SpatialInertia};
+/// The input check every layer shares (wrong length, non-finite entry), from coop-linalg.
+pub use coop_linalg::{check_finite, check_len, check_vector, InputError};
 pub use coriolis_matrix::coriolis_matrix;
 pub use crba::crba;
 pub use error::{DynamicsError, UrdfError};

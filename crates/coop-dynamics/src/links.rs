@@ -8,6 +8,7 @@
 //! rigid with the base or with one moving body of the chain: joints off the path are at zero,
 //! as the chain builder lumps them.
 
+use coop_linalg::check_len;
 use nalgebra::Isometry3;
 use std::path::Path;
 
@@ -154,20 +155,12 @@ impl ChainLinks {
         out: &mut [Isometry3<f64>],
     ) -> Result<(), DynamicsError> {
         crate::spatial::check_workspace(chain, ws)?;
-        if chain.dof() != self.body_links.len() {
-            return Err(DynamicsError::WrongLength {
-                what: "chain joints (another URDF's chain)",
-                got: chain.dof(),
-                expected: self.body_links.len(),
-            });
-        }
-        if out.len() != self.names.len() {
-            return Err(DynamicsError::WrongLength {
-                what: "link poses",
-                got: out.len(),
-                expected: self.names.len(),
-            });
-        }
+        check_len(
+            "chain joints (another URDF's chain)",
+            chain.dof(),
+            self.body_links.len(),
+        )?;
+        check_len("link poses", out.len(), self.names.len())?;
         for (i, o) in out.iter_mut().enumerate() {
             let anchor = match self.anchors[i] {
                 Some(b) => &ws.body_poses[b],

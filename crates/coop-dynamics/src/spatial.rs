@@ -32,7 +32,7 @@ pub(crate) fn check_args(
 ) -> Result<(), DynamicsError> {
     check_workspace(chain, ws)?;
     for &(what, x) in inputs {
-        check_input(what, x, chain.dof())?;
+        coop_linalg::check_vector(what, x, chain.dof())?;
     }
     Ok(())
 }
@@ -48,28 +48,6 @@ pub(crate) fn check_workspace(
             workspace: ws.dof(),
             chain: chain.dof(),
         });
-    }
-    Ok(())
-}
-
-/// Checks an input vector's length and that every entry is finite.
-#[inline]
-pub(crate) fn check_input(
-    what: &'static str,
-    x: &[f64],
-    expected: usize,
-) -> Result<(), DynamicsError> {
-    if x.len() != expected {
-        return Err(DynamicsError::WrongLength {
-            what,
-            got: x.len(),
-            expected,
-        });
-    }
-    for (index, &value) in x.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(DynamicsError::NotFinite { what, index, value });
-        }
     }
     Ok(())
 }

@@ -181,11 +181,11 @@ fn inputs_are_checked() {
     assert!(
         matches!(
             e,
-            coop_dynamics::DynamicsError::WrongLength {
+            coop_dynamics::DynamicsError::Input(coop_dynamics::InputError::WrongLength {
                 what: "q",
                 got: 1,
                 expected: 2
-            }
+            })
         ),
         "{e:?}"
     );
@@ -200,11 +200,11 @@ fn inputs_are_checked() {
     assert!(
         matches!(
             e,
-            coop_dynamics::DynamicsError::NotFinite {
+            coop_dynamics::DynamicsError::Input(coop_dynamics::InputError::NotFinite {
                 what: "qd",
                 index: 1,
                 ..
-            }
+            })
         ),
         "{e:?}"
     );

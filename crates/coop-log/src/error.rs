@@ -51,18 +51,15 @@ pub enum LogError {
         source: serde_json::Error,
     },
     /// A message given to a typed channel had the wrong number of values.
-    #[error("{path}: topic {topic} expects {expected} values ({what}), got {got}")]
-    WrongLength {
+    #[error("{path}: topic {topic}: {source}")]
+    Input {
         /// The file concerned.
         path: PathBuf,
         /// The channel's topic.
         topic: String,
-        /// What the values are.
-        what: &'static str,
-        /// How many values the channel's layout has.
-        expected: usize,
-        /// How many were given.
-        got: usize,
+        /// What the values are, how many the channel's layout has and how many were given.
+        #[source]
+        source: coop_linalg::InputError,
     },
     /// A time in seconds could not be turned into a log time (negative, NaN, infinite, or too large).
     #[error("invalid log time {seconds} s (must be finite, >= 0 and < 1.8e10 s)")]

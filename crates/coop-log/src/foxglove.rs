@@ -506,15 +506,7 @@ impl Logger {
         log_time_ns: u64,
         poses: &[Isometry3<f64>],
     ) -> Result<(), LogError> {
-        if poses.len() != channel.ids.len() {
-            return Err(LogError::WrongLength {
-                path: self.path().to_path_buf(),
-                topic: self.topic(channel.id).unwrap_or("?").to_string(),
-                what: "frame poses",
-                expected: channel.ids.len(),
-                got: poses.len(),
-            });
-        }
+        self.check_len(channel.id, "frame poses", channel.ids.len(), poses.len())?;
         self.log_encoded(channel.id, log_time_ns, |buf| {
             buf.extend_from_slice(b"{\"transforms\":[");
             for (i, pose) in poses.iter().enumerate() {
@@ -658,15 +650,7 @@ impl Logger {
         log_time_ns: u64,
         poses: &[Isometry3<f64>],
     ) -> Result<(), LogError> {
-        if poses.len() != channel.frames {
-            return Err(LogError::WrongLength {
-                path: self.path().to_path_buf(),
-                topic: self.topic(channel.id).unwrap_or("?").to_string(),
-                what: "frame poses",
-                expected: channel.frames,
-                got: poses.len(),
-            });
-        }
+        self.check_len(channel.id, "frame poses", channel.frames, poses.len())?;
         self.log_encoded(channel.id, log_time_ns, |buf| {
             buf.extend_from_slice(b"{\"deletions\":[],\"entities\":[");
             let mut first = true;

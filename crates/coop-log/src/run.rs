@@ -546,19 +546,8 @@ impl RunLog {
                 reason: "the run layout has no observer".into(),
             });
         };
-        if estimate.len() != d || truth.len() != d {
-            return Err(LogError::WrongLength {
-                path: self.logger.path().to_path_buf(),
-                topic: topics::OBSERVER.into(),
-                what: "estimate and true values (d each)",
-                expected: d,
-                got: if estimate.len() != d {
-                    estimate.len()
-                } else {
-                    truth.len()
-                },
-            });
-        }
+        self.check_len(topics::OBSERVER, "observer estimate", d, estimate.len())?;
+        self.check_len(topics::OBSERVER, "observer true value", d, truth.len())?;
         let mut err = [0.0; 6];
         for i in 0..d {
             err[i] = estimate[i] - truth[i];
@@ -588,15 +577,11 @@ impl RunLog {
             ("joint positions", position),
             ("joint velocities", velocity),
         ] {
-            if v.len() != n {
-                return Err(LogError::WrongLength {
-                    path: self.logger.path().to_path_buf(),
-                    topic: topics::joint_state(&self.layout.arms[arm].name),
-                    what,
-                    expected: n,
-                    got: v.len(),
-                });
-            }
+            coop_linalg::check_len(what, v.len(), n).map_err(|source| LogError::Input {
+                path: self.logger.path().to_path_buf(),
+                topic: topics::joint_state(&self.layout.arms[arm].name),
+                source,
+            })?;
         }
         self.logger
             .log_signal_parts(ch, t_ns, &[position, velocity, effort])
@@ -671,17 +656,11 @@ impl RunLog {
         expected: usize,
         got: usize,
     ) -> Result<(), LogError> {
-        if expected == got {
-            Ok(())
-        } else {
-            Err(LogError::WrongLength {
-                path: self.logger.path().to_path_buf(),
-                topic: topic.to_string(),
-                what,
-                expected,
-                got,
-            })
-        }
+        coop_linalg::check_len(what, got, expected).map_err(|source| LogError::Input {
+            path: self.logger.path().to_path_buf(),
+            topic: topic.to_string(),
+            source,
+        })
     }
 }
 

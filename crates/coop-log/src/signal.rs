@@ -302,15 +302,12 @@ impl Logger {
         parts: &[&[f64]],
     ) -> Result<(), LogError> {
         let got: usize = parts.iter().map(|p| p.len()).sum();
-        if got != channel.fragments.len() {
-            return Err(LogError::WrongLength {
-                path: self.path().to_path_buf(),
-                topic: self.topic(channel.id).unwrap_or("?").to_string(),
-                what: "the channel layout's fields",
-                expected: channel.fragments.len(),
-                got,
-            });
-        }
+        self.check_len(
+            channel.id,
+            "the channel layout's fields",
+            channel.fragments.len(),
+            got,
+        )?;
         let write = match channel.precision {
             Precision::F64 => write_f64,
             Precision::F32 => write_f32,

@@ -302,6 +302,22 @@ impl Logger {
         self.topics.get(channel.index).map(|t| t.as_str())
     }
 
+    /// [`coop_linalg::check_len`] of `got` values given to `channel` against the `expected` of its
+    /// layout, as a [`LogError::Input`] naming the file and the topic.
+    pub(crate) fn check_len(
+        &self,
+        channel: ChannelId,
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    ) -> Result<(), LogError> {
+        coop_linalg::check_len(what, got, expected).map_err(|source| LogError::Input {
+            path: self.path.clone(),
+            topic: self.topic(channel).unwrap_or("?").to_string(),
+            source,
+        })
+    }
+
     /// Hands `command` to the writer thread; if that thread has stopped, returns its error.
     fn send(&mut self, command: Command, action: impl FnOnce() -> String) -> Result<(), LogError> {
         if self.commands.is_none() {

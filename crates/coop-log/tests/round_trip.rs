@@ -319,9 +319,12 @@ fn run_dropped_by_an_error_return_is_readable() {
     assert!(
         matches!(
             err,
-            LogError::WrongLength {
-                expected: 3,
-                got: 2,
+            LogError::Input {
+                source: coop_linalg::InputError::WrongLength {
+                    expected: 3,
+                    got: 2,
+                    ..
+                },
                 ..
             }
         ),

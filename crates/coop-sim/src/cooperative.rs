@@ -14,6 +14,7 @@ use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::controllers::{build_controller, ControllerInfo};
 use crate::joint::{JointController, Measurement};
+use crate::metrics::EventKind;
 use crate::pose::{svec, SimPose};
 use crate::scenario::Scenario;
 use crate::setup::{build, nominal_system, start_state, Built, StartState};
@@ -23,7 +24,7 @@ use crate::SimError;
 /// records (`singularity`, `divergence`, `controller`), None for a stop without an event.
 #[derive(Debug, Clone)]
 pub(crate) struct ControlFailure {
-    pub event: Option<&'static str>,
+    pub event: Option<EventKind>,
     pub message: String,
 }
 
@@ -127,13 +128,16 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
                     sigma_min,
                     bound,
                 } => (
-                    "singularity",
+                    EventKind::Singularity,
                     format!(
                         "arm `{}` singular: smallest singular value {sigma_min:.3e} < {bound:.1e}",
                         self.arm_names[*arm]
                     ),
                 ),
-                other => ("divergence", format!("model evaluation failed: {other}")),
+                other => (
+                    EventKind::Divergence,
+                    format!("model evaluation failed: {other}"),
+                ),
             };
             return Err(ControlFailure {
                 event: Some(kind),
@@ -159,7 +163,7 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             .nominal
             .control_model::<D>()
             .map_err(|e| ControlFailure {
-                event: Some("divergence"),
+                event: Some(EventKind::Divergence),
                 message: format!("model evaluation failed: {e}"),
             })?;
         self.reference = self.traj.sample(t).map_err(|e| ControlFailure {
@@ -174,7 +178,7 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             .controller
             .step(t, self.dt, &state, &self.reference, &cm)
             .map_err(|e| ControlFailure {
-                event: Some("controller"),
+                event: Some(EventKind::Controller),
                 message: format!("controller `{}` failed: {e}", self.info.name),
             })?;
         self.signals = *self.controller.signals();

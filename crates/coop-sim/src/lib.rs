@@ -48,7 +48,7 @@ pub use cooperative::CooperativeController;
 pub use error::{ScenarioError, SimError};
 pub use joint::{JointController, Measurement};
 pub use mcap_sink::{log_interval, McapSink, CONTROLLER_SIGNALS_TOPIC, LUMPED_TOPIC};
-pub use metrics::{Event, Summary};
+pub use metrics::{Event, EventKind, Summary};
 pub use run::{run_scenario, RunOptions, RunOutcome};
 
 pub use scenario::{LoadOptions, LoadRecord, Override, Relocation, Scenario};

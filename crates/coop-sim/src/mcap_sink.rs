@@ -8,7 +8,7 @@ use coop_log::{ArmSpec as LogArm, LogLevel, ObjectSpace, RunLayout, RunLog, Sign
 use coop_system::{CooperativeSystem, GraspKind};
 use nalgebra::Isometry3;
 
-use crate::metrics::{Event, Summary};
+use crate::metrics::{Event, EventKind, Summary};
 use crate::simulation::{Simulation, Sink, StepView};
 use crate::SimError;
 
@@ -165,7 +165,7 @@ impl McapSink {
         let tn = to_ns(s.t);
         for ev in s.events {
             self.log
-                .event(tn, level(&ev.kind), &format!("{}: {}", ev.kind, ev.message))
+                .event(tn, level(ev.kind), &format!("{}: {}", ev.kind, ev.message))
                 .map_err(out_err)?;
         }
         Ok(tn)
@@ -260,8 +260,8 @@ fn signals_channel(log: &mut RunLog, names: &[String]) -> Result<SignalChannel, 
         .map_err(out_err)
 }
 
-fn level(kind: &str) -> LogLevel {
-    if kind == "saturation" || kind == "redundancy" {
+fn level(kind: EventKind) -> LogLevel {
+    if kind.is_warning() {
         LogLevel::Warning
     } else {
         LogLevel::Error

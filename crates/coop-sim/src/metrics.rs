@@ -2,14 +2,66 @@
 
 use serde::Serialize;
 
+/// What kind of event a run recorded. It serialises (summary.json) and prints (the MCAP `/events`
+/// text, `coop run`) as its [`EventKind::name`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// An arm's Jacobian became singular (the run stops).
+    Singularity,
+    /// A limit clipped a joint torque (first occurrence only).
+    Saturation,
+    /// A scheduled fault took effect (actuator fault, grasp slip).
+    Fault,
+    /// The state became non-finite, left the divergence bound, or the model could not be evaluated
+    /// (the run stops).
+    Divergence,
+    /// The controller failed (the run stops).
+    Controller,
+    /// A redundant arm without a posture task (at t = 0).
+    Redundancy,
+    /// A joint reached its URDF limit (a hard stop of the plant; first occurrence).
+    JointLimit,
+    /// The run was stopped by its caller (`Simulation::stop`).
+    Stopped,
+}
+
+impl EventKind {
+    /// The name in summary.json and the `/events` text: `singularity`, `saturation`, `fault`,
+    /// `divergence`, `controller`, `redundancy`, `joint_limit`, `stopped`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::Singularity => "singularity",
+            EventKind::Saturation => "saturation",
+            EventKind::Fault => "fault",
+            EventKind::Divergence => "divergence",
+            EventKind::Controller => "controller",
+            EventKind::Redundancy => "redundancy",
+            EventKind::JointLimit => "joint_limit",
+            EventKind::Stopped => "stopped",
+        }
+    }
+
+    /// True for the kinds that warn (the run goes on as configured), false for those that report
+    /// an error or a stop.
+    pub fn is_warning(self) -> bool {
+        matches!(self, EventKind::Saturation | EventKind::Redundancy)
+    }
+}
+
+impl std::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One notable event of a run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Event {
     /// Simulation time, s.
     pub t: f64,
-    /// `singularity`, `saturation`, `fault`, `divergence`, `controller`, `redundancy` (a redundant
-    /// arm without a posture task, at t = 0).
-    pub kind: String,
+    /// What kind of event.
+    pub kind: EventKind,
     /// What happened.
     pub message: String,
 }
@@ -513,6 +565,24 @@ impl Accumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn event_kinds_serialise_as_their_names() {
+        for kind in [
+            EventKind::Singularity,
+            EventKind::Saturation,
+            EventKind::Fault,
+            EventKind::Divergence,
+            EventKind::Controller,
+            EventKind::Redundancy,
+            EventKind::JointLimit,
+            EventKind::Stopped,
+        ] {
+            let json = serde_json::to_string(&kind).unwrap();
+            assert_eq!(json, format!("\"{}\"", kind.name()));
+            assert_eq!(kind.to_string(), kind.name());
+        }
+    }
 
     fn blank() -> Summary {
         Summary::blank()

@@ -10,7 +10,7 @@ use coop_system::{
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::metrics::Event;
+use crate::metrics::{Event, EventKind};
 use crate::pose::SimPose;
 use crate::scenario::{ArmSpec, ObjectModelKind, Scenario};
 use crate::{ScenarioError, SimError};
@@ -323,7 +323,7 @@ pub fn start_state<P: SimPose<D>, const D: usize>(
         if a.posture.is_none() && am.redundant {
             start_events.push(Event {
                 t: 0.0,
-                kind: "redundancy".into(),
+                kind: EventKind::Redundancy,
                 message: redundancy_message(&a.name, am.dof, am.task_dim),
             });
         }

@@ -23,7 +23,7 @@ use crate::disturbance::Disturbance;
 use crate::faults::{Faults, MeasurementDelay};
 use crate::integrator::{DormandPrince, IntegratorKind, OdeSystem, Rk4};
 use crate::joint::{JointController, Measurement};
-use crate::metrics::{Accumulator, Event, Summary};
+use crate::metrics::{Accumulator, Event, EventKind, Summary};
 use crate::plant::{ConstrainedSim, ReducedSim};
 use crate::pose::{svec, SimPose};
 use crate::scenario::{PlantKind, Scenario};
@@ -768,11 +768,11 @@ where
         Ok(())
     }
 
-    fn halt(&mut self, t: f64, kind: Option<&str>, message: String) {
+    fn halt(&mut self, t: f64, kind: Option<EventKind>, message: String) {
         if let Some(kind) = kind {
             self.events.push(Event {
                 t,
-                kind: kind.into(),
+                kind,
                 message: message.clone(),
             });
         }
@@ -842,14 +842,14 @@ where
         res.map_err(|e| match e.downcast::<ControlFailure>() {
             Ok(f) => *f,
             Err(e) => ControlFailure {
-                event: Some("controller"),
+                event: Some(EventKind::Controller),
                 message: e.to_string(),
             },
         })?;
         if self.user.is_some() {
             if let Some(i) = cmd.iter().position(|v| !v.is_finite()) {
                 return Err(ControlFailure {
-                    event: Some("controller"),
+                    event: Some(EventKind::Controller),
                     message: format!(
                         "the user controller's torque {i} is not finite ({}) at t = {t} s",
                         cmd[i]
@@ -871,7 +871,7 @@ where
             let jump = c.slip_grasp(t, arm, &offset, &mut self.x)?;
             self.events.push(Event {
                 t,
-                kind: "fault".into(),
+                kind: EventKind::Fault,
                 message: format!(
                     "grasp of arm `{}` slipped by [{:.3e}, {:.3e}, {:.3e}] m (object frame); \
                      the arm moved {jump:.3e} m onto it",
@@ -894,7 +894,7 @@ where
         if let Some((a, j)) = rep.activated {
             self.events.push(Event {
                 t,
-                kind: "fault".into(),
+                kind: EventKind::Fault,
                 message: format!(
                     "actuator fault on arm `{}` joint {j} active",
                     self.arm_names[a]
@@ -905,7 +905,7 @@ where
             self.saturation_reported = true;
             self.events.push(Event {
                 t,
-                kind: "saturation".into(),
+                kind: EventKind::Saturation,
                 message: format!(
                     "{} joint torque(s) clipped (first occurrence)",
                     rep.saturated
@@ -947,7 +947,7 @@ where
             };
             self.events.push(Event {
                 t,
-                kind: "joint_limit".into(),
+                kind: EventKind::JointLimit,
                 message: format!(
                     "arm `{}` joint `{}` reached its URDF {which} limit {:.4} (a hard stop of the plant; first occurrence)",
                     self.arm_names[i],
@@ -1161,7 +1161,7 @@ where
         enorm: f64,
     ) -> Result<(), SimError> {
         if let Err(e) = res {
-            self.halt(t, Some("divergence"), e.to_string());
+            self.halt(t, Some(EventKind::Divergence), e.to_string());
             return Ok(());
         }
         self.t_reached = t + self.dt;
@@ -1170,7 +1170,7 @@ where
                 "plant state entry {i} is not finite after t = {:.6} s",
                 t + self.dt
             );
-            self.halt(t + self.dt, Some("divergence"), msg);
+            self.halt(t + self.dt, Some(EventKind::Divergence), msg);
             return Ok(());
         }
         if enorm.is_nan() || enorm > self.divergence_bound {
@@ -1178,7 +1178,7 @@ where
                 "tracking error norm {enorm:.3e} exceeds the divergence bound {}",
                 self.divergence_bound
             );
-            self.halt(t, Some("divergence"), msg);
+            self.halt(t, Some(EventKind::Divergence), msg);
             return Ok(());
         }
         // The state at the next sample (after the last step: the final state, at T).
@@ -1276,7 +1276,7 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
     fn stop(&mut self, reason: &str) {
         if self.stop_reason.is_none() {
             let t = self.k as f64 * self.dt;
-            self.halt(t, Some("stopped"), reason.to_string());
+            self.halt(t, Some(EventKind::Stopped), reason.to_string());
         }
     }
 

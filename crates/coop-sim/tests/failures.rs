@@ -2,7 +2,7 @@
 //! readable MCAP file.
 use crate::common;
 
-use coop_sim::{run_scenario, RunOptions, SimError};
+use coop_sim::{run_scenario, EventKind, RunOptions, SimError};
 
 #[test]
 fn diverging_run_stops_with_reason_and_valid_mcap() {
@@ -23,9 +23,9 @@ fn diverging_run_stops_with_reason_and_valid_mcap() {
     assert!(!reason.is_empty());
     assert!(sm.duration_s < 1.0, "stopped early, at {}", sm.duration_s);
     assert!(
-        sm.events
-            .iter()
-            .any(|e| e.kind == "divergence" || e.kind == "singularity" || e.kind == "controller"),
+        sm.events.iter().any(|e| e.kind == EventKind::Divergence
+            || e.kind == EventKind::Singularity
+            || e.kind == EventKind::Controller),
         "{:?}",
         sm.events
     );
@@ -159,7 +159,10 @@ fn blown_up_state_is_reported_as_divergence() {
     );
     assert!(!reason.contains("singular"), "{reason}");
     assert!(
-        o.summary.events.iter().any(|e| e.kind == "divergence"),
+        o.summary
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::Divergence),
         "{:?}",
         o.summary.events
     );

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use coop_sim::feasibility::{check, Level};
-use coop_sim::{Scenario, SimError, Simulation};
+use coop_sim::{EventKind, Scenario, SimError, Simulation};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -266,7 +266,7 @@ fn check_warns_about_a_redundant_arm_without_posture_with_the_run_text() {
         .summary()
         .events
         .iter()
-        .filter(|e| e.kind == "redundancy")
+        .filter(|e| e.kind == EventKind::Redundancy)
         .map(|e| e.message.clone())
         .collect();
     assert_eq!(events.len(), 2, "{events:?}");
@@ -370,7 +370,7 @@ fn a_joint_pushed_into_its_stop_stays_within_1e_6_rad_of_it() {
     let events: Vec<_> = summary
         .events
         .iter()
-        .filter(|e| e.kind == "joint_limit")
+        .filter(|e| e.kind == EventKind::JointLimit)
         .collect();
     assert_eq!(events.len(), 1, "{:?}", summary.events);
     assert!(

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use coop_dynamics::{jacobian, Chain, Workspace};
-use coop_sim::{run_scenario, RunOptions, Scenario, ScenarioError, SimError};
+use coop_sim::{run_scenario, EventKind, RunOptions, Scenario, ScenarioError, SimError};
 use nalgebra::DVector;
 
 fn root() -> PathBuf {
@@ -153,7 +153,7 @@ fn posture_key_bounds_the_self_motion() {
     let sw = &with.summary;
     assert!(sw.ok, "with posture: {:?}", sw.reason);
     assert!(
-        !sw.events.iter().any(|e| e.kind == "redundancy"),
+        !sw.events.iter().any(|e| e.kind == EventKind::Redundancy),
         "{:?}",
         sw.events
     );
@@ -173,7 +173,7 @@ fn posture_key_bounds_the_self_motion() {
         .summary
         .events
         .iter()
-        .filter(|e| e.kind == "redundancy")
+        .filter(|e| e.kind == EventKind::Redundancy)
         .collect();
     assert_eq!(redundancy.len(), 2, "{:?}", without.summary.events);
     assert!(redundancy[0].message.contains("arm `left`"));

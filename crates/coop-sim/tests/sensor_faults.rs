@@ -4,7 +4,7 @@
 //! onto it. Each checked against an independent `CooperativeController` fed by hand, exactly.
 use crate::common;
 
-use coop_sim::{CooperativeController, Scenario, Simulation};
+use coop_sim::{CooperativeController, EventKind, Scenario, Simulation};
 
 fn example(name: &str, body: &str) -> Scenario {
     let (s, _) = common::scenario(name, body, Some("ftismc_tuned"));
@@ -141,7 +141,8 @@ fn a_slipped_grasp_moves_the_arm_onto_the_new_grasp_point() {
         summary
             .events
             .iter()
-            .any(|e| e.kind == "fault" && e.message.contains("grasp of arm `right` slipped")),
+            .any(|e| e.kind == EventKind::Fault
+                && e.message.contains("grasp of arm `right` slipped")),
         "{:?}",
         summary.events
     );

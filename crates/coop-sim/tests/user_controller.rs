@@ -11,7 +11,8 @@ use std::path::Path;
 use crate::common;
 
 use coop_sim::{
-    CooperativeController, JointController, Measurement, Scenario, SimError, Simulation, Summary,
+    CooperativeController, EventKind, JointController, Measurement, Scenario, SimError, Simulation,
+    Summary,
 };
 
 /// The summary fields the plant and the metrics of the true state decide (not the controller's
@@ -176,8 +177,8 @@ fn an_error_from_a_user_controller_ends_the_run_with_its_message() {
     assert_eq!(summary.reason.as_deref(), Some("gave up at t = 0.05"));
     let last = summary.events.last().unwrap();
     assert_eq!(
-        (last.kind.as_str(), last.message.as_str()),
-        ("controller", "gave up at t = 0.05")
+        (last.kind, last.message.as_str()),
+        (EventKind::Controller, "gave up at t = 0.05")
     );
     assert_eq!(summary.control_steps, 50);
 }

@@ -101,13 +101,7 @@ impl Assembly {
                 expected: chains.len(),
             });
         }
-        if gravity.iter().any(|v| !v.is_finite()) {
-            return Err(SystemError::NotFinite {
-                what: "gravity",
-                index: 0,
-                value: gravity.norm(),
-            });
-        }
+        coop_linalg::check_finite("gravity", gravity.as_slice())?;
         let mut arms = Vec::with_capacity(chains.len());
         let (mut joff, mut toff) = (0, 0);
         for (i, (mut chain, grasp)) in chains.into_iter().zip(grasps).enumerate() {

@@ -1,5 +1,6 @@
 //! Typed errors of the cooperative system.
 use coop_dynamics::DynamicsError;
+use coop_linalg::InputError;
 use std::path::PathBuf;
 use thiserror::Error;
 
@@ -76,26 +77,9 @@ pub enum SystemError {
         /// Expected count.
         expected: usize,
     },
-    /// An input vector has the wrong length.
-    #[error("{what} has length {got}, expected {expected}")]
-    WrongLength {
-        /// Which input.
-        what: &'static str,
-        /// Its length.
-        got: usize,
-        /// Expected length.
-        expected: usize,
-    },
-    /// An input holds NaN or an infinite value.
-    #[error("{what}[{index}] is not finite ({value})")]
-    NotFinite {
-        /// Which input.
-        what: &'static str,
-        /// Index of the bad entry.
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+    /// An input vector has the wrong length or a non-finite entry.
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The object pose is of the other kind (planar pose for a spatial object or vice versa).
     #[error("object `{object}` is {expected}, but a {got} pose was given")]
     WrongPoseKind {
@@ -193,23 +177,6 @@ pub fn fmt_limit(l: Option<f64>) -> String {
     l.map_or("-".into(), |x| format!("{x:.4}"))
 }
 
-/// Checks a slice's length and finiteness.
-pub(crate) fn check_vector(
-    what: &'static str,
-    v: &[f64],
-    expected: usize,
-) -> Result<(), SystemError> {
-    if v.len() != expected {
-        return Err(SystemError::WrongLength {
-            what,
-            got: v.len(),
-            expected,
-        });
-    }
-    for (index, &value) in v.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(SystemError::NotFinite { what, index, value });
-        }
-    }
-    Ok(())
-}
+/// Checks a slice's length and finiteness (the shared check; `?` turns it into a
+/// [`SystemError::Input`]).
+pub(crate) use coop_linalg::check_vector;

@@ -37,6 +37,8 @@ pub use arm::ArmTaskModel;
 pub use assembly::{ArmSlot, Assembly, IkOptions, IkReport};
 /// clarabel's solver status, as [`WrenchQpSolution::status`] reports it.
 pub use clarabel::solver::SolverStatus as QpStatus;
+/// The shared input check (wrong length, non-finite entry) that [`SystemError::Input`] wraps.
+pub use coop_linalg::InputError;
 pub use error::{fmt_limit, SystemError};
 pub use grasp::{
     attachment_jacobian, grasp_error, grasp_offset, grasp_world_pose, task_dimension, task_rows,

@@ -136,32 +136,11 @@ impl ObjectPose {
     }
     /// Checks that every number is finite.
     pub(crate) fn check_finite(&self) -> Result<(), SystemError> {
-        let bad = |index: usize, value: f64| SystemError::NotFinite {
-            what: "x0",
-            index,
-            value,
-        };
         match self {
-            ObjectPose::Planar(p) => {
-                for i in 0..3 {
-                    if !p[i].is_finite() {
-                        return Err(bad(i, p[i]));
-                    }
-                }
-            }
+            ObjectPose::Planar(p) => coop_linalg::check_finite("x0", p.as_slice())?,
             ObjectPose::Spatial(iso) => {
-                let t = iso.translation.vector;
-                let q = iso.rotation.coords;
-                for i in 0..3 {
-                    if !t[i].is_finite() {
-                        return Err(bad(i, t[i]));
-                    }
-                }
-                for i in 0..4 {
-                    if !q[i].is_finite() {
-                        return Err(bad(3 + i, q[i]));
-                    }
-                }
+                let (t, q) = (iso.translation.vector, iso.rotation.coords);
+                coop_linalg::check_finite("x0", &[t[0], t[1], t[2], q[0], q[1], q[2], q[3]])?
             }
         }
         Ok(())

@@ -669,7 +669,7 @@ impl ConstrainedPlant {
     /// Moves arm `arm`'s grasp frame on the object by `offset` (object frame, m): a grasp that
     /// slips. The state is not touched; [`Self::project`] then puts the arm on the moved grasp.
     /// Errors: [`SystemError::CountMismatch`] for an arm index out of range,
-    /// [`SystemError::NotFinite`] for a non-finite offset.
+    /// [`SystemError::Input`] for a non-finite offset.
     pub fn shift_grasp(&mut self, arm: usize, offset: &Vector3<f64>) -> Result<(), SystemError> {
         let arms = self.asm.arms.len();
         let slot = self

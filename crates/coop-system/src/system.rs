@@ -994,15 +994,7 @@ impl CooperativeSystem {
 }
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), SystemError> {
-    if got == expected {
-        Ok(())
-    } else {
-        Err(SystemError::WrongLength {
-            what,
-            got,
-            expected,
-        })
-    }
+    Ok(coop_linalg::check_len(what, got, expected)?)
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 use crate::common;
 
 use common::*;
+use coop_system::InputError;
 use coop_system::{
     ConstrainedPlant, CooperativeSystem, GraspSpec, ObjectPose, PlantOptions, SystemError,
     SystemOptions,
@@ -165,11 +166,11 @@ fn bad_inputs_are_typed_errors() {
     assert!(
         matches!(
             e,
-            SystemError::WrongLength {
+            SystemError::Input(InputError::WrongLength {
                 what: "q",
                 got: 3,
                 expected: 4
-            }
+            })
         ),
         "{e}"
     );
@@ -179,11 +180,11 @@ fn bad_inputs_are_typed_errors() {
     assert!(
         matches!(
             e,
-            SystemError::NotFinite {
+            SystemError::Input(InputError::NotFinite {
                 what: "q",
                 index: 2,
                 ..
-            }
+            })
         ),
         "{e}"
     );
@@ -207,11 +208,11 @@ fn bad_inputs_are_typed_errors() {
     assert!(
         matches!(
             e,
-            SystemError::NotFinite {
+            SystemError::Input(InputError::NotFinite {
                 what: "x0",
                 index: 1,
                 ..
-            }
+            })
         ),
         "{e}"
     );
@@ -220,11 +221,11 @@ fn bad_inputs_are_typed_errors() {
     assert!(
         matches!(
             e,
-            SystemError::NotFinite {
+            SystemError::Input(InputError::NotFinite {
                 what: "u",
                 index: 1,
                 ..
-            }
+            })
         ),
         "{e}"
     );
@@ -245,7 +246,10 @@ fn bad_inputs_are_typed_errors() {
         .constrained_accelerations(&q, &[0.0; 4], &case.x0, &[0.0; 3], &[0.0; 3], &[0.0; 3])
         .unwrap_err();
     assert!(
-        matches!(e, SystemError::WrongLength { what: "tau", .. }),
+        matches!(
+            e,
+            SystemError::Input(InputError::WrongLength { what: "tau", .. })
+        ),
         "{e}"
     );
 }

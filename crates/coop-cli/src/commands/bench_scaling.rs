@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use coop_sim::ring::{fitted_exponent, time_ring, write_ring, RingKind, RingSpec, RingTiming};
-use coop_sim::SimError;
 use coop_system::PlantSolver;
 use serde_json::{json, Value};
 
@@ -68,24 +67,6 @@ pub struct BenchScalingArgs {
     pub json: bool,
 }
 
-/// What makes `coop bench scaling` fail.
-#[derive(Debug, thiserror::Error)]
-pub enum BenchScalingError {
-    /// A ring did not generate, load or run.
-    #[error("ring of {arms} {kind} arms: {source}")]
-    Ring {
-        /// Planar or spatial.
-        kind: &'static str,
-        /// m.
-        arms: usize,
-        /// Why.
-        source: Box<SimError>,
-    },
-    /// A command-line value is impossible, or printing failed.
-    #[error(transparent)]
-    Cli(#[from] CliError),
-}
-
 fn parse_arms(text: &str) -> Result<Vec<usize>, CliError> {
     let mut out = Vec::new();
     for (index, item) in text.split(',').map(str::trim).enumerate() {
@@ -117,7 +98,7 @@ fn time_kind(
     kind: RingKind,
     arms: &[usize],
     dir: &std::path::Path,
-) -> Result<Vec<RingTiming>, BenchScalingError> {
+) -> Result<Vec<RingTiming>, CliError> {
     let solver = match args.solver {
         Solver::Structured => PlantSolver::Structured,
         Solver::Dense => PlantSolver::Dense,
@@ -130,7 +111,7 @@ fn time_kind(
             duration: 1e-3,
             robots_dir: args.robots.clone(),
         };
-        let err = |source| BenchScalingError::Ring {
+        let err = |source| CliError::Ring {
             kind: kind.name(),
             arms: m,
             source: Box::new(source),
@@ -231,7 +212,7 @@ fn json_kind(timings: &[RingTiming]) -> Value {
 }
 
 /// Runs `coop bench scaling`.
-pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
+pub fn run(args: &BenchScalingArgs) -> Result<(), CliError> {
     if cfg!(debug_assertions) {
         eprintln!("warning: this is a debug build; time a release build (cargo run --release -p coop-cli -- bench scaling …)");
     }
@@ -240,15 +221,13 @@ pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
         return Err(CliError::BadOption {
             arg: "--batches/--batch-seconds",
             message: "need at least one batch of a positive finite length".into(),
-        }
-        .into());
+        });
     }
     if !(args.duration.is_finite() && args.duration > 0.0) {
         return Err(CliError::BadOption {
             arg: "--duration",
             message: format!("must be a finite number > 0, got {}", args.duration),
-        }
-        .into());
+        });
     }
     let kinds: &[RingKind] = match args.rings {
         Rings::Planar => &[RingKind::Planar],
@@ -269,12 +248,12 @@ pub fn run(args: &BenchScalingArgs) -> Result<(), BenchScalingError> {
         }
     }
     if args.json {
-        return Ok(print(&format!("{}\n", Value::Object(json_out)))?);
+        return print(&format!("{}\n", Value::Object(json_out)));
     }
     let _ = writeln!(
         text,
         "median of {} batches of ≥ {} s after {} warm-up steps, {:?} solve; per control step",
         args.batches, args.batch_seconds, args.warmup, args.solver
     );
-    Ok(print(&text)?)
+    print(&text)
 }

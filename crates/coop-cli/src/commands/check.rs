@@ -53,27 +53,6 @@ pub struct CheckArgs {
     pub json: bool,
 }
 
-/// What makes `coop check` fail.
-#[derive(Debug, thiserror::Error)]
-pub enum CheckError {
-    /// The scenario file (or an include) does not load.
-    #[error(transparent)]
-    Load(#[from] SimError),
-    /// The checks found problems (listed on stdout).
-    #[error("{file}: {count} problem(s); the first: {first}")]
-    Problems {
-        /// The scenario file.
-        file: String,
-        /// How many.
-        count: usize,
-        /// The first problem.
-        first: String,
-    },
-    /// A command-line value is impossible, or printing failed.
-    #[error(transparent)]
-    Cli(#[from] CliError),
-}
-
 /// The report for a person: one line per finding, then the verdict.
 fn text(f: &Feasibility) -> String {
     let mut out = String::new();
@@ -99,7 +78,7 @@ fn text(f: &Feasibility) -> String {
 }
 
 /// Runs `coop check`.
-pub fn run(args: &CheckArgs) -> Result<(), CheckError> {
+pub fn run(args: &CheckArgs) -> Result<(), CliError> {
     feasibility::check_samples(args.samples).map_err(|message| CliError::BadOption {
         arg: "--samples",
         message,
@@ -121,7 +100,7 @@ pub fn run(args: &CheckArgs) -> Result<(), CheckError> {
     }
     match f.first_problem() {
         None => Ok(()),
-        Some(first) => Err(CheckError::Problems {
+        Some(first) => Err(CliError::Problems {
             file: f.file.clone(),
             count: f.problems,
             first: first.to_string(),

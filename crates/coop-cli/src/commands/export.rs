@@ -26,7 +26,7 @@ pub struct ExportArgs {
 }
 
 /// Runs `coop export`.
-pub fn run(args: &ExportArgs) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(args: &ExportArgs) -> Result<(), crate::error::CliError> {
     let log = coop_log::read(&args.log)?;
     let files = coop_log::export_csv(&log, &args.out)?;
     print_paths(&files)?;

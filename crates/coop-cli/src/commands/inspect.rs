@@ -41,34 +41,6 @@ pub struct InspectArgs {
     pub json: bool,
 }
 
-/// What can go wrong in `coop inspect`.
-#[derive(Debug, thiserror::Error)]
-pub enum InspectError {
-    /// The URDF could not be read or parsed.
-    #[error("cannot read the URDF `{}`: {message}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// urdf-rs's message.
-        message: String,
-    },
-    /// A link named on the command line is not in the URDF.
-    #[error("{option} {link}: no link of that name in `{}` (links: {available})", path.display())]
-    UnknownLink {
-        /// `--base` or `--tip`.
-        option: &'static str,
-        /// The name given.
-        link: String,
-        /// The file.
-        path: PathBuf,
-        /// The links it has.
-        available: String,
-    },
-    /// The chain could not be built, or printing failed.
-    #[error(transparent)]
-    Cli(#[from] CliError),
-}
-
 fn fmt_num(v: f64) -> String {
     if v == 0.0 {
         "0".into()
@@ -176,7 +148,7 @@ fn axis_of(j: &urdf_rs::Joint) -> Option<[f64; 3]> {
 }
 
 /// Runs `coop inspect`.
-pub fn run(args: &InspectArgs) -> Result<(), InspectError> {
+pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     let ins = inspect(args)?;
     if args.json {
         let json = serde_json::to_string_pretty(&ins)
@@ -188,17 +160,17 @@ pub fn run(args: &InspectArgs) -> Result<(), InspectError> {
     Ok(())
 }
 
-fn inspect(args: &InspectArgs) -> Result<Inspection, InspectError> {
+fn inspect(args: &InspectArgs) -> Result<Inspection, CliError> {
     let path = &args.urdf;
-    let xml = coop_dynamics::read_text(path).map_err(|e| InspectError::Read {
+    let xml = coop_dynamics::read_text(path).map_err(|e| CliError::UrdfRead {
         path: path.clone(),
         message: e.to_string(),
     })?;
-    coop_dynamics::check_urdf_document(&xml).map_err(|e| InspectError::Read {
+    coop_dynamics::check_urdf_document(&xml).map_err(|e| CliError::UrdfRead {
         path: path.clone(),
         message: e.to_string(),
     })?;
-    let robot = urdf_rs::read_from_string(&xml).map_err(|e| InspectError::Read {
+    let robot = urdf_rs::read_from_string(&xml).map_err(|e| CliError::UrdfRead {
         path: path.clone(),
         message: e.to_string(),
     })?;
@@ -236,7 +208,7 @@ fn inspect(args: &InspectArgs) -> Result<Inspection, InspectError> {
     for (option, l) in [("--base", &args.base), ("--tip", &args.tip)] {
         if let Some(l) = l {
             if !links.iter().any(|k| &k.name == l) {
-                return Err(InspectError::UnknownLink {
+                return Err(CliError::UnknownLink {
                     option,
                     link: l.clone(),
                     path: path.clone(),

@@ -36,7 +36,7 @@ Example:
 }
 
 /// Runs `coop log`.
-pub fn run(args: &LogArgs) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(args: &LogArgs) -> Result<(), crate::error::CliError> {
     match &args.what {
         LogCommand::Recover { file, out } => {
             let out = out

@@ -7,23 +7,6 @@ use clap::Args;
 use crate::error::CliError;
 use crate::output::print_paths;
 
-/// What can go wrong in `coop plot`.
-#[derive(Debug, thiserror::Error)]
-pub enum PlotCommandError {
-    /// Reading a log or drawing a figure failed.
-    #[error(transparent)]
-    Plot(#[from] coop_plot::PlotError),
-    /// A sweep's results.csv could not be drawn.
-    #[error(transparent)]
-    Results(#[from] coop_plot::ResultsError),
-    /// `--x`/`--y` missing for a results.csv, or given for run logs.
-    #[error("{0}")]
-    Usage(String),
-    /// Writing the list of files failed.
-    #[error(transparent)]
-    Cli(#[from] CliError),
-}
-
 /// Arguments of `coop plot`.
 #[derive(Debug, Args)]
 #[command(after_help = "\
@@ -91,9 +74,9 @@ pub struct PlotArgs {
 }
 
 /// `coop plot DIR/results.csv --x KEY --y FIELD`: lines or box plots of a sweep (coop-plot results).
-fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, PlotCommandError> {
+fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, CliError> {
     let (Some(x), Some(y), [csv]) = (&args.x, &args.y, args.runs.as_slice()) else {
-        return Err(PlotCommandError::Usage(
+        return Err(CliError::Usage(
             "a results.csv is plotted alone, with --x KEY and --y FIELD".into(),
         ));
     };
@@ -103,7 +86,7 @@ fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, PlotCommandError> {
         || args.zoom.is_some()
         || args.style != coop_plot::Style::Screen
     {
-        return Err(PlotCommandError::Usage(
+        return Err(CliError::Usage(
             "--label, --window, --only, --style and --zoom are for run logs (a sweep's lines are \
              named by --group)"
                 .into(),
@@ -119,7 +102,7 @@ fn plot_sweep(args: &PlotArgs) -> Result<Vec<PathBuf>, PlotCommandError> {
 }
 
 /// Runs `coop plot`: writes the figures and lists them on stdout.
-pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
+pub fn run(args: &PlotArgs) -> Result<(), CliError> {
     let csv = args
         .runs
         .iter()
@@ -127,7 +110,7 @@ pub fn run(args: &PlotArgs) -> Result<(), PlotCommandError> {
     let files = if csv {
         plot_sweep(args)?
     } else if args.x.is_some() || args.y.is_some() || args.group.is_some() || args.log_y {
-        return Err(PlotCommandError::Usage(
+        return Err(CliError::Usage(
             "--x, --y, --group and --log-y are for a sweep's results.csv".into(),
         ));
     } else {

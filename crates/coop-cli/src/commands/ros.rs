@@ -9,6 +9,7 @@ use clap::{Args, ValueEnum};
 use coop_ros::{NodeOptions, NodeReport, SafeCommand, TorqueLimits, Trigger};
 use coop_sim::Scenario;
 
+use crate::error::CliError;
 use crate::output::print;
 
 /// When the node steps.
@@ -100,45 +101,22 @@ pub struct RosArgs {
     pub json: bool,
 }
 
-/// Why `coop ros` failed.
-#[derive(Debug, thiserror::Error)]
-pub enum RosCommandError {
-    /// An option is out of range.
-    #[error("{0}")]
-    Option(String),
-    /// The scenario did not load.
-    #[error(transparent)]
-    Scenario(#[from] coop_sim::ScenarioError),
-    /// The node could not start.
-    #[error("{0}")]
-    Setup(String),
-    /// The node stopped on an error (after publishing the safe command).
-    #[error("{0}")]
-    Failed(String),
-    /// Printing failed.
-    #[error(transparent)]
-    Cli(#[from] crate::error::CliError),
-    /// The signal handlers could not be installed.
-    #[error("cannot install the SIGINT/SIGTERM handlers: {0}")]
-    Signal(std::io::Error),
-}
-
-fn positive(what: &str, v: f64) -> Result<f64, RosCommandError> {
+fn positive(what: &str, v: f64) -> Result<f64, CliError> {
     match v.is_finite() && v > 0.0 {
         true => Ok(v),
-        false => Err(RosCommandError::Option(format!(
+        false => Err(CliError::Usage(format!(
             "{what} {v}: must be a positive number of seconds"
         ))),
     }
 }
 
-fn torque_limits(text: &str) -> Result<TorqueLimits, RosCommandError> {
+fn torque_limits(text: &str) -> Result<TorqueLimits, CliError> {
     match text {
         "urdf" => Ok(TorqueLimits::Urdf),
         "none" => Ok(TorqueLimits::None),
         _ => match text.parse::<f64>() {
             Ok(v) if v.is_finite() && v > 0.0 => Ok(TorqueLimits::Uniform(v)),
-            _ => Err(RosCommandError::Option(format!(
+            _ => Err(CliError::Usage(format!(
                 "--torque-limit '{text}': expected `urdf`, `none` or a positive number of N m"
             ))),
         },
@@ -193,7 +171,7 @@ pub fn report_text(r: &NodeReport, period: f64) -> String {
 }
 
 /// Runs `coop ros`.
-pub fn run(args: &RosArgs) -> Result<(), RosCommandError> {
+pub fn run(args: &RosArgs) -> Result<(), CliError> {
     let duration = args
         .duration
         .map(|d| positive("--duration", d))
@@ -204,8 +182,8 @@ pub fn run(args: &RosArgs) -> Result<(), RosCommandError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in signal_hook::consts::TERM_SIGNALS {
         signal_hook::flag::register_conditional_shutdown(*sig, 128 + *sig, Arc::clone(&stop))
-            .map_err(RosCommandError::Signal)?;
-        signal_hook::flag::register(*sig, Arc::clone(&stop)).map_err(RosCommandError::Signal)?;
+            .map_err(CliError::Signal)?;
+        signal_hook::flag::register(*sig, Arc::clone(&stop)).map_err(CliError::Signal)?;
     }
     let opts = NodeOptions {
         domain_id: args.domain_id,
@@ -238,16 +216,16 @@ pub fn run(args: &RosArgs) -> Result<(), RosCommandError> {
         args.trigger,
         scenario.simulation.control_period
     );
-    let report = coop_ros::run_node(&scenario, opts).map_err(RosCommandError::Setup)?;
+    let report = coop_ros::run_node(&scenario, opts).map_err(CliError::Ros)?;
     match args.json {
         true => print(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"))?,
         false => print(&report_text(&report, scenario.simulation.control_period))?,
     }
     if let Some(e) = &report.error {
-        return Err(RosCommandError::Failed(e.clone()));
+        return Err(CliError::Ros(e.clone()));
     }
     if let Some(w) = &report.watchdog {
-        return Err(RosCommandError::Failed(format!(
+        return Err(CliError::Ros(format!(
             "the watchdog fired at t = {:.3} s (no new sample from {} for {} periods)",
             w.t, w.input, w.periods
         )));

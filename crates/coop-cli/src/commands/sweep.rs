@@ -7,37 +7,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use clap::{Args, Subcommand};
-use coop_sim::sweep::{merge, run_sweep, RunRecord, Shard, Sweep, SweepError, SweepOptions};
+use coop_sim::sweep::{merge, run_sweep, RunRecord, Shard, Sweep, SweepOptions};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::error::CliError;
 use crate::output::print;
-
-/// What can go wrong in `coop sweep`.
-#[derive(Debug, thiserror::Error)]
-pub enum SweepCommandError {
-    /// The sweep file, the output directory or the shards are bad.
-    #[error(transparent)]
-    Sweep(#[from] SweepError),
-    /// Writing to stdout failed.
-    #[error(transparent)]
-    Cli(#[from] CliError),
-    /// Ctrl-C (or SIGTERM) stopped the sweep before every run was done.
-    #[error("interrupted: {done} of {total} runs done (in {out}); run the same command again to do the other {left}")]
-    Interrupted {
-        /// Runs done (this time or before).
-        done: usize,
-        /// Runs of this shard.
-        total: usize,
-        /// Runs left.
-        left: usize,
-        /// The output directory.
-        out: String,
-    },
-    /// The signal handler could not be installed.
-    #[error("cannot handle Ctrl-C: {0}")]
-    Signal(std::io::Error),
-}
 
 /// Arguments of `coop sweep`.
 #[derive(Debug, Args)]
@@ -99,7 +73,7 @@ enum SweepSubcommand {
 }
 
 /// Runs `coop sweep`.
-pub fn run(args: &SweepArgs) -> Result<(), SweepCommandError> {
+pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     if let Some(SweepSubcommand::Merge { dirs, out }) = &args.command {
         let path = merge(dirs, out)?;
         print(&format!("written      {}\n", path.display()))?;
@@ -109,8 +83,7 @@ pub fn run(args: &SweepArgs) -> Result<(), SweepCommandError> {
         return Err(CliError::BadOption {
             arg: "SWEEP.toml",
             message: "give a sweep file and --out DIR".into(),
-        }
-        .into());
+        });
     };
     let shard = match &args.shard {
         Some(s) => Some(Shard::parse(s)?),
@@ -121,9 +94,8 @@ pub fn run(args: &SweepArgs) -> Result<(), SweepCommandError> {
     for sig in signal_hook::consts::TERM_SIGNALS {
         // A second signal while the first is being honoured exits at once (status 130).
         signal_hook::flag::register_conditional_shutdown(*sig, 130, Arc::clone(&cancel))
-            .map_err(SweepCommandError::Signal)?;
-        signal_hook::flag::register(*sig, Arc::clone(&cancel))
-            .map_err(SweepCommandError::Signal)?;
+            .map_err(CliError::SweepSignal)?;
+        signal_hook::flag::register(*sig, Arc::clone(&cancel)).map_err(CliError::SweepSignal)?;
     }
     let bar = if args.quiet {
         ProgressBar::hidden()
@@ -166,7 +138,7 @@ pub fn run(args: &SweepArgs) -> Result<(), SweepCommandError> {
     let report = run_sweep(&sweep, out, &opts)?;
     bar.finish_and_clear();
     if report.results.is_none() {
-        return Err(SweepCommandError::Interrupted {
+        return Err(CliError::SweepInterrupted {
             done: report.records.len(),
             total: report.total,
             left: report.not_run(),
