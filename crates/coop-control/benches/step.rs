@@ -83,7 +83,7 @@ fn spatial_samples() -> Vec<Sample<Isometry3<f64>, 6>> {
         .collect()
 }
 
-fn bench_controller<P: ObjectPose<D>, const D: usize, C: Controller<P, D>>(
+fn bench_controller<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
     c: &mut Criterion,
     name: &str,
     mut ctrl: C,
@@ -166,7 +166,7 @@ fn benches(c: &mut Criterion) {
 
 /// Minimum over 300 batches of 1000 steps of the time per step: robust against other processes on a
 /// loaded machine (a batch that was not preempted shows the uncontended cost).
-fn min_of_batches<P: ObjectPose<D>, const D: usize, C: Controller<P, D>>(
+fn min_of_batches<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
     name: &str,
     mut ctrl: C,
     samples: &[Sample<P, D>],

@@ -11,7 +11,7 @@ use crate::error::{ControlError, GainError};
 use crate::ftismc::{check_output, checked_error_kinematics};
 use crate::gains::PdGains;
 use crate::model::CoupledModel;
-use crate::pose::{ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample};
+use crate::pose::{ErrorKinematics, ErrorSpaceModel, ObjectState, PoseSpace, ReferenceSample};
 
 /// The wrench of one PD baseline from the gains, the error kinematics and the model.
 pub trait PdLaw: std::fmt::Debug + Clone + PartialEq {
@@ -92,7 +92,7 @@ impl<const D: usize, L: PdLaw> Pd<D, L> {
     }
 }
 
-impl<P: ObjectPose<D>, const D: usize, L: PdLaw> Controller<P, D> for Pd<D, L> {
+impl<P: PoseSpace<D>, const D: usize, L: PdLaw> Controller<P, D> for Pd<D, L> {
     fn name(&self) -> &'static str {
         L::NAME
     }

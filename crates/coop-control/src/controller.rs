@@ -4,7 +4,7 @@ use nalgebra::SVector;
 
 use crate::error::ControlError;
 use crate::model::CoupledModel;
-use crate::pose::{ObjectPose, ObjectState, ReferenceSample};
+use crate::pose::{ObjectState, PoseSpace, ReferenceSample};
 
 /// Number of logged signals (length of [`SIGNAL_NAMES`]).
 pub const SIGNAL_COUNT: usize = 14;
@@ -114,7 +114,7 @@ impl<const D: usize> Signals<D> {
 /// `P` is the object's configuration space (`Vector3<f64>` planar, `Isometry3<f64>` spatial) and `D`
 /// its dimension. Implementations keep their state internally (reset-able, `Clone`), do not allocate
 /// in `step`, and return an error — leaving their state untouched — for NaN/∞ in any input.
-pub trait Controller<P: ObjectPose<D>, const D: usize> {
+pub trait Controller<P: PoseSpace<D>, const D: usize> {
     /// Short name for logs (`ftismc`, `pd_g`, `ctc`, …).
     fn name(&self) -> &'static str;
 

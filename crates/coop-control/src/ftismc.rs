@@ -14,7 +14,7 @@ use crate::math::Power;
 use crate::model::CoupledModel;
 use crate::observer::{DisturbanceObserver, ObserverState};
 use crate::pose::{
-    check_inputs, ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample,
+    check_inputs, ErrorKinematics, ErrorSpaceModel, ObjectState, PoseSpace, ReferenceSample,
 };
 
 /// Result of the nominal law at one sample (nothing stored yet).
@@ -147,7 +147,7 @@ impl<const D: usize> FiniteTimeBackstepping<D> {
     }
 }
 
-impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for FiniteTimeBackstepping<D> {
+impl<P: PoseSpace<D>, const D: usize> Controller<P, D> for FiniteTimeBackstepping<D> {
     fn name(&self) -> &'static str {
         "ft_backstepping"
     }
@@ -306,7 +306,7 @@ impl<const D: usize> Ftismc<D> {
     }
 }
 
-impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Ftismc<D> {
+impl<P: PoseSpace<D>, const D: usize> Controller<P, D> for Ftismc<D> {
     fn name(&self) -> &'static str {
         "ftismc"
     }
@@ -334,7 +334,7 @@ impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Ftismc<D> {
 
 /// The prelude of every controller step: checks dt, the state, the reference and the model, then
 /// forms the error kinematics (e, ė, ë_d terms) of the pose error.
-pub(crate) fn checked_error_kinematics<P: ObjectPose<D>, const D: usize>(
+pub(crate) fn checked_error_kinematics<P: PoseSpace<D>, const D: usize>(
     dt: f64,
     state: &ObjectState<P, D>,
     reference: &ReferenceSample<P, D>,

@@ -4,7 +4,7 @@
 //!
 //! Controllers see only object-space quantities: the state (x0, v0) as [`ObjectState`], the
 //! reference as [`ReferenceSample`] and the coupled model (Ω, Ψ v0, Γ) as [`CoupledModel`]. They are
-//! generic over the dimension `D` (3 planar, 6 spatial) and the configuration space ([`ObjectPose`]:
+//! generic over the dimension `D` (3 planar, 6 spatial) and the configuration space ([`PoseSpace`]:
 //! `Vector3<f64>` planar, `Isometry3<f64>` spatial with a tangent-space error). No heap allocation per
 //! step.
 
@@ -36,7 +36,7 @@ pub use gains::{
 pub use model::{CoupledModel, PreparedModel};
 pub use observer::{DisturbanceObserver, Ftdo, LinearDob, ObserverState};
 pub use pose::{
-    ErrorKinematics, ErrorSpaceModel, ObjectPose, ObjectState, ReferenceSample, TangentBlock,
+    ErrorKinematics, ErrorSpaceModel, ObjectState, PoseSpace, ReferenceSample, TangentBlock,
 };
 pub use trajectory::{
     PlanarSegment, PlanarTrajectory, PlanarTrajectoryConfig, SpatialSegment, SpatialTrajectory,

@@ -140,7 +140,7 @@ impl<const D: usize> ErrorKinematics<D> {
 }
 
 /// An object configuration space: computes the tracking error kinematics from the state and reference.
-pub trait ObjectPose<const D: usize>: Clone + std::fmt::Debug {
+pub trait PoseSpace<const D: usize>: Clone + std::fmt::Debug {
     /// `e`, `ė` and the map `ë = H v̇0 + h` at (x0, v0) for the reference sample.
     fn error_kinematics(
         &self,
@@ -153,7 +153,7 @@ pub trait ObjectPose<const D: usize>: Clone + std::fmt::Debug {
 }
 
 /// Planar pose `[x, y, θ]` (d = 3). θ error is wrapped to (−π, π].
-impl ObjectPose<3> for Vector3<f64> {
+impl PoseSpace<3> for Vector3<f64> {
     fn error_kinematics(
         &self,
         v0: &SVector<f64, 3>,
@@ -175,7 +175,7 @@ impl ObjectPose<3> for Vector3<f64> {
 }
 
 /// Spatial pose (d = 6), error in the tangent space (module docs).
-impl ObjectPose<6> for Isometry3<f64> {
+impl PoseSpace<6> for Isometry3<f64> {
     fn error_kinematics(
         &self,
         v0: &SVector<f64, 6>,
@@ -233,7 +233,7 @@ impl ObjectPose<6> for Isometry3<f64> {
 }
 
 /// Checks state and reference for NaN/∞ (used by every controller before it touches its state).
-pub(crate) fn check_inputs<P: ObjectPose<D>, const D: usize>(
+pub(crate) fn check_inputs<P: PoseSpace<D>, const D: usize>(
     state: &ObjectState<P, D>,
     reference: &ReferenceSample<P, D>,
 ) -> Result<(), ControlError> {

@@ -17,7 +17,7 @@ use crate::{ScenarioError, SimError};
 
 /// A configuration space the simulator can run: planar (`Vector3<f64>`, D = 3) or spatial
 /// (`Isometry3<f64>`, D = 6).
-pub trait SimPose<const D: usize>: coop_control::ObjectPose<D> + Copy + 'static {
+pub trait SimPose<const D: usize>: coop_control::PoseSpace<D> + Copy + 'static {
     /// Length of the flat pose.
     const FLAT: usize;
     /// Number of position coordinates (2 planar, 3 spatial), the first entries of an error vector.

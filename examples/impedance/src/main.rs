@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use coop::control::{
-    ControlError, Controller, CoupledModel, ErrorSpaceModel, ObjectPose, ObjectState,
+    ControlError, Controller, CoupledModel, ErrorSpaceModel, PoseSpace, ObjectState,
     ReferenceSample, Signals,
 };
 use coop::sim::controllers::{resolve, Built, ControllerInfo};
@@ -92,7 +92,7 @@ impl<const D: usize> Impedance<D> {
     }
 }
 
-impl<P: ObjectPose<D>, const D: usize> Controller<P, D> for Impedance<D> {
+impl<P: PoseSpace<D>, const D: usize> Controller<P, D> for Impedance<D> {
     fn name(&self) -> &'static str {
         "impedance"
     }
