@@ -33,6 +33,23 @@ fn text(o: &Output) -> (String, String) {
     )
 }
 
+/// `coop check` of `common` (a scenario's common part) with a circle reference, written as
+/// `dir/file`: it must fail (exit 1); returns stdout.
+fn check_fails(dir: &str, file: &str, common: &str) -> String {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(file);
+    std::fs::write(
+        &p,
+        format!("{common}\n[reference]\nkind = \"circle\"\nradius = 0.1\nrate = 0.1\n"),
+    )
+    .unwrap();
+    let o = coop(&["check", &p.display().to_string()]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    out
+}
+
 #[test]
 fn a_good_scenario_passes() {
     let o = coop(&["check", &data("reachable.toml")]);
@@ -104,20 +121,10 @@ fn catches_a_singular_configuration() {
 
 #[test]
 fn names_a_bad_grasp_and_a_missing_urdf() {
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-check");
-    std::fs::create_dir_all(&dir).unwrap();
     let common = common_toml()
         .replacen("grasp = \"right\"", "grasp = \"rihgt\"", 1)
         .replacen("robots/two_link.urdf", "robots/missing.urdf", 1);
-    let p = dir.join("bad.toml");
-    std::fs::write(
-        &p,
-        format!("{common}\n[reference]\nkind = \"circle\"\nradius = 0.1\nrate = 0.1\n"),
-    )
-    .unwrap();
-    let o = coop(&["check", &p.display().to_string()]);
-    let (out, err) = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    let out = check_fails("coop-check", "bad.toml", &common);
     // The URDF's path, the key and the OS's reason.
     let line = out
         .lines()
@@ -239,18 +246,8 @@ fn json_report() {
 /// A wrong link name lists the links the URDF has, as `coop inspect` does.
 #[test]
 fn a_wrong_link_name_lists_the_links() {
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-check-link");
-    std::fs::create_dir_all(&dir).unwrap();
     let common = common_toml().replacen("base_link = \"base_link\"", "base_link = \"base\"", 1);
-    let p = dir.join("link.toml");
-    std::fs::write(
-        &p,
-        format!("{common}\n[reference]\nkind = \"circle\"\nradius = 0.1\nrate = 0.1\n"),
-    )
-    .unwrap();
-    let o = coop(&["check", &p.display().to_string()]);
-    let (out, err) = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    let out = check_fails("coop-check-link", "link.toml", &common);
     let line = out
         .lines()
         .find(|l| l.starts_with("FAIL  arm `left`"))

@@ -16,11 +16,7 @@ use crate::common;
 use common::{coop, repo, short_scenario};
 
 fn tmp(name: &str) -> PathBuf {
-    let d =
-        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-interrupt-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::fresh_dir(&format!("interrupt-{name}"))
 }
 
 /// Starts a 10-minute `coop run` (the dual two-link CTC) writing to `dir/out`; returns once its
@@ -58,23 +54,6 @@ fn send(child: &Child, signal: i32) {
     // SAFETY: kill(2) on the child this test spawned and still owns (not yet waited for).
     let rc = unsafe { libc::kill(child.id() as i32, signal) };
     assert_eq!(rc, 0, "kill failed");
-}
-
-fn python() -> Option<String> {
-    let py = std::env::var("COOP_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let ok = Command::new(&py)
-        .args(["-c", "import mcap"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return Some(py);
-    }
-    let msg = format!("the Python `mcap` package is not importable with {py}; install .ci/requirements.txt or set COOP_PYTHON");
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true: {msg}");
-    }
-    eprintln!("skipping the official reader's half: {msg}");
-    None
 }
 
 /// The official reader's full check (summary, indexes, linear read), crates/coop-log/tests.
@@ -139,7 +118,7 @@ fn interrupted_run_finishes_its_log(signal: i32, status: i32) {
     let log = coop_log::read(out.join("run.mcap")).unwrap();
     assert!(log.is_complete(), "run.mcap has no summary section");
     assert!(pose_messages(&log) > 0);
-    if let Some(py) = python() {
+    if let Some(py) = common::python_with_mcap() {
         let report = python_full_check(&py, &out.join("run.mcap"));
         assert!(report["message_count"].as_u64().unwrap() > 0, "{report}");
     }
@@ -169,7 +148,7 @@ fn sigkill_leaves_a_readable_prefix_that_recover_makes_whole() {
     assert!(partial.is_truncated());
     let before = pose_messages(&partial);
     assert!(before > 0, "no complete chunk in the cut file");
-    let streamed = python().map(|py| python_stream_prefix(&py, &cut));
+    let streamed = common::python_with_mcap().map(|py| python_stream_prefix(&py, &cut));
     // coop log recover: a valid indexed file with every message of the complete chunks.
     let fixed = out.join("fixed.mcap");
     let o = coop(&[
@@ -189,7 +168,7 @@ fn sigkill_leaves_a_readable_prefix_that_recover_makes_whole() {
     );
     assert_eq!(pose_messages(&log), before);
     assert!(log.attachments().iter().any(|a| a.name.ends_with(".urdf")));
-    if let (Some(py), Some(streamed)) = (python(), streamed) {
+    if let (Some(py), Some(streamed)) = (common::python_with_mcap(), streamed) {
         let report = python_full_check(&py, &fixed);
         assert_eq!(
             report["message_count"].as_u64().unwrap(),

@@ -63,7 +63,9 @@ fn run_then_plot() {
     assert!(!figs.join("reachable_disturbance.png").exists());
     let s = std::fs::read_to_string(figs.join("reachable_control.svg")).unwrap();
     assert!(
-        has_label(&s, "u_{fx} (N)") && has_label(&s, "u_{tz} (N·m)") && s.contains("time t (s)"),
+        coop_testkit::svg::has_label(&s, "u_{fx} (N)")
+            && coop_testkit::svg::has_label(&s, "u_{tz} (N·m)")
+            && s.contains("time t (s)"),
         "axis labels"
     );
     // One run: the figures of all runs name it too.
@@ -242,29 +244,6 @@ fn plot_style_and_zoom() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--style and --zoom are for run logs"));
-}
-
-/// `label` (with `_{…}` subscripts) drawn in `svg`: each run a text element of its own, in order.
-fn has_label(svg: &str, label: &str) -> bool {
-    let mut runs = Vec::new();
-    let mut rest = label;
-    while let Some(p) = rest.find("_{") {
-        let end = p + rest[p..].find('}').expect("closed subscript");
-        if p > 0 {
-            runs.push(&rest[..p]);
-        }
-        runs.push(&rest[p + 2..end]);
-        rest = &rest[end + 1..];
-    }
-    if !rest.is_empty() {
-        runs.push(rest);
-    }
-    // The runs' text elements follow one another.
-    let contents: Vec<&str> = svg
-        .split("</text>")
-        .filter_map(|t| t.rsplit_once('>').map(|(_, c)| c.trim_matches('\n')))
-        .collect();
-    contents.windows(runs.len()).any(|w| w == runs.as_slice())
 }
 
 /// Removes a test's scratch folder when the test ends (passed or not): no figures left in

@@ -2,7 +2,6 @@
 //! coop_sim::validate, through `Scenario::load` and the shared setup), and command-line values are
 //! checked as their scenario keys are.
 use std::path::PathBuf;
-use std::process::Output;
 
 use crate::common;
 use common::coop;
@@ -13,19 +12,8 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn all_text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
 fn tmp(name: &str) -> PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-refusals-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::fresh_dir(&format!("refusals-{name}"))
 }
 
 /// tests/data/common.toml with absolute paths, `edits` applied (each `from` must occur), a reachable
@@ -61,7 +49,7 @@ fn both_refuse(name: &str, edits: &[(&str, &str)], extra: &str, says: &[&str]) {
     let check = coop(&["check", &p]);
     let run = coop(&["run", &p, "--quiet", "--out", &out]);
     for (cmd, o) in [("check", &check), ("run", &run)] {
-        let t = all_text(o);
+        let t = common::all_text(o);
         assert_eq!(o.status.code(), Some(1), "{name}: coop {cmd}:\n{t}");
         for s in says {
             assert!(t.contains(s), "{name}: coop {cmd} does not say {s:?}:\n{t}");
@@ -79,10 +67,10 @@ fn a_good_scenario_passes_both() {
     let (p, d) = scenario("good", &[], "");
     let p = p.display().to_string();
     let o = coop(&["check", &p]);
-    assert!(o.status.success(), "{}", all_text(&o));
+    assert!(o.status.success(), "{}", common::all_text(&o));
     let out = d.join("out").display().to_string();
     let o = coop(&["run", &p, "--quiet", "--out", &out, "--log-rate", "0"]);
-    assert!(o.status.success(), "{}", all_text(&o));
+    assert!(o.status.success(), "{}", common::all_text(&o));
 }
 
 #[test]
@@ -156,7 +144,7 @@ fn log_rate_flag_is_checked_as_the_file_key() {
     for bad in ["nan", "-5", "inf"] {
         let flag = format!("--log-rate={bad}");
         let o = coop(&["run", &p, "--quiet", "--out", &out, &flag]);
-        let t = all_text(&o);
+        let t = common::all_text(&o);
         assert_eq!(o.status.code(), Some(1), "{flag}: {t}");
         assert!(
             t.contains("--log-rate: must be a finite number >= 0"),
@@ -167,7 +155,7 @@ fn log_rate_flag_is_checked_as_the_file_key() {
     // The file key says the same.
     let (p, _) = scenario("filerate", &[], "[logging]\nrate = -5.0\n");
     let o = coop(&["check", &p.display().to_string()]);
-    let t = all_text(&o);
+    let t = common::all_text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     assert!(
         t.contains("`logging.rate`: must be a finite number >= 0"),
@@ -180,7 +168,7 @@ fn check_sample_count_is_bounded() {
     let (p, _) = scenario("samples", &[], "");
     let t0 = std::time::Instant::now();
     let o = coop(&["check", &p.display().to_string(), "--samples", "100000000"]);
-    let t = all_text(&o);
+    let t = common::all_text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     assert!(
         t.contains("--samples: 100000000 is more than the limit of 1000000 samples"),
@@ -230,14 +218,14 @@ fn unbounded_work_is_refused_by_both() {
         "",
     );
     let o = coop(&["check", &p.display().to_string()]);
-    let t = all_text(&o);
+    let t = common::all_text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     assert!(
         t.contains("2.000e3 plant steps, more than the limit of 1.000e2"),
         "{t}"
     );
     let o = coop(&["check", &p.display().to_string(), "--allow-long"]);
-    assert!(o.status.success(), "{}", all_text(&o));
+    assert!(o.status.success(), "{}", common::all_text(&o));
 }
 
 /// Bounded reads: a URDF, object file, include, scenario or `coop inspect` argument that is
@@ -303,14 +291,14 @@ fn unbounded_inputs_are_refused_naming_the_file() {
                 args.push(&out);
             }
             let o = coop(&args);
-            let t = all_text(&o);
+            let t = common::all_text(&o);
             assert_eq!(o.status.code(), Some(1), "{args:?}: {t}");
             assert!(t.contains(&b) && t.contains(says), "{args:?}: {t}");
         }
         if *name != "big" {
             let csv = d.join("csv").display().to_string();
             let o = coop(&["export", &b, "--csv", &csv]);
-            let t = all_text(&o);
+            let t = common::all_text(&o);
             assert_eq!(o.status.code(), Some(1), "export: {t}");
             assert!(
                 t.contains(&b) && t.contains("not a regular file"),
@@ -345,7 +333,7 @@ fn names_that_escape_the_output_directory_are_refused() {
                 .current_dir(&d)
                 .output()
                 .unwrap();
-            let t = all_text(&o);
+            let t = common::all_text(&o);
             assert_eq!(o.status.code(), Some(1), "{case}: coop {cmd}: {t}");
             assert!(t.contains("`name`"), "{case}: coop {cmd}: {t}");
         }

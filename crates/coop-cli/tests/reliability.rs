@@ -8,19 +8,7 @@ use crate::common;
 use common::{coop, repo, short_scenario};
 
 fn tmp(name: &str) -> PathBuf {
-    let d =
-        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-reliability-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn all_text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::fresh_dir(&format!("reliability-{name}"))
 }
 
 /// robots/two_link.urdf with link2's mass and inertia at 1e300 (finite, but M overflows).
@@ -57,7 +45,7 @@ fn dynamics_with_overflowing_inertias_is_an_error_naming_the_links() {
             args.push("--json");
         }
         let o = coop(&args);
-        let t = all_text(&o);
+        let t = common::all_text(&o);
         assert_eq!(o.status.code(), Some(1), "{t}");
         assert!(t.contains("is not finite"), "{t}");
         assert!(t.contains("link2 (1.0e300)"), "{t}");
@@ -101,7 +89,7 @@ fn an_entity_bomb_is_refused_naming_the_dtd() {
     ] {
         let t0 = std::time::Instant::now();
         let o = coop(&args);
-        let t = all_text(&o);
+        let t = common::all_text(&o);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {t}");
         assert!(t.contains("DOCTYPE") || t.contains("DTD"), "{args:?}: {t}");
         assert!(t.contains("entit"), "{args:?}: {t}");
@@ -120,7 +108,7 @@ fn a_missing_urdf_says_why_with_its_path() {
         ],
     ] {
         let o = coop(&args);
-        let t = all_text(&o);
+        let t = common::all_text(&o);
         assert_eq!(o.status.code(), Some(1), "{t}");
         assert!(t.contains(missing), "{t}");
         assert!(t.contains("No such file or directory"), "{t}");
@@ -141,36 +129,33 @@ fn summary(out: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
+/// `coop run p --quiet --log-rate 0 --out out`.
+fn run_unlogged(p: &std::path::Path, out: &std::path::Path) -> Output {
+    coop(&[
+        "run",
+        &p.display().to_string(),
+        "--quiet",
+        "--log-rate",
+        "0",
+        "--out",
+        &out.display().to_string(),
+    ])
+}
+
 #[test]
 fn a_grasp_violation_above_the_tolerance_is_not_ok() {
     // 20-ms control periods hold the grasps to about 1e-7 m: within the default 1e-3 m, not
     // within a tolerance of 1e-9 m.
     let (p, out) = dual("viol", 1.0, "control_period = 0.02");
-    let o = coop(&[
-        "run",
-        &p.display().to_string(),
-        "--quiet",
-        "--log-rate",
-        "0",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert!(o.status.success(), "{}", all_text(&o));
+    let o = run_unlogged(&p, &out);
+    assert!(o.status.success(), "{}", common::all_text(&o));
     let (p, out) = dual(
         "viol_tight",
         1.0,
         "control_period = 0.02\nconstraint_tolerance = 1e-9",
     );
-    let o = coop(&[
-        "run",
-        &p.display().to_string(),
-        "--quiet",
-        "--log-rate",
-        "0",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    let t = all_text(&o);
+    let o = run_unlogged(&p, &out);
+    let t = common::all_text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     let s = summary(&out);
     assert_eq!(s["ok"], false);
@@ -226,7 +211,7 @@ fn blown_up_runs_are_not_ok_and_their_summary_holds_no_nan() {
             "--out",
             &out.display().to_string(),
         ]);
-        let t = all_text(&o);
+        let t = common::all_text(&o);
         assert_eq!(o.status.code(), Some(1), "{name}: {t}");
         assert!(
             !t.contains("singular"),
@@ -253,7 +238,7 @@ fn a_duration_that_is_not_whole_control_periods_is_refused() {
     let (p, _) = dual("period", 1.0, "control_period = 0.3");
     for cmd in ["check", "run"] {
         let o = coop(&[cmd, &p.display().to_string()]);
-        let t = all_text(&o);
+        let t = common::all_text(&o);
         assert_eq!(o.status.code(), Some(1), "{t}");
         assert!(t.contains("`simulation.control_period`"), "{t}");
         assert!(t.contains("3.3333 control periods of 0.3 s, not a whole number: the run would end at 0.900000 s"), "{t}");

@@ -9,18 +9,7 @@ use crate::common;
 use common::{coop, repo, short_scenario};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-reliability-sweeps-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn all_text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::fresh_dir(&format!("reliability-sweeps-{name}"))
 }
 
 /// A sweep file `dir/name` of 2 × `samples` runs of `duration` s of the dual two-link case.
@@ -33,26 +22,6 @@ fn sweep(dir: &Path, name: &str, samples: usize, duration: f64, seed: u64) -> Pa
     let p = dir.join(name);
     std::fs::write(&p, body).unwrap();
     p
-}
-
-/// `$COOP_PYTHON` (or python3) with the official `mcap` package; None (skipped, said) without
-/// it, a failure when `CI=true`.
-fn python() -> Option<String> {
-    let py = std::env::var("COOP_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let ok = Command::new(&py)
-        .args(["-c", "import mcap"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return Some(py);
-    }
-    let msg = format!("the Python `mcap` package is not importable with {py}");
-    assert!(
-        std::env::var("CI").map_or(true, |v| v != "true"),
-        "CI=true: {msg}"
-    );
-    eprintln!("skipping the official reader's half: {msg}");
-    None
 }
 
 /// Class 2: two sweeps started together on one `--out` (different sweeps, with `--log`):
@@ -91,11 +60,11 @@ fn two_sweeps_on_one_out_exactly_one_runs_and_every_log_reads() {
         ok.len(),
         1,
         "exactly one runs:\n--- a\n{}\n--- b\n{}",
-        all_text(&oa),
-        all_text(&ob)
+        common::all_text(&oa),
+        common::all_text(&ob)
     );
     let refused = if oa.status.success() { &ob } else { &oa };
-    let msg = all_text(refused);
+    let msg = common::all_text(refused);
     assert!(
         msg.contains("another coop sweep is running into this directory (pid "),
         "{msg}"
@@ -105,7 +74,7 @@ fn two_sweeps_on_one_out_exactly_one_runs_and_every_log_reads() {
         .map(|e| e.unwrap().path().join("run.mcap"))
         .collect();
     assert_eq!(logs.len(), 8, "{logs:?}");
-    if let Some(py) = python() {
+    if let Some(py) = common::python_with_mcap() {
         let script = repo().join("crates/coop-log/tests/mcap_python_check.py");
         for log in &logs {
             let o = Command::new(&py).arg(&script).arg(log).output().unwrap();
@@ -191,7 +160,7 @@ fn force_and_recover_never_destroy_their_input() {
         "--out",
         d.join("a").to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", all_text(&o));
+    assert!(o.status.success(), "{}", common::all_text(&o));
     let inputs = d.join("b/inputs");
     std::fs::create_dir_all(&inputs).unwrap();
     let log = inputs.join("run.mcap");
@@ -208,9 +177,9 @@ fn force_and_recover_never_destroy_their_input() {
     ]);
     assert!(!o.status.success());
     assert!(
-        all_text(&o).contains("--force would remove"),
+        common::all_text(&o).contains("--force would remove"),
         "{}",
-        all_text(&o)
+        common::all_text(&o)
     );
     assert_eq!(std::fs::read(&log).unwrap(), before, "the log is kept");
     let link = d.join("link.mcap");
@@ -224,9 +193,9 @@ fn force_and_recover_never_destroy_their_input() {
     ]);
     assert!(!o.status.success());
     assert!(
-        all_text(&o).contains("recover into itself"),
+        common::all_text(&o).contains("recover into itself"),
         "{}",
-        all_text(&o)
+        common::all_text(&o)
     );
     assert_eq!(std::fs::read(d.join("a/run.mcap")).unwrap(), before);
 }
@@ -248,7 +217,7 @@ fn jobs_beyond_the_bound_are_refused_at_once() {
         "--quiet",
     ]);
     assert!(!o.status.success());
-    let msg = all_text(&o);
+    let msg = common::all_text(&o);
     assert!(msg.contains("--jobs 100000: at most 1024"), "{msg}");
     assert!(!msg.contains("shard"), "{msg}");
     assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());

@@ -5,10 +5,7 @@ use crate::common;
 use common::{coop, repo};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-cli-run-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::fresh_dir(&format!("cli-run-{name}"))
 }
 
 /// A 0.5-s scenario including the dual_two_link example's common part.

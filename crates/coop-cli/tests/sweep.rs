@@ -7,11 +7,7 @@ use crate::common;
 use common::{coop, repo};
 
 fn tmp(name: &str) -> PathBuf {
-    let d =
-        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-cli-sweep-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::fresh_dir(&format!("cli-sweep-{name}"))
 }
 
 fn text(b: &[u8]) -> String {

@@ -1,35 +1,12 @@
 //! No heap allocation per control step: a counting global allocator around FTISMC + FTDO steps
 //! (d = 3 and d = 6), the baselines, trajectory sampling and a stand-alone FTDO.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use coop_control::*;
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Vector3};
 
-struct Counting;
-
-thread_local! {
-    // Per thread, so the test harness's own threads (result channel, timers) do not count.
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
-    }
-}
-
+// Counted per thread, so the test harness's own threads (result channel, timers) do not count.
 #[global_allocator]
-static A: Counting = Counting;
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
 #[test]
 fn control_steps_do_not_allocate() {
@@ -78,7 +55,7 @@ fn control_steps_do_not_allocate() {
     };
     let pm3 = m3.prepare().unwrap();
 
-    let before = allocs();
+    let before = coop_testkit::alloc::thread_allocations();
     let mut acc = 0.0;
     for k in 0..200 {
         let t = k as f64 * 1e-3;
@@ -96,11 +73,11 @@ fn control_steps_do_not_allocate() {
             acc += v[0];
         }
     }
-    let after = allocs();
+    let after = coop_testkit::alloc::thread_allocations();
     assert!(acc.is_finite());
     // The counter works: a Vec allocates.
     let v: Vec<f64> = Vec::with_capacity(4);
-    assert_eq!(allocs(), after + 1);
+    assert_eq!(coop_testkit::alloc::thread_allocations(), after + 1);
     drop(v);
     assert_eq!(
         after - before,

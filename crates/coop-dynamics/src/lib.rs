@@ -47,6 +47,7 @@ pub use links::ChainLinks;
 pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
 pub use urdf::check_document as check_urdf_document;
+pub use urdf::joint_type_name as urdf_joint_type_name;
 pub use workspace::Workspace;
 
 /// What every dynamics algorithm returns: `Ok(())` with its outputs in the [`Workspace`], or the

@@ -47,17 +47,28 @@ fn rpy_matrix(rpy: &[f64; 3]) -> Matrix3<f64> {
     Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner()
 }
 
-/// Name of the document's root element, skipping the XML declaration, comments, processing
-/// instructions and a DOCTYPE. `None` if the text has no element at all.
-fn root_element_name(xml: &str) -> Option<&str> {
-    let mut s = xml.trim_start_matches('\u{feff}');
+/// `s` after its leading white space, comments (`<!-- -->`) and processing instructions (`<? ?>`,
+/// the XML declaration among them); `None` for one that is not closed.
+fn skip_comments_and_pis(mut s: &str) -> Option<&str> {
     loop {
         s = s.trim_start();
         if let Some(rest) = s.strip_prefix("<!--") {
             s = &rest[rest.find("-->")? + 3..];
         } else if let Some(rest) = s.strip_prefix("<?") {
             s = &rest[rest.find("?>")? + 2..];
-        } else if let Some(rest) = s.strip_prefix("<!") {
+        } else {
+            return Some(s);
+        }
+    }
+}
+
+/// Name of the document's root element, skipping the XML declaration, comments, processing
+/// instructions and a DOCTYPE. `None` if the text has no element at all.
+fn root_element_name(xml: &str) -> Option<&str> {
+    let mut s = xml.trim_start_matches('\u{feff}');
+    loop {
+        s = skip_comments_and_pis(s)?;
+        if let Some(rest) = s.strip_prefix("<!") {
             s = &rest[rest.find('>')? + 1..];
         } else if let Some(rest) = s.strip_prefix('<') {
             let end = rest
@@ -70,7 +81,9 @@ fn root_element_name(xml: &str) -> Option<&str> {
     }
 }
 
-fn joint_type_name(t: &urdf_rs::JointType) -> &'static str {
+/// The URDF spelling of a joint type (`revolute`, `continuous`, `prismatic`, `fixed`, `floating`,
+/// `planar`, `spherical`).
+pub fn joint_type_name(t: &urdf_rs::JointType) -> &'static str {
     match t {
         urdf_rs::JointType::Revolute => "revolute",
         urdf_rs::JointType::Continuous => "continuous",
@@ -249,12 +262,8 @@ fn joint_limits(j: &urdf_rs::Joint, kind_is_continuous: bool) -> Result<JointLim
 fn internal_dtd(xml: &str) -> Option<(String, bool)> {
     let mut s = xml.trim_start_matches('\u{feff}');
     loop {
-        s = s.trim_start();
-        if let Some(rest) = s.strip_prefix("<!--") {
-            s = &rest[rest.find("-->")? + 3..];
-        } else if let Some(rest) = s.strip_prefix("<?") {
-            s = &rest[rest.find("?>")? + 2..];
-        } else if let Some(rest) = s.strip_prefix("<!DOCTYPE") {
+        s = skip_comments_and_pis(s)?;
+        if let Some(rest) = s.strip_prefix("<!DOCTYPE") {
             let head_end = rest.find(['[', '>'])?;
             if !rest[head_end..].starts_with('[') {
                 s = &rest[head_end + 1..];

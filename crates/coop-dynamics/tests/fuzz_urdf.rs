@@ -10,15 +10,9 @@
 //! proptest in tests/fuzz_urdf.proptest-regressions (committed: every crash found stays a
 //! regression case).
 use coop_dynamics::{aba, crba, jacobian, rnea, Chain, Workspace};
+use coop_testkit::fuzz::{self, apply_text, Edit};
 use nalgebra::DVector;
 use proptest::prelude::*;
-
-fn cases() -> u32 {
-    std::env::var("COOP_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(256)
-}
 
 /// Values an attribute may be given.
 const VALUES: &[&str] = &[
@@ -62,27 +56,6 @@ const SNIPPETS: &[&str] = &[
     "<limit effort=\"nan\" velocity=\"-1\" lower=\"1\" upper=\"-1\"/>",
 ];
 
-#[derive(Debug, Clone)]
-enum Edit {
-    Value(usize, &'static str),
-    DeleteLine(usize),
-    DuplicateLine(usize),
-    Insert(usize, &'static str),
-    Truncate(usize),
-    Byte(usize, u8),
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        4 => (any::<usize>(), prop::sample::select(VALUES)).prop_map(|(i, v)| Edit::Value(i, v)),
-        1 => any::<usize>().prop_map(Edit::DeleteLine),
-        1 => any::<usize>().prop_map(Edit::DuplicateLine),
-        2 => (any::<usize>(), prop::sample::select(SNIPPETS)).prop_map(|(i, s)| Edit::Insert(i, s)),
-        1 => any::<usize>().prop_map(Edit::Truncate),
-        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Byte(i, b)),
-    ]
-}
-
 /// The byte ranges of the attribute values (between the quotes of `name="..."`).
 fn values(text: &str) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
@@ -98,57 +71,6 @@ fn values(text: &str) -> Vec<(usize, usize)> {
         i += 1;
     }
     out
-}
-
-fn apply(text: &str, edits: &[Edit]) -> String {
-    let mut t = text.to_string();
-    for e in edits {
-        let n = t.len().max(1);
-        let boundary = |t: &str, mut i: usize| {
-            while !t.is_char_boundary(i) {
-                i -= 1;
-            }
-            i
-        };
-        match e {
-            Edit::Value(i, v) => {
-                let vs = values(&t);
-                if !vs.is_empty() {
-                    let (a, b) = vs[i % vs.len()];
-                    t.replace_range(a..b, v);
-                }
-            }
-            Edit::DeleteLine(i) | Edit::DuplicateLine(i) => {
-                let mut lines: Vec<&str> = t.lines().collect();
-                if !lines.is_empty() {
-                    let k = i % lines.len();
-                    if matches!(e, Edit::DeleteLine(_)) {
-                        lines.remove(k);
-                    } else {
-                        lines.insert(k, lines[k]);
-                    }
-                }
-                t = lines.join("\n");
-            }
-            Edit::Insert(i, s) => {
-                let at = boundary(&t, i % n);
-                t.insert_str(at, s);
-            }
-            Edit::Truncate(i) => {
-                let at = boundary(&t, i % n);
-                t.truncate(at);
-            }
-            Edit::Byte(i, b) => {
-                let mut bytes = t.into_bytes();
-                if !bytes.is_empty() {
-                    let k = i % bytes.len();
-                    bytes[k] = *b;
-                }
-                t = String::from_utf8_lossy(&bytes).into_owned();
-            }
-        }
-    }
-    t
 }
 
 fn shipped() -> Vec<(String, &'static str, &'static str)> {
@@ -179,16 +101,16 @@ fn exercise(xml: &str, base: &str, tip: &str) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz::cases(256), ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_urdfs_load_or_fail_cleanly(
         which in 0usize..3,
-        edits in prop::collection::vec(edit(), 1..6),
+        edits in prop::collection::vec(fuzz::edit(VALUES, SNIPPETS), 1..6),
     ) {
         let urdfs = shipped_cached();
         let (text, base, tip) = &urdfs[which];
-        let xml = apply(text, &edits);
+        let xml = apply_text(text, &edits, values);
         exercise(&xml, base, tip);
     }
 }
@@ -208,7 +130,7 @@ fn mutants_both_load_and_fail() {
     let (mut ok, mut err) = (0, 0);
     for i in 0..200usize {
         let v = VALUES[i % VALUES.len()];
-        let xml = apply(text, &[Edit::Value(i * 7, v)]);
+        let xml = apply_text(text, &[Edit::Value(i * 7, v)], values);
         match Chain::from_urdf_str(&xml, base, tip) {
             Ok(_) => ok += 1,
             Err(_) => err += 1,

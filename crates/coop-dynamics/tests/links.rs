@@ -3,32 +3,10 @@
 //! links are exactly the forward kinematics' poses.
 
 use coop_dynamics::{forward_kinematics, Chain, ChainLinks, Workspace};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 fn repo() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The URDF joint `j` at position `q`: origin, then the rotation about (translation along) its axis.
-fn joint_transform(j: &urdf_rs::Joint, q: f64) -> Isometry3<f64> {
-    let [x, y, z] = j.origin.xyz.0;
-    let [r, p, yaw] = j.origin.rpy.0;
-    let origin = Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(r, p, yaw),
-    );
-    let axis = Vector3::from(j.axis.xyz.0).normalize();
-    let motion = match j.joint_type {
-        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Isometry3::from_parts(
-            Translation3::identity(),
-            UnitQuaternion::from_scaled_axis(axis * q),
-        ),
-        urdf_rs::JointType::Prismatic => {
-            Isometry3::from_parts(Translation3::from(axis * q), UnitQuaternion::identity())
-        }
-        _ => Isometry3::identity(),
-    };
-    origin * motion
 }
 
 fn check(file: &str, base: &str, tip: &str, expected_links: usize) {
@@ -69,7 +47,7 @@ fn check(file: &str, base: &str, tip: &str, expected_links: usize) {
             .find(|j| j.child.link == names[i])
             .unwrap();
         assert_eq!(j.parent.link, names[p], "{file}: {}'s parent", names[i]);
-        let want = joint_transform(j, q_of(&j.name).unwrap_or(0.0));
+        let want = coop_testkit::urdf::joint_transform(j, q_of(&j.name).unwrap_or(0.0));
         let got = poses[p].inv_mul(&poses[i]);
         let dp = (got.translation.vector - want.translation.vector).norm();
         let dr = got.rotation.angle_to(&want.rotation);

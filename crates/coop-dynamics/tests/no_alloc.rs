@@ -1,41 +1,15 @@
 //! The algorithms allocate nothing once the workspace exists (counted by a global allocator).
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use coop_dynamics::{
     aba, arm_terms, coriolis_matrix, crba, forward_kinematics, gravity, jacobian, jacobian_dot,
     nonlinear_effects, plant_terms, rnea, Chain, Workspace,
 };
 
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-struct Counting;
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
+fn allocations() -> u64 {
+    coop_testkit::alloc::thread_allocations()
 }
 
 #[test]

@@ -300,6 +300,30 @@ unsafe fn slice<'a>(p: *const f64, n: usize) -> Option<&'a [f64]> {
     (!p.is_null()).then(|| std::slice::from_raw_parts(p, n))
 }
 
+/// The caller's torque buffer `tau_out` of `n` doubles, which must be one per joint of the
+/// controller; else the status (and the handle's error message) that refuses the call.
+///
+/// # Safety
+/// `tau_out` is NULL or points to `n` writable doubles.
+unsafe fn torque_out<'a>(
+    c: &mut CoopController,
+    tau_out: *mut f64,
+    n: usize,
+) -> Result<&'a mut [f64], CoopStatus> {
+    if tau_out.is_null() {
+        c.set_error(format_args!("tau_out is NULL"));
+        return Err(CoopStatus::NullArgument);
+    }
+    if n != c.ctl.dof() {
+        c.set_error(format_args!(
+            "n = {n}, the controller has {} joints",
+            c.ctl.dof()
+        ));
+        return Err(CoopStatus::LengthMismatch);
+    }
+    Ok(std::slice::from_raw_parts_mut(tau_out, n))
+}
+
 /// Runs `f` on the handle, catching a panic; the status of the call.
 unsafe fn with_handle(
     c: *mut CoopController,
@@ -354,18 +378,10 @@ pub unsafe extern "C" fn coop_controller_step(
             c.set_error(format_args!("q or qd is NULL"));
             return CoopStatus::NullArgument;
         };
-        if tau_out.is_null() {
-            c.set_error(format_args!("tau_out is NULL"));
-            return CoopStatus::NullArgument;
-        }
-        if n != c.ctl.dof() {
-            c.set_error(format_args!(
-                "n = {n}, the controller has {} joints",
-                c.ctl.dof()
-            ));
-            return CoopStatus::LengthMismatch;
-        }
-        let tau = std::slice::from_raw_parts_mut(tau_out, n);
+        let tau = match torque_out(c, tau_out, n) {
+            Ok(tau) => tau,
+            Err(status) => return status,
+        };
         finish(&mut c.error, c.ctl.step(t, q, qd), tau)
     })
 }
@@ -402,18 +418,10 @@ pub unsafe extern "C" fn coop_controller_step_with_object(
             c.set_error(format_args!("q, qd, pose or velocity is NULL"));
             return CoopStatus::NullArgument;
         };
-        if tau_out.is_null() {
-            c.set_error(format_args!("tau_out is NULL"));
-            return CoopStatus::NullArgument;
-        }
-        if n != c.ctl.dof() {
-            c.set_error(format_args!(
-                "n = {n}, the controller has {} joints",
-                c.ctl.dof()
-            ));
-            return CoopStatus::LengthMismatch;
-        }
-        let tau = std::slice::from_raw_parts_mut(tau_out, n);
+        let tau = match torque_out(c, tau_out, n) {
+            Ok(tau) => tau,
+            Err(status) => return status,
+        };
         let r = c.ctl.step_with_object(t, q, qd, pose, velocity);
         finish(&mut c.error, r, tau)
     })

@@ -1,36 +1,10 @@
 //! `coop_controller_step` allocates nothing: counted on the calling thread over 200 steps of the
 //! paper case and of the dual UR5 case, fed a simulation's states.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-
 use coop_ffi::*;
 
-struct Counting;
-
-thread_local! {
-    static MINE: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-fn bump() {
-    let _ = MINE.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        System.realloc(p, l, n)
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
 fn example(case: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -57,10 +31,10 @@ fn step_allocates_nothing() {
             q.copy_from_slice(sim.joint_positions());
             qd.copy_from_slice(sim.joint_velocities());
             let t = sim.time();
-            let before = MINE.with(|c| c.get());
+            let before = coop_testkit::alloc::thread_allocations();
             let status =
                 unsafe { coop_controller_step(c, t, q.as_ptr(), qd.as_ptr(), n, tau.as_mut_ptr()) };
-            let after = MINE.with(|c| c.get());
+            let after = coop_testkit::alloc::thread_allocations();
             assert_eq!(status, CoopStatus::Ok);
             if k >= 10 {
                 total += after - before;

@@ -291,15 +291,16 @@ impl LogFile {
                     .collect();
                 channels.sort_by_key(|c| c.id);
                 let len = file.data.len();
+                // An index record's range must lie inside the file before it is read.
+                let in_file = |what: &str, offset, length| {
+                    index_in_file(offset, length, len)
+                        .map_err(|_| mcap_err(what, mcap::McapError::BadIndex))
+                };
                 for index in &summary.attachment_indexes {
-                    index_in_file(index.offset, index.length, len).map_err(|_| {
-                        mcap_err(
-                            &format!("reading attachment {}", index.name),
-                            mcap::McapError::BadIndex,
-                        )
-                    })?;
+                    let what = format!("reading attachment {}", index.name);
+                    in_file(&what, index.offset, index.length)?;
                     let a = mcap::read::attachment(&file.data, index)
-                        .map_err(|e| mcap_err(&format!("reading attachment {}", index.name), e))?;
+                        .map_err(|e| mcap_err(&what, e))?;
                     file.attachments.push(AttachmentRecord {
                         name: a.name,
                         media_type: a.media_type,
@@ -308,14 +309,10 @@ impl LogFile {
                     });
                 }
                 for index in &summary.metadata_indexes {
-                    index_in_file(index.offset, index.length, len).map_err(|_| {
-                        mcap_err(
-                            &format!("reading metadata {}", index.name),
-                            mcap::McapError::BadIndex,
-                        )
-                    })?;
-                    let m = mcap::read::metadata(&file.data, index)
-                        .map_err(|e| mcap_err(&format!("reading metadata {}", index.name), e))?;
+                    let what = format!("reading metadata {}", index.name);
+                    in_file(&what, index.offset, index.length)?;
+                    let m =
+                        mcap::read::metadata(&file.data, index).map_err(|e| mcap_err(&what, e))?;
                     file.metadata.push(MetadataRecord {
                         name: m.name,
                         values: m.metadata,
@@ -472,19 +469,7 @@ impl LogFile {
             });
         };
         let id = ch.id;
-        let opts = if self.truncated {
-            mcap::read::Options::IgnoreEndMagic.into()
-        } else {
-            Default::default()
-        };
-        let stream =
-            mcap::read::RawMessageStream::new_with_options(&self.data, opts).map_err(|source| {
-                LogError::Mcap {
-                    action: format!("reading messages on {topic}"),
-                    path: self.path.clone(),
-                    source,
-                }
-            })?;
+        let stream = self.raw_messages(|| format!("reading messages on {topic}"))?;
         for m in stream {
             match m {
                 Ok(m) if m.header.channel_id == id => f(m.header.log_time, &m.data)?,
@@ -518,19 +503,7 @@ impl LogFile {
         }
         let mut out: BTreeMap<String, Vec<JsonMessage>> =
             topics.iter().map(|t| (t.to_string(), Vec::new())).collect();
-        let opts = if self.truncated {
-            mcap::read::Options::IgnoreEndMagic.into()
-        } else {
-            Default::default()
-        };
-        let stream =
-            mcap::read::RawMessageStream::new_with_options(&self.data, opts).map_err(|source| {
-                LogError::Mcap {
-                    action: "reading messages".into(),
-                    path: self.path.clone(),
-                    source,
-                }
-            })?;
+        let stream = self.raw_messages(|| "reading messages".into())?;
         for m in stream {
             let m = match m {
                 Ok(m) => m,
@@ -562,21 +535,33 @@ impl LogFile {
         Ok(out)
     }
 
+    /// The file's messages in file order (a cut-short file without its end magic); an error names
+    /// `action`.
+    fn raw_messages(
+        &self,
+        action: impl FnOnce() -> String,
+    ) -> Result<mcap::read::RawMessageStream<'_>, LogError> {
+        let opts = if self.truncated {
+            mcap::read::Options::IgnoreEndMagic.into()
+        } else {
+            Default::default()
+        };
+        mcap::read::RawMessageStream::new_with_options(&self.data, opts).map_err(|source| {
+            LogError::Mcap {
+                action: action(),
+                path: self.path.clone(),
+                source,
+            }
+        })
+    }
+
     /// All messages on `topic`, decoded as JSON.
     pub fn messages(&self, topic: &str) -> Result<Vec<JsonMessage>, LogError> {
-        let mut out = Vec::new();
-        self.for_each_raw(topic, |log_time, data| {
-            let value = serde_json::from_slice(data).map_err(|source| LogError::BadMessage {
-                path: self.path.clone(),
-                topic: topic.to_string(),
-                index: out.len() as u64,
-                log_time,
-                source,
-            })?;
-            out.push(JsonMessage { log_time, value });
-            Ok(())
-        })?;
-        Ok(out)
+        Ok(self
+            .messages_as::<serde_json::Value>(topic)?
+            .into_iter()
+            .map(|(log_time, value)| JsonMessage { log_time, value })
+            .collect())
     }
 
     /// All messages on `topic`, decoded as `T`, with their log times.

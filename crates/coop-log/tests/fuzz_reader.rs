@@ -8,48 +8,19 @@
 //! `COOP_FUZZ_CASES=1000000 cargo test --release --workspace --test integration fuzz_reader::`
 //! runs a million. A failing case is shrunk and kept by
 //! proptest in tests/fuzz_reader.proptest-regressions (committed).
-use std::path::PathBuf;
 
 use coop_log::{LoggerOptions, RunLog};
+use coop_testkit::fuzz;
 use proptest::prelude::*;
 
 use crate::common;
-
-fn cases() -> u32 {
-    std::env::var("COOP_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(128)
-}
-
-/// This thread's scratch folder, under TMPDIR (so that a long run can put it on /dev/shm), removed
-/// when the thread ends: libtest runs each test on a thread of its own.
-fn dir() -> PathBuf {
-    struct Scratch(PathBuf);
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-    thread_local! {
-        static SCRATCH: Scratch = Scratch(std::env::temp_dir().join(format!(
-            "coop-fuzz-reader-{}-{:?}",
-            std::process::id(),
-            std::thread::current().id()
-        )));
-    }
-    SCRATCH.with(|s| {
-        std::fs::create_dir_all(&s.0).unwrap();
-        s.0.clone()
-    })
-}
 
 /// A valid log of 10 steps in small (1 KiB) chunks — several chunks, message indexes, an
 /// attachment, metadata and the summary section, small enough for a million cases in an hour.
 fn valid() -> &'static [u8] {
     static LOG: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     LOG.get_or_init(|| {
-        let p = dir().join("valid.mcap");
+        let p = fuzz::scratch_dir("reader").join("valid.mcap");
         let options = LoggerOptions {
             chunk_size: 1024,
             ..LoggerOptions::default()
@@ -125,11 +96,11 @@ fn apply(data: &[u8], edits: &[Edit]) -> Vec<u8> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz::cases(128), ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_logs_read_or_fail_cleanly(edits in prop::collection::vec(edit(), 1..4)) {
-        let d = dir();
+        let d = fuzz::scratch_dir("reader");
         let p = d.join("mutant.mcap");
         std::fs::write(&p, apply(valid(), &edits)).unwrap();
         if let Ok(log) = coop_log::read(&p) {
@@ -147,7 +118,7 @@ proptest! {
 /// the reading paths, not only the magic check).
 #[test]
 fn the_base_log_reads() {
-    let d = dir();
+    let d = fuzz::scratch_dir("reader");
     let p = d.join("base.mcap");
     std::fs::write(&p, valid()).unwrap();
     let log = coop_log::read(&p).unwrap();
@@ -166,7 +137,7 @@ fn the_base_log_reads() {
 /// its chunks are addressable) is overwritten in turn: each must read or fail with an error.
 #[test]
 fn a_huge_length_anywhere_is_an_error_not_an_abort() {
-    let d = dir();
+    let d = fuzz::scratch_dir("reader");
     let p = d.join("plain.mcap");
     let options = LoggerOptions {
         chunk_size: 2 * 1024,
@@ -211,7 +182,7 @@ fn an_attachment_index_past_the_end_is_an_error_not_a_panic() {
     let at = (0..data.len() - 17)
         .find(|&p| data[p] == 0x0A && data[p + 9..p + 17] == index.offset.to_le_bytes())
         .expect("the attachment index record");
-    let d = dir();
+    let d = fuzz::scratch_dir("reader");
     for offset in [u64::MAX - 100, u64::MAX, data.len() as u64] {
         let mut bad = data.to_vec();
         bad[at + 9..at + 17].copy_from_slice(&offset.to_le_bytes());

@@ -1,46 +1,13 @@
 //! Logging a simulation step allocates nothing on the caller's thread (a counting global
 //! allocator; allocations of the writer thread, which belong to the mcap crate, are not counted).
 //! This test binary has its own global allocator, so it lives in a file of its own.
-//! This test binary has its own global allocator, so it lives in a file of its own.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use coop_log::{LogLevel, RunLog};
 
 mod common;
 
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNTING.try_with(|c| {
-            if c.get() {
-                COUNT.with(|n| n.set(n.get() + 1));
-            }
-        });
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = COUNTING.try_with(|c| {
-            if c.get() {
-                COUNT.with(|n| n.set(n.get() + 1));
-            }
-        });
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
 #[test]
 fn logging_a_step_does_not_allocate() {
@@ -59,13 +26,12 @@ fn logging_a_step_does_not_allocate() {
     for k in 0..100 {
         step(&mut log, k);
     }
-    COUNTING.with(|c| c.set(true));
     // Several thousand steps: many batches go round the pool.
-    for k in 100..5100 {
-        step(&mut log, k);
-    }
-    COUNTING.with(|c| c.set(false));
-    let allocations = COUNT.with(|n| n.get());
+    let ((), allocations) = coop_testkit::alloc::count(|| {
+        for k in 100..5100 {
+            step(&mut log, k);
+        }
+    });
     let stats = log.finish().unwrap();
     assert!(
         stats.chunks > 5,

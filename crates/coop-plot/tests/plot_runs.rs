@@ -147,7 +147,8 @@ fn figures_for_two_runs() {
     );
     let svg = std::fs::read_to_string(out.join("ftismc_control.svg")).unwrap();
     assert!(
-        has_label(&svg, "u_{fx} (N)") && has_label(&svg, "u_{tz} (N·m)"),
+        coop_testkit::svg::has_label(&svg, "u_{fx} (N)")
+            && coop_testkit::svg::has_label(&svg, "u_{tz} (N·m)"),
         "axis labels with units"
     );
     assert!(
@@ -159,9 +160,14 @@ fn figures_for_two_runs() {
         svg.contains("ftismc") && svg.contains("ctc"),
         "legend names both runs"
     );
-    assert!(has_label(&svg, "e_{θ} (rad)") && has_label(&svg, "e_{x} (m)"));
+    assert!(
+        coop_testkit::svg::has_label(&svg, "e_{θ} (rad)")
+            && coop_testkit::svg::has_label(&svg, "e_{x} (m)")
+    );
     let svg = std::fs::read_to_string(out.join("ftismc_disturbance.svg")).unwrap();
-    assert!(has_label(&svg, "Θ_{x} (m/s²)") && svg.contains("observer estimate"));
+    assert!(
+        coop_testkit::svg::has_label(&svg, "Θ_{x} (m/s²)") && svg.contains("observer estimate")
+    );
 }
 
 #[test]
@@ -392,10 +398,14 @@ fn paper_style() {
         "no title in the paper style"
     );
     assert!(
-        has_label(&svg, "|e_{x}| (m, log)") && has_label(&svg, "|e_{y}| (m, log)"),
+        coop_testkit::svg::has_label(&svg, "|e_{x}| (m, log)")
+            && coop_testkit::svg::has_label(&svg, "|e_{y}| (m, log)"),
         "log axes"
     );
-    assert!(has_label(&svg, "e_{θ} (rad)"), "e_θ = 0 stays linear");
+    assert!(
+        coop_testkit::svg::has_label(&svg, "e_{θ} (rad)"),
+        "e_θ = 0 stays linear"
+    );
     assert!(svg.contains("10⁻⁴"), "decade tick labels");
     assert!(svg.contains("zoom, t (s)"), "a zoom panel");
     assert_eq!(
@@ -409,7 +419,7 @@ fn paper_style() {
     coop_plot::plot_runs_with(&[&c], &paper(Default::default()), d.join("g")).unwrap();
     let svg = std::fs::read_to_string(d.join("g/tracking_error.svg")).unwrap();
     assert!(
-        has_label(&svg, "e_{x} (m)") && !svg.contains("log)"),
+        coop_testkit::svg::has_label(&svg, "e_{x} (m)") && !svg.contains("log)"),
         "linear"
     );
     assert!(
@@ -486,27 +496,4 @@ fn zoom_window_refused() {
     };
     coop_plot::plot_runs_with(&[&a], &opts, d.join("g")).unwrap();
     assert_eq!(png_size(&d.join("g/tracking_error.png")), (1200, 948));
-}
-
-/// `label` (with `_{…}` subscripts) drawn in `svg`: each run a text element of its own, in order.
-fn has_label(svg: &str, label: &str) -> bool {
-    let mut runs = Vec::new();
-    let mut rest = label;
-    while let Some(p) = rest.find("_{") {
-        let end = p + rest[p..].find('}').expect("closed subscript");
-        if p > 0 {
-            runs.push(&rest[..p]);
-        }
-        runs.push(&rest[p + 2..end]);
-        rest = &rest[end + 1..];
-    }
-    if !rest.is_empty() {
-        runs.push(rest);
-    }
-    // The runs' text elements follow one another.
-    let contents: Vec<&str> = svg
-        .split("</text>")
-        .filter_map(|t| t.rsplit_once('>').map(|(_, c)| c.trim_matches('\n')))
-        .collect();
-    contents.windows(runs.len()).any(|w| w == runs.as_slice())
 }

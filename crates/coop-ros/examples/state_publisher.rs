@@ -103,31 +103,7 @@ fn main() -> Result<(), String> {
     let start = Instant::now();
     let mut sent = 0;
     for k in 0..steps {
-        let (q, qd) = (
-            sim.joint_positions().to_vec(),
-            sim.joint_velocities().to_vec(),
-        );
-        let mut off = 0;
-        for (w, n) in writers.iter().zip(&names) {
-            let d = n.len();
-            cdr::joint_state(
-                &mut buf,
-                sim.time(),
-                n,
-                &q[off..off + d],
-                &qd[off..off + d],
-                &[],
-            );
-            w.write(
-                RawCdr {
-                    data: buf.clone(),
-                    big_endian: false,
-                },
-                None,
-            )
-            .map_err(|e| format!("{e:?}"))?;
-            off += d;
-        }
+        publish(&writers, &names, &sim, &mut buf)?;
         for r in readers.iter_mut() {
             while let Ok(Some(_)) = r.take_next_sample() {
                 commands += 1;

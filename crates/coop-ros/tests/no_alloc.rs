@@ -4,39 +4,14 @@
 //! timer trigger.
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use coop_ros::{run_node, NodeOptions, Trigger};
 
-struct Counting;
-
-thread_local! {
-    static MINE: Cell<u64> = const { Cell::new(0) };
-}
-
-fn bump() {
-    let _ = MINE.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        System.realloc(p, l, n)
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
 fn allocations_per_period(trigger: Trigger) -> (u64, coop_ros::NodeReport) {
     let s = coop_sim::Scenario::load(common::example("dual_arm_spatial"), Some("ftismc")).unwrap();
@@ -51,7 +26,7 @@ fn allocations_per_period(trigger: Trigger) -> (u64, coop_ros::NodeReport) {
     };
     let (at_100, at_end) = (Cell::new(0), Cell::new(0));
     let mut hook = |k: u64| {
-        let n = MINE.with(Cell::get);
+        let n = coop_testkit::alloc::thread_allocations();
         if k == 100 {
             at_100.set(n);
         }

@@ -10,7 +10,7 @@ use std::path::Path;
 use coop_dynamics::{forward_kinematics, Workspace};
 use coop_log::topics;
 use coop_sim::{run_scenario, RunOptions, Scenario};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use crate::common;
 
@@ -90,26 +90,6 @@ fn world_pose(tf: &HashMap<String, (String, Isometry3<f64>)>, frame: &str) -> Is
     panic!("{frame}: its /tf parents do not reach world");
 }
 
-/// The URDF joint `j` at position `q`: its origin, then the rotation about (translation along)
-/// its axis.
-fn joint_transform(j: &urdf_rs::Joint, q: f64) -> Isometry3<f64> {
-    let [x, y, z] = j.origin.xyz.0;
-    let [r, p, yaw] = j.origin.rpy.0;
-    let origin = Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(r, p, yaw),
-    );
-    let axis = Vector3::from(j.axis.xyz.0).normalize();
-    let motion = match j.joint_type {
-        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-            Isometry3::rotation(axis * q)
-        }
-        urdf_rs::JointType::Prismatic => Isometry3::translation(axis.x * q, axis.y * q, axis.z * q),
-        _ => Isometry3::identity(),
-    };
-    origin * motion
-}
-
 fn assert_close(what: &str, got: &Isometry3<f64>, want: &Isometry3<f64>) {
     let dp = (got.translation.vector - want.translation.vector).norm();
     let dr = got.rotation.angle_to(&want.rotation);
@@ -170,7 +150,7 @@ fn check_descriptions_against_tf(s: &Scenario, dir: &Path) -> usize {
                     false => 0.0,
                 };
                 let what = format!("{}: joint {} at {} ns", a.name, j.name, tf_msg.log_time);
-                assert_close(&what, t, &joint_transform(j, q));
+                assert_close(&what, t, &coop_testkit::urdf::joint_transform(j, q));
             }
             // The moving links, base and tip: the forward kinematics of the logged q.
             let q: Vec<f64> = chain

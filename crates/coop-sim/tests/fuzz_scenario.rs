@@ -8,17 +8,11 @@
 //! `COOP_FUZZ_CASES=1000000 cargo test --release --workspace --test integration fuzz_scenario::`
 //! runs a million. A failing case is shrunk and kept by proptest in
 //! tests/fuzz_scenario.proptest-regressions (committed).
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use coop_sim::{LoadOptions, Override, Scenario, Simulation};
+use coop_testkit::fuzz::{self, apply_lines, toml_values, Edit};
 use proptest::prelude::*;
-
-fn cases() -> u32 {
-    std::env::var("COOP_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(128)
-}
 
 /// Values a TOML value may be replaced by.
 const VALUES: &[&str] = &[
@@ -76,92 +70,6 @@ const SNIPPETS: &[&str] = &[
     "\"",
 ];
 
-#[derive(Debug, Clone)]
-enum Edit {
-    Value(usize, &'static str),
-    DeleteLine(usize),
-    DuplicateLine(usize),
-    Insert(usize, &'static str),
-    Truncate(usize),
-    Byte(usize, u8),
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        4 => (any::<usize>(), prop::sample::select(VALUES)).prop_map(|(i, v)| Edit::Value(i, v)),
-        1 => any::<usize>().prop_map(Edit::DeleteLine),
-        1 => any::<usize>().prop_map(Edit::DuplicateLine),
-        2 => (any::<usize>(), prop::sample::select(SNIPPETS)).prop_map(|(i, s)| Edit::Insert(i, s)),
-        1 => any::<usize>().prop_map(Edit::Truncate),
-        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Byte(i, b)),
-    ]
-}
-
-/// The byte ranges of the values of `key = value` lines (to the end of the line, comments kept
-/// out).
-fn values(text: &str) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut start = 0;
-    for line in text.split_inclusive('\n') {
-        if let Some(eq) = line.find(" = ") {
-            let body = line[eq + 3..].trim_end_matches('\n');
-            let end = body.find(" #").unwrap_or(body.len());
-            out.push((start + eq + 3, start + eq + 3 + end));
-        }
-        start += line.len();
-    }
-    out
-}
-
-fn apply(text: &str, edits: &[Edit]) -> String {
-    let mut t = text.to_string();
-    for e in edits {
-        let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
-        match e {
-            Edit::Value(i, v) => {
-                let vs = values(&t);
-                if !vs.is_empty() {
-                    let (a, b) = vs[i % vs.len()];
-                    t.replace_range(a..b, v);
-                }
-                continue;
-            }
-            Edit::DeleteLine(i) if !lines.is_empty() => {
-                lines.remove(i % lines.len());
-            }
-            Edit::DuplicateLine(i) if !lines.is_empty() => {
-                let k = i % lines.len();
-                lines.insert(k, lines[k].clone());
-            }
-            Edit::Insert(i, s) => {
-                let k = i % (lines.len() + 1);
-                lines.insert(k, s.trim_end_matches('\n').to_string());
-            }
-            Edit::Truncate(i) => {
-                let mut at = i % (t.len() + 1);
-                while !t.is_char_boundary(at) {
-                    at -= 1;
-                }
-                t.truncate(at);
-                continue;
-            }
-            Edit::Byte(i, b) => {
-                let mut bytes = std::mem::take(&mut t).into_bytes();
-                if !bytes.is_empty() {
-                    let k = i % bytes.len();
-                    bytes[k] = *b;
-                }
-                t = String::from_utf8_lossy(&bytes).into_owned();
-                continue;
-            }
-            _ => {}
-        }
-        t = lines.join("\n");
-        t.push('\n');
-    }
-    t
-}
-
 struct Base {
     common: String,
     object: String,
@@ -183,28 +91,6 @@ fn base() -> &'static Base {
                   [simulation]\nduration = 0.01\n"
                 .to_string(),
         }
-    })
-}
-
-/// This thread's scratch folder, under TMPDIR (so that a long run can put it on /dev/shm), removed
-/// when the thread ends: libtest runs each test on a thread of its own.
-fn dir() -> PathBuf {
-    struct Scratch(PathBuf);
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-    thread_local! {
-        static SCRATCH: Scratch = Scratch(std::env::temp_dir().join(format!(
-            "coop-fuzz-scenario-{}-{:?}",
-            std::process::id(),
-            std::thread::current().id()
-        )));
-    }
-    SCRATCH.with(|s| {
-        std::fs::create_dir_all(&s.0).unwrap();
-        s.0.clone()
     })
 }
 
@@ -235,20 +121,20 @@ fn exercise(top: &Path, sets: &[Override]) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz::cases(128), ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_scenarios_load_or_fail_cleanly(
         which in 0usize..3,
-        edits in prop::collection::vec(edit(), 1..5),
+        edits in prop::collection::vec(fuzz::edit(VALUES, SNIPPETS), 1..5),
     ) {
         let b = base();
-        let d = dir();
+        let d = fuzz::scratch_dir("scenario");
         let (mut common, mut object, mut top) = (b.common.clone(), b.object.clone(), b.top.clone());
         match which {
-            0 => common = apply(&common, &edits),
-            1 => object = apply(&object, &edits),
-            _ => top = apply(&top, &edits),
+            0 => common = apply_lines(&common, &edits, toml_values),
+            1 => object = apply_lines(&object, &edits, toml_values),
+            _ => top = apply_lines(&top, &edits, toml_values),
         }
         std::fs::write(d.join("common.toml"), common).unwrap();
         std::fs::write(d.join("object.toml"), object).unwrap();
@@ -268,7 +154,7 @@ proptest! {
         junk in "[ -~]{0,12}",
     ) {
         let b = base();
-        let d = dir();
+        let d = fuzz::scratch_dir("scenario");
         std::fs::write(d.join("common.toml"), &b.common).unwrap();
         std::fs::write(d.join("object.toml"), &b.object).unwrap();
         std::fs::write(d.join("s.toml"), &b.top).unwrap();
@@ -284,13 +170,17 @@ proptest! {
 #[test]
 fn mutants_both_load_and_fail() {
     let b = base();
-    let d = dir().join("both");
+    let d = fuzz::scratch_dir("scenario").join("both");
     std::fs::create_dir_all(&d).unwrap();
     std::fs::write(d.join("object.toml"), &b.object).unwrap();
     std::fs::write(d.join("s.toml"), &b.top).unwrap();
     let (mut ok, mut err) = (0, 0);
     for i in 0..100usize {
-        let common = apply(&b.common, &[Edit::Value(i * 5, VALUES[i % VALUES.len()])]);
+        let common = apply_lines(
+            &b.common,
+            &[Edit::Value(i * 5, VALUES[i % VALUES.len()])],
+            toml_values,
+        );
         std::fs::write(d.join("common.toml"), common).unwrap();
         match Scenario::load(d.join("s.toml"), None) {
             Ok(_) => ok += 1,

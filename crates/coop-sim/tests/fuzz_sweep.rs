@@ -7,17 +7,10 @@
 //! `cargo test -p coop-sim --test integration fuzz_sweep::` runs 128 cases;
 //! `COOP_FUZZ_CASES=1000000 cargo test --release -p coop-sim --test integration fuzz_sweep::`
 //! runs a million.
-use std::path::PathBuf;
 
 use coop_sim::sweep::{Shard, Sweep};
+use coop_testkit::fuzz::{self, apply_lines, toml_values};
 use proptest::prelude::*;
-
-fn cases() -> u32 {
-    std::env::var("COOP_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(128)
-}
 
 /// Values a TOML value may be replaced by.
 const VALUES: &[&str] = &[
@@ -75,90 +68,6 @@ const SNIPPETS: &[&str] = &[
     "\"",
 ];
 
-#[derive(Debug, Clone)]
-enum Edit {
-    Value(usize, &'static str),
-    DeleteLine(usize),
-    DuplicateLine(usize),
-    Insert(usize, &'static str),
-    Truncate(usize),
-    Byte(usize, u8),
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        4 => (any::<usize>(), prop::sample::select(VALUES)).prop_map(|(i, v)| Edit::Value(i, v)),
-        1 => any::<usize>().prop_map(Edit::DeleteLine),
-        1 => any::<usize>().prop_map(Edit::DuplicateLine),
-        2 => (any::<usize>(), prop::sample::select(SNIPPETS)).prop_map(|(i, s)| Edit::Insert(i, s)),
-        1 => any::<usize>().prop_map(Edit::Truncate),
-        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Byte(i, b)),
-    ]
-}
-
-/// The byte ranges of the values of `key = value` lines.
-fn values(text: &str) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut start = 0;
-    for line in text.split_inclusive('\n') {
-        if let Some(eq) = line.find(" = ") {
-            let body = line[eq + 3..].trim_end_matches('\n');
-            out.push((start + eq + 3, start + eq + 3 + body.len()));
-        }
-        start += line.len();
-    }
-    out
-}
-
-fn apply(text: &str, edits: &[Edit]) -> String {
-    let mut t = text.to_string();
-    for e in edits {
-        let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
-        match e {
-            Edit::Value(i, v) => {
-                let vs = values(&t);
-                if !vs.is_empty() {
-                    let (a, b) = vs[i % vs.len()];
-                    t.replace_range(a..b, v);
-                }
-                continue;
-            }
-            Edit::DeleteLine(i) if !lines.is_empty() => {
-                lines.remove(i % lines.len());
-            }
-            Edit::DuplicateLine(i) if !lines.is_empty() => {
-                let k = i % lines.len();
-                lines.insert(k, lines[k].clone());
-            }
-            Edit::Insert(i, s) => {
-                let k = i % (lines.len() + 1);
-                lines.insert(k, s.to_string());
-            }
-            Edit::Truncate(i) => {
-                let mut at = i % (t.len() + 1);
-                while !t.is_char_boundary(at) {
-                    at -= 1;
-                }
-                t.truncate(at);
-                continue;
-            }
-            Edit::Byte(i, b) => {
-                let mut bytes = std::mem::take(&mut t).into_bytes();
-                if !bytes.is_empty() {
-                    let k = i % bytes.len();
-                    bytes[k] = *b;
-                }
-                t = String::from_utf8_lossy(&bytes).into_owned();
-                continue;
-            }
-            _ => {}
-        }
-        t = lines.join("\n");
-        t.push('\n');
-    }
-    t
-}
-
 fn base() -> &'static str {
     static BASE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     BASE.get_or_init(|| {
@@ -174,34 +83,13 @@ fn base() -> &'static str {
     })
 }
 
-/// This thread's scratch file under TMPDIR (removed when the thread ends).
-fn scratch() -> PathBuf {
-    struct Scratch(PathBuf);
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-    thread_local! {
-        static SCRATCH: Scratch = Scratch(std::env::temp_dir().join(format!(
-            "coop-fuzz-sweep-{}-{:?}",
-            std::process::id(),
-            std::thread::current().id()
-        )));
-    }
-    SCRATCH.with(|s| {
-        std::fs::create_dir_all(&s.0).unwrap();
-        s.0.join("sweep.toml")
-    })
-}
-
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz::cases(128), ..ProptestConfig::default() })]
 
     #[test]
-    fn mutated_sweep_files_load_or_fail_cleanly(edits in prop::collection::vec(edit(), 1..5)) {
-        let text = apply(base(), &edits);
-        let path = scratch();
+    fn mutated_sweep_files_load_or_fail_cleanly(edits in prop::collection::vec(fuzz::edit(VALUES, SNIPPETS), 1..5)) {
+        let text = apply_lines(base(), &edits, toml_values);
+        let path = fuzz::scratch_dir("sweep").join("sweep.toml");
         std::fs::write(&path, &text).unwrap();
         let Ok(sweep) = Sweep::load(&path) else {
             return Ok(());
@@ -225,7 +113,7 @@ proptest! {
 /// The base sweep loads (the mutants start from a valid file).
 #[test]
 fn the_base_sweep_loads() {
-    let path = scratch();
+    let path = fuzz::scratch_dir("sweep").join("sweep.toml");
     std::fs::write(&path, base()).unwrap();
     let s = Sweep::load(&path).unwrap();
     assert_eq!(s.run_count(), 12);

@@ -128,6 +128,8 @@ fn pair(d: &Path, urdf: &Path, left_q: &str) -> Scenario {
     let object = ex.join("object.toml").display().to_string();
     let shipped = root().join("robots/two_link.urdf").display().to_string();
     let urdf = urdf.display().to_string();
+    let left = crate::common::two_link_arm("left", &urdf, -0.375, left_q, "");
+    let right = crate::common::two_link_arm("right", &shipped, 0.375, "[2.6, 1.0]", "");
     let text = format!(
         r#"
 gravity = [0.0, -9.8, 0.0]
@@ -136,24 +138,8 @@ controller = "ctc"
 [object]
 file = {object:?}
 
-[[arms]]
-name = "left"
-urdf = {urdf:?}
-base_link = "base_link"
-tip_link = "tool"
-base_position = [-0.375, 0.0, 0.0]
-grasp = "left"
-initial_joints = {left_q}
-
-[[arms]]
-name = "right"
-urdf = {shipped:?}
-base_link = "base_link"
-tip_link = "tool"
-base_position = [0.375, 0.0, 0.0]
-grasp = "right"
-initial_joints = [2.6, 1.0]
-
+{left}
+{right}
 [reference]
 kind = "circle"
 center = [0.0, 0.0]

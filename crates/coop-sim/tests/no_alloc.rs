@@ -3,35 +3,8 @@
 //! with MCAP logging at every step only a handful more (per chunk, not per step).
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-
-struct Counting;
-
-thread_local! {
-    // Allocations of the current thread only (the test harness's own threads allocate too).
-    static MINE: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-fn bump() {
-    let _ = MINE.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        System.realloc(p, l, n)
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
 fn count(duration: f64, plant: &str, controller: &str, rate: f64) -> u64 {
     let body = format!(
@@ -43,9 +16,9 @@ fn count(duration: f64, plant: &str, controller: &str, rate: f64) -> u64 {
         out_dir: (rate > 0.0).then(|| dir.join("out")),
         ..Default::default()
     };
-    let before = MINE.with(|c| c.get());
+    let before = coop_testkit::alloc::thread_allocations();
     let o = coop_sim::run_scenario(&s, opts).unwrap();
-    let after = MINE.with(|c| c.get());
+    let after = coop_testkit::alloc::thread_allocations();
     assert!(o.summary.ok);
     after - before
 }
@@ -81,9 +54,9 @@ fn no_allocation_per_control_step() {
 
 /// Allocations on this thread while `f` runs.
 fn allocations(f: impl FnOnce()) -> u64 {
-    let before = MINE.with(|c| c.get());
+    let before = coop_testkit::alloc::thread_allocations();
     f();
-    MINE.with(|c| c.get()) - before
+    coop_testkit::alloc::thread_allocations() - before
 }
 
 #[test]

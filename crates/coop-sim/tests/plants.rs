@@ -1,41 +1,26 @@
 //! The constrained and the reduced plant agree; the constrained plant keeps its grasps.
 use crate::common;
 
-use coop_sim::{run_scenario, RunOptions};
-
 fn run(body: &str, name: &str, controller: &str) -> coop_sim::RunOutcome {
     let (s, _) = common::scenario(name, body, Some(controller));
-    run_scenario(
-        &s,
-        RunOptions {
-            keep_trace: true,
-            ..RunOptions::default()
-        },
-    )
-    .unwrap()
+    common::run_traced(&s).unwrap()
 }
 
 #[test]
 fn constrained_and_reduced_plants_give_the_same_object_trajectory() {
     for controller in ["ftismc_tuned", "ctc"] {
         let sim = "[simulation]\nduration = 4.0\nsubsteps = 2\n";
-        let a = run(
+        let mut a = run(
             &format!("{sim}plant = \"constrained\"\n"),
             &format!("constrained-{controller}"),
             controller,
         );
-        let b = run(
+        let mut b = run(
             &format!("{sim}plant = \"reduced\"\n"),
             &format!("reduced-{controller}"),
             controller,
         );
-        assert!(
-            a.summary.ok && b.summary.ok,
-            "{:?} {:?}",
-            a.summary.reason,
-            b.summary.reason
-        );
-        let (ta, tb) = (a.trace.unwrap(), b.trace.unwrap());
+        let (ta, tb) = crate::common::ok_traces(&mut a, &mut b);
         assert_eq!(ta.t.len(), tb.t.len());
         let mut worst = 0.0f64;
         for (pa, pb) in ta.pose.iter().zip(&tb.pose) {

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use coop_dynamics::{jacobian, Chain, Workspace};
-use coop_sim::{run_scenario, EventKind, RunOptions, Scenario, ScenarioError, SimError};
+use coop_sim::{EventKind, Scenario, ScenarioError, SimError};
 use nalgebra::DVector;
 
 fn root() -> PathBuf {
@@ -27,6 +27,18 @@ fn baxter(name: &str, left_extra: &str, right_extra: &str) -> PathBuf {
     let r = root();
     let urdf = r.join("robots/baxter.urdf").display().to_string();
     let object = r.join("objects/box_top_grasps.toml").display().to_string();
+    // Each arm: the torso to its gripper, rigidly on the box's grasp of its side.
+    let arm = |side: &str, q: &str, extra: &str| {
+        format!(
+            "[[arms]]\nname = \"{side}\"\nurdf = {urdf:?}\nbase_link = \"torso\"\n\
+             tip_link = \"{side}_gripper\"\ngrasp = \"{side}\"\ngrasp_kind = \"rigid\"\n\
+             initial_joints = {q}\n{extra}\n"
+        )
+    };
+    let (left, right) = (
+        arm("left", LEFT_Q, left_extra),
+        arm("right", RIGHT_Q, right_extra),
+    );
     let text = format!(
         r#"
 gravity = [0.0, 0.0, -9.81]
@@ -36,25 +48,8 @@ controller = "ftismc"
 file = {object:?}
 initial_pose_error = [0.01, 0.0, -0.01, 0.0, 0.0, 0.05]
 
-[[arms]]
-name = "left"
-urdf = {urdf:?}
-base_link = "torso"
-tip_link = "left_gripper"
-grasp = "left"
-grasp_kind = "rigid"
-initial_joints = {LEFT_Q}
-{left_extra}
-
-[[arms]]
-name = "right"
-urdf = {urdf:?}
-base_link = "torso"
-tip_link = "right_gripper"
-grasp = "right"
-grasp_kind = "rigid"
-initial_joints = {RIGHT_Q}
-{right_extra}
+{left}
+{right}
 
 [reference]
 kind = "sinusoid"
@@ -134,13 +129,7 @@ fn max_self_motion(trace: &coop_sim::Trace, qp: &[f64]) -> [f64; 2] {
 
 fn run(p: &Path) -> Result<coop_sim::RunOutcome, SimError> {
     let s = Scenario::load(p, None)?;
-    run_scenario(
-        &s,
-        RunOptions {
-            keep_trace: true,
-            ..RunOptions::default()
-        },
-    )
+    crate::common::run_traced(&s)
 }
 
 const GAINS: &str = "posture = { kp = 100.0, kd = 20.0 }";
@@ -313,27 +302,18 @@ fn posture_on_a_non_redundant_arm_is_rejected() {
     let d = tmp("nonredundant");
     let common = root().join("examples/dual_two_link/common.toml");
     let urdf = root().join("robots/two_link.urdf").display().to_string();
+    let left = crate::common::two_link_arm(
+        "left",
+        &urdf,
+        -0.375,
+        "[0.5, -1.0]",
+        "posture = { kp = 10.0, kd = 1.0 }",
+    );
+    let right = crate::common::two_link_arm("right", &urdf, 0.375, "[2.6, 1.0]", "");
     let text = format!(
         r#"include = {:?}
-[[arms]]
-name = "left"
-urdf = {urdf:?}
-base_link = "base_link"
-tip_link = "tool"
-base_position = [-0.375, 0.0, 0.0]
-grasp = "left"
-initial_joints = [0.5, -1.0]
-posture = {{ kp = 10.0, kd = 1.0 }}
-
-[[arms]]
-name = "right"
-urdf = {urdf:?}
-base_link = "base_link"
-tip_link = "tool"
-base_position = [0.375, 0.0, 0.0]
-grasp = "right"
-initial_joints = [2.6, 1.0]
-
+{left}
+{right}
 [simulation]
 duration = 0.01
 [logging]

@@ -46,14 +46,6 @@ impl Rng {
     }
 }
 
-fn max_rel(a: &[f64], b: &[f64]) -> f64 {
-    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
-        / scale
-}
-
 /// Largest componentwise relative difference.
 fn rel_each(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
@@ -136,7 +128,7 @@ fn structured_plant_solve_matches_the_dense_oracle() {
                             dense.grasp_forces.as_slice(),
                         ),
                     ] {
-                        let e = max_rel(a, b);
+                        let e = coop_testkit::compare::max_rel(a, b);
                         assert!(e < 1e-10, "{what}: {name} differs by {e:e}");
                     }
                     cases += 1;
@@ -177,10 +169,16 @@ fn run_ring(s: &Scenario) -> (coop_sim::Summary, AtSetpoint) {
         setpoint,
         ..AtSetpoint::default()
     }));
+    let summary = finish_ok(&mut sim, &s.name);
+    (summary, *sim.remove_sink::<AtSetpoint>(id).unwrap())
+}
+
+/// Runs `sim` to its end; its summary, which must be ok.
+fn finish_ok(sim: &mut Simulation, name: &str) -> coop_sim::Summary {
     sim.run().unwrap();
     let summary = sim.finish().unwrap();
-    assert!(summary.ok, "{}: {:?}", s.name, summary.reason);
-    (summary, *sim.remove_sink::<AtSetpoint>(id).unwrap())
+    assert!(summary.ok, "{name}: {:?}", summary.reason);
+    summary
 }
 
 /// The planar ring of m arms tracks its reference with the same object error for every m up to
@@ -233,10 +231,7 @@ fn the_ring_tracks_alike_for_every_number_of_arms() {
 #[test]
 fn the_spatial_ring_holds_its_grasps() {
     let s = ring(RingKind::Spatial, 16, 0.1);
-    let mut sim = Simulation::new(&s).unwrap();
-    sim.run().unwrap();
-    let summary = sim.finish().unwrap();
-    assert!(summary.ok, "{:?}", summary.reason);
+    let summary = finish_ok(&mut Simulation::new(&s).unwrap(), &s.name);
     assert!(
         summary.max_constraint_violation <= 1e-8,
         "violation {:e}",

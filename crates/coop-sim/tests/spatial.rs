@@ -2,7 +2,7 @@
 //! Both plants agree and the grasps hold.
 use crate::common;
 
-use coop_sim::{run_scenario, RunOptions, Scenario};
+use coop_sim::Scenario;
 
 fn scenario(plant: &str) -> Scenario {
     let repo = common::example_dir().join("../..");
@@ -79,24 +79,11 @@ fn ur5_pair_constrained_and_reduced_agree() {
         let run = |plant: &str| {
             let mut s = scenario(plant);
             s.controller = controller.into();
-            run_scenario(
-                &s,
-                RunOptions {
-                    keep_trace: true,
-                    ..RunOptions::default()
-                },
-            )
-            .unwrap()
+            crate::common::run_traced(&s).unwrap()
         };
-        let a = run("constrained");
-        let b = run("reduced");
-        assert!(
-            a.summary.ok && b.summary.ok,
-            "{:?} {:?}",
-            a.summary.reason,
-            b.summary.reason
-        );
-        let (ta, tb) = (a.trace.unwrap(), b.trace.unwrap());
+        let mut a = run("constrained");
+        let mut b = run("reduced");
+        let (ta, tb) = crate::common::ok_traces(&mut a, &mut b);
         let mut worst = 0.0f64;
         for (pa, pb) in ta.pose.iter().zip(&tb.pose) {
             assert_eq!(pa.len(), 7);

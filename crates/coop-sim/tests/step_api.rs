@@ -174,20 +174,16 @@ fn controller_refuses_bad_input() {
 #[test]
 fn one_point_grasp_is_refused() {
     // One planar arm holding the cube at a point: the pose has a free rotation about the point.
+    let arm = common::two_link_arm(
+        "left",
+        "../../robots/two_link.urdf",
+        -0.375,
+        "[0.5, -1.0]",
+        "",
+    );
     let (s, _) = common::scenario(
         "unobservable",
-        r#"
-[simulation]
-duration = 0.1
-[[arms]]
-name = "left"
-urdf = "../../robots/two_link.urdf"
-base_link = "base_link"
-tip_link = "tool"
-base_position = [-0.375, 0.0, 0.0]
-grasp = "left"
-initial_joints = [0.5, -1.0]
-"#,
+        &format!("[simulation]\nduration = 0.1\n{arm}"),
         Some("ctc"),
     );
     let mut s = s;

@@ -60,13 +60,7 @@ fn run(label: &str, case: Case) {
         },
     );
     let mut plant = plant(&case);
-    let qn = nominal_q(&case, &mut sys);
-    let mut rng = Lcg(42);
-    let s = random_state(&case, &mut sys, &qn, &mut rng);
-    let u = rng.vec(sys.object_dim(), 2.0);
-    let fd = vec![0.0; sys.object_dim()];
-    sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
-    let tau = sys.distribute(&u, None).unwrap().joint_torques.clone();
+    let (s, u, fd, tau) = bench_inputs(&case, &mut sys);
     let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with("--"));
     let want = |name: &str| {
         filter

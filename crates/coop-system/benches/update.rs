@@ -14,13 +14,7 @@ use std::hint::black_box;
 fn bench_case(c: &mut Criterion, label: &str, case: Case) {
     let mut sys = system(&case, SystemOptions::default());
     let mut plant = plant(&case);
-    let qn = nominal_q(&case, &mut sys);
-    let mut rng = Lcg(42);
-    let s = random_state(&case, &mut sys, &qn, &mut rng);
-    let u = rng.vec(sys.object_dim(), 2.0);
-    let fd = vec![0.0; sys.object_dim()];
-    sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
-    let tau = sys.distribute(&u, None).unwrap().joint_torques.clone();
+    let (s, u, fd, tau) = bench_inputs(&case, &mut sys);
     c.bench_function(&format!("{label}/update"), |b| {
         b.iter(|| {
             sys.update(

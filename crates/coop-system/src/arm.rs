@@ -447,14 +447,7 @@ impl ArmTaskModel {
 mod tests {
     use super::*;
     use coop_dynamics::{arm_terms, Chain};
-
-    fn max_rel(a: &[f64], b: &[f64]) -> f64 {
-        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-        a.iter()
-            .zip(b)
-            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
-            / scale
-    }
+    use coop_testkit::compare::max_rel;
 
     /// The fixed-size paths give what the runtime-sized one gives, for every size they cover.
     #[test]

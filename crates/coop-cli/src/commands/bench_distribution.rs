@@ -145,21 +145,6 @@ fn qp_options(sys: &CooperativeSystem, args: &BenchDistributionArgs) -> QpDistri
     }
 }
 
-/// This thread's CPU time in µs (`CLOCK_THREAD_CPUTIME_ID`): excludes the time the thread waits
-/// for a core on a shared machine.
-fn thread_cpu_us() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we pass; the clock id is a constant.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 * 1e6 + ts.tv_nsec as f64 * 1e-3
-}
-
 /// The sorted sample's value at quantile `q` (nearest rank).
 fn quantile(sorted: &[f64], q: f64) -> f64 {
     let k = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
@@ -216,14 +201,14 @@ fn time(args: &BenchDistributionArgs) -> Result<Vec<(&'static str, Value)>, CliE
         for (r, ur) in u.iter_mut().enumerate() {
             *ur = md.psi_v0[r] + md.gamma[r] + (0..d).map(|c| md.omega[(r, c)] * a[c]).sum::<f64>();
         }
-        let (start, cpu) = (Instant::now(), thread_cpu_us());
+        let (start, cpu) = (Instant::now(), super::thread_cpu_ns() * 1e-3);
         sys.distribute(&u, None).map_err(sys_err)?;
         t_pi.push(start.elapsed().as_secs_f64() * 1e6);
-        c_pi.push(thread_cpu_us() - cpu);
-        let (start, cpu) = (Instant::now(), thread_cpu_us());
+        c_pi.push(super::thread_cpu_ns() * 1e-3 - cpu);
+        let (start, cpu) = (Instant::now(), super::thread_cpu_ns() * 1e-3);
         sys.distribute_qp(&u, None, &mut qp).map_err(sys_err)?;
         t_qp.push(start.elapsed().as_secs_f64() * 1e6);
-        c_qp.push(thread_cpu_us() - cpu);
+        c_qp.push(super::thread_cpu_ns() * 1e-3 - cpu);
         iters.push(qp.report().iterations as f64);
         infeasible += qp.report().infeasible as usize;
     }

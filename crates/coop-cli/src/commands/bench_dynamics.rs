@@ -160,20 +160,6 @@ pub struct Timing {
     pub cpu_median_ns: f64,
 }
 
-/// This thread's CPU time in ns (`CLOCK_THREAD_CPUTIME_ID`).
-fn thread_cpu_ns() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we pass; the clock id is a constant.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
-}
-
 fn time_algorithm(
     name: &str,
     chain: &Chain,
@@ -192,13 +178,13 @@ fn time_algorithm(
             let mut per_call = Vec::with_capacity(reps);
             let mut cpu = Vec::with_capacity(reps);
             for _ in 0..reps {
-                let c0 = thread_cpu_ns();
+                let c0 = super::thread_cpu_ns();
                 let t0 = Instant::now();
                 for k in 0..iters {
                     f(k)?;
                 }
                 per_call.push(t0.elapsed().as_nanos() as f64 / iters as f64);
-                cpu.push((thread_cpu_ns() - c0) / iters as f64);
+                cpu.push((super::thread_cpu_ns() - c0) / iters as f64);
             }
             (per_call, cpu)
         }};

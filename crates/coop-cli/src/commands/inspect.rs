@@ -57,18 +57,6 @@ fn fmt_vec(v: &[f64]) -> String {
     format!("({})", parts.join(", "))
 }
 
-fn joint_type(t: &urdf_rs::JointType) -> &'static str {
-    match t {
-        urdf_rs::JointType::Revolute => "revolute",
-        urdf_rs::JointType::Continuous => "continuous",
-        urdf_rs::JointType::Prismatic => "prismatic",
-        urdf_rs::JointType::Fixed => "fixed",
-        urdf_rs::JointType::Floating => "floating",
-        urdf_rs::JointType::Planar => "planar",
-        urdf_rs::JointType::Spherical => "spherical",
-    }
-}
-
 fn opt(v: Option<f64>) -> String {
     v.map_or("-".into(), fmt_num)
 }
@@ -187,7 +175,7 @@ fn inspect(args: &InspectArgs) -> Result<Inspection, CliError> {
         .iter()
         .map(|j| JointInfo {
             name: j.name.clone(),
-            kind: joint_type(&j.joint_type),
+            kind: coop_dynamics::urdf_joint_type_name(&j.joint_type),
             parent: j.parent.link.clone(),
             child: j.child.link.clone(),
             axis: axis_of(j),
@@ -256,7 +244,7 @@ fn chain_info(chain: &Chain, robot: &urdf_rs::Robot) -> ChainInfo {
         .map(|(i, name)| {
             let urdf = robot.joints.iter().find(|j| &j.name == name);
             let kind = match urdf {
-                Some(j) => joint_type(&j.joint_type),
+                Some(j) => coop_dynamics::urdf_joint_type_name(&j.joint_type),
                 None => match chain.joint_kinds()[i] {
                     JointKind::Revolute => "revolute",
                     JointKind::Prismatic => "prismatic",

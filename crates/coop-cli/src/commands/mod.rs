@@ -18,6 +18,21 @@ use coop_dynamics::Chain;
 
 use crate::error::CliError;
 
+/// This thread's CPU time in ns (`CLOCK_THREAD_CPUTIME_ID`): leaves out the time the thread waits
+/// for a core on a shared machine (the benchmarks report it beside wall time).
+pub fn thread_cpu_ns() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
+}
+
 /// The chain options shared by the commands that load a URDF chain: the URDF positional, as in
 /// `coop inspect URDF` (`--urdf FILE`, the old spelling, is kept as a hidden alias).
 #[derive(Debug, Args)]

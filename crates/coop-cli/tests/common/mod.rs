@@ -12,6 +12,44 @@ pub fn coop(args: &[&str]) -> Output {
         .expect("run coop")
 }
 
+/// An empty scratch folder `coop-<name>` under cargo's folder for integration-test files (what a
+/// previous run left there is removed first).
+pub fn fresh_dir(name: &str) -> PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A finished command's stdout, then its stderr, as text.
+pub fn all_text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// `$COOP_PYTHON` (or python3) with the official `mcap` package; None (skipped, said on stderr)
+/// without it, a failure when `CI=true`.
+pub fn python_with_mcap() -> Option<String> {
+    let py = std::env::var("COOP_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let ok = Command::new(&py)
+        .args(["-c", "import mcap"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(py);
+    }
+    let msg = format!("the Python `mcap` package is not importable with {py}; install .ci/requirements.txt or set COOP_PYTHON");
+    assert!(
+        std::env::var("CI").map_or(true, |v| v != "true"),
+        "CI=true: {msg}"
+    );
+    eprintln!("skipping the official reader's half: {msg}");
+    None
+}
+
 /// The repository root (robots/, examples/, objects/).
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")

@@ -3,7 +3,7 @@
 //! (spatial) with u held over each control period.
 #![allow(dead_code)]
 
-use coop_control::{Controller, CoupledModel, ObjectState, ReferenceSample, Trajectory};
+use coop_control::{Controller, CoupledModel, ObjectState, ReferenceSample, Signals, Trajectory};
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
 
 /// A planar coupled plant with a disturbance `F_d(t)`.
@@ -110,6 +110,17 @@ impl<const D: usize> Run<D> {
         }
     }
 
+    /// Appends the sample at `t`: the controller's signals, its output `u` and the true Θ.
+    fn record(&mut self, t: f64, sg: &Signals<D>, u: SVector<f64, D>, theta: SVector<f64, D>) {
+        self.t.push(t);
+        self.e.push(sg.e);
+        self.sigma.push(sg.sigma);
+        self.u.push(u);
+        self.theta_hat.push(sg.theta_hat);
+        self.theta.push(theta);
+        self.z2.push(sg.z2);
+    }
+
     /// Max over samples with t ≥ t0 of the largest |component| of `f(sample)`.
     pub fn max_after(&self, t0: f64, f: impl Fn(usize) -> f64) -> f64 {
         (0..self.t.len())
@@ -147,14 +158,7 @@ pub fn run_planar<C: Controller<Vector3<f64>, 3>>(
         let u = ctrl
             .step(t, dt, &plant.state(), &r, &plant.model())
             .unwrap();
-        let sg = ctrl.signals();
-        run.t.push(t);
-        run.e.push(sg.e);
-        run.sigma.push(sg.sigma);
-        run.u.push(u);
-        run.theta_hat.push(sg.theta_hat);
-        run.theta.push(plant.theta(t));
-        run.z2.push(sg.z2);
+        run.record(t, ctrl.signals(), u, plant.theta(t));
         plant.advance(t, dt, 4, &u);
     }
     run
@@ -257,14 +261,7 @@ pub fn run_spatial<C: Controller<Isometry3<f64>, 6>>(
         let u = ctrl
             .step(t, dt, &plant.state(), &r, &plant.model())
             .unwrap();
-        let sg = ctrl.signals();
-        run.t.push(t);
-        run.e.push(sg.e);
-        run.sigma.push(sg.sigma);
-        run.u.push(u);
-        run.theta_hat.push(sg.theta_hat);
-        run.theta.push(plant.theta(t));
-        run.z2.push(sg.z2);
+        run.record(t, ctrl.signals(), u, plant.theta(t));
         plant.advance(t, dt, sub, &u);
     }
     run

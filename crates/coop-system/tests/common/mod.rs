@@ -226,6 +226,24 @@ pub struct State {
     pub v0: Vec<f64>,
 }
 
+/// The benches' inputs: the system updated at a random state (seed 42) around the nominal
+/// joints, a random wrench `u`, a zero `f_d` and the torques `distribute(u)` gives:
+/// `(state, u, f_d, tau)`.
+pub fn bench_inputs(
+    case: &Case,
+    sys: &mut CooperativeSystem,
+) -> (State, Vec<f64>, Vec<f64>, DVector<f64>) {
+    let qn = nominal_q(case, sys);
+    let mut rng = Lcg(42);
+    let state = random_state(case, sys, &qn, &mut rng);
+    let u = rng.vec(sys.object_dim(), 2.0);
+    let fd = vec![0.0; sys.object_dim()];
+    sys.update(&state.q, &state.qd, &state.x0, &state.v0)
+        .unwrap();
+    let tau = sys.distribute(&u, None).unwrap().joint_torques.clone();
+    (state, u, fd, tau)
+}
+
 pub fn random_state(
     case: &Case,
     sys: &mut CooperativeSystem,
