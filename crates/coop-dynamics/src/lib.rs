@@ -34,6 +34,8 @@ mod rnea;
 pub use aba::aba;
 pub use arm_terms::arm_terms;
 pub use chain::{Chain, JointKind, JointLimits, SpatialInertia};
+/// The input check every layer shares (wrong length, non-finite entry), from coop-linalg.
+pub use coop_linalg::{check_finite, check_len, check_vector, InputError};
 pub use coriolis_matrix::coriolis_matrix;
 pub use crba::crba;
 pub use error::{DynamicsError, UrdfError};
@@ -45,6 +47,7 @@ pub use links::ChainLinks;
 pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
 pub use urdf::check_document as check_urdf_document;
+pub use urdf::joint_type_name as urdf_joint_type_name;
 pub use workspace::Workspace;
 
 /// What every dynamics algorithm returns: `Ok(())` with its outputs in the [`Workspace`], or the

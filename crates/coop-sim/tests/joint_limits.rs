@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use coop_sim::feasibility::{check, Level};
-use coop_sim::{Scenario, SimError, Simulation};
+use coop_sim::{EventKind, Scenario, SimError, Simulation};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -128,6 +128,8 @@ fn pair(d: &Path, urdf: &Path, left_q: &str) -> Scenario {
     let object = ex.join("object.toml").display().to_string();
     let shipped = root().join("robots/two_link.urdf").display().to_string();
     let urdf = urdf.display().to_string();
+    let left = crate::common::two_link_arm("left", &urdf, -0.375, left_q, "");
+    let right = crate::common::two_link_arm("right", &shipped, 0.375, "[2.6, 1.0]", "");
     let text = format!(
         r#"
 gravity = [0.0, -9.8, 0.0]
@@ -136,24 +138,8 @@ controller = "ctc"
 [object]
 file = {object:?}
 
-[[arms]]
-name = "left"
-urdf = {urdf:?}
-base_link = "base_link"
-tip_link = "tool"
-base_position = [-0.375, 0.0, 0.0]
-grasp = "left"
-initial_joints = {left_q}
-
-[[arms]]
-name = "right"
-urdf = {shipped:?}
-base_link = "base_link"
-tip_link = "tool"
-base_position = [0.375, 0.0, 0.0]
-grasp = "right"
-initial_joints = [2.6, 1.0]
-
+{left}
+{right}
 [reference]
 kind = "circle"
 center = [0.0, 0.0]
@@ -266,7 +252,7 @@ fn check_warns_about_a_redundant_arm_without_posture_with_the_run_text() {
         .summary()
         .events
         .iter()
-        .filter(|e| e.kind == "redundancy")
+        .filter(|e| e.kind == EventKind::Redundancy)
         .map(|e| e.message.clone())
         .collect();
     assert_eq!(events.len(), 2, "{events:?}");
@@ -376,7 +362,7 @@ fn a_joint_pushed_into_its_stop_stays_within_1e_6_rad_of_it() {
     let events: Vec<_> = summary
         .events
         .iter()
-        .filter(|e| e.kind == "joint_limit")
+        .filter(|e| e.kind == EventKind::JointLimit)
         .collect();
     assert_eq!(events.len(), 1, "{:?}", summary.events);
     assert!(

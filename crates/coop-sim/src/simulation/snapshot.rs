@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Integ, PlantSim, SimCore, Simulation};
 use crate::faults::FaultState;
-use crate::metrics::{Accumulator, Event};
+use crate::metrics::{Accumulator, Event, EventKind};
 use crate::plant::PlantState;
 use crate::pose::SimPose;
 use crate::scenario::Scenario;
@@ -227,7 +227,7 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
         self.check(s)?;
         if let Err(e) = self.load_parts(s) {
             let t = self.k as f64 * self.dt;
-            self.halt(t, Some("stopped"), format!("{e}"));
+            self.halt(t, Some(EventKind::Stopped), format!("{e}"));
             return Err(e);
         }
         Ok(())
