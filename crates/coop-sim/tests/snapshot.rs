@@ -141,7 +141,7 @@ fn faults_delay_noise_and_disturbances_resume_bit_for_bit() {
     for c in ["ftismc_tuned", "ctc"] {
         let s = dual(&format!("faults-{c}"), c, body);
         let (straight, state) = builtin(&s, &format!("faults, delay, noise, slip: {c}"));
-        let kinds: Vec<&str> = straight.events.iter().map(|e| e.kind.as_str()).collect();
+        let kinds: Vec<&str> = straight.events.iter().map(|e| e.kind.name()).collect();
         assert!(kinds.contains(&"fault"), "{c}: no fault event: {kinds:?}");
         if c == "ftismc_tuned" {
             assert!(straight.saturated_steps > 0, "{c}: no torque clipped");
@@ -197,7 +197,7 @@ fn joint_stops_resume_bit_for_bit() {
     let hit: Vec<f64> = straight
         .events
         .iter()
-        .filter(|e| e.kind == "joint_limit")
+        .filter(|e| e.kind == coop_sim::EventKind::JointLimit)
         .map(|e| e.t)
         .collect();
     assert!(
