@@ -85,9 +85,15 @@ impl SimState {
 }
 
 /// A fingerprint of what a run depends on in a resolved scenario (every section but the names,
-/// the file paths and the logging; of the controllers, the selected one): FNV-1a of its text.
+/// the file paths and the logging; of the controllers, the selected one): FNV-1a of its text,
+/// hashed as it is written (no text is kept, so the count of allocations of a run does not depend
+/// on the scenario's values).
 pub(super) fn fingerprint(s: &Scenario) -> String {
-    let text = format!(
+    use std::fmt::Write;
+    let mut h = Fnv1a(0xCBF2_9CE4_8422_2325);
+    // Writing into the hasher cannot fail.
+    let _ = write!(
+        h,
         "{:?}\n{:?}\n{:?}\n{:?}\n{}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}",
         s.gravity,
         s.object,
@@ -100,7 +106,24 @@ pub(super) fn fingerprint(s: &Scenario) -> String {
         s.faults,
         s.simulation,
     );
-    format!("{:016x}", crate::sweep::fnv1a(text.as_bytes()))
+    // Sized up front: `format!` would grow the text once or not depending on the hash's leading
+    // zeros (a value-dependent allocation in `Simulation::new`).
+    let mut text = String::with_capacity(16);
+    let _ = write!(text, "{:016x}", h.0);
+    text
+}
+
+/// FNV-1a over the bytes written to it (the same value as `crate::sweep::fnv1a` of their
+/// concatenation).
+struct Fnv1a(u64);
+
+impl std::fmt::Write for Fnv1a {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        for &b in s.as_bytes() {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01B3);
+        }
+        Ok(())
+    }
 }
 
 fn check_len(what: &str, got: usize, expected: usize) -> Result<(), SimError> {
