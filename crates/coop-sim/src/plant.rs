@@ -190,6 +190,9 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
             self.stop_impact(t, x)?;
             self.note_stops(t, x);
         }
+        if self.plant.has_contacts() {
+            self.contact_step(t, x)?;
+        }
         if !self.projection {
             return Ok(());
         }
@@ -243,6 +246,28 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             self.impacts += 1;
         }
         Ok(())
+    }
+
+    /// [`ConstrainedPlant::contact_step`] of the state `x` in place (the contacts' velocity-level
+    /// transitions: slip → stick, open → closed, the slipping contact points moved).
+    fn contact_step(&mut self, t: f64, x: &mut [f64]) -> Result<(), SimError> {
+        let n = self.n;
+        let (q, rest) = x.split_at_mut(n);
+        let (qd, rest) = rest.split_at_mut(n);
+        let (pose, v0) = rest.split_at_mut(P::FLAT);
+        let x0 = P::read_flat(pose).to_system();
+        self.plant
+            .contact_step(q, qd, &x0, v0)
+            .map_err(|source| SimError::System {
+                context: format!("contact step at t = {t:.6} s"),
+                source,
+            })?;
+        Ok(())
+    }
+
+    /// Mutable access to the wrapped plant (contact grasps are set on it before a run).
+    pub fn plant_mut(&mut self) -> &mut ConstrainedPlant {
+        &mut self.plant
     }
 
     /// Notes the joints that reach a stop (within 1e-6) for the first time.

@@ -86,6 +86,19 @@ impl Assembly {
         grasps: Vec<GraspSpec>,
         gravity: Vector3<f64>,
     ) -> Result<Assembly, SystemError> {
+        let asm = Assembly::assemble(chains, object, grasps, gravity)?;
+        asm.check_grasp_rank()?;
+        Ok(asm)
+    }
+
+    /// [`Self::new`] without the grasp-rank check (a plant whose grasps are contacts: the object's
+    /// own inertia keeps its solve well posed, and contacts open anyway).
+    pub(crate) fn assemble(
+        chains: Vec<Chain>,
+        object: Object,
+        grasps: Vec<GraspSpec>,
+        gravity: Vector3<f64>,
+    ) -> Result<Assembly, SystemError> {
         object.validate()?;
         if chains.is_empty() {
             return Err(SystemError::CountMismatch {
@@ -152,13 +165,12 @@ impl Assembly {
             total_task: toff,
             dim,
         };
-        asm.check_grasp_rank()?;
         Ok(asm)
     }
 
     /// G_grasp must have full column rank d (checked at the identity pose; the rank does not depend on
     /// the pose).
-    fn check_grasp_rank(&self) -> Result<(), SystemError> {
+    pub(crate) fn check_grasp_rank(&self) -> Result<(), SystemError> {
         let (nb, d) = (self.total_task, self.dim);
         let mut g = DMatrix::zeros(nb, d);
         let mut gd = DMatrix::zeros(nb, d);

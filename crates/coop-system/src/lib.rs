@@ -22,6 +22,7 @@
 
 mod arm;
 mod assembly;
+mod contact;
 mod error;
 mod grasp;
 pub mod limits;
@@ -37,6 +38,7 @@ pub use arm::ArmTaskModel;
 pub use assembly::{ArmSlot, Assembly, IkOptions, IkReport};
 /// clarabel's solver status, as [`WrenchQpSolution::status`] reports it.
 pub use clarabel::solver::SolverStatus as QpStatus;
+pub use contact::{ContactGrasp, ContactMode, ContactStatus, STICK_SPEED};
 pub use error::{fmt_limit, SystemError};
 pub use grasp::{
     attachment_jacobian, grasp_error, grasp_offset, grasp_world_pose, task_dimension, task_rows,

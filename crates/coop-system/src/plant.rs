@@ -18,10 +18,11 @@
 //! fallback for a singular arm block. The plant owns its chains and object, so it can carry
 //! parameters that differ from the controller's model.
 
-use coop_dynamics::{plant_terms, Chain, Workspace};
-use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, Vector3};
+use coop_dynamics::{jacobian, plant_terms, Chain, Workspace};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
+use crate::contact::{ContactGrasp, ContactMode, ContactState, ContactStatus, STICK_SPEED};
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
 use crate::object::{Object, ObjectPose, ObjectTerms};
@@ -116,6 +117,11 @@ pub struct ConstrainedPlant {
     joint_stops: bool,
     /// Zero joint torques (the impact solve's input).
     zero_tau: Vec<f64>,
+    /// Per arm, its frictional contact (see [`crate::contact`]), or none (bilateral); empty when
+    /// no grasp is a contact (the bilateral plant as it was).
+    contacts: Vec<Option<ContactState>>,
+    /// Per arm, whether [`Self::project`] moves it onto its grasp (a contact only while it sticks).
+    project_mask: Vec<bool>,
 }
 
 /// How [`ConstrainedPlant::constrained_accelerations`] solves for the grasp forces.
@@ -138,19 +144,33 @@ impl ConstrainedPlant {
         grasps: Vec<GraspSpec>,
         options: PlantOptions,
     ) -> Result<ConstrainedPlant, SystemError> {
-        let (alpha, beta) = (
-            options.baumgarte_velocity_gain,
-            options.baumgarte_position_gain,
-        );
-        if !(alpha.is_finite() && beta.is_finite() && alpha >= 0.0 && beta >= 0.0) {
-            return Err(SystemError::InvalidOption {
-                what: "Baumgarte gains",
-                message: format!(
-                    "velocity gain {alpha} and position gain {beta} must be finite and ≥ 0"
-                ),
-            });
-        }
+        check_gains(&options)?;
         let asm = Assembly::new(arms, object, grasps, options.gravity)?;
+        Ok(ConstrainedPlant::build(asm, options))
+    }
+
+    /// [`Self::new`] with frictional contacts ([`Self::set_contacts`]): `contacts[i]` for arm i.
+    /// With at least one contact the grasps need not determine the object's motion (two point
+    /// contacts on a spatial object leave it free about the line through them; its inertia keeps
+    /// the solve well posed).
+    pub fn with_contacts(
+        arms: Vec<Chain>,
+        object: Object,
+        grasps: Vec<GraspSpec>,
+        contacts: &[Option<ContactGrasp>],
+        options: PlantOptions,
+    ) -> Result<ConstrainedPlant, SystemError> {
+        if contacts.iter().all(Option::is_none) {
+            return ConstrainedPlant::new(arms, object, grasps, options);
+        }
+        check_gains(&options)?;
+        let asm = Assembly::assemble(arms, object, grasps, options.gravity)?;
+        let mut plant = ConstrainedPlant::build(asm, options);
+        plant.set_contacts(contacts)?;
+        Ok(plant)
+    }
+
+    fn build(asm: Assembly, options: PlantOptions) -> ConstrainedPlant {
         let (nb, d, nq) = (asm.total_task, asm.dim, asm.total_dof);
         let ws = asm.arms.iter().map(|a| Workspace::new(&a.chain)).collect();
         let arms = asm
@@ -171,7 +191,7 @@ impl ConstrainedPlant {
                 stops: ArmStops::new(&a.chain),
             })
             .collect();
-        Ok(ConstrainedPlant {
+        ConstrainedPlant {
             options,
             ws,
             arms,
@@ -203,8 +223,10 @@ impl ConstrainedPlant {
             projection: DriftProjection::new(&asm),
             joint_stops: false,
             zero_tau: vec![0.0; nq],
+            contacts: Vec::new(),
+            project_mask: Vec::new(),
             asm,
-        })
+        }
     }
 
     /// The validated arms, object and grasps.
@@ -241,7 +263,13 @@ impl ConstrainedPlant {
         v0: &[f64],
     ) -> Result<f64, SystemError> {
         self.asm.check_state(q, qd, x0, v0)?;
-        self.projection.project(&self.asm, q, qd, x0, v0)
+        if !self.contacts.is_empty() {
+            for (m, c) in self.project_mask.iter_mut().zip(&self.contacts) {
+                *m = c.as_ref().is_none_or(|c| c.mode == ContactMode::Stick);
+            }
+        }
+        self.projection
+            .project(&self.asm, q, qd, x0, v0, &self.project_mask)
     }
 
     /// Solves the constrained dynamics at the state (flat `q`, `qd`; object `x0`, `v0`) under joint
@@ -349,11 +377,15 @@ impl ConstrainedPlant {
         for i in 0..self.asm.arms.len() {
             self.arm_rows(i, q, qd, tau, mode)?;
         }
-        let structured = self.solver == PlantSolver::Structured && self.solve_structured();
-        if !structured && !self.solve_dense() {
-            return Err(SystemError::SingularMatrix {
-                what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
-            });
+        if !self.contacts.is_empty() {
+            self.solve_contacts(x0)?;
+        } else {
+            let structured = self.solver == PlantSolver::Structured && self.solve_structured();
+            if !structured && !self.solve_dense() {
+                return Err(SystemError::SingularMatrix {
+                    what: "constraint system A M⁻¹ Aᵀ (singular arm or redundant grasps)",
+                });
+            }
         }
         // Accelerations q̈_i = q̈_free,i − M_i⁻¹ J_iᵀ λ_i.
         for (i, a) in self.asm.arms.iter().enumerate() {
@@ -549,7 +581,8 @@ impl ConstrainedPlant {
             .asm
             .arms
             .iter()
-            .all(|a| matches!(a.task_dim, 2 | 3 | 6));
+            .all(|a| matches!(a.task_dim, 2 | 3 | 6))
+            && self.contacts.is_empty();
         let ok = match self.asm.dim {
             3 if fixed_tasks => self.structured_fixed::<3>(),
             6 if fixed_tasks => self.structured_fixed::<6>(),
@@ -606,7 +639,13 @@ impl ConstrainedPlant {
         self.kv.copy_from(&self.f0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, pa) = (a.task_offset, &mut self.arms[i]);
-            if !arm_schur_dynamic(pa, &self.g, r, &self.rhs, &mut self.kk, &mut self.kv) {
+            let ok = match self.contacts.get(i).and_then(Option::as_ref) {
+                Some(c) => {
+                    contact_schur(pa, &c.p, &self.g, r, &self.rhs, &mut self.kk, &mut self.kv)
+                }
+                None => arm_schur_dynamic(pa, &self.g, r, &self.rhs, &mut self.kk, &mut self.kv),
+            };
+            if !ok {
                 return false;
             }
         }
@@ -644,6 +683,38 @@ impl ConstrainedPlant {
         let lambda = &mut self.sol.grasp_forces;
         lambda.copy_from(&self.rhs);
         lambda.gemv(-1.0, &self.g, &self.vd0_free, 1.0);
+        // A contact arm's rows: λ_i + P_i G_i M0⁻¹ Gᵀ λ = P_i (a_i − G_i M0⁻¹ f0).
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let Some(c) = self.contacts.get(i).and_then(Option::as_ref) else {
+                continue;
+            };
+            let (r, t) = (a.task_offset, a.task_dim);
+            let tt = &self.arms[i].tt;
+            let mut tmp = [0.0f64; 3];
+            for col in 0..self.s.ncols() {
+                for l in 0..t {
+                    let own = if (r..r + t).contains(&col) {
+                        tt[(l, col - r)]
+                    } else {
+                        0.0
+                    };
+                    tmp[l] = self.s[(r + l, col)] - own;
+                }
+                for k in 0..t {
+                    let mut v = if col == r + k { 1.0 } else { 0.0 };
+                    for l in 0..t {
+                        v += c.p[(k, l)] * tmp[l];
+                    }
+                    self.s[(r + k, col)] = v;
+                }
+            }
+            for l in 0..t {
+                tmp[l] = lambda[r + l];
+            }
+            for k in 0..t {
+                lambda[r + k] = (0..t).map(|l| c.p[(k, l)] * tmp[l]).sum();
+            }
+        }
         if !linalg::lu_in_place(&mut self.s, &mut self.s_piv) {
             return false;
         }
@@ -653,6 +724,241 @@ impl ConstrainedPlant {
             .vd0
             .gemv(1.0, &self.m0inv_gt, &self.sol.grasp_forces, 1.0);
         true
+    }
+
+    /// Makes arm grasps frictional contacts ([`crate::contact`]): `contacts[i]` for arm i, `None`
+    /// bilateral. Every contact starts sticking at its grasp point. An empty list (or all `None`)
+    /// is the bilateral plant as it was. Errors: a list whose length is not the arm count, a
+    /// contact on a rigid grasp, torsional friction (not modelled by the plant).
+    pub fn set_contacts(&mut self, contacts: &[Option<ContactGrasp>]) -> Result<(), SystemError> {
+        if contacts.iter().all(Option::is_none) {
+            self.asm.check_grasp_rank()?;
+            self.contacts.clear();
+            self.project_mask.clear();
+            return Ok(());
+        }
+        let m = self.asm.arms.len();
+        if contacts.len() != m {
+            return Err(SystemError::CountMismatch {
+                what: "contact grasps (the number of arms)",
+                got: contacts.len(),
+                expected: m,
+            });
+        }
+        let mut states = Vec::with_capacity(m);
+        for (i, (c, a)) in contacts.iter().zip(&self.asm.arms).enumerate() {
+            let Some(c) = c else {
+                states.push(None);
+                continue;
+            };
+            if a.grasp.kind != crate::GraspKind::Point {
+                return Err(SystemError::InvalidOption {
+                    what: "contact grasp",
+                    message: format!(
+                        "arm {i}: a contact is a point grasp, not a {} one",
+                        a.grasp.kind.name()
+                    ),
+                });
+            }
+            if c.torsional_mu.is_some() {
+                return Err(SystemError::InvalidOption {
+                    what: "contact grasp",
+                    message: format!(
+                        "arm {i}: torsional friction is not modelled by the plant (point contacts only)"
+                    ),
+                });
+            }
+            states.push(Some(ContactState::new(
+                *c,
+                a.grasp_frame.translation.vector,
+            )));
+        }
+        self.contacts = states;
+        self.project_mask = vec![true; m];
+        Ok(())
+    }
+
+    /// Whether some grasp is a frictional contact.
+    pub fn has_contacts(&self) -> bool {
+        !self.contacts.is_empty()
+    }
+
+    /// Arm `i`'s contact after the last accepted step, or `None` (a bilateral grasp).
+    pub fn contact_status(&self, i: usize) -> Option<&ContactStatus> {
+        self.contacts.get(i)?.as_ref().map(|c| &c.status)
+    }
+
+    /// Arm `i`'s contact point on the object (object frame), where it has moved by slipping.
+    pub fn contact_point(&self, i: usize) -> Option<Vector3<f64>> {
+        self.contacts.get(i)?.as_ref()?;
+        Some(self.asm.arms[i].grasp_frame.translation.vector)
+    }
+
+    /// The contacts' solve of an evaluation (module documentation of [`crate::contact`]): starting
+    /// from the last accepted modes, solves and changes the modes that the forces contradict until
+    /// none does (each contact changes at most twice: stick → slip → open).
+    fn solve_contacts(&mut self, x0: &ObjectPose) -> Result<(), SystemError> {
+        let rot = x0.to_isometry().rotation;
+        for c in self.contacts.iter_mut().flatten() {
+            c.eval = c.mode;
+            c.slip_dir = c.step_dir;
+            c.n_w = rot * c.spec.normal;
+        }
+        let m = self.asm.arms.len();
+        for _ in 0..=2 * m {
+            for (i, a) in self.asm.arms.iter().enumerate() {
+                if let Some(c) = self.contacts[i].as_mut() {
+                    if !c.projector(&self.arms[i].tt, a.task_dim) {
+                        return Err(SystemError::SingularMatrix {
+                            what: "contact rows C D B of a slipping or sticking contact",
+                        });
+                    }
+                }
+            }
+            let structured = self.solver == PlantSolver::Structured && self.solve_structured();
+            if !structured && !self.solve_dense() {
+                return Err(SystemError::SingularMatrix {
+                    what: "constraint system with contacts (singular arm or redundant grasps)",
+                });
+            }
+            let mut changed = false;
+            for (i, a) in self.asm.arms.iter().enumerate() {
+                if let Some(c) = self.contacts[i].as_mut() {
+                    let (r, t) = (a.task_offset, a.task_dim);
+                    let mut lam = Vector3::zeros();
+                    for k in 0..t {
+                        lam[k] = self.sol.grasp_forces[r + k];
+                    }
+                    changed |= c.check(&lam);
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// The velocity-level transitions of the contacts after an accepted step (module documentation
+    /// of [`crate::contact`]), in place: a slipping contact's point moves to the tip's projection
+    /// on the face and it sticks once its tangential velocity reversed or fell below
+    /// [`STICK_SPEED`]; an open contact whose tip reached the face moving into it closes. A contact
+    /// that sticks or closes takes an inelastic impulse (through the plant's impact solve, joint
+    /// stops included) that cancels its relative velocity (closing: the normal one). `true` when an
+    /// impulse was applied. Allocation-free.
+    pub fn contact_step(
+        &mut self,
+        q: &[f64],
+        qd: &mut [f64],
+        x0: &ObjectPose,
+        v0: &mut [f64],
+    ) -> Result<bool, SystemError> {
+        if self.contacts.is_empty() {
+            return Ok(false);
+        }
+        self.asm.check_state(q, qd, x0, v0)?;
+        let wto = x0.to_isometry();
+        let (vl, w) = match self.asm.object.kind {
+            crate::ObjectKind::Planar => (
+                Vector3::new(v0[0], v0[1], 0.0),
+                Vector3::new(0.0, 0.0, v0[2]),
+            ),
+            crate::ObjectKind::Spatial => (
+                Vector3::new(v0[0], v0[1], v0[2]),
+                Vector3::new(v0[3], v0[4], v0[5]),
+            ),
+        };
+        let planar = self.asm.object.kind == crate::ObjectKind::Planar;
+        let mut impulse = false;
+        for (i, a) in self.asm.arms.iter_mut().enumerate() {
+            let Some(c) = self.contacts[i].as_mut() else {
+                continue;
+            };
+            let (o, n) = (a.joint_offset, a.dof);
+            let ws = &mut self.ws[i];
+            jacobian(&a.chain, ws, &q[o..o + n])
+                .map_err(|source| SystemError::Dynamics { arm: i, source })?;
+            let tip = ws.tip_pose.translation.vector;
+            let mut v_tip = Vector3::zeros();
+            for k in 0..3 {
+                for j in 0..n {
+                    v_tip[k] += ws.jacobian[(k, j)] * qd[o + j];
+                }
+            }
+            let s = a.grasp_frame.translation.vector;
+            let p_c = wto * nalgebra::Point3::from(s);
+            let n_w = wto.rotation * c.spec.normal;
+            let v_c = vl + w.cross(&(p_c.coords - wto.translation.vector));
+            let v_rel = v_tip - v_c;
+            let v_n = n_w.dot(&v_rel);
+            let v_t = v_rel - v_n * n_w;
+            let gap = n_w.dot(&(p_c.coords - tip));
+            // The tip's projection on the face (object frame).
+            let mut tip_o = wto
+                .inverse_transform_point(&nalgebra::Point3::from(tip))
+                .coords;
+            tip_o += (c.face - c.spec.normal.dot(&tip_o)) * c.spec.normal;
+            if planar {
+                tip_o.z = s.z;
+            }
+            // Force-level changes of the last evaluation (stick → slip, → open) carry over.
+            if c.mode != ContactMode::Open && c.eval != c.mode {
+                c.mode = c.eval;
+                c.step_dir = c.slip_dir;
+            }
+            let mut moved = false;
+            match c.mode {
+                ContactMode::Slip => {
+                    moved = true;
+                    let speed = v_t.norm();
+                    if speed < STICK_SPEED || v_t.dot(&c.step_dir) <= 0.0 {
+                        c.mode = ContactMode::Stick;
+                        impulse = true;
+                    } else {
+                        c.step_dir = v_t / speed;
+                    }
+                }
+                ContactMode::Open if gap <= 0.0 && v_n >= 0.0 => {
+                    moved = true;
+                    impulse = true;
+                    let speed = v_t.norm();
+                    if speed < STICK_SPEED {
+                        c.mode = ContactMode::Stick;
+                    } else {
+                        c.mode = ContactMode::Slip;
+                        c.step_dir = v_t / speed;
+                    }
+                }
+                _ => {}
+            }
+            if moved {
+                c.status.slip_distance += (tip_o - s).norm();
+                a.grasp_frame.translation.vector = tip_o;
+            }
+            c.status.mode = c.mode;
+            c.status.slip_speed = v_t.norm();
+            c.status.normal = n_w;
+        }
+        if !impulse {
+            return Ok(false);
+        }
+        for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
+            let o = a.joint_offset;
+            pa.stops.select(self.joint_stops, &q[o..o + a.dof]);
+        }
+        let tau = std::mem::take(&mut self.zero_tau);
+        let fd = [0.0; 6];
+        let d = self.asm.dim;
+        let r = self.solve_with_stops(q, qd, x0, v0, &tau, &fd[..d], StopMode::Impact);
+        self.zero_tau = tau;
+        r?;
+        for (v, dv) in qd.iter_mut().zip(self.sol.qdd.iter()) {
+            *v += dv;
+        }
+        for (v, dv) in v0.iter_mut().zip(self.sol.vd0.iter()) {
+            *v += dv;
+        }
+        Ok(true)
     }
 
     /// Which solve of the grasp forces [`Self::constrained_accelerations`] uses (default
@@ -705,6 +1011,23 @@ impl ConstrainedPlant {
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
     }
+}
+
+/// The Baumgarte gains must be finite and ≥ 0.
+fn check_gains(options: &PlantOptions) -> Result<(), SystemError> {
+    let (alpha, beta) = (
+        options.baumgarte_velocity_gain,
+        options.baumgarte_position_gain,
+    );
+    if !(alpha.is_finite() && beta.is_finite() && alpha >= 0.0 && beta >= 0.0) {
+        return Err(SystemError::InvalidOption {
+            what: "Baumgarte gains",
+            message: format!(
+                "velocity gain {alpha} and position gain {beta} must be finite and ≥ 0"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Runtime-sized arm block: from M (Cholesky) and `pa.j`, sets `pa.qdd_free` ← M⁻¹ `pa.qdd_free`,
@@ -765,6 +1088,44 @@ fn arm_schur_fixed<const T: usize, const D: usize>(
     *kv += gi.tr_mul(&wv);
     fixed::store(pa.w.as_mut_slice(), &w);
     fixed::store(pa.wv.as_mut_slice(), &wv);
+    true
+}
+
+/// A contact arm's share of the structured solve: with P_i (t×t, [`crate::contact`]) in
+/// place of D_i⁻¹, `pa.w` = P_i G_i, `pa.wv` = P_i a_i, `kk` += G_iᵀ P_i G_i, `kv` += G_iᵀ P_i a_i.
+fn contact_schur(
+    pa: &mut PlantArm,
+    p: &Matrix3<f64>,
+    g: &DMatrix<f64>,
+    r: usize,
+    rhs: &DVector<f64>,
+    kk: &mut DMatrix<f64>,
+    kv: &mut DVector<f64>,
+) -> bool {
+    let (t, d) = pa.w.shape();
+    for k in 0..t {
+        let mut v = 0.0;
+        for l in 0..t {
+            v += p[(k, l)] * rhs[r + l];
+        }
+        pa.wv[k] = v;
+        for c in 0..d {
+            let mut v = 0.0;
+            for l in 0..t {
+                v += p[(k, l)] * g[(r + l, c)];
+            }
+            pa.w[(k, c)] = v;
+        }
+    }
+    for c in 0..d {
+        for k in 0..t {
+            let gkc = g[(r + k, c)];
+            for j in 0..d {
+                kk[(c, j)] += gkc * pa.w[(k, j)];
+            }
+            kv[c] += gkc * pa.wv[k];
+        }
+    }
     true
 }
 

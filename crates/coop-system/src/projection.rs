@@ -144,12 +144,16 @@ impl DriftProjection {
         qd: &mut [f64],
         x0: &ObjectPose,
         v0: &[f64],
+        mask: &[bool],
     ) -> Result<f64, SystemError> {
         self.v0.copy_from_slice(v0);
         asm.grasp_jacobian(x0, &self.v0, &mut self.g, &mut self.gdot);
         self.g.mul_to(&self.v0, &mut self.xd);
         let mut drift = 0.0f64;
         for (i, slot) in asm.arms.iter().enumerate() {
+            if mask.get(i) == Some(&false) {
+                continue;
+            }
             let gn = &mut self.arms[i];
             let (jo, dof, r) = (slot.joint_offset, slot.dof, slot.task_offset);
             let qi = &mut q[jo..jo + dof];

@@ -95,6 +95,8 @@ impl ArmStops {
                 }
             }
             self.active[j] = a;
+            // An impact solve after a selection (a contact's impulse) stops the joint.
+            self.keep[j] = 0.0;
             if a != 0 {
                 self.idx.push(j);
             }
