@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use coop_dynamics::{gravity, jacobian, Chain, Workspace};
+use coop_dynamics::{crba, gravity, jacobian, Chain, Workspace};
 use coop_sim::disturbance::{Disturbance, DisturbanceSpec};
 use coop_sim::integrator::Rk4;
 use coop_sim::plant::ConstrainedSim;
@@ -289,4 +289,319 @@ fn contacts_on_a_rigid_grasp_or_with_torsion_are_refused() {
         Vector3::x()
     );
     let _ = ContactMode::Open;
+}
+
+/// A planar run with the contacts' normal forces `f(t)` (N), the weight replaced by a constant
+/// environment force F_d = m g (up the y axis as −F_d enters) on the object only, zero gravity
+/// (so that the ledger has no potential energy): returns the per-step states and the plant.
+struct Ledger {
+    /// Kinetic energy of arms + object at the end, J.
+    kinetic: f64,
+    /// Work of the joint torques (held over each step: τᵀ Δq), J.
+    work_tau: f64,
+    /// Work of the environment force (−F_dᵀ Δx0), J.
+    work_env: f64,
+    /// Friction dissipation Σ μ f_n Δs (trapezoidal f_n), J.
+    dissipated: f64,
+    /// Largest slip distance of a contact, m.
+    slip: f64,
+    /// Final modes and slip speeds.
+    modes: Vec<(ContactMode, f64)>,
+}
+
+fn kinetic_energy(chains: &[Chain], ws: &mut [Workspace], s: &Setup, x: &[f64], nq: usize) -> f64 {
+    let (q, qd) = (&x[..nq], &x[nq..2 * nq]);
+    let mut e = 0.0;
+    let mut o = 0;
+    for (c, w) in chains.iter().zip(ws.iter_mut()) {
+        let n = c.dof();
+        crba(c, w, &q[o..o + n]).unwrap();
+        for a in 0..n {
+            for b in 0..n {
+                e += 0.5 * qd[o + a] * w.mass_matrix[(a, b)] * qd[o + b];
+            }
+        }
+        o += n;
+    }
+    let v0 = &x[2 * nq + 3..];
+    let m = s.object.mass;
+    let izz = s.object.inertia[(2, 2)];
+    e + 0.5 * m * (v0[0] * v0[0] + v0[1] * v0[1]) + 0.5 * izz * v0[2] * v0[2]
+}
+
+fn ledger(f: impl Fn(f64) -> f64, seconds: f64, h: f64) -> Ledger {
+    let mut s = planar();
+    let weight = s.object.mass * 9.81;
+    s.gravity = Vector3::zeros();
+    let (plant, q) = contact_plant(&s, MU);
+    let normals: Vec<Vector3<f64>> = (0..2)
+        .map(|i| plant.contact_status(i).unwrap().normal)
+        .collect();
+    let up = Vector3::y();
+    let mut holder = Holder::new(&plant, &q, vec![Vector3::zeros(); 2]);
+    let chains = holder.chains.clone();
+    let mut ws: Vec<Workspace> = chains.iter().map(Workspace::new).collect();
+    let nq = q.len();
+    let spec = DisturbanceSpec {
+        constant: Some(vec![0.0, weight, 0.0]),
+        ..Default::default()
+    };
+    let dist = Disturbance::new(&spec, 3).unwrap();
+    let mut sim = ConstrainedSim::<Vector3<f64>, 3>::new(plant, dist, true);
+    let mut x = vec![0.0; sim.state_len()];
+    sim.init_state(
+        &q,
+        &vec![0.0; nq],
+        &<Vector3<f64> as SimPose<3>>::from_system(&s.x0).unwrap(),
+        &[0.0; 3],
+        &mut x,
+    );
+    let mut rk = Rk4::new(x.len());
+    let e0 = kinetic_energy(&chains, &mut ws, &s, &x, nq);
+    let (mut work_tau, mut work_env, mut dissipated) = (0.0, 0.0, 0.0);
+    let mut fn_prev = [0.0f64; 2];
+    let steps = (seconds / h).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * h;
+        for i in 0..2 {
+            holder.lambda[i] = f(t) * normals[i] + 0.5 * weight * up;
+        }
+        let (qk, qdk, _, _) = sim.split(&x);
+        holder.torques(qk, qdk, &mut sim.tau);
+        let before = x.clone();
+        let slip_before: Vec<f64> = (0..2)
+            .map(|i| sim.plant().contact_status(i).unwrap().slip_distance)
+            .collect();
+        rk.step(&mut sim, t, h, &mut x).unwrap();
+        for j in 0..nq {
+            work_tau += sim.tau[j] * (x[j] - before[j]);
+        }
+        work_env -= weight * (x[2 * nq + 1] - before[2 * nq + 1]);
+        for i in 0..2 {
+            let st = sim.plant().contact_status(i).unwrap();
+            let ds = st.slip_distance - slip_before[i];
+            dissipated += MU * 0.5 * (fn_prev[i] + st.normal_force.max(0.0)) * ds;
+            fn_prev[i] = st.normal_force.max(0.0);
+        }
+    }
+    let kinetic = kinetic_energy(&chains, &mut ws, &s, &x, nq) - e0;
+    let p = sim.plant();
+    Ledger {
+        kinetic,
+        work_tau,
+        work_env,
+        dissipated,
+        slip: (0..2)
+            .map(|i| p.contact_status(i).unwrap().slip_distance)
+            .fold(0.0, f64::max),
+        modes: (0..2)
+            .map(|i| {
+                let st = p.contact_status(i).unwrap();
+                (st.mode, st.slip_speed)
+            })
+            .collect(),
+    }
+}
+
+/// Sliding to rest: the squeeze is below the threshold for 0.2 s (the object slides down between
+/// the tips), then 1.5 f* (friction stops it). The contacts end sticking at rest, and the energy
+/// ledger closes: ΔT = W_τ + W_env − D with the friction dissipation D = ∫ μ f_n |v_t| dt > 0 (no
+/// energy gained or lost besides).
+#[test]
+fn sliding_to_rest_closes_the_energy_ledger() {
+    let fstar = 0.2 * 9.81 / (2.0 * MU);
+    let l = ledger(
+        |t| if t < 0.2 { 0.8 * fstar } else { 1.5 * fstar },
+        1.0,
+        1e-4,
+    );
+    let residual = l.kinetic - (l.work_tau + l.work_env - l.dissipated);
+    eprintln!(
+        "ΔT {:.6e} J, W_τ {:.6e} J, W_env {:.6e} J, D {:.6e} J, residual {:.3e} J, slip {:.4e} m, modes {:?}",
+        l.kinetic, l.work_tau, l.work_env, l.dissipated, residual, l.slip, l.modes
+    );
+    assert!(l.slip > 1e-3, "the object slid: {:.3e} m", l.slip);
+    assert!(l.dissipated > 0.0);
+    for (mode, speed) in &l.modes {
+        assert_eq!(*mode, ContactMode::Stick);
+        assert!(*speed < 1e-6, "at rest on the tips: {speed:.3e} m/s");
+    }
+    assert!(
+        residual.abs() < 1e-3 * l.dissipated,
+        "ledger residual {residual:.3e} J against dissipation {:.3e} J",
+        l.dissipated
+    );
+}
+
+/// A passive drop: the arms pull away, both contacts open and the object falls freely — its
+/// energy ½ v0ᵀ M0 v0 + m g y stays (no contact force acts), and y follows y0 − g t²/2.
+#[test]
+fn a_dropped_object_falls_freely_with_its_energy_kept() {
+    let s = planar();
+    let (plant, q) = contact_plant(&s, MU);
+    let normals: Vec<Vector3<f64>> = (0..2)
+        .map(|i| plant.contact_status(i).unwrap().normal)
+        .collect();
+    let mut holder = Holder::new(&plant, &q, normals.iter().map(|n| -0.5 * n).collect());
+    let nq = q.len();
+    let dist = Disturbance::new(&DisturbanceSpec::default(), 3).unwrap();
+    let mut sim = ConstrainedSim::<Vector3<f64>, 3>::new(plant, dist, true);
+    let mut x = vec![0.0; sim.state_len()];
+    let pose = <Vector3<f64> as SimPose<3>>::from_system(&s.x0).unwrap();
+    sim.init_state(&q, &vec![0.0; nq], &pose, &[0.0; 3], &mut x);
+    let mut rk = Rk4::new(x.len());
+    let (m, g, izz) = (s.object.mass, 9.81, s.object.inertia[(2, 2)]);
+    let energy = |x: &[f64]| {
+        let v0 = &x[2 * nq + 3..];
+        0.5 * m * (v0[0] * v0[0] + v0[1] * v0[1])
+            + 0.5 * izz * v0[2] * v0[2]
+            + m * g * x[2 * nq + 1]
+    };
+    let e0 = energy(&x);
+    let h = 1e-3;
+    let mut worst_e = 0.0f64;
+    let mut worst_y = 0.0f64;
+    for k in 0..300 {
+        let (qk, qdk, _, _) = sim.split(&x);
+        holder.torques(qk, qdk, &mut sim.tau);
+        rk.step(&mut sim, k as f64 * h, h, &mut x).unwrap();
+        let t = (k + 1) as f64 * h;
+        worst_e = worst_e.max((energy(&x) - e0).abs());
+        worst_y = worst_y.max((x[2 * nq + 1] - (0.35 - 0.5 * g * t * t)).abs());
+    }
+    eprintln!("drop: |ΔE| ≤ {worst_e:.3e} J, |y − y0 + g t²/2| ≤ {worst_y:.3e} m over 0.3 s");
+    for i in 0..2 {
+        assert_eq!(
+            sim.plant().contact_status(i).unwrap().mode,
+            ContactMode::Open
+        );
+    }
+    assert!(worst_e < 1e-12 * m * g, "energy drift {worst_e:.3e} J");
+    assert!(worst_y < 1e-12, "free fall {worst_y:.3e} m");
+}
+
+/// Sliding to rest under step refinement: the squeeze below the threshold for 0.2 s, then 1.5 f*
+/// (the contacts stop slipping at a time inside some step). The controller's period is fixed
+/// (1 ms) and the plant's step h = 1 ms / k; the object's pose and the joint angles at 0.5 s
+/// converge at first order in h: a slip → stick transition is taken at the end of the step in
+/// which the relative velocity reverses, and the contact point moves at step ends.
+#[test]
+fn sliding_to_rest_converges_at_first_order() {
+    let s = planar();
+    let weight = s.object.mass * 9.81;
+    let fstar = weight / (2.0 * MU);
+    let run = |k: usize| {
+        let (plant, q) = contact_plant(&s, MU);
+        let normals: Vec<Vector3<f64>> = (0..2)
+            .map(|i| plant.contact_status(i).unwrap().normal)
+            .collect();
+        let mut holder = Holder::new(&plant, &q, vec![Vector3::zeros(); 2]);
+        let nq = q.len();
+        let dist = Disturbance::new(&DisturbanceSpec::default(), 3).unwrap();
+        let mut sim = ConstrainedSim::<Vector3<f64>, 3>::new(plant, dist, true);
+        let mut x = vec![0.0; sim.state_len()];
+        let pose = <Vector3<f64> as SimPose<3>>::from_system(&s.x0).unwrap();
+        sim.init_state(&q, &vec![0.0; nq], &pose, &[0.0; 3], &mut x);
+        let mut rk = Rk4::new(x.len());
+        let period = 1e-3;
+        let h = period / k as f64;
+        for p in 0..500 {
+            let t = p as f64 * period;
+            let f = if t < 0.2 { 0.8 * fstar } else { 1.5 * fstar };
+            for i in 0..2 {
+                holder.lambda[i] = f * normals[i] + 0.5 * weight * Vector3::y();
+            }
+            let (qk, qdk, _, _) = sim.split(&x);
+            holder.torques(qk, qdk, &mut sim.tau);
+            for j in 0..k {
+                rk.step(&mut sim, t + j as f64 * h, h, &mut x).unwrap();
+            }
+        }
+        let mut out = x[..nq].to_vec();
+        out.extend_from_slice(&x[2 * nq..2 * nq + 3]);
+        out
+    };
+    let reference = run(256);
+    let err = |k: usize| {
+        run(k)
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let ks = [1, 2, 4, 8, 16, 32];
+    let e: Vec<f64> = ks.iter().map(|&k| err(k)).collect();
+    // Least-squares slope of log e against log h: the transition is found at the end of the
+    // step in which it happens, so the error per h is erratic (the detection delay is anywhere in
+    // [0, h)) while its bound falls as h.
+    let pts: Vec<(f64, f64)> = ks
+        .iter()
+        .zip(&e)
+        .map(|(&k, &v)| (-(k as f64).log2(), v.log2()))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    eprintln!("errors {e:?} at h = 1 ms / {ks:?}: least-squares order {slope:.2}");
+    assert!(
+        e[0] > 1e-9,
+        "the transition leaves an error to measure: {:.3e}",
+        e[0]
+    );
+    assert!(
+        slope > 0.9,
+        "observed order {slope:.2} (at least first order expected)"
+    );
+    assert!(e[5] < e[0] / 32.0, "the error falls at least as h: {e:?}");
+}
+
+/// With contacts in every mode, the structured solve equals the stacked (dense) oracle.
+#[test]
+fn structured_and_dense_solves_agree_with_contacts() {
+    for s in [planar(), spatial()] {
+        let (mut plant, q) = contact_plant(&s, MU);
+        let nq = q.len();
+        let d = plant.assembly().dim;
+        let normals: Vec<Vector3<f64>> = (0..2)
+            .map(|i| plant.contact_status(i).unwrap().normal)
+            .collect();
+        let m = s.object.mass * s.gravity.norm();
+        let up = -s.gravity / s.gravity.norm();
+        let qd: Vec<f64> = (0..nq).map(|j| 0.01 * (j as f64).sin()).collect();
+        let v0 = vec![0.0; d];
+        // Sticking (1.5 f*), slipping (0.5 f*), one contact pulling (opens).
+        for (fl, fr) in [(1.5, 1.5), (0.5, 0.5), (-1.0, 1.5)] {
+            let fstar = m / (2.0 * MU);
+            let lambda = vec![
+                fl * fstar * normals[0] + 0.5 * m * up,
+                fr * fstar * normals[1] + 0.5 * m * up,
+            ];
+            let holder = Holder::new(&plant, &q, lambda);
+            let mut h2 = holder;
+            let mut tau = vec![0.0; nq];
+            h2.torques(&q, &vec![0.0; nq], &mut tau);
+            let fd = vec![0.0; d];
+            plant.set_solver(coop_system::PlantSolver::Structured);
+            let a = plant
+                .constrained_accelerations(&q, &qd, &s.x0, &v0, &tau, &fd)
+                .unwrap()
+                .clone();
+            plant.set_solver(coop_system::PlantSolver::Dense);
+            let b = plant
+                .constrained_accelerations(&q, &qd, &s.x0, &v0, &tau, &fd)
+                .unwrap()
+                .clone();
+            let scale = 1.0 + a.qdd.amax() + a.grasp_forces.amax();
+            assert!((&a.qdd - &b.qdd).amax() < 1e-9 * scale, "q̈ ({fl}, {fr})");
+            assert!((&a.vd0 - &b.vd0).amax() < 1e-9 * scale, "v̇0 ({fl}, {fr})");
+            assert!(
+                (&a.grasp_forces - &b.grasp_forces).amax() < 1e-9 * scale,
+                "λ ({fl}, {fr})"
+            );
+        }
+    }
 }
