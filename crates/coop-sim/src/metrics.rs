@@ -112,6 +112,25 @@ pub struct Summary {
     pub mcap: Option<String>,
     /// Messages written to the MCAP file.
     pub mcap_messages: u64,
+    /// What the contact grasps did (`grasp_kind = "contact"`; the fields are absent from the
+    /// summaries of runs without contacts).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactSummary>,
+}
+
+/// The contact grasps' part of a [`Summary`] (flattened into it).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContactSummary {
+    /// Distance each contact point moved on the object by slipping, m (the contact grasps in arm
+    /// order).
+    pub max_slip_distance: Vec<f64>,
+    /// Time during which at least one contact slipped, s (counted per plant step).
+    pub slip_time: f64,
+    /// Smallest (μ f_n − ‖f_t‖) / (μ f_n) over time and the closed contacts (1: no tangential
+    /// force, 0: at the cone's edge); null if no contact ever pressed.
+    pub min_friction_margin: Option<f64>,
+    /// First time a contact opened (s), or null.
+    pub contact_lost: Option<f64>,
 }
 
 impl Summary {
@@ -274,6 +293,7 @@ impl Summary {
             reason: None,
             mcap: None,
             mcap_messages: 0,
+            contact: None,
         }
     }
 }

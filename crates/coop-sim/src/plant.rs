@@ -13,7 +13,7 @@
 use std::marker::PhantomData;
 
 use coop_system::{
-    grasp_world_pose, ConstrainedPlant, CooperativeSystem, GraspNewton, SystemError,
+    grasp_world_pose, ConstrainedPlant, ContactMode, CooperativeSystem, GraspNewton, SystemError,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -73,8 +73,34 @@ pub struct ConstrainedSim<P, const D: usize> {
     /// Joints that reached a stop for the first time since the last [`ConstrainedSim::take_reached`]
     /// (flat index, +1 upper, −1 lower, time).
     pending: Vec<(usize, i8, f64)>,
+    /// What the contact grasps did (none without contacts).
+    contacts: Option<ContactStats>,
     _p: PhantomData<P>,
 }
+
+/// What the contact grasps did over a run (accumulated per accepted step, allocation-free).
+#[derive(Debug, Clone)]
+pub struct ContactStats {
+    /// The arms whose grasps are contacts.
+    pub arms: Vec<usize>,
+    /// Time (s) during which at least one contact slipped (per step: its mode after the step).
+    pub slip_time: f64,
+    /// Smallest (μ f_n − ‖f_t‖) / (μ f_n) of a closed contact with f_n > 0 (none yet: +∞).
+    pub min_friction_margin: f64,
+    /// First time a contact was open.
+    pub contact_lost: Option<f64>,
+    /// Each contact's mode after the last step (arm order of `arms`).
+    pub modes: Vec<ContactMode>,
+    /// Mode changes since the last [`ConstrainedSim::take_contact_changes`]: (arm, from, to,
+    /// time); at most [`CONTACT_CHANGES`] per period (further ones are counted in `dropped`).
+    pub changes: Vec<(usize, ContactMode, ContactMode, f64)>,
+    /// Mode changes not kept in `changes` (the buffer was full).
+    pub dropped: u64,
+    last_t: f64,
+}
+
+/// The mode changes [`ContactStats::changes`] keeps per period.
+pub const CONTACT_CHANGES: usize = 64;
 
 impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     /// Wraps a plant built with the TRUE parameters. With `projection`, every accepted step ends
@@ -89,7 +115,21 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             .iter()
             .flat_map(|a| a.chain.joint_limits().iter().map(|l| (l.lower, l.upper)))
             .collect();
+        let contact_arms: Vec<usize> = (0..asm.arms.len())
+            .filter(|&i| plant.contact_status(i).is_some())
+            .collect();
+        let contacts = (!contact_arms.is_empty()).then(|| ContactStats {
+            modes: vec![ContactMode::Stick; contact_arms.len()],
+            arms: contact_arms,
+            slip_time: 0.0,
+            min_friction_margin: f64::INFINITY,
+            contact_lost: None,
+            changes: Vec::with_capacity(CONTACT_CHANGES),
+            dropped: 0,
+            last_t: 0.0,
+        });
         ConstrainedSim {
+            contacts,
             limits,
             reached: vec![false; n],
             pending: Vec::with_capacity(n),
@@ -262,7 +302,55 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
                 context: format!("contact step at t = {t:.6} s"),
                 source,
             })?;
+        let Some(st) = self.contacts.as_mut() else {
+            return Ok(());
+        };
+        let h = t - st.last_t;
+        st.last_t = t;
+        let mut slipping = false;
+        for (k, &i) in st.arms.iter().enumerate() {
+            let Some(c) = self.plant.contact_status(i) else {
+                continue;
+            };
+            let mu = self.plant.contact_friction(i).unwrap_or(0.0);
+            match c.mode {
+                ContactMode::Open => {
+                    st.contact_lost.get_or_insert(t);
+                }
+                mode => {
+                    slipping |= mode == ContactMode::Slip;
+                    if c.normal_force > 0.0 && mu > 0.0 {
+                        let margin =
+                            (mu * c.normal_force - c.tangential_force) / (mu * c.normal_force);
+                        st.min_friction_margin = st.min_friction_margin.min(margin);
+                    }
+                }
+            }
+            if c.mode != st.modes[k] {
+                if st.changes.len() < CONTACT_CHANGES {
+                    st.changes.push((i, st.modes[k], c.mode, t));
+                } else {
+                    st.dropped += 1;
+                }
+                st.modes[k] = c.mode;
+            }
+        }
+        if slipping {
+            st.slip_time += h;
+        }
         Ok(())
+    }
+
+    /// What the contact grasps did so far (none without contacts).
+    pub fn contact_stats(&self) -> Option<&ContactStats> {
+        self.contacts.as_ref()
+    }
+
+    /// The contact mode changes since the last call: (arm, from, to, time).
+    pub fn take_contact_changes(
+        &mut self,
+    ) -> Option<std::vec::Drain<'_, (usize, ContactMode, ContactMode, f64)>> {
+        self.contacts.as_mut().map(|c| c.changes.drain(..))
     }
 
     /// Mutable access to the wrapped plant (contact grasps are set on it before a run).
@@ -298,6 +386,9 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     /// a step as long as the last one, measured from here. A state restored at t ≠ 0 calls it.
     pub fn set_time(&mut self, t: f64) {
         self.last_t = t;
+        if let Some(c) = self.contacts.as_mut() {
+            c.last_t = t;
+        }
     }
 
     /// Whether [`Self::take_reached`] has anything.

@@ -99,9 +99,18 @@ pub struct ArmSpec {
     pub base_rpy: [f64; 3],
     /// Name of the grasp on the object this arm holds (from the object file).
     pub grasp: String,
-    /// `"point"` (tip position only, the paper's case; default) or `"rigid"` (full pose).
+    /// `"point"` (tip position only, the paper's case; default), `"rigid"` (full pose) or
+    /// `"contact"` (a frictional point contact in the constrained plant: it can slip and open).
     #[serde(default)]
     pub grasp_kind: GraspKindSpec,
+    /// Coulomb friction coefficient μ (> 0) of a contact grasp (required with
+    /// `grasp_kind = "contact"`, refused otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<f64>,
+    /// Torsional friction coefficient μ_t (m, ≥ 0) of a contact grasp on a spatial object (a soft
+    /// finger); default 0 (a point contact).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsional_friction: Option<f64>,
     /// Initial joint guess for inverse kinematics (length = the chain's dof; default zeros).
     #[serde(default)]
     pub initial_joints: Option<Vec<f64>>,
@@ -137,6 +146,8 @@ pub enum GraspKindSpec {
     Point,
     /// The tip frame coincides with the grasp frame.
     Rigid,
+    /// A frictional point contact (the controller's model: a point grasp).
+    Contact,
 }
 
 impl From<GraspKindSpec> for coop_system::GraspKind {
@@ -144,6 +155,7 @@ impl From<GraspKindSpec> for coop_system::GraspKind {
         match g {
             GraspKindSpec::Point => coop_system::GraspKind::Point,
             GraspKindSpec::Rigid => coop_system::GraspKind::Rigid,
+            GraspKindSpec::Contact => coop_system::GraspKind::Point,
         }
     }
 }
@@ -273,6 +285,10 @@ pub struct SimulationSpecFile {
     /// The URDF position limits as hard stops in the constrained plant (default on there).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_limits: Option<bool>,
+    /// Squeeze f (N) of contact grasps: the internal force pushing every contact with f along
+    /// its normal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub squeeze: Option<f64>,
 }
 
 /// `[simulation]` resolved with defaults.
@@ -313,6 +329,10 @@ pub struct SimulationSpec {
     /// `joint_limits` as written (None: the default, [`SimulationSpec::joint_stops`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint_limits: Option<bool>,
+    /// Squeeze f (N) of contact grasps (the internal-force set-point pushing every contact with f
+    /// along its normal); none by default.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub squeeze: Option<f64>,
 }
 
 impl SimulationSpec {
@@ -700,7 +720,7 @@ impl Scenario {
             if let Some(s) = &f.simulation {
                 merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
                     settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte,
-                    projection, max_plant_steps, constraint_tolerance, joint_limits
+                    projection, max_plant_steps, constraint_tolerance, joint_limits, squeeze
                 );
             }
             if let Some(s) = &f.logging {
@@ -772,6 +792,7 @@ impl Scenario {
                 .unwrap_or(crate::validate::MAX_PLANT_STEPS),
             constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
             joint_limits: sim.joint_limits,
+            squeeze: sim.squeeze,
         };
         let logging = LoggingSpec {
             rate: log.rate.unwrap_or(100.0),

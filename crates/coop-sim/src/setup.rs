@@ -6,13 +6,14 @@
 
 use coop_dynamics::{Chain, UrdfError};
 use coop_system::{
-    CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel, SystemError, SystemOptions,
+    ContactGrasp, CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel, SystemError,
+    SystemOptions,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::metrics::Event;
 use crate::pose::SimPose;
-use crate::scenario::{ArmSpec, ObjectModelKind, Scenario};
+use crate::scenario::{ArmSpec, GraspKindSpec, ObjectModelKind, Scenario};
 use crate::{ScenarioError, SimError};
 
 /// Everything built from a scenario that does not depend on the object's dimension.
@@ -29,6 +30,8 @@ pub struct Built {
     pub grasps: Vec<GraspSpec>,
     /// Gravity.
     pub gravity: Vector3<f64>,
+    /// Per arm, its frictional contact (`grasp_kind = "contact"`) on the true object, or none.
+    pub contacts: Vec<Option<ContactGrasp>>,
 }
 
 fn invalid(s: &Scenario, key: &str, message: String) -> SimError {
@@ -52,7 +55,9 @@ pub fn build(s: &Scenario) -> Result<Built, SimError> {
     let (nominal_object, true_object) = objects(s)?;
     let dofs: Vec<usize> = nominal_chains.iter().map(Chain::dof).collect();
     crate::validate::against_model(s, &dofs, nominal_object.kind)?;
+    let contacts = contact_grasps(s, &true_object)?;
     Ok(Built {
+        contacts,
         nominal_chains,
         true_chains,
         nominal_object,
@@ -60,6 +65,81 @@ pub fn build(s: &Scenario) -> Result<Built, SimError> {
         grasps: grasp_specs(s),
         gravity: Vector3::from(s.gravity),
     })
+}
+
+/// Each arm's frictional contact on `object` (`grasp_kind = "contact"`: its `friction`, and the
+/// normal of the object file's grasp or the default), or none, in arm order. Errors name the arm.
+pub fn contact_grasps(
+    s: &Scenario,
+    object: &Object,
+) -> Result<Vec<Option<ContactGrasp>>, SimError> {
+    s.arms
+        .iter()
+        .map(|a| {
+            if a.grasp_kind != GraspKindSpec::Contact {
+                return Ok(None);
+            }
+            let key = format!("arms.{}.grasp", a.name);
+            let Some(frame) = object.grasp(&a.grasp) else {
+                return Ok(None); // the assembly names the unknown grasp
+            };
+            let normal = match frame.normal {
+                Some(n) => n,
+                None => ContactGrasp::default_normal(object.kind, &frame.pose)
+                    .map_err(|e| invalid(s, &key, format!("grasp `{}`: {e}", a.grasp)))?,
+            };
+            let mu = a.friction.unwrap_or(0.0);
+            ContactGrasp::new(object.kind, mu, a.torsional_friction, normal)
+                .map(Some)
+                .map_err(|e| invalid(s, &key, format!("grasp `{}`: {e}", a.grasp)))
+        })
+        .collect()
+}
+
+/// The internal-force set-point of `simulation.squeeze = f`: every contact pushing with f along
+/// its normal (world axes at the start pose `x0`, zero on bilateral grasps), projected into the
+/// null space of Gᵀ (the grasp map at the last [`CooperativeSystem::update`]). Errors (key
+/// `simulation.squeeze`) when the projection keeps less than 99 % of some contact's push: its
+/// normals cannot squeeze (pushing along them would move the object).
+pub fn squeeze_setpoint(
+    s: &Scenario,
+    nominal: &CooperativeSystem,
+    x0: &coop_system::ObjectPose,
+    f: f64,
+) -> Result<Vec<f64>, SimError> {
+    let asm = nominal.assembly();
+    let contacts = contact_grasps(s, &asm.object)?;
+    let rot = x0.to_isometry().rotation;
+    let nb = asm.total_task;
+    let mut push = nalgebra::DVector::zeros(nb);
+    for (a, c) in asm.arms.iter().zip(&contacts) {
+        if let Some(c) = c {
+            let n = rot * c.normal;
+            for k in 0..a.task_dim {
+                push[a.task_offset + k] = f * n[k];
+            }
+        }
+    }
+    let f_int = nominal.internal_projector() * &push;
+    for ((a, c), spec) in asm.arms.iter().zip(&contacts).zip(&s.arms) {
+        if let Some(c) = c {
+            let n = rot * c.normal;
+            let kept: f64 = (0..a.task_dim)
+                .map(|k| n[k] * f_int[a.task_offset + k])
+                .sum();
+            if f > 0.0 && kept < 0.99 * f {
+                return Err(invalid(
+                    s,
+                    "simulation.squeeze",
+                    format!(
+                        "the contact normals cannot squeeze: pushing with {f} N along every normal is not an internal force (arm `{}` keeps {kept:.4} N of it in the grasp map's null space)",
+                        spec.name
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(f_int.as_slice().to_vec())
 }
 
 /// Each arm's grasp (frame and kind) as coop-system takes it, in arm order.
@@ -337,6 +417,12 @@ pub fn start_state<P: SimPose<D>, const D: usize>(
         },
         other => SimError::System { context: "model at the start pose".into(), source: other },
     })?;
+    if let Some(f) = s.simulation.squeeze {
+        let f_int = squeeze_setpoint(s, nominal, &x0_sys, f)?;
+        nominal
+            .set_internal_force(&f_int)
+            .map_err(sys_err("simulation.squeeze"))?;
+    }
 
     Ok(StartState {
         pose: pose0,

@@ -632,6 +632,10 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     events_seen: usize,
     stop_reason: Option<String>,
     saturation_reported: bool,
+    /// Slip start/stop events seen per arm ([`Self::contact_events`]).
+    slip_events: Vec<usize>,
+    /// Every contact is open (a `drop` event was recorded).
+    dropped: bool,
     k: u64,
     steps: u64,
     dt: f64,
@@ -735,6 +739,8 @@ where
             events_seen: 0,
             stop_reason: None,
             saturation_reported: false,
+            slip_events: vec![0; s.arms.len()],
+            dropped: false,
             k: 0,
             steps,
             dt,
@@ -958,6 +964,92 @@ where
         }
     }
 
+    /// Events for the contacts' mode changes of the period: `slip_start`, `slip_stop`,
+    /// `contact_open`, `contact_close`, and `drop` when every contact is open. Slip starts and
+    /// stops are listed for their first [`CONTACT_SLIP_EVENTS`] occurrences per arm (a contact at
+    /// the cone's edge can change every step); `slip_time` and `max_slip_distance` count them all.
+    fn contact_events(&mut self) {
+        let PlantSim::Constrained(c) = &mut self.plant else {
+            return;
+        };
+        let Some(changes) = c.take_contact_changes() else {
+            return;
+        };
+        use coop_system::ContactMode as M;
+        let mut last_t = 0.0;
+        for (i, from, to, t) in changes {
+            last_t = t;
+            let arm = &self.arm_names[i];
+            let (kind, message) = match (from, to) {
+                (_, M::Open) => (
+                    "contact_open",
+                    format!("arm `{arm}`'s contact opened (its normal force would pull)"),
+                ),
+                (M::Open, _) => (
+                    "contact_close",
+                    format!("arm `{arm}`'s contact closed ({})", to.name()),
+                ),
+                (_, M::Slip) => (
+                    "slip_start",
+                    format!(
+                        "arm `{arm}`'s contact started to slip (its force left the friction cone)"
+                    ),
+                ),
+                _ => (
+                    "slip_stop",
+                    format!("arm `{arm}`'s contact stopped slipping"),
+                ),
+            };
+            if matches!(kind, "slip_start" | "slip_stop") {
+                let n = &mut self.slip_events[i];
+                *n += 1;
+                if *n > CONTACT_SLIP_EVENTS {
+                    continue;
+                }
+            }
+            self.events.push(Event {
+                t,
+                kind: kind.into(),
+                message,
+            });
+        }
+        if let Some(st) = c.contact_stats() {
+            let all_open = st.modes.iter().all(|&m| m == M::Open);
+            if all_open && !self.dropped {
+                self.dropped = true;
+                self.events.push(Event {
+                    t: last_t,
+                    kind: "drop".into(),
+                    message: "every contact is open: the object falls".into(),
+                });
+            } else if !all_open {
+                self.dropped = false;
+            }
+        }
+    }
+
+    /// The contacts' part of the summary (none without contact grasps).
+    fn contact_summary(&self) -> Option<crate::metrics::ContactSummary> {
+        let PlantSim::Constrained(c) = &self.plant else {
+            return None;
+        };
+        let st = c.contact_stats()?;
+        let p = c.plant();
+        Some(crate::metrics::ContactSummary {
+            max_slip_distance: st
+                .arms
+                .iter()
+                .map(|&i| p.contact_status(i).map_or(0.0, |s| s.slip_distance))
+                .collect(),
+            slip_time: st.slip_time,
+            min_friction_margin: st
+                .min_friction_margin
+                .is_finite()
+                .then_some(st.min_friction_margin),
+            contact_lost: st.contact_lost,
+        })
+    }
+
     /// The plant over one period with the held torques; returns the integration result and the
     /// pre-projection drift.
     fn advance(&mut self, t: f64) -> (Result<(), SimError>, f64) {
@@ -1011,6 +1103,7 @@ where
         };
         let (res, drift) = self.advance(t);
         self.joint_stop_events();
+        self.contact_events();
         let internal_force_norm = self.plant_side_terms()?;
         let ek = self.error_kinematics();
         self.record(sinks, t, saturated, drift, internal_force_norm, &ek, false)?;
@@ -1186,6 +1279,9 @@ where
     }
 }
 
+/// Slip start/stop events listed per arm in a summary (further ones are counted in `slip_time`).
+pub const CONTACT_SLIP_EVENTS: usize = 10;
+
 fn make_plant<P: SimPose<D>, const D: usize>(
     s: &Scenario,
     built: &Built,
@@ -1195,10 +1291,11 @@ fn make_plant<P: SimPose<D>, const D: usize>(
     let sim = &s.simulation;
     match sim.plant {
         PlantKind::Constrained => {
-            let p = ConstrainedPlant::new(
+            let p = ConstrainedPlant::with_contacts(
                 built.true_chains.clone(),
                 built.true_object.clone(),
                 built.grasps.clone(),
+                &built.contacts,
                 PlantOptions {
                     gravity: built.gravity,
                     baumgarte_velocity_gain: sim.baumgarte[0],
@@ -1308,6 +1405,7 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         self.metrics
             .acc
             .finish(&mut summary, info.observer.is_some(), info.has_sigma);
+        summary.contact = self.contact_summary();
         summary.scenario = s.name.clone();
         summary.scenario_file = s.path.display().to_string();
         summary.controller = info.name.clone();

@@ -21,7 +21,7 @@ use coop_system::{task_dimension, GraspKind, ObjectKind};
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::{ActuatorFaultKind, FaultSpec, TorqueLimit};
 use crate::integrator::IntegratorKind;
-use crate::scenario::{PlantKind, Scenario, SimulationSpec};
+use crate::scenario::{GraspKindSpec, PlantKind, Scenario, SimulationSpec};
 use crate::ScenarioError;
 
 /// A rejected value: the dotted scenario key and why.
@@ -444,6 +444,7 @@ fn arms(s: &Scenario) -> Result<(), Invalid> {
         if let Some(q) = &a.initial_joints {
             finite(&key("initial_joints"), q)?;
         }
+        contact_keys(s, a)?;
         if let Some(p) = &a.posture {
             for (k, v) in [("kp", p.kp), ("kd", p.kd)] {
                 if !(v.is_finite() && v >= 0.0) {
@@ -457,6 +458,67 @@ fn arms(s: &Scenario) -> Result<(), Invalid> {
                 finite(&key("posture.q"), q)?;
             }
         }
+    }
+    Ok(())
+}
+
+/// An arm's contact keys: `friction` (required with `grasp_kind = "contact"`, finite > 0) and
+/// `torsional_friction` (finite ≥ 0; > 0 is not modelled by the plant), both only on a contact
+/// grasp, which needs the constrained plant.
+fn contact_keys(s: &Scenario, a: &crate::scenario::ArmSpec) -> Result<(), Invalid> {
+    let key = |k: &str| format!("arms.{}.{k}", a.name);
+    let contact = a.grasp_kind == GraspKindSpec::Contact;
+    if !contact {
+        for (k, v) in [
+            ("friction", a.friction),
+            ("torsional_friction", a.torsional_friction),
+        ] {
+            if v.is_some() {
+                return Err(Invalid::new(
+                    key(k),
+                    format!(
+                        "only a contact grasp has friction (grasp_kind = \"contact\"; this arm's is \"{}\")",
+                        coop_system::GraspKind::from(a.grasp_kind).name()
+                    ),
+                ));
+            }
+        }
+        return Ok(());
+    }
+    match a.friction {
+        None => {
+            return Err(Invalid::new(
+                key("friction"),
+                "a contact grasp needs its friction coefficient μ (friction = 0.5, say)",
+            ))
+        }
+        Some(mu) if !(mu.is_finite() && mu > 0.0) => {
+            return Err(Invalid::new(
+                key("friction"),
+                format!("must be a finite number > 0, got {mu}"),
+            ))
+        }
+        Some(_) => {}
+    }
+    if let Some(mt) = a.torsional_friction {
+        if !(mt.is_finite() && mt >= 0.0) {
+            return Err(Invalid::new(
+                key("torsional_friction"),
+                format!("must be a finite number >= 0, got {mt}"),
+            ));
+        }
+        if mt > 0.0 {
+            return Err(Invalid::new(
+                key("torsional_friction"),
+                "torsional friction (a soft finger) is not modelled by the constrained plant yet: only 0 (a point contact) is accepted",
+            ));
+        }
+    }
+    if s.simulation.plant == PlantKind::Reduced {
+        return Err(Invalid::new(
+            key("grasp_kind"),
+            "a contact grasp needs plant = \"constrained\" (the reduced plant holds every grasp bilaterally)",
+        ));
     }
     Ok(())
 }
@@ -519,6 +581,30 @@ fn simulation(s: &Scenario) -> Result<(), Invalid> {
     }
     if let Some(f) = &sim.internal_force {
         finite("simulation.internal_force", f)?;
+    }
+    if let Some(f) = sim.squeeze {
+        if !(f.is_finite() && f >= 0.0) {
+            return Err(Invalid::new(
+                "simulation.squeeze",
+                format!("must be a finite number >= 0 (N), got {f}"),
+            ));
+        }
+        if sim.internal_force.is_some() {
+            return Err(Invalid::new(
+                "simulation.squeeze",
+                "sets the internal force of the contact grasps: give it or simulation.internal_force, not both",
+            ));
+        }
+        if !s
+            .arms
+            .iter()
+            .any(|a| a.grasp_kind == GraspKindSpec::Contact)
+        {
+            return Err(Invalid::new(
+                "simulation.squeeze",
+                "needs contact grasps (grasp_kind = \"contact\"): no arm has one",
+            ));
+        }
     }
     if sim.joint_limits == Some(true) && sim.plant == PlantKind::Reduced {
         return Err(Invalid::new(

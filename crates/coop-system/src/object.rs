@@ -61,6 +61,9 @@ pub struct GraspFrame {
     /// Pose of the grasp frame in the object frame (`object_T_grasp`). Planar objects: translation in
     /// x–y, rotation about z.
     pub pose: Isometry3<f64>,
+    /// Contact normal (object frame, into the object) of a contact grasp on this frame, as the
+    /// file's `normal` gives it; `None`: the default of [`crate::ContactGrasp::default_normal`].
+    pub normal: Option<Vector3<f64>>,
 }
 
 /// A rigid object to be carried, with its grasp frames.
@@ -520,6 +523,8 @@ struct GraspKey {
     angle: Option<f64>,
     #[serde(default)]
     rpy: Option<Vec<f64>>,
+    #[serde(default)]
+    normal: Option<Vec<f64>>,
 }
 
 impl ObjectFile {
@@ -604,9 +609,22 @@ impl ObjectFile {
                     }
                 }
             };
+            let normal = match &g.normal {
+                Some(v) => {
+                    let n = vec3(&format!("grasps.{gname}.normal"), v)?;
+                    if !(n.iter().all(|c| c.is_finite()) && n.norm() > 1e-9) {
+                        return Err(bad(format!(
+                            "grasps.{gname}.normal must be finite and non-zero, got {v:?}"
+                        )));
+                    }
+                    Some(n.normalize())
+                }
+                None => None,
+            };
             grasps.push(GraspFrame {
                 name: gname.clone(),
                 pose: Isometry3::from_parts(Translation3::from(t), rotation),
+                normal,
             });
         }
         let object = Object {
@@ -693,6 +711,7 @@ mod tests {
             grasps: vec![GraspFrame {
                 name: "a".into(),
                 pose: Isometry3::identity(),
+                normal: None,
             }],
         }
     }

@@ -788,6 +788,11 @@ impl ConstrainedPlant {
         self.contacts.get(i)?.as_ref().map(|c| &c.status)
     }
 
+    /// Arm `i`'s contact friction coefficient μ, or `None` (a bilateral grasp).
+    pub fn contact_friction(&self, i: usize) -> Option<f64> {
+        self.contacts.get(i)?.as_ref().map(|c| c.spec.mu)
+    }
+
     /// Arm `i`'s contact point on the object (object frame), where it has moved by slipping.
     pub fn contact_point(&self, i: usize) -> Option<Vector3<f64>> {
         self.contacts.get(i)?.as_ref()?;
