@@ -403,7 +403,7 @@ fn ledger(f: impl Fn(f64) -> f64, seconds: f64, h: f64) -> Ledger {
     }
 }
 
-/// Sliding to rest: the squeeze is below the threshold for 0.2 s (the object slides down between
+/// Sliding to rest: the squeeze is below the threshold for 0.1 s (the object slides down between
 /// the tips), then 1.5 f* (friction stops it). The contacts end sticking at rest, and the energy
 /// ledger closes: ΔT = W_τ + W_env − D with the friction dissipation D = ∫ μ f_n |v_t| dt > 0 (no
 /// energy gained or lost besides).
@@ -411,7 +411,7 @@ fn ledger(f: impl Fn(f64) -> f64, seconds: f64, h: f64) -> Ledger {
 fn sliding_to_rest_closes_the_energy_ledger() {
     let fstar = 0.2 * 9.81 / (2.0 * MU);
     let l = ledger(
-        |t| if t < 0.2 { 0.8 * fstar } else { 1.5 * fstar },
+        |t| if t < 0.1 { 0.8 * fstar } else { 1.5 * fstar },
         1.0,
         1e-4,
     );
@@ -480,7 +480,7 @@ fn a_dropped_object_falls_freely_with_its_energy_kept() {
     assert!(worst_y < 1e-12, "free fall {worst_y:.3e} m");
 }
 
-/// Sliding to rest under step refinement: the squeeze below the threshold for 0.2 s, then 1.5 f*
+/// Sliding to rest under step refinement: the squeeze below the threshold for 0.1 s, then 1.5 f*
 /// (the contacts stop slipping at a time inside some step). The controller's period is fixed
 /// (1 ms) and the plant's step h = 1 ms / k; the object's pose and the joint angles at 0.5 s
 /// converge at first order in h: a slip → stick transition is taken at the end of the step in
@@ -507,7 +507,7 @@ fn sliding_to_rest_converges_at_first_order() {
         let h = period / k as f64;
         for p in 0..500 {
             let t = p as f64 * period;
-            let f = if t < 0.2 { 0.8 * fstar } else { 1.5 * fstar };
+            let f = if t < 0.1 { 0.8 * fstar } else { 1.5 * fstar };
             for i in 0..2 {
                 holder.lambda[i] = f * normals[i] + 0.5 * weight * Vector3::y();
             }

@@ -22,7 +22,8 @@
 //! force), a contact whose normal force pulls opens. After an accepted step
 //! ([`crate::ConstrainedPlant::contact_step`]) the velocity-level transitions follow: a slip whose
 //! relative tangential velocity reversed (or fell below [`STICK_SPEED`]) sticks, with an impulse
-//! that cancels it; an open contact whose tip reached the face moving into it closes, with an
+//! that cancels it; a contact point that slips off the face (farther from its start than half the
+//! object's size) opens; an open contact whose tip reached the face moving into it closes, with an
 //! inelastic frictionless normal impulse; a slipping contact's point moves to the tip's
 //! projection on the face.
 
@@ -195,13 +196,19 @@ pub(crate) struct ContactState {
     pub(crate) n_w: Vector3<f64>,
     /// n · s of the face plane (object frame) the contact point moves in.
     pub(crate) face: f64,
+    /// The contact point at the start (object frame).
+    pub(crate) start: Vector3<f64>,
+    /// How far from `start` the face reaches (m): half the object's size (its bounding box
+    /// diagonal), or unbounded for an object without a size. A contact point that slips beyond it
+    /// leaves the face (the contact opens), and an open contact closes only within it.
+    pub(crate) reach: f64,
     pub(crate) status: ContactStatus,
     /// P_i = B (Cᵀ D_i B)⁻¹ Cᵀ of the current mode (t×t used).
     pub(crate) p: Matrix3<f64>,
 }
 
 impl ContactState {
-    pub(crate) fn new(spec: ContactGrasp, point: Vector3<f64>) -> ContactState {
+    pub(crate) fn new(spec: ContactGrasp, point: Vector3<f64>, reach: f64) -> ContactState {
         ContactState {
             spec,
             mode: ContactMode::Stick,
@@ -210,6 +217,8 @@ impl ContactState {
             step_dir: Vector3::zeros(),
             n_w: spec.normal,
             face: spec.normal.dot(&point),
+            start: point,
+            reach,
             status: ContactStatus {
                 mode: ContactMode::Stick,
                 normal_force: 0.0,

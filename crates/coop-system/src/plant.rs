@@ -768,9 +768,16 @@ impl ConstrainedPlant {
                     ),
                 });
             }
+            let size = self.asm.object.size.norm();
+            let reach = if size > 0.0 {
+                0.5 * size
+            } else {
+                f64::INFINITY
+            };
             states.push(Some(ContactState::new(
                 *c,
                 a.grasp_frame.translation.vector,
+                reach,
             )));
         }
         self.contacts = states;
@@ -847,7 +854,8 @@ impl ConstrainedPlant {
     /// The velocity-level transitions of the contacts after an accepted step (module documentation
     /// of [`crate::contact`]), in place: a slipping contact's point moves to the tip's projection
     /// on the face and it sticks once its tangential velocity reversed or fell below
-    /// [`STICK_SPEED`]; an open contact whose tip reached the face moving into it closes. A contact
+    /// [`STICK_SPEED`], and opens when its point leaves the face (farther from its start than half
+    /// the object's size); an open contact whose tip reached the face moving into it closes. A contact
     /// that sticks or closes takes an inelastic impulse (through the plant's impact solve, joint
     /// stops included) that cancels its relative velocity (closing: the normal one). `true` when an
     /// impulse was applied. Allocation-free.
@@ -911,10 +919,12 @@ impl ConstrainedPlant {
                 c.mode = c.eval;
                 c.step_dir = c.slip_dir;
             }
-            let mut moved = false;
+            let on_face = (tip_o - c.start).norm() <= c.reach;
             match c.mode {
+                ContactMode::Slip if !on_face => c.mode = ContactMode::Open,
                 ContactMode::Slip => {
-                    moved = true;
+                    c.status.slip_distance += (tip_o - s).norm();
+                    a.grasp_frame.translation.vector = tip_o;
                     let speed = v_t.norm();
                     if speed < STICK_SPEED || v_t.dot(&c.step_dir) <= 0.0 {
                         c.mode = ContactMode::Stick;
@@ -923,8 +933,9 @@ impl ConstrainedPlant {
                         c.step_dir = v_t / speed;
                     }
                 }
-                ContactMode::Open if gap <= 0.0 && v_n >= 0.0 => {
-                    moved = true;
+                ContactMode::Open if on_face && gap <= 0.0 && v_n >= 0.0 => {
+                    // The contact re-forms where the tip touches the face (not a slip).
+                    a.grasp_frame.translation.vector = tip_o;
                     impulse = true;
                     let speed = v_t.norm();
                     if speed < STICK_SPEED {
@@ -935,10 +946,6 @@ impl ConstrainedPlant {
                     }
                 }
                 _ => {}
-            }
-            if moved {
-                c.status.slip_distance += (tip_o - s).norm();
-                a.grasp_frame.translation.vector = tip_o;
             }
             c.status.mode = c.mode;
             c.status.slip_speed = v_t.norm();
