@@ -280,3 +280,46 @@ fn user_controller_and_torque_steps_allocate_nothing() {
         assert_eq!(n, 0, "{plant}/{controller}: step_with_torques");
     }
 }
+
+/// Steps with contact grasps (examples/friction_grasp): holding (squeeze 6 N) and slipping
+/// (squeeze 1 N, between the slip's start and the contacts opening) allocate nothing.
+#[test]
+fn steps_with_contact_grasps_allocate_nothing() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/friction_grasp/ctc.toml");
+    for (squeeze, warm, steps) in [(6.0, 100, 500), (1.0, 20, 100)] {
+        let sets = [coop_sim::Override::parse(&format!("simulation.squeeze={squeeze:?}")).unwrap()];
+        let options = coop_sim::LoadOptions {
+            sets: &sets,
+            ..Default::default()
+        };
+        let s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        for _ in 0..warm {
+            sim.step().unwrap();
+        }
+        let n = allocations(|| {
+            for _ in 0..steps {
+                sim.step().unwrap();
+            }
+        });
+        let c = sim.summary().contact.unwrap();
+        eprintln!(
+            "squeeze {squeeze} N: {steps} steps, {n} allocations, slip time {:.3} s",
+            c.slip_time
+        );
+        if squeeze < 2.0 {
+            assert!(
+                c.slip_time > 0.1,
+                "the contacts slipped through the counted steps"
+            );
+            assert!(c.contact_lost.is_none(), "and stayed closed");
+        } else {
+            assert_eq!(c.slip_time, 0.0);
+        }
+        assert_eq!(
+            n, 0,
+            "{steps} steps with contact grasps at squeeze {squeeze} N"
+        );
+    }
+}
