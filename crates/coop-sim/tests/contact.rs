@@ -605,3 +605,121 @@ fn structured_and_dense_solves_agree_with_contacts() {
         }
     }
 }
+
+/// examples/friction_grasp/common.toml with `edit(text)` applied, written to a fresh directory
+/// (paths made absolute), with its object file's `extra` grasp keys; the loader's or the
+/// setup's error text.
+fn scenario_error(name: &str, edit: impl Fn(String) -> String, object_extra: &str) -> String {
+    let root = repo();
+    let ex = root.join("examples/friction_grasp");
+    let d = std::env::temp_dir().join(format!("coop-contact-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let obj = std::fs::read_to_string(root.join("examples/dual_two_link/object.toml")).unwrap();
+    let obj = obj.replace(
+        "[grasps.right]\n",
+        &format!("{object_extra}\n[grasps.right]\n"),
+    );
+    std::fs::write(d.join("object.toml"), obj).unwrap();
+    let text = std::fs::read_to_string(ex.join("common.toml"))
+        .unwrap()
+        .replace("../../robots/", &format!("{}/robots/", root.display()))
+        .replace("\"../dual_two_link/object.toml\"", "\"object.toml\"")
+        .replace("duration = 10.0", "duration = 0.01");
+    let p = d.join("s.toml");
+    std::fs::write(&p, edit(text)).unwrap();
+    let r = coop_sim::Scenario::load(&p, Some("ctc"))
+        .map_err(|e| e.to_string())
+        .and_then(|s| {
+            coop_sim::Simulation::new(&s)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        });
+    match r {
+        Ok(()) => panic!("{name}: accepted"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn contact_keys_are_refused_with_the_key_named() {
+    let once = |from: &'static str, to: &'static str| move |t: String| t.replacen(from, to, 1);
+    let e = scenario_error("nofriction", once("friction = 0.5\n", ""), "");
+    assert!(
+        e.contains("`arms.left.friction`") && e.contains("needs its friction"),
+        "{e}"
+    );
+    let e = scenario_error("zerofriction", once("friction = 0.5", "friction = 0.0"), "");
+    assert!(
+        e.contains("`arms.left.friction`") && e.contains("> 0"),
+        "{e}"
+    );
+    let e = scenario_error(
+        "pointfriction",
+        once("grasp_kind = \"contact\"", "grasp_kind = \"point\""),
+        "",
+    );
+    assert!(
+        e.contains("`arms.left.friction`") && e.contains("only a contact grasp"),
+        "{e}"
+    );
+    let e = scenario_error(
+        "torsion",
+        once(
+            "friction = 0.5",
+            "friction = 0.5\ntorsional_friction = 0.01",
+        ),
+        "",
+    );
+    assert!(
+        e.contains("`arms.left.torsional_friction`") && e.contains("not modelled"),
+        "{e}"
+    );
+    let e = scenario_error(
+        "reduced",
+        once("plant = \"constrained\"", "plant = \"reduced\""),
+        "",
+    );
+    assert!(
+        e.contains("`arms.left.grasp_kind`") && e.contains("constrained"),
+        "{e}"
+    );
+    let e = scenario_error(
+        "both",
+        once(
+            "squeeze = 5.0",
+            "squeeze = 5.0\ninternal_force = [0.0, 0.0, 0.0, 0.0]",
+        ),
+        "",
+    );
+    assert!(
+        e.contains("`simulation.squeeze`") && e.contains("not both"),
+        "{e}"
+    );
+    let e = scenario_error("negative", once("squeeze = 5.0", "squeeze = -1.0"), "");
+    assert!(
+        e.contains("`simulation.squeeze`") && e.contains(">= 0"),
+        "{e}"
+    );
+    let e = scenario_error(
+        "nocontacts",
+        |t: String| t.replace("grasp_kind = \"contact\"\nfriction = 0.5\n", ""),
+        "",
+    );
+    assert!(
+        e.contains("`simulation.squeeze`") && e.contains("no arm has one"),
+        "{e}"
+    );
+    // Both normals along −x (the left one set so, the right one the default): pushing along
+    // them moves the cube.
+    let e = scenario_error("parallel", |t| t, "normal = [-1.0, 0.0]");
+    assert!(
+        e.contains("`simulation.squeeze`") && e.contains("cannot squeeze") && e.contains("`left`"),
+        "{e}"
+    );
+    let e = scenario_error("zeronormal", |t| t, "normal = [0.0, 0.0]");
+    assert!(
+        e.contains("grasps.left.normal") && e.contains("non-zero"),
+        "{e}"
+    );
+}
