@@ -1,7 +1,11 @@
 //! Frictional contact grasps in the constrained plant: the analytic hold/slip threshold of an
 //! object squeezed by two point contacts against gravity (planar and spatial), a passive drop,
 //! sliding to rest with the energy ledger closed, the convergence order under step refinement,
-//! and the bilateral plant untouched by a list of no contacts.
+//! the structured solve against the stacked oracle with contacts, and
+//! the scenario keys' refusals.
+
+// Index loops over the two contacts' arrays at once are the clearest form here.
+#![allow(clippy::needless_range_loop)]
 
 use std::path::PathBuf;
 

@@ -265,7 +265,7 @@ impl ConstrainedPlant {
         self.asm.check_state(q, qd, x0, v0)?;
         if !self.contacts.is_empty() {
             for (m, c) in self.project_mask.iter_mut().zip(&self.contacts) {
-                *m = c.as_ref().is_none_or(|c| c.mode == ContactMode::Stick);
+                *m = c.as_ref().map_or(true, |c| c.mode == ContactMode::Stick);
             }
         }
         self.projection
