@@ -95,6 +95,8 @@ pub struct McapSink {
     lumped: Option<SignalChannel>,
     /// `/controller/signals` and its field count, when the controller declares signals.
     signals: Option<(SignalChannel, usize)>,
+    /// `/contacts`, with contact grasps.
+    contacts: Option<SignalChannel>,
     err: [f64; 6],
 }
 
@@ -118,6 +120,11 @@ impl McapSink {
             true => Some(lumped_channel(&mut log, space)?),
             false => None,
         };
+        let contact_arms = sim.contact_arm_names();
+        let contacts = match contact_arms.is_empty() {
+            true => None,
+            false => Some(contacts_channel(&mut log, &contact_arms)?),
+        };
         let names = sim.controller_signal_names();
         let signals = match names.is_empty() {
             true => None,
@@ -133,6 +140,7 @@ impl McapSink {
             poses: vec![Isometry3::identity(); total],
             links,
             lumped,
+            contacts,
             signals,
             err: [0.0; 6],
         })
@@ -224,6 +232,9 @@ impl McapSink {
         }
         l.grasp_forces(tn, s.grasp_forces).map_err(out_err)?;
         l.internal_forces(tn, s.internal_forces).map_err(out_err)?;
+        if let Some(ch) = &self.contacts {
+            l.logger().log_signal(ch, tn, s.contacts).map_err(out_err)?;
+        }
         if self.frames {
             self.write_frames(tn, &s.pose_isometry, s.system)?;
         }
@@ -242,6 +253,27 @@ fn lumped_channel(log: &mut RunLog, space: ObjectSpace) -> Result<SignalChannel,
                 .group("estimate", axes)
                 .group("lumped", axes)
                 .group("error", axes),
+        )
+        .map_err(out_err)
+}
+
+/// Topic of the contact grasps' forces and modes (`coop.ContactForces`), with contact grasps.
+pub const CONTACTS_TOPIC: &str = "/contacts";
+
+fn contacts_channel(log: &mut RunLog, arms: &[String]) -> Result<SignalChannel, SimError> {
+    let mut layout = coop_log::SignalLayout::new();
+    for a in arms {
+        layout = layout.group(
+            a,
+            &["normal_force", "tangential_force", "slip_speed", "mode"],
+        );
+    }
+    log.logger()
+        .add_signal(
+            CONTACTS_TOPIC,
+            "coop.ContactForces",
+            "Each contact grasp at the sample: normal force f_n (N), tangential force |f_t| (N), slip speed of the tip on the face (m/s), mode (0 stick, 1 slip, 2 open).",
+            &layout,
         )
         .map_err(out_err)
 }

@@ -92,6 +92,10 @@ pub struct StepView<'a> {
     pub constraint_violation: f64,
     /// Largest grasp velocity violation.
     pub velocity_violation: f64,
+    /// The contact grasps at the sample, four numbers each in arm order: normal force f_n (N),
+    /// tangential force ‖f_t‖ (N), slip speed (m/s), mode (0 stick, 1 slip, 2 open); empty
+    /// without contact grasps.
+    pub contacts: &'a [f64],
     /// Events raised since the previous step (start warnings at step 0, faults, saturation).
     pub events: &'a [Event],
     /// The controller's own signals of the step, in the order of
@@ -440,6 +444,17 @@ impl Simulation {
         self.engine.signal_names()
     }
 
+    /// The arms whose grasps are frictional contacts (`grasp_kind = "contact"`), in arm order:
+    /// the order of [`StepView::contacts`].
+    pub fn contact_arm_names(&self) -> Vec<String> {
+        self.scenario
+            .arms
+            .iter()
+            .filter(|a| a.grasp_kind == crate::scenario::GraspKindSpec::Contact)
+            .map(|a| a.name.clone())
+            .collect()
+    }
+
     /// Whether the controller runs a disturbance observer.
     pub fn has_observer(&self) -> bool {
         self.engine.state().has_observer
@@ -589,6 +604,8 @@ enum PlantSim<P, const D: usize> {
 
 /// Buffers of one step, preallocated.
 struct StepBuffers {
+    /// [`StepView::contacts`].
+    contacts: Vec<f64>,
     fd: Vec<f64>,
     theta: DVector<f64>,
     fint: Vec<f64>,
@@ -693,6 +710,7 @@ where
         let nx = x.len();
         let nq = ctl.nominal.total_dof();
         let nb = ctl.nominal.total_task_dim();
+        let contact_count = built.contacts.iter().flatten().count();
         let delay = MeasurementDelay::new(delay_periods as u64, [nq, nq, P::FLAT, D]);
         let metrics = Metrics {
             acc: Accumulator::new(
@@ -721,6 +739,7 @@ where
                 fd: vec![0.0; D],
                 theta: DVector::zeros(D),
                 fint: vec![0.0; nb],
+                contacts: vec![0.0; 4 * contact_count],
                 tau_arms: dofs.iter().map(|&n| DVector::zeros(n)).collect(),
                 tau: vec![0.0; nq],
                 cmd: vec![0.0; nq],
@@ -1190,6 +1209,24 @@ where
             PlantSim::Constrained(c) => &c.sample,
             PlantSim::Reduced(r) => &r.sample,
         };
+        if let PlantSim::Constrained(c) = &self.plant {
+            if let Some(st) = c.contact_stats() {
+                for (k, &i) in st.arms.iter().enumerate() {
+                    if let Some(cs) = c.plant().contact_status(i) {
+                        self.buf.contacts[4 * k..4 * k + 4].copy_from_slice(&[
+                            cs.normal_force,
+                            cs.tangential_force,
+                            cs.slip_speed,
+                            match cs.mode {
+                                coop_system::ContactMode::Stick => 0.0,
+                                coop_system::ContactMode::Slip => 1.0,
+                                coop_system::ContactMode::Open => 2.0,
+                            },
+                        ]);
+                    }
+                }
+            }
+        }
         let r = &self.ctl.reference;
         r.pose.write_flat(&mut self.buf.ref_pose);
         let sig = &self.ctl.signals;
@@ -1224,6 +1261,7 @@ where
             internal_force_norm,
             constraint_violation: sample.constraint_violation.max(drift),
             velocity_violation: sample.velocity_violation,
+            contacts: &self.buf.contacts,
             events: &self.events[self.events_seen..],
             controller_signals: match &self.user {
                 Some(u) => u.signals(),
