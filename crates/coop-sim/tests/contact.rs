@@ -727,3 +727,56 @@ fn contact_keys_are_refused_with_the_key_named() {
         "{e}"
     );
 }
+
+/// What a run with contact grasps reports (examples/friction_grasp, CTC): held at 6 N nothing
+/// slips; at 1 N the contacts slip from the first step, open, and the object drops — as events
+/// and summary fields, which a run without contacts does not have.
+#[test]
+fn contact_runs_report_slip_opening_and_drop() {
+    let file = repo().join("examples/friction_grasp/ctc.toml");
+    let run = |f: f64| {
+        let sets = [coop_sim::Override::parse(&format!("simulation.squeeze={f:?}")).unwrap()];
+        let options = coop_sim::LoadOptions {
+            sets: &sets,
+            ..Default::default()
+        };
+        let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        s.simulation.duration = 2.0;
+        coop_sim::run_scenario(&s, coop_sim::RunOptions::default())
+            .unwrap()
+            .summary
+    };
+    let held = run(6.0);
+    assert!(held.ok, "{:?}", held.reason);
+    let c = held.contact.clone().unwrap();
+    assert_eq!(c.max_slip_distance, vec![0.0, 0.0]);
+    assert_eq!((c.slip_time, c.contact_lost), (0.0, None));
+    assert!(c.min_friction_margin.unwrap() > 0.3, "{c:?}");
+    let dropped = run(1.0);
+    assert!(!dropped.ok);
+    let kinds: Vec<&str> = dropped.events.iter().map(|e| e.kind.as_str()).collect();
+    for k in ["slip_start", "contact_open", "drop"] {
+        assert!(kinds.contains(&k), "{k} in {kinds:?}");
+    }
+    let c = dropped.contact.clone().unwrap();
+    assert!(c.max_slip_distance.iter().all(|&d| d > 0.05), "{c:?}");
+    assert!(c.slip_time > 0.1 && c.contact_lost.is_some(), "{c:?}");
+    let json = serde_json::to_value(&dropped).unwrap();
+    assert!(json.get("slip_time").is_some() && json.get("contact").is_none());
+    // Without contact grasps the summary has none of these fields.
+    let s = coop_sim::Scenario::load(repo().join("examples/dual_two_link/ctc.toml"), None).unwrap();
+    let mut s = s;
+    s.simulation.duration = 0.1;
+    let plain = coop_sim::run_scenario(&s, coop_sim::RunOptions::default())
+        .unwrap()
+        .summary;
+    let json = serde_json::to_value(&plain).unwrap();
+    for k in [
+        "max_slip_distance",
+        "slip_time",
+        "min_friction_margin",
+        "contact_lost",
+    ] {
+        assert!(json.get(k).is_none(), "{k} in a summary without contacts");
+    }
+}
