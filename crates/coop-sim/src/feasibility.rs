@@ -531,6 +531,28 @@ fn place_at_start<P: SimPose<D>, const D: usize>(
             with_posture.join(", ")
         ));
     }
+    // `simulation.squeeze` as `coop run` sets it (setup::squeeze_setpoint at the start pose), so
+    // that a squeeze the normals cannot make is refused here too and the torque sweep includes it.
+    if let (Some(f), true) = (s.simulation.squeeze, all) {
+        let zeros_q = vec![0.0; q.len()];
+        let zeros_v = vec![0.0; D];
+        let set = sys
+            .update(&q, &zeros_q, &x_start, &zeros_v)
+            .map_err(|e| e.to_string())
+            .and_then(|_| {
+                crate::setup::squeeze_setpoint(s, sys, &x_start, f).map_err(|e| e.to_string())
+            })
+            .and_then(|f_int| sys.set_internal_force(&f_int).map_err(|e| e.to_string()));
+        match set {
+            Ok(()) => r.ok_(format!(
+                "squeeze {f} N along the contact normals is an internal force (in the torque sweep)"
+            )),
+            Err(e) => {
+                r.fail(e);
+                return None;
+            }
+        }
+    }
     Some(q)
 }
 

@@ -632,17 +632,25 @@ fn scenario_error(name: &str, edit: impl Fn(String) -> String, object_extra: &st
         .replace("duration = 10.0", "duration = 0.01");
     let p = d.join("s.toml");
     std::fs::write(&p, edit(text)).unwrap();
-    let r = coop_sim::Scenario::load(&p, Some("ctc"))
-        .map_err(|e| e.to_string())
-        .and_then(|s| {
-            coop_sim::Simulation::new(&s)
-                .map(|_| ())
-                .map_err(|e| e.to_string())
-        });
-    match r {
+    let loaded = coop_sim::Scenario::load(&p, Some("ctc"));
+    let r = loaded.as_ref().map_err(|e| e.to_string()).and_then(|s| {
+        coop_sim::Simulation::new(s)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
+    let e = match r {
         Ok(()) => panic!("{name}: accepted"),
         Err(e) => e,
+    };
+    // `coop check` refuses what `coop run` refuses.
+    if let Ok(s) = &loaded {
+        let f = coop_sim::feasibility::check(s, 20).unwrap();
+        assert!(
+            f.problems > 0,
+            "{name}: coop check passed what coop run refuses: {e}"
+        );
     }
+    e
 }
 
 #[test]
