@@ -726,7 +726,8 @@ impl ConstrainedPlant {
         true
     }
 
-    /// Makes arm grasps frictional contacts ([`crate::contact`]): `contacts[i]` for arm i, `None`
+    /// Makes arm grasps frictional contacts ([`ContactGrasp`], solved as docs/simulation.md, "Contact
+    /// grasps", describes): `contacts[i]` for arm i, `None`
     /// bilateral. Every contact starts sticking at its grasp point. An empty list (or all `None`)
     /// is the bilateral plant as it was. Errors: a list whose length is not the arm count, a
     /// contact on a rigid grasp, torsional friction (not modelled by the plant).
@@ -852,7 +853,7 @@ impl ConstrainedPlant {
     }
 
     /// The velocity-level transitions of the contacts after an accepted step (module documentation
-    /// of [`crate::contact`]), in place: a slipping contact's point moves to the tip's projection
+    /// of the `contact` module, docs/simulation.md "Contact grasps"), in place: a slipping contact's point moves to the tip's projection
     /// on the face and it sticks once its tangential velocity reversed or fell below
     /// [`STICK_SPEED`], and opens when its point leaves the face (farther from its start than half
     /// the object's size); an open contact whose tip reached the face moving into it closes. A contact
