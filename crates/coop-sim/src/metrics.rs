@@ -24,11 +24,22 @@ pub enum EventKind {
     JointLimit,
     /// The run was stopped by its caller (`Simulation::stop`).
     Stopped,
+    /// A contact grasp started to slip (its force left the friction cone).
+    SlipStart,
+    /// A slipping contact grasp stuck again.
+    SlipStop,
+    /// A contact grasp opened (its normal force would pull).
+    ContactOpen,
+    /// An open contact grasp closed again.
+    ContactClose,
+    /// Every contact grasp is open: the object falls.
+    Drop,
 }
 
 impl EventKind {
     /// The name in summary.json and the `/events` text: `singularity`, `saturation`, `fault`,
-    /// `divergence`, `controller`, `redundancy`, `joint_limit`, `stopped`.
+    /// `divergence`, `controller`, `redundancy`, `joint_limit`, `stopped`, `slip_start`,
+    /// `slip_stop`, `contact_open`, `contact_close`, `drop`.
     pub fn name(self) -> &'static str {
         match self {
             EventKind::Singularity => "singularity",
@@ -39,13 +50,26 @@ impl EventKind {
             EventKind::Redundancy => "redundancy",
             EventKind::JointLimit => "joint_limit",
             EventKind::Stopped => "stopped",
+            EventKind::SlipStart => "slip_start",
+            EventKind::SlipStop => "slip_stop",
+            EventKind::ContactOpen => "contact_open",
+            EventKind::ContactClose => "contact_close",
+            EventKind::Drop => "drop",
         }
     }
 
     /// True for the kinds that warn (the run goes on as configured), false for those that report
     /// an error or a stop.
     pub fn is_warning(self) -> bool {
-        matches!(self, EventKind::Saturation | EventKind::Redundancy)
+        matches!(
+            self,
+            EventKind::Saturation
+                | EventKind::Redundancy
+                | EventKind::SlipStart
+                | EventKind::SlipStop
+                | EventKind::ContactOpen
+                | EventKind::ContactClose
+        )
     }
 }
 
@@ -164,6 +188,25 @@ pub struct Summary {
     pub mcap: Option<String>,
     /// Messages written to the MCAP file.
     pub mcap_messages: u64,
+    /// What the contact grasps did (`grasp_kind = "contact"`; the fields are absent from the
+    /// summaries of runs without contacts).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactSummary>,
+}
+
+/// The contact grasps' part of a [`Summary`] (flattened into it).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContactSummary {
+    /// Distance each contact point moved on the object by slipping, m (the contact grasps in arm
+    /// order).
+    pub max_slip_distance: Vec<f64>,
+    /// Time during which at least one contact slipped, s (counted per plant step).
+    pub slip_time: f64,
+    /// Smallest (μ f_n − ‖f_t‖) / (μ f_n) over time and the closed contacts (1: no tangential
+    /// force, 0: at the cone's edge); null if no contact ever pressed.
+    pub min_friction_margin: Option<f64>,
+    /// First time a contact opened (s), or null.
+    pub contact_lost: Option<f64>,
 }
 
 impl Summary {
@@ -326,6 +369,7 @@ impl Summary {
             reason: None,
             mcap: None,
             mcap_messages: 0,
+            contact: None,
         }
     }
 }
@@ -600,6 +644,11 @@ mod tests {
             EventKind::Redundancy,
             EventKind::JointLimit,
             EventKind::Stopped,
+            EventKind::SlipStart,
+            EventKind::SlipStop,
+            EventKind::ContactOpen,
+            EventKind::ContactClose,
+            EventKind::Drop,
         ] {
             let json = serde_json::to_string(&kind).unwrap();
             assert_eq!(json, format!("\"{}\"", kind.name()));

@@ -95,6 +95,10 @@ pub struct StepView<'a> {
     pub constraint_violation: f64,
     /// Largest grasp velocity violation.
     pub velocity_violation: f64,
+    /// The contact grasps at the sample, four numbers each in arm order: normal force f_n (N),
+    /// tangential force ‖f_t‖ (N), slip speed (m/s), mode (0 stick, 1 slip, 2 open); empty
+    /// without contact grasps.
+    pub contacts: &'a [f64],
     /// Events raised since the previous step (start warnings at step 0, faults, saturation).
     pub events: &'a [Event],
     /// The controller's own signals of the step, in the order of
@@ -448,6 +452,17 @@ impl Simulation {
         self.engine.signal_names()
     }
 
+    /// The arms whose grasps are frictional contacts (`grasp_kind = "contact"`), in arm order:
+    /// the order of [`StepView::contacts`].
+    pub fn contact_arm_names(&self) -> Vec<String> {
+        self.scenario
+            .arms
+            .iter()
+            .filter(|a| a.grasp_kind == crate::scenario::GraspKindSpec::Contact)
+            .map(|a| a.name.clone())
+            .collect()
+    }
+
     /// Whether the controller runs a disturbance observer.
     pub fn has_observer(&self) -> bool {
         self.engine.state().has_observer
@@ -597,6 +612,8 @@ enum PlantSim<P, const D: usize> {
 
 /// Buffers of one step, preallocated.
 struct StepBuffers {
+    /// [`StepView::contacts`].
+    contacts: Vec<f64>,
     fd: Vec<f64>,
     theta: DVector<f64>,
     fint: Vec<f64>,
@@ -640,6 +657,10 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     events_seen: usize,
     stop_reason: Option<String>,
     saturation_reported: bool,
+    /// Slip start/stop events seen per arm ([`Self::contact_events`]).
+    slip_events: Vec<usize>,
+    /// Every contact is open (a `drop` event was recorded).
+    dropped: bool,
     k: u64,
     steps: u64,
     dt: f64,
@@ -697,6 +718,7 @@ where
         let nx = x.len();
         let nq = ctl.nominal.total_dof();
         let nb = ctl.nominal.total_task_dim();
+        let contact_count = built.contacts.iter().flatten().count();
         let delay = MeasurementDelay::new(delay_periods as u64, [nq, nq, P::FLAT, D]);
         let metrics = Metrics {
             acc: Accumulator::new(
@@ -725,6 +747,7 @@ where
                 fd: vec![0.0; D],
                 theta: DVector::zeros(D),
                 fint: vec![0.0; nb],
+                contacts: vec![0.0; 4 * contact_count],
                 tau_arms: dofs.iter().map(|&n| DVector::zeros(n)).collect(),
                 tau: vec![0.0; nq],
                 cmd: vec![0.0; nq],
@@ -743,6 +766,8 @@ where
             events_seen: 0,
             stop_reason: None,
             saturation_reported: false,
+            slip_events: vec![0; s.arms.len()],
+            dropped: false,
             k: 0,
             steps,
             dt,
@@ -966,6 +991,88 @@ where
         }
     }
 
+    /// Events for the contacts' mode changes of the period: `slip_start`, `slip_stop`,
+    /// `contact_open`, `contact_close`, and `drop` when every contact is open. Slip starts and
+    /// stops are listed for their first [`CONTACT_SLIP_EVENTS`] occurrences per arm (a contact at
+    /// the cone's edge can change every step); `slip_time` and `max_slip_distance` count them all.
+    fn contact_events(&mut self) {
+        let PlantSim::Constrained(c) = &mut self.plant else {
+            return;
+        };
+        let Some(changes) = c.take_contact_changes() else {
+            return;
+        };
+        use coop_system::ContactMode as M;
+        let mut last_t = 0.0;
+        for (i, from, to, t) in changes {
+            last_t = t;
+            let arm = &self.arm_names[i];
+            let (kind, message) = match (from, to) {
+                (_, M::Open) => (
+                    EventKind::ContactOpen,
+                    format!("arm `{arm}`'s contact opened (its normal force would pull)"),
+                ),
+                (M::Open, _) => (
+                    EventKind::ContactClose,
+                    format!("arm `{arm}`'s contact closed ({})", to.name()),
+                ),
+                (_, M::Slip) => (
+                    EventKind::SlipStart,
+                    format!(
+                        "arm `{arm}`'s contact started to slip (its force left the friction cone)"
+                    ),
+                ),
+                _ => (
+                    EventKind::SlipStop,
+                    format!("arm `{arm}`'s contact stopped slipping"),
+                ),
+            };
+            if matches!(kind, EventKind::SlipStart | EventKind::SlipStop) {
+                let n = &mut self.slip_events[i];
+                *n += 1;
+                if *n > CONTACT_SLIP_EVENTS {
+                    continue;
+                }
+            }
+            self.events.push(Event { t, kind, message });
+        }
+        if let Some(st) = c.contact_stats() {
+            let all_open = st.modes.iter().all(|&m| m == M::Open);
+            if all_open && !self.dropped {
+                self.dropped = true;
+                self.events.push(Event {
+                    t: last_t,
+                    kind: EventKind::Drop,
+                    message: "every contact is open: the object falls".into(),
+                });
+            } else if !all_open {
+                self.dropped = false;
+            }
+        }
+    }
+
+    /// The contacts' part of the summary (none without contact grasps).
+    fn contact_summary(&self) -> Option<crate::metrics::ContactSummary> {
+        let PlantSim::Constrained(c) = &self.plant else {
+            return None;
+        };
+        let st = c.contact_stats()?;
+        let p = c.plant();
+        Some(crate::metrics::ContactSummary {
+            max_slip_distance: st
+                .arms
+                .iter()
+                .map(|&i| p.contact_status(i).map_or(0.0, |s| s.slip_distance))
+                .collect(),
+            slip_time: st.slip_time,
+            min_friction_margin: st
+                .min_friction_margin
+                .is_finite()
+                .then_some(st.min_friction_margin),
+            contact_lost: st.contact_lost,
+        })
+    }
+
     /// The plant over one period with the held torques; returns the integration result and the
     /// pre-projection drift.
     fn advance(&mut self, t: f64) -> (Result<(), SimError>, f64) {
@@ -1019,6 +1126,7 @@ where
         };
         let (res, drift) = self.advance(t);
         self.joint_stop_events();
+        self.contact_events();
         let internal_force_norm = self.plant_side_terms()?;
         let ek = self.error_kinematics();
         self.record(sinks, t, saturated, drift, internal_force_norm, &ek, false)?;
@@ -1105,6 +1213,24 @@ where
             PlantSim::Constrained(c) => &c.sample,
             PlantSim::Reduced(r) => &r.sample,
         };
+        if let PlantSim::Constrained(c) = &self.plant {
+            if let Some(st) = c.contact_stats() {
+                for (k, &i) in st.arms.iter().enumerate() {
+                    if let Some(cs) = c.plant().contact_status(i) {
+                        self.buf.contacts[4 * k..4 * k + 4].copy_from_slice(&[
+                            cs.normal_force,
+                            cs.tangential_force,
+                            cs.slip_speed,
+                            match cs.mode {
+                                coop_system::ContactMode::Stick => 0.0,
+                                coop_system::ContactMode::Slip => 1.0,
+                                coop_system::ContactMode::Open => 2.0,
+                            },
+                        ]);
+                    }
+                }
+            }
+        }
         let r = &self.ctl.reference;
         r.pose.write_flat(&mut self.buf.ref_pose);
         let sig = &self.ctl.signals;
@@ -1139,6 +1265,7 @@ where
             internal_force_norm,
             constraint_violation: sample.constraint_violation.max(drift),
             velocity_violation: sample.velocity_violation,
+            contacts: &self.buf.contacts,
             events: &self.events[self.events_seen..],
             controller_signals: match &self.user {
                 Some(u) => u.signals(),
@@ -1194,6 +1321,9 @@ where
     }
 }
 
+/// Slip start/stop events listed per arm in a summary (further ones are counted in `slip_time`).
+pub const CONTACT_SLIP_EVENTS: usize = 10;
+
 fn make_plant<P: SimPose<D>, const D: usize>(
     s: &Scenario,
     built: &Built,
@@ -1203,10 +1333,11 @@ fn make_plant<P: SimPose<D>, const D: usize>(
     let sim = &s.simulation;
     match sim.plant {
         PlantKind::Constrained => {
-            let p = ConstrainedPlant::new(
+            let p = ConstrainedPlant::with_contacts(
                 built.true_chains.clone(),
                 built.true_object.clone(),
                 built.grasps.clone(),
+                &built.contacts,
                 PlantOptions {
                     gravity: built.gravity,
                     baumgarte_velocity_gain: sim.baumgarte[0],
@@ -1324,6 +1455,7 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         self.metrics
             .acc
             .finish(&mut summary, info.observer.is_some(), info.has_sigma);
+        summary.contact = self.contact_summary();
         summary.scenario = s.name.clone();
         summary.scenario_file = s.path.display().to_string();
         summary.controller = info.name.clone();
