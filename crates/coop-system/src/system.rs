@@ -771,11 +771,26 @@ impl CooperativeSystem {
         dist.internal_force.copy_from(&dist.grasp_forces);
         dist.internal_force
             .gemv(-1.0, &dist.pseudo_inverse, &self.vd, 1.0);
+        self.arm_torques(None);
+        Ok(&self.dist)
+    }
+
+    /// The per-arm torque map of the distribution into `joint_torques`:
+    /// `τ_i = J_iᵀ f_i + (I − J_iᵀ J̄_iᵀ) τ_posture,i`, `τ_posture,i = kp (q_posture − q) − kd q̇`
+    /// (redundant arms with a posture task), with f the stacked task-space forces `force` (n̄), or
+    /// the distribution's `grasp_forces` when None.
+    pub(crate) fn arm_torques(&mut self, force: Option<&DVector<f64>>) {
+        let Distribution {
+            grasp_forces,
+            joint_torques,
+            ..
+        } = &mut self.dist;
+        let force = force.unwrap_or(grasp_forces);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
             let am = &self.arm_models[i];
-            let mut tau = dist.joint_torques.rows_mut(o, n);
-            tau.gemv_tr(1.0, &am.jacobian, &dist.grasp_forces.rows(r, t), 0.0);
+            let mut tau = joint_torques.rows_mut(o, n);
+            tau.gemv_tr(1.0, &am.jacobian, &force.rows(r, t), 0.0);
             if am.redundant {
                 if let Some(Some(p)) = self.options.posture.get(i) {
                     let s = &mut self.scratch[i];
@@ -786,7 +801,6 @@ impl CooperativeSystem {
                 }
             }
         }
-        Ok(&self.dist)
     }
 
     /// `vd2 = u` and `vnb = f_int + h` for [`Self::distribute`] (h: the arms' own task-space

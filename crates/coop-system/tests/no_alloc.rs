@@ -93,6 +93,7 @@ fn hot_paths_do_not_allocate() {
         let options = coop_system::QpDistributionOptions {
             objective: coop_system::QpObjective::TrackInternal,
             contacts: Vec::new(),
+            normal_force: [0.0, f64::INFINITY],
             tau_min: Vec::new(),
             tau_max: vec![1e3; sys.total_dof()],
             settings: coop_system::WrenchQpSettings::default(),

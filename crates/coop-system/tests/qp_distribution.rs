@@ -13,6 +13,7 @@ fn options(objective: QpObjective) -> QpDistributionOptions {
     QpDistributionOptions {
         objective,
         contacts: Vec::new(),
+        normal_force: [0.0, f64::INFINITY],
         tau_min: Vec::new(),
         tau_max: Vec::new(),
         settings: WrenchQpSettings::default(),

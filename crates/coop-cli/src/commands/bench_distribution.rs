@@ -139,6 +139,7 @@ fn qp_options(sys: &CooperativeSystem, args: &BenchDistributionArgs) -> QpDistri
             Objective::TrackInternal => QpObjective::TrackInternal,
         },
         contacts,
+        normal_force: [0.0, f64::INFINITY],
         tau_min,
         tau_max,
         settings: WrenchQpSettings::default(),

@@ -58,8 +58,12 @@ pub struct QpContact {
 pub struct QpDistributionOptions {
     /// The objective.
     pub objective: QpObjective,
-    /// Per arm, a contact or none (bilateral); empty = every grasp bilateral.
+    /// Per arm, a contact given in the program's own terms, or None: the arm's grasp as the system
+    /// holds it ([`CooperativeSystem::qp_contacts`]); empty = None for every arm.
     pub contacts: Vec<Option<QpContact>>,
+    /// Normal-force bounds `[f_min, f_max]` (N; `f_max` may be `+∞`) of the system's own contact
+    /// grasps ([`CooperativeSystem::qp_contacts`]); a contact in `contacts` carries its own.
+    pub normal_force: [f64; 2],
     /// Joint-torque bounds, flat (Σ n_i, arm by arm), N m; empty = none. `±∞` = that side none.
     pub tau_min: Vec<f64>,
     /// Upper joint-torque bounds, flat; empty = none.
@@ -94,6 +98,8 @@ pub struct QpStepReport {
 pub struct QpDistributor {
     qp: WrenchQp,
     options: QpDistributionOptions,
+    /// Per arm, the contact the program has for it (None: bilateral).
+    contacts: Vec<Option<QpContact>>,
     h: DVector<f64>,
     lambda: DVector<f64>,
     /// Per arm, the weight of force and of torque coordinates (least squeeze).
@@ -114,6 +120,10 @@ impl QpDistributor {
     pub fn program(&self) -> &WrenchQp {
         &self.qp
     }
+    /// Per arm, the contact the program has for its grasp (None: bilateral).
+    pub fn contacts(&self) -> &[Option<QpContact>] {
+        &self.contacts
+    }
 }
 
 /// Force and torque coordinates of a grasp.
@@ -127,6 +137,29 @@ fn layout(object: ObjectKind, grasp: GraspKind) -> (usize, usize) {
 }
 
 impl CooperativeSystem {
+    /// Per arm, the grasp as the distribution program sees it: a contact (normal, friction cone,
+    /// normal-force bounds) or None for a bilateral grasp, which carries any wrench. `given` (one
+    /// per arm, or empty) overrides an arm's grasp with a contact in the program's own terms;
+    /// `normal_force` = `[f_min, f_max]` bounds the system's own contact grasps.
+    pub fn qp_contacts(
+        &self,
+        given: &[Option<QpContact>],
+        normal_force: [f64; 2],
+    ) -> Vec<Option<QpContact>> {
+        let _ = normal_force; // read by the contact grasps' cones
+        self.asm
+            .arms
+            .iter()
+            .enumerate()
+            .map(|(i, a)| match given.get(i) {
+                Some(Some(c)) => Some(c.clone()),
+                _ => match a.grasp.kind {
+                    GraspKind::Point | GraspKind::Rigid => None,
+                },
+            })
+            .collect()
+    }
+
     /// Builds the distribution program for this system. Errors: option vectors of the wrong
     /// length, a contact normal that is not a unit vector (or not in the plane of a planar
     /// object), impossible cone or bound values.
@@ -158,6 +191,13 @@ impl CooperativeSystem {
                 });
             }
         }
+        let [f_min, f_max] = options.normal_force;
+        if !(f_min.is_finite() && f_min >= 0.0 && f_max > f_min) {
+            return Err(bad(
+                "normal-force bounds",
+                format!("need 0 ≤ f_min < f_max, got {f_min} and {f_max}"),
+            ));
+        }
         let kind = asm.object.kind;
         let ob = &asm.object;
         let gyration2 = match kind {
@@ -171,11 +211,12 @@ impl CooperativeSystem {
             ));
         }
         let share_sum: f64 = self.load_share.iter().sum();
+        let contacts = self.qp_contacts(&options.contacts, options.normal_force);
         let mut grasps = Vec::with_capacity(m);
         let mut weights = Vec::with_capacity(m);
         for (i, a) in asm.arms.iter().enumerate() {
             let (force_dim, torque_dim) = layout(kind, a.grasp.kind);
-            let contact = options.contacts.get(i).and_then(|c| c.as_ref());
+            let contact = contacts[i].as_ref();
             let cone = match contact {
                 None => GraspCone::Bilateral,
                 Some(c) => {
@@ -227,6 +268,7 @@ impl CooperativeSystem {
         Ok(QpDistributor {
             qp,
             options,
+            contacts,
             h: DVector::zeros(nb),
             lambda: DVector::zeros(nb),
             weights,
@@ -302,26 +344,19 @@ impl CooperativeSystem {
             }
         }
         // Torque maps: τ_i = J_iᵀ λ_i + b_i, b_i = J_iᵀ h_i + τ_posture,i (into joint_torques).
+        self.arm_torques(Some(&qp.h));
+        let dist = &mut self.dist;
+        let data = &mut qp.qp.data;
         for (i, a) in self.asm.arms.iter().enumerate() {
-            let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
+            let (o, n) = (a.joint_offset, a.dof);
             let am = &self.arm_models[i];
-            let mut tau = dist.joint_torques.rows_mut(o, n);
-            tau.gemv_tr(1.0, &am.jacobian, &qp.h.rows(r, t), 0.0);
-            if am.redundant {
-                if let Some(Some(p)) = self.options.posture.get(i) {
-                    let s = &mut self.scratch[i];
-                    for k in 0..n {
-                        s.vn[k] = p.kp * (p.q[k] - self.q[o + k]) - p.kd * self.qd[o + k];
-                    }
-                    am.add_null_space_torque(&s.vn, &mut s.vt, &mut tau);
-                }
-            }
             data.torque_jacobians[i].copy_from(&am.jacobian);
             data.torque_offsets[i].copy_from(&dist.joint_torques.rows(o, n));
-            if let Some(Some(c)) = qp.options.contacts.get(i) {
+            if let Some(c) = &qp.contacts[i] {
                 data.normals[i] = self.scratch[i].target.rotation * c.normal;
             }
         }
+        let md = &self.model;
         let sol = qp.qp.solve()?;
         let solved = matches!(
             sol.status,
