@@ -9,7 +9,7 @@
 
 use coop_control::{Controller, ObjectState, ReferenceSample, Signals, Trajectory};
 use coop_dynamics::{jacobian, Workspace};
-use coop_system::{grasp_error, CooperativeSystem, ObjectKind, SystemError};
+use coop_system::{grasp_error, CooperativeSystem, ObjectKind, QpDistributor, SystemError};
 use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::controllers::{build_controller, ControllerInfo};
@@ -58,6 +58,10 @@ pub(crate) struct ControlCore<P: SimPose<D>, const D: usize> {
     pub signals: Signals<D>,
     /// Joint torques of the last step (flat, arm order), before faults and limits.
     pub tau: Vec<f64>,
+    /// The distribution program (`[distribution] kind = "qp"`), None for the pseudo-inverse.
+    qp: Option<QpDistributor>,
+    /// Whether the program ran in the last step (not in one whose torques came from elsewhere).
+    qp_ran: bool,
 }
 
 impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
@@ -75,6 +79,17 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             .sample(0.0)
             .map_err(|e| SimError::Control(format!("reference: {e}")))?;
         let nq = nominal.total_dof();
+        let qp = match s
+            .distribution
+            .qp_options(&nominal, s.faults.torque_limit.as_ref())
+        {
+            Some(options) => Some(
+                nominal
+                    .qp_distributor(options)
+                    .map_err(|e| SimError::Config(format!("[distribution]: {e}")))?,
+            ),
+            None => None,
+        };
         let core = ControlCore {
             nominal,
             controller,
@@ -86,6 +101,8 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             u: SVector::zeros(),
             signals: Signals::default(),
             tau: vec![0.0; nq],
+            qp,
+            qp_ran: false,
         };
         Ok((core, start))
     }
@@ -109,7 +126,18 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
         })?;
         self.u = SVector::zeros();
         self.signals = Signals::default();
+        self.qp_ran = false;
         Ok(())
+    }
+
+    /// The distribution program, when the last step ran it (`kind = "qp"`).
+    pub fn qp(&self) -> Option<&QpDistributor> {
+        self.qp.as_ref().filter(|_| self.qp_ran)
+    }
+
+    /// Whether the distribution is the conic program (`kind = "qp"`).
+    pub fn has_qp(&self) -> bool {
+        self.qp.is_some()
     }
 
     /// The nominal model at the sample; a singular arm or a failed evaluation is the failure.
@@ -179,12 +207,17 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             })?;
         self.signals = *self.controller.signals();
         let theta_hat = self.info.observer.map(|_| self.signals.theta_hat);
-        self.nominal
-            .distribute(self.u.as_slice(), theta_hat.as_ref().map(|v| v.as_slice()))
-            .map_err(|e| ControlFailure {
-                event: None,
-                message: format!("wrench distribution failed: {e}"),
-            })?;
+        let theta = theta_hat.as_ref().map(|v| v.as_slice());
+        self.qp_ran = false;
+        let res = match &mut self.qp {
+            Some(qp) => self.nominal.distribute_qp(self.u.as_slice(), theta, qp),
+            None => self.nominal.distribute(self.u.as_slice(), theta),
+        };
+        res.map_err(|e| ControlFailure {
+            event: None,
+            message: format!("wrench distribution failed: {e}"),
+        })?;
+        self.qp_ran = self.qp.is_some();
         self.tau
             .copy_from_slice(self.nominal.distribution().joint_torques.as_slice());
         Ok(())

@@ -12,6 +12,7 @@
 //! - [`integrator`]: fixed-step RK4 (substeps per control period, zero-order hold on the joint
 //!   torques) and adaptive Dormand–Prince 5(4), allocation-free per step.
 //! - [`disturbance`]: the environment wrench F_d(t) (constants, sinusoids, steps, seeded noise).
+//! - [`distribution`]: the `[distribution]` section, pseudo-inverse or the per-step conic program.
 //! - [`faults`]: actuator effectiveness loss / lock-in-place, torque limits, sensor noise.
 //! - [`rng`]: counter-based deterministic random numbers.
 //! - [`validate`]: scenario validation shared by the loader, the setup, `coop check` and `coop run`.
@@ -23,6 +24,7 @@
 
 pub mod controllers;
 pub mod cooperative;
+pub mod distribution;
 pub mod disturbance;
 mod error;
 pub mod faults;

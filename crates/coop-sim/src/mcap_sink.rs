@@ -95,6 +95,8 @@ pub struct McapSink {
     lumped: Option<SignalChannel>,
     /// `/controller/signals` and its field count, when the controller declares signals.
     signals: Option<(SignalChannel, usize)>,
+    /// `/distribution/qp`, with `[distribution] kind = "qp"`.
+    qp: Option<SignalChannel>,
     err: [f64; 6],
 }
 
@@ -123,6 +125,10 @@ impl McapSink {
             true => None,
             false => Some((signals_channel(&mut log, &names)?, names.len())),
         };
+        let qp = match s.distribution.kind {
+            crate::distribution::DistributionKind::Qp => Some(qp_channel(&mut log, sim)?),
+            crate::distribution::DistributionKind::PseudoInverse => None,
+        };
         Ok(McapSink {
             log,
             path: path.to_path_buf(),
@@ -134,6 +140,7 @@ impl McapSink {
             links,
             lumped,
             signals,
+            qp,
             err: [0.0; 6],
         })
     }
@@ -222,6 +229,9 @@ impl McapSink {
                 .log_signal(ch, tn, s.controller_signals)
                 .map_err(out_err)?;
         }
+        if let (Some(ch), Some(v)) = (&self.qp, s.qp) {
+            l.logger().log_signal(ch, tn, v).map_err(out_err)?;
+        }
         l.grasp_forces(tn, s.grasp_forces).map_err(out_err)?;
         l.internal_forces(tn, s.internal_forces).map_err(out_err)?;
         if self.frames {
@@ -260,8 +270,27 @@ fn signals_channel(log: &mut RunLog, names: &[String]) -> Result<SignalChannel, 
         .map_err(out_err)
 }
 
+fn qp_channel(log: &mut RunLog, sim: &Simulation) -> Result<SignalChannel, SimError> {
+    let arms: Vec<String> = sim.scenario().arms.iter().map(|a| a.name.clone()).collect();
+    let joints: Vec<Vec<String>> = sim
+        .system()
+        .assembly()
+        .arms
+        .iter()
+        .map(|a| a.chain.joint_names().to_vec())
+        .collect();
+    log.logger()
+        .add_signal(
+            crate::distribution::QP_TOPIC,
+            "coop.DistributionQp",
+            "The wrench-distribution program of the step ([distribution] kind = \"qp\"): solve_us (wall clock of the whole distribution, us), iterations (interior-point, both programs when the slacked one ran), infeasible (1: the cones and torque bounds did not admit the controller's wrench, the nearest split was used), fallback (1: the bounds alone admitted no split, the pseudo-inverse's was used), slack (|G f - u|_inf of the split, N or N m), active_cones / active_torques (how many bind), and per arm / per joint 1 where a friction cone or normal-force bound / a torque bound binds.",
+            &crate::distribution::qp_signal_layout(&arms, &joints),
+        )
+        .map_err(out_err)
+}
+
 fn level(kind: &str) -> LogLevel {
-    if kind == "saturation" || kind == "redundancy" {
+    if kind == "saturation" || kind == "redundancy" || kind == "qp_infeasible" {
         LogLevel::Warning
     } else {
         LogLevel::Error

@@ -7,7 +7,8 @@ use serde::Serialize;
 pub struct Event {
     /// Simulation time, s.
     pub t: f64,
-    /// `singularity`, `saturation`, `fault`, `divergence`, `controller`, `redundancy` (a redundant
+    /// `singularity`, `saturation`, `fault`, `divergence`, `controller`, `qp_infeasible` (the
+    /// distribution program used the nearest split, first occurrence), `redundancy` (a redundant
     /// arm without a posture task, at t = 0).
     pub kind: String,
     /// What happened.
@@ -112,6 +113,14 @@ pub struct Summary {
     pub mcap: Option<String>,
     /// Messages written to the MCAP file.
     pub mcap_messages: u64,
+    /// Largest wall-clock time of one step's wrench-distribution program, µs (only with
+    /// `[distribution] kind = "qp"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_qp_solve_us: Option<f64>,
+    /// Control steps whose distribution program could not deliver the controller's wrench (the
+    /// nearest split was used; only with `kind = "qp"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qp_infeasible_steps: Option<u64>,
 }
 
 impl Summary {
@@ -145,6 +154,7 @@ impl Summary {
                 "observer_relative_rms_error_lumped",
                 self.observer_relative_rms_error_lumped,
             ),
+            ("max_qp_solve_us", self.max_qp_solve_us),
         ];
         for (k, v) in scalars
             .into_iter()
@@ -274,6 +284,8 @@ impl Summary {
             reason: None,
             mcap: None,
             mcap_messages: 0,
+            max_qp_solve_us: None,
+            qp_infeasible_steps: None,
         }
     }
 }

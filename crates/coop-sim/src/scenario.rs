@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::distribution::DistributionSpec;
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::FaultSpec;
 use crate::integrator::IntegratorKind;
@@ -378,6 +379,7 @@ struct ScenarioFile {
     faults: Option<FaultSpec>,
     simulation: Option<SimulationSpecFile>,
     logging: Option<LoggingSpecFile>,
+    distribution: Option<DistributionSpec>,
 }
 
 /// A fully loaded scenario: every section resolved, paths absolute.
@@ -414,6 +416,8 @@ pub struct Scenario {
     pub simulation: SimulationSpec,
     /// Logging settings.
     pub logging: LoggingSpec,
+    /// How the object wrench is split over the arms (default: the pseudo-inverse).
+    pub distribution: DistributionSpec,
     /// The load options that shaped it.
     pub loaded_with: LoadRecord,
 }
@@ -687,7 +691,7 @@ impl Scenario {
         let mut reference: Option<RawSection> = None;
         for l in &loaded {
             let f = &l.file;
-            merge_fields!(m, f; name, description, gravity, object, arms, controller, disturbance, mismatch, faults);
+            merge_fields!(m, f; name, description, gravity, object, arms, controller, disturbance, mismatch, faults, distribution);
             if let Some(r) = &f.reference {
                 let (line, _) = line_col(&l.text, r.span().start);
                 reference = Some(RawSection {
@@ -800,6 +804,7 @@ impl Scenario {
             faults: m.faults.clone().unwrap_or_default(),
             simulation,
             logging,
+            distribution: m.distribution.clone().unwrap_or_default(),
             loaded_with: LoadRecord {
                 controller: controller_override.map(str::to_string),
                 sets: options

@@ -97,6 +97,11 @@ pub struct StepView<'a> {
     /// The controller's own signals of the step, in the order of
     /// [`Simulation::controller_signal_names`] (empty when it declares none).
     pub controller_signals: &'a [f64],
+    /// The distribution program's report of the step, in the layout of
+    /// [`crate::distribution::qp_signal_layout`] (solve time, iterations, infeasible, slack, the
+    /// active cones and torque bounds); None unless `[distribution] kind = "qp"` and the built-in
+    /// controller ran this step.
+    pub qp: Option<&'a [f64]>,
     /// The controller's nominal system at the sample; its link poses are current when the sink's
     /// [`Sink::wants_link_poses`] said so for this step.
     pub system: &'a CooperativeSystem,
@@ -192,10 +197,17 @@ impl Sink for TraceSink {
 struct Metrics {
     acc: Accumulator,
     has_sigma: bool,
+    /// The distribution program's largest solve time (µs) and infeasible steps.
+    qp_max_us: f64,
+    qp_infeasible: u64,
 }
 
 impl Metrics {
     fn record(&mut self, s: &StepView<'_>) {
+        if let Some(q) = s.qp {
+            self.qp_max_us = self.qp_max_us.max(q[0]);
+            self.qp_infeasible += (q[2] != 0.0) as u64;
+        }
         let acc = &mut self.acc;
         // A sample holding a non-finite number (the step the state blew up in) is counted, not
         // added: the metrics stay those of the finite samples, and the summary says the run is
@@ -607,6 +619,10 @@ struct StepBuffers {
     /// The last step's commanded and applied torques, kept across the final sample.
     last_commanded: Vec<f64>,
     last_applied: Vec<f64>,
+    /// The distribution program's report of the step (empty without it).
+    qp: Vec<f64>,
+    /// Whether `qp` holds this step's report.
+    qp_ran: bool,
 }
 
 /// The simulation of one object dimension.
@@ -632,6 +648,7 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     events_seen: usize,
     stop_reason: Option<String>,
     saturation_reported: bool,
+    qp_infeasible_reported: bool,
     k: u64,
     steps: u64,
     dt: f64,
@@ -698,6 +715,13 @@ where
                 0.9 * sim.duration,
             ),
             has_sigma: ctl.info.has_sigma,
+            qp_max_us: 0.0,
+            qp_infeasible: 0,
+        };
+        let qp_len = if ctl.has_qp() {
+            crate::distribution::QP_FIELDS.len() + dofs.len() + nq
+        } else {
+            0
         };
         let mut core = SimCore {
             ctl,
@@ -729,12 +753,15 @@ where
                 dx: vec![0.0; nx],
                 last_commanded: vec![0.0; nq],
                 last_applied: vec![0.0; nq],
+                qp: vec![0.0; qp_len],
+                qp_ran: false,
             },
             metrics,
             events: start.events,
             events_seen: 0,
             stop_reason: None,
             saturation_reported: false,
+            qp_infeasible_reported: false,
             k: 0,
             steps,
             dt,
@@ -858,6 +885,35 @@ where
             }
         }
         Ok(())
+    }
+
+    /// The distribution program's report of the step into `buf.qp`; an infeasible step (the
+    /// nearest split, not the wrench u) raises a `qp_infeasible` event, the first time only
+    /// (`qp_infeasible_steps` counts them all).
+    fn qp_report(&mut self, t: f64) {
+        self.buf.qp_ran = false;
+        let Some(qp) = self.ctl.qp() else {
+            return;
+        };
+        crate::distribution::write_qp_signals(qp, &mut self.buf.qp);
+        self.buf.qp_ran = true;
+        let r = qp.report();
+        if r.infeasible && !self.qp_infeasible_reported {
+            self.qp_infeasible_reported = true;
+            let what = if r.fallback_pseudo_inverse {
+                "the bounds alone admit no split: the pseudo-inverse's split was used"
+            } else {
+                "the cones and torque bounds do not admit the controller's wrench: the nearest split was used"
+            };
+            self.events.push(Event {
+                t,
+                kind: "qp_infeasible".into(),
+                message: format!(
+                    "wrench distribution: {what} (wrench error {:.3e}; first occurrence, see qp_infeasible_steps)",
+                    r.slack
+                ),
+            });
+        }
     }
 
     /// Grasp slips due at `t`: the plant's grasp frame moves and the state is projected onto it
@@ -1027,6 +1083,7 @@ where
             self.halt(t, f.event, f.message);
             return Ok(None);
         }
+        self.qp_report(t);
         // True Θ = −Ω⁻¹ F_d at the sample (nominal Ω, the one the observer works with).
         self.disturbance.eval(t, &mut self.buf.fd);
         self.ctl
@@ -1136,6 +1193,7 @@ where
                 Some(u) => u.signals(),
                 None => JointController::signals(&self.ctl),
             },
+            qp: self.buf.qp_ran.then_some(&self.buf.qp[..]),
             system: &self.ctl.nominal,
         };
         if final_sample {
@@ -1346,6 +1404,10 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         summary.plant_evaluations = self.integ.evaluations();
         summary.observer = info.observer.map(str::to_string);
         summary.events = self.events.clone();
+        if self.ctl.has_qp() {
+            summary.max_qp_solve_us = Some(self.metrics.qp_max_us);
+            summary.qp_infeasible_steps = Some(self.metrics.qp_infeasible);
+        }
         summary.ok = self.stop_reason.is_none();
         summary.reason = self.stop_reason.clone();
         summary.judge(

@@ -364,6 +364,7 @@ fn values(s: &Scenario) -> Result<(), Invalid> {
     finite("gravity", &s.gravity)?;
     mismatch(s)?;
     fault_timing(s)?;
+    s.distribution.check()?;
     object_vectors(s, None, ObjectDim::new(None))
 }
 

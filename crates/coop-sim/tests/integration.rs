@@ -4,6 +4,7 @@
 //! A new test file is added here (tests/test_targets.rs at the repository root checks that
 //! every file under tests/ is compiled).
 mod common;
+mod distribution;
 mod failures;
 mod foxglove_urdf;
 mod fuzz_scenario;

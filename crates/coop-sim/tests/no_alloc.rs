@@ -141,6 +141,46 @@ fn simulation_and_controller_steps_allocate_nothing() {
     }
 }
 
+/// With `[distribution] kind = "qp"` a step allocates exactly what the conic program's solver
+/// does: clarabel's `solve` re-inserts its timer map, one block of about 400 bytes per solve
+/// (coop-system's `wrench_qp_allocations_per_solve`); one solve per step where the program is
+/// feasible, as here (torque bounds ±100 N m from the URDF, far from binding). Everything else —
+/// filling the program, the report, the summary's counters — allocates nothing.
+#[test]
+fn qp_distribution_steps_allocate_only_the_solvers_block() {
+    let body = "[simulation]\nduration = 1.0\n[distribution]\nkind = \"qp\"\n";
+    let (s, _) = common::scenario("alloc-qp", body, Some("ctc"));
+    let mut sim = coop_sim::Simulation::new(&s).unwrap();
+    for _ in 0..10 {
+        sim.step().unwrap();
+    }
+    let n = allocations(|| {
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(
+        n, 200,
+        "Simulation::step with kind = qp: {n} allocations in 200 steps"
+    );
+    assert_eq!(sim.summary().qp_infeasible_steps, Some(0));
+    let mut ctl = coop_sim::CooperativeController::new(&s).unwrap();
+    let (q, qd) = (
+        sim.joint_positions().to_vec(),
+        sim.joint_velocities().to_vec(),
+    );
+    ctl.step(sim.time(), &q, &qd).unwrap();
+    let n = allocations(|| {
+        for _ in 0..100 {
+            ctl.step(sim.time(), &q, &qd).unwrap();
+        }
+    });
+    assert_eq!(
+        n, 100,
+        "CooperativeController::step with kind = qp: {n} in 100 steps"
+    );
+}
+
 /// The many-arm path (structured plant solve, per-arm blocks) allocates nothing per step either:
 /// generated rings of 8 planar and 4 spatial arms.
 #[test]

@@ -49,6 +49,7 @@ const TOP_KEYS: &[&str] = &[
     "faults",
     "simulation",
     "logging",
+    "distribution",
 ];
 
 impl Override {
@@ -226,6 +227,9 @@ fn apply_one(m: &mut Merged, o: &Override) -> Result<(), String> {
         }
         "mismatch" => set_typed(f.mismatch.as_ref(), rest, value).map(|v| f.mismatch = Some(v)),
         "faults" => set_typed(f.faults.as_ref(), rest, value).map(|v| f.faults = Some(v)),
+        "distribution" => {
+            set_typed(f.distribution.as_ref(), rest, value).map(|v| f.distribution = Some(v))
+        }
         "object" => {
             let mut new: ObjectSpec = set_typed(f.object.as_ref(), rest, value)?;
             if f.object.as_ref().map(|o| &o.file) != Some(&new.file) {

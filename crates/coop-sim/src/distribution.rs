@@ -1,0 +1,273 @@
+//! The `[distribution]` scenario section: how the controller's object wrench u is split over the
+//! arms (docs/scenario.md, docs/system.md "Wrench distribution as a conic program").
+//!
+//! `kind = "pseudo_inverse"` (the default) is coop-system's `distribute`: the load-weighted
+//! pseudo-inverse of the grasp map plus the internal-force set-point. `kind = "qp"` is
+//! `distribute_qp`: a conic program per control step with the friction cones of contact grasps,
+//! their normal-force bounds and the joint-torque bounds, G f = u held exactly where the bounds
+//! allow it and otherwise the nearest split (a slack, reported as an infeasible step).
+
+use coop_system::{CooperativeSystem, QpDistributionOptions, QpObjective, WrenchQpSettings};
+use serde::{Deserialize, Serialize};
+
+use crate::faults::TorqueLimit;
+use crate::validate::Invalid;
+
+/// `kind` of `[distribution]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DistributionKind {
+    /// The weighted pseudo-inverse plus the internal-force set-point (coop-system `distribute`).
+    #[default]
+    PseudoInverse,
+    /// The conic program per control step (coop-system `distribute_qp`).
+    Qp,
+}
+
+impl DistributionKind {
+    /// "pseudo_inverse" or "qp".
+    pub fn name(self) -> &'static str {
+        match self {
+            DistributionKind::PseudoInverse => "pseudo_inverse",
+            DistributionKind::Qp => "qp",
+        }
+    }
+}
+
+/// `objective` of `[distribution]` (kind = "qp").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectiveSpec {
+    /// Nearest the pseudo-inverse's split with `simulation.internal_force` (the same split
+    /// where no bound binds).
+    #[default]
+    TrackInternal,
+    /// Least squeeze in Erhart and Hirche's non-squeezing sense (virtual-inertia metric).
+    LeastSqueeze,
+}
+
+impl From<ObjectiveSpec> for QpObjective {
+    fn from(o: ObjectiveSpec) -> QpObjective {
+        match o {
+            ObjectiveSpec::TrackInternal => QpObjective::TrackInternal,
+            ObjectiveSpec::LeastSqueeze => QpObjective::LeastSqueeze,
+        }
+    }
+}
+
+/// `[distribution]` as written (replaced as a whole by an including file's section; each key
+/// overridable, `--set distribution.kind=qp`). The keys other than `kind` are read only with
+/// `kind = "qp"` (checked whatever the kind, so that a sweep over `kind` refuses nothing).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DistributionSpec {
+    /// `"pseudo_inverse"` (default) or `"qp"`.
+    #[serde(default)]
+    pub kind: DistributionKind,
+    /// `"track_internal"` (default) or `"least_squeeze"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<ObjectiveSpec>,
+    /// Least normal force of a contact grasp, N (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_min: Option<f64>,
+    /// Largest normal force of a contact grasp, N (default none; `inf` = none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_max: Option<f64>,
+    /// Joint-torque bounds ±τ of the program: a number (every joint, N m or N), `"urdf"` (each
+    /// joint's `<limit effort>`; joints without one unbounded) or `"none"`. Default:
+    /// `faults.torque_limit` when given, else `"urdf"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<TorqueLimit>,
+    /// Weight of the wrench slack of an infeasible step, relative to the objective's largest
+    /// weight (default 100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slack_weight: Option<f64>,
+    /// The solver's gap and feasibility tolerance (default 1e-11).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// The solver's iteration limit (default 100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_iter: Option<u32>,
+}
+
+/// The most interior-point iterations `max_iter` may ask for.
+pub const MAX_QP_ITERATIONS: u32 = 10_000;
+
+impl DistributionSpec {
+    /// `[f_min, f_max]` with the defaults.
+    pub fn normal_force(&self) -> [f64; 2] {
+        [
+            self.f_min.unwrap_or(0.0),
+            self.f_max.unwrap_or(f64::INFINITY),
+        ]
+    }
+
+    /// The solver settings with the defaults.
+    pub fn settings(&self) -> WrenchQpSettings {
+        let mut s = WrenchQpSettings::default();
+        if let Some(w) = self.slack_weight {
+            s.slack_weight = w;
+        }
+        if let Some(t) = self.tolerance {
+            s.tolerance = t;
+        }
+        if let Some(n) = self.max_iter {
+            s.max_iter = n;
+        }
+        s
+    }
+
+    /// Checks the values (the loader calls it, so `coop check`, `coop run`, the bindings and
+    /// sweeps refuse the same): keys named `distribution.KEY`.
+    pub fn check(&self) -> Result<(), Invalid> {
+        let bad = |key: &str, message: String| Invalid {
+            key: format!("distribution.{key}"),
+            message,
+        };
+        if let Some(f) = self.f_min {
+            if !(f.is_finite() && f >= 0.0) {
+                return Err(bad("f_min", format!("{f} must be a finite number ≥ 0")));
+            }
+        }
+        let [lo, hi] = self.normal_force();
+        if hi.is_nan() || hi <= lo {
+            return Err(bad(
+                "f_max",
+                format!("{hi} must be greater than f_min ({lo}); `inf` for none"),
+            ));
+        }
+        match &self.torque_limit {
+            Some(TorqueLimit::Uniform(v)) if !(v.is_finite() && *v > 0.0) => {
+                return Err(bad(
+                    "torque_limit",
+                    format!("{v} must be a finite number > 0"),
+                ));
+            }
+            Some(TorqueLimit::Named(s)) if s != "urdf" && s != "none" => {
+                return Err(bad(
+                    "torque_limit",
+                    format!("\"{s}\": expected a number, \"urdf\" or \"none\""),
+                ));
+            }
+            _ => {}
+        }
+        if let Some(w) = self.slack_weight {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(bad(
+                    "slack_weight",
+                    format!("{w} must be a finite number > 0"),
+                ));
+            }
+        }
+        if let Some(t) = self.tolerance {
+            if !(t.is_finite() && t > 0.0 && t <= 1e-3) {
+                return Err(bad(
+                    "tolerance",
+                    format!("{t} must be a number in (0, 1e-3]"),
+                ));
+            }
+        }
+        if let Some(n) = self.max_iter {
+            if !(1..=MAX_QP_ITERATIONS).contains(&n) {
+                return Err(bad(
+                    "max_iter",
+                    format!("{n} must be in 1..={MAX_QP_ITERATIONS}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The program's options for `sys` (None with `kind = "pseudo_inverse"`): torque bounds ±
+    /// [`Self::torque_limit`] (or `faults` — the scenario's `faults.torque_limit` — or the URDF
+    /// efforts of the nominal chains), the grasps as the system holds them
+    /// ([`CooperativeSystem::qp_contacts`]) with the normal-force bounds.
+    pub fn qp_options(
+        &self,
+        sys: &CooperativeSystem,
+        faults: Option<&TorqueLimit>,
+    ) -> Option<QpDistributionOptions> {
+        if self.kind != DistributionKind::Qp {
+            return None;
+        }
+        let limit = self
+            .torque_limit
+            .as_ref()
+            .or(faults)
+            .cloned()
+            .unwrap_or(TorqueLimit::Named("urdf".into()));
+        let mut tau_max = Vec::with_capacity(sys.total_dof());
+        for a in &sys.assembly().arms {
+            for l in a.chain.joint_limits() {
+                tau_max.push(match &limit {
+                    TorqueLimit::Uniform(v) => *v,
+                    TorqueLimit::Named(n) if n == "urdf" => l.effort.unwrap_or(f64::INFINITY),
+                    TorqueLimit::Named(_) => f64::INFINITY,
+                });
+            }
+        }
+        Some(QpDistributionOptions {
+            objective: self.objective.unwrap_or_default().into(),
+            contacts: Vec::new(),
+            normal_force: self.normal_force(),
+            tau_min: tau_max.iter().map(|t| -t).collect(),
+            tau_max,
+            settings: self.settings(),
+        })
+    }
+}
+
+/// Topic of the distribution program's per-step report (`coop.DistributionQp`), logged only
+/// with `kind = "qp"`.
+pub const QP_TOPIC: &str = "/distribution/qp";
+
+/// The scalar fields of [`QP_TOPIC`], in order, before the per-arm `cone_active` and the
+/// per-joint `torque_active` groups.
+pub const QP_FIELDS: [&str; 7] = [
+    "solve_us",
+    "iterations",
+    "infeasible",
+    "fallback",
+    "slack",
+    "active_cones",
+    "active_torques",
+];
+
+/// The layout of [`QP_TOPIC`]: [`QP_FIELDS`], then `cone_active.<arm>` (1 when the arm's friction
+/// cone or a normal-force bound binds) and `torque_active.<arm>_<joint>` (1 when the joint's torque
+/// bound binds).
+pub fn qp_signal_layout(arm_names: &[String], joints: &[Vec<String>]) -> coop_log::SignalLayout {
+    let joint_fields: Vec<String> = arm_names
+        .iter()
+        .zip(joints)
+        .flat_map(|(a, js)| js.iter().map(move |j| format!("{a}_{j}")))
+        .collect();
+    coop_log::SignalLayout::new()
+        .fields(&QP_FIELDS)
+        .group("cone_active", arm_names)
+        .group("torque_active", &joint_fields)
+}
+
+/// The step's values of [`qp_signal_layout`] into `out` (7 + arms + joints).
+pub fn write_qp_signals(qp: &coop_system::QpDistributor, out: &mut [f64]) {
+    let r = qp.report();
+    let sol = qp.program().solution();
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    let head = [
+        r.solve_us,
+        r.iterations as f64,
+        flag(r.infeasible),
+        flag(r.fallback_pseudo_inverse),
+        r.slack,
+        r.active_cones as f64,
+        r.active_torques as f64,
+    ];
+    out[..7].copy_from_slice(&head);
+    let m = sol.cone_active.len();
+    for (o, a) in out[7..7 + m].iter_mut().zip(&sol.cone_active) {
+        *o = flag(*a);
+    }
+    for (o, a) in out[7 + m..].iter_mut().zip(&sol.torque_active) {
+        *o = flag(*a);
+    }
+}
