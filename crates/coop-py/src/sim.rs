@@ -219,6 +219,13 @@ impl PyScenario {
         to_python(py, &self.inner.arms)
     }
 
+    /// The `[distribution]` section as a dict: `kind` (`"pseudo_inverse"` or `"qp"`) and the
+    /// keys the file or the overrides set.
+    #[getter]
+    fn distribution<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.inner.distribution)
+    }
+
     /// Gravity in the world frame, m/s².
     #[getter]
     fn gravity(&self) -> [f64; 3] {
@@ -631,6 +638,15 @@ impl PySimulation {
             }
         }
         self.finish(py)
+    }
+
+    /// The wrench-distribution program's report of the last step as a dict (`solve_us`,
+    /// `iterations`, `infeasible`, `fallback_pseudo_inverse`, `active_cones`, `active_torques`,
+    /// `slack`), or None: the scenario's `[distribution]` is the pseudo-inverse, or no step of the
+    /// built-in controller ran yet.
+    fn distribution_report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let report = self.lock()?.sim.distribution_report().copied();
+        to_python(py, &report)
     }
 
     /// The summary so far (final once finished), as a dict.

@@ -262,6 +262,7 @@ trait Engine: Send {
     fn stop_event(&self) -> Option<&Event>;
     fn set_plant_solver(&mut self, solver: PlantSolver) -> bool;
     fn signal_names(&self) -> Vec<String>;
+    fn qp_report(&self) -> Option<&coop_system::QpStepReport>;
 }
 
 /// Borrowed views of an engine's current state.
@@ -450,6 +451,13 @@ impl Simulation {
     /// `/controller/signals` channel and of [`StepView::controller_signals`].
     pub fn controller_signal_names(&self) -> Vec<String> {
         self.engine.signal_names()
+    }
+
+    /// The wrench-distribution program's report of the last step (`[distribution] kind = "qp"`;
+    /// None with the pseudo-inverse, before the first step, and after a step whose torques did
+    /// not come from the built-in controller).
+    pub fn distribution_report(&self) -> Option<&coop_system::QpStepReport> {
+        self.engine.qp_report()
     }
 
     /// Whether the controller runs a disturbance observer.
@@ -1298,6 +1306,10 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
             Some(u) => u.signal_names(),
             None => JointController::signal_names(&self.ctl),
         }
+    }
+
+    fn qp_report(&self) -> Option<&coop_system::QpStepReport> {
+        self.ctl.qp().map(|q| q.report())
     }
 
     fn set_plant_solver(&mut self, solver: PlantSolver) -> bool {

@@ -73,7 +73,7 @@ pub struct QpDistributionOptions {
 }
 
 /// What the last [`CooperativeSystem::distribute_qp`] did.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct QpStepReport {
     /// Wall-clock time of the whole [`CooperativeSystem::distribute_qp`], µs.
     pub solve_us: f64,
