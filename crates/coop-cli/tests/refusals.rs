@@ -354,3 +354,25 @@ fn names_that_escape_the_output_directory_are_refused() {
         assert!(!std::path::Path::new("/tmp/coop-escaped").exists());
     }
 }
+
+#[test]
+fn distribution_values_are_refused_by_both() {
+    both_refuse(
+        "dist-fmax",
+        &[],
+        "[distribution]\nkind = \"qp\"\nf_min = 2.0\nf_max = 1.0\n",
+        &["`distribution.f_max`", "greater than f_min"],
+    );
+    both_refuse(
+        "dist-limit",
+        &[],
+        "[distribution]\nkind = \"qp\"\ntorque_limit = \"effort\"\n",
+        &["`distribution.torque_limit`", "\"urdf\" or \"none\""],
+    );
+    both_refuse(
+        "dist-key",
+        &[],
+        "[distribution]\nkind = \"qp\"\nobjectve = \"least_squeeze\"\n",
+        &["distribution.objectve", "unknown field"],
+    );
+}
