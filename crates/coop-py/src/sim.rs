@@ -641,7 +641,7 @@ impl PySimulation {
     }
 
     /// The wrench-distribution program's report of the last step as a dict (`solve_us`,
-    /// `iterations`, `infeasible`, `fallback_pseudo_inverse`, `active_cones`, `active_torques`,
+    /// `iterations`, `programs`, `infeasible`, `fallback_pseudo_inverse`, `active_cones`, `active_torques`,
     /// `slack`), or None: the scenario's `[distribution]` is the pseudo-inverse, or no step of the
     /// built-in controller ran yet.
     fn distribution_report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

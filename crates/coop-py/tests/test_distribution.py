@@ -20,9 +20,9 @@ def test_simulation_runs_the_program_within_the_torque_limit():
     assert sim.distribution_report() is None
     sim.step()
     r = sim.distribution_report()
-    assert r["iterations"] >= 1 and r["solve_us"] > 0.0
+    assert r["programs"] >= 1 and r["solve_us"] > 0.0
     assert set(r) == {
-        "solve_us", "iterations", "infeasible", "fallback_pseudo_inverse", "active_cones",
+        "solve_us", "iterations", "programs", "infeasible", "fallback_pseudo_inverse", "active_cones",
         "active_torques", "slack",
     }
     s = sim.run()

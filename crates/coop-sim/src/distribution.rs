@@ -223,9 +223,10 @@ pub const QP_TOPIC: &str = "/distribution/qp";
 
 /// The scalar fields of [`QP_TOPIC`], in order, before the per-arm `cone_active` and the
 /// per-joint `torque_active` groups.
-pub const QP_FIELDS: [&str; 7] = [
+pub const QP_FIELDS: [&str; 8] = [
     "solve_us",
     "iterations",
+    "programs",
     "infeasible",
     "fallback",
     "slack",
@@ -248,7 +249,7 @@ pub fn qp_signal_layout(arm_names: &[String], joints: &[Vec<String>]) -> coop_lo
         .group("torque_active", &joint_fields)
 }
 
-/// The step's values of [`qp_signal_layout`] into `out` (7 + arms + joints).
+/// The step's values of [`qp_signal_layout`] into `out` (8 + arms + joints).
 pub fn write_qp_signals(qp: &coop_system::QpDistributor, out: &mut [f64]) {
     let r = qp.report();
     let sol = qp.program().solution();
@@ -256,18 +257,20 @@ pub fn write_qp_signals(qp: &coop_system::QpDistributor, out: &mut [f64]) {
     let head = [
         r.solve_us,
         r.iterations as f64,
+        r.programs as f64,
         flag(r.infeasible),
         flag(r.fallback_pseudo_inverse),
         r.slack,
         r.active_cones as f64,
         r.active_torques as f64,
     ];
-    out[..7].copy_from_slice(&head);
+    let h = head.len();
+    out[..h].copy_from_slice(&head);
     let m = sol.cone_active.len();
-    for (o, a) in out[7..7 + m].iter_mut().zip(&sol.cone_active) {
+    for (o, a) in out[h..h + m].iter_mut().zip(&sol.cone_active) {
         *o = flag(*a);
     }
-    for (o, a) in out[7 + m..].iter_mut().zip(&sol.torque_active) {
+    for (o, a) in out[h + m..].iter_mut().zip(&sol.torque_active) {
         *o = flag(*a);
     }
 }

@@ -283,7 +283,7 @@ fn qp_channel(log: &mut RunLog, sim: &Simulation) -> Result<SignalChannel, SimEr
         .add_signal(
             crate::distribution::QP_TOPIC,
             "coop.DistributionQp",
-            "The wrench-distribution program of the step ([distribution] kind = \"qp\"): solve_us (wall clock of the whole distribution, us), iterations (interior-point, both programs when the slacked one ran), infeasible (1: the cones and torque bounds did not admit the controller's wrench, the nearest split was used), fallback (1: the bounds alone admitted no split, the pseudo-inverse's was used), slack (|G f - u|_inf of the split, N or N m), active_cones / active_torques (how many bind), and per arm / per joint 1 where a friction cone or normal-force bound / a torque bound binds.",
+            "The wrench-distribution program of the step ([distribution] kind = \"qp\"): solve_us (wall clock of the whole distribution, us), iterations (interior-point, of every program solved), programs (1: the program without torque-bound rows sufficed, 2: a torque bound binds, 3: the slacked one ran), infeasible (1: the cones and torque bounds did not admit the controller's wrench, the nearest split was used), fallback (1: the bounds alone admitted no split, the pseudo-inverse's was used), slack (|G f - u|_inf of the split, N or N m), active_cones / active_torques (how many bind), and per arm / per joint 1 where a friction cone or normal-force bound / a torque bound binds.",
             &crate::distribution::qp_signal_layout(&arms, &joints),
         )
         .map_err(out_err)

@@ -205,8 +205,9 @@ struct Metrics {
 impl Metrics {
     fn record(&mut self, s: &StepView<'_>) {
         if let Some(q) = s.qp {
+            // solve_us, then infeasible (crate::distribution::QP_FIELDS).
             self.qp_max_us = self.qp_max_us.max(q[0]);
-            self.qp_infeasible += (q[2] != 0.0) as u64;
+            self.qp_infeasible += (q[3] != 0.0) as u64;
         }
         let acc = &mut self.acc;
         // A sample holding a non-finite number (the step the state blew up in) is counted, not

@@ -177,7 +177,10 @@ fn the_qp_channel_is_logged_only_with_kind_qp() {
             assert_eq!(msgs.len(), 201);
             let v = &msgs[10].value;
             assert!(v["solve_us"].as_f64().unwrap() > 0.0, "{v}");
-            assert!(v["iterations"].as_f64().unwrap() >= 1.0, "{v}");
+            // Bounds far from binding: the program without torque rows suffices (it has no
+            // inequality here, so it is solved at its start point).
+            assert_eq!(v["programs"], 1.0, "{v}");
+            assert_eq!(v["iterations"], 0.0, "{v}");
             assert_eq!(v["infeasible"], 0.0);
             assert_eq!(v["cone_active"]["left"], 0.0);
             assert_eq!(v["torque_active"]["left_joint1"], 0.0);

@@ -141,29 +141,32 @@ fn simulation_and_controller_steps_allocate_nothing() {
     }
 }
 
-/// With `[distribution] kind = "qp"` a step allocates exactly what the conic program's solver
-/// does: clarabel's `solve` re-inserts its timer map, one block of about 400 bytes per solve
-/// (coop-system's `wrench_qp_allocations_per_solve`); one solve per step where the program is
-/// feasible, as here (torque bounds ±100 N m from the URDF, far from binding). Everything else —
-/// filling the program, the report, the summary's counters — allocates nothing.
+/// With `[distribution] kind = "qp"` a step allocates at most what the conic program's solver
+/// does: clarabel's `solve` re-creates its iterations' timer map, one block of about 400 bytes per
+/// program solved (coop-system's `wrench_qp_allocations_per_solve`; a program without
+/// inequalities is solved at its start point and allocates none). With |τ| ≤ 6 N m some steps
+/// solve the relaxed, the exact and the slacked program. Everything else — filling the program,
+/// the report, the summary's counters — allocates nothing.
 #[test]
-fn qp_distribution_steps_allocate_only_the_solvers_block() {
-    let body = "[simulation]\nduration = 1.0\n[distribution]\nkind = \"qp\"\n";
+fn qp_distribution_steps_allocate_only_the_solvers_blocks() {
+    let body = "[simulation]\nduration = 1.0\n[distribution]\nkind = \"qp\"\ntorque_limit = 6.0\n";
     let (s, _) = common::scenario("alloc-qp", body, Some("ctc"));
     let mut sim = coop_sim::Simulation::new(&s).unwrap();
-    for _ in 0..10 {
+    for _ in 0..300 {
         sim.step().unwrap();
     }
+    let mut programs = 0;
     let n = allocations(|| {
         for _ in 0..200 {
             sim.step().unwrap();
+            programs += sim.distribution_report().unwrap().programs;
         }
     });
-    assert_eq!(
-        n, 200,
-        "Simulation::step with kind = qp: {n} allocations in 200 steps"
+    assert!(
+        n <= programs as u64,
+        "Simulation::step with kind = qp: {n} allocations in 200 steps of {programs} programs"
     );
-    assert_eq!(sim.summary().qp_infeasible_steps, Some(0));
+    assert!(programs > 200, "no step solved more than one program");
     let mut ctl = coop_sim::CooperativeController::new(&s).unwrap();
     let (q, qd) = (
         sim.joint_positions().to_vec(),
@@ -175,9 +178,9 @@ fn qp_distribution_steps_allocate_only_the_solvers_block() {
             ctl.step(sim.time(), &q, &qd).unwrap();
         }
     });
-    assert_eq!(
-        n, 100,
-        "CooperativeController::step with kind = qp: {n} in 100 steps"
+    assert!(
+        n <= 300,
+        "CooperativeController::step with kind = qp: {n} allocations in 100 steps"
     );
 }
 

@@ -26,15 +26,24 @@
 //! clarabel's Ruiz equilibration is off: with it, some well-scaled instances stall (the
 //! duality gap oscillating until the iteration limit); without it, all 10⁴ test instances solve.
 //!
+//! A step first solves the program without the torque-bound rows (the relaxed program: a smaller
+//! KKT system; without contacts it has no inequality at all and clarabel solves it at its start
+//! point). When that split keeps every finite torque bound, tightened by the margin the full
+//! program would use, it is the full program's split (the same strictly convex objective, and its
+//! minimiser over the larger set lies in the smaller one) and the step ends; otherwise the full
+//! program is solved, then the slacked one if that is infeasible
+//! ([`WrenchQpSolution::programs`] says how many ran).
+//!
 //! The problem's sparsity is fixed by [`WrenchQpSpec`] when the structure is built
 //! ([`WrenchQp::new`]); clarabel's solver is set up at the first solve, from that step's values;
 //! each later step only overwrites values ([`WrenchQpData`]) and solves again through clarabel's
 //! data-update interface, so the KKT system's symbolic factorisation and every buffer are reused.
 //! An interior-point method cannot be warm-started from the previous step's solution (clarabel
-//! offers no such interface). clarabel's `solve` still allocates one block of about 400 bytes per
-//! call (the map of its internal timers); the counting-allocator test (`tests/no_alloc.rs`,
-//! `wrench_qp_allocations_per_solve`) requires exactly that one. Deterministic: single-threaded, no
-//! randomness; a repeated solve of the same values gives the same split bit for bit.
+//! offers no such interface; its issue #206). clarabel's `solve` still allocates one block of
+//! about 400 bytes per call that iterates (the map of its iterations' timers); the
+//! counting-allocator test (`tests/no_alloc.rs`, `wrench_qp_allocations_per_solve`) allows at
+//! most one per program solved. Deterministic: single-threaded, no randomness; a repeated solve
+//! of the same values gives the same split bit for bit.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -174,8 +183,11 @@ pub struct WrenchQpSolution {
     pub infeasible: bool,
     /// clarabel's status.
     pub status: SolverStatus,
-    /// Interior-point iterations.
+    /// Interior-point iterations (of every program the solve ran).
     pub iterations: u32,
+    /// Programs the solve ran (1 to 3: the relaxed one, the exact one, the slacked one; clarabel
+    /// allocates once per program).
+    pub programs: u32,
     /// Per grasp: its friction cone (or a normal-force bound) binds.
     pub cone_active: Vec<bool>,
     /// Per joint (flat, arm by arm): its lower or upper torque bound binds.
@@ -194,6 +206,8 @@ enum RowTag {
 /// G f = w exactly) or with it (the fallback when that one is infeasible).
 struct Phase {
     slack: bool,
+    /// With the torque-bound rows (false: the relaxed program, see [`WrenchQp::solve`]).
+    torques: bool,
     /// Built at its first solve, from that step's values (its equilibration then fits the
     /// problem's magnitudes); later solves update its data.
     solver: Option<DefaultSolver<f64>>,
@@ -230,8 +244,18 @@ pub struct WrenchQp {
     nbar: usize,
     exact: Phase,
     slacked: Phase,
-    /// The phase of the last solve: false = exact, true = slacked.
-    last_slacked: bool,
+    /// The exact program without the torque-bound rows, when there are any (see [`Self::solve`]).
+    relaxed: Option<Phase>,
+    /// The program of the last solve's split.
+    last: Last,
+}
+
+/// Which program gave the last split.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Last {
+    Relaxed,
+    Exact,
+    Slacked,
 }
 
 impl std::fmt::Debug for WrenchQp {
@@ -321,7 +345,7 @@ fn generate<S: Sink>(
     spec: &WrenchQpSpec,
     data: &WrenchQpData,
     offs: &[usize],
-    slack: bool,
+    (slack, torques): (bool, bool),
     sink: &mut S,
 ) {
     let d = spec.dim;
@@ -358,7 +382,7 @@ fn generate<S: Sink>(
             }
         }
     }
-    linear_inequalities(spec, data, offs, sink);
+    linear_inequalities(spec, data, offs, torques, sink);
     // Spatial friction cones: s = [μ nᵀ f; t1ᵀ f; t2ᵀ f] ∈ SOC(3).
     for (i, g) in spec.grasps.iter().enumerate() {
         let GraspCone::Contact(c) = &g.cone else {
@@ -384,6 +408,7 @@ fn linear_inequalities<S: Sink>(
     spec: &WrenchQpSpec,
     data: &WrenchQpData,
     offs: &[usize],
+    torques: bool,
     sink: &mut S,
 ) {
     let mut joint = 0;
@@ -418,7 +443,7 @@ fn linear_inequalities<S: Sink>(
             }
         }
         let (jac, off) = (&data.torque_jacobians[i], &data.torque_offsets[i]);
-        for j in 0..g.joints() {
+        for j in (0..g.joints()).filter(|_| torques) {
             let col = jac.column(j);
             if g.tau_max[j].is_finite() {
                 // s = τ_max − b − Jᵀ f
@@ -565,11 +590,16 @@ fn check_spec(spec: &WrenchQpSpec) -> Result<(), SystemError> {
 }
 
 impl Phase {
-    fn new(spec: &WrenchQpSpec, data: &WrenchQpData, offsets: &[usize], slack: bool) -> Phase {
+    fn new(
+        spec: &WrenchQpSpec,
+        data: &WrenchQpData,
+        offsets: &[usize],
+        (slack, torques): (bool, bool),
+    ) -> Phase {
         let d = spec.dim;
         let nbar = offsets[spec.grasps.len()];
         let mut pat = Pattern::default();
-        generate(spec, data, offsets, slack, &mut pat);
+        generate(spec, data, offsets, (slack, torques), &mut pat);
         let nvar = nbar + if slack { d } else { 0 };
         // Structural values: every entry stored (values 1 so that nothing is dropped).
         let ones = vec![1.0; pat.ij.len()];
@@ -593,6 +623,7 @@ impl Phase {
         let (na, np) = (a_slot.len(), p_slot.len());
         Phase {
             slack,
+            torques,
             solver: None,
             cones,
             rows: pat.rows,
@@ -670,8 +701,13 @@ impl WrenchQp {
                 .map(|g| DVector::zeros(g.joints()))
                 .collect(),
         };
-        let exact = Phase::new(&spec, &data, &offsets, false);
-        let slacked = Phase::new(&spec, &data, &offsets, true);
+        let exact = Phase::new(&spec, &data, &offsets, (false, true));
+        let slacked = Phase::new(&spec, &data, &offsets, (true, true));
+        let bounded = spec
+            .grasps
+            .iter()
+            .any(|g| g.tau_min.iter().chain(&g.tau_max).any(|t| t.is_finite()));
+        let relaxed = bounded.then(|| Phase::new(&spec, &data, &offsets, (false, false)));
         let s = &spec.settings;
         let settings = DefaultSettings {
             max_iter: s.max_iter,
@@ -699,6 +735,7 @@ impl WrenchQp {
                 infeasible: false,
                 status: SolverStatus::Unsolved,
                 iterations: 0,
+                programs: 0,
                 cone_active: vec![false; m],
                 torque_active: vec![false; joints],
             },
@@ -707,7 +744,8 @@ impl WrenchQp {
             nbar,
             exact,
             slacked,
-            last_slacked: false,
+            relaxed,
+            last: Last::Exact,
             offsets,
             spec,
         })
@@ -775,21 +813,65 @@ impl WrenchQp {
             ));
         }
         let (spec, offs, settings) = (&self.spec, &self.offsets, &self.settings);
-        self.exact.solve(spec, data, offs, settings)?;
-        self.last_slacked = false;
-        let status = self.exact.status();
-        let mut iterations = self.exact.iterations();
-        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            self.slacked.solve(spec, data, offs, settings)?;
-            self.last_slacked = true;
-            iterations += self.slacked.iterations();
+        let solved =
+            |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        let (mut iterations, mut programs) = (0, 0);
+        // The relaxed program first (no torque-bound rows, a smaller KKT system): when its split
+        // keeps every torque bound with the full program's margin, it is the full program's
+        // split (the same objective over a subset of the feasible set holding the minimiser).
+        let mut next = Last::Exact;
+        let mut torque_margin = 0.0;
+        if let Some(rel) = &mut self.relaxed {
+            rel.solve(spec, data, offs, settings)?;
+            iterations += rel.iterations();
+            programs += 1;
+            let status = rel.status();
+            if solved(status) {
+                let (ok, margin) = torques_hold(rel, spec, data, offs);
+                if ok {
+                    next = Last::Relaxed;
+                    torque_margin = margin;
+                }
+            } else if matches!(
+                status,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+            ) {
+                // The cones alone do not admit the wrench: neither do cones and torque bounds.
+                next = Last::Slacked;
+            }
         }
-        let phase = if self.last_slacked {
-            &self.slacked
-        } else {
-            &self.exact
+        if next == Last::Exact {
+            self.exact.solve(spec, data, offs, settings)?;
+            iterations += self.exact.iterations();
+            programs += 1;
+            if !solved(self.exact.status()) {
+                next = Last::Slacked;
+            }
+        }
+        if next == Last::Slacked {
+            self.slacked.solve(spec, data, offs, settings)?;
+            iterations += self.slacked.iterations();
+            programs += 1;
+        }
+        self.last = next;
+        let phase = match (next, &self.relaxed) {
+            (Last::Relaxed, Some(r)) => r,
+            (Last::Slacked, _) => &self.slacked,
+            _ => &self.exact,
         };
-        read_solution(phase, spec, data, self.nbar, iterations, &mut self.solution);
+        let sol = &mut self.solution;
+        read_solution(phase, &self.spec, &self.data, self.nbar, iterations, sol);
+        sol.programs = programs;
+        if next == Last::Relaxed {
+            torque_activity(
+                phase,
+                &self.spec,
+                &self.data,
+                &self.offsets,
+                torque_margin,
+                sol,
+            );
+        }
         Ok(&self.solution)
     }
 
@@ -800,10 +882,10 @@ impl WrenchQp {
     }
 
     fn last_phase(&self) -> &Phase {
-        if self.last_slacked {
-            &self.slacked
-        } else {
-            &self.exact
+        match (self.last, &self.relaxed) {
+            (Last::Relaxed, Some(r)) => r,
+            (Last::Slacked, _) => &self.slacked,
+            _ => &self.exact,
         }
     }
 
@@ -811,6 +893,79 @@ impl WrenchQp {
     /// feasibility margin). Allocates (a check, not a step path).
     pub fn kkt_residual(&self) -> KktResidual {
         self.last_phase().kkt_residual(self.nbar)
+    }
+}
+
+/// τ_i = J_iᵀ f_i + b_i of grasp `i`'s joint `j` at the split `x`.
+fn joint_torque(data: &WrenchQpData, offs: &[usize], i: usize, j: usize, x: &[f64]) -> f64 {
+    let col = data.torque_jacobians[i].column(j);
+    let f = &x[offs[i]..offs[i] + col.len()];
+    data.torque_offsets[i][j] + col.iter().zip(f).map(|(a, b)| a * b).sum::<f64>()
+}
+
+/// Whether the relaxed program's split keeps every finite torque bound tightened by the margin
+/// the full program would use (its inequalities' right-hand sides are the relaxed program's and
+/// the torque rows'); returns that margin too.
+fn torques_hold(
+    rel: &Phase,
+    spec: &WrenchQpSpec,
+    data: &WrenchQpData,
+    offs: &[usize],
+) -> (bool, f64) {
+    let Some(solver) = &rel.solver else {
+        return (false, 0.0);
+    };
+    let x = &solver.solution.x;
+    let lin = rel.zero_rows..rel.zero_rows + rel.nonneg_rows;
+    let mut bn = inf_norm(&rel.b_raw[lin]);
+    for (i, g) in spec.grasps.iter().enumerate() {
+        let off = &data.torque_offsets[i];
+        for j in 0..g.joints() {
+            for rhs in [g.tau_max[j] - off[j], off[j] - g.tau_min[j]] {
+                if rhs.is_finite() {
+                    bn = bn.max(rhs.abs());
+                }
+            }
+        }
+    }
+    let margin = spec.settings.feasibility_margin * (1.0 + bn + inf_norm(data.wrench.as_slice()));
+    for (i, g) in spec.grasps.iter().enumerate() {
+        for j in 0..g.joints() {
+            let tau = joint_torque(data, offs, i, j, x);
+            // Not `tau > max − margin`: a NaN keeps the bound violated.
+            if !(tau <= g.tau_max[j] - margin && tau >= g.tau_min[j] + margin) {
+                return (false, margin);
+            }
+        }
+    }
+    (true, margin)
+}
+
+/// The torque bounds that bind at the relaxed program's split (as [`read_solution`] classifies
+/// the full program's rows).
+fn torque_activity(
+    rel: &Phase,
+    spec: &WrenchQpSpec,
+    data: &WrenchQpData,
+    offs: &[usize],
+    margin: f64,
+    out: &mut WrenchQpSolution,
+) {
+    let Some(solver) = &rel.solver else {
+        return;
+    };
+    let atol = spec.settings.active_tolerance;
+    let mut joint = 0;
+    for (i, g) in spec.grasps.iter().enumerate() {
+        for j in 0..g.joints() {
+            let tau = joint_torque(data, offs, i, j, &solver.solution.x);
+            let off = data.torque_offsets[i][j];
+            let (hi, lo) = (g.tau_max[j] - off - margin, off - g.tau_min[j] - margin);
+            let near_hi = hi.is_finite() && g.tau_max[j] - margin - tau <= atol * (1.0 + hi.abs());
+            let near_lo = lo.is_finite() && tau - g.tau_min[j] - margin <= atol * (1.0 + lo.abs());
+            out.torque_active[joint + j] = near_hi || near_lo;
+        }
+        joint += g.joints();
     }
 }
 
@@ -908,7 +1063,7 @@ impl Phase {
             gen: &mut self.a_gen,
             b: &mut self.b_raw,
         };
-        generate(spec, data, offs, self.slack, &mut vals);
+        generate(spec, data, offs, (self.slack, self.torques), &mut vals);
         for (k, &s) in self.a_slot.iter().enumerate() {
             self.a_val[s] = self.a_gen[k];
         }

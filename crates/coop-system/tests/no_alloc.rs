@@ -102,7 +102,12 @@ fn hot_paths_do_not_allocate() {
         sys.distribute_qp(&u, Some(&fd), &mut qp).unwrap();
         let (r, n) = count(|| sys.distribute_qp(&u, Some(&fd), &mut qp).map(|_| ()));
         r.unwrap();
-        assert_eq!(n, 1, "{}: distribute_qp allocated {n} times", case.name);
+        let programs = qp.program().solution().programs as usize;
+        assert!(
+            n <= programs,
+            "{}: distribute_qp allocated {n} times in {programs} program(s)",
+            case.name
+        );
         let (r, n) = count(|| {
             plant
                 .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)
@@ -126,7 +131,10 @@ fn hot_paths_do_not_allocate() {
 /// timers and inserts the top-level one again (`SubTimersMap::start_subtimer`), one allocation of
 /// about 400 bytes per call (freed at the next). Everything else in a solve, coop's own part
 /// (filling the program's values, reading the solution) and clarabel's data update and
-/// interior-point iterations, allocates nothing: exactly one allocation per solve is required.
+/// interior-point iterations, allocates nothing: at most one allocation per program solved
+/// (`WrenchQpSolution::programs`: the relaxed one, then the exact and the slacked one only when
+/// needed; the block belongs to the timers of the iterations, so a program without inequalities,
+/// solved at its start point, allocates none).
 fn wrench_qp_allocations_per_solve() {
     use coop_system::{SplitMix, WrenchQpInstance, WrenchQpSettings};
     let mut rng = SplitMix::new(11);
@@ -137,7 +145,11 @@ fn wrench_qp_allocations_per_solve() {
             *x += 1.0;
         }
         let mut qp = a.build(WrenchQpSettings::default()).unwrap();
-        qp.solve().unwrap(); // the setup solve
+        // The setup solves (each program is set up at its first solve).
+        for inst in [&a, &b] {
+            inst.fill(&mut qp);
+            qp.solve().unwrap();
+        }
         let mut counts = Vec::new();
         for k in 0..20 {
             if k % 2 == 0 {
@@ -145,13 +157,14 @@ fn wrench_qp_allocations_per_solve() {
             } else {
                 a.fill(&mut qp)
             }
-            let (r, n) = count(|| qp.solve().map(|s| s.infeasible));
-            assert!(!r.unwrap());
-            counts.push(n);
+            let (r, n) = count(|| qp.solve().map(|s| (s.infeasible, s.programs)));
+            let (infeasible, programs) = r.unwrap();
+            assert!(!infeasible);
+            counts.push((n, programs as usize));
         }
         assert!(
-            counts.iter().all(|&n| n == 1),
-            "allocations per solve: {counts:?}"
+            counts.iter().all(|&(n, p)| n <= p),
+            "(allocations, programs) per solve: {counts:?}"
         );
     }
 }

@@ -77,8 +77,11 @@ pub struct QpDistributionOptions {
 pub struct QpStepReport {
     /// Wall-clock time of the whole [`CooperativeSystem::distribute_qp`], µs.
     pub solve_us: f64,
-    /// Interior-point iterations (both programs when the fallback ran).
+    /// Interior-point iterations (of every program the step solved).
     pub iterations: u32,
+    /// Programs solved (the one without torque-bound rows, then the exact one when a bound binds,
+    /// then the slacked one when infeasible; see [`crate::WrenchQp::solve`]).
+    pub programs: u32,
     /// The constraints did not admit the object wrench: the split is the nearest feasible one.
     pub infeasible: bool,
     /// The solver returned no split at all (the bounds alone are empty): the pseudo-inverse's
@@ -275,6 +278,7 @@ impl CooperativeSystem {
             report: QpStepReport {
                 solve_us: 0.0,
                 iterations: 0,
+                programs: 0,
                 infeasible: false,
                 fallback_pseudo_inverse: false,
                 active_cones: 0,
@@ -365,6 +369,7 @@ impl CooperativeSystem {
         qp.report = QpStepReport {
             solve_us: 0.0,
             iterations: sol.iterations,
+            programs: sol.programs,
             infeasible: sol.infeasible,
             fallback_pseudo_inverse: !solved,
             active_cones: sol.cone_active.iter().filter(|a| **a).count(),
