@@ -236,3 +236,52 @@ fn bad_distribution_options_are_named_errors() {
     let e = sys.distribute_qp(&[0.0; 3], None, &mut qp).unwrap_err();
     assert!(e.to_string().contains("update"), "{e}");
 }
+
+#[test]
+fn the_programs_grasp_list_comes_from_the_systems_grasps() {
+    use coop_system::GraspCone;
+    for case in cases() {
+        let sys = system(&case, SystemOptions::default());
+        let m = sys.assembly().arms.len();
+        // Point and rigid grasps are bilateral: no cone, whatever the normal-force bounds.
+        let own = sys.qp_contacts(&[], [1.0, 5.0]);
+        assert_eq!(own.len(), m, "{}", case.name);
+        assert!(own.iter().all(Option::is_none), "{}", case.name);
+        let qp = sys
+            .qp_distributor(options(QpObjective::TrackInternal))
+            .unwrap();
+        assert!(qp
+            .program()
+            .spec()
+            .grasps
+            .iter()
+            .all(|g| g.cone == GraspCone::Bilateral));
+        // A contact in the program's own terms replaces arm 0's grasp; the others stay bilateral.
+        let contact = QpContact {
+            normal: Vector3::x(),
+            cone: ContactCone {
+                mu: 0.5,
+                torsional_mu: None,
+                f_min: 0.0,
+                f_max: f64::INFINITY,
+            },
+        };
+        let mut given = vec![None; m];
+        given[0] = Some(contact.clone());
+        let list = sys.qp_contacts(&given, [0.0, f64::INFINITY]);
+        assert_eq!(list[0].as_ref(), Some(&contact));
+        assert!(list[1..].iter().all(Option::is_none));
+        let mut o = options(QpObjective::TrackInternal);
+        o.contacts = given;
+        let qp = sys.qp_distributor(o).unwrap();
+        let grasps = &qp.program().spec().grasps;
+        assert_eq!(grasps[0].cone, GraspCone::Contact(contact.cone.clone()));
+        assert!(grasps[1..].iter().all(|g| g.cone == GraspCone::Bilateral));
+        assert_eq!(qp.contacts()[0].as_ref(), Some(&contact));
+        // Impossible normal-force bounds are refused by name.
+        let mut o = options(QpObjective::TrackInternal);
+        o.normal_force = [2.0, 1.0];
+        let e = sys.qp_distributor(o).unwrap_err().to_string();
+        assert!(e.contains("normal-force bounds"), "{e}");
+    }
+}
