@@ -35,7 +35,8 @@
 //! ([`WrenchQpSolution::programs`] says how many ran).
 //!
 //! The problem's sparsity is fixed by [`WrenchQpSpec`] when the structure is built
-//! ([`WrenchQp::new`]); clarabel's solver is set up at the first solve, from that step's values;
+//! ([`WrenchQp::new`]), which also sets clarabel's solvers of the relaxed and the exact program up
+//! (the slacked program's at its first solve, from that step's values: it equilibrates);
 //! each later step only overwrites values ([`WrenchQpData`]) and solves again through clarabel's
 //! data-update interface, so the KKT system's symbolic factorisation and every buffer are reused.
 //! An interior-point method cannot be warm-started from the previous step's solution (clarabel
@@ -726,6 +727,14 @@ impl WrenchQp {
             verbose: false,
             ..DefaultSettings::default()
         };
+        // The programs without equilibration are set up now, from their structure (every later
+        // solve overwrites all values): the first step costs no more than the others. The slacked
+        // program equilibrates from its first step's values, so it is set up then.
+        let (mut exact, mut relaxed) = (exact, relaxed);
+        exact.setup(&settings)?;
+        if let Some(r) = &mut relaxed {
+            r.setup(&settings)?;
+        }
         let m = spec.grasps.len();
         let joints: usize = spec.grasps.iter().map(|g| g.joints()).sum();
         Ok(WrenchQp {
@@ -1105,27 +1114,33 @@ impl Phase {
             None => {
                 self.a_csc.nzval.copy_from_slice(&self.a_val);
                 self.p_csc.nzval.copy_from_slice(&self.p_val);
-                let (p, a) = (&self.p_csc, &self.a_csc);
-                let mut settings = settings.clone();
-                // The fallback's slack spans the wrench's magnitude (far beyond the forces' when
-                // the wrench is far out of reach): there equilibration is needed.
-                settings.equilibrate_enable = self.slack;
-                if self.slack {
-                    // Always feasible (e is free): an infeasibility certificate can only be
-                    // rounding, so none is accepted.
-                    settings.tol_infeas_abs = 0.0;
-                    settings.tol_infeas_rel = 0.0;
-                    settings.reduced_tol_infeas_abs = 0.0;
-                    settings.reduced_tol_infeas_rel = 0.0;
-                }
-                let solver = DefaultSolver::new(p, &self.q, a, &self.b, &self.cones, settings)
-                    .map_err(|e| bad("wrench QP setup", e.to_string()))?;
-                self.solver = Some(solver);
+                self.setup(settings)?;
             }
         }
         if let Some(solver) = &mut self.solver {
             solver.solve();
         }
+        Ok(())
+    }
+
+    /// Sets clarabel's solver up from the values in `a_csc`, `p_csc`, `q`, `b`.
+    fn setup(&mut self, settings: &DefaultSettings<f64>) -> Result<(), SystemError> {
+        let (p, a) = (&self.p_csc, &self.a_csc);
+        let mut settings = settings.clone();
+        // The fallback's slack spans the wrench's magnitude (far beyond the forces' when
+        // the wrench is far out of reach): there equilibration is needed.
+        settings.equilibrate_enable = self.slack;
+        if self.slack {
+            // Always feasible (e is free): an infeasibility certificate can only be
+            // rounding, so none is accepted.
+            settings.tol_infeas_abs = 0.0;
+            settings.tol_infeas_rel = 0.0;
+            settings.reduced_tol_infeas_abs = 0.0;
+            settings.reduced_tol_infeas_rel = 0.0;
+        }
+        let solver = DefaultSolver::new(p, &self.q, a, &self.b, &self.cones, settings)
+            .map_err(|e| bad("wrench QP setup", e.to_string()))?;
+        self.solver = Some(solver);
         Ok(())
     }
 
