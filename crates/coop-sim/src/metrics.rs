@@ -34,12 +34,15 @@ pub enum EventKind {
     ContactClose,
     /// Every contact grasp is open: the object falls.
     Drop,
+    /// The wrench-distribution program could not deliver the controller's wrench; the nearest
+    /// split was used (first occurrence; `qp_infeasible_steps` counts them all).
+    QpInfeasible,
 }
 
 impl EventKind {
     /// The name in summary.json and the `/events` text: `singularity`, `saturation`, `fault`,
     /// `divergence`, `controller`, `redundancy`, `joint_limit`, `stopped`, `slip_start`,
-    /// `slip_stop`, `contact_open`, `contact_close`, `drop`.
+    /// `slip_stop`, `contact_open`, `contact_close`, `drop`, `qp_infeasible`.
     pub fn name(self) -> &'static str {
         match self {
             EventKind::Singularity => "singularity",
@@ -55,6 +58,7 @@ impl EventKind {
             EventKind::ContactOpen => "contact_open",
             EventKind::ContactClose => "contact_close",
             EventKind::Drop => "drop",
+            EventKind::QpInfeasible => "qp_infeasible",
         }
     }
 
@@ -69,6 +73,7 @@ impl EventKind {
                 | EventKind::SlipStop
                 | EventKind::ContactOpen
                 | EventKind::ContactClose
+                | EventKind::QpInfeasible
         )
     }
 }
@@ -192,6 +197,14 @@ pub struct Summary {
     /// summaries of runs without contacts).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub contact: Option<ContactSummary>,
+    /// Largest wall-clock time of one step's wrench-distribution program, µs (only with
+    /// `[distribution] kind = "qp"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_qp_solve_us: Option<f64>,
+    /// Control steps whose distribution program could not deliver the controller's wrench (the
+    /// nearest split was used; only with `kind = "qp"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qp_infeasible_steps: Option<u64>,
 }
 
 /// The contact grasps' part of a [`Summary`] (flattened into it).
@@ -240,6 +253,7 @@ impl Summary {
                 "observer_relative_rms_error_lumped",
                 self.observer_relative_rms_error_lumped,
             ),
+            ("max_qp_solve_us", self.max_qp_solve_us),
         ];
         for (k, v) in scalars
             .into_iter()
@@ -370,6 +384,8 @@ impl Summary {
             mcap: None,
             mcap_messages: 0,
             contact: None,
+            max_qp_solve_us: None,
+            qp_infeasible_steps: None,
         }
     }
 }
@@ -649,6 +665,7 @@ mod tests {
             EventKind::ContactOpen,
             EventKind::ContactClose,
             EventKind::Drop,
+            EventKind::QpInfeasible,
         ] {
             let json = serde_json::to_string(&kind).unwrap();
             assert_eq!(json, format!("\"{}\"", kind.name()));

@@ -104,6 +104,11 @@ pub struct StepView<'a> {
     /// The controller's own signals of the step, in the order of
     /// [`Simulation::controller_signal_names`] (empty when it declares none).
     pub controller_signals: &'a [f64],
+    /// The distribution program's report of the step, in the layout of
+    /// [`crate::distribution::qp_signal_layout`] (solve time, iterations, infeasible, slack, the
+    /// active cones and torque bounds); None unless `[distribution] kind = "qp"` and the built-in
+    /// controller ran this step.
+    pub qp: Option<&'a [f64]>,
     /// The controller's nominal system at the sample; its link poses are current when the sink's
     /// [`Sink::wants_link_poses`] said so for this step.
     pub system: &'a CooperativeSystem,
@@ -199,10 +204,18 @@ impl Sink for TraceSink {
 struct Metrics {
     acc: Accumulator,
     has_sigma: bool,
+    /// The distribution program's largest solve time (µs) and infeasible steps.
+    qp_max_us: f64,
+    qp_infeasible: u64,
 }
 
 impl Metrics {
     fn record(&mut self, s: &StepView<'_>) {
+        if let Some(q) = s.qp {
+            // solve_us, then infeasible (crate::distribution::QP_FIELDS).
+            self.qp_max_us = self.qp_max_us.max(q[0]);
+            self.qp_infeasible += (q[3] != 0.0) as u64;
+        }
         let acc = &mut self.acc;
         // A sample holding a non-finite number (the step the state blew up in) is counted, not
         // added: the metrics stay those of the finite samples, and the summary says the run is
@@ -259,6 +272,7 @@ trait Engine: Send {
     fn signal_names(&self) -> Vec<String>;
     fn save(&self, scenario: &str, fingerprint: &str) -> Result<SimState, SimError>;
     fn load(&mut self, state: &SimState) -> Result<(), SimError>;
+    fn qp_report(&self) -> Option<&coop_system::QpStepReport>;
 }
 
 /// Borrowed views of an engine's current state.
@@ -463,6 +477,13 @@ impl Simulation {
             .collect()
     }
 
+    /// The wrench-distribution program's report of the last step (`[distribution] kind = "qp"`;
+    /// None with the pseudo-inverse, before the first step, and after a step whose torques did
+    /// not come from the built-in controller).
+    pub fn distribution_report(&self) -> Option<&coop_system::QpStepReport> {
+        self.engine.qp_report()
+    }
+
     /// Whether the controller runs a disturbance observer.
     pub fn has_observer(&self) -> bool {
         self.engine.state().has_observer
@@ -632,6 +653,10 @@ struct StepBuffers {
     /// The last step's commanded and applied torques, kept across the final sample.
     last_commanded: Vec<f64>,
     last_applied: Vec<f64>,
+    /// The distribution program's report of the step (empty without it).
+    qp: Vec<f64>,
+    /// Whether `qp` holds this step's report.
+    qp_ran: bool,
 }
 
 /// The simulation of one object dimension.
@@ -661,6 +686,7 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     slip_events: Vec<usize>,
     /// Every contact is open (a `drop` event was recorded).
     dropped: bool,
+    qp_infeasible_reported: bool,
     k: u64,
     steps: u64,
     dt: f64,
@@ -728,6 +754,13 @@ where
                 0.9 * sim.duration,
             ),
             has_sigma: ctl.info.has_sigma,
+            qp_max_us: 0.0,
+            qp_infeasible: 0,
+        };
+        let qp_len = if ctl.has_qp() {
+            crate::distribution::QP_FIELDS.len() + dofs.len() + nq
+        } else {
+            0
         };
         let mut core = SimCore {
             ctl,
@@ -760,6 +793,8 @@ where
                 dx: vec![0.0; nx],
                 last_commanded: vec![0.0; nq],
                 last_applied: vec![0.0; nq],
+                qp: vec![0.0; qp_len],
+                qp_ran: false,
             },
             metrics,
             events: start.events,
@@ -768,6 +803,7 @@ where
             saturation_reported: false,
             slip_events: vec![0; s.arms.len()],
             dropped: false,
+            qp_infeasible_reported: false,
             k: 0,
             steps,
             dt,
@@ -891,6 +927,35 @@ where
             }
         }
         Ok(())
+    }
+
+    /// The distribution program's report of the step into `buf.qp`; an infeasible step (the
+    /// nearest split, not the wrench u) raises a `qp_infeasible` event, the first time only
+    /// (`qp_infeasible_steps` counts them all).
+    fn qp_report(&mut self, t: f64) {
+        self.buf.qp_ran = false;
+        let Some(qp) = self.ctl.qp() else {
+            return;
+        };
+        crate::distribution::write_qp_signals(qp, &mut self.buf.qp);
+        self.buf.qp_ran = true;
+        let r = qp.report();
+        if r.infeasible && !self.qp_infeasible_reported {
+            self.qp_infeasible_reported = true;
+            let what = if r.fallback_pseudo_inverse {
+                "the bounds alone admit no split: the pseudo-inverse's split was used"
+            } else {
+                "the cones and torque bounds do not admit the controller's wrench: the nearest split was used"
+            };
+            self.events.push(Event {
+                t,
+                kind: EventKind::QpInfeasible,
+                message: format!(
+                    "wrench distribution: {what} (wrench error {:.3e}; first occurrence, see qp_infeasible_steps)",
+                    r.slack
+                ),
+            });
+        }
     }
 
     /// Grasp slips due at `t`: the plant's grasp frame moves and the state is projected onto it
@@ -1143,6 +1208,7 @@ where
             self.halt(t, f.event, f.message);
             return Ok(None);
         }
+        self.qp_report(t);
         // True Θ = −Ω⁻¹ F_d at the sample (nominal Ω, the one the observer works with).
         self.disturbance.eval(t, &mut self.buf.fd);
         self.ctl
@@ -1271,6 +1337,7 @@ where
                 Some(u) => u.signals(),
                 None => JointController::signals(&self.ctl),
             },
+            qp: self.buf.qp_ran.then_some(&self.buf.qp[..]),
             system: &self.ctl.nominal,
         };
         if final_sample {
@@ -1389,6 +1456,10 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         }
     }
 
+    fn qp_report(&self) -> Option<&coop_system::QpStepReport> {
+        self.ctl.qp().map(|q| q.report())
+    }
+
     fn set_plant_solver(&mut self, solver: PlantSolver) -> bool {
         match &mut self.plant {
             PlantSim::Constrained(c) => {
@@ -1494,6 +1565,10 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         summary.plant_evaluations = self.integ.evaluations();
         summary.observer = info.observer.map(str::to_string);
         summary.events = self.events.clone();
+        if self.ctl.has_qp() {
+            summary.max_qp_solve_us = Some(self.metrics.qp_max_us);
+            summary.qp_infeasible_steps = Some(self.metrics.qp_infeasible);
+        }
         summary.ok = self.stop_reason.is_none();
         summary.reason = self.stop_reason.clone();
         summary.judge(

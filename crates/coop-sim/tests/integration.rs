@@ -5,6 +5,7 @@
 //! every file under tests/ is compiled).
 mod common;
 mod contact;
+mod distribution;
 mod failures;
 mod foxglove_urdf;
 mod fuzz_scenario;
