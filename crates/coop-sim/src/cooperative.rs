@@ -9,7 +9,9 @@
 
 use coop_control::{Controller, ObjectState, ReferenceSample, Signals, Trajectory};
 use coop_dynamics::{jacobian, Workspace};
-use coop_system::{grasp_error, CooperativeSystem, ObjectKind, QpDistributor, SystemError};
+use coop_system::{
+    grasp_error, CooperativeSystem, ObjectKind, QpContact, QpDistributor, SystemError,
+};
 use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::controllers::{build_controller, ControllerInfo};
@@ -65,6 +67,22 @@ pub(crate) struct ControlCore<P: SimPose<D>, const D: usize> {
     qp_ran: bool,
 }
 
+/// Per arm, the distribution program's friction cone of its frictional contact on the nominal
+/// object (`grasp_kind = "contact"`), or none (bilateral grasps).
+fn qp_contacts(s: &Scenario, built: &Built) -> Result<Vec<Option<QpContact>>, SimError> {
+    let object = &built.nominal_object;
+    let contacts = crate::setup::contact_grasps(s, object)?;
+    Ok(contacts
+        .iter()
+        .zip(&s.arms)
+        .map(|(c, a)| {
+            let c = c.as_ref()?;
+            let frame = object.grasp(&a.grasp)?;
+            Some(c.qp_contact(&frame.pose))
+        })
+        .collect())
+}
+
 impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
     /// Builds the nominal system and the controller; returns the start state too (which also
     /// installs the posture tasks on the nominal system).
@@ -80,17 +98,19 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             .sample(0.0)
             .map_err(|e| SimError::Control(format!("reference: {e}")))?;
         let nq = nominal.total_dof();
-        let qp = match s
-            .distribution
-            .qp_options(&nominal, s.faults.torque_limit.as_ref())
-        {
-            Some(options) => Some(
-                nominal
-                    .qp_distributor(options)
-                    .map_err(|e| SimError::Config(format!("[distribution]: {e}")))?,
-            ),
-            None => None,
-        };
+        let contacts = qp_contacts(s, built)?;
+        let qp =
+            match s
+                .distribution
+                .qp_options(&nominal, s.faults.torque_limit.as_ref(), &contacts)
+            {
+                Some(options) => Some(
+                    nominal
+                        .qp_distributor(options)
+                        .map_err(|e| SimError::Config(format!("[distribution]: {e}")))?,
+                ),
+                None => None,
+            };
         let core = ControlCore {
             nominal,
             controller,

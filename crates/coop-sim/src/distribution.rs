@@ -7,7 +7,9 @@
 //! their normal-force bounds and the joint-torque bounds, G f = u held exactly where the bounds
 //! allow it and otherwise the nearest split (a slack, reported as an infeasible step).
 
-use coop_system::{CooperativeSystem, QpDistributionOptions, QpObjective, WrenchQpSettings};
+use coop_system::{
+    CooperativeSystem, QpContact, QpDistributionOptions, QpObjective, WrenchQpSettings,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::faults::TorqueLimit;
@@ -181,11 +183,14 @@ impl DistributionSpec {
     /// The program's options for `sys` (None with `kind = "pseudo_inverse"`): torque bounds ±
     /// [`Self::torque_limit`] (or `faults` — the scenario's `faults.torque_limit` — or the URDF
     /// efforts of the nominal chains), the grasps as the system holds them
-    /// ([`CooperativeSystem::qp_contacts`]) with the normal-force bounds.
+    /// ([`CooperativeSystem::qp_contacts`]), the frictional contacts `contacts` (per arm, the
+    /// nominal model's `grasp_kind = "contact"` grasps; empty: none) with the normal-force bounds
+    /// [`Self::normal_force`] in their cones.
     pub fn qp_options(
         &self,
         sys: &CooperativeSystem,
         faults: Option<&TorqueLimit>,
+        contacts: &[Option<QpContact>],
     ) -> Option<QpDistributionOptions> {
         if self.kind != DistributionKind::Qp {
             return None;
@@ -208,7 +213,21 @@ impl DistributionSpec {
         }
         Some(QpDistributionOptions {
             objective: self.objective.unwrap_or_default().into(),
-            contacts: Vec::new(),
+            contacts: if contacts.iter().any(Option::is_some) {
+                let [f_min, f_max] = self.normal_force();
+                contacts
+                    .iter()
+                    .map(|c| {
+                        c.clone().map(|mut c| {
+                            c.cone.f_min = f_min;
+                            c.cone.f_max = f_max;
+                            c
+                        })
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
             normal_force: self.normal_force(),
             tau_min: tau_max.iter().map(|t| -t).collect(),
             tau_max,

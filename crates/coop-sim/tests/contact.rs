@@ -788,3 +788,51 @@ fn contact_runs_report_slip_opening_and_drop() {
         assert!(json.get(k).is_none(), "{k} in a summary without contacts");
     }
 }
+
+/// The distribution program with the contacts' friction cones (`[distribution] kind = "qp"`,
+/// examples/friction_grasp, CTC): at a squeeze of 2 N the pseudo-inverse's split lets the cube
+/// slip and drop; the program with the cones and a least normal force of 3 N (its bound binds:
+/// the cones reach the program) carries it for the whole run without a slip.
+#[test]
+fn the_programs_cones_hold_where_the_pseudo_inverse_drops() {
+    let file = repo().join("examples/friction_grasp/ctc.toml");
+    let load = |sets: &[&str]| {
+        let sets: Vec<_> = sets
+            .iter()
+            .map(|s| coop_sim::Override::parse(s).unwrap())
+            .collect();
+        let options = coop_sim::LoadOptions {
+            sets: &sets,
+            ..Default::default()
+        };
+        let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        s.simulation.duration = 2.0;
+        s
+    };
+    let pinv = load(&["simulation.squeeze=2.0"]);
+    let dropped = coop_sim::run_scenario(&pinv, coop_sim::RunOptions::default())
+        .unwrap()
+        .summary;
+    assert!(dropped.contact.unwrap().contact_lost.is_some());
+    let qp = load(&[
+        "simulation.squeeze=2.0",
+        "distribution.kind=\"qp\"",
+        "distribution.objective=\"least_squeeze\"",
+        "distribution.f_min=3.0",
+    ]);
+    let mut sim = coop_sim::Simulation::new(&qp).unwrap();
+    let mut cones_bound = 0;
+    while !sim.finished() {
+        sim.step().unwrap();
+        let r = sim.distribution_report().expect("the program ran");
+        assert!(!r.infeasible, "t = {}", sim.time());
+        cones_bound += (r.active_cones > 0) as usize;
+    }
+    let held = sim.finish().unwrap();
+    assert!(held.ok, "{:?}", held.reason);
+    let c = held.contact.unwrap();
+    assert_eq!(c.max_slip_distance, vec![0.0, 0.0]);
+    assert_eq!((c.slip_time, c.contact_lost), (0.0, None));
+    assert!(c.min_friction_margin.unwrap() > 0.1, "{c:?}");
+    assert!(cones_bound > 0, "the normal-force bound never bound");
+}
