@@ -13,7 +13,8 @@
 use std::marker::PhantomData;
 
 use coop_system::{
-    grasp_world_pose, ConstrainedPlant, ContactMode, CooperativeSystem, GraspNewton, SystemError,
+    grasp_world_pose, ConstrainedPlant, ContactMemory, ContactMode, CooperativeSystem, GraspNewton,
+    SystemError,
 };
 use nalgebra::{DMatrix, DVector, Isometry3};
 use serde::{Deserialize, Serialize};
@@ -52,7 +53,8 @@ impl PlantSample {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum PlantState {
     /// [`ConstrainedSim`]: the joint-stop impacts so far, the time of the last accepted step's
-    /// end, the joints that reached a stop, and every arm's grasp frame (grasp slips move them).
+    /// end, the joints that reached a stop, every arm's grasp frame (grasp slips and slipping
+    /// contacts move them), and the contact grasps' memories and statistics.
     Constrained {
         /// Inelastic impacts at the joint stops.
         impacts: u64,
@@ -62,12 +64,84 @@ pub enum PlantState {
         reached: Vec<bool>,
         /// The grasp frames on the object, arm order.
         grasp_frames: Vec<Isometry3<f64>>,
+        /// Per arm, what its contact grasp keeps between steps (mode, slip direction, status
+        /// with the slip distance) or `None` (a bilateral grasp); empty without contact grasps.
+        contacts: Vec<Option<ContactMemory>>,
+        /// What the contact grasps did so far ([`ContactStats`]); none without contact grasps.
+        contact_stats: Option<ContactStatsState>,
     },
     /// [`ReducedSim`]: the joint angles of the last accepted solution (the IK's warm start).
     Reduced {
         /// Flat joint angles, rad.
         q: Vec<f64>,
     },
+}
+
+/// [`ContactStats`] in a [`PlantState`]: every field but the arm list (the model's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactStatsState {
+    /// [`ContactStats::slip_time`].
+    pub slip_time: f64,
+    /// [`ContactStats::min_friction_margin`]; `None` while it is +∞ (no contact pressed yet).
+    pub min_friction_margin: Option<f64>,
+    /// [`ContactStats::contact_lost`].
+    pub contact_lost: Option<f64>,
+    /// [`ContactStats::modes`].
+    pub modes: Vec<ContactMode>,
+    /// [`ContactStats::changes`] not yet taken.
+    pub changes: Vec<(usize, ContactMode, ContactMode, f64)>,
+    /// [`ContactStats::dropped`].
+    pub dropped: u64,
+    /// The end of the last step the statistics counted, s.
+    pub last_t: f64,
+}
+
+impl ContactStats {
+    fn save(&self) -> ContactStatsState {
+        ContactStatsState {
+            slip_time: self.slip_time,
+            min_friction_margin: Some(self.min_friction_margin).filter(|m| m.is_finite()),
+            contact_lost: self.contact_lost,
+            modes: self.modes.clone(),
+            changes: self.changes.clone(),
+            dropped: self.dropped,
+            last_t: self.last_t,
+        }
+    }
+
+    /// Restores a saved state (the `changes` buffer keeps its capacity).
+    fn load(&mut self, s: &ContactStatsState) -> Result<(), SimError> {
+        if s.modes.len() != self.modes.len() {
+            return Err(state_mismatch(
+                "contact mode list",
+                s.modes.len(),
+                self.modes.len(),
+            ));
+        }
+        if s.changes.len() > CONTACT_CHANGES {
+            return Err(SimError::Config(format!(
+                "set_state: the state holds {} contact mode changes, at most {CONTACT_CHANGES} \
+                 are kept per period",
+                s.changes.len()
+            )));
+        }
+        let numbers = [s.slip_time, s.last_t, s.min_friction_margin.unwrap_or(0.0)];
+        if numbers.iter().any(|v| !v.is_finite()) || s.contact_lost.is_some_and(|t| !t.is_finite())
+        {
+            return Err(SimError::Config(
+                "set_state: the state's contact statistics are not finite".into(),
+            ));
+        }
+        self.slip_time = s.slip_time;
+        self.min_friction_margin = s.min_friction_margin.unwrap_or(f64::INFINITY);
+        self.contact_lost = s.contact_lost;
+        self.modes.copy_from_slice(&s.modes);
+        self.changes.clear();
+        self.changes.extend_from_slice(&s.changes);
+        self.dropped = s.dropped;
+        self.last_t = s.last_t;
+        Ok(())
+    }
 }
 
 fn state_mismatch(what: &str, got: usize, expected: usize) -> SimError {
@@ -227,6 +301,14 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
                 .iter()
                 .map(|a| a.grasp_frame)
                 .collect(),
+            contacts: if self.plant.has_contacts() {
+                (0..self.plant.assembly().arms.len())
+                    .map(|i| self.plant.contact_memory(i))
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            contact_stats: self.contacts.as_ref().map(ContactStats::save),
         }
     }
 
@@ -237,6 +319,8 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             last_t,
             reached,
             grasp_frames,
+            contacts,
+            contact_stats,
         } = s
         else {
             return Err(SimError::Config(
@@ -251,6 +335,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
         if grasp_frames.len() != arms {
             return Err(state_mismatch("grasp frame list", grasp_frames.len(), arms));
         }
+        self.check_contacts(contacts, contact_stats.as_ref())?;
         for (i, f) in grasp_frames.iter().enumerate() {
             self.plant
                 .set_grasp_frame(i, f)
@@ -259,11 +344,68 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
                     source,
                 })?;
         }
+        for (i, m) in contacts.iter().enumerate() {
+            if let Some(m) = m {
+                self.plant
+                    .set_contact_memory(i, m)
+                    .map_err(|source| SimError::System {
+                        context: "set_state: contact grasp".into(),
+                        source,
+                    })?;
+            }
+        }
         self.reached.copy_from_slice(reached);
         self.impacts = *impacts;
         self.set_time(*last_t);
+        if let (Some(st), Some(saved)) = (self.contacts.as_mut(), contact_stats) {
+            st.load(saved)?;
+        }
         self.pending.clear();
         self.drift = 0.0;
+        Ok(())
+    }
+}
+
+impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
+    /// A state's contact part fits this plant: a memory exactly for the arms whose grasps are
+    /// contacts, statistics exactly with contacts.
+    fn check_contacts(
+        &self,
+        contacts: &[Option<ContactMemory>],
+        stats: Option<&ContactStatsState>,
+    ) -> Result<(), SimError> {
+        let arms = self.plant.assembly().arms.len();
+        let expected = if self.plant.has_contacts() { arms } else { 0 };
+        if contacts.len() != expected {
+            return Err(state_mismatch(
+                "contact grasp list",
+                contacts.len(),
+                expected,
+            ));
+        }
+        for (i, m) in contacts.iter().enumerate() {
+            if m.is_some() != self.plant.contact_status(i).is_some() {
+                return Err(SimError::Config(format!(
+                    "set_state: arm #{i}'s grasp is {} in the state, {} in the simulation",
+                    if m.is_some() {
+                        "a contact"
+                    } else {
+                        "bilateral"
+                    },
+                    if m.is_some() {
+                        "bilateral"
+                    } else {
+                        "a contact"
+                    },
+                )));
+            }
+        }
+        if stats.is_some() != self.contacts.is_some() {
+            return Err(SimError::Config(
+                "set_state: the state's contact statistics do not fit the simulation's grasps"
+                    .into(),
+            ));
+        }
         Ok(())
     }
 }

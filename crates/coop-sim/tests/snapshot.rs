@@ -2,7 +2,8 @@
 //! its state, send it through serde_json and restore it into a fresh `Simulation` of the same
 //! scenario, run that to the end: its summary equals A's bit for bit, for every shipped
 //! controller and for faults, delay, noise, disturbances, the adaptive integrator, the reduced
-//! plant, joint stops, slips, a spatial scenario and a user controller with a state. A state of
+//! plant, joint stops, slips, contact grasps that hold, slip and drop, a spatial scenario and a
+//! user controller with a state. A state of
 //! another scenario is refused, and so is the snapshot of a controller that cannot save one.
 use std::path::Path;
 
@@ -56,15 +57,27 @@ fn resume_equals_straight(
     label: &str,
     make: impl Fn() -> Simulation,
 ) -> (Summary, SimState, Simulation) {
-    let mut a = make();
-    a.run().unwrap();
-    let straight = a.summary();
+    let (straight, state, a) = resume_equals_straight_any(label, make);
     assert!(straight.ok, "{label}: {:?}", straight.reason);
+    assert!(a.finished(), "{label}");
+    (straight, state, a)
+}
+
+/// [`resume_equals_straight`] of a run that may end ok = false after T/2 (a dropped object):
+/// both runs end alike (the same error from `run`, or none).
+fn resume_equals_straight_any(
+    label: &str,
+    make: impl Fn() -> Simulation,
+) -> (Summary, SimState, Simulation) {
+    let mut a = make();
+    let run_a = a.run().map_err(|e| e.to_string());
+    let straight = a.summary();
     let state = state_at_half(make());
     let mut c = make();
     c.set_state(&state).unwrap();
     assert_eq!(c.steps().0, state.steps_taken());
-    c.run().unwrap();
+    let run_c = c.run().map_err(|e| e.to_string());
+    assert_eq!(run_c, run_a, "{label}");
     let resumed = c.summary();
     assert_eq!(physics(&resumed), physics(&straight), "{label}");
     assert_eq!(
@@ -206,6 +219,110 @@ fn joint_stops_resume_bit_for_bit() {
     );
 }
 
+/// examples/friction_grasp's CTC scenario with squeeze `f` (N), `duration` s long.
+fn friction_grasp(f: f64, duration: f64) -> Scenario {
+    let mut s = load(
+        &common::example_dir().join("../friction_grasp/ctc.toml"),
+        None,
+        duration,
+    );
+    s.simulation.squeeze = Some(f);
+    s
+}
+
+/// `state` with the parts `keys` (paths of object keys in its JSON) as in `fresh`, the state of
+/// the same scenario at its start: those parts of the state left out.
+fn left_out(state: &SimState, fresh: &SimState, keys: &[&[&str]]) -> SimState {
+    let mut v = serde_json::to_value(state).unwrap();
+    let f = serde_json::to_value(fresh).unwrap();
+    for path in keys {
+        let (mut dst, mut src) = (&mut v, &f);
+        for k in *path {
+            dst = dst.get_mut(*k).unwrap();
+            src = src.get(*k).unwrap();
+        }
+        assert_ne!(dst, src, "{path:?}: the part changed by T/2");
+        *dst = src.clone();
+    }
+    serde_json::from_value(v).unwrap()
+}
+
+/// Each contact grasp's memory (mode, slip direction, status and slip distance), the contacts'
+/// statistics (slip time, friction margin, contact lost, modes) and the contact events' counts.
+const CONTACT_MEMORY: &[&str] = &["plant", "Constrained", "contacts"];
+const CONTACT_STATS: &[&str] = &["plant", "Constrained", "contact_stats"];
+const CONTACT_DROPPED: &[&str] = &["contact_dropped"];
+
+/// The resumed run from `state` with `keys` left out differs from the straight one.
+fn differs_without(s: &Scenario, state: &SimState, straight: &Summary, keys: &[&[&str]]) {
+    let fresh = Simulation::new(s).unwrap().state().unwrap();
+    let mut sim = Simulation::new(s).unwrap();
+    sim.set_state(&left_out(state, &fresh, keys)).unwrap();
+    let _ = sim.run();
+    assert_ne!(
+        physics(&sim.summary()),
+        physics(straight),
+        "{}: the resumed run without {keys:?} equals the straight one",
+        s.name
+    );
+}
+
+/// examples/friction_grasp (CTC; the contact plant: stick, slip, open): the cube held
+/// (squeeze 3 N, 2 s), slipping at T/2 (1 N, 0.12 s: the contacts slip from the first step and
+/// open at 0.132 s) and dropped before T/2 (1 N, 0.3 s: both contacts open at 0.141 s, the run
+/// stops ok = false later) resume bit for bit; without the contact part of the state they do not.
+#[test]
+fn contact_grasps_resume_bit_for_bit() {
+    let modes = |st: &SimState| -> Vec<String> {
+        let v = serde_json::to_value(st).unwrap();
+        v["plant"]["Constrained"]["contacts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["mode"].as_str().unwrap().to_string())
+            .collect()
+    };
+    // Holds: the contacts stick throughout; the friction margin is an accumulator.
+    let hold = friction_grasp(3.0, 2.0);
+    let (straight, state) = builtin(&hold, "friction_grasp ctc, squeeze 3 N (holds)");
+    let c = straight.contact.as_ref().unwrap();
+    assert_eq!(c.slip_time, 0.0);
+    assert!(c.contact_lost.is_none());
+    assert_eq!(modes(&state), ["Stick", "Stick"]);
+    differs_without(&hold, &state, &straight, &[CONTACT_STATS]);
+
+    // Slips: at T/2 both contacts slip, their points have moved.
+    let slip = friction_grasp(1.0, 0.12);
+    let (straight, state) = builtin(&slip, "friction_grasp ctc, squeeze 1 N (slips)");
+    let c = straight.contact.as_ref().unwrap();
+    assert!(c.slip_time > 0.1 && c.contact_lost.is_none(), "{c:?}");
+    assert!(c.max_slip_distance.iter().all(|&d| d > 0.01), "{c:?}");
+    assert_eq!(modes(&state), ["Slip", "Slip"]);
+    differs_without(&slip, &state, &straight, &[CONTACT_MEMORY]);
+    differs_without(&slip, &state, &straight, &[CONTACT_STATS]);
+
+    // Drops: both contacts open before T/2, the object falls and the run stops.
+    let drop = friction_grasp(1.0, 0.3);
+    let (straight, state, _) =
+        resume_equals_straight_any("friction_grasp ctc, squeeze 1 N (drops)", || {
+            Simulation::new(&drop).unwrap()
+        });
+    assert!(!straight.ok, "the dropped cube ends the run");
+    let drops: Vec<f64> = straight
+        .events
+        .iter()
+        .filter(|e| e.kind == "drop")
+        .map(|e| e.t)
+        .collect();
+    assert!(
+        drops.len() == 1 && drops[0] < 0.15,
+        "one drop, before T/2: {drops:?}"
+    );
+    assert_eq!(modes(&state), ["Open", "Open"]);
+    differs_without(&drop, &state, &straight, &[CONTACT_MEMORY]);
+    differs_without(&drop, &state, &straight, &[CONTACT_DROPPED]);
+}
+
 #[test]
 fn spatial_scenarios_resume_bit_for_bit() {
     let dir = common::example_dir().join("../dual_arm_spatial");
@@ -344,7 +461,8 @@ fn a_state_of_another_scenario_is_refused() {
 }
 
 /// What a snapshot costs (docs/library.md, "Snapshots"): `state()`, `set_state()` and the
-/// serde_json text of a state, on the planar pair and the spatial UR5 pair with FTISMC, each
+/// serde_json text of a state, on the planar pair and the spatial UR5 pair with FTISMC and the
+/// planar pair with contact grasps (CTC), each
 /// timed over 2000 calls at T/2 (the run then continues from the restored state, checked).
 #[test]
 fn snapshot_cost() {
@@ -357,6 +475,7 @@ fn snapshot_cost() {
     for (label, s) in [
         ("dual_two_link ftismc_tuned", planar),
         ("dual_arm_spatial ftismc", spatial),
+        ("friction_grasp ctc, squeeze 3 N", friction_grasp(3.0, 0.2)),
     ] {
         let mut sim = Simulation::new(&s).unwrap();
         for _ in 0..100 {

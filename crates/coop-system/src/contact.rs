@@ -28,8 +28,9 @@
 //! projection on the face.
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
-use crate::error::SystemError;
+use crate::error::{check_vector, SystemError};
 use crate::object::ObjectKind;
 use crate::system::QpContact;
 use crate::wrench_qp::ContactCone;
@@ -142,7 +143,7 @@ impl ContactGrasp {
 }
 
 /// The mode of a contact.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ContactMode {
     /// The contact point does not move on the object (a bilateral point constraint).
     Stick,
@@ -164,7 +165,7 @@ impl ContactMode {
 }
 
 /// What a contact did at the last accepted step ([`crate::ConstrainedPlant::contact_status`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactStatus {
     /// Its mode.
     pub mode: ContactMode,
@@ -315,5 +316,73 @@ impl ContactState {
             }
             _ => false,
         }
+    }
+}
+
+/// What a contact keeps from one step to the next beyond the grasp frame its point moved to
+/// ([`crate::ConstrainedPlant::contact_memory`]): its mode and slip direction (every evaluation
+/// starts from them), those of its last evaluation, its world normal and P_i of that
+/// evaluation, and its status (the slip distance accumulated since the start among it). The
+/// contact's specification, face plane, start point and reach are the model's, not in it. A
+/// snapshot of a running plant saves it; [`crate::ConstrainedPlant::set_contact_memory`]
+/// restores it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactMemory {
+    /// Mode of the last accepted step.
+    pub mode: ContactMode,
+    /// Slip direction ŝ of the last accepted step (world, unit, tangent; zero before a slip).
+    pub step_dir: Vector3<f64>,
+    /// Mode of the last evaluation.
+    pub eval: ContactMode,
+    /// Slip direction of the last evaluation.
+    pub slip_dir: Vector3<f64>,
+    /// World normal of the last evaluation.
+    pub normal_world: Vector3<f64>,
+    /// P_i of the last evaluation.
+    pub projector: Matrix3<f64>,
+    /// The status after the last accepted step.
+    pub status: ContactStatus,
+}
+
+impl ContactState {
+    /// Its [`ContactMemory`].
+    pub(crate) fn memory(&self) -> ContactMemory {
+        ContactMemory {
+            mode: self.mode,
+            step_dir: self.step_dir,
+            eval: self.eval,
+            slip_dir: self.slip_dir,
+            normal_world: self.n_w,
+            projector: self.p,
+            status: self.status,
+        }
+    }
+
+    /// Restores a [`ContactMemory`]. Errors for a number that is not finite (nothing changed).
+    pub(crate) fn set_memory(&mut self, m: &ContactMemory) -> Result<(), SystemError> {
+        check_vector("contact slip direction", m.step_dir.as_slice(), 3)?;
+        check_vector("contact slip direction", m.slip_dir.as_slice(), 3)?;
+        check_vector("contact normal", m.normal_world.as_slice(), 3)?;
+        check_vector("contact projector", m.projector.as_slice(), 9)?;
+        let st = &m.status;
+        check_vector(
+            "contact status",
+            &[
+                st.normal_force,
+                st.tangential_force,
+                st.slip_speed,
+                st.slip_distance,
+            ],
+            4,
+        )?;
+        check_vector("contact status normal", st.normal.as_slice(), 3)?;
+        self.mode = m.mode;
+        self.step_dir = m.step_dir;
+        self.eval = m.eval;
+        self.slip_dir = m.slip_dir;
+        self.n_w = m.normal_world;
+        self.p = m.projector;
+        self.status = m.status;
+        Ok(())
     }
 }

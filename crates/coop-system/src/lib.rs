@@ -38,7 +38,7 @@ pub use arm::ArmTaskModel;
 pub use assembly::{ArmSlot, Assembly, IkOptions, IkReport};
 /// clarabel's solver status, as [`WrenchQpSolution::status`] reports it.
 pub use clarabel::solver::SolverStatus as QpStatus;
-pub use contact::{ContactGrasp, ContactMode, ContactStatus, STICK_SPEED};
+pub use contact::{ContactGrasp, ContactMemory, ContactMode, ContactStatus, STICK_SPEED};
 pub use error::{fmt_limit, SystemError};
 pub use grasp::{
     attachment_jacobian, grasp_error, grasp_offset, grasp_world_pose, task_dimension, task_rows,

@@ -22,7 +22,9 @@ use coop_dynamics::{jacobian, plant_terms, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, Vector3};
 
 use crate::assembly::{Assembly, IkOptions};
-use crate::contact::{ContactGrasp, ContactMode, ContactState, ContactStatus, STICK_SPEED};
+use crate::contact::{
+    ContactGrasp, ContactMemory, ContactMode, ContactState, ContactStatus, STICK_SPEED,
+};
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
 use crate::object::{Object, ObjectPose, ObjectTerms};
@@ -804,6 +806,35 @@ impl ConstrainedPlant {
     pub fn contact_point(&self, i: usize) -> Option<Vector3<f64>> {
         self.contacts.get(i)?.as_ref()?;
         Some(self.asm.arms[i].grasp_frame.translation.vector)
+    }
+
+    /// Arm `i`'s contact's [`ContactMemory`] (what it keeps between steps), or `None` (a
+    /// bilateral grasp, or no such arm).
+    pub fn contact_memory(&self, i: usize) -> Option<ContactMemory> {
+        self.contacts.get(i)?.as_ref().map(ContactState::memory)
+    }
+
+    /// Restores arm `i`'s contact's [`ContactMemory`] (a snapshot of a running plant; its moved
+    /// point is [`Self::set_grasp_frame`]'s). Errors: an arm out of range or whose grasp is not a
+    /// contact, a number that is not finite.
+    pub fn set_contact_memory(&mut self, i: usize, m: &ContactMemory) -> Result<(), SystemError> {
+        let arms = self.asm.arms.len();
+        match self.contacts.get_mut(i) {
+            Some(Some(c)) => c.set_memory(m),
+            Some(None) => Err(SystemError::InvalidOption {
+                what: "contact memory",
+                message: format!("arm {i}'s grasp is not a contact"),
+            }),
+            None if i < arms => Err(SystemError::InvalidOption {
+                what: "contact memory",
+                message: "the plant has no contact grasps".into(),
+            }),
+            None => Err(SystemError::CountMismatch {
+                what: "arm index (the number of arms)",
+                got: i,
+                expected: arms,
+            }),
+        }
     }
 
     /// The contacts' solve of an evaluation (module documentation of [`crate::contact`]): starting

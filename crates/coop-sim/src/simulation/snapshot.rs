@@ -3,11 +3,13 @@
 //!
 //! A state holds everything the rest of the run depends on: the plant's ODE state and what the
 //! plant keeps beside it (joint-stop impacts and the time of its last step, the joints that
-//! reached a stop, the grasp frames slips moved; the reduced plant's IK warm start), the
+//! reached a stop, the grasp frames slips moved; each contact grasp's mode, slip direction,
+//! status and slip distance, the contacts' statistics; the reduced plant's IK warm start), the
 //! integrator's (the adaptive step size, the counters), the object-level controller's
 //! (`Controller::save_state`: σ integral, differentiators, observer) or the user's joint-level
 //! controller's (`JointController::save_state`), the measurement delay line, the fault stage's
-//! (active faults, locked torques, slips done), the metrics accumulators and events, the time
+//! (active faults, locked torques, slips done), the metrics accumulators and events (with the
+//! contact events' counts: slip events listed per arm, whether a drop was reported), the time
 //! and step counters. The noise and disturbance streams are counter-based (keyed on the step and
 //! the time), so the step counter is their position. Sinks are not in it.
 
@@ -24,7 +26,7 @@ use crate::scenario::Scenario;
 use crate::SimError;
 
 /// The format of [`SimState`] (a state of another format is refused).
-const FORMAT: u32 = 1;
+const FORMAT: u32 = 2;
 
 /// A snapshot of a [`Simulation`] between two control steps ([`Simulation::state`]): `Clone`,
 /// and serde `Serialize` / `Deserialize` (every number exact through serde_json, whose
@@ -60,6 +62,8 @@ pub struct SimState {
     events_seen: usize,
     stop_reason: Option<String>,
     saturation_reported: bool,
+    contact_slip_events: Vec<usize>,
+    contact_dropped: bool,
 }
 
 impl SimState {
@@ -169,6 +173,8 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             events_seen: self.events_seen,
             stop_reason: self.stop_reason.clone(),
             saturation_reported: self.saturation_reported,
+            contact_slip_events: self.slip_events.clone(),
+            contact_dropped: self.dropped,
         })
     }
 
@@ -196,6 +202,11 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
         check_len("commanded torques", s.commanded.len(), self.buf.cmd.len())?;
         check_len("applied torques", s.applied.len(), self.buf.tau.len())?;
         check_len("delay line", s.delay.len(), self.delay.ring().len())?;
+        check_len(
+            "contact slip event counts",
+            s.contact_slip_events.len(),
+            self.slip_events.len(),
+        )?;
         if s.k > self.steps || s.k_done > s.k {
             return Err(SimError::Config(format!(
                 "set_state: the state is at step {} (of {} done), the run has {} steps",
@@ -273,6 +284,8 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
         self.events_seen = s.events_seen;
         self.stop_reason = s.stop_reason.clone();
         self.saturation_reported = s.saturation_reported;
+        self.slip_events.copy_from_slice(&s.contact_slip_events);
+        self.dropped = s.contact_dropped;
         self.k = s.k;
         self.k_done = s.k_done;
         self.t_reached = s.t_reached;
