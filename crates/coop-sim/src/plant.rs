@@ -109,8 +109,8 @@ impl ContactStats {
         }
     }
 
-    /// Restores a saved state (the `changes` buffer keeps its capacity).
-    fn load(&mut self, s: &ContactStatsState) -> Result<(), SimError> {
+    /// Whether a saved state fits these statistics (the checks of [`Self::load`]).
+    fn fits(&self, s: &ContactStatsState) -> Result<(), SimError> {
         if s.modes.len() != self.modes.len() {
             return Err(state_mismatch(
                 "contact mode list",
@@ -132,6 +132,11 @@ impl ContactStats {
                 "set_state: the state's contact statistics are not finite".into(),
             ));
         }
+        Ok(())
+    }
+
+    /// Restores a saved state that [`Self::fits`] (the `changes` buffer keeps its capacity).
+    fn load(&mut self, s: &ContactStatsState) {
         self.slip_time = s.slip_time;
         self.min_friction_margin = s.min_friction_margin.unwrap_or(f64::INFINITY);
         self.contact_lost = s.contact_lost;
@@ -140,7 +145,6 @@ impl ContactStats {
         self.changes.extend_from_slice(&s.changes);
         self.dropped = s.dropped;
         self.last_t = s.last_t;
-        Ok(())
     }
 }
 
@@ -358,7 +362,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
         self.impacts = *impacts;
         self.set_time(*last_t);
         if let (Some(st), Some(saved)) = (self.contacts.as_mut(), contact_stats) {
-            st.load(saved)?;
+            st.load(saved);
         }
         self.pending.clear();
         self.drift = 0.0;
@@ -400,13 +404,14 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
                 )));
             }
         }
-        if stats.is_some() != self.contacts.is_some() {
-            return Err(SimError::Config(
+        match (&self.contacts, stats) {
+            (Some(st), Some(saved)) => st.fits(saved),
+            (None, None) => Ok(()),
+            _ => Err(SimError::Config(
                 "set_state: the state's contact statistics do not fit the simulation's grasps"
                     .into(),
-            ));
+            )),
         }
-        Ok(())
     }
 }
 

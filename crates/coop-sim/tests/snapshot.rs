@@ -290,6 +290,17 @@ fn contact_grasps_resume_bit_for_bit() {
     assert!(c.contact_lost.is_none());
     assert_eq!(modes(&state), ["Stick", "Stick"]);
     differs_without(&hold, &state, &straight, &[CONTACT_STATS]);
+    // A tampered state (one contact's memory missing) is an error naming it, nothing changed.
+    let mut v = serde_json::to_value(&state).unwrap();
+    v["plant"]["Constrained"]["contacts"]
+        .as_array_mut()
+        .unwrap()
+        .pop();
+    let bad: SimState = serde_json::from_value(v).unwrap();
+    let mut sim = Simulation::new(&hold).unwrap();
+    let e = sim.set_state(&bad).unwrap_err().to_string();
+    assert!(e.contains("contact grasp list has 1 entries"), "{e}");
+    assert_eq!(sim.steps().0, 0);
 
     // Slips: at T/2 both contacts slip, their points have moved.
     let slip = friction_grasp(1.0, 0.12);
