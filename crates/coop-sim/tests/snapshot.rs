@@ -17,7 +17,14 @@ use coop_sim::{JointController, Measurement, Scenario, SimState, Simulation, Sum
 fn physics(s: &Summary) -> String {
     let mut v = serde_json::to_value(s).unwrap();
     let m = v.as_object_mut().unwrap();
-    for k in ["wall_time_s", "realtime_factor", "mcap", "mcap_messages"] {
+    // max_qp_solve_us is wall clock too.
+    for k in [
+        "wall_time_s",
+        "realtime_factor",
+        "mcap",
+        "mcap_messages",
+        "max_qp_solve_us",
+    ] {
         m.remove(k);
     }
     serde_json::to_string(&v).unwrap()
@@ -528,4 +535,55 @@ fn snapshot_cost() {
             text.len()
         );
     }
+}
+
+/// The conic distribution (`[distribution] kind = "qp"`). A run whose program stays feasible
+/// (friction_grasp, CTC, the contacts' cones with f_min = 3 N) resumes bit for bit. A run with
+/// infeasible steps (dual_two_link CTC at |τ| ≤ 6 N m: the nearest split from the first step on)
+/// resumes to rounding only: the slacked program equilibrates from the values of its first
+/// infeasible step, which a fresh simulation restored at T/2 sees later (docs/library.md,
+/// "Snapshots"); the infeasible-step count is part of the state.
+#[test]
+fn the_distribution_program_resumes() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/friction_grasp/ctc.toml");
+    let mut s = load(&file, None, 1.0);
+    s.simulation.squeeze = Some(2.0);
+    s.distribution.kind = coop_sim::distribution::DistributionKind::Qp;
+    s.distribution.f_min = Some(3.0);
+    let (held, _) = builtin(&s, "qp, contact cones");
+    assert_eq!(held.contact.unwrap().slip_time, 0.0);
+    assert_eq!(held.qp_infeasible_steps, Some(0));
+
+    let body = "[simulation]\nduration = 1.0\n[faults]\ntorque_limit = 6.0\n\
+        [distribution]\nkind = \"qp\"\n";
+    let s = dual("qp-torque", "ctc", body);
+    let mut a = Simulation::new(&s).unwrap();
+    a.run().unwrap();
+    let straight = a.summary();
+    let n = straight.qp_infeasible_steps.unwrap();
+    assert!(n > 0, "no infeasible step");
+    let state = state_at_half(Simulation::new(&s).unwrap());
+    let mut c = Simulation::new(&s).unwrap();
+    c.set_state(&state).unwrap();
+    c.run().unwrap();
+    let resumed = c.summary();
+    assert_eq!(resumed.qp_infeasible_steps, straight.qp_infeasible_steps);
+    let mut worst = 0.0f64;
+    for (x, y) in a.joint_positions().iter().zip(c.joint_positions()) {
+        worst = worst.max((x - y).abs() / x.abs().max(1e-3));
+    }
+    for (x, y) in straight.rms_error.iter().zip(&resumed.rms_error) {
+        worst = worst.max((x - y).abs() / x.abs().max(1e-12));
+    }
+    eprintln!("qp, infeasible steps: resumed at T/2, largest relative difference {worst:.1e}");
+    assert!(worst < 1e-9, "largest relative difference {worst:e}");
+    let mut sim = Simulation::new(&s).unwrap();
+    let mut v = serde_json::to_value(&state).unwrap();
+    v["qp_infeasible_steps"] = serde_json::json!(0);
+    sim.set_state(&serde_json::from_value(v).unwrap()).unwrap();
+    sim.run().unwrap();
+    assert_ne!(
+        sim.summary().qp_infeasible_steps,
+        straight.qp_infeasible_steps
+    );
 }

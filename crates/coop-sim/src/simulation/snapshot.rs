@@ -26,7 +26,7 @@ use crate::scenario::Scenario;
 use crate::SimError;
 
 /// The format of [`SimState`] (a state of another format is refused).
-const FORMAT: u32 = 2;
+const FORMAT: u32 = 3;
 
 /// A snapshot of a [`Simulation`] between two control steps ([`Simulation::state`]): `Clone`,
 /// and serde `Serialize` / `Deserialize` (every number exact through serde_json, whose
@@ -64,6 +64,11 @@ pub struct SimState {
     saturation_reported: bool,
     contact_slip_events: Vec<usize>,
     contact_dropped: bool,
+    /// The distribution program's largest solve time (µs), its infeasible steps, and whether the
+    /// `qp_infeasible` event was recorded (`[distribution] kind = "qp"`).
+    qp_max_us: f64,
+    qp_infeasible_steps: u64,
+    qp_infeasible_reported: bool,
 }
 
 impl SimState {
@@ -198,6 +203,9 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             saturation_reported: self.saturation_reported,
             contact_slip_events: self.slip_events.clone(),
             contact_dropped: self.dropped,
+            qp_max_us: self.metrics.qp_max_us,
+            qp_infeasible_steps: self.metrics.qp_infeasible,
+            qp_infeasible_reported: self.qp_infeasible_reported,
         })
     }
 
@@ -309,6 +317,9 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
         self.saturation_reported = s.saturation_reported;
         self.slip_events.copy_from_slice(&s.contact_slip_events);
         self.dropped = s.contact_dropped;
+        self.metrics.qp_max_us = s.qp_max_us;
+        self.metrics.qp_infeasible = s.qp_infeasible_steps;
+        self.qp_infeasible_reported = s.qp_infeasible_reported;
         self.k = s.k;
         self.k_done = s.k_done;
         self.t_reached = s.t_reached;
