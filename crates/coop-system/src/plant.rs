@@ -547,6 +547,19 @@ impl ConstrainedPlant {
         if !any {
             return Ok(false);
         }
+        self.apply_impact(q, qd, x0, v0)?;
+        Ok(true)
+    }
+
+    /// The velocity jumps of an inelastic impact with the stops and contacts as selected (no
+    /// torques, no disturbance: [`StopMode::Impact`]), added to `qd` and `v0`.
+    fn apply_impact(
+        &mut self,
+        q: &[f64],
+        qd: &mut [f64],
+        x0: &ObjectPose,
+        v0: &mut [f64],
+    ) -> Result<(), SystemError> {
         let tau = std::mem::take(&mut self.zero_tau);
         let fd = [0.0; 6];
         let d = self.asm.dim;
@@ -559,7 +572,7 @@ impl ConstrainedPlant {
         for (v, dv) in v0.iter_mut().zip(self.sol.vd0.iter()) {
             *v += dv;
         }
-        Ok(true)
+        Ok(())
     }
 
     /// The object's side: `f0` = −C0 v0 − g0 − F_d, `nb` = G v0 and `gdv` = Ġ v0 (row by row, O(m)).
@@ -990,18 +1003,7 @@ impl ConstrainedPlant {
             let o = a.joint_offset;
             pa.stops.select(self.joint_stops, &q[o..o + a.dof]);
         }
-        let tau = std::mem::take(&mut self.zero_tau);
-        let fd = [0.0; 6];
-        let d = self.asm.dim;
-        let r = self.solve_with_stops(q, qd, x0, v0, &tau, &fd[..d], StopMode::Impact);
-        self.zero_tau = tau;
-        r?;
-        for (v, dv) in qd.iter_mut().zip(self.sol.qdd.iter()) {
-            *v += dv;
-        }
-        for (v, dv) in v0.iter_mut().zip(self.sol.vd0.iter()) {
-            *v += dv;
-        }
+        self.apply_impact(q, qd, x0, v0)?;
         Ok(true)
     }
 
