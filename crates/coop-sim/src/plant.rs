@@ -456,8 +456,10 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
         let n = self.n;
         let o = 2 * n;
         P::normalize_flat(&mut x[o..o + P::FLAT]);
-        if self.plant.joint_stops() {
+        if self.plant.joint_stops() || self.plant.velocity_limits() {
             self.stop_impact(t, x)?;
+        }
+        if self.plant.joint_stops() {
             self.note_stops(t, x);
         }
         if self.plant.has_contacts() {

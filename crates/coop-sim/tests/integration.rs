@@ -6,6 +6,7 @@
 mod common;
 mod contact;
 mod distribution;
+mod drop;
 mod failures;
 mod foxglove_urdf;
 mod fuzz_scenario;

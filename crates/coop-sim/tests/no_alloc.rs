@@ -350,3 +350,48 @@ fn steps_with_contact_grasps_allocate_nothing() {
         );
     }
 }
+
+/// Steps of a dropped object (examples/friction_grasp, CTC, squeeze 1 N, no disturbance; the
+/// contacts are open from 0.155 s on) while the controller drives the unloaded arms at their URDF
+/// velocity limit and into their position stops: the velocity locks, their impacts and the
+/// stops allocate nothing.
+#[test]
+fn dropped_steps_at_the_velocity_limits_allocate_nothing() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/friction_grasp/ctc.toml");
+    let sets = [coop_sim::Override::parse("simulation.squeeze=1.0").unwrap()];
+    let options = coop_sim::LoadOptions {
+        sets: &sets,
+        ..Default::default()
+    };
+    let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+    s.disturbance = Default::default();
+    let mut sim = coop_sim::Simulation::new(&s).unwrap();
+    for _ in 0..800 {
+        sim.step().unwrap();
+    }
+    let events = sim.summary().events.len();
+    let mut at_limit = 0usize;
+    let n = allocations(|| {
+        for _ in 0..500 {
+            sim.step().unwrap();
+            if sim
+                .joint_velocities()
+                .iter()
+                .any(|v| (v.abs() - 10.0).abs() < 1e-6)
+            {
+                at_limit += 1;
+            }
+        }
+    });
+    let c = sim.summary().contact.unwrap();
+    eprintln!("dropped: 500 steps, {n} allocations, {at_limit} steps with a joint at 10 rad/s");
+    assert!(c.contact_lost.is_some_and(|t| t < 0.8), "{c:?}");
+    assert!(at_limit > 100, "the velocity limits acted: {at_limit}");
+    assert_eq!(
+        sim.summary().events.len(),
+        events,
+        "no event in the counted steps"
+    );
+    assert_eq!(n, 0, "500 steps of a dropped object");
+}

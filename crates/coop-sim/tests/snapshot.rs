@@ -277,7 +277,7 @@ fn differs_without(s: &Scenario, state: &SimState, straight: &Summary, keys: &[&
 /// examples/friction_grasp (CTC; the contact plant: stick, slip, open): the cube held
 /// (squeeze 3 N, 2 s), slipping at T/2 (1 N, 0.12 s: the contacts slip from the first step and
 /// open at 0.132 s) and dropped before T/2 (1 N, 0.3 s: both contacts open at 0.141 s, the run
-/// stops ok = false later) resume bit for bit; without the contact part of the state they do not.
+/// goes on to its end) resume bit for bit; without the contact part of the state they do not.
 #[test]
 fn contact_grasps_resume_bit_for_bit() {
     let modes = |st: &SimState| -> Vec<String> {
@@ -319,13 +319,17 @@ fn contact_grasps_resume_bit_for_bit() {
     differs_without(&slip, &state, &straight, &[CONTACT_MEMORY]);
     differs_without(&slip, &state, &straight, &[CONTACT_STATS]);
 
-    // Drops: both contacts open before T/2, the object falls and the run stops.
+    // Drops: both contacts open before T/2, the object falls, and the run goes on to its end.
     let drop = friction_grasp(1.0, 0.3);
     let (straight, state, _) =
         resume_equals_straight_any("friction_grasp ctc, squeeze 1 N (drops)", || {
             Simulation::new(&drop).unwrap()
         });
-    assert!(!straight.ok, "the dropped cube ends the run");
+    assert!(
+        straight.ok,
+        "the dropped run reaches its end: {:?}",
+        straight.reason
+    );
     let drops: Vec<f64> = straight
         .events
         .iter()

@@ -63,9 +63,11 @@ pub struct ConstrainedSolution {
     pub vd0: DVector<f64>,
     /// Grasp forces λ (n̄): what each arm applies on the object at its grasp, world axes.
     pub grasp_forces: DVector<f64>,
-    /// Constraint violation c = tip − grasp (n̄; position, and rotation for rigid grasps).
+    /// Constraint violation c = tip − grasp (n̄; position, and rotation for rigid grasps). A
+    /// frictional contact's rows: 0 while it is open, the normal part while it slips.
     pub position_violation: DVector<f64>,
-    /// Constraint velocity violation ċ = J q̇ − G v0 (n̄).
+    /// Constraint velocity violation ċ = J q̇ − G v0 (n̄; a contact's rows as in
+    /// `position_violation`).
     pub velocity_violation: DVector<f64>,
 }
 
@@ -117,6 +119,8 @@ pub struct ConstrainedPlant {
     projection: DriftProjection,
     /// The URDF position limits act as hard stops ([`ConstrainedPlant::set_joint_stops`]).
     joint_stops: bool,
+    /// The URDF velocity limits act as speed governors ([`ConstrainedPlant::set_velocity_limits`]).
+    velocity_limits: bool,
     /// Zero joint torques (the impact solve's input).
     zero_tau: Vec<f64>,
     /// Per arm, its frictional contact (see [`crate::contact`]), or none (bilateral); empty when
@@ -224,6 +228,7 @@ impl ConstrainedPlant {
             solver: PlantSolver::Structured,
             projection: DriftProjection::new(&asm),
             joint_stops: false,
+            velocity_limits: false,
             zero_tau: vec![0.0; nq],
             contacts: Vec::new(),
             project_mask: Vec::new(),
@@ -315,7 +320,13 @@ impl ConstrainedPlant {
         if mode == StopMode::Acceleration {
             for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
                 let o = a.joint_offset;
-                any |= pa.stops.select(self.joint_stops, &q[o..o + a.dof]);
+                let r = o..o + a.dof;
+                any |= pa.stops.select(
+                    self.joint_stops,
+                    self.velocity_limits,
+                    &q[r.clone()],
+                    &qd[r],
+                );
             }
         }
         self.evaluate(q, qd, x0, v0, tau, f_d, mode)?;
@@ -506,12 +517,28 @@ impl ConstrainedPlant {
         self.joint_stops
     }
 
+    /// Turns the URDF velocity limits (`<limit velocity>`, > 0) into speed governors of the
+    /// joints, or back off (the default: the plant as it was, to every digit). On, a joint moving
+    /// at its limit |q̇_j| = v_max outwards is locked at it (q̈_j = −α (q̇_j ∓ v_max), a
+    /// unilateral constraint released when its torque would accelerate the joint), and after an
+    /// accepted step [`Self::stop_impact`] takes a joint that ended it faster than its limit back
+    /// to it (an impulse, the grasps kept velocity-consistent). A position stop
+    /// ([`Self::set_joint_stops`]) takes precedence. See [`crate::stops`].
+    pub fn set_velocity_limits(&mut self, on: bool) {
+        self.velocity_limits = on;
+    }
+
+    /// Whether the URDF velocity limits act as speed governors.
+    pub fn velocity_limits(&self) -> bool {
+        self.velocity_limits
+    }
+
     /// The stops locked in the last evaluation, flat per joint: +1 at the upper limit, −1 at the
     /// lower, 0 free.
     pub fn stopped_joints(&self) -> impl Iterator<Item = i8> + '_ {
         self.arms
             .iter()
-            .flat_map(|pa| pa.stops.active().iter().copied())
+            .flat_map(|pa| pa.stops.position_stops().iter().copied())
     }
 
     /// An inelastic impact at the stops (no restitution), in place, before a step of length `h`:
@@ -519,8 +546,10 @@ impl ConstrainedPlant {
     /// velocity and the last evaluation's acceleration), the velocities (`qd` and the object's
     /// `v0`) jump by the impulses that leave that joint only the velocity that takes it onto the
     /// stop (zero at the stop), while the grasps stay velocity-consistent (J q̇ = G v0); the
-    /// impulses are unilateral too (a stop only pushes). `true` when an impact happened. What an
-    /// integrator runs after each accepted step with stops on. Allocation-free.
+    /// impulses are unilateral too (a stop only pushes). With velocity limits on
+    /// ([`Self::set_velocity_limits`]), a joint faster than its limit is taken back to it in the
+    /// same impact. `true` when an impact happened. What an integrator runs after each accepted
+    /// step with stops or velocity limits on. Allocation-free.
     pub fn stop_impact(
         &mut self,
         q: &[f64],
@@ -529,7 +558,7 @@ impl ConstrainedPlant {
         v0: &mut [f64],
         h: f64,
     ) -> Result<bool, SystemError> {
-        if !self.joint_stops {
+        if !self.joint_stops && !self.velocity_limits {
             return Ok(false);
         }
         self.asm.check_state(q, qd, x0, v0)?;
@@ -538,6 +567,8 @@ impl ConstrainedPlant {
             let o = a.joint_offset;
             let r = o..o + a.dof;
             any |= pa.stops.impacting(
+                self.joint_stops,
+                self.velocity_limits,
                 &q[r.clone()],
                 &qd[r.clone()],
                 &self.sol.qdd.as_slice()[r],
@@ -548,7 +579,36 @@ impl ConstrainedPlant {
             return Ok(false);
         }
         self.apply_impact(q, qd, x0, v0)?;
+        self.hold_velocity_limits(q, qd, x0, v0)?;
         Ok(true)
+    }
+
+    /// After an impact: while some joint the impulses left faster than its velocity limit (the
+    /// arm's inertia couples its joints) exists, a further impact takes it back to the limit and
+    /// holds the joints the last one locked (at most one per joint). Nothing without velocity
+    /// limits.
+    fn hold_velocity_limits(
+        &mut self,
+        q: &[f64],
+        qd: &mut [f64],
+        x0: &ObjectPose,
+        v0: &mut [f64],
+    ) -> Result<(), SystemError> {
+        if !self.velocity_limits {
+            return Ok(());
+        }
+        for _ in 0..self.asm.total_dof {
+            let mut more = false;
+            for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
+                let o = a.joint_offset;
+                more |= pa.stops.exceeding(&qd[o..o + a.dof]);
+            }
+            if !more {
+                break;
+            }
+            self.apply_impact(q, qd, x0, v0)?;
+        }
+        Ok(())
     }
 
     /// The velocity jumps of an inelastic impact with the stops and contacts as selected (no
@@ -893,7 +953,36 @@ impl ConstrainedPlant {
                 break;
             }
         }
+        self.contact_violations();
         Ok(())
+    }
+
+    /// The constraint violations of the contacts as their final modes of the evaluation have
+    /// them: an open contact is no constraint (its rows 0), a slipping one only along its normal
+    /// (the tangential motion is its slip); a sticking contact keeps the point constraint's.
+    fn contact_violations(&mut self) {
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let Some(c) = self.contacts[i].as_ref() else {
+                continue;
+            };
+            let (r, t) = (a.task_offset, a.task_dim);
+            for v in [
+                &mut self.sol.position_violation,
+                &mut self.sol.velocity_violation,
+            ] {
+                let mut rows = v.rows_mut(r, t);
+                match c.eval {
+                    ContactMode::Stick => {}
+                    ContactMode::Open => rows.fill(0.0),
+                    ContactMode::Slip => {
+                        let along: f64 = (0..t).map(|k| c.n_w[k] * rows[k]).sum();
+                        for k in 0..t {
+                            rows[k] = along * c.n_w[k];
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// The velocity-level transitions of the contacts after an accepted step (module documentation
@@ -1001,9 +1090,16 @@ impl ConstrainedPlant {
         }
         for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
             let o = a.joint_offset;
-            pa.stops.select(self.joint_stops, &q[o..o + a.dof]);
+            let r = o..o + a.dof;
+            pa.stops.select(
+                self.joint_stops,
+                self.velocity_limits,
+                &q[r.clone()],
+                &qd[r],
+            );
         }
         self.apply_impact(q, qd, x0, v0)?;
+        self.hold_velocity_limits(q, qd, x0, v0)?;
         Ok(true)
     }
 

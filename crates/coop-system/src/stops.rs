@@ -14,6 +14,13 @@
 //! with impulses through the same elimination, the velocity that would carry a joint past its
 //! stop in the next step ([`ArmStops::impacting`]): no restitution, and a joint never passes its
 //! stop by more than the change of its acceleration within one step.
+//!
+//! The URDF velocity limits (when on, [`crate::ConstrainedPlant::set_velocity_limits`]) are
+//! unilateral constraints of the same form on the joint's velocity, a speed governor of the
+//! drive: a joint moving at or beyond |q̇_j| = v_max (within [`VELOCITY_TOLERANCE`]) outwards is
+//! locked with a_j = −α (q̇_j ∓ v_max), released when its torque would accelerate the joint
+//! (the governor only brakes), and an impact after an accepted step takes a joint that ended the
+//! step faster than its limit back to it. A position stop takes precedence over a velocity lock.
 
 use coop_dynamics::{Chain, Workspace};
 use nalgebra::{DMatrix, DVector};
@@ -30,6 +37,9 @@ const STOP_REGULARISATION: f64 = 1e-9;
 /// A stop torque (or impulse) pulling by more than this (N m, N; N m s) is released.
 const PULL_TOLERANCE: f64 = 1e-10;
 
+/// A joint counts as at its velocity limit within this speed of it (rad/s or m/s).
+pub const VELOCITY_TOLERANCE: f64 = 1e-9;
+
 /// What an evaluation of the plant computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum StopMode {
@@ -44,8 +54,15 @@ pub(crate) enum StopMode {
 pub(crate) struct ArmStops {
     lower: Vec<Option<f64>>,
     upper: Vec<Option<f64>>,
+    /// URDF velocity limits (> 0), or none.
+    vmax: Vec<Option<f64>>,
     /// +1 stopped at the upper limit, −1 at the lower, 0 free.
     active: Vec<i8>,
+    /// Whether joint j's lock is a velocity limit (`active` its sign: +1 at +v_max).
+    vlock: Vec<bool>,
+    /// The position stops only (`active` without the velocity locks), what
+    /// [`crate::ConstrainedPlant::stopped_joints`] reports.
+    position: Vec<i8>,
     idx: Vec<usize>,
     z: DMatrix<f64>,
     zc: DVector<f64>,
@@ -62,6 +79,7 @@ impl ArmStops {
         for (j, l) in chain.joint_limits().iter().enumerate() {
             s.lower[j] = l.lower;
             s.upper[j] = l.upper;
+            s.vmax[j] = l.velocity.filter(|&v| v > 0.0 && v.is_finite());
         }
         s
     }
@@ -71,7 +89,10 @@ impl ArmStops {
         ArmStops {
             lower: vec![None; n],
             upper: vec![None; n],
+            vmax: vec![None; n],
             active: vec![0; n],
+            vlock: vec![false; n],
+            position: vec![0; n],
             idx: Vec::with_capacity(n),
             z: DMatrix::zeros(n, n),
             zc: DVector::zeros(n),
@@ -81,9 +102,10 @@ impl ArmStops {
         }
     }
 
-    /// Chooses the stopped joints of an evaluation at q: with `on`, every joint at or beyond a
-    /// limit (within [`STOP_TOLERANCE`]). `true` when any is.
-    pub(crate) fn select(&mut self, on: bool, q: &[f64]) -> bool {
+    /// Chooses the stopped joints of an evaluation at (q, q̇): with `on`, every joint at or beyond
+    /// a position limit (within [`STOP_TOLERANCE`]); with `velocity`, every other joint moving
+    /// at or beyond its velocity limit (within [`VELOCITY_TOLERANCE`]). `true` when any is.
+    pub(crate) fn select(&mut self, on: bool, velocity: bool, q: &[f64], qd: &[f64]) -> bool {
         self.idx.clear();
         for j in 0..self.active.len() {
             let mut a = 0i8;
@@ -94,9 +116,25 @@ impl ArmStops {
                     a = -1;
                 }
             }
-            self.active[j] = a;
+            self.position[j] = a;
             // An impact solve after a selection (a contact's impulse) stops the joint.
             self.keep[j] = 0.0;
+            self.vlock[j] = false;
+            if a == 0 && velocity {
+                if let Some(v) = self.vmax[j] {
+                    if qd[j] >= v - VELOCITY_TOLERANCE {
+                        a = 1;
+                    } else if qd[j] <= -v + VELOCITY_TOLERANCE {
+                        a = -1;
+                    }
+                    if a != 0 {
+                        // ... and keeps a velocity-limited joint at its limit.
+                        self.vlock[j] = true;
+                        self.keep[j] = f64::from(a) * v;
+                    }
+                }
+            }
+            self.active[j] = a;
             if a != 0 {
                 self.idx.push(j);
             }
@@ -108,22 +146,52 @@ impl ArmStops {
     /// into a stop that it is at, or would pass by then at its velocity and acceleration `qdd`
     /// (the last evaluation's). Selects those joints, each with the velocity it keeps: zero at the
     /// stop, else the one that takes it onto the stop at the end of the step (velocity-level time
-    /// stepping of the stop, `q + h q̇⁺ + h²/2 q̈ = limit`), never more than it had.
-    pub(crate) fn impacting(&mut self, q: &[f64], qd: &[f64], qdd: &[f64], h: f64) -> bool {
+    /// stepping of the stop, `q + h q̇⁺ + h²/2 q̈ = limit`), never more than it had. With
+    /// `velocity`, also every other joint faster than its velocity limit (beyond
+    /// [`VELOCITY_TOLERANCE`]), which keeps its limit. `on` selects the position stops.
+    pub(crate) fn impacting(
+        &mut self,
+        on: bool,
+        velocity: bool,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        h: f64,
+    ) -> bool {
         self.idx.clear();
         for j in 0..self.active.len() {
             let mut a = 0i8;
             let predicted = q[j] + h * qd[j] + 0.5 * h * h * qdd[j];
             let mut keep = 0.0;
-            if let Some(hi) = self.upper[j].filter(|&hi| qd[j] > 0.0 && predicted > hi) {
+            let (upper, lower) = if on {
+                (self.upper[j], self.lower[j])
+            } else {
+                (None, None)
+            };
+            if let Some(hi) = upper.filter(|&hi| qd[j] > 0.0 && predicted > hi) {
                 a = 1;
                 if q[j] < hi - STOP_TOLERANCE && h > 0.0 {
                     keep = ((hi - q[j]) / h - 0.5 * h * qdd[j].max(0.0)).clamp(0.0, qd[j]);
                 }
-            } else if let Some(lo) = self.lower[j].filter(|&lo| qd[j] < 0.0 && predicted < lo) {
+            } else if let Some(lo) = lower.filter(|&lo| qd[j] < 0.0 && predicted < lo) {
                 a = -1;
                 if q[j] > lo + STOP_TOLERANCE && h > 0.0 {
                     keep = ((lo - q[j]) / h - 0.5 * h * qdd[j].min(0.0)).clamp(qd[j], 0.0);
+                }
+            }
+            self.position[j] = a;
+            self.vlock[j] = false;
+            if a == 0 && velocity {
+                if let Some(v) = self.vmax[j] {
+                    if qd[j] > v + VELOCITY_TOLERANCE {
+                        a = 1;
+                    } else if qd[j] < -v - VELOCITY_TOLERANCE {
+                        a = -1;
+                    }
+                    if a != 0 {
+                        self.vlock[j] = true;
+                        keep = f64::from(a) * v;
+                    }
                 }
             }
             self.active[j] = a;
@@ -135,12 +203,43 @@ impl ArmStops {
         !self.idx.is_empty()
     }
 
+    /// After an impact with velocities `qd`: keeps every selected joint at the velocity it has,
+    /// and selects every other joint faster than its velocity limit (beyond
+    /// [`VELOCITY_TOLERANCE`]), to be taken back to it. `true` when one was added.
+    pub(crate) fn exceeding(&mut self, qd: &[f64]) -> bool {
+        let mut added = false;
+        for j in 0..self.active.len() {
+            if self.active[j] != 0 {
+                self.keep[j] = qd[j];
+                continue;
+            }
+            let Some(v) = self.vmax[j] else {
+                continue;
+            };
+            let a = if qd[j] > v + VELOCITY_TOLERANCE {
+                1
+            } else if qd[j] < -v - VELOCITY_TOLERANCE {
+                -1
+            } else {
+                continue;
+            };
+            self.active[j] = a;
+            self.vlock[j] = true;
+            self.keep[j] = f64::from(a) * v;
+            self.idx.push(j);
+            added = true;
+        }
+        added
+    }
+
     pub(crate) fn any_active(&self) -> bool {
         !self.idx.is_empty()
     }
 
-    pub(crate) fn active(&self) -> &[i8] {
-        &self.active
+    /// The position stops of the last selection (+1 upper, −1 lower, 0 free; velocity locks not
+    /// included).
+    pub(crate) fn position_stops(&self) -> &[i8] {
+        &self.position
     }
 
     /// Eliminates the stopped joints (module documentation): `qdd_free`, `y` (M⁻¹ Jᵀ) and `tt`
@@ -196,6 +295,8 @@ impl ArmStops {
             }
             .unwrap_or(q[jn]);
             let target = match mode {
+                // A velocity lock: q̈_j = −α (q̇_j − ±v_max).
+                StopMode::Acceleration if self.vlock[jn] => -alpha * (qd[jn] - self.keep[jn]),
                 StopMode::Acceleration => -alpha * qd[jn] - beta * (q[jn] - limit),
                 StopMode::Impact => self.keep[jn] - qd[jn],
             };
@@ -252,6 +353,8 @@ impl ArmStops {
             }
             if f64::from(a) * mu > PULL_TOLERANCE {
                 self.active[jn] = 0;
+                self.position[jn] = 0;
+                self.vlock[jn] = false;
                 released = true;
             }
         }

@@ -1,0 +1,239 @@
+//! A dropped object and the joints' velocity limits: a run whose contacts all open goes on to its
+//! duration with a finite state (the object falls freely, the arms go on under their controller
+//! inside their URDF velocity and position limits, `drop` once), and a joint driven past its URDF
+//! velocity limit stays at it.
+use std::path::{Path, PathBuf};
+
+use coop_sim::{EventKind, LoadOptions, Override, Scenario, Simulation};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("coop-sim-drop-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// examples/friction_grasp with `controller`, the squeeze `squeeze` and `sets`.
+fn friction_grasp(controller: &str, squeeze: f64, sets: &[&str]) -> Scenario {
+    let file = root().join(format!("examples/friction_grasp/{controller}.toml"));
+    let mut all = vec![Override::parse(&format!("simulation.squeeze={squeeze:?}")).unwrap()];
+    all.extend(sets.iter().map(|s| Override::parse(s).unwrap()));
+    let options = LoadOptions {
+        sets: &all,
+        ..LoadOptions::default()
+    };
+    Scenario::load_with(&file, &options).unwrap()
+}
+
+/// The URDF velocity limits of the scenario's arms, flat.
+fn velocity_limits(sim: &Simulation) -> Vec<Option<f64>> {
+    sim.system()
+        .assembly()
+        .arms
+        .iter()
+        .flat_map(|a| a.chain.joint_limits().iter().map(|l| l.velocity))
+        .collect()
+}
+
+/// CTC at a squeeze of 1 N (below the hold threshold) without the disturbance, for 1.5 s: both
+/// contacts slip and open (the drop is logged at t = 0.155 s), the object falls, and the arms, which the controller
+/// drives after it at full speed, go on at their URDF velocity limit (10 rad/s) and into their
+/// position stops. The run reaches its duration; after the drop the object's pose follows free
+/// fall under gravity alone, x(t) = x_d + v_d (t − t_d) + g (t − t_d)²/2, to rounding (1e-9 m;
+/// measured 7.6e-13 m over 1345 steps); `drop` is logged once.
+///
+/// The controller's torques on the unloaded arms reach 3.9e3 N m (39× the URDF effort limit,
+/// which this scenario does not apply), so the joints' locks are met only as well as the
+/// locks' relative compliance (1e-9, `stops.rs`) and one step's change of acceleration allow: no
+/// joint is faster than its limit by more than 1e-6 rad/s (measured 7.8e-8 rad/s) or beyond a
+/// position stop by more than 1e-3 rad (measured 2.0e-4 rad; under moderate torques the stop
+/// holds to 1e-6 rad, `joint_limits::a_joint_pushed_into_its_stop_stays_within_1e_6_rad_of_it`).
+#[test]
+fn a_dropped_run_reaches_its_duration_and_the_object_falls_freely() {
+    let mut s = friction_grasp("ctc", 1.0, &["simulation.duration=1.5"]);
+    s.disturbance = Default::default();
+    let mut sim = Simulation::new(&s).unwrap();
+    let vmax = velocity_limits(&sim);
+    let limits: Vec<(Option<f64>, Option<f64>)> = sim
+        .system()
+        .assembly()
+        .arms
+        .iter()
+        .flat_map(|a| a.chain.joint_limits().iter().map(|l| (l.lower, l.upper)))
+        .collect();
+    let g = [0.0, -9.8, 0.0];
+    let dt = sim.control_period();
+    // (t_d, pose, velocity) at the first sample with every contact open.
+    let mut dropped: Option<(f64, Vec<f64>, Vec<f64>)> = None;
+    let (mut worst_fall, mut fall_steps) = (0.0f64, 0usize);
+    let (mut worst_speed, mut worst_stop, mut at_speed, mut at_stop) = (0.0f64, 0.0f64, 0, 0);
+    let mut top_tau = 0.0f64;
+    while !sim.finished() {
+        sim.step().unwrap();
+        top_tau = sim
+            .applied_torques()
+            .iter()
+            .fold(top_tau, |m, t| m.max(t.abs()));
+        let t = sim.time();
+        let (q, qd) = (sim.joint_positions(), sim.joint_velocities());
+        assert!(
+            q.iter().chain(qd).all(|v| v.is_finite()),
+            "t = {t}: {q:?} {qd:?}"
+        );
+        for (j, (&v, &(lo, hi))) in qd.iter().zip(&limits).enumerate() {
+            let v_lim = vmax[j].unwrap();
+            worst_speed = worst_speed.max(v.abs() - v_lim);
+            if v.abs() >= v_lim - 1e-6 {
+                at_speed += 1;
+            }
+            let beyond = (q[j] - hi.unwrap()).max(lo.unwrap() - q[j]);
+            worst_stop = worst_stop.max(beyond);
+            if beyond > -1e-6 {
+                at_stop += 1;
+            }
+        }
+        let open = sim
+            .summary()
+            .events
+            .iter()
+            .filter(|e| e.kind == EventKind::Drop)
+            .count();
+        match &dropped {
+            None if open > 0 => {
+                dropped = Some((
+                    t,
+                    sim.object_pose().to_vec(),
+                    sim.object_velocity().to_vec(),
+                ))
+            }
+            Some((td, p, v)) => {
+                let tau = t - td;
+                for k in 0..3 {
+                    let free = p[k] + v[k] * tau + 0.5 * g[k] * tau * tau;
+                    worst_fall = worst_fall.max((sim.object_pose()[k] - free).abs());
+                }
+                fall_steps += 1;
+            }
+            None => {}
+        }
+    }
+    let summary = sim.finish().unwrap();
+    let (td, _, _) = dropped.expect("the object dropped");
+    let drops = summary
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::Drop)
+        .count();
+    eprintln!(
+        "drop at t = {td:.3} s; free fall to {worst_fall:.3e} over {fall_steps} steps; speed beyond \
+         the limit ≤ {worst_speed:.3e} rad/s ({at_speed} joint-steps at it); beyond a stop ≤ \
+         {worst_stop:.3e} rad ({at_stop} joint-steps at one); largest torque {top_tau:.3e} N m; \
+         run to {:.4} s, ok {} ({:?})",
+        summary.duration_s, summary.ok, summary.reason
+    );
+    assert!(summary.ok, "{:?}", summary.reason);
+    assert!((summary.duration_s - 1.5).abs() < 0.5 * dt);
+    assert_eq!(drops, 1, "{:?}", summary.events);
+    assert!(fall_steps > 1000, "{fall_steps}");
+    assert!(worst_fall < 1e-9, "free fall off by {worst_fall:.3e}");
+    assert!(
+        worst_speed <= 1e-6,
+        "a joint {worst_speed:.3e} rad/s beyond its limit"
+    );
+    assert!(at_speed > 100, "the limit was not reached: {at_speed}");
+    assert!(
+        worst_stop <= 1e-3,
+        "a joint {worst_stop:.3e} rad beyond its stop"
+    );
+    assert!(at_stop > 10, "no joint reached a stop: {at_stop}");
+    let kinds: Vec<&str> = summary.events.iter().map(|e| e.kind.name()).collect();
+    assert!(kinds.contains(&"joint_limit"), "{kinds:?}");
+}
+
+/// The paper's two-link URDF with every joint's velocity limit set to `v` (rad/s).
+fn two_link_with_velocity_limit(d: &Path, v: f64) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("robots/two_link.urdf"))
+        .unwrap()
+        .replace("velocity=\"10\"", &format!("velocity=\"{v}\""));
+    assert!(text.contains(&format!("velocity=\"{v}\"")));
+    let p = d.join("two_link.urdf");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The paper's pair (examples/dual_two_link, CTC, 3 s) with `urdf` for both arms and `extra`
+/// appended to its `[simulation]`.
+fn pair(name: &str, v: Option<f64>, extra: &str) -> Scenario {
+    let d = tmp(name);
+    let urdf = match v {
+        Some(v) => two_link_with_velocity_limit(&d, v),
+        None => root().join("robots/two_link.urdf"),
+    };
+    let base = root().join("examples/dual_two_link");
+    let text = std::fs::read_to_string(base.join("common.toml"))
+        .unwrap()
+        .replace("../../robots/two_link.urdf", &urdf.display().to_string())
+        .replace(
+            "file = \"object.toml\"",
+            &format!("file = \"{}\"", base.join("object.toml").display()),
+        );
+    let text = text
+        .replace("controller = \"ftismc_paper\"", "controller = \"ctc\"")
+        .replace("[simulation]\n", &format!("[simulation]\n{extra}\n"));
+    let p = d.join("pair.toml");
+    std::fs::write(&p, &text).unwrap();
+    let mut s = Scenario::load(&p, None).unwrap();
+    s.simulation.duration = 3.0;
+    s
+}
+
+/// Largest |q̇_j| of each joint over a run of `s`, and the steps with some joint within 1e-6
+/// rad/s of `limit`.
+fn speeds(s: &Scenario, limit: f64) -> (Vec<f64>, usize, f64) {
+    let mut sim = Simulation::new(s).unwrap();
+    let mut top = vec![0.0f64; sim.joint_velocities().len()];
+    let mut at = 0;
+    while !sim.finished() {
+        sim.step().unwrap();
+        for (m, v) in top.iter_mut().zip(sim.joint_velocities()) {
+            *m = m.max(v.abs());
+        }
+        if sim
+            .joint_velocities()
+            .iter()
+            .any(|v| (v.abs() - limit).abs() < 1e-6)
+        {
+            at += 1;
+        }
+    }
+    let s = sim.finish().unwrap();
+    assert!(s.ok, "{:?}", s.reason);
+    (top, at, s.rms_error_norm_position)
+}
+
+/// The paper's pair under CTC with the arms' URDF velocity limits lowered below the speed the
+/// run needs (the fastest joint's peak speed × 0.8): that joint goes at its limit for a while and
+/// never beyond it (1e-9 rad/s); with `joint_limits = false` it is faster than the limit again.
+#[test]
+fn a_joint_driven_past_its_velocity_limit_stays_at_it() {
+    let free = pair("vfree", None, "");
+    let (top, _, e_free) = speeds(&free, f64::NAN);
+    let peak = top.iter().cloned().fold(0.0, f64::max);
+    let limit = (0.8 * peak * 1e3).round() / 1e3;
+    let limited = pair("vlimited", Some(limit), "");
+    let (top_l, at, e_l) = speeds(&limited, limit);
+    let worst = top_l.iter().cloned().fold(0.0, f64::max) - limit;
+    eprintln!(
+        "peak joint speed {peak:.4} rad/s without limit; limit {limit} rad/s: peak − limit = \
+         {worst:.3e} rad/s, {at} steps at the limit; RMS ‖e_pos‖ {e_free:.4e} → {e_l:.4e} m"
+    );
+    assert!(worst <= 1e-9, "{worst:.3e} rad/s beyond the limit");
+    assert!(at > 10, "the limit was reached at {at} steps");
+    let off = pair("voff", Some(limit), "joint_limits = false");
+    let (top_off, _, _) = speeds(&off, limit);
+    assert_eq!(top_off, top, "joint_limits = false: the limits do nothing");
+}
