@@ -201,6 +201,10 @@ pub struct Summary {
     /// `[distribution] kind = "qp"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_qp_solve_us: Option<f64>,
+    /// Time during which at least one joint was at a position stop of the constrained plant
+    /// (within 1e-6 of its URDF limit after a plant step), s; absent when no joint reached one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_limit_time: Option<f64>,
     /// Control steps whose distribution program could not deliver the controller's wrench (the
     /// nearest split was used; only with `kind = "qp"`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -254,6 +258,7 @@ impl Summary {
                 self.observer_relative_rms_error_lumped,
             ),
             ("max_qp_solve_us", self.max_qp_solve_us),
+            ("joint_limit_time", self.joint_limit_time),
         ];
         for (k, v) in scalars
             .into_iter()
@@ -386,6 +391,7 @@ impl Summary {
             contact: None,
             max_qp_solve_us: None,
             qp_infeasible_steps: None,
+            joint_limit_time: None,
         }
     }
 }

@@ -69,6 +69,10 @@ pub enum PlantState {
         contacts: Vec<Option<ContactMemory>>,
         /// What the contact grasps did so far ([`ContactStats`]); none without contact grasps.
         contact_stats: Option<ContactStatsState>,
+        /// Time at a position stop so far, s ([`ConstrainedSim::stop_time`]; 0 in a state saved
+        /// before it was kept).
+        #[serde(default)]
+        stop_time: f64,
     },
     /// [`ReducedSim`]: the joint angles of the last accepted solution (the IK's warm start).
     Reduced {
@@ -177,6 +181,8 @@ pub struct ConstrainedSim<P, const D: usize> {
     limits: Vec<(Option<f64>, Option<f64>)>,
     /// Joints that have reached a stop at least once.
     reached: Vec<bool>,
+    /// Time during which at least one joint was at a stop ([`Self::stop_time`]).
+    stop_time: f64,
     /// Joints that reached a stop for the first time since the last [`ConstrainedSim::take_reached`]
     /// (flat index, +1 upper, −1 lower, time).
     pending: Vec<(usize, i8, f64)>,
@@ -239,6 +245,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             contacts,
             limits,
             reached: vec![false; n],
+            stop_time: 0.0,
             pending: Vec::with_capacity(n),
             plant,
             n,
@@ -313,6 +320,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
                 Vec::new()
             },
             contact_stats: self.contacts.as_ref().map(ContactStats::save),
+            stop_time: self.stop_time,
         }
     }
 
@@ -325,6 +333,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             grasp_frames,
             contacts,
             contact_stats,
+            stop_time,
         } = s
         else {
             return Err(SimError::Config(
@@ -358,7 +367,13 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
                     })?;
             }
         }
+        if !stop_time.is_finite() || *stop_time < 0.0 {
+            return Err(SimError::Config(format!(
+                "set_state: the state's time at a joint stop {stop_time} is not a finite time ≥ 0"
+            )));
+        }
         self.reached.copy_from_slice(reached);
+        self.stop_time = *stop_time;
         self.impacts = *impacts;
         self.set_time(*last_t);
         if let (Some(st), Some(saved)) = (self.contacts.as_mut(), contact_stats) {
@@ -456,11 +471,12 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
         let n = self.n;
         let o = 2 * n;
         P::normalize_flat(&mut x[o..o + P::FLAT]);
+        let h = t - self.last_t;
         if self.plant.joint_stops() || self.plant.velocity_limits() {
             self.stop_impact(t, x)?;
         }
         if self.plant.joint_stops() {
-            self.note_stops(t, x);
+            self.note_stops(t, h, x);
         }
         if self.plant.has_contacts() {
             self.contact_step(t, x)?;
@@ -590,12 +606,11 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
         &mut self.plant
     }
 
-    /// Notes the joints that reach a stop (within 1e-6) for the first time.
-    fn note_stops(&mut self, t: f64, x: &[f64]) {
+    /// Notes the joints that reach a stop (within 1e-6) for the first time, and adds the step's
+    /// length `h` to the time at a stop when some joint is at one.
+    fn note_stops(&mut self, t: f64, h: f64, x: &[f64]) {
+        let mut any = false;
         for (j, (&(lo, hi), seen)) in self.limits.iter().zip(&mut self.reached).enumerate() {
-            if *seen {
-                continue;
-            }
             let side = if hi.is_some_and(|hi| x[j] >= hi - 1e-6) {
                 1
             } else if lo.is_some_and(|lo| x[j] <= lo + 1e-6) {
@@ -603,9 +618,22 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             } else {
                 continue;
             };
+            any = true;
+            if *seen {
+                continue;
+            }
             *seen = true;
             self.pending.push((j, side, t));
         }
+        if any {
+            self.stop_time += h;
+        }
+    }
+
+    /// Time during which at least one joint was at a position stop (within 1e-6 of its URDF
+    /// limit at the end of a plant step; each such step counts its length), s.
+    pub fn stop_time(&self) -> f64 {
+        self.stop_time
     }
 
     /// The joints that reached a URDF limit for the first time since the last call: (flat joint

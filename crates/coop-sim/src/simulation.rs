@@ -1528,6 +1528,9 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
             .acc
             .finish(&mut summary, info.observer.is_some(), info.has_sigma);
         summary.contact = self.contact_summary();
+        if let PlantSim::Constrained(c) = &self.plant {
+            summary.joint_limit_time = Some(c.stop_time()).filter(|&t| t > 0.0);
+        }
         summary.scenario = s.name.clone();
         summary.scenario_file = s.path.display().to_string();
         summary.controller = info.name.clone();

@@ -71,7 +71,7 @@ fn a_dropped_run_reaches_its_duration_and_the_object_falls_freely() {
     let mut dropped: Option<(f64, Vec<f64>, Vec<f64>)> = None;
     let (mut worst_fall, mut fall_steps) = (0.0f64, 0usize);
     let (mut worst_speed, mut worst_stop, mut at_speed, mut at_stop) = (0.0f64, 0.0f64, 0, 0);
-    let mut top_tau = 0.0f64;
+    let (mut top_tau, mut stopped_samples) = (0.0f64, 0usize);
     while !sim.finished() {
         sim.step().unwrap();
         top_tau = sim
@@ -80,6 +80,7 @@ fn a_dropped_run_reaches_its_duration_and_the_object_falls_freely() {
             .fold(top_tau, |m, t| m.max(t.abs()));
         let t = sim.time();
         let (q, qd) = (sim.joint_positions(), sim.joint_velocities());
+        let mut any_stopped = false;
         assert!(
             q.iter().chain(qd).all(|v| v.is_finite()),
             "t = {t}: {q:?} {qd:?}"
@@ -92,9 +93,13 @@ fn a_dropped_run_reaches_its_duration_and_the_object_falls_freely() {
             }
             let beyond = (q[j] - hi.unwrap()).max(lo.unwrap() - q[j]);
             worst_stop = worst_stop.max(beyond);
-            if beyond > -1e-6 {
+            if beyond >= -1e-6 {
                 at_stop += 1;
+                any_stopped = true;
             }
+        }
+        if any_stopped {
+            stopped_samples += 1;
         }
         let open = sim
             .summary()
@@ -152,6 +157,17 @@ fn a_dropped_run_reaches_its_duration_and_the_object_falls_freely() {
     assert!(at_stop > 10, "no joint reached a stop: {at_stop}");
     let kinds: Vec<&str> = summary.events.iter().map(|e| e.kind.name()).collect();
     assert!(kinds.contains(&"joint_limit"), "{kinds:?}");
+    // joint_limit_time: the samples with some joint at a stop, one control period each (one
+    // plant step per period here), against the plant's count per step.
+    let stopped_samples = stopped_samples as f64 * dt;
+    let jlt = summary
+        .joint_limit_time
+        .expect("joint_limit_time in the summary");
+    eprintln!("joint_limit_time {jlt:.4} s, samples at a stop {stopped_samples:.4} s");
+    assert!(
+        (jlt - stopped_samples).abs() < 1e-9,
+        "{jlt} vs {stopped_samples}"
+    );
 }
 
 /// The paper's two-link URDF with every joint's velocity limit set to `v` (rad/s).

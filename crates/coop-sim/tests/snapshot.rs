@@ -224,6 +224,12 @@ fn joint_stops_resume_bit_for_bit() {
         hit.first().is_some_and(|&t| t < 1.5),
         "the elbow reaches its stop before T/2: {hit:?}"
     );
+    // The time at the stop is part of the state (the resumed summary equals the straight one).
+    assert!(
+        straight.joint_limit_time.is_some_and(|t| t > 0.0),
+        "{:?}",
+        straight.joint_limit_time
+    );
 }
 
 /// examples/friction_grasp's CTC scenario with squeeze `f` (N), `duration` s long.
