@@ -253,3 +253,52 @@ fn a_joint_driven_past_its_velocity_limit_stays_at_it() {
     let (top_off, _, _) = speeds(&off, limit);
     assert_eq!(top_off, top, "joint_limits = false: the limits do nothing");
 }
+
+/// The velocity-limited run of [`a_joint_driven_past_its_velocity_limit_stays_at_it`] under step
+/// refinement: the plant step Δt / k (k = 1, 2, 4, 8 RK4 substeps of the fixed 1 ms control
+/// period) against k = 64; the object's final pose and the joint angles converge at least at
+/// first order (a lock engages within the evaluation whose speed reaches the limit, and the
+/// impact after a step takes back the overshoot, so the lock's onset is resolved to a step;
+/// measured: errors 3.0e-8, 1.9e-8, 2.5e-9, 5.5e-11, least-squares slope 3.0).
+#[test]
+fn a_velocity_limited_run_converges_under_step_refinement() {
+    let free = pair("vconv-free", None, "");
+    let (top, _, _) = speeds(&free, f64::NAN);
+    let peak = top.iter().cloned().fold(0.0, f64::max);
+    let limit = (0.8 * peak * 1e3).round() / 1e3;
+    let end = |k: usize| {
+        let mut s = pair(&format!("vconv-{k}"), Some(limit), "");
+        s.simulation.substeps = k;
+        let mut sim = Simulation::new(&s).unwrap();
+        while !sim.finished() {
+            sim.step().unwrap();
+        }
+        let mut v = sim.object_pose().to_vec();
+        v.extend_from_slice(sim.joint_positions());
+        v
+    };
+    let fine = end(64);
+    let errors: Vec<f64> = [1, 2, 4, 8]
+        .iter()
+        .map(|&k| {
+            end(k)
+                .iter()
+                .zip(&fine)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    // Least-squares slope of log(error) against log(h).
+    let xs: Vec<f64> = [1.0f64, 2.0, 4.0, 8.0].iter().map(|k| -k.ln()).collect();
+    let ys: Vec<f64> = errors.iter().map(|e| e.ln()).collect();
+    let (mx, my) = (xs.iter().sum::<f64>() / 4.0, ys.iter().sum::<f64>() / 4.0);
+    let slope = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
+    eprintln!("velocity-limited run, error against k = 64 for k = 1, 2, 4, 8: {errors:?}; slope {slope:.2}");
+    assert!(slope >= 0.9, "order {slope:.2}: {errors:?}");
+    assert!(errors[3] < errors[0], "{errors:?}");
+}
