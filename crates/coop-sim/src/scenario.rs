@@ -286,6 +286,10 @@ pub struct SimulationSpecFile {
     /// The URDF position limits as hard stops in the constrained plant (default on there).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_limits: Option<bool>,
+    /// The URDF velocity limits as constraints on the joint speeds of the constrained plant
+    /// (default off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_limits: Option<bool>,
     /// Squeeze f (N) of contact grasps: the internal force pushing every contact with f along
     /// its normal.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -330,6 +334,9 @@ pub struct SimulationSpec {
     /// `joint_limits` as written (None: the default, [`SimulationSpec::joint_stops`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint_limits: Option<bool>,
+    /// `velocity_limits` as written (None: off, [`SimulationSpec::joint_speed_limits`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_limits: Option<bool>,
     /// Squeeze f (N) of contact grasps (the internal-force set-point pushing every contact with f
     /// along its normal); none by default.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -343,6 +350,12 @@ impl SimulationSpec {
     pub fn joint_stops(&self) -> bool {
         self.joint_limits
             .unwrap_or(self.plant == PlantKind::Constrained)
+    }
+
+    /// Whether the URDF velocity limits constrain the joint speeds: `velocity_limits` as
+    /// written, else off (`true` with the reduced plant is refused at load).
+    pub fn joint_speed_limits(&self) -> bool {
+        self.velocity_limits == Some(true)
     }
 }
 
@@ -724,7 +737,7 @@ impl Scenario {
             if let Some(s) = &f.simulation {
                 merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
                     settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte,
-                    projection, max_plant_steps, constraint_tolerance, joint_limits, squeeze
+                    projection, max_plant_steps, constraint_tolerance, joint_limits, velocity_limits, squeeze
                 );
             }
             if let Some(s) = &f.logging {
@@ -796,6 +809,7 @@ impl Scenario {
                 .unwrap_or(crate::validate::MAX_PLANT_STEPS),
             constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
             joint_limits: sim.joint_limits,
+            velocity_limits: sim.velocity_limits,
             squeeze: sim.squeeze,
         };
         let logging = LoggingSpec {

@@ -1414,7 +1414,7 @@ fn make_plant<P: SimPose<D>, const D: usize>(
             .map_err(sys_err("constrained plant"))?;
             let mut p = p;
             p.set_joint_stops(sim.joint_stops());
-            p.set_velocity_limits(sim.joint_stops());
+            p.set_velocity_limits(sim.joint_speed_limits());
             let c = ConstrainedSim::new(p, disturbance.clone(), sim.projection);
             let mut x = vec![0.0; c.state_len()];
             c.init_state(&start.q, &start.qd, &start.pose, &start.velocity, &mut x);

@@ -613,6 +613,12 @@ fn simulation(s: &Scenario) -> Result<(), Invalid> {
             "the reduced plant has no joint stops (its joints follow the object by inverse kinematics): use plant = \"constrained\" or drop the key",
         ));
     }
+    if sim.velocity_limits == Some(true) && sim.plant == PlantKind::Reduced {
+        return Err(Invalid::new(
+            "simulation.velocity_limits",
+            "the reduced plant has no joint speed limits (its joints follow the object by inverse kinematics): use plant = \"constrained\" or drop the key",
+        ));
+    }
     Ok(())
 }
 

@@ -232,15 +232,16 @@ fn speeds(s: &Scenario, limit: f64) -> (Vec<f64>, usize, f64) {
 }
 
 /// The paper's pair under CTC with the arms' URDF velocity limits lowered below the speed the
-/// run needs (the fastest joint's peak speed × 0.8): that joint goes at its limit for a while and
-/// never beyond it (1e-9 rad/s); with `joint_limits = false` it is faster than the limit again.
+/// run needs (the fastest joint's peak speed × 0.8) and `simulation.velocity_limits = true`: that
+/// joint goes at its limit for a while and never beyond it (1e-9 rad/s); without the key (off by
+/// default) the run is the one without limits, bit for bit.
 #[test]
 fn a_joint_driven_past_its_velocity_limit_stays_at_it() {
     let free = pair("vfree", None, "");
     let (top, _, e_free) = speeds(&free, f64::NAN);
     let peak = top.iter().cloned().fold(0.0, f64::max);
     let limit = (0.8 * peak * 1e3).round() / 1e3;
-    let limited = pair("vlimited", Some(limit), "");
+    let limited = pair("vlimited", Some(limit), "velocity_limits = true");
     let (top_l, at, e_l) = speeds(&limited, limit);
     let worst = top_l.iter().cloned().fold(0.0, f64::max) - limit;
     eprintln!(
@@ -249,9 +250,13 @@ fn a_joint_driven_past_its_velocity_limit_stays_at_it() {
     );
     assert!(worst <= 1e-9, "{worst:.3e} rad/s beyond the limit");
     assert!(at > 10, "the limit was reached at {at} steps");
-    let off = pair("voff", Some(limit), "joint_limits = false");
+    let off = pair("voff", Some(limit), "");
+    assert!(!off.simulation.joint_speed_limits());
     let (top_off, _, _) = speeds(&off, limit);
-    assert_eq!(top_off, top, "joint_limits = false: the limits do nothing");
+    assert_eq!(
+        top_off, top,
+        "velocity_limits off (the default): the limits do nothing"
+    );
 }
 
 /// The velocity-limited run of [`a_joint_driven_past_its_velocity_limit_stays_at_it`] under step
@@ -267,7 +272,7 @@ fn a_velocity_limited_run_converges_under_step_refinement() {
     let peak = top.iter().cloned().fold(0.0, f64::max);
     let limit = (0.8 * peak * 1e3).round() / 1e3;
     let end = |k: usize| {
-        let mut s = pair(&format!("vconv-{k}"), Some(limit), "");
+        let mut s = pair(&format!("vconv-{k}"), Some(limit), "velocity_limits = true");
         s.simulation.substeps = k;
         let mut sim = Simulation::new(&s).unwrap();
         while !sim.finished() {
@@ -301,4 +306,25 @@ fn a_velocity_limited_run_converges_under_step_refinement() {
     eprintln!("velocity-limited run, error against k = 64 for k = 1, 2, 4, 8: {errors:?}; slope {slope:.2}");
     assert!(slope >= 0.9, "order {slope:.2}: {errors:?}");
     assert!(errors[3] < errors[0], "{errors:?}");
+}
+
+/// `velocity_limits = true` with the reduced plant is refused at load, naming the key.
+#[test]
+fn velocity_limits_with_the_reduced_plant_are_refused() {
+    let file = root().join("examples/dual_two_link/ctc.toml");
+    let sets = [
+        Override::parse("simulation.plant=\"reduced\"").unwrap(),
+        Override::parse("simulation.velocity_limits=true").unwrap(),
+    ];
+    let options = LoadOptions {
+        sets: &sets,
+        ..LoadOptions::default()
+    };
+    let e = Scenario::load_with(&file, &options)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("simulation.velocity_limits") && e.contains("reduced plant"),
+        "{e}"
+    );
 }
