@@ -207,52 +207,65 @@ fn pair(name: &str, v: Option<f64>, extra: &str) -> Scenario {
     s
 }
 
-/// Largest |q̇_j| of each joint over a run of `s`, and the steps with some joint within 1e-6
-/// rad/s of `limit`.
-fn speeds(s: &Scenario, limit: f64) -> (Vec<f64>, usize, f64) {
+/// Largest |q̇_j| of each joint over a run of `s`, the steps with some joint within 1e-6 rad/s
+/// of `limit`, how many times a joint left the limit again (at it, then below it by more than
+/// 1e-3 rad/s: the lock released), and the RMS position error.
+fn speeds(s: &Scenario, limit: f64) -> (Vec<f64>, usize, usize, f64) {
     let mut sim = Simulation::new(s).unwrap();
     let mut top = vec![0.0f64; sim.joint_velocities().len()];
-    let mut at = 0;
+    let mut at_limit = vec![false; top.len()];
+    let (mut at, mut left) = (0, 0);
     while !sim.finished() {
         sim.step().unwrap();
-        for (m, v) in top.iter_mut().zip(sim.joint_velocities()) {
-            *m = m.max(v.abs());
-        }
-        if sim
-            .joint_velocities()
-            .iter()
-            .any(|v| (v.abs() - limit).abs() < 1e-6)
+        let mut any = false;
+        for ((m, v), on) in top
+            .iter_mut()
+            .zip(sim.joint_velocities())
+            .zip(&mut at_limit)
         {
+            *m = m.max(v.abs());
+            if (v.abs() - limit).abs() < 1e-6 {
+                any = true;
+                *on = true;
+            } else if *on && v.abs() < limit - 1e-3 {
+                *on = false;
+                left += 1;
+            }
+        }
+        if any {
             at += 1;
         }
     }
     let s = sim.finish().unwrap();
     assert!(s.ok, "{:?}", s.reason);
-    (top, at, s.rms_error_norm_position)
+    (top, at, left, s.rms_error_norm_position)
 }
 
 /// The paper's pair under CTC with the arms' URDF velocity limits lowered below the speed the
 /// run needs (the fastest joint's peak speed × 0.8) and `simulation.velocity_limits = true`: that
-/// joint goes at its limit for a while and never beyond it (1e-9 rad/s); without the key (off by
-/// default) the run is the one without limits, bit for bit.
+/// joint goes at its limit for a while and never beyond it (1e-9 rad/s), and leaves it when the
+/// controller slows it (the lock only brakes); without the key (off by default) the run is the
+/// one without limits, bit for bit.
 #[test]
 fn a_joint_driven_past_its_velocity_limit_stays_at_it() {
     let free = pair("vfree", None, "");
-    let (top, _, e_free) = speeds(&free, f64::NAN);
+    let (top, _, _, e_free) = speeds(&free, f64::NAN);
     let peak = top.iter().cloned().fold(0.0, f64::max);
     let limit = (0.8 * peak * 1e3).round() / 1e3;
     let limited = pair("vlimited", Some(limit), "velocity_limits = true");
-    let (top_l, at, e_l) = speeds(&limited, limit);
+    let (top_l, at, left, e_l) = speeds(&limited, limit);
     let worst = top_l.iter().cloned().fold(0.0, f64::max) - limit;
     eprintln!(
         "peak joint speed {peak:.4} rad/s without limit; limit {limit} rad/s: peak − limit = \
-         {worst:.3e} rad/s, {at} steps at the limit; RMS ‖e_pos‖ {e_free:.4e} → {e_l:.4e} m"
+         {worst:.3e} rad/s, {at} steps at the limit, left it {left} times; RMS ‖e_pos‖ {e_free:.4e} → {e_l:.4e} m"
     );
     assert!(worst <= 1e-9, "{worst:.3e} rad/s beyond the limit");
     assert!(at > 10, "the limit was reached at {at} steps");
+    // The lock is unilateral: the joint leaves the limit when its torque slows it.
+    assert!(left >= 1, "the joint never left its limit");
     let off = pair("voff", Some(limit), "");
     assert!(!off.simulation.joint_speed_limits());
-    let (top_off, _, _) = speeds(&off, limit);
+    let (top_off, _, _, _) = speeds(&off, limit);
     assert_eq!(
         top_off, top,
         "velocity_limits off (the default): the limits do nothing"
@@ -268,7 +281,7 @@ fn a_joint_driven_past_its_velocity_limit_stays_at_it() {
 #[test]
 fn a_velocity_limited_run_converges_under_step_refinement() {
     let free = pair("vconv-free", None, "");
-    let (top, _, _) = speeds(&free, f64::NAN);
+    let (top, _, _, _) = speeds(&free, f64::NAN);
     let peak = top.iter().cloned().fold(0.0, f64::max);
     let limit = (0.8 * peak * 1e3).round() / 1e3;
     let end = |k: usize| {
