@@ -1354,6 +1354,18 @@ where
         Ok(())
     }
 
+    /// What a plant failure after a drop without velocity limits likely is (appended to its
+    /// message), else nothing.
+    fn drop_hint(&self) -> &'static str {
+        match &self.plant {
+            PlantSim::Constrained(c) if self.dropped && !c.plant().velocity_limits() => {
+                " (the object was dropped, so the controller drives unloaded arms: \
+                 simulation.velocity_limits = true bounds their speeds)"
+            }
+            _ => "",
+        }
+    }
+
     /// Step 7: the integration result, a non-finite state, the divergence bound; then the state
     /// at the next sample.
     fn check_divergence(
@@ -1363,14 +1375,16 @@ where
         enorm: f64,
     ) -> Result<(), SimError> {
         if let Err(e) = res {
-            self.halt(t, Some(EventKind::Divergence), e.to_string());
+            let msg = format!("{e}{}", self.drop_hint());
+            self.halt(t, Some(EventKind::Divergence), msg);
             return Ok(());
         }
         self.t_reached = t + self.dt;
         if let Some(i) = self.x.iter().position(|v| !v.is_finite()) {
             let msg = format!(
-                "plant state entry {i} is not finite after t = {:.6} s",
-                t + self.dt
+                "plant state entry {i} is not finite after t = {:.6} s{}",
+                t + self.dt,
+                self.drop_hint()
             );
             self.halt(t + self.dt, Some(EventKind::Divergence), msg);
             return Ok(());

@@ -341,3 +341,23 @@ fn velocity_limits_with_the_reduced_plant_are_refused() {
         "{e}"
     );
 }
+
+/// Without the velocity limits the same dropped run (examples/friction_grasp's CTC at 1 N) ends
+/// when the unloaded arms' state is no longer finite, and the reason names the key that bounds
+/// them.
+#[test]
+fn a_dropped_run_without_velocity_limits_names_the_key() {
+    let s = friction_grasp("ctc", 1.0, &["simulation.velocity_limits=false"]);
+    let summary = coop_sim::run_scenario(&s, coop_sim::RunOptions::default())
+        .unwrap()
+        .summary;
+    let reason = summary.reason.clone().unwrap_or_default();
+    eprintln!("{reason}");
+    assert!(!summary.ok);
+    assert!(
+        reason.contains("not finite")
+            && reason.contains("the object was dropped")
+            && reason.contains("simulation.velocity_limits = true"),
+        "{reason}"
+    );
+}
