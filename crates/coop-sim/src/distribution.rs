@@ -75,6 +75,10 @@ pub struct DistributionSpec {
     /// Largest normal force of a contact grasp, N (default none; `inf` = none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub f_max: Option<f64>,
+    /// Friction safety factor of the program's cones, in (0, 1] (default 1): a contact grasp's
+    /// cone in the program is ‖f_t‖ ≤ `friction_scale` · μ f_n, the plant's stays ‖f_t‖ ≤ μ f_n.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_scale: Option<f64>,
     /// Joint-torque bounds ±τ of the program: a number (every joint, N m or N), `"urdf"` (each
     /// joint's `<limit effort>`; joints without one unbounded) or `"none"`. Default:
     /// `faults.torque_limit` when given, else `"urdf"`.
@@ -131,6 +135,14 @@ impl DistributionSpec {
                 return Err(bad("f_min", format!("{f} must be a finite number ≥ 0")));
             }
         }
+        if let Some(k) = self.friction_scale {
+            if !(k > 0.0 && k <= 1.0) {
+                return Err(bad(
+                    "friction_scale",
+                    format!("{k} must be a number in (0, 1]"),
+                ));
+            }
+        }
         let [lo, hi] = self.normal_force();
         if hi.is_nan() || hi <= lo {
             return Err(bad(
@@ -185,7 +197,7 @@ impl DistributionSpec {
     /// efforts of the nominal chains), the grasps as the system holds them
     /// ([`CooperativeSystem::qp_contacts`]), the frictional contacts `contacts` (per arm, the
     /// nominal model's `grasp_kind = "contact"` grasps; empty: none) with the normal-force bounds
-    /// [`Self::normal_force`] in their cones.
+    /// [`Self::normal_force`] in their cones and their μ scaled by `friction_scale`.
     pub fn qp_options(
         &self,
         sys: &CooperativeSystem,
@@ -215,12 +227,14 @@ impl DistributionSpec {
             objective: self.objective.unwrap_or_default().into(),
             contacts: if contacts.iter().any(Option::is_some) {
                 let [f_min, f_max] = self.normal_force();
+                let scale = self.friction_scale.unwrap_or(1.0);
                 contacts
                     .iter()
                     .map(|c| {
                         c.clone().map(|mut c| {
                             c.cone.f_min = f_min;
                             c.cone.f_max = f_max;
+                            c.cone.mu *= scale;
                             c
                         })
                     })

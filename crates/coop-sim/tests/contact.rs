@@ -836,3 +836,48 @@ fn the_programs_cones_hold_where_the_pseudo_inverse_drops() {
     assert!(c.min_friction_margin.unwrap() > 0.1, "{c:?}");
     assert!(cones_bound > 0, "the normal-force bound never bound");
 }
+
+/// The program's friction safety factor (`distribution.friction_scale`): examples/friction_grasp's
+/// CTC pair with μ = 0.2 on both contacts, the 0.4-kg payload of its Monte Carlo and the
+/// disturbance doubled. With the program's cones as the plant's (scale 1) the least squeeze puts
+/// the commanded forces on the cones' edges, the plant's leave them and the cube drops; with the
+/// cones at 0.8 μ it is carried for the whole run without a slip.
+#[test]
+fn a_friction_safety_factor_holds_where_the_plants_cones_drop() {
+    let file = repo().join("examples/friction_grasp/ctc.toml");
+    let run = |scale: f64| {
+        let sets: Vec<_> = [
+            "arms.left.friction=0.2".to_string(),
+            "arms.right.friction=0.2".to_string(),
+            "object.file=\"payloads/cube_0.40.toml\"".to_string(),
+            "disturbance.sinusoids.0.amplitude=[0.4, 0.4, 0.0]".to_string(),
+            "distribution.kind=\"qp\"".to_string(),
+            "distribution.objective=\"least_squeeze\"".to_string(),
+            "distribution.f_min=1.0".to_string(),
+            format!("distribution.friction_scale={scale:?}"),
+        ]
+        .iter()
+        .map(|s| coop_sim::Override::parse(s).unwrap())
+        .collect();
+        let options = coop_sim::LoadOptions {
+            sets: &sets,
+            ..Default::default()
+        };
+        let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        s.simulation.duration = 2.0;
+        coop_sim::run_scenario(&s, coop_sim::RunOptions::default())
+            .unwrap()
+            .summary
+    };
+    let dropped = run(1.0);
+    assert!(!dropped.ok);
+    let kinds: Vec<&str> = dropped.events.iter().map(|e| e.kind.name()).collect();
+    assert!(kinds.contains(&"drop"), "{kinds:?}");
+    let held = run(0.8);
+    assert!(held.ok, "{:?}", held.reason);
+    let c = held.contact.unwrap();
+    assert_eq!(c.max_slip_distance, vec![0.0, 0.0]);
+    assert_eq!((c.slip_time, c.contact_lost), (0.0, None));
+    assert!(c.min_friction_margin.unwrap() > 0.0, "{c:?}");
+    assert_eq!(held.qp_infeasible_steps, Some(0));
+}

@@ -234,6 +234,21 @@ fn bad_distribution_keys_and_values_are_refused_with_their_key() {
             "`distribution.slack_weight`",
         ),
         (
+            "[distribution]\nfriction_scale = 0.0\n",
+            vec![],
+            "`distribution.friction_scale`",
+        ),
+        (
+            "[distribution]\nfriction_scale = 1.5\n",
+            vec![],
+            "`distribution.friction_scale`",
+        ),
+        (
+            "",
+            vec!["distribution.friction_scale=nan"],
+            "`distribution.friction_scale`",
+        ),
+        (
             "",
             vec!["distribution.kind=lp"],
             "--set distribution.kind=lp",
