@@ -4,7 +4,9 @@ A coop scenario (arms from URDF, an object with grasps) is turned into a MuJoCo 
 bodies, joint axes and inertias come from coop's own chains (`coop.Chain`: fixed links lumped as
 coop's dynamics lump them), the object's mass and inertia from the scenario's object, and each grasp
 becomes an equality constraint between a site at the arm's tip and a site on the object — `connect`
-(a point) for a point grasp, `weld` (a frame) for a rigid one. MuJoCo steps the plant; every control
+(a point) for a point grasp, `weld` (a frame) for a rigid one; a contact grasp (`grasp_kind =
+"contact"`) is no constraint but a frictional contact between a sphere on the tip and the object's
+box (`condim` 3, elliptic cones, the arm's μ; `run_mujoco_contact`, planar objects). MuJoCo steps the plant; every control
 period `coop.CooperativeController` reads MuJoCo's joint states and returns the joint torques,
 applied as generalised forces, with the scenario's environment wrench on the object (−F_d(t):
 coop's object equation is M0 v̇0 + C0 v0 + g0 = Σ Gᵀλ − F_d).
@@ -34,6 +36,12 @@ class MujocoOptions:
     substeps: int = 1  # MuJoCo steps per control period
     solref: tuple = (0.002, 1.0)  # equality constraints: time constant (s), damping ratio
     solimp: tuple = (0.99, 0.999, 0.001, 0.5, 2.0)  # impedance (MuJoCo's default is 0.9 0.95)
+    # Contact grasps (`grasp_kind = "contact"`): a sphere of this radius (m) on each tip, touching
+    # the object's box; the contacts' own soft-constraint parameters (MuJoCo's defaults).
+    tip_radius: float = 0.005
+    contact_solref: tuple = (0.02, 1.0)
+    contact_solimp: tuple = (0.9, 0.95, 0.001, 0.5, 2.0)
+    noslip_iterations: int = 0  # MuJoCo's noslip post-processing (0: off, its default)
 
 
 def _fmt(v):
@@ -67,7 +75,8 @@ def _inertial(parent, mass, com, inertia):
 
 
 def _add_arm(world, arm, chain):
-    """The arm's body tree at q = 0 under a body at its base pose; returns the tip site's name."""
+    """The arm's body tree at q = 0 under a body at its base pose; returns the tip site's name and
+    the tip body's element."""
     name = arm["name"]
     base = ET.SubElement(
         world,
@@ -97,7 +106,7 @@ def _add_arm(world, arm, chain):
     tip = chain.tip_offset
     site = f"{name}_tip"
     ET.SubElement(parent, "site", name=site, pos=_fmt(tip[:3, 3]), quat=_fmt(_quat(tip[:3, :3])))
-    return site
+    return site, parent
 
 
 def _add_object(world, obj):
@@ -124,26 +133,62 @@ def _object_qpos(obj_kind, pose):
     return np.array([x, y, z, qw, qx, qy, qz])
 
 
-def _model_xml(scenario, sim, opts, grasp_sites=None):
-    """The MJCF text; `grasp_sites` maps arm name -> its grasp site's pose in the object frame."""
+def contact_normal(obj, grasp):
+    """The contact normal of a contact grasp in the object frame, pointing into the object: coop's
+    default (planar: from the grasp point towards the object's origin; spatial: the grasp frame's
+    z axis). An object file's own `normal` is not read here."""
+    pose = obj["grasps"][grasp]
+    if obj["kind"] == "planar":
+        p = -np.asarray(pose[:3, 3], dtype=float)
+        p[2] = 0.0
+        return p / np.linalg.norm(p)
+    return np.asarray(pose[:3, 2], dtype=float)
+
+
+def _model_xml(scenario, sim, opts, grasp_sites=None, tip_spheres=None):
+    """The MJCF text; `grasp_sites` maps arm name -> its grasp site's pose in the object frame,
+    `tip_spheres` a contact grasp's arm name -> its tip sphere's centre in the tip body's frame."""
     root = ET.Element("mujoco", model=f"coop_{scenario.name}")
     dt = scenario.control_period / opts.substeps
+    contacts = grasp_sites is not None and any(a["grasp_kind"] == "contact" for a in scenario.arms)
     opt = ET.SubElement(root, "option", timestep=f"{dt:.17g}", gravity=_fmt(scenario.gravity), integrator=opts.integrator)
-    ET.SubElement(opt, "flag", contact="disable")
+    if contacts:
+        # Frictional contacts: elliptic cones; only the explicit <pair>s below collide.
+        opt.set("cone", "elliptic")
+        if opts.noslip_iterations:
+            opt.set("noslip_iterations", str(opts.noslip_iterations))
+    else:
+        ET.SubElement(opt, "flag", contact="disable")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     world = ET.SubElement(root, "worldbody")
-    tips = {}
+    tips, tip_bodies = {}, {}
     for arm in scenario.arms:
         chain = coop.Chain.from_urdf(arm["urdf"], arm["base_link"], arm["tip_link"])
-        tips[arm["name"]] = _add_arm(world, arm, chain)
+        tips[arm["name"]], tip_bodies[arm["name"]] = _add_arm(world, arm, chain)
     obj = sim.object
     body = _add_object(world, obj)
     if grasp_sites is not None:
         eq = ET.SubElement(root, "equality")
+        pairs = ET.SubElement(root, "contact") if contacts else None
+        if contacts:
+            half = 0.5 * np.asarray(obj["size"], dtype=float)
+            ET.SubElement(body, "geom", name="object_geom", type="box", size=_fmt(half), contype="0", conaffinity="0",
+                          mass="0")
         for arm in scenario.arms:
             pose = grasp_sites[arm["name"]]
             site = f"object_{arm['grasp']}_{arm['name']}"
             ET.SubElement(body, "site", name=site, pos=_fmt(pose[:3, 3]), quat=_fmt(_quat(pose[:3, :3])))
+            if arm["grasp_kind"] == "contact":
+                # A frictional point contact: a small sphere on the tip touching the object's face
+                # at the grasp point, condim 3 (normal + 2 tangential), coop's μ, no constraint.
+                geom = f"{arm['name']}_tip_geom"
+                ET.SubElement(tip_bodies[arm["name"]], "geom", name=geom, type="sphere", size=f"{opts.tip_radius:.17g}",
+                              pos=_fmt(tip_spheres[arm["name"]]), contype="0", conaffinity="0", mass="0")
+                mu = arm["friction"]
+                ET.SubElement(pairs, "pair", geom1=geom, geom2="object_geom", condim="3",
+                              friction=f"{mu:.17g} {mu:.17g} 0 0 0", solref=_fmt(opts.contact_solref),
+                              solimp=_fmt(opts.contact_solimp))
+                continue
             kind = "weld" if arm["grasp_kind"] == "rigid" else "connect"
             ET.SubElement(
                 eq, kind, site1=tips[arm["name"]], site2=site, solref=_fmt(opts.solref), solimp=_fmt(opts.solimp)
@@ -170,11 +215,21 @@ class MujocoPlant:
         mujoco.mj_kinematics(m, d)
         obj_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
         world_obj = _homogeneous(d.xpos[obj_id], d.xmat[obj_id])
-        sites = {}
+        sites, spheres = {}, {}
         for arm in scenario.arms:
             sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{arm['name']}_tip")
-            sites[arm["name"]] = np.linalg.solve(world_obj, _homogeneous(d.site_xpos[sid], d.site_xmat[sid]))
-        self.xml = _model_xml(scenario, sim, self.opts, sites)
+            world_tip = _homogeneous(d.site_xpos[sid], d.site_xmat[sid])
+            sites[arm["name"]] = np.linalg.solve(world_obj, world_tip)
+            if arm["grasp_kind"] == "contact":
+                # The sphere's centre one radius outside the face, along the normal, so that it
+                # touches the face at the grasp point; in the tip body's frame.
+                n_world = world_obj[:3, :3] @ contact_normal(sim.object, arm["grasp"])
+                centre = world_tip[:3, 3] - self.opts.tip_radius * n_world
+                bid = m.site_bodyid[sid]
+                world_body = _homogeneous(d.xpos[bid], d.xmat[bid])
+                spheres[arm["name"]] = np.linalg.solve(world_body, np.append(centre, 1.0))[:3]
+        self.contact_arms = [a["name"] for a in scenario.arms if a["grasp_kind"] == "contact"]
+        self.xml = _model_xml(scenario, sim, self.opts, sites, spheres)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.obj_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
@@ -284,6 +339,98 @@ def run_mujoco(scenario, opts=None):
         "max_error_norm_position": worst,
         "max_constraint_violation": worst_violation,
         "wall_time_s": time.perf_counter() - start,
+        "ok": reason is None,
+        "reason": reason,
+    }
+
+
+def _object_state(plant):
+    """MuJoCo's object pose and velocity in coop's coordinates (planar: [x, y, θ], [ẋ, ẏ, θ̇])."""
+    d = plant.data
+    if plant.object_kind != "planar":
+        raise ValueError("contact grasps on MuJoCo: planar objects only")
+    pose = d.qpos[plant.obj_qadr : plant.obj_qadr + 3].copy()
+    velocity = d.qvel[plant.obj_vadr : plant.obj_vadr + 3].copy()
+    return pose, velocity
+
+
+def _tip_in_object(plant, arm):
+    m, d = plant.model, plant.data
+    sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{arm}_tip")
+    world_obj = _homogeneous(d.xpos[plant.obj_body], d.xmat[plant.obj_body])
+    return np.linalg.solve(world_obj, np.append(d.site_xpos[sid], 1.0))[:3]
+
+
+def _touching(plant):
+    """Per contact arm: whether its tip sphere touches the object (an active contact)."""
+    m, d = plant.model, plant.data
+    out = {}
+    for arm in plant.contact_arms:
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{arm}_tip_geom")
+        out[arm] = any(g in (d.contact[i].geom1, d.contact[i].geom2) and d.contact[i].dist < 0.0 for i in range(d.ncon))
+    return out
+
+
+DROP_OPEN_S = 0.02  # s: every contact open this long is a drop
+DROP_SLIP_M = 0.045  # m: a tip this far from its start on the face has slid off (the cube's faces are 0.1 m)
+
+
+def run_mujoco_contact(scenario, opts=None):
+    """Runs a scenario with contact grasps (planar) on the MuJoCo plant, the controller fed
+    MuJoCo's object state as coop's simulation feeds it its plant's (`step_with_object`). Returns a
+    dict: per contact arm the largest tangential slip of its tip on the object's face (m: the tip's
+    displacement in the object frame from its start, less its normal part), the first time a
+    contact was lost (s, or None), whether the object dropped (every contact lost), the RMS
+    position error, the stop reason (None: the whole run)."""
+    plant = MujocoPlant(scenario, opts)
+    ctl = coop.CooperativeController(scenario)
+    obj = plant.coop.object
+    normals = {a["name"]: contact_normal(obj, a["grasp"]) for a in scenario.arms if a["grasp_kind"] == "contact"}
+    start = {a: _tip_in_object(plant, a) for a in plant.contact_arms}
+    slip = {a: 0.0 for a in plant.contact_arms}
+    dt = scenario.control_period
+    steps = int(round(scenario.duration / dt))
+    lost, dropped, reason, sq_sum, n, open_steps = None, None, None, 0.0, 0, 0
+    wall = time.perf_counter()
+    for k in range(steps):
+        t = k * dt
+        q, qd = plant.joint_positions, plant.joint_velocities
+        pose, velocity = _object_state(plant)
+        try:
+            tau = ctl.step_with_object(t, q, qd, pose, velocity)
+        except coop.CoopError as e:
+            reason = str(e)
+            break
+        e = ctl.tracking_error()[:2]
+        sq_sum += float(e @ e)
+        n += 1
+        for a in plant.contact_arms:
+            delta = _tip_in_object(plant, a) - start[a]
+            tangential = delta - (delta @ normals[a]) * normals[a]
+            slip[a] = max(slip[a], float(np.linalg.norm(tangential)))
+        if k > 0:
+            touching = _touching(plant)
+            if lost is None and not all(touching.values()):
+                lost = t
+            # MuJoCo's contacts flicker open for a step or two under the arms' torques; a drop is
+            # every contact open for DROP_OPEN_S, or a tip slid off its face.
+            open_steps = 0 if any(touching.values()) else open_steps + 1
+            off = max(slip.values()) > DROP_SLIP_M
+            if open_steps * dt >= DROP_OPEN_S or off:
+                dropped = t
+                reason = f"dropped at t = {t:.3f} s ({'a tip slid off its face' if off else 'no contact left'})"
+                break
+        plant.step(tau, -plant.coop.disturbance(t))
+        if not np.all(np.isfinite(plant.data.qpos)):
+            reason = f"MuJoCo state not finite at t = {t:.3f} s"
+            break
+    return {
+        "max_slip_distance": [slip[a] for a in plant.contact_arms],
+        "contact_lost": lost,
+        "dropped": dropped,
+        "rms_error_norm_position": math.sqrt(sq_sum / max(n, 1)),
+        "duration_s": n * dt,
+        "wall_time_s": time.perf_counter() - wall,
         "ok": reason is None,
         "reason": reason,
     }

@@ -3,6 +3,7 @@
     python examples/mujoco/run.py                               # dual_two_link, 60 s, three controllers
     python examples/mujoco/run.py --case dual_arm_spatial       # the dual UR5 case, 12 s
     python examples/mujoco/run.py --duration 5 --solref 0.02    # shorter, MuJoCo's default stiffness
+    python examples/mujoco/run.py --friction                    # examples/friction_grasp's slip threshold
 
 Needs `pip install ./crates/coop-py mujoco`. Prints one table per case: for each controller the RMS
 and max of ‖e_p‖ (the object position error against the reference) on coop's plant and on MuJoCo's,
@@ -12,6 +13,7 @@ their relative difference, and MuJoCo's largest grasp constraint violation.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import pathlib
 import sys
 import time
@@ -19,7 +21,7 @@ import time
 import coop
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from coop_mujoco import MujocoOptions, run_mujoco  # noqa: E402
+from coop_mujoco import MujocoOptions, run_mujoco, run_mujoco_contact  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 CASES = {
@@ -79,6 +81,75 @@ def table(case, rows, opts):
     return "\n".join(out)
 
 
+FRICTION = REPO / "examples/friction_grasp"
+FRICTION_CONTROLLERS = ["ftismc_tuned", "ctc", "pd_g"]
+# MuJoCo's contact parameters: its defaults, and as stiff as the grasps' equality constraints.
+CONTACT_SETTINGS = [
+    ("defaults", {}),
+    ("stiff", {"contact_solref": (0.002, 1.0), "contact_solimp": (0.99, 0.999, 0.001, 0.5, 2.0)}),
+]
+
+
+def friction_scenario(controller, squeeze, duration):
+    overrides = {"simulation.squeeze": squeeze}
+    if duration is not None:
+        overrides["simulation.duration"] = duration
+    return coop.Scenario.load(FRICTION / f"{controller}.toml", overrides=overrides)
+
+
+def coop_drops(controller, squeeze, duration):
+    s = coop.Simulation(friction_scenario(controller, squeeze, duration)).run()
+    return any(e["kind"] == "drop" for e in s["events"]) or not s["ok"]
+
+
+def mujoco_run(controller, squeeze, duration, opts):
+    return run_mujoco_contact(friction_scenario(controller, squeeze, duration), opts)
+
+
+def threshold(drops, lo=1.0, hi=6.0, tol=0.01):
+    """The squeeze between dropping and carrying, by bisection on [lo, hi] (drops at lo, carries at
+    hi: checked), to `tol`; returns the midpoint of the last bracket."""
+    if not drops(lo) or drops(hi):
+        raise SystemExit(f"no threshold in [{lo}, {hi}]: drops({lo}) = {drops(lo)}, drops({hi}) = {drops(hi)}")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if drops(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def friction_compare(controllers, duration, opts):
+    """examples/friction_grasp on coop's contact plant and on MuJoCo's (each tip a sphere touching
+    the cube's box, condim 3, elliptic cones, the same μ): the squeeze threshold between dropping
+    and carrying the cube, and MuJoCo's creep where it carries."""
+    import mujoco
+
+    out = [
+        f"examples/friction_grasp (mu = 0.5) on MuJoCo {mujoco.__version__} (integrator {opts.integrator}, "
+        f"{opts.substeps} step(s) per control period, tip spheres of {1e3 * opts.tip_radius:g} mm) beside coop's contact plant",
+        "",
+        "| controller | coop threshold (N) | MuJoCo, contact defaults (N) | vs coop | MuJoCo, stiff contacts (N) | vs coop | MuJoCo max slip at 4 N, defaults / stiff (mm) | at 6 N (mm) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for i, name in enumerate(controllers or FRICTION_CONTROLLERS, 1):
+        progress(f"friction {i}: {name} ...")
+        ours = threshold(lambda f: coop_drops(name, f, duration))
+        cells = [f"{ours:.3f}"]
+        creep = {}
+        for label, keys in CONTACT_SETTINGS:
+            o = dataclasses.replace(opts, **keys)
+            theirs = threshold(lambda f: mujoco_run(name, f, duration, o)["dropped"] is not None)
+            cells += [f"{theirs:.3f}", f"{100 * (theirs / ours - 1):+.1f} %"]
+            creep[label] = {f: max(mujoco_run(name, f, duration, o)["max_slip_distance"]) for f in (4.0, 6.0)}
+        progress(" done\n")
+        c4 = f"{1e3 * creep['defaults'][4.0]:.3f} / {1e3 * creep['stiff'][4.0]:.3f}"
+        c6 = f"{1e3 * creep['defaults'][6.0]:.3f} / {1e3 * creep['stiff'][6.0]:.3f}"
+        out.append(f"| {name} | " + " | ".join(cells) + f" | {c4} | {c6} |")
+    T = duration if duration is not None else coop.Scenario.load(FRICTION / "ctc.toml").duration
+    out += ["", f"{T:g}-s runs; threshold by bisection on [1, 6] N to 0.01 N (the midpoint of the last bracket); "
+            "coop's contacts slip 0 above it"]
+    return "\n".join(out)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--case", choices=sorted(CASES), action="append", help="default: dual_two_link")
@@ -92,6 +163,11 @@ def main(argv=None):
         action="store_true",
         help="MuJoCo's own defaults instead: Euler, solref 0.02 s, solimp 0.9 0.95 0.001",
     )
+    p.add_argument(
+        "--friction",
+        action="store_true",
+        help="examples/friction_grasp's contact grasps: the squeeze threshold on coop's plant and on MuJoCo's",
+    )
     a = p.parse_args(argv)
     if a.substeps < 1:
         p.error("--substeps must be at least 1")
@@ -102,6 +178,9 @@ def main(argv=None):
         opts = MujocoOptions(
             integrator="Euler", substeps=a.substeps, solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001, 0.5, 2.0)
         )
+    if a.friction:
+        print(friction_compare(a.controller, a.duration, opts))
+        return
     for case in a.case or ["dual_two_link"]:
         rows = compare(case, a.controller, a.duration, opts)
         print(table(case, rows, opts))

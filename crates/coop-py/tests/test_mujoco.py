@@ -51,3 +51,41 @@ def test_run_py_shows_progress_on_stderr():
     assert out.returncode == 0, out.stderr
     assert "dual_two_link 1/1 ctc: coop's plant, 0.05 s simulated ..." in out.stderr, out.stderr
     assert "MuJoCo ..." in out.stderr and "| ctc" in out.stdout, (out.stdout, out.stderr)
+
+
+FRICTION = REPO / "examples" / "friction_grasp" / "ctc.toml"
+
+
+def friction(squeeze, duration=2.0):
+    return coop.Scenario.load(FRICTION, overrides={"simulation.squeeze": squeeze, "simulation.duration": duration})
+
+
+def test_contact_grasps_are_frictional_contacts_in_mujoco():
+    import mujoco
+
+    plant = MujocoPlant(friction(3.0))
+    m = plant.model
+    # No equality constraint: two explicit contact pairs, condim 3, elliptic cones, coop's μ.
+    assert m.neq == 0
+    assert m.npair == 2
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert list(m.pair_dim) == [3, 3]
+    np.testing.assert_array_equal(m.pair_friction[:, :2], 0.5)
+    # Each tip sphere touches the cube's face at the grasp point at the start.
+    mujoco.mj_forward(m, plant.data)
+    d = plant.data
+    box = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "object_geom")
+    for arm in ("left", "right"):
+        tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{arm}_tip_geom")
+        assert abs(mujoco.mj_geomDistance(m, d, tip, box, 0.01, None)) < 1e-12, arm
+
+
+def test_mujoco_drops_below_and_carries_above_the_threshold():
+    from coop_mujoco import run_mujoco_contact
+
+    low = run_mujoco_contact(friction(1.5))
+    assert low["dropped"] is not None and not low["ok"], low
+    high = run_mujoco_contact(friction(4.0))
+    assert high["ok"] and high["dropped"] is None, high
+    # MuJoCo's soft contacts creep while they stick: a bounded slip, far from the face's edge.
+    assert 0.0 < max(high["max_slip_distance"]) < 0.045, high
