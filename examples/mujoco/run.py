@@ -97,8 +97,12 @@ def friction_scenario(controller, squeeze, duration):
     return coop.Scenario.load(FRICTION / f"{controller}.toml", overrides=overrides)
 
 
+def coop_run(controller, squeeze, duration):
+    return coop.Simulation(friction_scenario(controller, squeeze, duration)).run()
+
+
 def coop_drops(controller, squeeze, duration):
-    s = coop.Simulation(friction_scenario(controller, squeeze, duration)).run()
+    s = coop_run(controller, squeeze, duration)
     return any(e["kind"] == "drop" for e in s["events"]) or not s["ok"]
 
 
@@ -127,7 +131,7 @@ def friction_compare(controllers, duration, opts):
         f"examples/friction_grasp (mu = 0.5) on MuJoCo {mujoco.__version__} (integrator {opts.integrator}, "
         f"{opts.substeps} step(s) per control period, tip spheres of {1e3 * opts.tip_radius:g} mm) beside coop's contact plant",
         "",
-        "| controller | coop threshold (N) | MuJoCo, contact defaults (N) | vs coop | MuJoCo, stiff contacts (N) | vs coop | MuJoCo max slip at 4 N, defaults / stiff (mm) | at 6 N (mm) |",
+        "| controller | coop threshold (N) | MuJoCo, contact defaults (N) | vs coop | MuJoCo, stiff contacts (N) | vs coop | max slip at 4 N, coop / MuJoCo defaults / stiff (mm) | at 6 N (mm) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for i, name in enumerate(controllers or FRICTION_CONTROLLERS, 1):
@@ -141,12 +145,12 @@ def friction_compare(controllers, duration, opts):
             cells += [f"{theirs:.3f}", f"{100 * (theirs / ours - 1):+.1f} %"]
             creep[label] = {f: max(mujoco_run(name, f, duration, o)["max_slip_distance"]) for f in (4.0, 6.0)}
         progress(" done\n")
-        c4 = f"{1e3 * creep['defaults'][4.0]:.3f} / {1e3 * creep['stiff'][4.0]:.3f}"
-        c6 = f"{1e3 * creep['defaults'][6.0]:.3f} / {1e3 * creep['stiff'][6.0]:.3f}"
+        creep["coop"] = {f: max(coop_run(name, f, duration)["max_slip_distance"]) for f in (4.0, 6.0)}
+        c4, c6 = (" / ".join(f"{1e3 * creep[k][f]:.3f}" for k in ("coop", "defaults", "stiff")) for f in (4.0, 6.0))
         out.append(f"| {name} | " + " | ".join(cells) + f" | {c4} | {c6} |")
     T = duration if duration is not None else coop.Scenario.load(FRICTION / "ctc.toml").duration
     out += ["", f"{T:g}-s runs; threshold by bisection on [1, 6] N to 0.01 N (the midpoint of the last bracket); "
-            "coop's contacts slip 0 above it"]
+            "max slip: the largest of the two tips' slip along the faces"]
     return "\n".join(out)
 
 
