@@ -114,6 +114,21 @@ pub(crate) fn fill_jacobians_from_axes(chain: &Chain, ws: &mut Workspace, qd: &[
     }
 }
 
+/// Writes a motion's linear then angular parts into a 6-element column of J or J̇. A macro, not an
+/// `#[inline(always)]` function: the function changed how `arm_terms` was optimised as a whole
+/// (+1.5 % instructions per call, callgrind on coop-system's cpu_time bench), the macro compiles
+/// to the same machine code as the two blocks written out.
+macro_rules! put_motion {
+    ($out:ident, $lin:ident, $ang:ident) => {
+        $out[0] = $lin.x;
+        $out[1] = $lin.y;
+        $out[2] = $lin.z;
+        $out[3] = $ang.x;
+        $out[4] = $ang.y;
+        $out[5] = $ang.z;
+    };
+}
+
 #[inline(always)]
 fn jacobians_from_axes(
     chain: &Chain,
@@ -134,23 +149,13 @@ fn jacobians_from_axes(
     for ((col, jcol), ((s, sd), &qdi)) in cols.zip(jcols).zip(axes) {
         let jl = to_world(s.lin + s.ang.cross(&p));
         let ja = to_world(s.ang);
-        jcol[0] = jl.x;
-        jcol[1] = jl.y;
-        jcol[2] = jl.z;
-        jcol[3] = ja.x;
-        jcol[4] = ja.y;
-        jcol[5] = ja.z;
+        put_motion!(jcol, jl, ja);
         let lin = sd.lin + sd.ang.cross(&p) + s.ang.cross(&pd);
         let ang = sd.ang;
         acc_lin += lin * qdi;
         acc_ang += ang * qdi;
         let (lin, ang) = (to_world(lin), to_world(ang));
-        col[0] = lin.x;
-        col[1] = lin.y;
-        col[2] = lin.z;
-        col[3] = ang.x;
-        col[4] = ang.y;
-        col[5] = ang.z;
+        put_motion!(col, lin, ang);
     }
     let (acc_lin, acc_ang) = (to_world(acc_lin), to_world(acc_ang));
     ws.jdot_qdot = nalgebra::Vector6::new(
