@@ -1,86 +1,10 @@
 //! Every error path of the URDF loader, and the cases that must load.
 use coop_dynamics::{Chain, UrdfError};
 
-/// A valid arm: world → (fixed) base → j1 → l1 → j2 → l2 → (fixed) tool, a side branch off l1
-/// (sensor, fixed + revolute), a branch off the world root (ignored), and a mimic finger below
-/// the tip.
-const ARM: &str = r#"<?xml version="1.0"?>
-<!-- test arm -->
-<robot name="arm">
-  <link name="world"/>
-  <joint name="mount" type="fixed">
-    <parent link="world"/><child link="base"/>
-    <origin xyz="0 0 0.1" rpy="0 0 0"/>
-  </joint>
-  <link name="base"/>
-  <joint name="j1" type="revolute">
-    <parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.2" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-2" upper="2" effort="10" velocity="1"/>
-  </joint>
-  <link name="l1">
-    <inertial>
-      <origin xyz="0 0 0.1" rpy="0 0 0"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.005"/>
-    </inertial>
-  </link>
-  <joint name="j2" type="revolute">
-    <parent link="l1"/><child link="l2"/>
-    <origin xyz="0 0 0.3" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-2" upper="2" effort="10" velocity="1"/>
-  </joint>
-  <link name="l2">
-    <inertial>
-      <origin xyz="0 0 0.1" rpy="0 0 0"/>
-      <mass value="0.5"/>
-      <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.002"/>
-    </inertial>
-  </link>
-  <joint name="tool_joint" type="fixed">
-    <parent link="l2"/><child link="tool"/>
-    <origin xyz="0 0 0.2" rpy="0 0 0"/>
-  </joint>
-  <link name="tool"/>
-  <joint name="finger_joint" type="prismatic">
-    <parent link="tool"/><child link="finger"/>
-    <origin xyz="0 0.02 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0.04" effort="10" velocity="0.1"/>
-    <mimic joint="j2" multiplier="1" offset="0"/>
-  </joint>
-  <link name="finger">
-    <inertial>
-      <origin xyz="0 0 0.01" rpy="0 0 0"/>
-      <mass value="0.05"/>
-      <inertia ixx="0.00001" ixy="0" ixz="0" iyy="0.00001" iyz="0" izz="0.00001"/>
-    </inertial>
-  </link>
-  <joint name="sensor_joint" type="fixed">
-    <parent link="l1"/><child link="sensor"/>
-    <origin xyz="0.05 0 0.1" rpy="0 0 0"/>
-  </joint>
-  <link name="sensor">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.2"/>
-      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/>
-    </inertial>
-  </link>
-  <joint name="free_joint" type="floating">
-    <parent link="world"/><child link="loose"/>
-  </joint>
-  <link name="loose">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>
-    </inertial>
-  </link>
-</robot>
-"#;
+/// A valid arm (`support/urdf_errors_arm.urdf`): world → (fixed) base → j1 → l1 → j2 → l2 →
+/// (fixed) tool, a side branch off l1 (sensor, fixed + revolute), a branch off the world root
+/// (ignored), and a mimic finger below the tip.
+const ARM: &str = include_str!("support/urdf_errors_arm.urdf");
 
 fn load(xml: &str) -> Result<Chain, UrdfError> {
     Chain::from_urdf_str(xml, "base", "tool")
@@ -379,22 +303,31 @@ fn non_finite_joint_numbers() {
 const L2_INERTIAL: &str = r#"<mass value="0.5"/>
       <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.002"/>"#;
 
+/// `ARM` with l2's inertia tensor replaced by `[ixx, ixy, ixz, iyy, iyz, izz]` (its mass kept).
+fn arm_with_l2_inertia([ixx, ixy, ixz, iyy, iyz, izz]: [&str; 6]) -> String {
+    arm_with(
+        L2_INERTIAL,
+        &format!(
+            r#"<mass value="0.5"/>
+      <inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}"/>"#
+        ),
+    )
+}
+
 #[test]
 fn non_finite_link_numbers() {
     let cases = [
         (
-            r#"<mass value="nan"/>
-      <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.002"/>"#,
+            arm_with(r#"<mass value="0.5"/>"#, r#"<mass value="nan"/>"#),
             "mass",
         ),
         (
-            r#"<mass value="0.5"/>
-      <inertia ixx="0.004" ixy="inf" ixz="0" iyy="0.004" iyz="0" izz="0.002"/>"#,
+            arm_with_l2_inertia(["0.004", "inf", "0", "0.004", "0", "0.002"]),
             "inertia",
         ),
     ];
-    for (to, field) in cases {
-        let e = err(&arm_with(L2_INERTIAL, to));
+    for (xml, field) in cases {
+        let e = err(&xml);
         assert!(
             matches!(&e, UrdfError::LinkNotFinite { link, field: f, .. } if link == "l2" && *f == field),
             "{e:?}"
@@ -429,21 +362,17 @@ fn negative_mass() {
 #[test]
 fn inertia_not_positive_definite() {
     // Negative diagonal.
-    let e = err(&arm_with(
-        L2_INERTIAL,
-        r#"<mass value="0.5"/>
-      <inertia ixx="-0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.002"/>"#,
-    ));
+    let e = err(&arm_with_l2_inertia([
+        "-0.004", "0", "0", "0.004", "0", "0.002",
+    ]));
     assert!(
         matches!(&e, UrdfError::InertiaNotPositiveDefinite { link, .. } if link == "l2"),
         "{e:?}"
     );
     // Positive diagonal, indefinite through the products of inertia.
-    let e = err(&arm_with(
-        L2_INERTIAL,
-        r#"<mass value="0.5"/>
-      <inertia ixx="0.004" ixy="0.005" ixz="0" iyy="0.004" iyz="0" izz="0.006"/>"#,
-    ));
+    let e = err(&arm_with_l2_inertia([
+        "0.004", "0.005", "0", "0.004", "0", "0.006",
+    ]));
     assert!(
         matches!(&e, UrdfError::InertiaNotPositiveDefinite { link, .. } if link == "l2"),
         "{e:?}"
@@ -453,22 +382,18 @@ fn inertia_not_positive_definite() {
 
 #[test]
 fn inertia_breaks_triangle_inequality() {
-    let e = err(&arm_with(
-        L2_INERTIAL,
-        r#"<mass value="0.5"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.005"/>"#,
-    ));
+    let e = err(&arm_with_l2_inertia([
+        "0.001", "0", "0", "0.001", "0", "0.005",
+    ]));
     assert!(
         matches!(&e, UrdfError::InertiaTriangleInequality { link, .. } if link == "l2"),
         "{e:?}"
     );
     assert_names(&e, &["l2", "triangle"]);
     // Equality (a planar lamina) is physical and loads.
-    load(&arm_with(
-        L2_INERTIAL,
-        r#"<mass value="0.5"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.003"/>"#,
-    ))
+    load(&arm_with_l2_inertia([
+        "0.001", "0", "0", "0.002", "0", "0.003",
+    ]))
     .unwrap();
 }
 
