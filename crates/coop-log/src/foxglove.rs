@@ -24,72 +24,79 @@ pub const LOG: &str = "foxglove.Log";
 /// Schema name of a 3D scene update.
 pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 
-fn time_schema(description: &str) -> Value {
+/// Foxglove's `time` and `duration`: whole seconds (`sec`, its schema given) and nanoseconds.
+fn sec_nsec_schema(title: &str, sec: Value, description: &str) -> Value {
     json!({
         "type": "object",
-        "title": "time",
+        "title": title,
         "properties": {
-            "sec": {"type": "integer", "minimum": 0},
+            "sec": sec,
             "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}
         },
         "description": description
     })
+}
+
+fn time_schema(description: &str) -> Value {
+    sec_nsec_schema(
+        "time",
+        json!({"type": "integer", "minimum": 0}),
+        description,
+    )
 }
 
 fn duration_schema(description: &str) -> Value {
-    json!({
-        "type": "object",
-        "title": "duration",
-        "properties": {
-            "sec": {"type": "integer"},
-            "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}
-        },
-        "description": description
-    })
+    sec_nsec_schema("duration", json!({"type": "integer"}), description)
 }
 
-fn xyz_schema(title: &str, description: &str) -> Value {
+/// An object of numbers, every one required: `fields` holds (name, description) pairs.
+fn numbers_schema(title: &str, description: &str, fields: &[(&str, &str)]) -> Value {
+    let properties: serde_json::Map<String, Value> = fields
+        .iter()
+        .map(|&(name, what)| {
+            (
+                name.to_string(),
+                json!({"type": "number", "description": what}),
+            )
+        })
+        .collect();
+    let required: Vec<&str> = fields.iter().map(|&(name, _)| name).collect();
     json!({
         "title": title,
         "description": description,
         "type": "object",
-        "properties": {
-            "x": {"type": "number", "description": "x coordinate"},
-            "y": {"type": "number", "description": "y coordinate"},
-            "z": {"type": "number", "description": "z coordinate"}
-        },
-        "required": ["x", "y", "z"]
+        "properties": properties,
+        "required": required
     })
+}
+
+fn xyz_schema(title: &str, description: &str) -> Value {
+    let fields = [
+        ("x", "x coordinate"),
+        ("y", "y coordinate"),
+        ("z", "z coordinate"),
+    ];
+    numbers_schema(title, description, &fields)
 }
 
 fn quaternion_schema(description: &str) -> Value {
-    json!({
-        "title": "foxglove.Quaternion",
-        "description": description,
-        "type": "object",
-        "properties": {
-            "x": {"type": "number", "description": "x value"},
-            "y": {"type": "number", "description": "y value"},
-            "z": {"type": "number", "description": "z value"},
-            "w": {"type": "number", "description": "w value"}
-        },
-        "required": ["x", "y", "z", "w"]
-    })
+    let fields = [
+        ("x", "x value"),
+        ("y", "y value"),
+        ("z", "z value"),
+        ("w", "w value"),
+    ];
+    numbers_schema("foxglove.Quaternion", description, &fields)
 }
 
 fn color_schema(description: &str) -> Value {
-    json!({
-        "title": "foxglove.Color",
-        "description": description,
-        "type": "object",
-        "properties": {
-            "r": {"type": "number", "description": "Red, 0 to 1"},
-            "g": {"type": "number", "description": "Green, 0 to 1"},
-            "b": {"type": "number", "description": "Blue, 0 to 1"},
-            "a": {"type": "number", "description": "Alpha, 0 to 1"}
-        },
-        "required": ["r", "g", "b", "a"]
-    })
+    let fields = [
+        ("r", "Red, 0 to 1"),
+        ("g", "Green, 0 to 1"),
+        ("b", "Blue, 0 to 1"),
+        ("a", "Alpha, 0 to 1"),
+    ];
+    numbers_schema("foxglove.Color", description, &fields)
 }
 
 fn pose_schema(description: &str) -> Value {
