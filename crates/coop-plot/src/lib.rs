@@ -691,12 +691,7 @@ fn draw_runs(
             lines,
         ));
     }
-    let fig = Figure {
-        title: format!("Object pose against the reference{of_run}"),
-        panels,
-        width: WIDTH,
-        panel_height: PANEL_H,
-    };
+    let fig = figure(format!("Object pose against the reference{of_run}"), panels);
     files.extend(ctx.render("pose", &fig, "pose")?);
     // Figs. 5–7 overlaid.
     let panels = (0..runs[0].error.len())
@@ -705,16 +700,14 @@ fn draw_runs(
             error_panel(&runs[0].error[k].name, lines)
         })
         .collect();
-    let fig = Figure {
-        title: if of_run.is_empty() {
+    let fig = figure(
+        if of_run.is_empty() {
             "Tracking error e = x0 − x0d, all runs".into()
         } else {
             format!("Tracking error e = x0 − x0d{of_run}")
         },
         panels,
-        width: WIDTH,
-        panel_height: PANEL_H,
-    };
+    );
     files.extend(ctx.render("tracking_error", &fig, "tracking_error")?);
     for (i, r) in runs.iter().enumerate() {
         report(&format!("drawing the figures of {}", labels[i]));
@@ -768,12 +761,7 @@ fn per_component(
         .enumerate()
         .map(|(k, s)| panel(&s.name, vec![line("", ctx.single(k), s)]))
         .collect();
-    Figure {
-        title,
-        panels,
-        width: WIDTH,
-        panel_height: PANEL_H,
-    }
+    figure(title, panels)
 }
 
 /// The controller's signals grouped into panels: the names sharing the part before their last
@@ -815,6 +803,11 @@ fn signals_figure(title: String, signals: &[Series], ctx: &Ctx) -> Figure {
             robust_panel(group, lines)
         })
         .collect();
+    figure(title, panels)
+}
+
+/// A figure of `panels` at the standard size.
+fn figure(title: String, panels: Vec<Panel>) -> Figure {
     Figure {
         title,
         panels,
@@ -849,16 +842,16 @@ fn arms_figure(
             robust_panel(format!("{what} {arm} ({})", unit(s)), lines)
         })
         .collect();
-    Figure {
-        title,
-        panels,
-        width: WIDTH,
-        panel_height: PANEL_H,
-    }
+    figure(title, panels)
 }
 
 fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
+    // Renders the figure `name` (if chosen) as `{slug}_{stem}`.
+    let mut emit = |name: &str, stem: &str, fig: &Figure| -> Result<(), PlotError> {
+        files.extend(ctx.render(name, fig, &format!("{slug}_{stem}"))?);
+        Ok(())
+    };
     let ctl = if r.controller.is_empty()
         || label == r.controller
         || label.contains(&format!(" / {}", r.controller))
@@ -874,11 +867,7 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
         ctx,
         error_panel,
     );
-    files.extend(ctx.render(
-        "run_tracking_error",
-        &fig,
-        &format!("{slug}_tracking_error"),
-    )?);
+    emit("run_tracking_error", "tracking_error", &fig)?;
     // Fig. 3.
     if let Some((est, truth)) = &r.disturbance {
         let panels = est
@@ -899,13 +888,11 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
                 )
             })
             .collect();
-        let fig = Figure {
-            title: format!("Disturbance estimate against the true Θ: {label}{ctl}"),
+        let fig = figure(
+            format!("Disturbance estimate against the true Θ: {label}{ctl}"),
             panels,
-            width: WIDTH,
-            panel_height: PANEL_H,
-        };
-        files.extend(ctx.render("disturbance", &fig, &format!("{slug}_disturbance"))?);
+        );
+        emit("disturbance", "disturbance", &fig)?;
     }
     // Fig. 8.
     if let Some(sigma) = &r.sigma {
@@ -920,7 +907,7 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
                 )
             },
         );
-        files.extend(ctx.render("sigma", &fig, &format!("{slug}_sigma"))?);
+        emit("sigma", "sigma", &fig)?;
     }
     // Figs. 9–11.
     let fig = per_component(
@@ -929,33 +916,37 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
         ctx,
         |n, lines| robust_panel(format!("u_{{{n}}} ({})", force_unit(n)), lines),
     );
-    files.extend(ctx.render("control", &fig, &format!("{slug}_control"))?);
-    // Joint torques and internal forces.
-    if !r.joint_torques.is_empty() {
-        let fig = arms_figure(
-            format!("Joint torques τ: {label}{ctl}"),
+    emit("control", "control", &fig)?;
+    // Joint torques and internal forces: (figure, title, symbol, series per arm, unit).
+    let joint_unit = |_: &[Series]| "N·m or N".to_string();
+    let force_units = |s: &[Series]| {
+        if s.iter().any(|c| c.name.starts_with('t')) {
+            "N, N·m".to_string()
+        } else {
+            "N".to_string()
+        }
+    };
+    let per_arm: [(&str, &str, &str, _, &dyn Fn(&[Series]) -> String); 2] = [
+        (
+            "joint_torques",
+            "Joint torques τ",
             "τ",
             &r.joint_torques,
-            &|_| "N·m or N".to_string(),
-            ctx,
-        );
-        files.extend(ctx.render("joint_torques", &fig, &format!("{slug}_joint_torques"))?);
-    }
-    if !r.internal_forces.is_empty() {
-        let fig = arms_figure(
-            format!("Internal (squeeze) grasp forces: {label}{ctl}"),
+            &joint_unit,
+        ),
+        (
+            "internal_forces",
+            "Internal (squeeze) grasp forces",
             "f_{int}",
             &r.internal_forces,
-            &|s| {
-                if s.iter().any(|c| c.name.starts_with('t')) {
-                    "N, N·m".to_string()
-                } else {
-                    "N".to_string()
-                }
-            },
-            ctx,
-        );
-        files.extend(ctx.render("internal_forces", &fig, &format!("{slug}_internal_forces"))?);
+            &force_units,
+        ),
+    ];
+    for (name, title, symbol, arms, unit) in per_arm {
+        if !arms.is_empty() {
+            let fig = arms_figure(format!("{title}: {label}{ctl}"), symbol, arms, unit, ctx);
+            emit(name, name, &fig)?;
+        }
     }
     // The controller's own signals, whatever it names them.
     if !r.controller_signals.is_empty() {
@@ -964,11 +955,7 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
             &r.controller_signals,
             ctx,
         );
-        files.extend(ctx.render(
-            "controller_signals",
-            &fig,
-            &format!("{slug}_controller_signals"),
-        )?);
+        emit("controller_signals", "controller_signals", &fig)?;
     }
     Ok(files)
 }
