@@ -83,113 +83,122 @@ fn spatial_samples() -> Vec<Sample<Isometry3<f64>, 6>> {
         .collect()
 }
 
-fn bench_controller<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
-    c: &mut Criterion,
-    name: &str,
-    mut ctrl: C,
+/// One step on sample `k` (the controller reset when the cycle wraps), then `k` advances.
+#[inline(always)]
+fn cycled_step<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
+    ctrl: &mut C,
     samples: &[Sample<P, D>],
-) {
-    let mut k = 0usize;
-    c.bench_function(name, |b| {
-        b.iter(|| {
-            if k == samples.len() {
-                k = 0;
-                ctrl.reset();
-            }
-            let (s, r, m) = &samples[k];
-            let u = ctrl
-                .step(k as f64 * DT, DT, black_box(s), black_box(r), black_box(m))
-                .unwrap();
-            k += 1;
-            black_box(u)
-        })
-    });
+    k: &mut usize,
+) -> SVector<f64, D> {
+    if *k == samples.len() {
+        *k = 0;
+        ctrl.reset();
+    }
+    let (s, r, m) = &samples[*k];
+    let u = ctrl
+        .step(*k as f64 * DT, DT, black_box(s), black_box(r), black_box(m))
+        .unwrap();
+    *k += 1;
+    u
 }
 
-fn benches(c: &mut Criterion) {
-    let p = planar_samples();
-    let s = spatial_samples();
-    bench_controller(
-        c,
-        "ftismc_ftdo_step_d3_paper",
-        Ftismc::<3>::new(FtismcGains::paper()).unwrap(),
-        &p,
+/// What is done with each benchmarked controller: a criterion benchmark or a min-of-batches row.
+trait Visit {
+    fn visit<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
+        &mut self,
+        name: &str,
+        ctrl: C,
+        samples: &[Sample<P, D>],
     );
-    bench_controller(
-        c,
+}
+
+/// Hands every benchmarked controller, in output order, to `v`.
+fn each_controller(
+    v: &mut impl Visit,
+    p: &[Sample<Vector3<f64>, 3>],
+    s: &[Sample<Isometry3<f64>, 6>],
+) {
+    let ftismc3 = |g| Ftismc::<3>::new(g).unwrap();
+    let ftismc6 = |g| Ftismc::<6>::new(g).unwrap();
+    v.visit(
+        "ftismc_ftdo_step_d3_paper",
+        ftismc3(FtismcGains::paper()),
+        p,
+    );
+    v.visit(
         "ftismc_ftdo_step_d3_tuned",
-        Ftismc::<3>::new(FtismcGains::tuned()).unwrap(),
-        &p,
+        ftismc3(FtismcGains::tuned()),
+        p,
     );
     let mut lev = FtismcGains::tuned();
     lev.alpha1_derivative = Alpha1Derivative::Levant {
         l1: 15.0,
         l2: 110.0,
     };
-    bench_controller(
-        c,
-        "ftismc_ftdo_step_d3_levant",
-        Ftismc::<3>::new(lev).unwrap(),
-        &p,
-    );
-    bench_controller(
-        c,
+    v.visit("ftismc_ftdo_step_d3_levant", ftismc3(lev), p);
+    v.visit(
         "ftismc_ftdo_step_d6_paper",
-        Ftismc::<6>::new(FtismcGains::paper()).unwrap(),
-        &s,
+        ftismc6(FtismcGains::paper()),
+        s,
     );
-    bench_controller(
-        c,
+    v.visit(
         "ftismc_ftdo_step_d6_tuned",
-        Ftismc::<6>::new(FtismcGains::tuned()).unwrap(),
-        &s,
+        ftismc6(FtismcGains::tuned()),
+        s,
     );
-    bench_controller(
-        c,
-        "pd_g_step_d3",
-        PdGravity::<3>::new(PdGains::default()).unwrap(),
-        &p,
-    );
-    bench_controller(
-        c,
-        "ctc_step_d3",
-        ComputedTorque::<3>::new(PdGains::default()).unwrap(),
-        &p,
-    );
-    bench_controller(
-        c,
-        "ctc_step_d6",
-        ComputedTorque::<6>::new(PdGains::default()).unwrap(),
-        &s,
+    let pd = PdGains::default;
+    v.visit("pd_g_step_d3", PdGravity::<3>::new(pd()).unwrap(), p);
+    v.visit("ctc_step_d3", ComputedTorque::<3>::new(pd()).unwrap(), p);
+    v.visit("ctc_step_d6", ComputedTorque::<6>::new(pd()).unwrap(), s);
+}
+
+/// Criterion's wall-clock benchmark of each controller's step.
+struct CriterionSteps<'a>(&'a mut Criterion);
+
+impl Visit for CriterionSteps<'_> {
+    fn visit<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
+        &mut self,
+        name: &str,
+        mut ctrl: C,
+        samples: &[Sample<P, D>],
+    ) {
+        let mut k = 0usize;
+        self.0.bench_function(name, |b| {
+            b.iter(|| black_box(cycled_step(&mut ctrl, samples, &mut k)))
+        });
+    }
+}
+
+fn benches(c: &mut Criterion) {
+    each_controller(
+        &mut CriterionSteps(c),
+        &planar_samples(),
+        &spatial_samples(),
     );
 }
 
 /// Minimum over 300 batches of 1000 steps of the time per step: robust against other processes on a
 /// loaded machine (a batch that was not preempted shows the uncontended cost).
-fn min_of_batches<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
-    name: &str,
-    mut ctrl: C,
-    samples: &[Sample<P, D>],
-) {
-    let mut best = f64::INFINITY;
-    let mut k = 0usize;
-    for _ in 0..300 {
-        let t0 = std::time::Instant::now();
-        for _ in 0..1000 {
-            if k == samples.len() {
-                k = 0;
-                ctrl.reset();
+struct MinOfBatches;
+
+impl Visit for MinOfBatches {
+    fn visit<P: PoseSpace<D>, const D: usize, C: Controller<P, D>>(
+        &mut self,
+        name: &str,
+        mut ctrl: C,
+        samples: &[Sample<P, D>],
+    ) {
+        let mut best = f64::INFINITY;
+        let mut k = 0usize;
+        for _ in 0..300 {
+            let t0 = std::time::Instant::now();
+            for _ in 0..1000 {
+                black_box(cycled_step(&mut ctrl, samples, &mut k));
             }
-            let (s, r, m) = &samples[k];
-            black_box(
-                ctrl.step(k as f64 * DT, DT, black_box(s), black_box(r), black_box(m))
-                    .unwrap(),
-            );
-            k += 1;
+            best = best.min(t0.elapsed().as_secs_f64() * 1e9 / 1000.0);
         }
-        best = best.min(t0.elapsed().as_secs_f64() * 1e9 / 1000.0);
+        println!("{name:32} min-of-batches {best:8.1} ns/step");
     }
-    println!("{name:32} min-of-batches {best:8.1} ns/step");
 }
 
 /// Minimum over batches of the time per call of `f` (parts of a step, for docs/performance.md).
@@ -235,51 +244,7 @@ fn batches(_c: &mut Criterion) {
         let (st, r, _) = black_box(&s[k]);
         black_box(st.pose.error_kinematics(&st.velocity, r));
     });
-    min_of_batches(
-        "ftismc_ftdo_step_d3_paper",
-        Ftismc::<3>::new(FtismcGains::paper()).unwrap(),
-        &p,
-    );
-    min_of_batches(
-        "ftismc_ftdo_step_d3_tuned",
-        Ftismc::<3>::new(FtismcGains::tuned()).unwrap(),
-        &p,
-    );
-    let mut lev = FtismcGains::tuned();
-    lev.alpha1_derivative = Alpha1Derivative::Levant {
-        l1: 15.0,
-        l2: 110.0,
-    };
-    min_of_batches(
-        "ftismc_ftdo_step_d3_levant",
-        Ftismc::<3>::new(lev).unwrap(),
-        &p,
-    );
-    min_of_batches(
-        "ftismc_ftdo_step_d6_paper",
-        Ftismc::<6>::new(FtismcGains::paper()).unwrap(),
-        &s,
-    );
-    min_of_batches(
-        "ftismc_ftdo_step_d6_tuned",
-        Ftismc::<6>::new(FtismcGains::tuned()).unwrap(),
-        &s,
-    );
-    min_of_batches(
-        "pd_g_step_d3",
-        PdGravity::<3>::new(PdGains::default()).unwrap(),
-        &p,
-    );
-    min_of_batches(
-        "ctc_step_d3",
-        ComputedTorque::<3>::new(PdGains::default()).unwrap(),
-        &p,
-    );
-    min_of_batches(
-        "ctc_step_d6",
-        ComputedTorque::<6>::new(PdGains::default()).unwrap(),
-        &s,
-    );
+    each_controller(&mut MinOfBatches, &p, &s);
 }
 
 criterion_group! {
