@@ -33,3 +33,15 @@ def coop_bin():
 def example(name):
     """An example scenario file of examples/dual_two_link (or another example directory)."""
     return REPO / "examples" / name
+
+
+def write_sweep(path, scenario, set, grid):
+    """Writes a sweep file at `path` and returns it: `scenario`, then a `[set]` and a `[grid]`
+    table; `set` and `grid` map dotted keys to their values as TOML text."""
+
+    def table(name, entries):
+        return [f"[{name}]"] + [f'"{k}" = {v}' for k, v in entries.items()]
+
+    lines = [f'scenario = "{scenario}"', *table("set", set), *table("grid", grid)]
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -7,7 +7,7 @@ import csv
 import numpy as np
 
 import coop
-from conftest import REPO
+from conftest import REPO, write_sweep
 
 CTC = REPO / "examples" / "dual_two_link" / "ctc.toml"
 LIMITED = {"simulation.duration": 1.0, "faults.torque_limit": 6.0}
@@ -49,10 +49,11 @@ def test_controller_torques_stay_within_the_program_bound():
 
 
 def test_sweep_over_the_distribution_kind(tmp_path):
-    p = tmp_path / "sweep.toml"
-    p.write_text(
-        f'scenario = "{CTC}"\n[set]\n"simulation.duration" = 1.0\n"faults.torque_limit" = 6.0\n'
-        '[grid]\n"distribution.kind" = ["pseudo_inverse", "qp"]\n'
+    p = write_sweep(
+        tmp_path / "sweep.toml",
+        CTC,
+        set={"simulation.duration": "1.0", "faults.torque_limit": "6.0"},
+        grid={"distribution.kind": '["pseudo_inverse", "qp"]'},
     )
     sw = coop.Sweep.load(p)
     rows = [sw.run(r, tmp_path / "runs" / r) for r in sw.run_ids]

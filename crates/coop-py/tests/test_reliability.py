@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import coop
-from conftest import REPO
+from conftest import REPO, write_sweep
 
 CTC = REPO / "examples" / "dual_two_link" / "ctc.toml"
 
@@ -101,10 +101,11 @@ def test_ctrl_c_stops_simulation_run_within_a_fraction_of_a_second():
 
 
 def test_ctrl_c_stops_sweep_run_within_a_fraction_of_a_second(tmp_path):
-    s = tmp_path / "sweep.toml"
-    s.write_text(
-        f'scenario = "{CTC}"\n[set]\n"simulation.duration" = 600.0\n'
-        '[grid]\ncontroller = ["ctc"]\n'
+    s = write_sweep(
+        tmp_path / "sweep.toml",
+        CTC,
+        set={"simulation.duration": "600.0"},
+        grid={"controller": '["ctc"]'},
     )
     sweep = coop.Sweep.load(s)
     interrupt_after(0.5)
