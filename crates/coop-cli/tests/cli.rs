@@ -293,20 +293,16 @@ fn bench_dynamics_json_is_one_flat_object() {
         &["--iters", "200", "--reps", "3", "--json"],
     ));
     let obj = one_json_object(&o);
+    // Exactly the six algorithms (serde_json's map is sorted by key), each a positive number.
     let keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
-    assert_eq!(keys.len(), 6, "{keys:?}");
-    for k in [
-        "rnea",
-        "crba",
-        "coriolis_matrix",
-        "gravity",
-        "aba",
-        "fk_jacobian",
-    ] {
-        let v = obj
-            .get(k)
-            .and_then(|v| v.as_f64())
-            .unwrap_or_else(|| panic!("no number for {k}"));
+    assert_eq!(
+        keys.join(" "),
+        "aba coriolis_matrix crba fk_jacobian gravity rnea"
+    );
+    for (k, v) in &obj {
+        let v = v
+            .as_f64()
+            .unwrap_or_else(|| panic!("no number for {k}: {v}"));
         assert!(v > 0.0 && v.is_finite(), "{k} = {v}");
     }
 }
