@@ -823,12 +823,15 @@ fn robust_panel(y_label: String, lines: Vec<Line>) -> Panel {
     p
 }
 
+/// The unit of a panel, from its series.
+type UnitOf<'a> = &'a dyn Fn(&[Series]) -> String;
+
 /// One panel per arm, one line per joint or component.
 fn arms_figure(
     title: String,
     what: &str,
     arms: &[(String, Vec<Series>)],
-    unit: &dyn Fn(&[Series]) -> String,
+    unit: UnitOf,
     ctx: &Ctx,
 ) -> Figure {
     let panels = arms
@@ -926,7 +929,7 @@ fn run_figures(r: &RunData, label: &str, slug: &str, ctx: &Ctx) -> Result<Vec<Pa
             "N".to_string()
         }
     };
-    let per_arm: [(&str, &str, &str, _, &dyn Fn(&[Series]) -> String); 2] = [
+    let per_arm: [(&str, &str, &str, _, UnitOf); 2] = [
         (
             "joint_torques",
             "Joint torques τ",
