@@ -34,6 +34,9 @@ pub fn mm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, 
 }
 
 /// `c = alpha · aᵀ · b + beta · c` on contiguous column-major storage.
+// The column loop is written out as in `mm` rather than shared through an `#[inline(always)]`
+// iterator helper: the helper measured one instruction more per `mm` + `mtm` pair at n = 3, 7
+// and 14 (callgrind).
 pub fn mtm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
     let (k, m) = (a.nrows(), a.ncols());
     debug_assert_eq!(b.nrows(), k);
