@@ -34,6 +34,12 @@
 //! program is solved, then the slacked one if that is infeasible
 //! ([`WrenchQpSolution::programs`] says how many ran).
 //!
+//! The relaxed and the exact program are solved with their equalities eliminated
+//! (`f = f_p + N y`, N an orthonormal basis of the equalities' null space, per step) when that
+//! leaves few free variables (see `wrench_qp/reduced.rs`: the same program over y, with no
+//! zero cone and a far smaller KKT system); the full program is solved instead when the
+//! equalities are rank-deficient, or after the reduced one when that does not settle.
+//!
 //! The problem's sparsity is fixed by [`WrenchQpSpec`] when the structure is built
 //! ([`WrenchQp::new`]), which also sets clarabel's solvers of the relaxed and the exact program up
 //! (the slacked program's at its first solve, from that step's values: it equilibrates);
@@ -51,6 +57,9 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::error::SystemError;
+
+mod reduced;
+use reduced::Reduced;
 
 /// The cone of one grasp.
 #[derive(Debug, Clone, PartialEq)]
@@ -186,8 +195,9 @@ pub struct WrenchQpSolution {
     pub status: SolverStatus,
     /// Interior-point iterations (of every program the solve ran).
     pub iterations: u32,
-    /// Programs the solve ran (1 to 3: the relaxed one, the exact one, the slacked one; clarabel
-    /// allocates once per program).
+    /// clarabel solves the step ran (1 to 5: the relaxed program, the exact one, the slacked
+    /// one, where the first two count twice when their reduced form ran and fell through to the
+    /// full one; clarabel allocates once per solve).
     pub programs: u32,
     /// Per grasp: its friction cone (or a normal-force bound) binds.
     pub cone_active: Vec<bool>,
@@ -232,6 +242,16 @@ struct Phase {
     /// The structure (values: those of the first solve), for the setup and the KKT residual.
     a_csc: CscMatrix<f64>,
     p_csc: CscMatrix<f64>,
+    /// The same program with its equalities eliminated (see `reduced.rs`), when it has
+    /// inequalities and free variables left; solved instead of the full one unless the
+    /// equalities are rank-deficient or it fails.
+    reduced: Option<Reduced>,
+    /// The last solve's answer is the reduced program's.
+    used_reduced: bool,
+    /// Iterations of a reduced solve that failed before the full one ran.
+    spent: u32,
+    /// A reduced solve ran before the full one (two clarabel solves for this program).
+    fell_through: bool,
 }
 
 /// The conic program of [`WrenchQpSpec`] with its clarabel solvers, set up once.
@@ -642,7 +662,19 @@ impl Phase {
             nonneg_rows,
             a_csc,
             p_csc,
+            reduced: None,
+            used_reduced: false,
+            spent: 0,
+            fell_through: false,
         }
+    }
+
+    /// Sets the reduced program up (programs without the slack only: the slack's variables are
+    /// free, the equality always holds).
+    fn setup_reduced(&mut self, settings: &DefaultSettings<f64>) -> Result<(), SystemError> {
+        let nbar = self.q.len();
+        self.reduced = Reduced::new(nbar, self.zero_rows, self.rows, &self.cones[1..], settings)?;
+        Ok(())
     }
 }
 
@@ -732,8 +764,10 @@ impl WrenchQp {
         // program equilibrates from its first step's values, so it is set up then.
         let (mut exact, mut relaxed) = (exact, relaxed);
         exact.setup(&settings)?;
+        exact.setup_reduced(&settings)?;
         if let Some(r) = &mut relaxed {
             r.setup(&settings)?;
+            r.setup_reduced(&settings)?;
         }
         let m = spec.grasps.len();
         let joints: usize = spec.grasps.iter().map(|g| g.joints()).sum();
@@ -833,7 +867,7 @@ impl WrenchQp {
         if let Some(rel) = &mut self.relaxed {
             rel.solve(spec, data, offs, settings)?;
             iterations += rel.iterations();
-            programs += 1;
+            programs += 1 + rel.fell_through as u32;
             let status = rel.status();
             if solved(status) {
                 let (ok, margin) = torques_hold(rel, spec, data, offs);
@@ -852,7 +886,7 @@ impl WrenchQp {
         if next == Last::Exact {
             self.exact.solve(spec, data, offs, settings)?;
             iterations += self.exact.iterations();
-            programs += 1;
+            programs += 1 + self.exact.fell_through as u32;
             if !solved(self.exact.status()) {
                 next = Last::Slacked;
             }
@@ -921,10 +955,10 @@ fn torques_hold(
     data: &WrenchQpData,
     offs: &[usize],
 ) -> (bool, f64) {
-    let Some(solver) = &rel.solver else {
+    if rel.solver.is_none() {
         return (false, 0.0);
-    };
-    let x = &solver.solution.x;
+    }
+    let x = rel.raw().0;
     let lin = rel.zero_rows..rel.zero_rows + rel.nonneg_rows;
     let mut bn = inf_norm(&rel.b_raw[lin]);
     for (i, g) in spec.grasps.iter().enumerate() {
@@ -960,14 +994,15 @@ fn torque_activity(
     margin: f64,
     out: &mut WrenchQpSolution,
 ) {
-    let Some(solver) = &rel.solver else {
+    if rel.solver.is_none() {
         return;
-    };
+    }
+    let x = rel.raw().0;
     let atol = spec.settings.active_tolerance;
     let mut joint = 0;
     for (i, g) in spec.grasps.iter().enumerate() {
         for j in 0..g.joints() {
-            let tau = joint_torque(data, offs, i, j, &solver.solution.x);
+            let tau = joint_torque(data, offs, i, j, x);
             let off = data.torque_offsets[i][j];
             let (hi, lo) = (g.tau_max[j] - off - margin, off - g.tau_min[j] - margin);
             let near_hi = hi.is_finite() && g.tau_max[j] - margin - tau <= atol * (1.0 + hi.abs());
@@ -987,18 +1022,18 @@ fn read_solution(
     iterations: u32,
     out: &mut WrenchQpSolution,
 ) {
-    let Some(solver) = &ph.solver else {
+    if ph.solver.is_none() {
         return;
-    };
-    let sol = &solver.solution;
-    out.status = sol.status;
+    }
+    let (x, s, _) = ph.raw();
+    out.status = ph.status();
     out.iterations = iterations;
     let solved = matches!(
-        sol.status,
+        out.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved
     );
     if solved {
-        out.forces.as_mut_slice().copy_from_slice(&sol.x[..nbar]);
+        out.forces.as_mut_slice().copy_from_slice(&x[..nbar]);
     } else {
         out.forces.copy_from(&data.reference);
     }
@@ -1018,7 +1053,7 @@ fn read_solution(
     let atol = st.active_tolerance;
     let lin_end = ph.zero_rows + ph.nonneg_rows;
     for r in ph.zero_rows..lin_end {
-        if sol.s[r] <= atol * (1.0 + ph.b[r].abs()) {
+        if s[r] <= atol * (1.0 + ph.b[r].abs()) {
             match ph.tags[r] {
                 RowTag::Cone(i) => out.cone_active[i] = true,
                 RowTag::Torque(j) => out.torque_active[j] = true,
@@ -1028,8 +1063,8 @@ fn read_solution(
     }
     let mut r = lin_end;
     while r + 3 <= ph.rows {
-        let s = &sol.s[r..r + 3];
-        if s[0] - (s[1] * s[1] + s[2] * s[2]).sqrt() <= atol * (1.0 + s[0].abs()) {
+        let c = &s[r..r + 3];
+        if c[0] - (c[1] * c[1] + c[2] * c[2]).sqrt() <= atol * (1.0 + c[0].abs()) {
             if let RowTag::Cone(i) = ph.tags[r] {
                 out.cone_active[i] = true;
             }
@@ -1040,16 +1075,25 @@ fn read_solution(
 
 impl Phase {
     fn status(&self) -> SolverStatus {
+        if let (true, Some(r)) = (self.used_reduced, &self.reduced) {
+            return r.status;
+        }
         self.solver
             .as_ref()
             .map_or(SolverStatus::Unsolved, |s| s.solution.status)
     }
 
     fn iterations(&self) -> u32 {
-        self.solver.as_ref().map_or(0, |s| s.solution.iterations)
+        if let (true, Some(r)) = (self.used_reduced, &self.reduced) {
+            return r.iterations;
+        }
+        self.spent + self.solver.as_ref().map_or(0, |s| s.solution.iterations)
     }
 
     fn raw(&self) -> (&[f64], &[f64], &[f64]) {
+        if let (true, Some(r)) = (self.used_reduced, &self.reduced) {
+            return (&r.x, &r.s, &r.z);
+        }
         match &self.solver {
             Some(s) => (&s.solution.x, &s.solution.s, &s.solution.z),
             None => (&[], &[], &[]),
@@ -1101,6 +1145,29 @@ impl Phase {
             self.p_val[s] = self.p_gen[k];
         }
         self.tighten(spec, inf_norm(data.wrench.as_slice()));
+        self.used_reduced = false;
+        self.spent = 0;
+        self.fell_through = false;
+        if let Some(red) = &mut self.reduced {
+            let (a, p) = (&self.a_csc, &self.p_csc);
+            if red.solve(a, &self.a_val, p, &self.p_val, &self.q, &self.b)? {
+                // Solved (at reduced accuracy only with the split's own slacks in the cones:
+                // `reduced.rs`), or infeasible (the same program: so is the full one);
+                // otherwise (iteration limit, numerical trouble) the full program decides.
+                let settled = matches!(
+                    red.status,
+                    SolverStatus::Solved
+                        | SolverStatus::AlmostSolved
+                        | SolverStatus::PrimalInfeasible
+                );
+                if settled {
+                    self.used_reduced = true;
+                    return Ok(());
+                }
+                self.spent = red.iterations;
+                self.fell_through = true;
+            }
+        }
         match &mut self.solver {
             Some(solver) => {
                 let e = |err: clarabel::solver::DataUpdateError| {
