@@ -1144,13 +1144,14 @@ impl Phase {
         for (k, &s) in self.p_slot.iter().enumerate() {
             self.p_val[s] = self.p_gen[k];
         }
-        self.tighten(spec, inf_norm(data.wrench.as_slice()));
+        let delta = self.tighten(spec, inf_norm(data.wrench.as_slice()));
         self.used_reduced = false;
         self.spent = 0;
         self.fell_through = false;
         if let Some(red) = &mut self.reduced {
             let (a, p) = (&self.a_csc, &self.p_csc);
-            if red.solve(a, &self.a_val, p, &self.p_val, &self.q, &self.b)? {
+            let vals = (&self.a_val[..], &self.p_val[..], &self.q[..], &self.b[..]);
+            if red.solve(a, p, vals, 0.5 * delta)? {
                 // Solved (at reduced accuracy only with the split's own slacks in the cones:
                 // `reduced.rs`), or infeasible (the same program: so is the full one);
                 // otherwise (iteration limit, numerical trouble) the full program decides.
@@ -1213,7 +1214,7 @@ impl Phase {
 
     /// b = b_raw with every inequality and every cone's head tightened
     /// by the feasibility margin.
-    fn tighten(&mut self, spec: &WrenchQpSpec, wrench_norm: f64) {
+    fn tighten(&mut self, spec: &WrenchQpSpec, wrench_norm: f64) -> f64 {
         let first = self.zero_rows;
         let lin_end = self.zero_rows + self.nonneg_rows;
         let bn = inf_norm(&self.b_raw[first..lin_end]);
@@ -1227,6 +1228,7 @@ impl Phase {
             self.b[r] -= delta;
             r += 3;
         }
+        delta
     }
 
     /// See [`WrenchQp::kkt_residual`].

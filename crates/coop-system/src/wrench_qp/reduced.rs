@@ -23,7 +23,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DMatrixView};
 
 use crate::error::SystemError;
 
@@ -31,14 +31,13 @@ use crate::error::SystemError;
 /// full program is solved instead; f_p and N would lose accuracy to the conditioning).
 const RANK_TOL: f64 = 1e-8;
 
-/// The reduction pays while the reduced program stays small. Measured on the spatial ring
-/// (`coop bench distribution --arms M --contact`): with 2 free variables (m = 2) a step takes
-/// about 33 µs instead of 76–90 µs; with 6 or 10 (m = 3, 4) clarabel's primal residual stalls
-/// near 1e-10 on the reduced program (`AlmostSolved`, the split's own slacks outside the
-/// tightened cones), the full program must run after it and the step takes 255 µs instead of
-/// 166 µs (m = 3); with 58 (m = 16) the dense reduced KKT system takes about 6 ms instead of
+/// The reduction pays while the reduced program stays small: its P and A are dense (every free
+/// variable moves the forces of the grasps that carry the equalities' pivots). Measured on the
+/// spatial ring (`coop bench distribution --arms M --contact`, load 5–7 on 2 cores): 2 free
+/// variables (m = 2), 28 µs a step instead of 76–90 µs; 6 (m = 3), 88–112 µs instead of 166 µs;
+/// 10 (m = 4), no gain (about 210 µs either way, a worse p99); 58 (m = 16), about 6 ms instead of
 /// under 1 ms. Hence the reduction only up to this many free variables.
-const MAX_FREE: usize = 4;
+const MAX_FREE: usize = 6;
 
 /// A Householder QR with column pivoting of an n×e matrix (n ≥ e), in preallocated storage.
 #[derive(Debug)]
@@ -172,6 +171,40 @@ pub(super) struct Reduced {
     pub(super) iterations: u32,
 }
 
+/// The reduced program's settings: the full program's, with the gap and feasibility tolerances
+/// ten times looser (the reduced-accuracy ones unchanged) and no static regularisation. Its
+/// equalities hold by construction, so its residuals measure the inequalities and the
+/// stationarity only. Measured on the 10⁴ test instances (the full program's KKT residual,
+/// bound violation, wrench error): KKT ≤ 6.7e-9, violation ≤ 1.4e-11, ‖G f − w‖ ≤ 1e-11
+/// (with the full program's settings: KKT ≤ 3.8e-9); on the m = 2 contact ring 9 iterations
+/// a step instead of 10, and each about 15 % cheaper without the regularisation.
+fn reduced_settings(full: &DefaultSettings<f64>) -> DefaultSettings<f64> {
+    let mut s = full.clone();
+    s.tol_gap_abs *= 10.0;
+    s.tol_gap_rel *= 10.0;
+    s.tol_feas *= 10.0;
+    s.tol_ktratio = s.tol_feas.sqrt();
+    // Nᵀ P N is positive definite (W is, N has full column rank): the KKT matrix is
+    // quasi-definite without the static regularisation, which only perturbs it.
+    s.static_regularization_enable = false;
+    s
+}
+
+/// out = a b (column-major loops, no allocation).
+fn mul_into(out: &mut DMatrix<f64>, a: &DMatrixView<f64>, b: &DMatrixView<f64>) {
+    out.fill(0.0);
+    for c in 0..b.ncols() {
+        for j in 0..a.ncols() {
+            let bj = b[(j, c)];
+            if bj != 0.0 {
+                for r in 0..a.nrows() {
+                    out[(r, c)] += a[(r, j)] * bj;
+                }
+            }
+        }
+    }
+}
+
 /// Dense CSC structure of an m×n matrix (every entry stored), or of its upper triangle.
 fn dense_csc(m: usize, n: usize, upper: bool) -> CscMatrix<f64> {
     let mut colptr = vec![0usize];
@@ -214,12 +247,10 @@ impl Reduced {
         let pz = dense_csc(k, k, true);
         let az = dense_csc(rows_in, k, false);
         let (qz, bz) = (vec![0.0; k], vec![0.0; rows_in]);
-        let solver =
-            DefaultSolver::new(&pz, &qz, &az, &bz, cones, settings.clone()).map_err(|e| {
-                SystemError::InvalidOption {
-                    what: "wrench QP setup (reduced program)",
-                    message: e.to_string(),
-                }
+        let solver = DefaultSolver::new(&pz, &qz, &az, &bz, cones, reduced_settings(settings))
+            .map_err(|e| SystemError::InvalidOption {
+                what: "wrench QP setup (reduced program)",
+                message: e.to_string(),
             })?;
         Ok(Some(Reduced {
             e,
@@ -250,15 +281,14 @@ impl Reduced {
     /// Solves the phase's program (values: CSC `a_csc` structure with `a_val`, `p_csc` with
     /// `p_val`, `q`, `b`) through the reduced program. Returns false, with nothing solved, when
     /// the equalities are rank-deficient (then the caller solves the full program).
-    #[allow(clippy::too_many_arguments)]
+    /// `slack_tol`: how far (absolute) the split's own slacks may leave the cones at a
+    /// reduced-accuracy answer (see [`Self::true_slacks_in_cones`]).
     pub(super) fn solve(
         &mut self,
         a_csc: &CscMatrix<f64>,
-        a_val: &[f64],
         p_csc: &CscMatrix<f64>,
-        p_val: &[f64],
-        q: &[f64],
-        b: &[f64],
+        (a_val, p_val, q, b): (&[f64], &[f64], &[f64], &[f64]),
+        slack_tol: f64,
     ) -> Result<bool, SystemError> {
         let (e, k, nbar) = (self.e, self.k, self.x.len());
         // Dense A and P (P from its upper triangle).
@@ -299,8 +329,14 @@ impl Reduced {
         }
         let n = qr.q.columns(e, k);
         // Nᵀ P N (upper triangle, column by column), Nᵀ (P f_p + q).
-        self.pn.gemm(1.0, &self.p, &n, 0.0);
-        self.pz.gemm_tr(1.0, &n, &self.pn, 0.0);
+        // Plain loops: nalgebra's gemm hands larger products to matrixmultiply, which
+        // allocates its packing buffers.
+        mul_into(&mut self.pn, &self.p.as_view(), &n);
+        for c in 0..k {
+            for r in 0..k {
+                self.pz[(r, c)] = (0..nbar).map(|j| n[(j, r)] * self.pn[(j, c)]).sum();
+            }
+        }
         let mut slot = 0;
         for c in 0..k {
             for r in 0..=c {
@@ -317,7 +353,7 @@ impl Reduced {
         }
         // A_in N, b_in − A_in f_p.
         let a_in = self.a.rows(e, self.rows_in);
-        self.az.gemm(1.0, &a_in, &n, 0.0);
+        mul_into(&mut self.az, &a_in, &n);
         for r in 0..self.rows_in {
             let af: f64 = (0..nbar).map(|c| a_in[(r, c)] * self.fp[c]).sum();
             self.bz[r] = b[e + r] - af;
@@ -332,15 +368,15 @@ impl Reduced {
         self.solver.update_q(&self.qz).map_err(err)?;
         self.solver.update_b(&self.bz).map_err(err)?;
         self.solver.solve();
-        self.read(q, b);
+        self.read(q, b, slack_tol);
         Ok(true)
     }
 
     /// At a reduced-accuracy answer (clarabel's `AlmostSolved`: its primal residual stalls near
-    /// 1e-10 on some grasps): whether the split's own slacks `b_in − A_in f` lie in the cones
-    /// (the right-hand sides tightened by the feasibility margin, so the raw bounds then hold
-    /// with that margin); if so they replace the solver's s.
-    fn true_slacks_in_cones(&mut self, b: &[f64]) -> bool {
+    /// 1e-10 on some grasps): whether the split's own slacks `b_in − A_in f` lie within `tol` of
+    /// the cones (the right-hand sides are tightened by the feasibility margin, `tol` is half
+    /// of it: the raw bounds then hold with the other half); they replace the solver's s.
+    fn true_slacks_in_cones(&mut self, b: &[f64], tol: f64) -> bool {
         let (e, nbar) = (self.e, self.x.len());
         let a_in = self.a.rows(e, self.rows_in);
         for r in 0..self.rows_in {
@@ -349,17 +385,17 @@ impl Reduced {
         }
         let s = &self.s[e..];
         // Not `s < 0`: a NaN fails.
-        if !s[..self.nonneg].iter().all(|v| *v >= 0.0) {
+        if !s[..self.nonneg].iter().all(|v| *v >= -tol) {
             return false;
         }
         s[self.nonneg..]
             .chunks_exact(3)
-            .all(|c| c[0] >= (c[1] * c[1] + c[2] * c[2]).sqrt())
+            .all(|c| c[0] + tol >= (c[1] * c[1] + c[2] * c[2]).sqrt())
     }
 
     /// The reduced solution in the full program's terms: f = f_p + N y, the inequalities' s and
     /// z as solved, ν from the full stationarity (R₁₁ Πᵀ ν = −Q₁ᵀ (P f + q + A_inᵀ z_in)).
-    fn read(&mut self, q: &[f64], b: &[f64]) {
+    fn read(&mut self, q: &[f64], b: &[f64], slack_tol: f64) {
         let (e, k, nbar) = (self.e, self.k, self.x.len());
         let sol = &self.solver.solution;
         self.status = sol.status;
@@ -371,7 +407,7 @@ impl Reduced {
         self.s[..e].fill(0.0);
         self.s[e..].copy_from_slice(&sol.s);
         self.z[e..].copy_from_slice(&sol.z);
-        if self.status == SolverStatus::AlmostSolved && !self.true_slacks_in_cones(b) {
+        if self.status == SolverStatus::AlmostSolved && !self.true_slacks_in_cones(b, slack_tol) {
             // Reduced accuracy and the split leaves a (tightened) cone: not accepted.
             self.status = SolverStatus::InsufficientProgress;
         }
