@@ -49,7 +49,7 @@
 //! offers no such interface; its issue #206). clarabel's `solve` still allocates one block of
 //! about 400 bytes per call that iterates (the map of its iterations' timers); the
 //! counting-allocator test (`tests/no_alloc.rs`, `wrench_qp_allocations_per_solve`) allows at
-//! most one per program solved. Deterministic: single-threaded, no randomness; a repeated solve
+//! most one per clarabel solve ([`WrenchQpSolution::solves`]). Deterministic: single-threaded, no randomness; a repeated solve
 //! of the same values gives the same split bit for bit.
 
 use clarabel::algebra::CscMatrix;
@@ -195,10 +195,12 @@ pub struct WrenchQpSolution {
     pub status: SolverStatus,
     /// Interior-point iterations (of every program the solve ran).
     pub iterations: u32,
-    /// clarabel solves the step ran (1 to 5: the relaxed program, the exact one, the slacked
-    /// one, where the first two count twice when their reduced form ran and fell through to the
-    /// full one; clarabel allocates once per solve).
+    /// Programs the solve ran (1 to 3: the relaxed one, the exact one, the slacked one).
     pub programs: u32,
+    /// clarabel solves the step ran: `programs`, plus one for each of the first two programs
+    /// whose reduced form ran and fell through to the full one (clarabel allocates once per
+    /// solve).
+    pub solves: u32,
     /// Per grasp: its friction cone (or a normal-force bound) binds.
     pub cone_active: Vec<bool>,
     /// Per joint (flat, arm by arm): its lower or upper torque bound binds.
@@ -779,6 +781,7 @@ impl WrenchQp {
                 status: SolverStatus::Unsolved,
                 iterations: 0,
                 programs: 0,
+                solves: 0,
                 cone_active: vec![false; m],
                 torque_active: vec![false; joints],
             },
@@ -858,7 +861,7 @@ impl WrenchQp {
         let (spec, offs, settings) = (&self.spec, &self.offsets, &self.settings);
         let solved =
             |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
-        let (mut iterations, mut programs) = (0, 0);
+        let (mut iterations, mut programs, mut solves) = (0, 0, 0);
         // The relaxed program first (no torque-bound rows, a smaller KKT system): when its split
         // keeps every torque bound with the full program's margin, it is the full program's
         // split (the same objective over a subset of the feasible set holding the minimiser).
@@ -867,7 +870,8 @@ impl WrenchQp {
         if let Some(rel) = &mut self.relaxed {
             rel.solve(spec, data, offs, settings)?;
             iterations += rel.iterations();
-            programs += 1 + rel.fell_through as u32;
+            programs += 1;
+            solves += 1 + rel.fell_through as u32;
             let status = rel.status();
             if solved(status) {
                 let (ok, margin) = torques_hold(rel, spec, data, offs);
@@ -886,7 +890,8 @@ impl WrenchQp {
         if next == Last::Exact {
             self.exact.solve(spec, data, offs, settings)?;
             iterations += self.exact.iterations();
-            programs += 1 + self.exact.fell_through as u32;
+            programs += 1;
+            solves += 1 + self.exact.fell_through as u32;
             if !solved(self.exact.status()) {
                 next = Last::Slacked;
             }
@@ -895,6 +900,7 @@ impl WrenchQp {
             self.slacked.solve(spec, data, offs, settings)?;
             iterations += self.slacked.iterations();
             programs += 1;
+            solves += 1;
         }
         self.last = next;
         let phase = match (next, &self.relaxed) {
@@ -905,6 +911,7 @@ impl WrenchQp {
         let sol = &mut self.solution;
         read_solution(phase, &self.spec, &self.data, self.nbar, iterations, sol);
         sol.programs = programs;
+        sol.solves = solves;
         if next == Last::Relaxed {
             torque_activity(
                 phase,

@@ -75,10 +75,10 @@ fn hot_paths_do_not_allocate() {
         sys.distribute_qp(&u, Some(&fd), &mut qp).unwrap();
         let (r, n) = count(|| sys.distribute_qp(&u, Some(&fd), &mut qp).map(|_| ()));
         r.unwrap();
-        let programs = qp.program().solution().programs as u64;
+        let solves = qp.program().solution().solves as u64;
         assert!(
-            n <= programs,
-            "{}: distribute_qp allocated {n} times in {programs} program(s)",
+            n <= solves,
+            "{}: distribute_qp allocated {n} times in {solves} clarabel solve(s)",
             case.name
         );
         let (r, n) = count(|| {
@@ -104,10 +104,11 @@ fn hot_paths_do_not_allocate() {
 /// timers and inserts the top-level one again (`SubTimersMap::start_subtimer`), one allocation of
 /// about 400 bytes per call (freed at the next). Everything else in a solve, coop's own part
 /// (filling the program's values, reading the solution) and clarabel's data update and
-/// interior-point iterations, allocates nothing: at most one allocation per program solved
-/// (`WrenchQpSolution::programs`: the relaxed one, then the exact and the slacked one only when
-/// needed; the block belongs to the timers of the iterations, so a program without inequalities,
-/// solved at its start point, allocates none).
+/// interior-point iterations, allocates nothing: at most one allocation per clarabel solve
+/// (`WrenchQpSolution::solves`: the relaxed program, then the exact and the slacked one only
+/// when needed, the first two twice when their reduced form fell through to the full one; the
+/// block belongs to the timers of the iterations, so a program without inequalities, solved at
+/// its start point, allocates none).
 fn wrench_qp_allocations_per_solve() {
     use coop_system::{SplitMix, WrenchQpInstance, WrenchQpSettings};
     let mut rng = SplitMix::new(11);
@@ -130,14 +131,14 @@ fn wrench_qp_allocations_per_solve() {
             } else {
                 a.fill(&mut qp)
             }
-            let (r, n) = count(|| qp.solve().map(|s| (s.infeasible, s.programs)));
-            let (infeasible, programs) = r.unwrap();
+            let (r, n) = count(|| qp.solve().map(|s| (s.infeasible, s.solves)));
+            let (infeasible, solves) = r.unwrap();
             assert!(!infeasible);
-            counts.push((n, programs as u64));
+            counts.push((n, solves as u64));
         }
         assert!(
             counts.iter().all(|&(n, p)| n <= p),
-            "(allocations, programs) per solve: {counts:?}"
+            "(allocations, clarabel solves) per solve: {counts:?}"
         );
     }
 }

@@ -243,8 +243,8 @@ fn the_programs_grasp_list_comes_from_the_systems_grasps() {
     for case in cases() {
         let sys = system(&case, SystemOptions::default());
         let m = sys.assembly().arms.len();
-        // Point and rigid grasps are bilateral: no cone, whatever the normal-force bounds.
-        let own = sys.qp_contacts(&[], [1.0, 5.0]);
+        // Point and rigid grasps are bilateral: no cone.
+        let own = sys.qp_contacts(&[]);
         assert_eq!(own.len(), m, "{}", case.name);
         assert!(own.iter().all(Option::is_none), "{}", case.name);
         let qp = sys
@@ -268,7 +268,7 @@ fn the_programs_grasp_list_comes_from_the_systems_grasps() {
         };
         let mut given = vec![None; m];
         given[0] = Some(contact.clone());
-        let list = sys.qp_contacts(&given, [0.0, f64::INFINITY]);
+        let list = sys.qp_contacts(&given);
         assert_eq!(list[0].as_ref(), Some(&contact));
         assert!(list[1..].iter().all(Option::is_none));
         let mut o = options(QpObjective::TrackInternal);

@@ -61,8 +61,9 @@ pub struct QpDistributionOptions {
     /// Per arm, a contact given in the program's own terms, or None: the arm's grasp as the system
     /// holds it ([`CooperativeSystem::qp_contacts`]); empty = None for every arm.
     pub contacts: Vec<Option<QpContact>>,
-    /// Normal-force bounds `[f_min, f_max]` (N; `f_max` may be `+∞`) of the system's own contact
-    /// grasps ([`CooperativeSystem::qp_contacts`]); a contact in `contacts` carries its own.
+    /// Normal-force bounds `[f_min, f_max]` (N; `f_max` may be `+∞`), checked when the program is
+    /// built; every contact in `contacts` carries its own (the system's own grasps, point and
+    /// rigid, have no normal force to bound).
     pub normal_force: [f64; 2],
     /// Joint-torque bounds, flat (Σ n_i, arm by arm), N m; empty = none. `±∞` = that side none.
     pub tau_min: Vec<f64>,
@@ -142,14 +143,9 @@ fn layout(object: ObjectKind, grasp: GraspKind) -> (usize, usize) {
 impl CooperativeSystem {
     /// Per arm, the grasp as the distribution program sees it: a contact (normal, friction cone,
     /// normal-force bounds) or None for a bilateral grasp, which carries any wrench. `given` (one
-    /// per arm, or empty) overrides an arm's grasp with a contact in the program's own terms;
-    /// `normal_force` = `[f_min, f_max]` bounds the system's own contact grasps.
-    pub fn qp_contacts(
-        &self,
-        given: &[Option<QpContact>],
-        normal_force: [f64; 2],
-    ) -> Vec<Option<QpContact>> {
-        let _ = normal_force; // read by the contact grasps' cones
+    /// per arm, or empty) overrides an arm's grasp with a contact in the program's own terms
+    /// (with its own normal-force bounds); the system's own grasps (point, rigid) are bilateral.
+    pub fn qp_contacts(&self, given: &[Option<QpContact>]) -> Vec<Option<QpContact>> {
         self.asm
             .arms
             .iter()
@@ -214,7 +210,7 @@ impl CooperativeSystem {
             ));
         }
         let share_sum: f64 = self.load_share.iter().sum();
-        let contacts = self.qp_contacts(&options.contacts, options.normal_force);
+        let contacts = self.qp_contacts(&options.contacts);
         let mut grasps = Vec::with_capacity(m);
         let mut weights = Vec::with_capacity(m);
         for (i, a) in asm.arms.iter().enumerate() {

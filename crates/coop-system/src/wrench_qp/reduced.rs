@@ -175,7 +175,7 @@ pub(super) struct Reduced {
 /// ten times looser (the reduced-accuracy ones unchanged) and no static regularisation. Its
 /// equalities hold by construction, so its residuals measure the inequalities and the
 /// stationarity only. Measured on the 10⁴ test instances (the full program's KKT residual,
-/// bound violation, wrench error): KKT ≤ 6.7e-9, violation ≤ 1.4e-11, ‖G f − w‖ ≤ 1e-11
+/// bound violation, wrench error): KKT ≤ 6.8e-9, violation ≤ 1.4e-11, ‖G f − w‖ ≤ 9.8e-12
 /// (with the full program's settings: KKT ≤ 3.8e-9); on the m = 2 contact ring 9 iterations
 /// a step instead of 10, and each about 15 % cheaper without the regularisation.
 fn reduced_settings(full: &DefaultSettings<f64>) -> DefaultSettings<f64> {
