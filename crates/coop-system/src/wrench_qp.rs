@@ -49,8 +49,8 @@
 //! offers no such interface; its issue #206). clarabel's `solve` still allocates one block of
 //! about 400 bytes per call that iterates (the map of its iterations' timers); the
 //! counting-allocator test (`tests/no_alloc.rs`, `wrench_qp_allocations_per_solve`) allows at
-//! most one per clarabel solve ([`WrenchQpSolution::solves`]). Deterministic: single-threaded, no randomness; a repeated solve
-//! of the same values gives the same split bit for bit.
+//! most one per clarabel solve ([`WrenchQpSolution::solves`]). Deterministic: single-threaded,
+//! no randomness; a repeated solve of the same values gives the same split bit for bit.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
