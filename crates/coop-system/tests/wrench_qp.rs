@@ -329,3 +329,55 @@ fn bad_specs_are_named_errors() {
     let e = qp.solve().unwrap_err();
     assert!(e.to_string().contains("non-finite"), "{e}");
 }
+
+/// Three point contacts on one line, exactly (G has rank 5: no moment about the line; the
+/// equalities cannot be eliminated and the full program solves the step) and to 1e-11 m
+/// (numerically rank 5): the split keeps the bounds and delivers the wrench (consistent: G times
+/// a feasible split).
+#[test]
+fn collinear_point_contacts_still_meet_the_bounds_and_the_wrench() {
+    let mut rng = SplitMix::new(9);
+    let mut solved = 0;
+    while solved < 10 {
+        let mut inst = WrenchQpInstance::random(&mut rng, 3, false, true, false);
+        if inst.grasps.iter().any(|g| g.torque_dim != 0) {
+            continue;
+        }
+        // Grasp i at (x_i, y_i, 0): the object wrench of force f_i is [f_i; r_i × f_i].
+        let xs = [-0.3, 0.1, 0.4];
+        let off = if solved % 2 == 0 { 0.0 } else { 1e-11 };
+        let ys = [0.0, off, -off];
+        for (row, map) in inst.grasp_map.iter_mut().enumerate() {
+            for (i, (x, y)) in xs.iter().zip(ys).enumerate() {
+                for k in 0..3 {
+                    let r = nalgebra::Vector3::new(*x, y, 0.0);
+                    let mut e = nalgebra::Vector3::zeros();
+                    e[k] = 1.0;
+                    let w = r.cross(&e);
+                    map[3 * i + k] = match row {
+                        0..=2 => f64::from(row == k),
+                        _ => w[row - 3],
+                    };
+                }
+            }
+        }
+        for (r, w) in inst.wrench.iter_mut().enumerate() {
+            *w = inst.grasp_map[r]
+                .iter()
+                .zip(&inst.interior_point)
+                .map(|(a, b)| a * b)
+                .sum();
+        }
+        let mut qp = inst.build(WrenchQpSettings::default()).unwrap();
+        let sol = qp.solve().unwrap().clone();
+        assert!(!sol.infeasible, "{:?}", sol.status);
+        let kkt = qp.kkt_residual();
+        assert!(kkt.max() <= 1e-8, "KKT residual {kkt:?}");
+        let f = sol.forces.as_slice();
+        let viol = violation(&inst, f);
+        assert!(viol <= 1e-9, "a bound violated by {viol:e}");
+        let eq = wrench_error(&inst, f);
+        assert!(eq <= 1e-9, "|G f − w| = {eq:e}");
+        solved += 1;
+    }
+}
