@@ -127,8 +127,8 @@ fn simulation_and_controller_steps_allocate_nothing() {
 
 /// With `[distribution] kind = "qp"` a step allocates at most what the conic program's solver
 /// does: clarabel's `solve` re-creates its iterations' timer map, one block of about 400 bytes per
-/// program solved (coop-system's `wrench_qp_allocations_per_solve`; a program without
-/// inequalities is solved at its start point and allocates none). With |τ| ≤ 6 N m some steps
+/// clarabel solve (`QpStepReport::solves`; coop-system's `wrench_qp_allocations_per_solve`; a
+/// program without inequalities is solved at its start point and allocates none). With |τ| ≤ 6 N m some steps
 /// solve the relaxed, the exact and the slacked program. Everything else — filling the program,
 /// the report, the summary's counters — allocates nothing.
 #[test]
@@ -139,16 +139,18 @@ fn qp_distribution_steps_allocate_only_the_solvers_blocks() {
     for _ in 0..300 {
         sim.step().unwrap();
     }
-    let mut programs = 0;
+    let (mut programs, mut solves) = (0, 0);
     let n = allocations(|| {
         for _ in 0..200 {
             sim.step().unwrap();
-            programs += sim.distribution_report().unwrap().programs;
+            let report = sim.distribution_report().unwrap();
+            programs += report.programs;
+            solves += report.solves;
         }
     });
     assert!(
-        n <= programs as u64,
-        "Simulation::step with kind = qp: {n} allocations in 200 steps of {programs} programs"
+        n <= solves as u64,
+        "Simulation::step with kind = qp: {n} allocations in 200 steps of {solves} clarabel solves"
     );
     assert!(programs > 200, "no step solved more than one program");
     let mut ctl = coop_sim::CooperativeController::new(&s).unwrap();

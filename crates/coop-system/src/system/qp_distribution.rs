@@ -83,6 +83,9 @@ pub struct QpStepReport {
     /// Programs solved (the one without torque-bound rows, then the exact one when a bound binds,
     /// then the slacked one when infeasible; see [`crate::WrenchQp::solve`]).
     pub programs: u32,
+    /// clarabel solves (`programs` plus the reduced solves that fell through to the full
+    /// program; see [`crate::WrenchQpSolution::solves`]): clarabel allocates once per solve.
+    pub solves: u32,
     /// The constraints did not admit the object wrench: the split is the nearest feasible one.
     pub infeasible: bool,
     /// The solver returned no split at all (the bounds alone are empty): the pseudo-inverse's
@@ -275,6 +278,7 @@ impl CooperativeSystem {
                 solve_us: 0.0,
                 iterations: 0,
                 programs: 0,
+                solves: 0,
                 infeasible: false,
                 fallback_pseudo_inverse: false,
                 active_cones: 0,
@@ -366,6 +370,7 @@ impl CooperativeSystem {
             solve_us: 0.0,
             iterations: sol.iterations,
             programs: sol.programs,
+            solves: sol.solves,
             infeasible: sol.infeasible,
             fallback_pseudo_inverse: !solved,
             active_cones: sol.cone_active.iter().filter(|a| **a).count(),
