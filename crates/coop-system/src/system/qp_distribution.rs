@@ -85,6 +85,8 @@ pub struct QpStepReport {
     pub programs: u32,
     /// clarabel solves (`programs` plus the reduced solves that fell through to the full
     /// program; see [`crate::WrenchQpSolution::solves`]): clarabel allocates once per solve.
+    /// Not serialised (the report's dict in Python and its keys stay as they were).
+    #[serde(skip)]
     pub solves: u32,
     /// The constraints did not admit the object wrench: the split is the nearest feasible one.
     pub infeasible: bool,
