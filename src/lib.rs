@@ -4,7 +4,8 @@
 //! - [`dynamics`]: URDF chains and rigid-body algorithms (FK, Jacobians, RNEA, CRBA, Coriolis, ABA).
 //! - [`system`]: objects, grasps, task-space arm models and the coupled object-space model.
 //! - [`control`]: FTISMC with finite-time backstepping and the FTDO, PD+G and CTC baselines.
-//! - [`sim`]: scenarios, plants, integrators and the run loop.
+//! - [`sim`]: scenarios, plants, integrators and the simulation loop (coop-sim), whole runs with
+//!   their MCAP logs, sweeps and feasibility checks (coop-runs), under one path.
 //! - [`log`]: MCAP logging and reading.
 //! - [`plot`]: figures (PNG, SVG) of runs read back from their MCAP logs.
 
@@ -12,5 +13,12 @@ pub use coop_control as control;
 pub use coop_dynamics as dynamics;
 pub use coop_log as log;
 pub use coop_plot as plot;
-pub use coop_sim as sim;
 pub use coop_system as system;
+
+/// Scenarios, plants, integrators and the simulation loop (coop-sim), and whole runs with their
+/// MCAP logs, `--from` inputs, feasibility checks, sweeps and generated rings (coop-runs): every
+/// public item of both crates under one path, `coop::sim::Scenario`, `coop::sim::run_scenario`, ….
+pub mod sim {
+    pub use coop_runs::*;
+    pub use coop_sim::*;
+}

@@ -130,7 +130,7 @@ fn posture_torque_does_not_move_the_object() {
     );
 }
 
-/// Closed loop, 1.5 s, through `coop_sim::run_scenario` on the example's scenario file: with its
+/// Closed loop, 1.5 s, through `coop_runs::run_scenario` on the example's scenario file: with its
 /// `posture` keys the self-motion stays small and the box tracks; without them, the unactuated
 /// self-motion (gravity's null-space part) runs away and the run reports the arms as redundant.
 #[test]

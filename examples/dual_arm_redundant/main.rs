@@ -7,7 +7,7 @@
 //!
 //! `cargo run --release --example dual_arm_redundant [-- --kp KP --kd KD]`
 //!
-//! Every run is `coop_sim::run_scenario` on the scenario files of this directory (what
+//! Every run is `coop_runs::run_scenario` on the scenario files of this directory (what
 //! `coop run examples/dual_arm_redundant/<file>.toml` runs); `metrics.rs` measures the drift from the
 //! run's trace.
 

@@ -1,4 +1,4 @@
-//! Runs a Baxter scenario of this example through `coop_sim::run_scenario` (the posture task comes
+//! Runs a Baxter scenario of this example through `coop_runs::run_scenario` (the posture task comes
 //! from the scenario's `[[arms]] posture` key) and measures, from the run's trace, the tracking
 //! errors and how far each redundant arm drifts through its self-motion. Shared by `main.rs` and
 //! `tests/beyond_redundant.rs`.

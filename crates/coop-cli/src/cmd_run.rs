@@ -10,9 +10,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use clap::Args;
-use coop_sim::{
-    run_scenario, LoadOptions, Override, Relocation, RunOptions, Scenario, ScenarioError, SimError,
-};
+use coop_runs::{run_scenario, RunOptions};
+use coop_sim::{LoadOptions, Override, Relocation, Scenario, ScenarioError, SimError};
 use indicatif::{ProgressBar, ProgressStyle};
 use signal_hook::consts::{SIGINT, SIGTERM};
 
@@ -179,7 +178,7 @@ fn from_log(args: &RunArgs, log: &Path) -> Result<(Scenario, PathBuf), CliError>
 
 /// The scenario of the log `log`, extracted into `dir` and loaded (see [`from_log`]).
 fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, CliError> {
-    let ex = coop_sim::inputs::extract(log, dir)?;
+    let ex = coop_runs::inputs::extract(log, dir)?;
     let recorded = ex
         .loaded_with
         .sets
@@ -205,11 +204,11 @@ fn from_inputs(args: &RunArgs, log: &Path, dir: &Path) -> Result<Scenario, CliEr
         Some(&ex.relocation),
     )
     .map_err(SimError::from)?;
-    let root = coop_sim::inputs::normalize(dir);
+    let root = coop_runs::inputs::normalize(dir);
     let read = s.files.iter().chain([&s.object.file]);
     if let Some(f) = read
         .chain(s.arms.iter().map(|a| &a.urdf))
-        .find(|f| !coop_sim::inputs::normalize(f).starts_with(&root))
+        .find(|f| !coop_runs::inputs::normalize(f).starts_with(&root))
     {
         return Err(CliError::Sim(SimError::Inputs {
             file: log.to_path_buf(),

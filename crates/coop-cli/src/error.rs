@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use coop_dynamics::InputError;
-use coop_sim::sweep::SweepError;
+use coop_runs::sweep::SweepError;
 use coop_sim::{ScenarioError, SimError};
 use thiserror::Error;
 

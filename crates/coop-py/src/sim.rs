@@ -6,9 +6,10 @@
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 
+use coop_runs::McapSink;
 use coop_sim::disturbance::Disturbance;
 use coop_sim::{
-    CooperativeController, McapSink, Override, Scenario, SimError, Simulation, SinkId, TraceSink,
+    CooperativeController, Override, Scenario, SimError, Simulation, SinkId, TraceSink,
 };
 use coop_system::ObjectKind;
 use nalgebra::DMatrix;

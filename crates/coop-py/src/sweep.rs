@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use coop_sim::sweep::{
+use coop_runs::sweep::{
     run_entry_interruptible, run_entry_with, write_csv, RunRecord, RunSpec, Sweep, SweepError,
 };
 use coop_sim::{JointController, Scenario, SimError};

@@ -75,7 +75,7 @@ impl NodeLog {
             object_size: setup.object_size,
         };
         let mut run = RunLog::create(path, &layout).map_err(err)?;
-        coop_sim::inputs::attach(&mut run, &setup.scenario).map_err(|e| e.to_string())?;
+        coop_runs::inputs::attach(&mut run, &setup.scenario).map_err(|e| e.to_string())?;
         let js_schema = json!({"type": "object", "properties": {
             "header": header_schema(), "name": {"type": "array", "items": {"type": "string"}},
             "position": num_array(), "velocity": num_array(), "effort": num_array()}})

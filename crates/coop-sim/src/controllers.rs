@@ -8,7 +8,7 @@
 //!
 //! The kinds form a registry ([`register_controller`]): the built-ins are registered the same way a
 //! user's binary registers its own object-level controller, and scenario loading, `coop check`,
-//! [`crate::run_scenario`] and the sweeps accept `kind = "<registered>"`.
+//! coop-runs' `run_scenario` and the sweeps accept `kind = "<registered>"`.
 
 use std::sync::{Arc, OnceLock, RwLock};
 
@@ -208,7 +208,7 @@ fn registry() -> &'static Registry {
 
 /// Registers the controller kind `name` for this process: scenario files may then say
 /// `kind = "name"` in a `[controllers.X]` table, and loading, validation (`coop check`'s
-/// [`crate::feasibility`]), [`crate::run_scenario`], [`crate::Simulation`] and the sweeps build it
+/// coop-runs' `feasibility`), coop-runs' `run_scenario`, [`crate::Simulation`] and the sweeps build it
 /// with `kind`'s constructor. Refused for a name already registered (the built-ins `ftismc`,
 /// `backstepping`, `ctc` and `pd_g` among them) or one that is not a plain identifier.
 pub fn register_controller(name: &str, kind: ControllerKind) -> Result<(), SimError> {

@@ -253,22 +253,7 @@ pub const QP_FIELDS: [&str; 8] = [
     "active_torques",
 ];
 
-/// The layout of [`QP_TOPIC`]: [`QP_FIELDS`], then `cone_active.<arm>` (1 when the arm's friction
-/// cone or a normal-force bound binds) and `torque_active.<arm>_<joint>` (1 when the joint's torque
-/// bound binds).
-pub fn qp_signal_layout(arm_names: &[String], joints: &[Vec<String>]) -> coop_log::SignalLayout {
-    let joint_fields: Vec<String> = arm_names
-        .iter()
-        .zip(joints)
-        .flat_map(|(a, js)| js.iter().map(move |j| format!("{a}_{j}")))
-        .collect();
-    coop_log::SignalLayout::new()
-        .fields(&QP_FIELDS)
-        .group("cone_active", arm_names)
-        .group("torque_active", &joint_fields)
-}
-
-/// The step's values of [`qp_signal_layout`] into `out` (8 + arms + joints).
+/// The step's values of the QP channel's layout (coop-runs `mcap_sink::qp_signal_layout`) into `out` (8 + arms + joints).
 pub fn write_qp_signals(qp: &coop_system::QpDistributor, out: &mut [f64]) {
     let r = qp.report();
     let sol = qp.program().solution();

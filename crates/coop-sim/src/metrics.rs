@@ -334,8 +334,8 @@ impl Summary {
         }
     }
 
-    /// A summary with every metric zero (filled by the run).
-    pub(crate) fn blank() -> Summary {
+    /// A summary with every metric zero (what a run fills; its fields are a sweep's columns).
+    pub fn blank() -> Summary {
         Summary {
             scenario: String::new(),
             scenario_file: String::new(),

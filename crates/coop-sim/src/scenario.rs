@@ -9,7 +9,7 @@
 //! (URDFs, object files) are resolved against the file that names them.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -35,7 +35,7 @@ pub struct LoadOptions<'a> {
 }
 
 /// Input files moved from the tree under `from` to `to` (a log's attachments extracted with
-/// their layout, [`crate::inputs`]): a path the files name absolutely, lexically inside `from`,
+/// their layout, coop-runs' `inputs`): a path the files name absolutely, lexically inside `from`,
 /// is read at the same place under `to`. Relative references need nothing (the layout is kept).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Relocation {
@@ -51,12 +51,25 @@ impl Relocation {
         if !p.is_absolute() {
             return None;
         }
-        let rest = crate::inputs::normalize(p)
-            .strip_prefix(&self.from)
-            .ok()?
-            .to_path_buf();
+        let rest = normalize(p).strip_prefix(&self.from).ok()?.to_path_buf();
         Some(self.to.join(rest))
     }
+}
+
+/// `p` made absolute (against the working directory) with `.` and `..` removed lexically.
+pub fn normalize(p: &Path) -> PathBuf {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut out = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out
 }
 
 /// How a [`Scenario`] was loaded beyond its files: the options that change it, recorded in the
@@ -363,6 +376,13 @@ pub struct LoggingSpec {
     pub rate: f64,
     /// Frame transforms on (default true).
     pub frame_transforms: bool,
+}
+
+/// Control steps between two logged samples at `rate` Hz (> 0) with the control period
+/// `control_period` s: the nearest whole number, at least 1. The rate honoured is
+/// 1 / (interval · control_period); [`Scenario::log_rate_warning`] says when it differs.
+pub fn log_interval(rate: f64, control_period: f64) -> u64 {
+    ((1.0 / (rate * control_period)).round() as u64).max(1)
 }
 
 /// One `[controllers.NAME]` entry: its `kind` and the rest of its keys, decoded by the
@@ -860,7 +880,7 @@ impl Scenario {
         if rate <= 0.0 {
             return None;
         }
-        let every = crate::mcap_sink::log_interval(rate, dt);
+        let every = log_interval(rate, dt);
         let honoured = 1.0 / (every as f64 * dt);
         ((honoured - rate).abs() > 1e-9 * rate).then(|| {
             format!(
@@ -888,5 +908,23 @@ mod tests {
         assert_eq!(key_at(t, off), "simulation.duration");
         assert_eq!(line_col(t, off), (3, 12));
         assert_eq!(key_at(t, 0), "a");
+    }
+
+    #[test]
+    fn relocation_moves_absolute_paths_inside_its_tree_only() {
+        let r = Relocation {
+            from: PathBuf::from("/w"),
+            to: PathBuf::from("out/inputs"),
+        };
+        let moved = |p: &str| resolve(Path::new("base"), Path::new(p), Some(&r));
+        assert_eq!(
+            moved("/w/ex/../robots/r.urdf"),
+            PathBuf::from("out/inputs/robots/r.urdf")
+        );
+        assert_eq!(
+            moved("/elsewhere/r.urdf"),
+            PathBuf::from("/elsewhere/r.urdf")
+        );
+        assert_eq!(moved("rel/r.urdf"), PathBuf::from("base/rel/r.urdf"));
     }
 }

@@ -1545,12 +1545,14 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
             ObjectModel::Physical => "physical".into(),
             ObjectModel::Paper => "paper".into(),
         };
-        let space = if D == 3 {
-            coop_log::ObjectSpace::Planar
+        // The object-space axes, named as the log's channels name them (coop-log
+        // `ObjectSpace::axis_names`; coop-runs' tests check the two agree).
+        let axes: &[&str] = if D == 3 {
+            &["x", "y", "theta"]
         } else {
-            coop_log::ObjectSpace::Spatial
+            &["x", "y", "z", "rx", "ry", "rz"]
         };
-        summary.axes = space.axis_names().iter().map(|a| a.to_string()).collect();
+        summary.axes = axes.iter().map(|a| a.to_string()).collect();
         summary.duration_s = self.t_reached;
         summary.requested_duration_s = sim.duration;
         summary.control_period_s = self.dt;

@@ -1,6 +1,6 @@
 //! `coop bench distribution`: µs per call of the wrench distribution as a conic program
 //! (`CooperativeSystem::distribute_qp`) beside the pseudo-inverse's (`distribute`), over the
-//! states of a generated ring of m arms (coop_sim::ring) as it runs (docs/performance.md,
+//! states of a generated ring of m arms (coop_runs::ring) as it runs (docs/performance.md,
 //! "Wrench distribution"): wall-clock quantiles (`p50_us`, `p99_us`, `max_us`) and the
 //! thread's on-CPU time per call (`cpu_p50_us`, `cpu_p99_us`; without the waits for a core on a
 //! shared machine). With `--instances N --out FILE`, instead writes N random feasible
@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use coop_sim::ring::{ring_scenario, RingKind, RingSpec};
+use coop_runs::ring::{ring_scenario, RingKind, RingSpec};
 use coop_system::{
     ContactCone, CooperativeSystem, ObjectPose, QpContact, QpDistributionOptions, QpObjective,
     SplitMix, WrenchQpInstance, WrenchQpSettings,

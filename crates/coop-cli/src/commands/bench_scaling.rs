@@ -1,10 +1,10 @@
-//! `coop bench scaling`: µs per control step of generated rings of m arms (coop_sim::ring), per
+//! `coop bench scaling`: µs per control step of generated rings of m arms (coop_runs::ring), per
 //! arm, and the fitted exponent of cost against m (docs/performance.md, "Many arms").
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use coop_sim::ring::{fitted_exponent, time_ring, write_ring, RingKind, RingSpec, RingTiming};
+use coop_runs::ring::{fitted_exponent, time_ring, write_ring, RingKind, RingSpec, RingTiming};
 use coop_system::PlantSolver;
 use serde_json::{json, Value};
 

@@ -1,6 +1,6 @@
 //! `coop check SCENARIO.toml`: everything a run needs, checked without running it.
 //!
-//! The checks are coop-sim's [`coop_sim::feasibility::check`] (files, chains, grasps, gains, the
+//! The checks are coop-sim's [`coop_runs::feasibility::check`] (files, chains, grasps, gains, the
 //! start pose, a sweep of the reference for reach, singularity and torque headroom); this command
 //! prints its findings for a person, or the whole report as JSON with `--json`.
 //!
@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::Args;
-use coop_sim::feasibility::{self, Feasibility, Level};
+use coop_runs::feasibility::{self, Feasibility, Level};
 use coop_sim::SimError;
 
 use crate::error::CliError;

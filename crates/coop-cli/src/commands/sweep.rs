@@ -1,13 +1,13 @@
 //! `coop sweep SWEEP.toml --out DIR [--jobs N] [--shard I/N] [--log]` and
 //! `coop sweep merge DIR... --out DIR`: parses the arguments, shows progress and prints what the
-//! library (coop_sim::sweep) did. docs/sweeps.md describes the file format and the outputs.
+//! library (coop_runs::sweep) did. docs/sweeps.md describes the file format and the outputs.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use clap::{Args, Subcommand};
-use coop_sim::sweep::{merge, run_sweep, RunRecord, Shard, Sweep, SweepOptions};
+use coop_runs::sweep::{merge, run_sweep, RunRecord, Shard, Sweep, SweepOptions};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::error::CliError;
@@ -150,7 +150,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
 }
 
 /// What `coop sweep` prints at the end.
-fn summary_text(report: &coop_sim::sweep::SweepReport) -> String {
+fn summary_text(report: &coop_runs::sweep::SweepReport) -> String {
     let recs = &report.records;
     let ok = recs.iter().filter(|r| r.ok).count();
     let resumed = recs.iter().filter(|r| r.resumed).count();

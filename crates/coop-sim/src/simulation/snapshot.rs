@@ -122,7 +122,7 @@ pub(super) fn fingerprint(s: &Scenario) -> String {
     text
 }
 
-/// FNV-1a over the bytes written to it (the same value as `crate::sweep::fnv1a` of their
+/// FNV-1a over the bytes written to it (the same value as coop-runs' `sweep::fnv1a` of their
 /// concatenation).
 struct Fnv1a(u64);
 

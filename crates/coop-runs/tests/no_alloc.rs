@@ -1,0 +1,352 @@
+//! The run loop allocates nothing per control step: a run twice as long makes exactly as many heap
+//! allocations on the running thread (setup and summary are the same; logging off, no trace), and
+//! with MCAP logging at every step only a handful more (per chunk, not per step).
+mod common;
+
+#[global_allocator]
+static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
+
+fn count(duration: f64, plant: &str, controller: &str, rate: f64) -> u64 {
+    let body = format!(
+        "[simulation]\nduration = {duration}\nplant = \"{plant}\"\n[logging]\nrate = {rate:.1}\n"
+    );
+    let name = format!("alloc-{plant}-{controller}-{duration}-{rate}");
+    let (s, dir) = common::scenario(&name, &body, Some(controller));
+    let opts = coop_runs::RunOptions {
+        out_dir: (rate > 0.0).then(|| dir.join("out")),
+        ..Default::default()
+    };
+    let before = coop_testkit::alloc::thread_allocations();
+    let o = coop_runs::run_scenario(&s, opts).unwrap();
+    let after = coop_testkit::alloc::thread_allocations();
+    assert!(o.summary.ok);
+    after - before
+}
+
+#[test]
+fn no_allocation_per_control_step() {
+    // One test function: the counter is global, tests in parallel would disturb it.
+    // The controller registry is built once per process, at its first use: before the counts.
+    assert!(coop_sim::controller_kinds().len() >= 4);
+    for (plant, controller) in [
+        ("constrained", "ftismc_tuned"),
+        ("reduced", "ctc"),
+        ("constrained", "pd_g"),
+    ] {
+        let a = count(0.2, plant, controller, 0.0);
+        let b = count(0.4, plant, controller, 0.0);
+        assert_eq!(
+            a, b,
+            "{plant}/{controller}: 200 steps made {a} allocations, 400 steps {b}"
+        );
+    }
+    // With MCAP logging at every step (coop-log's writer on this thread).
+    let a = count(0.2, "constrained", "ftismc_tuned", 1000.0);
+    let b = count(0.4, "constrained", "ftismc_tuned", 1000.0);
+    eprintln!("with logging: 200 steps {a} allocations, 400 steps {b}");
+    // The 200 extra steps write about 3 400 more messages; the MCAP writer may allocate per chunk
+    // (compression), never per message or step.
+    assert!(
+        b.abs_diff(a) < 20,
+        "with logging: 200 steps {a}, 400 steps {b}"
+    );
+}
+
+/// Allocations on this thread while `f` runs.
+fn allocations(f: impl FnOnce()) -> u64 {
+    let before = coop_testkit::alloc::thread_allocations();
+    f();
+    coop_testkit::alloc::thread_allocations() - before
+}
+
+#[test]
+fn simulation_and_controller_steps_allocate_nothing() {
+    for (plant, controller) in [("constrained", "ftismc_tuned"), ("reduced", "ctc")] {
+        let body = format!("[simulation]\nduration = 1.0\nplant = \"{plant}\"\n");
+        let (s, dir) = common::scenario(&format!("alloc-step-{plant}"), &body, Some(controller));
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        let n = allocations(|| {
+            for _ in 0..200 {
+                sim.step().unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{plant}/{controller}: Simulation::step without sinks");
+        // After a snapshot restored into a fresh simulation (state() and set_state() allocate;
+        // the steps that follow do not).
+        let state = sim.state().unwrap();
+        let mut restored = coop_sim::Simulation::new(&s).unwrap();
+        restored.set_state(&state).unwrap();
+        let n = allocations(|| {
+            for _ in 0..200 {
+                restored.step().unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{plant}/{controller}: steps after set_state");
+        // With the MCAP sink at every step: per chunk (compression), never per step.
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        let sink = coop_runs::McapSink::create(&dir.join("alloc.mcap"), &sim, 1000.0).unwrap();
+        sim.add_sink(Box::new(sink));
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        let n = allocations(|| {
+            for _ in 0..200 {
+                sim.step().unwrap();
+            }
+        });
+        assert!(
+            n < 20,
+            "{plant}/{controller}: 200 steps with the MCAP sink made {n} allocations"
+        );
+        // The controller alone, fed the simulator's states.
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        let mut ctl = coop_sim::CooperativeController::new(&s).unwrap();
+        let (mut q, mut qd) = (vec![0.0; ctl.dof()], vec![0.0; ctl.dof()]);
+        let mut total = 0;
+        for k in 0..210 {
+            q.copy_from_slice(sim.joint_positions());
+            qd.copy_from_slice(sim.joint_velocities());
+            let t = sim.time();
+            let n = allocations(|| {
+                ctl.step(t, &q, &qd).unwrap();
+            });
+            if k >= 10 {
+                total += n;
+            }
+            sim.step().unwrap();
+        }
+        assert_eq!(
+            total, 0,
+            "{plant}/{controller}: CooperativeController::step"
+        );
+    }
+}
+
+/// With `[distribution] kind = "qp"` a step allocates at most what the conic program's solver
+/// does: clarabel's `solve` re-creates its iterations' timer map, one block of about 400 bytes per
+/// program solved (coop-system's `wrench_qp_allocations_per_solve`; a program without
+/// inequalities is solved at its start point and allocates none). With |τ| ≤ 6 N m some steps
+/// solve the relaxed, the exact and the slacked program. Everything else — filling the program,
+/// the report, the summary's counters — allocates nothing.
+#[test]
+fn qp_distribution_steps_allocate_only_the_solvers_blocks() {
+    let body = "[simulation]\nduration = 1.0\n[distribution]\nkind = \"qp\"\ntorque_limit = 6.0\n";
+    let (s, _) = common::scenario("alloc-qp", body, Some("ctc"));
+    let mut sim = coop_sim::Simulation::new(&s).unwrap();
+    for _ in 0..300 {
+        sim.step().unwrap();
+    }
+    let mut programs = 0;
+    let n = allocations(|| {
+        for _ in 0..200 {
+            sim.step().unwrap();
+            programs += sim.distribution_report().unwrap().programs;
+        }
+    });
+    assert!(
+        n <= programs as u64,
+        "Simulation::step with kind = qp: {n} allocations in 200 steps of {programs} programs"
+    );
+    assert!(programs > 200, "no step solved more than one program");
+    let mut ctl = coop_sim::CooperativeController::new(&s).unwrap();
+    let (q, qd) = (
+        sim.joint_positions().to_vec(),
+        sim.joint_velocities().to_vec(),
+    );
+    ctl.step(sim.time(), &q, &qd).unwrap();
+    let n = allocations(|| {
+        for _ in 0..100 {
+            ctl.step(sim.time(), &q, &qd).unwrap();
+        }
+    });
+    assert!(
+        n <= 300,
+        "CooperativeController::step with kind = qp: {n} allocations in 100 steps"
+    );
+}
+
+/// The many-arm path (structured plant solve, per-arm blocks) allocates nothing per step either:
+/// generated rings of 8 planar and 4 spatial arms.
+#[test]
+fn ring_steps_allocate_nothing() {
+    use coop_runs::ring::{ring_scenario, RingKind, RingSpec};
+    let robots = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    for (kind, m) in [(RingKind::Planar, 8), (RingKind::Spatial, 4)] {
+        let spec = RingSpec {
+            kind,
+            arms: m,
+            duration: 1.0,
+            robots_dir: robots.clone(),
+        };
+        let s = ring_scenario(&spec, &common::tmp(&format!("alloc-ring-{m}"))).unwrap();
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        let n = allocations(|| {
+            for _ in 0..100 {
+                sim.step().unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{kind:?} ring of {m}: Simulation::step without sinks");
+    }
+}
+
+/// Steps with a joint on its stop (locked joints eliminated in the plant, impacts) allocate
+/// nothing: the paper's pair with the left elbow's lower limit at -1.0614 rad, which the
+/// reference drives it onto from t = 3.49 s (tests/joint_limits.rs).
+#[test]
+fn steps_at_a_joint_stop_allocate_nothing() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let d = common::tmp("alloc-stop");
+    let urdf = std::fs::read_to_string(root.join("robots/two_link.urdf")).unwrap();
+    let at = urdf.find(r#"<joint name="joint2""#).unwrap();
+    let (head, tail) = urdf.split_at(at);
+    let tail = tail.replacen(
+        r#"<limit lower="-3.141592653589793""#,
+        r#"<limit lower="-1.0614""#,
+        1,
+    );
+    std::fs::write(d.join("arm.urdf"), format!("{head}{tail}")).unwrap();
+    let ex = root.join("examples/dual_two_link");
+    let text = std::fs::read_to_string(ex.join("common.toml"))
+        .unwrap()
+        .replacen(
+            "../../robots/two_link.urdf",
+            &d.join("arm.urdf").display().to_string(),
+            1,
+        )
+        .replace("../../robots/", &format!("{}/robots/", root.display()))
+        .replace(
+            "\"object.toml\"",
+            &format!("{:?}", ex.join("object.toml").display().to_string()),
+        )
+        .replace("duration = 60.0", "duration = 5.0")
+        .replace("controller = \"ftismc_paper\"", "controller = \"ctc\"");
+    std::fs::write(d.join("stop.toml"), text).unwrap();
+    let s = coop_sim::Scenario::load(d.join("stop.toml"), None).unwrap();
+    let mut sim = coop_sim::Simulation::new(&s).unwrap();
+    while sim.time() < 3.6 {
+        sim.step().unwrap();
+    }
+    let q = sim.joint_positions()[1];
+    assert!(
+        (q + 1.0614).abs() < 1e-6,
+        "the elbow is at {q}, not on its stop"
+    );
+    let n = allocations(|| {
+        for _ in 0..500 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(n, 0, "500 steps at a joint stop");
+}
+
+/// A joint-space PD law on every joint (allocation-free), for the user-controller path.
+struct JointPd {
+    q0: Vec<f64>,
+}
+
+impl coop_sim::JointController for JointPd {
+    fn step(
+        &mut self,
+        m: &coop_sim::Measurement<'_>,
+        tau: &mut [f64],
+    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        for (i, t) in tau.iter_mut().enumerate() {
+            *t = 50.0 * (self.q0[i] - m.q[i]) - 5.0 * m.qd[i];
+        }
+        Ok(())
+    }
+}
+
+/// `Simulation::step` with a Rust user controller (coop's own through the joint-level seam, and a
+/// joint PD law) and `Simulation::step_with_torques` allocate nothing per step.
+#[test]
+fn user_controller_and_torque_steps_allocate_nothing() {
+    for (plant, controller) in [("constrained", "ftismc_tuned"), ("reduced", "ctc")] {
+        let body = format!("[simulation]\nduration = 1.0\nplant = \"{plant}\"\n");
+        let (s, _) = common::scenario(&format!("alloc-user-{plant}"), &body, Some(controller));
+        let start = coop_sim::Simulation::new(&s).unwrap();
+        let q0 = start.joint_positions().to_vec();
+        let users: [Box<dyn coop_sim::JointController>; 2] = [
+            Box::new(coop_sim::CooperativeController::new(&s).unwrap()),
+            Box::new(JointPd { q0 }),
+        ];
+        for (i, user) in users.into_iter().enumerate() {
+            let mut sim = coop_sim::Simulation::with_controller(&s, user).unwrap();
+            for _ in 0..10 {
+                sim.step().unwrap();
+            }
+            let n = allocations(|| {
+                for _ in 0..200 {
+                    sim.step().unwrap();
+                }
+            });
+            assert_eq!(n, 0, "{plant}/{controller}: user controller #{i}");
+        }
+        // The torques of a normal run, replayed.
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        let mut torques = Vec::new();
+        for _ in 0..210 {
+            sim.step().unwrap();
+            torques.push(sim.commanded_torques().to_vec());
+        }
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        for tau in &torques[..10] {
+            sim.step_with_torques(tau).unwrap();
+        }
+        let n = allocations(|| {
+            for tau in &torques[10..] {
+                sim.step_with_torques(tau).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{plant}/{controller}: step_with_torques");
+    }
+}
+
+/// Steps with contact grasps (examples/friction_grasp): holding (squeeze 6 N) and slipping
+/// (squeeze 1 N, between the slip's start and the contacts opening) allocate nothing.
+#[test]
+fn steps_with_contact_grasps_allocate_nothing() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/friction_grasp/ctc.toml");
+    for (squeeze, warm, steps) in [(6.0, 100, 500), (1.0, 20, 100)] {
+        let sets = [coop_sim::Override::parse(&format!("simulation.squeeze={squeeze:?}")).unwrap()];
+        let options = coop_sim::LoadOptions {
+            sets: &sets,
+            ..Default::default()
+        };
+        let s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        let mut sim = coop_sim::Simulation::new(&s).unwrap();
+        for _ in 0..warm {
+            sim.step().unwrap();
+        }
+        let n = allocations(|| {
+            for _ in 0..steps {
+                sim.step().unwrap();
+            }
+        });
+        let c = sim.summary().contact.unwrap();
+        eprintln!(
+            "squeeze {squeeze} N: {steps} steps, {n} allocations, slip time {:.3} s",
+            c.slip_time
+        );
+        if squeeze < 2.0 {
+            assert!(
+                c.slip_time > 0.1,
+                "the contacts slipped through the counted steps"
+            );
+            assert!(c.contact_lost.is_none(), "and stayed closed");
+        } else {
+            assert_eq!(c.slip_time, 0.0);
+        }
+        assert_eq!(
+            n, 0,
+            "{steps} steps with contact grasps at squeeze {squeeze} N"
+        );
+    }
+}
