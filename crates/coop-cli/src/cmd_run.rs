@@ -11,7 +11,8 @@ use std::sync::Arc;
 
 use clap::Args;
 use coop_runs::{run_scenario, RunOptions};
-use coop_sim::{LoadOptions, Override, Relocation, Scenario, ScenarioError, SimError};
+use coop_scenario::{LoadOptions, Override, Relocation, Scenario};
+use coop_sim::{ScenarioError, SimError};
 use indicatif::{ProgressBar, ProgressStyle};
 use signal_hook::consts::{SIGINT, SIGTERM};
 

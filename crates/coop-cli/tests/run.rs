@@ -137,7 +137,7 @@ fn coop_run_json_is_the_stepped_simulation() {
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let s = coop_sim::Scenario::load(&file, None).unwrap();
+        let s = coop_scenario::Scenario::load(&file, None).unwrap();
         let mut sim = coop_sim::Simulation::new(&s).unwrap();
         while !sim.finished() {
             sim.step().unwrap();

@@ -23,7 +23,8 @@ use std::cell::RefCell;
 use std::ffi::{c_char, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use coop_sim::{CooperativeController, Scenario};
+use coop_scenario::Scenario;
+use coop_sim::CooperativeController;
 
 /// Capacity of a handle's error message buffer (bytes, including the terminating NUL); a longer
 /// message is cut at a character boundary.

@@ -45,7 +45,7 @@ fn drive() -> PathBuf {
 /// The states of `steps` control steps of the scenario's simulation, and the torques
 /// `CooperativeController` computes from them.
 fn states_and_torques(path: &Path, controller: &str, steps: usize) -> (String, Vec<Vec<f64>>) {
-    let s = coop_sim::Scenario::load(path, Some(controller)).unwrap();
+    let s = coop_scenario::Scenario::load(path, Some(controller)).unwrap();
     let mut sim = coop_sim::Simulation::new(&s).unwrap();
     let mut ctl = coop_sim::CooperativeController::new(&s).unwrap();
     let mut input = String::new();
@@ -108,7 +108,7 @@ fn c_torques_equal_cooperative_controllers() {
             worst <= 1e-12,
             "{case}: C torques differ from CooperativeController's by {worst:e} (relative)"
         );
-        let s = coop_sim::Scenario::load(&path, Some(controller)).unwrap();
+        let s = coop_scenario::Scenario::load(&path, Some(controller)).unwrap();
         for arm in &s.arms {
             assert!(
                 stderr.contains(&format!("arm {}:", arm.name)),

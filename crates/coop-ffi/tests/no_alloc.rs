@@ -18,7 +18,7 @@ fn step_allocates_nothing() {
         ("dual_arm_spatial", "ftismc"),
     ] {
         let path = example(case);
-        let s = coop_sim::Scenario::load(&path, Some(controller)).unwrap();
+        let s = coop_scenario::Scenario::load(&path, Some(controller)).unwrap();
         let mut sim = coop_sim::Simulation::new(&s).unwrap();
         let cpath = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
         let cname = std::ffi::CString::new(controller).unwrap();

@@ -7,10 +7,9 @@ use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 
 use coop_runs::McapSink;
+use coop_scenario::{Override, Scenario};
 use coop_sim::disturbance::Disturbance;
-use coop_sim::{
-    CooperativeController, Override, Scenario, SimError, Simulation, SinkId, TraceSink,
-};
+use coop_sim::{CooperativeController, SimError, Simulation, SinkId, TraceSink};
 use coop_system::ObjectKind;
 use nalgebra::DMatrix;
 use numpy::PyArray1;
@@ -167,7 +166,7 @@ impl PyScenario {
         overrides: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyScenario> {
         let sets = parse_overrides(overrides)?;
-        let options = coop_sim::LoadOptions {
+        let options = coop_scenario::LoadOptions {
             controller,
             sets: &sets,
             relocate: None,

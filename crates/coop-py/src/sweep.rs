@@ -9,7 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use coop_runs::sweep::{
     run_entry_interruptible, run_entry_with, write_csv, RunRecord, RunSpec, Sweep, SweepError,
 };
-use coop_sim::{JointController, Scenario, SimError};
+use coop_scenario::Scenario;
+use coop_sim::{JointController, SimError};
 use pyo3::exceptions::{PyKeyError, PyKeyboardInterrupt, PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -47,7 +47,7 @@ fn main() -> Result<(), String> {
     let seconds: f64 = args[3]
         .parse()
         .map_err(|e| format!("SECONDS '{}': {e}", args[3]))?;
-    let s = coop_sim::Scenario::load(&args[1], args.get(4).map(String::as_str))
+    let s = coop_scenario::Scenario::load(&args[1], args.get(4).map(String::as_str))
         .map_err(|e| e.to_string())?;
     let built = coop_sim::setup::build(&s).map_err(|e| e.to_string())?;
     let dp = dds::loopback_participant(domain)?;

@@ -23,7 +23,7 @@ pub mod stats;
 
 pub use node::{NodeOptions, NodeReport, SafeCommand, TorqueLimits, Trigger, WatchdogTrip};
 
-use coop_sim::Scenario;
+use coop_scenario::Scenario;
 
 use crate::dds::{RawAdapter, RawCdr, Reader, Writer};
 

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Condvar, Mutex};
 
-use coop_sim::{CooperativeController, Scenario};
+use coop_scenario::Scenario;
+use coop_sim::CooperativeController;
 
 /// When the node steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -14,7 +14,8 @@ use coop_ros::{run_node, NodeOptions, Trigger};
 static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
 fn allocations_per_period(trigger: Trigger) -> (u64, coop_ros::NodeReport) {
-    let s = coop_sim::Scenario::load(common::example("dual_arm_spatial"), Some("ftismc")).unwrap();
+    let s =
+        coop_scenario::Scenario::load(common::example("dual_arm_spatial"), Some("ftismc")).unwrap();
     let domain = common::domain();
     let stop = Arc::new(AtomicBool::new(false));
     let robot = {

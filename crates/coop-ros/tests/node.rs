@@ -11,8 +11,8 @@ use crate::common;
 
 #[test]
 fn lockstep_commands_equal_cooperative_controllers_torques() {
-    let s =
-        coop_sim::Scenario::load(common::example("dual_two_link"), Some("ftismc_tuned")).unwrap();
+    let s = coop_scenario::Scenario::load(common::example("dual_two_link"), Some("ftismc_tuned"))
+        .unwrap();
     let domain = common::domain();
     let steps = 300;
     let stop = Arc::new(AtomicBool::new(false));
@@ -59,7 +59,7 @@ fn lockstep_commands_equal_cooperative_controllers_torques() {
 
 #[test]
 fn a_missing_joint_stops_the_node_naming_it() {
-    let s = coop_sim::Scenario::load(common::example("dual_two_link"), None).unwrap();
+    let s = coop_scenario::Scenario::load(common::example("dual_two_link"), None).unwrap();
     let domain = common::domain();
     let stop = Arc::new(AtomicBool::new(false));
     let robot = {
@@ -90,7 +90,7 @@ fn a_missing_joint_stops_the_node_naming_it() {
 
 #[test]
 fn no_joint_state_is_an_error_naming_the_topics() {
-    let s = coop_sim::Scenario::load(common::example("dual_two_link"), None).unwrap();
+    let s = coop_scenario::Scenario::load(common::example("dual_two_link"), None).unwrap();
     let report = run_node(
         &s,
         NodeOptions {
@@ -111,7 +111,7 @@ fn no_joint_state_is_an_error_naming_the_topics() {
 
 #[test]
 fn bad_topic_patterns_are_refused() {
-    let s = coop_sim::Scenario::load(common::example("dual_two_link"), None).unwrap();
+    let s = coop_scenario::Scenario::load(common::example("dual_two_link"), None).unwrap();
     for (pattern, want) in [
         ("/joint_states", "has no `{arm}`"),
         ("{arm}/js", "not a ROS 2 topic name"),

@@ -40,10 +40,10 @@ use coop_sim::controllers::build_controller;
 use coop_sim::disturbance::Disturbance;
 use coop_sim::faults::{Faults, TorqueLimit};
 use coop_sim::pose::SimPose;
-use coop_sim::scenario::Scenario;
 use coop_sim::setup::{
     arm_chains, joint_guess, objects, redundancy_message, start_ik_error, start_pose,
 };
+use coop_sim::ScenarioSpec;
 use coop_sim::SimError;
 
 /// The most reference samples a check sweeps (each costs an inverse kinematics per arm and a model
@@ -222,7 +222,7 @@ pub fn short_path(p: &Path) -> String {
 
 /// Checks a loaded scenario with `samples` samples of its reference ([`check_samples`]).
 /// Errors only for an impossible `samples`; everything the checks find is in the report.
-pub fn check(s: &Scenario, samples: usize) -> Result<Feasibility, SimError> {
+pub fn check(s: &ScenarioSpec, samples: usize) -> Result<Feasibility, SimError> {
     check_samples(samples).map_err(|m| SimError::Config(format!("samples: {m}")))?;
     let mut r = Feasibility {
         scenario: s.name.clone(),
@@ -256,7 +256,7 @@ pub fn check(s: &Scenario, samples: usize) -> Result<Feasibility, SimError> {
 }
 
 /// Stage 2: chains, object, grasps, the values that need them. None when something failed.
-fn arms_and_object(s: &Scenario, r: &mut Feasibility) -> Option<(Vec<Chain>, Object)> {
+fn arms_and_object(s: &ScenarioSpec, r: &mut Feasibility) -> Option<(Vec<Chain>, Object)> {
     let mut chains: Vec<Option<Chain>> = Vec::new();
     for a in &s.arms {
         match arm_chains(s, a) {
@@ -348,7 +348,7 @@ fn arms_and_object(s: &Scenario, r: &mut Feasibility) -> Option<(Vec<Chain>, Obj
 /// Stage 3: controllers, disturbance, faults, reference, the nominal system; then the start pose
 /// and the sweep.
 fn check_typed<P: SimPose<D>, const D: usize>(
-    s: &Scenario,
+    s: &ScenarioSpec,
     chains: Vec<Chain>,
     object: Object,
     samples: usize,
@@ -449,7 +449,7 @@ fn check_typed<P: SimPose<D>, const D: usize>(
 /// Stage 4: the start pose as `coop run` computes it; the arms' joints there, or None after a
 /// problem that stops the checks.
 fn place_at_start<P: SimPose<D>, const D: usize>(
-    s: &Scenario,
+    s: &ScenarioSpec,
     traj: &dyn Trajectory<P, D>,
     sys: &mut CooperativeSystem,
     r: &mut Feasibility,
@@ -557,7 +557,7 @@ fn place_at_start<P: SimPose<D>, const D: usize>(
 }
 
 fn arm_entry(
-    s: &Scenario,
+    s: &ScenarioSpec,
     i: usize,
     start_joints: Option<Vec<f64>>,
     sys: &CooperativeSystem,
@@ -615,7 +615,7 @@ fn fmt_pose(flat: &[f64]) -> String {
 }
 
 /// Torque limit per joint of one arm, with where it comes from.
-fn torque_limits(s: &Scenario, chain: &Chain) -> Vec<Option<(f64, &'static str)>> {
+fn torque_limits(s: &ScenarioSpec, chain: &Chain) -> Vec<Option<(f64, &'static str)>> {
     chain
         .joint_limits()
         .iter()
@@ -628,7 +628,7 @@ fn torque_limits(s: &Scenario, chain: &Chain) -> Vec<Option<(f64, &'static str)>
 
 /// Stage 5: the sweep of the reference.
 struct Sweep<'a, P, const D: usize> {
-    s: &'a Scenario,
+    s: &'a ScenarioSpec,
     traj: &'a dyn Trajectory<P, D>,
     disturbance: Option<&'a Disturbance>,
     samples: usize,

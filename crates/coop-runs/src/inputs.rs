@@ -9,7 +9,9 @@ use std::path::{Component, Path, PathBuf};
 
 use coop_log::{LogFile, RunLog};
 
-use coop_sim::scenario::{LoadRecord, Relocation, Scenario};
+use coop_scenario::Relocation;
+use coop_sim::scenario::LoadRecord;
+use coop_sim::ScenarioSpec;
 use coop_sim::SimError;
 
 /// Name of the metadata record that lists the inputs.
@@ -38,11 +40,11 @@ fn by_name(file: &LogFile) -> ByName<'_> {
     m
 }
 
-pub use coop_sim::scenario::normalize;
+pub use coop_scenario::normalize;
 
 /// Attaches every input file of `s` to `log`, each once, under its file name (made unique: `_2`,
 /// `_3`, … before the extension), and writes the metadata record [`METADATA`].
-pub fn attach(log: &mut RunLog, s: &Scenario) -> Result<(), SimError> {
+pub fn attach(log: &mut RunLog, s: &ScenarioSpec) -> Result<(), SimError> {
     let out_err = |e: coop_log::LogError| SimError::Output(e.to_string());
     let mut names: Vec<String> = Vec::new();
     let mut seen: Vec<PathBuf> = Vec::new();

@@ -21,7 +21,7 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use coop_sim::scenario::Scenario;
+use coop_scenario::Scenario;
 use coop_sim::SimError;
 
 /// Which ring.

@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::mcap_sink::McapSink;
 use coop_sim::joint::JointController;
 use coop_sim::metrics::Summary;
-use coop_sim::scenario::Scenario;
 use coop_sim::simulation::{Simulation, Trace, TraceSink};
+use coop_sim::ScenarioSpec;
 use coop_sim::SimError;
 
 /// How to run.
@@ -40,7 +40,7 @@ pub struct RunOutcome {
 }
 
 /// Loads, builds and runs a scenario to its end (or its early stop).
-pub fn run_scenario(s: &Scenario, mut opts: RunOptions) -> Result<RunOutcome, SimError> {
+pub fn run_scenario(s: &ScenarioSpec, mut opts: RunOptions) -> Result<RunOutcome, SimError> {
     let mut sim = match opts.controller.take() {
         Some(c) => Simulation::with_controller(s, c)?,
         None => Simulation::new(s)?,

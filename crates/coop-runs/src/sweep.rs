@@ -29,9 +29,10 @@ use serde::Deserialize;
 mod lock;
 
 use crate::{run_scenario, RunOptions};
+use coop_scenario::Scenario;
+use coop_scenario::{LoadOptions, Override};
 use coop_sim::rng;
-use coop_sim::scenario::{LoadOptions, Override};
-use coop_sim::{Scenario, ScenarioError};
+use coop_sim::ScenarioError;
 
 /// Most runs a sweep may expand to (guards memory against a typo'd grid).
 pub const MAX_RUNS: usize = 10_000_000;

@@ -632,7 +632,7 @@ fn scenario_error(name: &str, edit: impl Fn(String) -> String, object_extra: &st
         .replace("duration = 10.0", "duration = 0.01");
     let p = d.join("s.toml");
     std::fs::write(&p, edit(text)).unwrap();
-    let loaded = coop_sim::Scenario::load(&p, Some("ctc"));
+    let loaded = coop_scenario::Scenario::load(&p, Some("ctc"));
     let r = loaded.as_ref().map_err(|e| e.to_string()).and_then(|s| {
         coop_sim::Simulation::new(s)
             .map(|_| ())
@@ -743,12 +743,12 @@ fn contact_keys_are_refused_with_the_key_named() {
 fn contact_runs_report_slip_opening_and_drop() {
     let file = repo().join("examples/friction_grasp/ctc.toml");
     let run = |f: f64| {
-        let sets = [coop_sim::Override::parse(&format!("simulation.squeeze={f:?}")).unwrap()];
-        let options = coop_sim::LoadOptions {
+        let sets = [coop_scenario::Override::parse(&format!("simulation.squeeze={f:?}")).unwrap()];
+        let options = coop_scenario::LoadOptions {
             sets: &sets,
             ..Default::default()
         };
-        let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
         s.simulation.duration = 2.0;
         coop_runs::run_scenario(&s, coop_runs::RunOptions::default())
             .unwrap()
@@ -772,7 +772,8 @@ fn contact_runs_report_slip_opening_and_drop() {
     let json = serde_json::to_value(&dropped).unwrap();
     assert!(json.get("slip_time").is_some() && json.get("contact").is_none());
     // Without contact grasps the summary has none of these fields.
-    let s = coop_sim::Scenario::load(repo().join("examples/dual_two_link/ctc.toml"), None).unwrap();
+    let s = coop_scenario::Scenario::load(repo().join("examples/dual_two_link/ctc.toml"), None)
+        .unwrap();
     let mut s = s;
     s.simulation.duration = 0.1;
     let plain = coop_runs::run_scenario(&s, coop_runs::RunOptions::default())
@@ -799,13 +800,13 @@ fn the_programs_cones_hold_where_the_pseudo_inverse_drops() {
     let load = |sets: &[&str]| {
         let sets: Vec<_> = sets
             .iter()
-            .map(|s| coop_sim::Override::parse(s).unwrap())
+            .map(|s| coop_scenario::Override::parse(s).unwrap())
             .collect();
-        let options = coop_sim::LoadOptions {
+        let options = coop_scenario::LoadOptions {
             sets: &sets,
             ..Default::default()
         };
-        let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
         s.simulation.duration = 2.0;
         s
     };

@@ -4,8 +4,9 @@
 use crate::common;
 
 use coop_runs::{run_scenario, RunOptions};
-use coop_sim::scenario::{LoadOptions, Override};
-use coop_sim::{Scenario, Simulation, TraceSink};
+use coop_scenario::Scenario;
+use coop_scenario::{LoadOptions, Override};
+use coop_sim::{Simulation, TraceSink};
 
 /// The example's scenario with `body` after it (controller ctc), loaded with the overrides.
 fn load(name: &str, body: &str, sets: &[&str]) -> Result<Scenario, String> {

@@ -10,7 +10,7 @@ use std::path::Path;
 use coop_dynamics::{forward_kinematics, Workspace};
 use coop_log::topics;
 use coop_runs::{run_scenario, RunOptions};
-use coop_sim::Scenario;
+use coop_scenario::Scenario;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use crate::common;

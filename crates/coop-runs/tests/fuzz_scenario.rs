@@ -10,7 +10,8 @@
 //! tests/fuzz_scenario.proptest-regressions (committed).
 use std::path::Path;
 
-use coop_sim::{LoadOptions, Override, Scenario, Simulation};
+use coop_scenario::{LoadOptions, Override, Scenario};
+use coop_sim::Simulation;
 use coop_testkit::fuzz::{self, apply_lines, toml_values, Edit};
 use proptest::prelude::*;
 

@@ -6,7 +6,8 @@
 use std::path::{Path, PathBuf};
 
 use coop_runs::feasibility::{check, Level};
-use coop_sim::{EventKind, Scenario, SimError, Simulation};
+use coop_scenario::Scenario;
+use coop_sim::{EventKind, SimError, Simulation};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")

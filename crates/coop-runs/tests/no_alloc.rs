@@ -227,7 +227,7 @@ fn steps_at_a_joint_stop_allocate_nothing() {
         .replace("duration = 60.0", "duration = 5.0")
         .replace("controller = \"ftismc_paper\"", "controller = \"ctc\"");
     std::fs::write(d.join("stop.toml"), text).unwrap();
-    let s = coop_sim::Scenario::load(d.join("stop.toml"), None).unwrap();
+    let s = coop_scenario::Scenario::load(d.join("stop.toml"), None).unwrap();
     let mut sim = coop_sim::Simulation::new(&s).unwrap();
     while sim.time() < 3.6 {
         sim.step().unwrap();
@@ -315,12 +315,13 @@ fn steps_with_contact_grasps_allocate_nothing() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let file = root.join("examples/friction_grasp/ctc.toml");
     for (squeeze, warm, steps) in [(6.0, 100, 500), (1.0, 20, 100)] {
-        let sets = [coop_sim::Override::parse(&format!("simulation.squeeze={squeeze:?}")).unwrap()];
-        let options = coop_sim::LoadOptions {
+        let sets =
+            [coop_scenario::Override::parse(&format!("simulation.squeeze={squeeze:?}")).unwrap()];
+        let options = coop_scenario::LoadOptions {
             sets: &sets,
             ..Default::default()
         };
-        let s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        let s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
         let mut sim = coop_sim::Simulation::new(&s).unwrap();
         for _ in 0..warm {
             sim.step().unwrap();

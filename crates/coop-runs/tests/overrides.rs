@@ -1,8 +1,9 @@
 //! `Scenario::load_with` overrides (`KEY=VALUE` texts, a sweep's keys).
 use crate::common;
 
-use coop_sim::scenario::{LoadOptions, Override};
-use coop_sim::{Scenario, ScenarioError};
+use coop_scenario::Scenario;
+use coop_scenario::{LoadOptions, Override};
+use coop_sim::ScenarioError;
 
 fn ctc() -> std::path::PathBuf {
     common::example_dir().join("ctc.toml")
@@ -44,7 +45,7 @@ fn overrides_set_one_key_and_keep_the_rest() {
     .unwrap();
     assert_eq!(s.simulation.duration, 5.0);
     assert_eq!(s.simulation.control_period, base.simulation.control_period);
-    assert_eq!(s.controllers["ctc"].params["kp"].as_float(), Some(20.5));
+    assert_eq!(s.controllers["ctc"].params["kp"].as_f64(), Some(20.5));
     assert_eq!(
         s.controllers["ctc"].params["kd"],
         base.controllers["ctc"].params["kd"]
@@ -65,7 +66,7 @@ fn overrides_set_one_key_and_keep_the_rest() {
         s.disturbance.sinusoids[0].amplitude,
         base.disturbance.sinusoids[0].amplitude
     );
-    assert_eq!(s.reference.table["radius"].as_float(), Some(0.25));
+    assert_eq!(s.reference.table["radius"].as_f64(), Some(0.25));
     assert_eq!(s.reference.table["rate"], base.reference.table["rate"]);
     // Later overrides win; the controller option still wins over the file's key.
     let sets = [

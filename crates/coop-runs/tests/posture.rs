@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use coop_dynamics::{jacobian, Chain, Workspace};
-use coop_sim::{EventKind, Scenario, ScenarioError, SimError};
+use coop_scenario::Scenario;
+use coop_sim::{EventKind, ScenarioError, SimError};
 use nalgebra::DVector;
 
 fn root() -> PathBuf {

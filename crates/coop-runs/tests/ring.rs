@@ -5,8 +5,9 @@
 use crate::common;
 
 use coop_runs::ring::{RingKind, RingSpec};
+use coop_scenario::Scenario;
 use coop_sim::scenario::GraspKindSpec;
-use coop_sim::{Scenario, Simulation, Sink, StepView};
+use coop_sim::{Simulation, Sink, StepView};
 use coop_system::{ConstrainedPlant, ObjectPose, PlantOptions, PlantSolver};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 

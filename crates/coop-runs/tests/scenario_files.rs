@@ -1,7 +1,8 @@
 //! Scenario loading: includes, overrides and the errors a person gets for bad files.
 use std::path::{Path, PathBuf};
 
-use coop_sim::scenario::{PlantKind, Scenario};
+use coop_scenario::Scenario;
+use coop_sim::scenario::PlantKind;
 use coop_sim::ScenarioError;
 
 fn dir(name: &str) -> PathBuf {
@@ -72,8 +73,8 @@ fn include_merges_and_file_wins() {
     assert_eq!(s.controller, "ctc");
     let ctc = s.controller_entry();
     assert_eq!(ctc.kind, "ctc");
-    assert_eq!(ctc.params.get("kp").and_then(|v| v.as_float()), Some(10.0));
-    assert_eq!(ctc.params.get("kd").and_then(|v| v.as_float()), Some(20.0));
+    assert_eq!(ctc.params.get("kp").and_then(|v| v.as_f64()), Some(10.0));
+    assert_eq!(ctc.params.get("kd").and_then(|v| v.as_f64()), Some(20.0));
     assert_eq!(s.simulation.duration, 5.0);
     assert_eq!(s.simulation.substeps, 2, "kept from the include");
     assert_eq!(s.simulation.plant, PlantKind::Reduced);

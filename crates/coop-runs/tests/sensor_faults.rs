@@ -4,7 +4,8 @@
 //! onto it. Each checked against an independent `CooperativeController` fed by hand, exactly.
 use crate::common;
 
-use coop_sim::{CooperativeController, EventKind, Scenario, Simulation};
+use coop_scenario::Scenario;
+use coop_sim::{CooperativeController, EventKind, Simulation};
 
 fn example(name: &str, body: &str) -> Scenario {
     let (s, _) = common::scenario(name, body, Some("ftismc_tuned"));

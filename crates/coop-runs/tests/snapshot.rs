@@ -9,7 +9,8 @@ use std::path::Path;
 
 use crate::common;
 
-use coop_sim::{JointController, Measurement, Scenario, SimState, Simulation, Summary};
+use coop_scenario::Scenario;
+use coop_sim::{JointController, Measurement, SimState, Simulation, Summary};
 
 /// The summary as JSON text without the timing fields: serde_json prints every f64 so that it
 /// reads back to the same bits (the workspace enables `float_roundtrip`), so equal texts are

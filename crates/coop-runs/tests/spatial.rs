@@ -2,7 +2,7 @@
 //! Both plants agree and the grasps hold.
 use crate::common;
 
-use coop_sim::Scenario;
+use coop_scenario::Scenario;
 
 fn scenario(plant: &str) -> Scenario {
     let repo = common::example_dir().join("../..");

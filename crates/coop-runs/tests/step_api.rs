@@ -3,7 +3,8 @@
 //! simulator's torques.
 use crate::common;
 
-use coop_sim::{CooperativeController, Scenario, Simulation, TraceSink};
+use coop_scenario::Scenario;
+use coop_sim::{CooperativeController, Simulation, TraceSink};
 
 /// Every summary field but the timing ones, as JSON.
 fn physics(s: &coop_sim::Summary) -> serde_json::Value {

@@ -8,7 +8,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use coop_runs::sweep::{merge, run_entry, run_sweep, Shard, Sweep, SweepError, SweepOptions};
-use coop_sim::{LoadOptions, Override, Scenario, ScenarioError};
+use coop_scenario::{LoadOptions, Override, Scenario};
+use coop_sim::ScenarioError;
 
 /// A sweep of 2 × `samples` runs of 0.02 s whose object file is a copy in `dir` (so that a
 /// test can edit it).

@@ -10,9 +10,9 @@ use std::path::Path;
 
 use crate::common;
 
+use coop_scenario::Scenario;
 use coop_sim::{
-    CooperativeController, EventKind, JointController, Measurement, Scenario, SimError, Simulation,
-    Summary,
+    CooperativeController, EventKind, JointController, Measurement, SimError, Simulation, Summary,
 };
 
 /// The summary fields the plant and the metrics of the true state decide (not the controller's

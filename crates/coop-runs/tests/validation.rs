@@ -3,7 +3,8 @@
 use crate::common;
 
 use coop_runs::{run_scenario, RunOptions};
-use coop_sim::{Scenario, ScenarioError, SimError};
+use coop_scenario::Scenario;
+use coop_sim::{ScenarioError, SimError};
 
 /// Loads the example's common.toml with `body` after it and returns the load error's text.
 fn load_error(name: &str, body: &str) -> String {

@@ -18,11 +18,12 @@ use coop_control::{
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+use serde_json::Value;
 
 use nalgebra::{Isometry3, Vector3};
 
 use crate::pose::SimPose;
-use crate::scenario::ControllerEntry;
+use crate::scenario::{ControllerEntry, Table};
 use crate::{ScenarioError, SimError};
 
 /// What the run needs to know about the controller beyond the trait.
@@ -40,10 +41,10 @@ pub struct ControllerInfo {
     pub gains: serde_json::Value,
 }
 
-fn merge(base: &mut toml::Table, over: &toml::Table) {
+fn merge(base: &mut Table, over: &Table) {
     for (k, v) in over {
         match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o))
+            (Some(Value::Object(b)), Value::Object(o))
                 if b.get("kind") == o.get("kind") || o.get("kind").is_none() =>
             {
                 merge(b, o)
@@ -52,6 +53,19 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
                 base.insert(k.clone(), v.clone());
             }
         }
+    }
+}
+
+/// The TOML name of a value's type, as a file's error names it.
+pub fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "boolean",
+        Value::Number(n) if n.is_f64() => "float",
+        Value::Number(_) => "integer",
+        Value::String(_) => "string",
+        Value::Array(_) => "array",
+        Value::Object(_) => "table",
     }
 }
 
@@ -81,12 +95,12 @@ pub fn resolve<T: Serialize + DeserializeOwned>(
     let mut params = entry.params.clone();
     let preset = match params.remove("preset") {
         None => presets[0].0.to_string(),
-        Some(toml::Value::String(s)) => s,
+        Some(Value::String(s)) => s,
         Some(other) => {
             return Err(err(
                 entry,
                 "preset",
-                format!("expected a string, found {}", other.type_str()),
+                format!("expected a string, found {}", type_name(&other)),
             ))
         }
     };
@@ -98,16 +112,19 @@ pub fn resolve<T: Serialize + DeserializeOwned>(
             format!("unknown preset \"{preset}\" (known: {})", names.join(", ")),
         ));
     };
-    let mut table = toml::Table::try_from(base).map_err(|e| {
-        err(
-            entry,
-            "",
-            format!("internal: preset does not serialise: {e}"),
-        )
-    })?;
+    let mut table = match serde_json::to_value(base) {
+        Ok(Value::Object(t)) => t,
+        Ok(_) => Table::new(),
+        Err(e) => {
+            return Err(err(
+                entry,
+                "",
+                format!("internal: preset does not serialise: {e}"),
+            ))
+        }
+    };
     merge(&mut table, &params);
-    toml::Value::Table(table)
-        .try_into::<T>()
+    serde_json::from_value::<T>(Value::Object(table))
         .map_err(|e| err(entry, "", e.to_string().trim().replace('\n', "; ")))
 }
 
@@ -262,7 +279,7 @@ fn lookup(entry: &ControllerEntry) -> Result<Arc<ControllerKind>, SimError> {
 
 /// Decodes the entry's keys with its kind's check, without building the controller (no
 /// dimension needed): a scenario override is checked when the scenario loads.
-pub(crate) fn check_params(entry: &ControllerEntry) -> Result<(), SimError> {
+pub fn check_params(entry: &ControllerEntry) -> Result<(), SimError> {
     let kind = lookup(entry)?;
     (kind.check)(entry)
 }

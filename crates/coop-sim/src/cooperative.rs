@@ -18,7 +18,7 @@ use crate::controllers::{build_controller, ControllerInfo};
 use crate::joint::{JointController, Measurement};
 use crate::metrics::EventKind;
 use crate::pose::{svec, SimPose};
-use crate::scenario::Scenario;
+use crate::scenario::ScenarioSpec;
 use crate::setup::{build, nominal_system, start_state, Built, StartState};
 use crate::SimError;
 
@@ -69,7 +69,7 @@ pub(crate) struct ControlCore<P: SimPose<D>, const D: usize> {
 
 /// Per arm, the distribution program's friction cone of its frictional contact on the nominal
 /// object (`grasp_kind = "contact"`), or none (bilateral grasps).
-fn qp_contacts(s: &Scenario, built: &Built) -> Result<Vec<Option<QpContact>>, SimError> {
+fn qp_contacts(s: &ScenarioSpec, built: &Built) -> Result<Vec<Option<QpContact>>, SimError> {
     let object = &built.nominal_object;
     let contacts = crate::setup::contact_grasps(s, object)?;
     Ok(contacts
@@ -87,7 +87,7 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
     /// Builds the nominal system and the controller; returns the start state too (which also
     /// installs the posture tasks on the nominal system).
     pub fn new(
-        s: &Scenario,
+        s: &ScenarioSpec,
         built: &Built,
     ) -> Result<(ControlCore<P, D>, StartState<P>), SimError> {
         let traj = P::trajectory(&s.reference)?;
@@ -520,7 +520,7 @@ pub struct CooperativeController {
 
 impl CooperativeController {
     /// Builds the controller of `scenario`'s selected controller entry.
-    pub fn new(scenario: &Scenario) -> Result<CooperativeController, SimError> {
+    pub fn new(scenario: &ScenarioSpec) -> Result<CooperativeController, SimError> {
         let built = build(scenario)?;
         let engine: Box<dyn ControlEngine> = match built.nominal_object.kind {
             ObjectKind::Planar => Box::new(engine::<Vector3<f64>, 3>(scenario, &built)?),
@@ -585,7 +585,7 @@ impl CooperativeController {
 }
 
 fn engine<P: SimPose<D> + Send, const D: usize>(
-    s: &Scenario,
+    s: &ScenarioSpec,
     built: &Built,
 ) -> Result<Engine<P, D>, SimError> {
     let (core, start) = ControlCore::<P, D>::new(s, built)?;

@@ -1,4 +1,4 @@
-//! coop-sim: scenarios, plants, integrators, disturbances, faults, the simulation loop and its
+//! coop-sim: the typed scenario, plants, integrators, disturbances, faults, the simulation loop and its
 //! metrics.
 //!
 //! - [`Simulation`]: a scenario's plant and controller, stepped by the caller, with [`Sink`]s for
@@ -8,7 +8,8 @@
 //!   for a robot's loop or another simulator.
 //! - [`setup`]: what every run builds from a scenario (chains, objects, the nominal model, the
 //!   start state).
-//! - [`scenario`]: TOML scenario files with includes and line-accurate errors.
+//! - [`scenario`]: the typed, resolved scenario ([`ScenarioSpec`]; coop-scenario reads the TOML
+//!   files into it).
 //! - [`integrator`]: fixed-step RK4 (substeps per control period, zero-order hold on the joint
 //!   torques) and adaptive Dormand–Prince 5(4), allocation-free per step.
 //! - [`disturbance`]: the environment wrench F_d(t) (constants, sinusoids, steps, seeded noise).
@@ -43,5 +44,5 @@ pub use error::{ScenarioError, SimError};
 pub use joint::{JointController, Measurement};
 pub use metrics::{Event, EventKind, Summary};
 
-pub use scenario::{log_interval, LoadOptions, LoadRecord, Override, Relocation, Scenario};
+pub use scenario::{log_interval, LoadRecord, ScenarioSpec};
 pub use simulation::{AsAny, SimState, Simulation, Sink, SinkId, StepView, Trace, TraceSink};

@@ -52,33 +52,31 @@ pub trait SimPose<const D: usize>: coop_control::PoseSpace<D> + Copy + 'static {
 }
 
 fn decode<T: serde::de::DeserializeOwned>(raw: &RawSection, what: &str) -> Result<T, SimError> {
-    toml::Value::Table(raw.table.clone())
-        .try_into::<T>()
-        .map_err(|e| {
-            let message = e.to_string().trim().replace('\n', "; ");
-            // A key an override set (`--set reference.foo=1`) is blamed on the override.
-            let named = message
-                .split("unknown field `")
-                .nth(1)
-                .and_then(|r| r.split('`').next());
-            if let Some((key, origin)) =
-                named.and_then(|k| raw.overridden.iter().rev().find(|(o, _)| o == k))
-            {
-                return SimError::Scenario(ScenarioError::Override {
-                    origin: origin.clone(),
-                    key: format!("{what}.{key}"),
-                    message,
-                });
-            }
-            let (line, column) = crate::scenario::locate_key(&raw.file, raw.line, &message, "");
-            SimError::Scenario(ScenarioError::Toml {
-                file: raw.file.clone(),
-                line,
-                column,
-                key: what.to_string(),
+    serde_json::from_value::<T>(serde_json::Value::Object(raw.table.clone())).map_err(|e| {
+        let message = e.to_string().trim().replace('\n', "; ");
+        // A key an override set (`--set reference.foo=1`) is blamed on the override.
+        let named = message
+            .split("unknown field `")
+            .nth(1)
+            .and_then(|r| r.split('`').next());
+        if let Some((key, origin)) =
+            named.and_then(|k| raw.overridden.iter().rev().find(|(o, _)| o == k))
+        {
+            return SimError::Scenario(ScenarioError::Override {
+                origin: origin.clone(),
+                key: format!("{what}.{key}"),
                 message,
-            })
+            });
+        }
+        let (line, column) = crate::scenario::locate_key(&raw.file, raw.line, &message, "");
+        SimError::Scenario(ScenarioError::Toml {
+            file: raw.file.clone(),
+            line,
+            column,
+            key: what.to_string(),
+            message,
         })
+    })
 }
 
 fn bad_reference(raw: &RawSection, e: impl std::fmt::Display) -> SimError {

@@ -1,15 +1,10 @@
-//! Scenario files (TOML): what to simulate. See docs/scenario.md for every key.
-//!
-//! Loading: each file is deserialized on its own (serde, `deny_unknown_fields` everywhere), so a
-//! syntax error, unknown key or wrong type is reported with that file's path, line, column and
-//! dotted key. `include = "common.toml"` (or a list) pulls in other files, relative to the
-//! including file; includes are read first, in order, and the including file wins. Sections
-//! replace the included section as a whole, except `[simulation]`, `[logging]` and
-//! `[controllers.NAME]` entries, which merge key by key (controllers by name). Relative paths
-//! (URDFs, object files) are resolved against the file that names them.
+//! The typed, resolved description of a scenario: what to simulate (docs/scenario.md names every
+//! key). [`ScenarioSpec`] and its sections are plain serde data with no file format: coop-scenario
+//! reads the TOML files (includes, overrides, errors with file, line and key) into it, and the
+//! value checks that need no file position are [`crate::validate`]'s. Paths are absolute.
 
 use std::collections::BTreeMap;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -17,62 +12,12 @@ use crate::distribution::DistributionSpec;
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::FaultSpec;
 use crate::integrator::IntegratorKind;
-use crate::ScenarioError;
 
-mod overrides;
-pub use overrides::Override;
+/// The keys of a section decoded later by another crate's serde types ([`RawSection`],
+/// [`ControllerEntry`]).
+pub type Table = serde_json::Map<String, serde_json::Value>;
 
-/// How to load a scenario ([`Scenario::load_with`]).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct LoadOptions<'a> {
-    /// Replaces the file's `controller` key (the CLI's `--controller`).
-    pub controller: Option<&'a str>,
-    /// Overrides applied in order after the includes are merged (a sweep's keys, `KEY=VALUE` texts).
-    pub sets: &'a [Override],
-    /// Where a run's input files were extracted to (`coop run --from`): absolute references into
-    /// the original tree read the extracted copies instead.
-    pub relocate: Option<&'a Relocation>,
-}
-
-/// Input files moved from the tree under `from` to `to` (a log's attachments extracted with
-/// their layout, coop-runs' `inputs`): a path the files name absolutely, lexically inside `from`,
-/// is read at the same place under `to`. Relative references need nothing (the layout is kept).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Relocation {
-    /// The original tree (absolute, without `.` or `..`).
-    pub from: PathBuf,
-    /// Where it is now.
-    pub to: PathBuf,
-}
-
-impl Relocation {
-    /// `p` moved, when it is an absolute path inside `from`.
-    fn apply(&self, p: &Path) -> Option<PathBuf> {
-        if !p.is_absolute() {
-            return None;
-        }
-        let rest = normalize(p).strip_prefix(&self.from).ok()?.to_path_buf();
-        Some(self.to.join(rest))
-    }
-}
-
-/// `p` made absolute (against the working directory) with `.` and `..` removed lexically.
-pub fn normalize(p: &Path) -> PathBuf {
-    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let mut out = PathBuf::new();
-    for c in abs.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir => {
-                out.pop();
-            }
-            other => out.push(other),
-        }
-    }
-    out
-}
-
-/// How a [`Scenario`] was loaded beyond its files: the options that change it, recorded in the
+/// How a [`ScenarioSpec`] was loaded beyond its files: the options that change it, recorded in the
 /// run's log (`coop run --from` applies them again).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoadRecord {
@@ -81,16 +26,6 @@ pub struct LoadRecord {
     /// Every override applied, in order, as `KEY=VALUE` (VALUE a TOML value): `--set`,
     /// `--allow-long`, a sweep's keys, `--log-rate` (as `logging.rate`).
     pub sets: Vec<String>,
-}
-
-/// `include = "a.toml"` or `include = ["a.toml", "b.toml"]`.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(untagged)]
-enum Includes {
-    #[default]
-    None,
-    One(String),
-    Many(Vec<String>),
 }
 
 /// One arm (`[[arms]]`).
@@ -210,8 +145,9 @@ pub struct ObjectSpec {
 /// coop-control's trajectory configs, controllers by its gain structs), with where it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawSection {
-    /// The keys.
-    pub table: toml::Table,
+    /// The keys (the TOML section's values as serde data: tables, arrays, strings, numbers,
+    /// booleans; coop-scenario refuses a value JSON cannot hold, such as `nan`).
+    pub table: Table,
     /// File the section comes from.
     pub file: PathBuf,
     /// 1-based line of the section's header.
@@ -259,50 +195,6 @@ pub enum PlantKind {
     Constrained,
     /// The coupled object-space model Ω v̇0 + Ψ v0 + Γ = u − F_d integrated directly.
     Reduced,
-}
-
-/// `[simulation]` as written (all keys optional; merged key by key over includes).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimulationSpecFile {
-    /// Run length in s.
-    pub duration: Option<f64>,
-    /// Control period in s.
-    pub control_period: Option<f64>,
-    /// Plant.
-    pub plant: Option<PlantKind>,
-    /// Integrator.
-    pub integrator: Option<IntegratorKind>,
-    /// RK4 steps per control period.
-    pub substeps: Option<usize>,
-    /// Dormand–Prince relative tolerance.
-    pub rtol: Option<f64>,
-    /// Dormand–Prince absolute tolerance.
-    pub atol: Option<f64>,
-    /// Position-error-norm tolerance for `settling_time_s`, m.
-    pub settling_tolerance: Option<f64>,
-    /// Smallest singular value of an arm's grasp Jacobian rows below which the arm is singular.
-    pub singularity_threshold: Option<f64>,
-    /// Tracking error norm beyond which the run is declared diverged (m or rad).
-    pub divergence_bound: Option<f64>,
-    /// Internal (squeeze) force f_int added in the null space of G_graspᵀ, stacked over the grasps.
-    pub internal_force: Option<Vec<f64>>,
-    /// Baumgarte gains [α, β] of the constrained plant's constraint stabilisation.
-    pub baumgarte: Option<[f64; 2]>,
-    /// Project the constrained plant's joints back onto the grasps after every step.
-    pub projection: Option<bool>,
-    /// The most plant steps the run may take (bounded work; default
-    /// [`crate::validate::MAX_PLANT_STEPS`]).
-    pub max_plant_steps: Option<u64>,
-    /// The largest grasp constraint violation (m) a run may show and be ok.
-    pub constraint_tolerance: Option<f64>,
-    /// The URDF position limits as hard stops in the constrained plant (default on there).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub joint_limits: Option<bool>,
-    /// Squeeze f (N) of contact grasps: the internal force pushing every contact with f along
-    /// its normal.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub squeeze: Option<f64>,
 }
 
 /// `[simulation]` resolved with defaults.
@@ -359,16 +251,6 @@ impl SimulationSpec {
     }
 }
 
-/// `[logging]` as written.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LoggingSpecFile {
-    /// Log rate in Hz (0 = no MCAP file).
-    pub rate: Option<f64>,
-    /// Write `foxglove.FrameTransforms` for every link and the object.
-    pub frame_transforms: Option<bool>,
-}
-
 /// `[logging]` resolved.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LoggingSpec {
@@ -380,7 +262,7 @@ pub struct LoggingSpec {
 
 /// Control steps between two logged samples at `rate` Hz (> 0) with the control period
 /// `control_period` s: the nearest whole number, at least 1. The rate honoured is
-/// 1 / (interval · control_period); [`Scenario::log_rate_warning`] says when it differs.
+/// 1 / (interval · control_period); [`ScenarioSpec::log_rate_warning`] says when it differs.
 pub fn log_interval(rate: f64, control_period: f64) -> u64 {
     ((1.0 / (rate * control_period)).round() as u64).max(1)
 }
@@ -394,37 +276,17 @@ pub struct ControllerEntry {
     /// `kind = "ftismc" | "ctc" | "pdg"`.
     pub kind: String,
     /// The other keys of the table.
-    pub params: toml::Table,
+    pub params: Table,
     /// File the entry comes from.
     pub file: PathBuf,
     /// 1-based line of the entry's header.
     pub line: usize,
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScenarioFile {
-    #[serde(default)]
-    include: Includes,
-    name: Option<String>,
-    description: Option<String>,
-    gravity: Option<[f64; 3]>,
-    object: Option<ObjectSpec>,
-    arms: Option<Vec<ArmSpec>>,
-    reference: Option<toml::Spanned<toml::Table>>,
-    controller: Option<String>,
-    controllers: Option<BTreeMap<String, toml::Spanned<toml::Table>>>,
-    disturbance: Option<DisturbanceSpec>,
-    mismatch: Option<MismatchSpec>,
-    faults: Option<FaultSpec>,
-    simulation: Option<SimulationSpecFile>,
-    logging: Option<LoggingSpecFile>,
-    distribution: Option<DistributionSpec>,
-}
-
-/// A fully loaded scenario: every section resolved, paths absolute.
+/// A scenario as the simulation takes it: every section resolved and typed, paths absolute.
+/// coop-scenario's `Scenario` loads one from files (TOML, includes, overrides) and derefs to it.
 #[derive(Debug, Clone)]
-pub struct Scenario {
+pub struct ScenarioSpec {
     /// The top file.
     pub path: PathBuf,
     /// Every file read (top file last), for attachments.
@@ -462,52 +324,10 @@ pub struct Scenario {
     pub loaded_with: LoadRecord,
 }
 
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
-    (line, col)
-}
-
-/// The dotted key at byte `offset`: the last table header above it plus the key on its line.
-fn key_at(text: &str, offset: usize) -> String {
-    let offset = offset.min(text.len());
-    let line_start = text[..offset].rfind('\n').map_or(0, |p| p + 1);
-    let line_end = text[offset..].find('\n').map_or(text.len(), |p| offset + p);
-    let line = text[line_start..line_end].trim();
-    let header = |l: &str| -> Option<String> {
-        let l = l.trim();
-        if l.starts_with('[') {
-            let inner = l.trim_start_matches('[');
-            let end = inner.find(']')?;
-            Some(inner[..end].trim().to_string())
-        } else {
-            None
-        }
-    };
-    if let Some(h) = header(line) {
-        return h;
-    }
-    let key = line.split('=').next().unwrap_or("").trim().to_string();
-    let table = text[..line_start].lines().rev().find_map(header);
-    match (table, key.is_empty() || !line.contains('=')) {
-        (Some(t), false) => format!("{t}.{key}"),
-        (None, false) => key,
-        (Some(t), true) => t,
-        (None, true) => String::new(),
-    }
-}
-
 /// For an error inside a section decoded after loading (`[reference]`, `[controllers.NAME]`):
 /// the 1-based line and column of the key the message names (`unknown field `k``, or `key`),
 /// searched from the section's header line to the next header; the header itself otherwise.
-pub(crate) fn locate_key(
-    file: &Path,
-    header_line: usize,
-    message: &str,
-    key: &str,
-) -> (usize, usize) {
+pub fn locate_key(file: &Path, header_line: usize, message: &str, key: &str) -> (usize, usize) {
     let named = message
         .split("unknown field `")
         .nth(1)
@@ -539,133 +359,7 @@ pub(crate) fn locate_key(
     (header_line, 1)
 }
 
-fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> ScenarioError {
-    let (line, column, key) = match e.span() {
-        Some(s) => {
-            let (l, c) = line_col(text, s.start);
-            (l, c, key_at(text, s.start))
-        }
-        None => (1, 1, String::new()),
-    };
-    ScenarioError::Toml {
-        file: file.to_path_buf(),
-        line,
-        column,
-        key,
-        message: e.message().trim().to_string(),
-    }
-}
-
-pub(crate) fn resolve(base: &Path, p: &Path, relocate: Option<&Relocation>) -> PathBuf {
-    if let Some(moved) = relocate.and_then(|r| r.apply(p)) {
-        moved
-    } else if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        base.join(p)
-    }
-}
-
-struct Loaded {
-    file: ScenarioFile,
-    path: PathBuf,
-    text: String,
-}
-
-/// Merges one file's `[controllers.*]` entries into `controllers`: a later file's keys replace an
-/// earlier one's, and the entry remembers the file and line it was last given in.
-fn merge_controllers(
-    l: &Loaded,
-    controllers: &mut BTreeMap<String, ControllerEntry>,
-) -> Result<(), ScenarioError> {
-    for (name, t) in l.file.controllers.iter().flatten() {
-        let (line, _) = line_col(&l.text, t.span().start);
-        let mut params = t.get_ref().clone();
-        let kind = params.remove("kind");
-        let entry = controllers
-            .entry(name.clone())
-            .or_insert_with(|| ControllerEntry {
-                name: name.clone(),
-                kind: String::new(),
-                params: toml::Table::new(),
-                file: l.path.clone(),
-                line,
-            });
-        entry.file = l.path.clone();
-        entry.line = line;
-        match kind {
-            Some(toml::Value::String(k)) => entry.kind = k,
-            Some(other) => {
-                return Err(ScenarioError::Toml {
-                    file: l.path.clone(),
-                    line,
-                    column: 1,
-                    key: format!("controllers.{name}.kind"),
-                    message: format!("expected a string, found {}", other.type_str()),
-                })
-            }
-            None => {}
-        }
-        for (k, v) in params {
-            entry.params.insert(k, v);
-        }
-    }
-    Ok(())
-}
-
-fn read_file(
-    path: &Path,
-    what: &'static str,
-    relocate: Option<&Relocation>,
-    stack: &mut Vec<PathBuf>,
-    out: &mut Vec<Loaded>,
-) -> Result<(), ScenarioError> {
-    let text = coop_dynamics::read_text(path).map_err(|source| ScenarioError::Io {
-        what,
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let canon = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-    if stack.contains(&canon) {
-        return Err(ScenarioError::IncludeCycle {
-            file: stack.last().cloned().unwrap_or_default(),
-            again: path.to_path_buf(),
-        });
-    }
-    let mut file: ScenarioFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    if let Some(o) = &mut file.object {
-        o.file = resolve(&dir, &o.file, relocate);
-    }
-    if let Some(arms) = &mut file.arms {
-        for a in arms {
-            a.urdf = resolve(&dir, &a.urdf, relocate);
-        }
-    }
-    let includes = match std::mem::take(&mut file.include) {
-        Includes::None => vec![],
-        Includes::One(s) => vec![s],
-        Includes::Many(v) => v,
-    };
-    stack.push(canon);
-    for inc in includes {
-        let inc = resolve(&dir, Path::new(&inc), relocate);
-        read_file(&inc, "include", relocate, stack, out)?;
-    }
-    stack.pop();
-    out.push(Loaded {
-        file,
-        path: path.to_path_buf(),
-        text,
-    });
-    Ok(())
-}
-
-macro_rules! merge_fields {
-    ($dst:expr, $src:expr; $($f:ident),*) => { $( if $src.$f.is_some() { $dst.$f = $src.$f.clone(); } )* };
-}
-
-impl Scenario {
+impl ScenarioSpec {
     /// The `[[arms]] posture` keys as coop-system posture tasks, one entry per arm (empty when no
     /// arm has one). A posture without `q` takes the arm's part of `q_start` (flat joint angles, arm
     /// by arm, `dofs[i]` each), the start configuration.
@@ -694,184 +388,6 @@ impl Scenario {
         out
     }
 
-    /// Reads a scenario file and its includes. `controller_override` (the CLI's `--controller`)
-    /// replaces the file's `controller` key.
-    pub fn load(
-        path: impl AsRef<Path>,
-        controller_override: Option<&str>,
-    ) -> Result<Scenario, ScenarioError> {
-        let options = LoadOptions {
-            controller: controller_override,
-            ..LoadOptions::default()
-        };
-        Scenario::load_with(path, &options)
-    }
-
-    /// Reads a scenario file and its includes, then applies `options` (the controller override and
-    /// the `--set` overrides, see [`Override`]) before validating.
-    pub fn load_with(
-        path: impl AsRef<Path>,
-        options: &LoadOptions,
-    ) -> Result<Scenario, ScenarioError> {
-        let controller_override = options.controller;
-        let path = path.as_ref();
-        let mut loaded = Vec::new();
-        read_file(
-            path,
-            "scenario",
-            options.relocate,
-            &mut Vec::new(),
-            &mut loaded,
-        )?;
-        let top = path.to_path_buf();
-        let mut m = ScenarioFile::default();
-        let mut sim = SimulationSpecFile::default();
-        let mut log = LoggingSpecFile::default();
-        let mut controllers: BTreeMap<String, ControllerEntry> = BTreeMap::new();
-        let mut reference: Option<RawSection> = None;
-        for l in &loaded {
-            let f = &l.file;
-            merge_fields!(m, f; name, description, gravity, object, arms, controller, disturbance, mismatch, faults, distribution);
-            if let Some(r) = &f.reference {
-                let (line, _) = line_col(&l.text, r.span().start);
-                reference = Some(RawSection {
-                    table: r.get_ref().clone(),
-                    file: l.path.clone(),
-                    line,
-                    overridden: Vec::new(),
-                });
-            }
-            if let Some(s) = &f.simulation {
-                merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
-                    settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte,
-                    projection, max_plant_steps, constraint_tolerance, joint_limits, squeeze
-                );
-            }
-            if let Some(s) = &f.logging {
-                merge_fields!(log, s; rate, frame_transforms);
-            }
-            merge_controllers(l, &mut controllers)?;
-        }
-        let mut merged = overrides::Merged {
-            top: &top,
-            file: &mut m,
-            simulation: &mut sim,
-            logging: &mut log,
-            controllers: &mut controllers,
-            reference: &mut reference,
-            relocate: options.relocate,
-        };
-        overrides::apply(&mut merged, options.sets)?;
-        let missing = |key: &str| ScenarioError::Missing {
-            file: top.clone(),
-            key: key.to_string(),
-        };
-        let invalid = |key: &str, message: String| ScenarioError::Invalid {
-            file: top.clone(),
-            key: key.to_string(),
-            message,
-        };
-        for (name, c) in &controllers {
-            if c.kind.is_empty() {
-                return Err(ScenarioError::Missing {
-                    file: c.file.clone(),
-                    key: format!("controllers.{name}.kind"),
-                });
-            }
-        }
-        let controller = match controller_override {
-            Some(o) => o.to_string(),
-            None => m.controller.clone().ok_or_else(|| missing("controller"))?,
-        };
-        if !controllers.contains_key(&controller) {
-            let names: Vec<_> = controllers.keys().cloned().collect();
-            return Err(invalid(
-                "controller",
-                format!(
-                    "no entry [controllers.{controller}] (entries: {})",
-                    names.join(", ")
-                ),
-            ));
-        }
-        let object = m.object.clone().ok_or_else(|| missing("object"))?;
-        let arms = m.arms.clone().ok_or_else(|| missing("arms"))?;
-        let mismatch = m.mismatch.clone().unwrap_or_default();
-        let duration = sim.duration.ok_or_else(|| missing("simulation.duration"))?;
-        let simulation = SimulationSpec {
-            duration,
-            control_period: sim.control_period.unwrap_or(1e-3),
-            plant: sim.plant.unwrap_or_default(),
-            integrator: sim.integrator.unwrap_or_default(),
-            substeps: sim.substeps.unwrap_or(1),
-            rtol: sim.rtol.unwrap_or(1e-9),
-            atol: sim.atol.unwrap_or(1e-12),
-            settling_tolerance: sim.settling_tolerance.unwrap_or(1e-3),
-            singularity_threshold: sim.singularity_threshold.unwrap_or(1e-3),
-            divergence_bound: sim.divergence_bound.unwrap_or(10.0),
-            internal_force: sim.internal_force.clone(),
-            baumgarte: sim.baumgarte.unwrap_or([20.0, 100.0]),
-            projection: sim.projection.unwrap_or(true),
-            max_plant_steps: sim
-                .max_plant_steps
-                .unwrap_or(crate::validate::MAX_PLANT_STEPS),
-            constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
-            joint_limits: sim.joint_limits,
-            squeeze: sim.squeeze,
-        };
-        let logging = LoggingSpec {
-            rate: log.rate.unwrap_or(100.0),
-            frame_transforms: log.frame_transforms.unwrap_or(true),
-        };
-        let gravity = m.gravity.unwrap_or([0.0, -9.81, 0.0]);
-        let reference = reference.ok_or_else(|| missing("reference"))?;
-        let name = m.name.clone().unwrap_or_else(|| {
-            path.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        });
-        let scenario = Scenario {
-            path: top.clone(),
-            files: loaded.iter().map(|l| l.path.clone()).collect(),
-            name,
-            description: m.description.clone(),
-            gravity,
-            object,
-            arms,
-            reference,
-            controller,
-            controllers,
-            disturbance: m.disturbance.clone().unwrap_or_default(),
-            mismatch,
-            faults: m.faults.clone().unwrap_or_default(),
-            simulation,
-            logging,
-            distribution: m.distribution.clone().unwrap_or_default(),
-            loaded_with: LoadRecord {
-                controller: controller_override.map(str::to_string),
-                sets: options
-                    .sets
-                    .iter()
-                    .map(|o| format!("{}={}", o.key, o.value))
-                    .collect(),
-            },
-        };
-        crate::validate::scenario_values(&scenario)?;
-        Ok(scenario)
-    }
-
-    /// Replaces `logging.rate` (the command line's `--log-rate`), checked as the file key is.
-    pub fn set_log_rate(&mut self, rate: f64) -> Result<(), ScenarioError> {
-        crate::validate::log_rate(rate).map_err(|message| ScenarioError::Invalid {
-            file: self.path.clone(),
-            key: "logging.rate".into(),
-            message,
-        })?;
-        self.logging.rate = rate;
-        let value = toml::Value::Float(rate);
-        self.loaded_with.sets.push(format!("logging.rate={value}"));
-        Ok(())
-    }
-
     /// A warning when `logging.rate` is not a whole fraction of the control rate and the log
     /// therefore samples at another rate (333 Hz at 1 kHz logs every 3rd step, at 333.33 Hz;
     /// 5000 Hz logs every step, at 1000 Hz); `None` when the rate is honoured or logging is off.
@@ -894,37 +410,5 @@ impl Scenario {
     /// The selected controller entry.
     pub fn controller_entry(&self) -> &ControllerEntry {
         &self.controllers[&self.controller]
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn key_at_finds_table_and_key() {
-        let t = "a = 1\n[simulation]\nduration = \"x\"\n";
-        let off = t.find("\"x\"").unwrap();
-        assert_eq!(key_at(t, off), "simulation.duration");
-        assert_eq!(line_col(t, off), (3, 12));
-        assert_eq!(key_at(t, 0), "a");
-    }
-
-    #[test]
-    fn relocation_moves_absolute_paths_inside_its_tree_only() {
-        let r = Relocation {
-            from: PathBuf::from("/w"),
-            to: PathBuf::from("out/inputs"),
-        };
-        let moved = |p: &str| resolve(Path::new("base"), Path::new(p), Some(&r));
-        assert_eq!(
-            moved("/w/ex/../robots/r.urdf"),
-            PathBuf::from("out/inputs/robots/r.urdf")
-        );
-        assert_eq!(
-            moved("/elsewhere/r.urdf"),
-            PathBuf::from("/elsewhere/r.urdf")
-        );
-        assert_eq!(moved("rel/r.urdf"), PathBuf::from("base/rel/r.urdf"));
     }
 }

@@ -1,4 +1,4 @@
-//! Building what a run needs from a loaded [`Scenario`]: the arms' chains and the object (nominal
+//! Building what a run needs from a loaded [`ScenarioSpec`]: the arms' chains and the object (nominal
 //! and true, with the mismatch applied), the controller's nominal [`CooperativeSystem`], and the
 //! start state (object pose and velocity, the arms placed on the grasps by inverse kinematics,
 //! posture tasks). [`crate::Simulation`], [`crate::CooperativeController`] and `coop check` all
@@ -13,7 +13,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::metrics::{Event, EventKind};
 use crate::pose::SimPose;
-use crate::scenario::{ArmSpec, GraspKindSpec, ObjectModelKind, Scenario};
+use crate::scenario::{ArmSpec, GraspKindSpec, ObjectModelKind, ScenarioSpec};
 use crate::{ScenarioError, SimError};
 
 /// Everything built from a scenario that does not depend on the object's dimension.
@@ -34,7 +34,7 @@ pub struct Built {
     pub contacts: Vec<Option<ContactGrasp>>,
 }
 
-fn invalid(s: &Scenario, key: &str, message: String) -> SimError {
+fn invalid(s: &ScenarioSpec, key: &str, message: String) -> SimError {
     SimError::Scenario(ScenarioError::Invalid {
         file: s.path.clone(),
         key: key.into(),
@@ -44,7 +44,7 @@ fn invalid(s: &Scenario, key: &str, message: String) -> SimError {
 
 /// Loads URDFs and the object, applies the mismatch and checks the values that need the chains and
 /// the object ([`crate::validate::against_model`]).
-pub fn build(s: &Scenario) -> Result<Built, SimError> {
+pub fn build(s: &ScenarioSpec) -> Result<Built, SimError> {
     let mut nominal_chains = Vec::new();
     let mut true_chains = Vec::new();
     for a in &s.arms {
@@ -70,7 +70,7 @@ pub fn build(s: &Scenario) -> Result<Built, SimError> {
 /// Each arm's frictional contact on `object` (`grasp_kind = "contact"`: its `friction`, and the
 /// normal of the object file's grasp or the default), or none, in arm order. Errors name the arm.
 pub fn contact_grasps(
-    s: &Scenario,
+    s: &ScenarioSpec,
     object: &Object,
 ) -> Result<Vec<Option<ContactGrasp>>, SimError> {
     s.arms
@@ -102,7 +102,7 @@ pub fn contact_grasps(
 /// `simulation.squeeze`) when the projection keeps less than 99 % of some contact's push: its
 /// normals cannot squeeze (pushing along them would move the object).
 pub fn squeeze_setpoint(
-    s: &Scenario,
+    s: &ScenarioSpec,
     nominal: &CooperativeSystem,
     x0: &coop_system::ObjectPose,
     f: f64,
@@ -143,7 +143,7 @@ pub fn squeeze_setpoint(
 }
 
 /// Each arm's grasp (frame and kind) as coop-system takes it, in arm order.
-pub fn grasp_specs(s: &Scenario) -> Vec<GraspSpec> {
+pub fn grasp_specs(s: &ScenarioSpec) -> Vec<GraspSpec> {
     s.arms
         .iter()
         .map(|a| GraspSpec {
@@ -166,7 +166,7 @@ pub struct ArmChains {
 /// sets the scenario's gravity and applies the link mass mismatch.
 /// Errors name the arm: a URDF that cannot be read (with the OS's reason), one that does not
 /// build (with the links it has when a link name is wrong).
-pub fn arm_chains(s: &Scenario, a: &ArmSpec) -> Result<ArmChains, SimError> {
+pub fn arm_chains(s: &ScenarioSpec, a: &ArmSpec) -> Result<ArmChains, SimError> {
     let mut c = Chain::from_urdf_file(&a.urdf, &a.base_link, &a.tip_link).map_err(|e| match e {
         UrdfError::Io { path, source } => SimError::UrdfFile {
             arm: a.name.clone(),
@@ -200,7 +200,7 @@ pub fn arm_chains(s: &Scenario, a: &ArmSpec) -> Result<ArmChains, SimError> {
 
 /// The object file, with `object.model` applied and validated: (nominal, true), the true one with
 /// `mismatch.object_mass_scale` and `object_inertia_scale`.
-pub fn objects(s: &Scenario) -> Result<(Object, Object), SimError> {
+pub fn objects(s: &ScenarioSpec) -> Result<(Object, Object), SimError> {
     let context = || format!("object file `{}`", s.object.file.display());
     let mut nominal =
         Object::from_toml_file(&s.object.file).map_err(|source| SimError::System {
@@ -230,7 +230,7 @@ pub(crate) fn sys_err(context: &str) -> impl Fn(SystemError) -> SimError + '_ {
 }
 
 /// The controller's nominal cooperative system (Ω, Ψ v0, Γ, the distribution) for a scenario.
-pub fn nominal_system(s: &Scenario, built: &Built) -> Result<CooperativeSystem, SimError> {
+pub fn nominal_system(s: &ScenarioSpec, built: &Built) -> Result<CooperativeSystem, SimError> {
     CooperativeSystem::new(
         built.nominal_chains.clone(),
         built.nominal_object.clone(),
@@ -266,7 +266,7 @@ pub struct StartState<P> {
 /// `object.initial_pose_error`) and its start velocity (`object.initial_velocity`, else the
 /// reference's). The lengths were checked by [`build`] (validate::against_model).
 pub fn start_pose<P: SimPose<D>, const D: usize>(
-    s: &Scenario,
+    s: &ScenarioSpec,
     traj: &dyn coop_control::Trajectory<P, D>,
 ) -> Result<(P, Vec<f64>), SimError> {
     let r0 = traj
@@ -308,7 +308,7 @@ pub fn start_pose<P: SimPose<D>, const D: usize>(
 
 /// The inverse kinematics' start guess, flat in arm order: each arm's `initial_joints`, else 0.1
 /// per joint (`dofs[i]` joints for arm i).
-pub fn joint_guess(s: &Scenario, dofs: &[usize]) -> Vec<f64> {
+pub fn joint_guess(s: &ScenarioSpec, dofs: &[usize]) -> Vec<f64> {
     let mut q = Vec::with_capacity(dofs.iter().sum());
     for (a, &n) in s.arms.iter().zip(dofs) {
         match &a.initial_joints {
@@ -329,7 +329,7 @@ pub fn redundancy_message(arm: &str, dof: usize, task_dim: usize) -> String {
 
 /// A start-pose inverse kinematics error ([`coop_system::CooperativeSystem::place_arm_in_limits`])
 /// as `coop run` and `coop check` report it, naming the arm.
-pub fn start_ik_error(s: &Scenario, e: SystemError) -> SimError {
+pub fn start_ik_error(s: &ScenarioSpec, e: SystemError) -> SimError {
     match e {
         SystemError::OutOfReach {
             arm,
@@ -368,7 +368,7 @@ pub fn start_ik_error(s: &Scenario, e: SystemError) -> SimError {
 /// Computes the start state, installs the posture tasks on `nominal` and checks that the start is
 /// not singular.
 pub fn start_state<P: SimPose<D>, const D: usize>(
-    s: &Scenario,
+    s: &ScenarioSpec,
     nominal: &mut CooperativeSystem,
     traj: &dyn coop_control::Trajectory<P, D>,
 ) -> Result<StartState<P>, SimError> {

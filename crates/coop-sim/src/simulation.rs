@@ -26,7 +26,7 @@ use crate::joint::{JointController, Measurement};
 use crate::metrics::{Accumulator, Event, EventKind, Summary};
 use crate::plant::{ConstrainedSim, ReducedSim};
 use crate::pose::{svec, SimPose};
-use crate::scenario::{PlantKind, Scenario};
+use crate::scenario::{PlantKind, ScenarioSpec};
 use crate::setup::{build, sys_err, Built};
 use crate::SimError;
 
@@ -266,7 +266,7 @@ trait Engine: Send {
     fn step(&mut self, sinks: &mut Sinks, src: Source<'_>) -> Result<(), SimError>;
     fn stop(&mut self, reason: &str);
     fn state(&self) -> EngineState<'_>;
-    fn summary(&self, s: &Scenario, built: &BuiltInfo) -> Summary;
+    fn summary(&self, s: &ScenarioSpec, built: &BuiltInfo) -> Summary;
     fn stop_event(&self) -> Option<&Event>;
     fn set_plant_solver(&mut self, solver: PlantSolver) -> bool;
     fn signal_names(&self) -> Vec<String>;
@@ -310,7 +310,7 @@ struct BuiltInfo {
 /// A scenario's constrained (or reduced) plant driven by its controller, stepped by the caller.
 ///
 /// ```no_run
-/// let scenario = coop_sim::Scenario::load("examples/dual_two_link/ctc.toml", None)?;
+/// let scenario = coop_scenario::Scenario::load("examples/dual_two_link/ctc.toml", None)?;
 /// let mut sim = coop_sim::Simulation::new(&scenario)?; // writes no files
 /// while !sim.finished() {
 ///     let _q = sim.joint_positions();
@@ -323,7 +323,7 @@ struct BuiltInfo {
 pub struct Simulation {
     engine: Box<dyn Engine>,
     sinks: Sinks,
-    scenario: Scenario,
+    scenario: ScenarioSpec,
     info: BuiltInfo,
     closed: Option<Summary>,
     /// The scenario's fingerprint ([`SimState`]).
@@ -332,7 +332,7 @@ pub struct Simulation {
 
 impl Simulation {
     /// Builds the plant, the controller and the start state of `scenario`. Writes no files.
-    pub fn new(scenario: &Scenario) -> Result<Simulation, SimError> {
+    pub fn new(scenario: &ScenarioSpec) -> Result<Simulation, SimError> {
         Self::build(scenario, None)
     }
 
@@ -343,7 +343,7 @@ impl Simulation {
     /// reason). The scenario's reference still defines the tracking error of the metrics. The
     /// summary names the controller `user` (kind `user`).
     pub fn with_controller(
-        scenario: &Scenario,
+        scenario: &ScenarioSpec,
         mut controller: Box<dyn JointController>,
     ) -> Result<Simulation, SimError> {
         controller.reset();
@@ -351,7 +351,7 @@ impl Simulation {
     }
 
     fn build(
-        scenario: &Scenario,
+        scenario: &ScenarioSpec,
         user: Option<Box<dyn JointController>>,
     ) -> Result<Simulation, SimError> {
         let built = build(scenario)?;
@@ -490,7 +490,7 @@ impl Simulation {
     }
 
     /// The scenario this simulation was built from.
-    pub fn scenario(&self) -> &Scenario {
+    pub fn scenario(&self) -> &ScenarioSpec {
         &self.scenario
     }
 
@@ -701,7 +701,7 @@ where
     P: Send,
 {
     fn new(
-        s: &Scenario,
+        s: &ScenarioSpec,
         built: Built,
         user: Option<Box<dyn JointController>>,
     ) -> Result<SimCore<P, D>, SimError> {
@@ -1392,7 +1392,7 @@ where
 pub const CONTACT_SLIP_EVENTS: usize = 10;
 
 fn make_plant<P: SimPose<D>, const D: usize>(
-    s: &Scenario,
+    s: &ScenarioSpec,
     built: &Built,
     disturbance: &Disturbance,
     start: &crate::setup::StartState<P>,
@@ -1519,7 +1519,7 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
         self.stop_reason.as_ref().and(self.events.last())
     }
 
-    fn summary(&self, s: &Scenario, built: &BuiltInfo) -> Summary {
+    fn summary(&self, s: &ScenarioSpec, built: &BuiltInfo) -> Summary {
         let sim = &s.simulation;
         let info = &self.ctl.info;
         let mut summary = Summary::blank();

@@ -4,7 +4,7 @@
 //! Two stages:
 //! - [`scenario_values`]: what the scenario files alone decide — finite numbers, signs, ranges, arm
 //!   names, and the lengths of object-coordinate vectors, which must agree among themselves (3
-//!   planar, 6 spatial). [`Scenario::load`] calls it after merging the includes.
+//!   planar, 6 spatial). coop-scenario's loader calls it after merging the includes and overrides.
 //! - [`against_model`]: what needs the loaded chains and object — `initial_joints` and `posture.q`
 //!   against each chain's joint count, object-coordinate vectors against the object's dimension, a
 //!   posture task on an arm that is not redundant. The setup step that `coop check` and `coop run`
@@ -21,7 +21,7 @@ use coop_system::{task_dimension, GraspKind, ObjectKind};
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::{ActuatorFaultKind, FaultSpec, TorqueLimit};
 use crate::integrator::IntegratorKind;
-use crate::scenario::{GraspKindSpec, PlantKind, Scenario, SimulationSpec};
+use crate::scenario::{GraspKindSpec, PlantKind, ScenarioSpec, SimulationSpec};
 use crate::ScenarioError;
 
 /// A rejected value: the dotted scenario key and why.
@@ -48,7 +48,7 @@ impl Invalid {
     }
 
     /// As the loader's error, for the scenario file `s`.
-    pub fn in_file(self, s: &Scenario) -> ScenarioError {
+    pub fn in_file(self, s: &ScenarioSpec) -> ScenarioError {
         ScenarioError::Invalid {
             file: s.path.clone(),
             key: self.key,
@@ -320,8 +320,8 @@ fn faults_in(
     Ok(())
 }
 
-/// What the scenario files alone decide (see the module docs). Called by [`Scenario::load`].
-pub fn scenario_values(s: &Scenario) -> Result<(), ScenarioError> {
+/// What the scenario files alone decide (see the module docs). Called by coop-scenario's loader.
+pub fn scenario_values(s: &ScenarioSpec) -> Result<(), ScenarioError> {
     values(s).map_err(|e| e.in_file(s))
 }
 
@@ -355,7 +355,7 @@ pub fn path_name(key: &str, name: &str) -> Result<(), Invalid> {
     }
 }
 
-fn values(s: &Scenario) -> Result<(), Invalid> {
+fn values(s: &ScenarioSpec) -> Result<(), Invalid> {
     path_name("name", &s.name)?;
     path_name("controller", &s.controller)?;
     arms(s)?;
@@ -372,7 +372,7 @@ fn values(s: &Scenario) -> Result<(), Invalid> {
 pub const MAX_DELAY_PERIODS: f64 = 1e4;
 
 /// `faults.delay` against the control period, and grasp slips against the plant.
-fn fault_timing(s: &Scenario) -> Result<(), Invalid> {
+fn fault_timing(s: &ScenarioSpec) -> Result<(), Invalid> {
     let dt = s.simulation.control_period;
     if let Some(delay) = s.faults.delay {
         let periods = delay / dt;
@@ -412,7 +412,11 @@ fn fault_timing(s: &Scenario) -> Result<(), Invalid> {
 /// The lengths of the object-space vectors (initial state, disturbance, faults) agree with each
 /// other, and with the object's dimension when `dim` knows it; fault arms and joints exist
 /// (joint indices checked against `dofs` when given).
-fn object_vectors(s: &Scenario, dofs: Option<&[usize]>, mut dim: ObjectDim) -> Result<(), Invalid> {
+fn object_vectors(
+    s: &ScenarioSpec,
+    dofs: Option<&[usize]>,
+    mut dim: ObjectDim,
+) -> Result<(), Invalid> {
     let o = &s.object;
     for (key, v) in [
         ("object.initial_pose", &o.initial_pose),
@@ -428,7 +432,7 @@ fn object_vectors(s: &Scenario, dofs: Option<&[usize]>, mut dim: ObjectDim) -> R
     faults_in(&s.faults, &names, dofs, &mut dim)
 }
 
-fn arms(s: &Scenario) -> Result<(), Invalid> {
+fn arms(s: &ScenarioSpec) -> Result<(), Invalid> {
     if s.arms.is_empty() {
         return Err(Invalid::new("arms", "at least one arm is needed"));
     }
@@ -466,7 +470,7 @@ fn arms(s: &Scenario) -> Result<(), Invalid> {
 /// An arm's contact keys: `friction` (required with `grasp_kind = "contact"`, finite > 0) and
 /// `torsional_friction` (finite ≥ 0; > 0 is not modelled by the plant), both only on a contact
 /// grasp, which needs the constrained plant.
-fn contact_keys(s: &Scenario, a: &crate::scenario::ArmSpec) -> Result<(), Invalid> {
+fn contact_keys(s: &ScenarioSpec, a: &crate::scenario::ArmSpec) -> Result<(), Invalid> {
     let key = |k: &str| format!("arms.{}.{k}", a.name);
     let contact = a.grasp_kind == GraspKindSpec::Contact;
     if !contact {
@@ -524,7 +528,7 @@ fn contact_keys(s: &Scenario, a: &crate::scenario::ArmSpec) -> Result<(), Invali
     Ok(())
 }
 
-fn simulation(s: &Scenario) -> Result<(), Invalid> {
+fn simulation(s: &ScenarioSpec) -> Result<(), Invalid> {
     let sim = &s.simulation;
     for (k, v) in [
         ("simulation.duration", sim.duration),
@@ -616,7 +620,7 @@ fn simulation(s: &Scenario) -> Result<(), Invalid> {
     Ok(())
 }
 
-fn mismatch(s: &Scenario) -> Result<(), Invalid> {
+fn mismatch(s: &ScenarioSpec) -> Result<(), Invalid> {
     let m = &s.mismatch;
     for (k, v) in [
         ("mismatch.object_mass_scale", m.object_mass_scale),
@@ -641,14 +645,14 @@ fn mismatch(s: &Scenario) -> Result<(), Invalid> {
 /// What needs the built model (see the module docs): `dofs[i]` is arm i's joint count, `object`
 /// the object's kind. Called by the setup step that `coop check` and `coop run` share.
 pub fn against_model(
-    s: &Scenario,
+    s: &ScenarioSpec,
     dofs: &[usize],
     object: ObjectKind,
 ) -> Result<(), ScenarioError> {
     model_values(s, dofs, object).map_err(|e| e.in_file(s))
 }
 
-fn model_values(s: &Scenario, dofs: &[usize], object: ObjectKind) -> Result<(), Invalid> {
+fn model_values(s: &ScenarioSpec, dofs: &[usize], object: ObjectKind) -> Result<(), Invalid> {
     let d = match object {
         ObjectKind::Planar => 3,
         ObjectKind::Spatial => 6,

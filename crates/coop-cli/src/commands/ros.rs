@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use clap::{Args, ValueEnum};
 use coop_ros::{NodeOptions, NodeReport, SafeCommand, TorqueLimits, Trigger};
-use coop_sim::Scenario;
+use coop_scenario::Scenario;
 
 use crate::error::CliError;
 use crate::output::print;

@@ -29,7 +29,7 @@ pub struct Robot {
 }
 
 impl Robot {
-    pub fn new(s: &coop_sim::Scenario, domain: u16, drop_joint: Option<&str>) -> Robot {
+    pub fn new(s: &coop_scenario::Scenario, domain: u16, drop_joint: Option<&str>) -> Robot {
         let built = coop_sim::setup::build(s).unwrap();
         let dp = dds::loopback_participant(domain).unwrap();
         let qos = dds::ros_default_qos(10);
@@ -123,7 +123,7 @@ impl Robot {
 /// Lockstep: `steps` steps of the scenario's own simulation (its plant, its controller), each
 /// published and then held until every arm's command for it came back. Returns the commands.
 pub fn lockstep(
-    s: coop_sim::Scenario,
+    s: coop_scenario::Scenario,
     domain: u16,
     steps: usize,
     stop: Arc<AtomicBool>,
@@ -162,7 +162,7 @@ pub fn lockstep(
 /// Free-running: publishes the simulation's state once per control period (stepping the
 /// simulation with its own controller) until `stop`.
 pub fn free_running(
-    s: coop_sim::Scenario,
+    s: coop_scenario::Scenario,
     domain: u16,
     stop: Arc<AtomicBool>,
     drop_joint: Option<String>,

@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use coop_runs::{run_scenario, RunOptions, RunOutcome};
-use coop_sim::{Scenario, SimError};
+use coop_scenario::Scenario;
+use coop_sim::SimError;
 
 /// The example directory.
 pub fn example_dir() -> PathBuf {

@@ -22,7 +22,7 @@ use crate::faults::FaultState;
 use crate::metrics::{Accumulator, Event, EventKind};
 use crate::plant::PlantState;
 use crate::pose::SimPose;
-use crate::scenario::Scenario;
+use crate::scenario::ScenarioSpec;
 use crate::SimError;
 
 /// The format of [`SimState`] (a state of another format is refused).
@@ -97,7 +97,7 @@ impl SimState {
 /// the file paths and the logging; of the controllers, the selected one): FNV-1a of its text,
 /// hashed as it is written (no text is kept, so the count of allocations of a run does not depend
 /// on the scenario's values).
-pub(super) fn fingerprint(s: &Scenario) -> String {
+pub(super) fn fingerprint(s: &ScenarioSpec) -> String {
     use std::fmt::Write;
     let mut h = Fnv1a(0xCBF2_9CE4_8422_2325);
     // Writing into the hasher cannot fail.

@@ -16,11 +16,12 @@ use std::path::Path;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
-use super::{
-    resolve, ArmSpec, ControllerEntry, LoggingSpecFile, ObjectSpec, RawSection, ScenarioFile,
-    SimulationSpecFile,
+use coop_sim::scenario::{ArmSpec, ObjectSpec};
+use coop_sim::ScenarioError;
+
+use crate::file::{
+    resolve, ControllerToml, LoggingSpecFile, RawToml, Relocation, ScenarioFile, SimulationSpecFile,
 };
-use crate::ScenarioError;
 
 /// One override: a dotted key, the value it gets, and where it was given (for error messages).
 #[derive(Debug, Clone, PartialEq)]
@@ -69,7 +70,7 @@ impl Override {
     }
 
     /// `simulation.max_plant_steps` without limit: the CLI's `--allow-long`, for a run meant to
-    /// exceed [`crate::validate::MAX_PLANT_STEPS`].
+    /// exceed [`coop_sim::validate::MAX_PLANT_STEPS`].
     pub fn allow_long() -> Override {
         Override::new(
             "simulation.max_plant_steps",
@@ -150,7 +151,7 @@ fn parse_value(text: &str) -> Option<toml::Value> {
 }
 
 /// The merged scenario file that overrides apply to (borrowed from `Scenario::load_with`).
-pub(super) struct Merged<'a> {
+pub(crate) struct Merged<'a> {
     /// The top scenario file (relative paths in override values are resolved against it).
     pub top: &'a Path,
     /// Sections that replace as a whole in files, and the top-level scalars.
@@ -160,18 +161,18 @@ pub(super) struct Merged<'a> {
     /// `[logging]`.
     pub logging: &'a mut LoggingSpecFile,
     /// `[controllers.NAME]`.
-    pub controllers: &'a mut BTreeMap<String, ControllerEntry>,
+    pub controllers: &'a mut BTreeMap<String, ControllerToml>,
     /// `[reference]`.
-    pub reference: &'a mut Option<RawSection>,
-    /// Where the input files were moved ([`super::Relocation`]).
-    pub relocate: Option<&'a super::Relocation>,
+    pub reference: &'a mut Option<RawToml>,
+    /// Where the input files were moved ([`Relocation`]).
+    pub relocate: Option<&'a Relocation>,
 }
 
 /// Applies `sets` in order. A key with more than [`Override::MAX_KEY_PARTS`] parts or a value
 /// nested more than [`Override::MAX_VALUE_DEPTH`] deep is refused before it is applied; a
 /// controller entry that only overrides name (`controllers.ctcc.kp`, a typo) and that gets no
 /// `kind` is refused naming that override.
-pub(super) fn apply(merged: &mut Merged, sets: &[Override]) -> Result<(), ScenarioError> {
+pub(crate) fn apply(merged: &mut Merged, sets: &[Override]) -> Result<(), ScenarioError> {
     let existing: Vec<String> = merged.controllers.keys().cloned().collect();
     for o in sets {
         let err = |message| ScenarioError::Override {
@@ -252,7 +253,7 @@ fn apply_one(m: &mut Merged, o: &Override) -> Result<(), String> {
         "simulation" => set_typed(Some(&*m.simulation), rest, value).map(|v| *m.simulation = v),
         "logging" => set_typed(Some(&*m.logging), rest, value).map(|v| *m.logging = v),
         "reference" => {
-            let r = m.reference.get_or_insert_with(|| RawSection {
+            let r = m.reference.get_or_insert_with(|| RawToml {
                 table: toml::Table::new(),
                 file: m.top.to_path_buf(),
                 line: 1,
@@ -290,7 +291,7 @@ fn set_controller(m: &mut Merged, rest: &[&str], value: toml::Value) -> Result<(
     let entry = m
         .controllers
         .entry(name.to_string())
-        .or_insert_with(|| ControllerEntry {
+        .or_insert_with(|| ControllerToml {
             name: name.to_string(),
             kind: String::new(),
             params: toml::Table::new(),
@@ -318,8 +319,12 @@ fn set_controller(m: &mut Merged, rest: &[&str], value: toml::Value) -> Result<(
     if entry.kind.is_empty() {
         return Ok(()); // reported as a missing `kind` once everything is applied
     }
-    crate::controllers::check_params(entry).map_err(|e| match e {
-        crate::SimError::Scenario(ScenarioError::Toml { message, .. }) => message,
+    let entry = entry.data().map_err(|e| match e {
+        ScenarioError::Invalid { message, .. } => message,
+        other => other.to_string(),
+    })?;
+    coop_sim::controllers::check_params(&entry).map_err(|e| match e {
+        coop_sim::SimError::Scenario(ScenarioError::Toml { message, .. }) => message,
         other => other.to_string(),
     })
 }
