@@ -10,8 +10,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use coop_sim::scenario::{LoadRecord, LoggingSpec, ScenarioSpec, SimulationSpec};
+use coop_sim::scenario::{LoadRecord, LoggingSpec, ObjectReader, ScenarioSpec, SimulationSpec};
 use coop_sim::ScenarioError;
+use coop_system::Object;
 
 use crate::file::{
     line_col, resolve, toml_error, ControllerToml, Includes, LoggingSpecFile, RawToml, Relocation,
@@ -261,6 +262,7 @@ pub(crate) fn load_with(path: &Path, options: &LoadOptions) -> Result<ScenarioSp
         description: m.description.clone(),
         gravity,
         object,
+        object_reader: ObjectReader::new(|p: &Path| Object::from_toml_file(p)),
         arms,
         reference,
         controller,

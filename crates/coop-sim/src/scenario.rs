@@ -5,6 +5,9 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use coop_system::{Object, SystemError};
 
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +15,35 @@ use crate::distribution::DistributionSpec;
 use crate::disturbance::DisturbanceSpec;
 use crate::faults::FaultSpec;
 use crate::integrator::IntegratorKind;
+
+/// Reads an object file into an [`Object`] when a run is set up ([`crate::setup::objects`]): the
+/// simulation takes objects without knowing their file format; coop-scenario's loader gives the
+/// TOML reader (coop-system's `Object::from_toml_file`).
+#[derive(Clone)]
+pub struct ObjectReader(Arc<ReadObject>);
+
+/// What an [`ObjectReader`] calls.
+type ReadObject = dyn Fn(&Path) -> Result<Object, SystemError> + Send + Sync;
+
+impl ObjectReader {
+    /// A reader from a function.
+    pub fn new(
+        read: impl Fn(&Path) -> Result<Object, SystemError> + Send + Sync + 'static,
+    ) -> Self {
+        ObjectReader(Arc::new(read))
+    }
+
+    /// The object of the file at `path`.
+    pub fn read(&self, path: &Path) -> Result<Object, SystemError> {
+        (self.0)(path)
+    }
+}
+
+impl std::fmt::Debug for ObjectReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ObjectReader")
+    }
+}
 
 /// The keys of a section decoded later by another crate's serde types ([`RawSection`],
 /// [`ControllerEntry`]).
@@ -299,6 +331,8 @@ pub struct ScenarioSpec {
     pub gravity: [f64; 3],
     /// Object.
     pub object: ObjectSpec,
+    /// Reads `object.file` when the run is set up.
+    pub object_reader: ObjectReader,
     /// Arms.
     pub arms: Vec<ArmSpec>,
     /// `[reference]`: a coop-control trajectory config (planar `kind = "circle" | "sinusoid" |

@@ -202,8 +202,10 @@ pub fn arm_chains(s: &ScenarioSpec, a: &ArmSpec) -> Result<ArmChains, SimError> 
 /// `mismatch.object_mass_scale` and `object_inertia_scale`.
 pub fn objects(s: &ScenarioSpec) -> Result<(Object, Object), SimError> {
     let context = || format!("object file `{}`", s.object.file.display());
-    let mut nominal =
-        Object::from_toml_file(&s.object.file).map_err(|source| SimError::System {
+    let mut nominal = s
+        .object_reader
+        .read(&s.object.file)
+        .map_err(|source| SimError::System {
             context: context(),
             source,
         })?;

@@ -213,6 +213,7 @@ impl Object {
     }
 
     /// Reads an object description from a TOML file (format: docs/system.md).
+    #[cfg(feature = "toml")]
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Object, SystemError> {
         let path = path.as_ref();
         let text = coop_dynamics::read_text(path).map_err(|source| SystemError::ObjectFileIo {
@@ -223,10 +224,25 @@ impl Object {
     }
 
     /// Reads an object description from TOML text.
+    #[cfg(feature = "toml")]
     pub fn from_toml_str(text: &str) -> Result<Object, SystemError> {
         Object::from_toml_str_at(text, Path::new("<string>"))
     }
 
+    /// Reads an object description from any serde data in the object file format (docs/system.md);
+    /// `path` names the source in errors. [`Object::from_toml_file`] is this over TOML.
+    pub fn from_deserializer<'de, D: serde::Deserializer<'de>>(
+        data: D,
+        path: &Path,
+    ) -> Result<Object, SystemError> {
+        let file = ObjectFile::deserialize(data).map_err(|e| SystemError::ObjectFileParse {
+            path: PathBuf::from(path),
+            message: e.to_string(),
+        })?;
+        file.into_object()
+    }
+
+    #[cfg(feature = "toml")]
     fn from_toml_str_at(text: &str, path: &Path) -> Result<Object, SystemError> {
         let file: ObjectFile = toml::from_str(text).map_err(|e| SystemError::ObjectFileParse {
             path: PathBuf::from(path),
