@@ -14,7 +14,7 @@ use std::sync::{Arc, OnceLock, RwLock};
 
 use coop_control::{
     Alpha1Derivative, BacksteppingGains, ComputedTorque, Controller, FiniteTimeBackstepping,
-    Ftismc, FtismcGains, ObserverConfig, PdGains, PdGravity,
+    Ftismc, FtismcGains, ObserverConfig, PdGains, PdGravity, PoseSpace,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -22,7 +22,6 @@ use serde_json::Value;
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::pose::SimPose;
 use crate::scenario::{ControllerEntry, Table};
 use crate::{ScenarioError, SimError};
 
@@ -285,11 +284,40 @@ pub fn check_params(entry: &ControllerEntry) -> Result<(), SimError> {
 }
 
 /// Builds the controller of `entry` for configuration space `P`, with its kind's constructor.
-pub fn build_controller<P: SimPose<D>, const D: usize>(
+pub fn build_controller<P: Construct<D>, const D: usize>(
     entry: &ControllerEntry,
 ) -> Result<Built<P, D>, SimError> {
     let kind = lookup(entry)?;
     P::construct(&kind, entry)
+}
+
+/// A configuration space a controller kind has a constructor for: planar (`Vector3<f64>`, D = 3)
+/// or spatial (`Isometry3<f64>`, D = 6); every `SimPose` is one.
+pub trait Construct<const D: usize>: PoseSpace<D> + Sized {
+    /// Builds a controller of `kind` for this configuration space (its planar or spatial
+    /// constructor).
+    fn construct(
+        kind: &ControllerKind,
+        entry: &ControllerEntry,
+    ) -> Result<Built<Self, D>, SimError>;
+}
+
+impl Construct<3> for Vector3<f64> {
+    fn construct(
+        kind: &ControllerKind,
+        entry: &ControllerEntry,
+    ) -> Result<Built<Self, 3>, SimError> {
+        (kind.planar)(entry)
+    }
+}
+
+impl Construct<6> for Isometry3<f64> {
+    fn construct(
+        kind: &ControllerKind,
+        entry: &ControllerEntry,
+    ) -> Result<Built<Self, 6>, SimError> {
+        (kind.spatial)(entry)
+    }
 }
 
 fn info(
@@ -316,7 +344,9 @@ fn json(v: &dyn erased::Json) -> serde_json::Value {
 }
 
 /// `kind = "ftismc"`: FtismcGains with the `paper` / `tuned` presets.
-fn ftismc<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
+fn ftismc<P: PoseSpace<D>, const D: usize>(
+    entry: &ControllerEntry,
+) -> Result<Built<P, D>, SimError> {
     let g: FtismcGains = resolve(entry, &ftismc_presets())?;
     let observer = match g.observer {
         ObserverConfig::Ftdo(_) => Some("ftdo"),
@@ -328,7 +358,7 @@ fn ftismc<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Buil
 }
 
 /// `kind = "backstepping"`: the nominal finite-time backstepping law alone.
-fn backstepping<P: SimPose<D>, const D: usize>(
+fn backstepping<P: PoseSpace<D>, const D: usize>(
     entry: &ControllerEntry,
 ) -> Result<Built<P, D>, SimError> {
     let g: Bs = resolve(entry, &bs_presets())?;
@@ -338,14 +368,14 @@ fn backstepping<P: SimPose<D>, const D: usize>(
 }
 
 /// `kind = "ctc"`: computed torque in object space (PdGains).
-fn ctc<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
+fn ctc<P: PoseSpace<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
     let g: PdGains = resolve(entry, &[("paper", PdGains::default())])?;
     let c = ComputedTorque::<D>::new(g).map_err(gain_err(entry))?;
     Ok((Box::new(c), info(entry, None, false, json(&g))))
 }
 
 /// `kind = "pd_g"`: PD plus gravity compensation (PdGains).
-fn pd_g<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
+fn pd_g<P: PoseSpace<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
     let g: PdGains = resolve(entry, &[("paper", PdGains::default())])?;
     let c = PdGravity::<D>::new(g).map_err(gain_err(entry))?;
     Ok((Box::new(c), info(entry, None, false, json(&g))))

@@ -12,8 +12,8 @@ use coop_system::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::check::Invalid;
 use crate::faults::TorqueLimit;
-use crate::validate::Invalid;
 
 /// `kind` of `[distribution]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::{finite, finite_non_negative, Invalid, ObjectDim};
 use crate::rng;
 use crate::SimError;
 
@@ -79,7 +80,8 @@ pub struct Disturbance {
 impl Disturbance {
     /// Builds the evaluator from its config for an object with `d` coordinates.
     pub fn new(spec: &DisturbanceSpec, d: usize) -> Result<Disturbance, SimError> {
-        crate::validate::disturbance(spec, Some(d)).map_err(|e| SimError::Config(e.to_string()))?;
+        check_in(spec, &mut ObjectDim::new(Some(d)))
+            .map_err(|e| SimError::Config(e.to_string()))?;
         let constant = spec.constant.clone().unwrap_or_else(|| vec![0.0; d]);
         let sinusoids = spec
             .sinusoids
@@ -148,6 +150,39 @@ impl Disturbance {
             }
         }
     }
+}
+
+/// The checks of [`crate::validate::disturbance`], with the object dimension shared with the
+/// scenario's other object-coordinate vectors.
+pub(crate) fn check_in(spec: &DisturbanceSpec, dim: &mut ObjectDim) -> Result<(), Invalid> {
+    if let Some(c) = &spec.constant {
+        dim.check("disturbance.constant", c)?;
+    }
+    for (k, s) in spec.sinusoids.iter().enumerate() {
+        dim.check(
+            &format!("disturbance.sinusoids[{k}].amplitude"),
+            &s.amplitude,
+        )?;
+        finite(&format!("disturbance.sinusoids[{k}].omega"), &[s.omega])?;
+        if let Some(p) = &s.phase {
+            dim.check(&format!("disturbance.sinusoids[{k}].phase"), p)?;
+        }
+    }
+    for (k, s) in spec.steps.iter().enumerate() {
+        dim.check(&format!("disturbance.steps[{k}].value"), &s.value)?;
+        finite(&format!("disturbance.steps[{k}].time"), &[s.time])?;
+    }
+    if let Some(n) = &spec.noise {
+        dim.check("disturbance.noise.std", &n.std)?;
+        finite_non_negative("disturbance.noise.std", &n.std)?;
+        if !(n.sample_rate.is_finite() && n.sample_rate > 0.0) {
+            return Err(Invalid::new(
+                "disturbance.noise.sample_rate",
+                format!("must be a finite number > 0 (Hz), got {}", n.sample_rate),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

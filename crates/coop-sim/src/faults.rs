@@ -10,6 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::{finite, finite_non_negative, Invalid, ObjectDim};
 use crate::rng;
 use crate::SimError;
 
@@ -174,7 +175,7 @@ impl Faults {
         urdf_effort: &[Vec<Option<f64>>],
         d: usize,
     ) -> Result<Faults, SimError> {
-        crate::validate::faults(spec, arm_names, Some(dofs), Some(d))
+        check_in(spec, arm_names, Some(dofs), &mut ObjectDim::new(Some(d)))
             .map_err(|e| SimError::Config(e.to_string()))?;
         let faults = spec
             .actuator
@@ -402,6 +403,112 @@ impl MeasurementDelay {
         }
         seen
     }
+}
+
+/// The checks of [`crate::validate::faults`], with the object dimension shared with the
+/// scenario's other object-coordinate vectors.
+pub(crate) fn check_in(
+    spec: &FaultSpec,
+    arm_names: &[String],
+    dofs: Option<&[usize]>,
+    dim: &mut ObjectDim,
+) -> Result<(), Invalid> {
+    for (k, f) in spec.actuator.iter().enumerate() {
+        let key = |field: &str| format!("faults.actuator[{k}].{field}");
+        let arm = arm_names.iter().position(|n| *n == f.arm).ok_or_else(|| {
+            Invalid::new(
+                key("arm"),
+                format!(
+                    "\"{}\" names no arm (arms: {})",
+                    f.arm,
+                    arm_names.join(", ")
+                ),
+            )
+        })?;
+        if let Some(n) = dofs.map(|d| d[arm]) {
+            if f.joint >= n {
+                return Err(Invalid::new(
+                    key("joint"),
+                    format!(
+                        "is {} but arm \"{}\" has {n} joints (0-based index)",
+                        f.joint, f.arm
+                    ),
+                ));
+            }
+        }
+        finite(&key("from"), &[f.from])?;
+        if f.kind == ActuatorFaultKind::Effectiveness {
+            let r = f.effectiveness.ok_or_else(|| {
+                Invalid::new(
+                    key("effectiveness"),
+                    "kind = \"effectiveness\" needs `effectiveness`",
+                )
+            })?;
+            if !(0.0..=1.0).contains(&r) {
+                return Err(Invalid::new(
+                    key("effectiveness"),
+                    format!("{r} is outside [0, 1]"),
+                ));
+            }
+        }
+    }
+    match &spec.torque_limit {
+        Some(TorqueLimit::Uniform(v)) if !(v.is_finite() && *v > 0.0) => {
+            return Err(Invalid::new(
+                "faults.torque_limit",
+                format!("{v} must be a finite number > 0"),
+            ))
+        }
+        Some(TorqueLimit::Named(s)) if s != "urdf" => {
+            return Err(Invalid::new(
+                "faults.torque_limit",
+                format!("\"{s}\": expected a number or \"urdf\""),
+            ))
+        }
+        _ => {}
+    }
+    if let Some(n) = &spec.joint_noise {
+        for (key, v) in [
+            ("faults.joint_noise.position_std", n.position_std),
+            ("faults.joint_noise.velocity_std", n.velocity_std),
+        ] {
+            finite_non_negative(key, &[v])?;
+        }
+    }
+    for (k, g) in spec.grasp_slip.iter().enumerate() {
+        let key = |field: &str| format!("faults.grasp_slip[{k}].{field}");
+        if !arm_names.contains(&g.arm) {
+            return Err(Invalid::new(
+                key("arm"),
+                format!(
+                    "\"{}\" names no arm (arms: {})",
+                    g.arm,
+                    arm_names.join(", ")
+                ),
+            ));
+        }
+        finite(&key("from"), &[g.from])?;
+        if g.offset.len() != 3 {
+            return Err(Invalid::new(
+                key("offset"),
+                format!(
+                    "has {} values; expected 3 (x, y, z in the object frame, m)",
+                    g.offset.len()
+                ),
+            ));
+        }
+        finite(&key("offset"), &g.offset)?;
+    }
+    if let Some(n) = &spec.sensor_noise {
+        for (key, v) in [
+            ("faults.sensor_noise.position_std", &n.position_std),
+            ("faults.sensor_noise.velocity_std", &n.velocity_std),
+        ] {
+            dim.check(key, v)?;
+            finite_non_negative(key, v)?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

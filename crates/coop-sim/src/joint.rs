@@ -73,28 +73,3 @@ pub trait JointController: Send {
 /// The error of the default [`JointController::save_state`] and `load_state`.
 pub const NO_STATE: &str =
     "the controller does not implement JointController::save_state / load_state";
-
-impl JointController for crate::CooperativeController {
-    /// coop's controller with the measured object state ([`Self::step_with_object`]).
-    fn step(
-        &mut self,
-        m: &Measurement<'_>,
-        tau: &mut [f64],
-    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-        let out = self.step_with_object(m.t, m.q, m.qd, m.object_pose, m.object_velocity)?;
-        if out.len() != tau.len() {
-            return Err(format!(
-                "the controller's scenario has {} joints, the simulation {}",
-                out.len(),
-                tau.len()
-            )
-            .into());
-        }
-        tau.copy_from_slice(out);
-        Ok(())
-    }
-
-    fn reset(&mut self) {
-        crate::CooperativeController::reset(self);
-    }
-}

@@ -21,6 +21,7 @@
 // Numerical kernels index several equally long buffers in one loop; iterator chains hide that.
 #![allow(clippy::needless_range_loop)]
 
+mod check;
 pub mod controllers;
 pub mod cooperative;
 pub mod distribution;

@@ -17,7 +17,9 @@ use crate::{ScenarioError, SimError};
 
 /// A configuration space the simulator can run: planar (`Vector3<f64>`, D = 3) or spatial
 /// (`Isometry3<f64>`, D = 6).
-pub trait SimPose<const D: usize>: coop_control::PoseSpace<D> + Copy + 'static {
+pub trait SimPose<const D: usize>:
+    coop_control::PoseSpace<D> + crate::controllers::Construct<D> + Copy + 'static
+{
     /// Length of the flat pose.
     const FLAT: usize;
     /// Number of position coordinates (2 planar, 3 spatial), the first entries of an error vector.
@@ -43,12 +45,6 @@ pub trait SimPose<const D: usize>: coop_control::PoseSpace<D> + Copy + 'static {
     /// The pose moved by a small error `e` (planar: added; spatial: translation added, rotation
     /// `exp(e_rot) R`).
     fn perturbed(&self, e: &[f64]) -> Self;
-    /// Builds a controller of `kind` for this configuration space (its planar or spatial
-    /// constructor).
-    fn construct(
-        kind: &crate::controllers::ControllerKind,
-        entry: &crate::scenario::ControllerEntry,
-    ) -> Result<crate::controllers::Built<Self, D>, SimError>;
 }
 
 fn decode<T: serde::de::DeserializeOwned>(raw: &RawSection, what: &str) -> Result<T, SimError> {
@@ -122,12 +118,6 @@ impl SimPose<3> for Vector3<f64> {
     fn perturbed(&self, e: &[f64]) -> Self {
         self + Vector3::new(e[0], e[1], e[2])
     }
-    fn construct(
-        kind: &crate::controllers::ControllerKind,
-        entry: &crate::scenario::ControllerEntry,
-    ) -> Result<crate::controllers::Built<Self, 3>, SimError> {
-        (kind.planar)(entry)
-    }
 }
 
 impl SimPose<6> for Isometry3<f64> {
@@ -191,12 +181,6 @@ impl SimPose<6> for Isometry3<f64> {
         out.rotation =
             UnitQuaternion::from_scaled_axis(Vector3::new(e[3], e[4], e[5])) * self.rotation;
         out
-    }
-    fn construct(
-        kind: &crate::controllers::ControllerKind,
-        entry: &crate::scenario::ControllerEntry,
-    ) -> Result<crate::controllers::Built<Self, 6>, SimError> {
-        (kind.spatial)(entry)
     }
 }
 

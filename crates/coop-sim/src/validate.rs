@@ -14,39 +14,18 @@
 //! counts as options: the loader passes what the file decides, [`crate::disturbance::Disturbance`]
 //! and [`crate::faults::Faults`] pass the full model.
 
-use std::fmt;
-
 use coop_system::{task_dimension, GraspKind, ObjectKind};
 
+use crate::check::{finite, ObjectDim};
 use crate::disturbance::DisturbanceSpec;
-use crate::faults::{ActuatorFaultKind, FaultSpec, TorqueLimit};
+use crate::faults::FaultSpec;
 use crate::integrator::IntegratorKind;
 use crate::scenario::{GraspKindSpec, PlantKind, ScenarioSpec, SimulationSpec};
 use crate::ScenarioError;
 
-/// A rejected value: the dotted scenario key and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Invalid {
-    /// Dotted key, e.g. `disturbance.noise.std` or `arms.left.initial_joints`.
-    pub key: String,
-    /// What is wrong with its value.
-    pub message: String,
-}
-
-impl fmt::Display for Invalid {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "`{}`: {}", self.key, self.message)
-    }
-}
+pub use crate::check::Invalid;
 
 impl Invalid {
-    fn new(key: impl Into<String>, message: impl Into<String>) -> Invalid {
-        Invalid {
-            key: key.into(),
-            message: message.into(),
-        }
-    }
-
     /// As the loader's error, for the scenario file `s`.
     pub fn in_file(self, s: &ScenarioSpec) -> ScenarioError {
         ScenarioError::Invalid {
@@ -107,100 +86,11 @@ pub fn log_rate(rate: f64) -> Result<(), String> {
     }
 }
 
-/// Every entry finite.
-fn finite(key: &str, v: &[f64]) -> Result<(), Invalid> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(Invalid::new(
-            key,
-            format!("entry {i} is not finite ({})", v[i]),
-        )),
-        None => Ok(()),
-    }
-}
-
-/// Every entry finite and ≥ 0 (standard deviations).
-fn finite_non_negative(key: &str, v: &[f64]) -> Result<(), Invalid> {
-    finite(key, v)?;
-    match v.iter().position(|x| *x < 0.0) {
-        Some(i) => Err(Invalid::new(
-            key,
-            format!(
-                "entry {i} is negative ({}); a standard deviation is >= 0",
-                v[i]
-            ),
-        )),
-        None => Ok(()),
-    }
-}
-
-/// The object dimension the vectors in object coordinates must have: known (the object is
-/// loaded), or not yet (at load: each vector is then 3 (planar) or 6 (spatial) long, and vectors
-/// that disagree are left to the check with the object loaded, which blames the one that does
-/// not fit the object instead of whichever came second).
-struct ObjectDim {
-    known: Option<usize>,
-}
-
-impl ObjectDim {
-    fn new(known: Option<usize>) -> ObjectDim {
-        ObjectDim { known }
-    }
-
-    fn check(&mut self, key: &str, v: &[f64]) -> Result<(), Invalid> {
-        let n = v.len();
-        if let Some(d) = self.known {
-            if n != d {
-                return Err(Invalid::new(
-                    key,
-                    format!("has {n} components, the object has d = {d}"),
-                ));
-            }
-        } else if n != 3 && n != 6 {
-            return Err(Invalid::new(
-                key,
-                format!("has {n} components; object coordinates have 3 (planar) or 6 (spatial)"),
-            ));
-        }
-        finite(key, v)
-    }
-}
-
 /// `[disturbance]`: every vector finite with the object's dimension (`d`, or agreeing among
 /// themselves when `d` is not known yet), frequencies and step times finite, noise standard
 /// deviations ≥ 0, noise sample rate > 0.
 pub fn disturbance(spec: &DisturbanceSpec, d: Option<usize>) -> Result<(), Invalid> {
-    disturbance_in(spec, &mut ObjectDim::new(d))
-}
-
-fn disturbance_in(spec: &DisturbanceSpec, dim: &mut ObjectDim) -> Result<(), Invalid> {
-    if let Some(c) = &spec.constant {
-        dim.check("disturbance.constant", c)?;
-    }
-    for (k, s) in spec.sinusoids.iter().enumerate() {
-        dim.check(
-            &format!("disturbance.sinusoids[{k}].amplitude"),
-            &s.amplitude,
-        )?;
-        finite(&format!("disturbance.sinusoids[{k}].omega"), &[s.omega])?;
-        if let Some(p) = &s.phase {
-            dim.check(&format!("disturbance.sinusoids[{k}].phase"), p)?;
-        }
-    }
-    for (k, s) in spec.steps.iter().enumerate() {
-        dim.check(&format!("disturbance.steps[{k}].value"), &s.value)?;
-        finite(&format!("disturbance.steps[{k}].time"), &[s.time])?;
-    }
-    if let Some(n) = &spec.noise {
-        dim.check("disturbance.noise.std", &n.std)?;
-        finite_non_negative("disturbance.noise.std", &n.std)?;
-        if !(n.sample_rate.is_finite() && n.sample_rate > 0.0) {
-            return Err(Invalid::new(
-                "disturbance.noise.sample_rate",
-                format!("must be a finite number > 0 (Hz), got {}", n.sample_rate),
-            ));
-        }
-    }
-    Ok(())
+    crate::disturbance::check_in(spec, &mut ObjectDim::new(d))
 }
 
 /// `[faults]`: actuator faults name an arm of `arm_names` (and, with `dofs`, a joint it has), start
@@ -213,111 +103,7 @@ pub fn faults(
     dofs: Option<&[usize]>,
     d: Option<usize>,
 ) -> Result<(), Invalid> {
-    faults_in(spec, arm_names, dofs, &mut ObjectDim::new(d))
-}
-
-fn faults_in(
-    spec: &FaultSpec,
-    arm_names: &[String],
-    dofs: Option<&[usize]>,
-    dim: &mut ObjectDim,
-) -> Result<(), Invalid> {
-    for (k, f) in spec.actuator.iter().enumerate() {
-        let key = |field: &str| format!("faults.actuator[{k}].{field}");
-        let arm = arm_names.iter().position(|n| *n == f.arm).ok_or_else(|| {
-            Invalid::new(
-                key("arm"),
-                format!(
-                    "\"{}\" names no arm (arms: {})",
-                    f.arm,
-                    arm_names.join(", ")
-                ),
-            )
-        })?;
-        if let Some(n) = dofs.map(|d| d[arm]) {
-            if f.joint >= n {
-                return Err(Invalid::new(
-                    key("joint"),
-                    format!(
-                        "is {} but arm \"{}\" has {n} joints (0-based index)",
-                        f.joint, f.arm
-                    ),
-                ));
-            }
-        }
-        finite(&key("from"), &[f.from])?;
-        if f.kind == ActuatorFaultKind::Effectiveness {
-            let r = f.effectiveness.ok_or_else(|| {
-                Invalid::new(
-                    key("effectiveness"),
-                    "kind = \"effectiveness\" needs `effectiveness`",
-                )
-            })?;
-            if !(0.0..=1.0).contains(&r) {
-                return Err(Invalid::new(
-                    key("effectiveness"),
-                    format!("{r} is outside [0, 1]"),
-                ));
-            }
-        }
-    }
-    match &spec.torque_limit {
-        Some(TorqueLimit::Uniform(v)) if !(v.is_finite() && *v > 0.0) => {
-            return Err(Invalid::new(
-                "faults.torque_limit",
-                format!("{v} must be a finite number > 0"),
-            ))
-        }
-        Some(TorqueLimit::Named(s)) if s != "urdf" => {
-            return Err(Invalid::new(
-                "faults.torque_limit",
-                format!("\"{s}\": expected a number or \"urdf\""),
-            ))
-        }
-        _ => {}
-    }
-    if let Some(n) = &spec.joint_noise {
-        for (key, v) in [
-            ("faults.joint_noise.position_std", n.position_std),
-            ("faults.joint_noise.velocity_std", n.velocity_std),
-        ] {
-            finite_non_negative(key, &[v])?;
-        }
-    }
-    for (k, g) in spec.grasp_slip.iter().enumerate() {
-        let key = |field: &str| format!("faults.grasp_slip[{k}].{field}");
-        if !arm_names.contains(&g.arm) {
-            return Err(Invalid::new(
-                key("arm"),
-                format!(
-                    "\"{}\" names no arm (arms: {})",
-                    g.arm,
-                    arm_names.join(", ")
-                ),
-            ));
-        }
-        finite(&key("from"), &[g.from])?;
-        if g.offset.len() != 3 {
-            return Err(Invalid::new(
-                key("offset"),
-                format!(
-                    "has {} values; expected 3 (x, y, z in the object frame, m)",
-                    g.offset.len()
-                ),
-            ));
-        }
-        finite(&key("offset"), &g.offset)?;
-    }
-    if let Some(n) = &spec.sensor_noise {
-        for (key, v) in [
-            ("faults.sensor_noise.position_std", &n.position_std),
-            ("faults.sensor_noise.velocity_std", &n.velocity_std),
-        ] {
-            dim.check(key, v)?;
-            finite_non_negative(key, v)?;
-        }
-    }
-    Ok(())
+    crate::faults::check_in(spec, arm_names, dofs, &mut ObjectDim::new(d))
 }
 
 /// What the scenario files alone decide (see the module docs). Called by coop-scenario's loader.
@@ -427,9 +213,9 @@ fn object_vectors(
             dim.check(key, v)?;
         }
     }
-    disturbance_in(&s.disturbance, &mut dim)?;
+    crate::disturbance::check_in(&s.disturbance, &mut dim)?;
     let names: Vec<String> = s.arms.iter().map(|a| a.name.clone()).collect();
-    faults_in(&s.faults, &names, dofs, &mut dim)
+    crate::faults::check_in(&s.faults, &names, dofs, &mut dim)
 }
 
 fn arms(s: &ScenarioSpec) -> Result<(), Invalid> {
