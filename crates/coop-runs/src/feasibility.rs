@@ -1,7 +1,7 @@
 //! Feasibility of a scenario without running it: what `coop check` reports (`--json` prints the
 //! [`Feasibility`] itself).
 //!
-//! 1. The scenario loaded (the caller did: [`Scenario::load`] and its validation).
+//! 1. The scenario loaded (the caller did: [`coop_scenario::Scenario::load`] and its validation).
 //! 2. Every arm's chain builds ([`coop_sim::setup::arm_chains`], as a run builds it); the object file loads; every arm's
 //!    grasp is on the object and its task space fits the arm; the values that need the model
 //!    ([`coop_sim::validate::against_model`]).

@@ -6,7 +6,7 @@
 //! - [`load`]: files with includes, merged section by section, errors with file, line, column and
 //!   dotted key.
 //! - [`overrides`]: `KEY=VALUE` overrides (`--set`, a sweep's keys) applied after the includes.
-//! - [`file`]: a file's sections as written, paths resolved against the file that names them.
+//! - [`file`](mod@file): a file's sections as written, paths resolved against the file that names them.
 //!
 //! The only crate of the workspace's simulation path that reads TOML: coop-sim holds the typed
 //! description and checks its values, without a file format.

@@ -217,27 +217,7 @@ pub(crate) fn load_with(path: &Path, options: &LoadOptions) -> Result<ScenarioSp
     let arms = m.arms.clone().ok_or_else(|| missing("arms"))?;
     let mismatch = m.mismatch.clone().unwrap_or_default();
     let duration = sim.duration.ok_or_else(|| missing("simulation.duration"))?;
-    let simulation = SimulationSpec {
-        duration,
-        control_period: sim.control_period.unwrap_or(1e-3),
-        plant: sim.plant.unwrap_or_default(),
-        integrator: sim.integrator.unwrap_or_default(),
-        substeps: sim.substeps.unwrap_or(1),
-        rtol: sim.rtol.unwrap_or(1e-9),
-        atol: sim.atol.unwrap_or(1e-12),
-        settling_tolerance: sim.settling_tolerance.unwrap_or(1e-3),
-        singularity_threshold: sim.singularity_threshold.unwrap_or(1e-3),
-        divergence_bound: sim.divergence_bound.unwrap_or(10.0),
-        internal_force: sim.internal_force.clone(),
-        baumgarte: sim.baumgarte.unwrap_or([20.0, 100.0]),
-        projection: sim.projection.unwrap_or(true),
-        max_plant_steps: sim
-            .max_plant_steps
-            .unwrap_or(coop_sim::validate::MAX_PLANT_STEPS),
-        constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
-        joint_limits: sim.joint_limits,
-        squeeze: sim.squeeze,
-    };
+    let simulation = simulation_spec(&sim, duration);
     let logging = LoggingSpec {
         rate: log.rate.unwrap_or(100.0),
         frame_transforms: log.frame_transforms.unwrap_or(true),
@@ -284,6 +264,31 @@ pub(crate) fn load_with(path: &Path, options: &LoadOptions) -> Result<ScenarioSp
     };
     coop_sim::validate::scenario_values(&scenario)?;
     Ok(scenario)
+}
+
+/// `[simulation]` as merged, with the defaults (docs/scenario.md) for the keys no file gave.
+fn simulation_spec(sim: &SimulationSpecFile, duration: f64) -> SimulationSpec {
+    SimulationSpec {
+        duration,
+        control_period: sim.control_period.unwrap_or(1e-3),
+        plant: sim.plant.unwrap_or_default(),
+        integrator: sim.integrator.unwrap_or_default(),
+        substeps: sim.substeps.unwrap_or(1),
+        rtol: sim.rtol.unwrap_or(1e-9),
+        atol: sim.atol.unwrap_or(1e-12),
+        settling_tolerance: sim.settling_tolerance.unwrap_or(1e-3),
+        singularity_threshold: sim.singularity_threshold.unwrap_or(1e-3),
+        divergence_bound: sim.divergence_bound.unwrap_or(10.0),
+        internal_force: sim.internal_force.clone(),
+        baumgarte: sim.baumgarte.unwrap_or([20.0, 100.0]),
+        projection: sim.projection.unwrap_or(true),
+        max_plant_steps: sim
+            .max_plant_steps
+            .unwrap_or(coop_sim::validate::MAX_PLANT_STEPS),
+        constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
+        joint_limits: sim.joint_limits,
+        squeeze: sim.squeeze,
+    }
 }
 
 /// `logging.rate` replaced by `rate` (the command line's `--log-rate`), checked as the file key is

@@ -105,7 +105,7 @@ pub struct StepView<'a> {
     /// [`Simulation::controller_signal_names`] (empty when it declares none).
     pub controller_signals: &'a [f64],
     /// The distribution program's report of the step, in the layout of
-    /// [`crate::distribution::qp_signal_layout`] (solve time, iterations, infeasible, slack, the
+    /// coop-runs' `mcap_sink::qp_signal_layout` (solve time, iterations, infeasible, slack, the
     /// active cones and torque bounds); None unless `[distribution] kind = "qp"` and the built-in
     /// controller ran this step.
     pub qp: Option<&'a [f64]>,
