@@ -17,7 +17,6 @@ mod plants;
 mod posture;
 mod registry;
 mod ring;
-mod scenario_files;
 mod sensor_faults;
 mod snapshot;
 mod spatial;
