@@ -190,3 +190,28 @@ fn overridden_values_are_validated() {
     let e = load(&["controller=nope"]).unwrap_err().to_string();
     assert!(e.contains("no entry [controllers.nope]"), "{e}");
 }
+
+/// The `[controllers.NAME]` and `[reference]` keys reach coop-sim as serde data, which holds no
+/// `nan` or `inf`: such a value is refused when the scenario loads, naming the key and blaming the
+/// override that set it.
+#[test]
+fn non_finite_controller_and_reference_values_are_refused_naming_the_key() {
+    for (set, key) in [
+        ("controllers.ctc.kp=nan", "controllers.ctc.kp"),
+        ("controllers.ctc.kd=-inf", "controllers.ctc.kd"),
+        ("reference.radius=inf", "reference.radius"),
+    ] {
+        match load(&[set]).unwrap_err() {
+            ScenarioError::Override {
+                origin,
+                key: k,
+                message,
+            } => {
+                assert!(origin.contains(set), "{origin}");
+                assert_eq!(k, key);
+                assert!(message.contains("not a finite number"), "{message}");
+            }
+            other => panic!("{set}: unexpected error {other}"),
+        }
+    }
+}

@@ -167,17 +167,15 @@ pub(crate) struct ControllerToml {
     pub line: usize,
 }
 
-/// A TOML table as serde data. TOML values JSON cannot hold (a `nan` or `inf` float) are refused
-/// naming the key (`at` is the table's dotted path).
-fn table_data(t: &toml::Table, at: &str) -> Result<Table, String> {
+/// A TOML table as serde data. A value JSON cannot hold (a `nan` or `inf` float) is refused:
+/// the error is its dotted key (below `at`, the table's) and the message.
+fn table_data(t: &toml::Table, at: &str) -> Result<Table, (String, String)> {
     let mut stack: Vec<(&toml::Value, String)> =
         t.iter().map(|(k, v)| (v, format!("{at}.{k}"))).collect();
     while let Some((v, key)) = stack.pop() {
         match v {
             toml::Value::Float(x) if !x.is_finite() => {
-                return Err(format!(
-                    "`{key}` = {x}: a non-finite number is no value of this section"
-                ))
+                return Err((key, format!("not a finite number ({x})")))
             }
             toml::Value::Array(a) => {
                 stack.extend(a.iter().enumerate().map(|(i, x)| (x, format!("{key}.{i}"))))
@@ -188,18 +186,41 @@ fn table_data(t: &toml::Table, at: &str) -> Result<Table, String> {
     }
     match serde_json::to_value(t) {
         Ok(serde_json::Value::Object(m)) => Ok(m),
-        Ok(_) => Err(format!("`{at}` is not a table")),
-        Err(e) => Err(format!("`{at}`: {e}")),
+        Ok(_) => Err((at.to_string(), "not a table".to_string())),
+        Err(e) => Err((at.to_string(), e.to_string())),
+    }
+}
+
+/// The error for `key` of a section read from `file` (header at `line`): located at the key's
+/// line, as a file error is.
+fn located(file: &Path, line: usize, key: String, message: String) -> ScenarioError {
+    let last = key.rsplit('.').next().unwrap_or("").to_string();
+    let (line, column) = coop_sim::scenario::locate_key(file, line, "", &last);
+    ScenarioError::Toml {
+        file: file.to_path_buf(),
+        line,
+        column,
+        key,
+        message,
     }
 }
 
 impl RawToml {
-    /// The section as coop-sim takes it.
+    /// The section as coop-sim takes it (`at`: its name). A refused value an override set is
+    /// blamed on the override.
     pub(crate) fn data(&self, at: &str) -> Result<RawSection, ScenarioError> {
-        let table = table_data(&self.table, at).map_err(|message| ScenarioError::Invalid {
-            file: self.file.clone(),
-            key: at.to_string(),
-            message,
+        let table = table_data(&self.table, at).map_err(|(key, message)| {
+            let first = key
+                .strip_prefix(&format!("{at}."))
+                .and_then(|k| k.split('.').next());
+            match first.and_then(|k| self.overridden.iter().rev().find(|(o, _)| o == k)) {
+                Some((_, origin)) => ScenarioError::Override {
+                    origin: origin.clone(),
+                    key: key.clone(),
+                    message: message.clone(),
+                },
+                None => located(&self.file, self.line, key, message),
+            }
         })?;
         Ok(RawSection {
             table,
@@ -214,11 +235,8 @@ impl ControllerToml {
     /// The entry as coop-sim takes it.
     pub(crate) fn data(&self) -> Result<ControllerEntry, ScenarioError> {
         let at = format!("controllers.{}", self.name);
-        let params = table_data(&self.params, &at).map_err(|message| ScenarioError::Invalid {
-            file: self.file.clone(),
-            key: at.clone(),
-            message,
-        })?;
+        let params = table_data(&self.params, &at)
+            .map_err(|(key, message)| located(&self.file, self.line, key, message))?;
         Ok(ControllerEntry {
             name: self.name.clone(),
             kind: self.kind.clone(),

@@ -320,7 +320,7 @@ fn set_controller(m: &mut Merged, rest: &[&str], value: toml::Value) -> Result<(
         return Ok(()); // reported as a missing `kind` once everything is applied
     }
     let entry = entry.data().map_err(|e| match e {
-        ScenarioError::Invalid { message, .. } => message,
+        ScenarioError::Toml { message, .. } => message,
         other => other.to_string(),
     })?;
     coop_sim::controllers::check_params(&entry).map_err(|e| match e {

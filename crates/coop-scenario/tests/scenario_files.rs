@@ -242,3 +242,30 @@ fn log_rate_the_control_rate_cannot_honour_is_said() {
     );
     assert!(w.contains("choose 1000 Hz / k"), "{w}");
 }
+
+/// A `nan` or `inf` in a section coop-sim takes as serde data (`[controllers.NAME]`,
+/// `[reference]`) is refused at load, at the key's line.
+#[test]
+fn non_finite_values_of_decoded_sections_name_the_line_and_key() {
+    let d = dir("nonfinite");
+    for (from, to, key) in [
+        ("kp = 10.0", "kp = nan", "controllers.ctc.kp"),
+        ("rate = 0.1", "rate = inf", "reference.rate"),
+    ] {
+        let text = COMMON.replace(from, to);
+        let p = write(&d, "bad.toml", &text);
+        let e = Scenario::load(&p, None).unwrap_err();
+        let ScenarioError::Toml {
+            key: k,
+            line: l,
+            message,
+            ..
+        } = &e
+        else {
+            panic!("{e:?}")
+        };
+        assert_eq!(k, key);
+        assert_eq!(text.lines().nth(l - 1), Some(to), "line {l} of {e}");
+        assert!(message.contains("not a finite number"), "{message}");
+    }
+}
