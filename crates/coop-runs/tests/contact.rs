@@ -858,15 +858,15 @@ fn a_friction_safety_factor_holds_where_the_plants_cones_drop() {
             format!("distribution.friction_scale={scale:?}"),
         ]
         .iter()
-        .map(|s| coop_sim::Override::parse(s).unwrap())
+        .map(|s| coop_scenario::Override::parse(s).unwrap())
         .collect();
-        let options = coop_sim::LoadOptions {
+        let options = coop_scenario::LoadOptions {
             sets: &sets,
             ..Default::default()
         };
-        let mut s = coop_sim::Scenario::load_with(&file, &options).unwrap();
+        let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
         s.simulation.duration = 2.0;
-        coop_sim::run_scenario(&s, coop_sim::RunOptions::default())
+        coop_runs::run_scenario(&s, coop_runs::RunOptions::default())
             .unwrap()
             .summary
     };
