@@ -8,21 +8,21 @@
 //!
 //! The kinds form a registry ([`register_controller`]): the built-ins are registered the same way a
 //! user's binary registers its own object-level controller, and scenario loading, `coop check`,
-//! [`crate::run_scenario`] and the sweeps accept `kind = "<registered>"`.
+//! coop-runs' `run_scenario` and the sweeps accept `kind = "<registered>"`.
 
 use std::sync::{Arc, OnceLock, RwLock};
 
 use coop_control::{
     Alpha1Derivative, BacksteppingGains, ComputedTorque, Controller, FiniteTimeBackstepping,
-    Ftismc, FtismcGains, ObserverConfig, PdGains, PdGravity,
+    Ftismc, FtismcGains, ObserverConfig, PdGains, PdGravity, PoseSpace,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+use serde_json::Value;
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::pose::SimPose;
-use crate::scenario::ControllerEntry;
+use crate::scenario::{ControllerEntry, Table};
 use crate::{ScenarioError, SimError};
 
 /// What the run needs to know about the controller beyond the trait.
@@ -40,10 +40,10 @@ pub struct ControllerInfo {
     pub gains: serde_json::Value,
 }
 
-fn merge(base: &mut toml::Table, over: &toml::Table) {
+fn merge(base: &mut Table, over: &Table) {
     for (k, v) in over {
         match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o))
+            (Some(Value::Object(b)), Value::Object(o))
                 if b.get("kind") == o.get("kind") || o.get("kind").is_none() =>
             {
                 merge(b, o)
@@ -52,6 +52,19 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
                 base.insert(k.clone(), v.clone());
             }
         }
+    }
+}
+
+/// The TOML name of a value's type, as a file's error names it.
+pub fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "boolean",
+        Value::Number(n) if n.is_f64() => "float",
+        Value::Number(_) => "integer",
+        Value::String(_) => "string",
+        Value::Array(_) => "array",
+        Value::Object(_) => "table",
     }
 }
 
@@ -81,12 +94,12 @@ pub fn resolve<T: Serialize + DeserializeOwned>(
     let mut params = entry.params.clone();
     let preset = match params.remove("preset") {
         None => presets[0].0.to_string(),
-        Some(toml::Value::String(s)) => s,
+        Some(Value::String(s)) => s,
         Some(other) => {
             return Err(err(
                 entry,
                 "preset",
-                format!("expected a string, found {}", other.type_str()),
+                format!("expected a string, found {}", type_name(&other)),
             ))
         }
     };
@@ -98,16 +111,19 @@ pub fn resolve<T: Serialize + DeserializeOwned>(
             format!("unknown preset \"{preset}\" (known: {})", names.join(", ")),
         ));
     };
-    let mut table = toml::Table::try_from(base).map_err(|e| {
-        err(
-            entry,
-            "",
-            format!("internal: preset does not serialise: {e}"),
-        )
-    })?;
+    let mut table = match serde_json::to_value(base) {
+        Ok(Value::Object(t)) => t,
+        Ok(_) => Table::new(),
+        Err(e) => {
+            return Err(err(
+                entry,
+                "",
+                format!("internal: preset does not serialise: {e}"),
+            ))
+        }
+    };
     merge(&mut table, &params);
-    toml::Value::Table(table)
-        .try_into::<T>()
+    serde_json::from_value::<T>(Value::Object(table))
         .map_err(|e| err(entry, "", e.to_string().trim().replace('\n', "; ")))
 }
 
@@ -208,7 +224,7 @@ fn registry() -> &'static Registry {
 
 /// Registers the controller kind `name` for this process: scenario files may then say
 /// `kind = "name"` in a `[controllers.X]` table, and loading, validation (`coop check`'s
-/// [`crate::feasibility`]), [`crate::run_scenario`], [`crate::Simulation`] and the sweeps build it
+/// coop-runs' `feasibility`), coop-runs' `run_scenario`, [`crate::Simulation`] and the sweeps build it
 /// with `kind`'s constructor. Refused for a name already registered (the built-ins `ftismc`,
 /// `backstepping`, `ctc` and `pd_g` among them) or one that is not a plain identifier.
 pub fn register_controller(name: &str, kind: ControllerKind) -> Result<(), SimError> {
@@ -262,17 +278,46 @@ fn lookup(entry: &ControllerEntry) -> Result<Arc<ControllerKind>, SimError> {
 
 /// Decodes the entry's keys with its kind's check, without building the controller (no
 /// dimension needed): a scenario override is checked when the scenario loads.
-pub(crate) fn check_params(entry: &ControllerEntry) -> Result<(), SimError> {
+pub fn check_params(entry: &ControllerEntry) -> Result<(), SimError> {
     let kind = lookup(entry)?;
     (kind.check)(entry)
 }
 
 /// Builds the controller of `entry` for configuration space `P`, with its kind's constructor.
-pub fn build_controller<P: SimPose<D>, const D: usize>(
+pub fn build_controller<P: Construct<D>, const D: usize>(
     entry: &ControllerEntry,
 ) -> Result<Built<P, D>, SimError> {
     let kind = lookup(entry)?;
     P::construct(&kind, entry)
+}
+
+/// A configuration space a controller kind has a constructor for: planar (`Vector3<f64>`, D = 3)
+/// or spatial (`Isometry3<f64>`, D = 6); every `SimPose` is one.
+pub trait Construct<const D: usize>: PoseSpace<D> + Sized {
+    /// Builds a controller of `kind` for this configuration space (its planar or spatial
+    /// constructor).
+    fn construct(
+        kind: &ControllerKind,
+        entry: &ControllerEntry,
+    ) -> Result<Built<Self, D>, SimError>;
+}
+
+impl Construct<3> for Vector3<f64> {
+    fn construct(
+        kind: &ControllerKind,
+        entry: &ControllerEntry,
+    ) -> Result<Built<Self, 3>, SimError> {
+        (kind.planar)(entry)
+    }
+}
+
+impl Construct<6> for Isometry3<f64> {
+    fn construct(
+        kind: &ControllerKind,
+        entry: &ControllerEntry,
+    ) -> Result<Built<Self, 6>, SimError> {
+        (kind.spatial)(entry)
+    }
 }
 
 fn info(
@@ -299,7 +344,9 @@ fn json(v: &dyn erased::Json) -> serde_json::Value {
 }
 
 /// `kind = "ftismc"`: FtismcGains with the `paper` / `tuned` presets.
-fn ftismc<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
+fn ftismc<P: PoseSpace<D>, const D: usize>(
+    entry: &ControllerEntry,
+) -> Result<Built<P, D>, SimError> {
     let g: FtismcGains = resolve(entry, &ftismc_presets())?;
     let observer = match g.observer {
         ObserverConfig::Ftdo(_) => Some("ftdo"),
@@ -311,7 +358,7 @@ fn ftismc<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Buil
 }
 
 /// `kind = "backstepping"`: the nominal finite-time backstepping law alone.
-fn backstepping<P: SimPose<D>, const D: usize>(
+fn backstepping<P: PoseSpace<D>, const D: usize>(
     entry: &ControllerEntry,
 ) -> Result<Built<P, D>, SimError> {
     let g: Bs = resolve(entry, &bs_presets())?;
@@ -321,14 +368,14 @@ fn backstepping<P: SimPose<D>, const D: usize>(
 }
 
 /// `kind = "ctc"`: computed torque in object space (PdGains).
-fn ctc<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
+fn ctc<P: PoseSpace<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
     let g: PdGains = resolve(entry, &[("paper", PdGains::default())])?;
     let c = ComputedTorque::<D>::new(g).map_err(gain_err(entry))?;
     Ok((Box::new(c), info(entry, None, false, json(&g))))
 }
 
 /// `kind = "pd_g"`: PD plus gravity compensation (PdGains).
-fn pd_g<P: SimPose<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
+fn pd_g<P: PoseSpace<D>, const D: usize>(entry: &ControllerEntry) -> Result<Built<P, D>, SimError> {
     let g: PdGains = resolve(entry, &[("paper", PdGains::default())])?;
     let c = PdGravity::<D>::new(g).map_err(gain_err(entry))?;
     Ok((Box::new(c), info(entry, None, false, json(&g))))

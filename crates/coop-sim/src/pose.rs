@@ -17,7 +17,9 @@ use crate::{ScenarioError, SimError};
 
 /// A configuration space the simulator can run: planar (`Vector3<f64>`, D = 3) or spatial
 /// (`Isometry3<f64>`, D = 6).
-pub trait SimPose<const D: usize>: coop_control::PoseSpace<D> + Copy + 'static {
+pub trait SimPose<const D: usize>:
+    coop_control::PoseSpace<D> + crate::controllers::Construct<D> + Copy + 'static
+{
     /// Length of the flat pose.
     const FLAT: usize;
     /// Number of position coordinates (2 planar, 3 spatial), the first entries of an error vector.
@@ -43,42 +45,34 @@ pub trait SimPose<const D: usize>: coop_control::PoseSpace<D> + Copy + 'static {
     /// The pose moved by a small error `e` (planar: added; spatial: translation added, rotation
     /// `exp(e_rot) R`).
     fn perturbed(&self, e: &[f64]) -> Self;
-    /// Builds a controller of `kind` for this configuration space (its planar or spatial
-    /// constructor).
-    fn construct(
-        kind: &crate::controllers::ControllerKind,
-        entry: &crate::scenario::ControllerEntry,
-    ) -> Result<crate::controllers::Built<Self, D>, SimError>;
 }
 
 fn decode<T: serde::de::DeserializeOwned>(raw: &RawSection, what: &str) -> Result<T, SimError> {
-    toml::Value::Table(raw.table.clone())
-        .try_into::<T>()
-        .map_err(|e| {
-            let message = e.to_string().trim().replace('\n', "; ");
-            // A key an override set (`--set reference.foo=1`) is blamed on the override.
-            let named = message
-                .split("unknown field `")
-                .nth(1)
-                .and_then(|r| r.split('`').next());
-            if let Some((key, origin)) =
-                named.and_then(|k| raw.overridden.iter().rev().find(|(o, _)| o == k))
-            {
-                return SimError::Scenario(ScenarioError::Override {
-                    origin: origin.clone(),
-                    key: format!("{what}.{key}"),
-                    message,
-                });
-            }
-            let (line, column) = crate::scenario::locate_key(&raw.file, raw.line, &message, "");
-            SimError::Scenario(ScenarioError::Toml {
-                file: raw.file.clone(),
-                line,
-                column,
-                key: what.to_string(),
+    serde_json::from_value::<T>(serde_json::Value::Object(raw.table.clone())).map_err(|e| {
+        let message = e.to_string().trim().replace('\n', "; ");
+        // A key an override set (`--set reference.foo=1`) is blamed on the override.
+        let named = message
+            .split("unknown field `")
+            .nth(1)
+            .and_then(|r| r.split('`').next());
+        if let Some((key, origin)) =
+            named.and_then(|k| raw.overridden.iter().rev().find(|(o, _)| o == k))
+        {
+            return SimError::Scenario(ScenarioError::Override {
+                origin: origin.clone(),
+                key: format!("{what}.{key}"),
                 message,
-            })
+            });
+        }
+        let (line, column) = crate::scenario::locate_key(&raw.file, raw.line, &message, "");
+        SimError::Scenario(ScenarioError::Toml {
+            file: raw.file.clone(),
+            line,
+            column,
+            key: what.to_string(),
+            message,
         })
+    })
 }
 
 fn bad_reference(raw: &RawSection, e: impl std::fmt::Display) -> SimError {
@@ -123,12 +117,6 @@ impl SimPose<3> for Vector3<f64> {
     }
     fn perturbed(&self, e: &[f64]) -> Self {
         self + Vector3::new(e[0], e[1], e[2])
-    }
-    fn construct(
-        kind: &crate::controllers::ControllerKind,
-        entry: &crate::scenario::ControllerEntry,
-    ) -> Result<crate::controllers::Built<Self, 3>, SimError> {
-        (kind.planar)(entry)
     }
 }
 
@@ -193,12 +181,6 @@ impl SimPose<6> for Isometry3<f64> {
         out.rotation =
             UnitQuaternion::from_scaled_axis(Vector3::new(e[3], e[4], e[5])) * self.rotation;
         out
-    }
-    fn construct(
-        kind: &crate::controllers::ControllerKind,
-        entry: &crate::scenario::ControllerEntry,
-    ) -> Result<crate::controllers::Built<Self, 6>, SimError> {
-        (kind.spatial)(entry)
     }
 }
 

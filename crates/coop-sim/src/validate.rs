@@ -4,7 +4,7 @@
 //! Two stages:
 //! - [`scenario_values`]: what the scenario files alone decide — finite numbers, signs, ranges, arm
 //!   names, and the lengths of object-coordinate vectors, which must agree among themselves (3
-//!   planar, 6 spatial). [`Scenario::load`] calls it after merging the includes.
+//!   planar, 6 spatial). coop-scenario's loader calls it after merging the includes and overrides.
 //! - [`against_model`]: what needs the loaded chains and object — `initial_joints` and `posture.q`
 //!   against each chain's joint count, object-coordinate vectors against the object's dimension, a
 //!   posture task on an arm that is not redundant. The setup step that `coop check` and `coop run`
@@ -14,41 +14,20 @@
 //! counts as options: the loader passes what the file decides, [`crate::disturbance::Disturbance`]
 //! and [`crate::faults::Faults`] pass the full model.
 
-use std::fmt;
-
 use coop_system::{task_dimension, GraspKind, ObjectKind};
 
+use crate::check::{finite, ObjectDim};
 use crate::disturbance::DisturbanceSpec;
-use crate::faults::{ActuatorFaultKind, FaultSpec, TorqueLimit};
+use crate::faults::FaultSpec;
 use crate::integrator::IntegratorKind;
-use crate::scenario::{GraspKindSpec, PlantKind, Scenario, SimulationSpec};
+use crate::scenario::{GraspKindSpec, PlantKind, ScenarioSpec, SimulationSpec};
 use crate::ScenarioError;
 
-/// A rejected value: the dotted scenario key and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Invalid {
-    /// Dotted key, e.g. `disturbance.noise.std` or `arms.left.initial_joints`.
-    pub key: String,
-    /// What is wrong with its value.
-    pub message: String,
-}
-
-impl fmt::Display for Invalid {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "`{}`: {}", self.key, self.message)
-    }
-}
+pub use crate::check::Invalid;
 
 impl Invalid {
-    fn new(key: impl Into<String>, message: impl Into<String>) -> Invalid {
-        Invalid {
-            key: key.into(),
-            message: message.into(),
-        }
-    }
-
     /// As the loader's error, for the scenario file `s`.
-    pub fn in_file(self, s: &Scenario) -> ScenarioError {
+    pub fn in_file(self, s: &ScenarioSpec) -> ScenarioError {
         ScenarioError::Invalid {
             file: s.path.clone(),
             key: self.key,
@@ -107,100 +86,11 @@ pub fn log_rate(rate: f64) -> Result<(), String> {
     }
 }
 
-/// Every entry finite.
-fn finite(key: &str, v: &[f64]) -> Result<(), Invalid> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(Invalid::new(
-            key,
-            format!("entry {i} is not finite ({})", v[i]),
-        )),
-        None => Ok(()),
-    }
-}
-
-/// Every entry finite and ≥ 0 (standard deviations).
-fn finite_non_negative(key: &str, v: &[f64]) -> Result<(), Invalid> {
-    finite(key, v)?;
-    match v.iter().position(|x| *x < 0.0) {
-        Some(i) => Err(Invalid::new(
-            key,
-            format!(
-                "entry {i} is negative ({}); a standard deviation is >= 0",
-                v[i]
-            ),
-        )),
-        None => Ok(()),
-    }
-}
-
-/// The object dimension the vectors in object coordinates must have: known (the object is
-/// loaded), or not yet (at load: each vector is then 3 (planar) or 6 (spatial) long, and vectors
-/// that disagree are left to the check with the object loaded, which blames the one that does
-/// not fit the object instead of whichever came second).
-struct ObjectDim {
-    known: Option<usize>,
-}
-
-impl ObjectDim {
-    fn new(known: Option<usize>) -> ObjectDim {
-        ObjectDim { known }
-    }
-
-    fn check(&mut self, key: &str, v: &[f64]) -> Result<(), Invalid> {
-        let n = v.len();
-        if let Some(d) = self.known {
-            if n != d {
-                return Err(Invalid::new(
-                    key,
-                    format!("has {n} components, the object has d = {d}"),
-                ));
-            }
-        } else if n != 3 && n != 6 {
-            return Err(Invalid::new(
-                key,
-                format!("has {n} components; object coordinates have 3 (planar) or 6 (spatial)"),
-            ));
-        }
-        finite(key, v)
-    }
-}
-
 /// `[disturbance]`: every vector finite with the object's dimension (`d`, or agreeing among
 /// themselves when `d` is not known yet), frequencies and step times finite, noise standard
 /// deviations ≥ 0, noise sample rate > 0.
 pub fn disturbance(spec: &DisturbanceSpec, d: Option<usize>) -> Result<(), Invalid> {
-    disturbance_in(spec, &mut ObjectDim::new(d))
-}
-
-fn disturbance_in(spec: &DisturbanceSpec, dim: &mut ObjectDim) -> Result<(), Invalid> {
-    if let Some(c) = &spec.constant {
-        dim.check("disturbance.constant", c)?;
-    }
-    for (k, s) in spec.sinusoids.iter().enumerate() {
-        dim.check(
-            &format!("disturbance.sinusoids[{k}].amplitude"),
-            &s.amplitude,
-        )?;
-        finite(&format!("disturbance.sinusoids[{k}].omega"), &[s.omega])?;
-        if let Some(p) = &s.phase {
-            dim.check(&format!("disturbance.sinusoids[{k}].phase"), p)?;
-        }
-    }
-    for (k, s) in spec.steps.iter().enumerate() {
-        dim.check(&format!("disturbance.steps[{k}].value"), &s.value)?;
-        finite(&format!("disturbance.steps[{k}].time"), &[s.time])?;
-    }
-    if let Some(n) = &spec.noise {
-        dim.check("disturbance.noise.std", &n.std)?;
-        finite_non_negative("disturbance.noise.std", &n.std)?;
-        if !(n.sample_rate.is_finite() && n.sample_rate > 0.0) {
-            return Err(Invalid::new(
-                "disturbance.noise.sample_rate",
-                format!("must be a finite number > 0 (Hz), got {}", n.sample_rate),
-            ));
-        }
-    }
-    Ok(())
+    crate::disturbance::check_in(spec, &mut ObjectDim::new(d))
 }
 
 /// `[faults]`: actuator faults name an arm of `arm_names` (and, with `dofs`, a joint it has), start
@@ -213,115 +103,11 @@ pub fn faults(
     dofs: Option<&[usize]>,
     d: Option<usize>,
 ) -> Result<(), Invalid> {
-    faults_in(spec, arm_names, dofs, &mut ObjectDim::new(d))
+    crate::faults::check_in(spec, arm_names, dofs, &mut ObjectDim::new(d))
 }
 
-fn faults_in(
-    spec: &FaultSpec,
-    arm_names: &[String],
-    dofs: Option<&[usize]>,
-    dim: &mut ObjectDim,
-) -> Result<(), Invalid> {
-    for (k, f) in spec.actuator.iter().enumerate() {
-        let key = |field: &str| format!("faults.actuator[{k}].{field}");
-        let arm = arm_names.iter().position(|n| *n == f.arm).ok_or_else(|| {
-            Invalid::new(
-                key("arm"),
-                format!(
-                    "\"{}\" names no arm (arms: {})",
-                    f.arm,
-                    arm_names.join(", ")
-                ),
-            )
-        })?;
-        if let Some(n) = dofs.map(|d| d[arm]) {
-            if f.joint >= n {
-                return Err(Invalid::new(
-                    key("joint"),
-                    format!(
-                        "is {} but arm \"{}\" has {n} joints (0-based index)",
-                        f.joint, f.arm
-                    ),
-                ));
-            }
-        }
-        finite(&key("from"), &[f.from])?;
-        if f.kind == ActuatorFaultKind::Effectiveness {
-            let r = f.effectiveness.ok_or_else(|| {
-                Invalid::new(
-                    key("effectiveness"),
-                    "kind = \"effectiveness\" needs `effectiveness`",
-                )
-            })?;
-            if !(0.0..=1.0).contains(&r) {
-                return Err(Invalid::new(
-                    key("effectiveness"),
-                    format!("{r} is outside [0, 1]"),
-                ));
-            }
-        }
-    }
-    match &spec.torque_limit {
-        Some(TorqueLimit::Uniform(v)) if !(v.is_finite() && *v > 0.0) => {
-            return Err(Invalid::new(
-                "faults.torque_limit",
-                format!("{v} must be a finite number > 0"),
-            ))
-        }
-        Some(TorqueLimit::Named(s)) if s != "urdf" => {
-            return Err(Invalid::new(
-                "faults.torque_limit",
-                format!("\"{s}\": expected a number or \"urdf\""),
-            ))
-        }
-        _ => {}
-    }
-    if let Some(n) = &spec.joint_noise {
-        for (key, v) in [
-            ("faults.joint_noise.position_std", n.position_std),
-            ("faults.joint_noise.velocity_std", n.velocity_std),
-        ] {
-            finite_non_negative(key, &[v])?;
-        }
-    }
-    for (k, g) in spec.grasp_slip.iter().enumerate() {
-        let key = |field: &str| format!("faults.grasp_slip[{k}].{field}");
-        if !arm_names.contains(&g.arm) {
-            return Err(Invalid::new(
-                key("arm"),
-                format!(
-                    "\"{}\" names no arm (arms: {})",
-                    g.arm,
-                    arm_names.join(", ")
-                ),
-            ));
-        }
-        finite(&key("from"), &[g.from])?;
-        if g.offset.len() != 3 {
-            return Err(Invalid::new(
-                key("offset"),
-                format!(
-                    "has {} values; expected 3 (x, y, z in the object frame, m)",
-                    g.offset.len()
-                ),
-            ));
-        }
-        finite(&key("offset"), &g.offset)?;
-    }
-    if let Some(n) = &spec.sensor_noise {
-        for (key, v) in [
-            ("faults.sensor_noise.position_std", &n.position_std),
-            ("faults.sensor_noise.velocity_std", &n.velocity_std),
-        ] {
-            dim.check(key, v)?;
-            finite_non_negative(key, v)?;
-        }
-    }
-    Ok(())
-}
-
-/// What the scenario files alone decide (see the module docs). Called by [`Scenario::load`].
-pub fn scenario_values(s: &Scenario) -> Result<(), ScenarioError> {
+/// What the scenario files alone decide (see the module docs). Called by coop-scenario's loader.
+pub fn scenario_values(s: &ScenarioSpec) -> Result<(), ScenarioError> {
     values(s).map_err(|e| e.in_file(s))
 }
 
@@ -355,7 +141,7 @@ pub fn path_name(key: &str, name: &str) -> Result<(), Invalid> {
     }
 }
 
-fn values(s: &Scenario) -> Result<(), Invalid> {
+fn values(s: &ScenarioSpec) -> Result<(), Invalid> {
     path_name("name", &s.name)?;
     path_name("controller", &s.controller)?;
     arms(s)?;
@@ -372,7 +158,7 @@ fn values(s: &Scenario) -> Result<(), Invalid> {
 pub const MAX_DELAY_PERIODS: f64 = 1e4;
 
 /// `faults.delay` against the control period, and grasp slips against the plant.
-fn fault_timing(s: &Scenario) -> Result<(), Invalid> {
+fn fault_timing(s: &ScenarioSpec) -> Result<(), Invalid> {
     let dt = s.simulation.control_period;
     if let Some(delay) = s.faults.delay {
         let periods = delay / dt;
@@ -412,7 +198,11 @@ fn fault_timing(s: &Scenario) -> Result<(), Invalid> {
 /// The lengths of the object-space vectors (initial state, disturbance, faults) agree with each
 /// other, and with the object's dimension when `dim` knows it; fault arms and joints exist
 /// (joint indices checked against `dofs` when given).
-fn object_vectors(s: &Scenario, dofs: Option<&[usize]>, mut dim: ObjectDim) -> Result<(), Invalid> {
+fn object_vectors(
+    s: &ScenarioSpec,
+    dofs: Option<&[usize]>,
+    mut dim: ObjectDim,
+) -> Result<(), Invalid> {
     let o = &s.object;
     for (key, v) in [
         ("object.initial_pose", &o.initial_pose),
@@ -423,12 +213,12 @@ fn object_vectors(s: &Scenario, dofs: Option<&[usize]>, mut dim: ObjectDim) -> R
             dim.check(key, v)?;
         }
     }
-    disturbance_in(&s.disturbance, &mut dim)?;
+    crate::disturbance::check_in(&s.disturbance, &mut dim)?;
     let names: Vec<String> = s.arms.iter().map(|a| a.name.clone()).collect();
-    faults_in(&s.faults, &names, dofs, &mut dim)
+    crate::faults::check_in(&s.faults, &names, dofs, &mut dim)
 }
 
-fn arms(s: &Scenario) -> Result<(), Invalid> {
+fn arms(s: &ScenarioSpec) -> Result<(), Invalid> {
     if s.arms.is_empty() {
         return Err(Invalid::new("arms", "at least one arm is needed"));
     }
@@ -466,7 +256,7 @@ fn arms(s: &Scenario) -> Result<(), Invalid> {
 /// An arm's contact keys: `friction` (required with `grasp_kind = "contact"`, finite > 0) and
 /// `torsional_friction` (finite ≥ 0; > 0 is not modelled by the plant), both only on a contact
 /// grasp, which needs the constrained plant.
-fn contact_keys(s: &Scenario, a: &crate::scenario::ArmSpec) -> Result<(), Invalid> {
+fn contact_keys(s: &ScenarioSpec, a: &crate::scenario::ArmSpec) -> Result<(), Invalid> {
     let key = |k: &str| format!("arms.{}.{k}", a.name);
     let contact = a.grasp_kind == GraspKindSpec::Contact;
     if !contact {
@@ -524,7 +314,7 @@ fn contact_keys(s: &Scenario, a: &crate::scenario::ArmSpec) -> Result<(), Invali
     Ok(())
 }
 
-fn simulation(s: &Scenario) -> Result<(), Invalid> {
+fn simulation(s: &ScenarioSpec) -> Result<(), Invalid> {
     let sim = &s.simulation;
     for (k, v) in [
         ("simulation.duration", sim.duration),
@@ -622,7 +412,7 @@ fn simulation(s: &Scenario) -> Result<(), Invalid> {
     Ok(())
 }
 
-fn mismatch(s: &Scenario) -> Result<(), Invalid> {
+fn mismatch(s: &ScenarioSpec) -> Result<(), Invalid> {
     let m = &s.mismatch;
     for (k, v) in [
         ("mismatch.object_mass_scale", m.object_mass_scale),
@@ -647,14 +437,14 @@ fn mismatch(s: &Scenario) -> Result<(), Invalid> {
 /// What needs the built model (see the module docs): `dofs[i]` is arm i's joint count, `object`
 /// the object's kind. Called by the setup step that `coop check` and `coop run` share.
 pub fn against_model(
-    s: &Scenario,
+    s: &ScenarioSpec,
     dofs: &[usize],
     object: ObjectKind,
 ) -> Result<(), ScenarioError> {
     model_values(s, dofs, object).map_err(|e| e.in_file(s))
 }
 
-fn model_values(s: &Scenario, dofs: &[usize], object: ObjectKind) -> Result<(), Invalid> {
+fn model_values(s: &ScenarioSpec, dofs: &[usize], object: ObjectKind) -> Result<(), Invalid> {
     let d = match object {
         ObjectKind::Planar => 3,
         ObjectKind::Spatial => 6,

@@ -61,8 +61,9 @@ pub struct QpDistributionOptions {
     /// Per arm, a contact given in the program's own terms, or None: the arm's grasp as the system
     /// holds it ([`CooperativeSystem::qp_contacts`]); empty = None for every arm.
     pub contacts: Vec<Option<QpContact>>,
-    /// Normal-force bounds `[f_min, f_max]` (N; `f_max` may be `+∞`) of the system's own contact
-    /// grasps ([`CooperativeSystem::qp_contacts`]); a contact in `contacts` carries its own.
+    /// Normal-force bounds `[f_min, f_max]` (N; `f_max` may be `+∞`), checked when the program is
+    /// built; every contact in `contacts` carries its own (the system's own grasps, point and
+    /// rigid, have no normal force to bound).
     pub normal_force: [f64; 2],
     /// Joint-torque bounds, flat (Σ n_i, arm by arm), N m; empty = none. `±∞` = that side none.
     pub tau_min: Vec<f64>,
@@ -82,6 +83,11 @@ pub struct QpStepReport {
     /// Programs solved (the one without torque-bound rows, then the exact one when a bound binds,
     /// then the slacked one when infeasible; see [`crate::WrenchQp::solve`]).
     pub programs: u32,
+    /// clarabel solves (`programs` plus the reduced solves that fell through to the full
+    /// program; see [`crate::WrenchQpSolution::solves`]): clarabel allocates once per solve.
+    /// Not serialised (the report's dict in Python and its keys stay as they were).
+    #[serde(skip)]
+    pub solves: u32,
     /// The constraints did not admit the object wrench: the split is the nearest feasible one.
     pub infeasible: bool,
     /// The solver returned no split at all (the bounds alone are empty): the pseudo-inverse's
@@ -142,14 +148,9 @@ fn layout(object: ObjectKind, grasp: GraspKind) -> (usize, usize) {
 impl CooperativeSystem {
     /// Per arm, the grasp as the distribution program sees it: a contact (normal, friction cone,
     /// normal-force bounds) or None for a bilateral grasp, which carries any wrench. `given` (one
-    /// per arm, or empty) overrides an arm's grasp with a contact in the program's own terms;
-    /// `normal_force` = `[f_min, f_max]` bounds the system's own contact grasps.
-    pub fn qp_contacts(
-        &self,
-        given: &[Option<QpContact>],
-        normal_force: [f64; 2],
-    ) -> Vec<Option<QpContact>> {
-        let _ = normal_force; // read by the contact grasps' cones
+    /// per arm, or empty) overrides an arm's grasp with a contact in the program's own terms
+    /// (with its own normal-force bounds); the system's own grasps (point, rigid) are bilateral.
+    pub fn qp_contacts(&self, given: &[Option<QpContact>]) -> Vec<Option<QpContact>> {
         self.asm
             .arms
             .iter()
@@ -214,7 +215,7 @@ impl CooperativeSystem {
             ));
         }
         let share_sum: f64 = self.load_share.iter().sum();
-        let contacts = self.qp_contacts(&options.contacts, options.normal_force);
+        let contacts = self.qp_contacts(&options.contacts);
         let mut grasps = Vec::with_capacity(m);
         let mut weights = Vec::with_capacity(m);
         for (i, a) in asm.arms.iter().enumerate() {
@@ -279,6 +280,7 @@ impl CooperativeSystem {
                 solve_us: 0.0,
                 iterations: 0,
                 programs: 0,
+                solves: 0,
                 infeasible: false,
                 fallback_pseudo_inverse: false,
                 active_cones: 0,
@@ -370,6 +372,7 @@ impl CooperativeSystem {
             solve_us: 0.0,
             iterations: sol.iterations,
             programs: sol.programs,
+            solves: sol.solves,
             infeasible: sol.infeasible,
             fallback_pseudo_inverse: !solved,
             active_cones: sol.cone_active.iter().filter(|a| **a).count(),
