@@ -102,6 +102,10 @@ pub struct SimulationSpecFile {
     /// The URDF position limits as hard stops in the constrained plant (default on there).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_limits: Option<bool>,
+    /// The URDF velocity limits as constraints on the joint speeds of the constrained plant
+    /// (default off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_limits: Option<bool>,
     /// Squeeze f (N) of contact grasps: the internal force pushing every contact with f along
     /// its normal.
     #[serde(default, skip_serializing_if = "Option::is_none")]

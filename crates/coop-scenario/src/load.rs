@@ -164,7 +164,7 @@ pub(crate) fn load_with(path: &Path, options: &LoadOptions) -> Result<ScenarioSp
         if let Some(s) = &f.simulation {
             merge_fields!(sim, s; duration, control_period, plant, integrator, substeps, rtol, atol,
                 settling_tolerance, singularity_threshold, divergence_bound, internal_force, baumgarte,
-                projection, max_plant_steps, constraint_tolerance, joint_limits, squeeze
+                projection, max_plant_steps, constraint_tolerance, joint_limits, velocity_limits, squeeze
             );
         }
         if let Some(s) = &f.logging {
@@ -287,6 +287,7 @@ fn simulation_spec(sim: &SimulationSpecFile, duration: f64) -> SimulationSpec {
             .unwrap_or(coop_sim::validate::MAX_PLANT_STEPS),
         constraint_tolerance: sim.constraint_tolerance.unwrap_or(1e-3),
         joint_limits: sim.joint_limits,
+        velocity_limits: sim.velocity_limits,
         squeeze: sim.squeeze,
     }
 }

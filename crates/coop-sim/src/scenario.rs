@@ -267,6 +267,9 @@ pub struct SimulationSpec {
     /// `joint_limits` as written (None: the default, [`SimulationSpec::joint_stops`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint_limits: Option<bool>,
+    /// `velocity_limits` as written (None: off, [`SimulationSpec::joint_speed_limits`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_limits: Option<bool>,
     /// Squeeze f (N) of contact grasps (the internal-force set-point pushing every contact with f
     /// along its normal); none by default.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -280,6 +283,12 @@ impl SimulationSpec {
     pub fn joint_stops(&self) -> bool {
         self.joint_limits
             .unwrap_or(self.plant == PlantKind::Constrained)
+    }
+
+    /// Whether the URDF velocity limits constrain the joint speeds: `velocity_limits` as
+    /// written, else off (`true` with the reduced plant is refused at load).
+    pub fn joint_speed_limits(&self) -> bool {
+        self.velocity_limits == Some(true)
     }
 }
 

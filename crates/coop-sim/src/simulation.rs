@@ -1354,6 +1354,18 @@ where
         Ok(())
     }
 
+    /// What a plant failure after a drop without velocity limits likely is (appended to its
+    /// message), else nothing.
+    fn drop_hint(&self) -> &'static str {
+        match &self.plant {
+            PlantSim::Constrained(c) if self.dropped && !c.plant().velocity_limits() => {
+                " (the object was dropped, so the controller drives unloaded arms: \
+                 simulation.velocity_limits = true bounds their speeds)"
+            }
+            _ => "",
+        }
+    }
+
     /// Step 7: the integration result, a non-finite state, the divergence bound; then the state
     /// at the next sample.
     fn check_divergence(
@@ -1363,14 +1375,16 @@ where
         enorm: f64,
     ) -> Result<(), SimError> {
         if let Err(e) = res {
-            self.halt(t, Some(EventKind::Divergence), e.to_string());
+            let msg = format!("{e}{}", self.drop_hint());
+            self.halt(t, Some(EventKind::Divergence), msg);
             return Ok(());
         }
         self.t_reached = t + self.dt;
         if let Some(i) = self.x.iter().position(|v| !v.is_finite()) {
             let msg = format!(
-                "plant state entry {i} is not finite after t = {:.6} s",
-                t + self.dt
+                "plant state entry {i} is not finite after t = {:.6} s{}",
+                t + self.dt,
+                self.drop_hint()
             );
             self.halt(t + self.dt, Some(EventKind::Divergence), msg);
             return Ok(());
@@ -1414,6 +1428,7 @@ fn make_plant<P: SimPose<D>, const D: usize>(
             .map_err(sys_err("constrained plant"))?;
             let mut p = p;
             p.set_joint_stops(sim.joint_stops());
+            p.set_velocity_limits(sim.joint_speed_limits());
             let c = ConstrainedSim::new(p, disturbance.clone(), sim.projection);
             let mut x = vec![0.0; c.state_len()];
             c.init_state(&start.q, &start.qd, &start.pose, &start.velocity, &mut x);
@@ -1527,6 +1542,9 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
             .acc
             .finish(&mut summary, info.observer.is_some(), info.has_sigma);
         summary.contact = self.contact_summary();
+        if let PlantSim::Constrained(c) = &self.plant {
+            summary.joint_limit_time = Some(c.stop_time()).filter(|&t| t > 0.0);
+        }
         summary.scenario = s.name.clone();
         summary.scenario_file = s.path.display().to_string();
         summary.controller = info.name.clone();
