@@ -46,6 +46,10 @@ use coop_sim::setup::{
 use coop_sim::ScenarioSpec;
 use coop_sim::SimError;
 
+mod friction;
+use friction::FrictionSweep;
+pub use friction::{least_squeeze, ContactFeasibility, SqueezeFeasibility};
+
 /// The most reference samples a check sweeps (each costs an inverse kinematics per arm and a model
 /// evaluation). `coop check crates/coop-cli/tests/data/reachable.toml --samples 100000` (two
 /// 2-joint arms) takes 1.6 s in the workspace's dev profile, so the limit bounds a check of such a
@@ -163,6 +167,14 @@ pub struct Feasibility {
     pub problems: usize,
     /// Number of [`Level::Warn`] findings.
     pub warnings: usize,
+    /// Per contact grasp (`grasp_kind = "contact"`): the friction margins along the path and the
+    /// squeeze each needs (empty without contact grasps or when the checks stopped before the
+    /// sweep).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contacts: Vec<ContactFeasibility>,
+    /// The squeeze the reference needs against `simulation.squeeze` (contact grasps only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub squeeze: Option<SqueezeFeasibility>,
 }
 
 impl Feasibility {
@@ -233,6 +245,8 @@ pub fn check(s: &ScenarioSpec, samples: usize) -> Result<Feasibility, SimError> 
         arms: Vec::new(),
         problems: 0,
         warnings: 0,
+        contacts: Vec::new(),
+        squeeze: None,
     };
     let files: Vec<String> = s.files.iter().map(|f| short_path(f)).collect();
     r.ok_(format!(
@@ -434,16 +448,17 @@ fn check_typed<P: SimPose<D>, const D: usize>(
     if r.problems > 0 {
         return;
     }
-    let Some(q_start) = place_at_start::<P, D>(s, traj.as_ref(), &mut sys, r) else {
+    let Some((q_start, unit)) = place_at_start::<P, D>(s, traj.as_ref(), &mut sys, r) else {
         return;
     };
+    let friction = FrictionSweep::new(s, &sys, unit);
     let sweep = Sweep {
         s,
         traj: traj.as_ref(),
         disturbance: disturbance.as_ref(),
         samples,
     };
-    sweep.run(&mut sys, q_start, r);
+    sweep.run(&mut sys, q_start, friction, r);
 }
 
 /// Stage 4: the start pose as `coop run` computes it; the arms' joints there, or None after a
@@ -453,7 +468,7 @@ fn place_at_start<P: SimPose<D>, const D: usize>(
     traj: &dyn Trajectory<P, D>,
     sys: &mut CooperativeSystem,
     r: &mut Feasibility,
-) -> Option<Vec<f64>> {
+) -> Option<(Vec<f64>, Option<Vec<f64>>)> {
     let pose0 = match start_pose::<P, D>(s, traj) {
         Ok((p, _)) => p,
         Err(e) => {
@@ -531,17 +546,40 @@ fn place_at_start<P: SimPose<D>, const D: usize>(
             with_posture.join(", ")
         ));
     }
-    // `simulation.squeeze` as `coop run` sets it (setup::squeeze_setpoint at the start pose), so
-    // that a squeeze the normals cannot make is refused here too and the torque sweep includes it.
-    if let (Some(f), true) = (s.simulation.squeeze, all) {
-        let zeros_q = vec![0.0; q.len()];
-        let zeros_v = vec![0.0; D];
-        let set = sys
-            .update(&q, &zeros_q, &x_start, &zeros_v)
+    if !all {
+        return Some((q, None));
+    }
+    let unit = start_squeeze::<D>(s, sys, &q, &x_start, r).ok()?;
+    Some((q, unit))
+}
+
+/// `simulation.squeeze` as `coop run` sets it (setup::squeeze_setpoint at the start pose), so
+/// that a squeeze the normals cannot make is refused here too and the torque sweep includes it.
+/// Returns the set-point of a 1 N squeeze for the friction sweep (none without contact grasps or
+/// when their normals cannot squeeze); `Err` after a problem that stops the checks.
+fn start_squeeze<const D: usize>(
+    s: &ScenarioSpec,
+    sys: &mut CooperativeSystem,
+    q: &[f64],
+    x_start: &coop_system::ObjectPose,
+    r: &mut Feasibility,
+) -> Result<Option<Vec<f64>>, ()> {
+    let contacts = s
+        .arms
+        .iter()
+        .any(|a| a.grasp_kind == coop_sim::scenario::GraspKindSpec::Contact);
+    if s.simulation.squeeze.is_none() && !contacts {
+        return Ok(None);
+    }
+    let zeros_q = vec![0.0; q.len()];
+    let zeros_v = vec![0.0; D];
+    if let Err(e) = sys.update(q, &zeros_q, x_start, &zeros_v) {
+        r.fail(e.to_string());
+        return Err(());
+    }
+    if let Some(f) = s.simulation.squeeze {
+        let set = coop_sim::setup::squeeze_setpoint(s, sys, x_start, f)
             .map_err(|e| e.to_string())
-            .and_then(|_| {
-                coop_sim::setup::squeeze_setpoint(s, sys, &x_start, f).map_err(|e| e.to_string())
-            })
             .and_then(|f_int| sys.set_internal_force(&f_int).map_err(|e| e.to_string()));
         match set {
             Ok(()) => r.ok_(format!(
@@ -549,11 +587,11 @@ fn place_at_start<P: SimPose<D>, const D: usize>(
             )),
             Err(e) => {
                 r.fail(e);
-                return None;
+                return Err(());
             }
         }
     }
-    Some(q)
+    Ok(coop_sim::setup::squeeze_setpoint(s, sys, x_start, 1.0).ok())
 }
 
 fn arm_entry(
@@ -635,7 +673,13 @@ struct Sweep<'a, P, const D: usize> {
 }
 
 impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
-    fn run(&self, sys: &mut CooperativeSystem, mut q: Vec<f64>, r: &mut Feasibility) {
+    fn run(
+        &self,
+        sys: &mut CooperativeSystem,
+        mut q: Vec<f64>,
+        mut friction: Option<FrictionSweep>,
+        r: &mut Feasibility,
+    ) {
         let (s, samples) = (self.s, self.samples);
         let sim = &s.simulation;
         let opts = IkOptions::default();
@@ -746,6 +790,9 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
                     }
                 }
             }
+            if let Some(fr) = friction.as_mut() {
+                fr.sample(sys, &x0, &a, t);
+            }
         }
         r.samples = samples;
         let dt = sim.duration / (samples - 1) as f64;
@@ -760,6 +807,9 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
         }
         for i in 0..slots.len() {
             self.report_arm(i, sys.assembly().arms[i].chain.joint_limits(), r);
+        }
+        if let Some(fr) = friction {
+            fr.report(s, r);
         }
         if let Some((t, e)) = model_failures.first() {
             r.fail(format!(

@@ -882,3 +882,85 @@ fn a_friction_safety_factor_holds_where_the_plants_cones_drop() {
     assert!(c.min_friction_margin.unwrap() > 0.0, "{c:?}");
     assert_eq!(held.qp_infeasible_steps, Some(0));
 }
+
+/// `coop check` on examples/friction_grasp (CTC): the squeeze the reference needs, from the
+/// feed-forward wrench. The contacts face each other along the cube's x axis, so each carries half
+/// of the wrench W = m ẍ0d + m g ŷ + F_d the arms apply (the pseudo-inverse split): tangential
+/// W_y / 2, normal s ∓ W_x / 2 (left, right). The least squeeze at t is |W_y| / (2μ) + |W_x| / 2:
+/// the static m g / (2μ) = 1.96 N plus, from F_d = [0.2 sin t, 0.2 cos t], up to √(0.2² + 0.1²)
+/// = 0.2236 N (at tan t = 1/2), and the circle's ±4e-4 N; 2.1836 N in all. Evaluated here at the
+/// check's sample times; a 2 N squeeze is reported as too small, a 0.05 N one as pulling.
+#[test]
+fn check_reports_the_squeeze_the_reference_needs() {
+    let file = repo().join("examples/friction_grasp/ctc.toml");
+    let check = |f: f64| {
+        let sets = [coop_scenario::Override::parse(&format!("simulation.squeeze={f:?}")).unwrap()];
+        let options = coop_scenario::LoadOptions {
+            sets: &sets,
+            ..Default::default()
+        };
+        let s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+        coop_runs::feasibility::check(&s, 200).unwrap()
+    };
+    let (m, g, mu, r, w) = (0.2, 9.8, 0.5, 0.2, 0.1);
+    let expected = (0..200)
+        .map(|k| {
+            let t = 10.0 * k as f64 / 199.0;
+            let wx = -m * r * w * w * (w * t).cos() + 0.2 * t.sin();
+            let wy = -m * r * w * w * (w * t).sin() + m * g + 0.2 * t.cos();
+            wy.abs() / (2.0 * mu) + wx.abs() / 2.0
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        (expected - (1.96 + 0.05f64.sqrt())).abs() < 1e-3,
+        "{expected}"
+    );
+    let f = check(5.0);
+    assert_eq!(f.problems, 0, "{:?}", f.findings);
+    let sq = f.squeeze.clone().unwrap();
+    let need = sq.required.unwrap().value;
+    assert!((need - expected).abs() < 1e-6, "{need} vs {expected}");
+    assert!(sq.suffices && sq.squeeze == Some(5.0), "{sq:?}");
+    assert_eq!(f.contacts.len(), 2);
+    for c in &f.contacts {
+        // At 5 N: normal ≥ 5 − 0.1, tangential ≤ (1.96 + 0.2) / 2 + …: margin ≥ 0.55.
+        let margin = c.min_friction_margin.unwrap().value;
+        assert!(margin > 0.55 && margin < 0.6, "{c:?}");
+        assert!(
+            (c.min_normal_force.unwrap().value - 4.9).abs() < 1e-3,
+            "{c:?}"
+        );
+    }
+    let msg = |f: &coop_runs::feasibility::Feasibility, level, text: &str| {
+        f.findings
+            .iter()
+            .any(|x| x.level == level && x.message.contains(text))
+    };
+    use coop_runs::feasibility::Level;
+    assert!(msg(&f, Level::Ok, "simulation.squeeze = 5 N suffices"));
+    // Below the need: warnings, not problems (the run works; the cube slips).
+    let low = check(2.0);
+    assert_eq!(low.problems, 0, "{:?}", low.findings);
+    let sq = low.squeeze.clone().unwrap();
+    assert!(!sq.suffices && (sq.required.unwrap().value - need).abs() < 1e-9);
+    assert!(msg(&low, Level::Warn, "simulation.squeeze = 2 N is less"));
+    assert!(msg(&low, Level::Warn, "it would slip"));
+    assert!(low.contacts.iter().all(|c| {
+        let m = c.min_friction_margin.unwrap().value;
+        m < 0.0 && m > -0.2
+    }));
+    // 0.05 N cannot even keep the contacts closed against F_d's ±0.1 N along x.
+    let pull = check(0.05);
+    assert!(msg(&pull, Level::Warn, "the contact would pull"));
+    assert!(pull
+        .contacts
+        .iter()
+        .all(|c| c.min_normal_force.unwrap().value < 0.0));
+    // Without contact grasps the report has no friction part.
+    let plain = coop_scenario::Scenario::load(repo().join("examples/dual_two_link/ctc.toml"), None)
+        .unwrap();
+    let p = coop_runs::feasibility::check(&plain, 20).unwrap();
+    assert!(p.contacts.is_empty() && p.squeeze.is_none());
+    let json = serde_json::to_value(&p).unwrap();
+    assert!(json.get("contacts").is_none() && json.get("squeeze").is_none());
+}
