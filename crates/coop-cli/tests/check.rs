@@ -258,3 +258,48 @@ fn a_wrong_link_name_lists_the_links() {
         "{line}"
     );
 }
+
+/// Contact grasps (examples/friction_grasp, CTC): the text and `--json` report the squeeze the
+/// reference needs (2.1835 N: m g / (2μ) = 1.96 N plus F_d's share; the analytic figure is
+/// asserted in coop-runs' contact tests) and warn, with exit status 0, when `simulation.squeeze`
+/// is less.
+#[test]
+fn contact_grasps_report_the_squeeze_the_reference_needs() {
+    let file = common::repo()
+        .join("examples/friction_grasp/ctc.toml")
+        .display()
+        .to_string();
+    let o = coop(&["check", &file]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("ok    squeeze the reference needs: 2.1835 N")
+            && out.contains("simulation.squeeze = 5 N suffices"),
+        "{out}"
+    );
+    let o = coop(&["check", &file, "--set", "simulation.squeeze=2.0", "--json"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let sq = &v["squeeze"];
+    assert_eq!(sq["squeeze"], 2.0);
+    assert_eq!(sq["suffices"], false);
+    let need = sq["required"]["value"].as_f64().unwrap();
+    assert!((need - 2.1835).abs() < 1e-3, "{sq}");
+    assert_eq!(v["contacts"].as_array().unwrap().len(), 2);
+    let warned = v["findings"].as_array().unwrap().iter().any(|f| {
+        f["level"] == "warn"
+            && f["message"]
+                .as_str()
+                .unwrap()
+                .contains("simulation.squeeze = 2 N is less")
+    });
+    assert!(warned, "{out}");
+    let o = coop(&["check", &file, "--set", "simulation.squeeze=2.0"]);
+    let (out, _) = text(&o);
+    assert!(
+        out.contains("warn  squeeze the reference needs: 2.1835 N")
+            && out.contains("no problems (3 warning(s))"),
+        "{out}"
+    );
+}

@@ -1,12 +1,14 @@
 //! `coop check SCENARIO.toml`: everything a run needs, checked without running it.
 //!
 //! The checks are coop-sim's [`coop_runs::feasibility::check`] (files, chains, grasps, gains, the
-//! start pose, a sweep of the reference for reach, singularity and torque headroom); this command
-//! prints its findings for a person, or the whole report as JSON with `--json`.
+//! start pose, a sweep of the reference for reach, singularity, torque headroom and the friction
+//! margin of contact grasps); this command prints its findings for a person, or the whole report
+//! as JSON with `--json`.
 //!
 //! Problems (exit status 1) are what would make a run fail or be meaningless: a load error, an
 //! unreachable grasp, a start outside the URDF joint position limits, a singular configuration, a
-//! torque above its limit. Joint position limits along the path are warnings.
+//! torque above its limit. Joint position limits along the path and a squeeze below the one the
+//! reference needs are warnings.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -23,8 +25,9 @@ use crate::output::print;
 #[command(after_help = "\
 Checks files, links, chains, grasp names and gains, then sweeps the reference trajectory and reports
 reachability (inverse kinematics per arm and sample), the smallest singular value of each arm's task
-Jacobian along the path, and torque-limit headroom under the nominal model. Exits with status 1 and
-names the problem when something would make the run fail.
+Jacobian along the path, torque-limit headroom under the nominal model and, for contact grasps, the
+friction margin along the path and the squeeze it needs (a warning when `simulation.squeeze` is
+less). Exits with status 1 and names the problem when something would make the run fail.
 
 Example:
   coop check examples/dual_two_link/ftismc_tuned.toml
@@ -48,7 +51,8 @@ pub struct CheckArgs {
     #[arg(long)]
     pub allow_long: bool,
     /// Print the whole report as JSON (findings, and per arm the start joints, reach, σ_min and
-    /// per-joint torque headroom) instead of the text.
+    /// per-joint torque headroom; per contact grasp the friction margins and the squeeze needed)
+    /// instead of the text.
     #[arg(long)]
     pub json: bool,
 }
