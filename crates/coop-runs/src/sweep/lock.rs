@@ -8,7 +8,8 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use super::{Shard, SweepError};
+use super::error::SweepError;
+use super::plan::Shard;
 
 const MAIN: &str = ".coop-sweep.lock";
 const PART_PREFIX: &str = ".coop-sweep.part-";
