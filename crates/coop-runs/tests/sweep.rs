@@ -363,3 +363,59 @@ fn shards_come_from_the_cluster_environment() {
     assert!(Shard::parse("2/2").is_err());
     assert_eq!(Shard::parse("1/2").unwrap(), Shard { index: 1, count: 2 });
 }
+
+/// The columns taken from the summary follow `Summary`'s fields: a sweep of a scenario with
+/// contact grasps fills the contact columns, one without leaves them empty, and both have the
+/// same header (the QP's and `joint_limit_time` empty in both: neither has them).
+#[test]
+fn optional_summary_fields_are_columns_empty_where_absent() {
+    let dir = common::tmp("sweep-optional-columns");
+    let examples = common::example_dir().parent().unwrap().to_path_buf();
+    let mut headers = Vec::new();
+    for (name, scenario, contact) in [
+        ("contact", examples.join("friction_grasp/ctc.toml"), true),
+        ("plain", common::example_dir().join("ctc.toml"), false),
+    ] {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &p,
+            format!(
+                "scenario = {:?}\n[set]\n\"simulation.duration\" = 0.05\n[grid]\n\
+                 \"mismatch.object_mass_scale\" = [1.0, 1.2]\n",
+                scenario.display().to_string()
+            ),
+        )
+        .unwrap();
+        let sweep = Sweep::load(&p).unwrap();
+        let out = dir.join(name);
+        run_sweep(&sweep, &out, &opts(1)).unwrap();
+        let (h, rows) = read_csv(&out.join("results.csv")).unwrap();
+        assert_eq!(h, sweep.columns());
+        assert_eq!(
+            &h[3..],
+            coop_runs::sweep::summary_columns(),
+            "run, the swept key, seed, then the summary's columns"
+        );
+        let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+        for r in &rows {
+            assert_eq!(r[col("ok")], "true", "{}", r[col("reason")]);
+            for k in ["slip_time", "min_friction_margin"] {
+                assert_eq!(
+                    !r[col(k)].is_empty(),
+                    contact,
+                    "{name}: `{k}` = {:?}",
+                    r[col(k)]
+                );
+            }
+            for k in ["max_qp_solve_us", "qp_infeasible_steps", "joint_limit_time"] {
+                assert!(r[col(k)].is_empty(), "{name}: `{k}` = {:?}", r[col(k)]);
+            }
+            if contact {
+                let margin: f64 = r[col("min_friction_margin")].parse().unwrap();
+                assert!((0.0..=1.0).contains(&margin), "{margin}");
+            }
+        }
+        headers.push(h);
+    }
+    assert_eq!(headers[0], headers[1]);
+}

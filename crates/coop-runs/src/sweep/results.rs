@@ -5,45 +5,113 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 
+use std::sync::OnceLock;
+
+use serde::de::{Deserialize, Deserializer, MapAccess, Visitor};
+
 use super::error::SweepError;
 use super::plan::{RunSpec, Sweep};
+use coop_sim::metrics::ContactSummary;
+use coop_sim::Summary;
 
-/// Columns of results.csv taken from summary.json, in order (docs/sweeps.md). Every scalar field of
-/// the summary except `scenario_file` and `mcap` (paths of where it ran) and `realtime_factor`
-/// (`duration_s / wall_time_s`): all of them, bar `wall_time_s`, are the same whatever the jobs and
-/// shards.
-pub const SUMMARY_COLUMNS: &[&str] = &[
-    "ok",
-    "reason",
-    "rms_error_norm_position",
-    "max_error_norm_position",
-    "final_error_norm_position",
-    "settling_time_s",
-    "observer_relative_rms_error",
-    "observer_relative_rms_error_lumped",
-    "control_chatter",
-    "max_abs_joint_torque",
-    "max_internal_force",
-    "max_constraint_violation",
-    "max_velocity_violation",
-    "saturated_steps",
-    "duration_s",
-    "control_steps",
-    "plant_evaluations",
-    "wall_time_s",
-    "scenario",
-    "controller",
-    "controller_kind",
-    "observer",
-    "plant",
-    "integrator",
-    "substeps",
-    "object_model",
-    "requested_duration_s",
-    "control_period_s",
-    "settling_tolerance_m",
-    "mcap_messages",
-];
+/// Summary fields that are no column of results.csv: `scenario_file` and `mcap` (paths of where
+/// the run ran) and `realtime_factor` (`duration_s / wall_time_s`).
+pub const LEFT_OUT: &[&str] = &["scenario_file", "mcap", "realtime_factor"];
+
+/// The columns that lead the summary's: whether the run reached its end, and why not.
+const FIRST: &[&str] = &["ok", "reason"];
+
+/// A summary with every optional part present (each `Option` field set, the contact grasps'
+/// fields included), so that its serialisation names every field a run's summary.json can hold.
+/// An `Option` field added to [`Summary`] and not set here stays null and fails the unit test
+/// `every_summary_field_is_sorted` until it is.
+fn every_field_present() -> Summary {
+    Summary {
+        gains: serde_json::json!({}),
+        settling_time_s: Some(0.0),
+        final_error: Some(Vec::new()),
+        final_error_norm_position: Some(0.0),
+        observer: Some(String::new()),
+        observer_rms_error: Some(Vec::new()),
+        observer_relative_rms_error: Some(0.0),
+        observer_rms_error_lumped: Some(Vec::new()),
+        observer_relative_rms_error_lumped: Some(0.0),
+        max_abs_sigma: Some(Vec::new()),
+        max_abs_sigma_first_second: Some(Vec::new()),
+        reason: Some(String::new()),
+        mcap: Some(String::new()),
+        contact: Some(ContactSummary {
+            max_slip_distance: Vec::new(),
+            slip_time: 0.0,
+            min_friction_margin: Some(0.0),
+            contact_lost: Some(0.0),
+        }),
+        max_qp_solve_us: Some(0.0),
+        joint_limit_time: Some(0.0),
+        qp_infeasible_steps: Some(0),
+        ..Summary::blank()
+    }
+}
+
+/// The top-level keys of a JSON object in the order they are written (serde_json's `Map` sorts
+/// them unless its `preserve_order` feature is on), with their values.
+struct OrderedFields(Vec<(String, serde_json::Value)>);
+
+impl<'de> Deserialize<'de> for OrderedFields {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Fields;
+        impl<'de> Visitor<'de> for Fields {
+            type Value = OrderedFields;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<OrderedFields, A::Error> {
+                let mut v = Vec::new();
+                while let Some(entry) = map.next_entry::<String, serde_json::Value>()? {
+                    v.push(entry);
+                }
+                Ok(OrderedFields(v))
+            }
+        }
+        d.deserialize_map(Fields)
+    }
+}
+
+/// The fields of [`every_field_present`]'s summary.json, in [`Summary`]'s field order (the
+/// contact fields where `contact` is declared).
+fn summary_fields() -> Vec<(String, serde_json::Value)> {
+    let text = serde_json::to_string(&every_field_present()).unwrap_or_default();
+    serde_json::from_str::<OrderedFields>(&text).map_or_else(|_| Vec::new(), |f| f.0)
+}
+
+/// The columns of results.csv taken from summary.json (docs/sweeps.md), derived from
+/// [`Summary`]: `ok` and `reason`, then every other field whose value is a scalar (a number, a
+/// string or a boolean; not a list or an object) in field order, less [`LEFT_OUT`]. A field that
+/// only some runs have (the contact grasps', the QP's, `joint_limit_time`) is a column in every
+/// sweep, empty where a run's summary lacks it.
+pub fn summary_columns() -> &'static [String] {
+    static COLUMNS: OnceLock<Vec<String>> = OnceLock::new();
+    COLUMNS.get_or_init(|| {
+        let scalars: Vec<String> = summary_fields()
+            .into_iter()
+            .filter(|(k, v)| {
+                !LEFT_OUT.contains(&k.as_str())
+                    && !matches!(
+                        v,
+                        serde_json::Value::Null
+                            | serde_json::Value::Array(_)
+                            | serde_json::Value::Object(_)
+                    )
+            })
+            .map(|(k, _)| k)
+            .collect();
+        FIRST
+            .iter()
+            .map(|s| s.to_string())
+            .chain(scalars.into_iter().filter(|k| !FIRST.contains(&k.as_str())))
+            .collect()
+    })
+}
 
 /// A cell of results.csv for a TOML value (`[a, b]` for arrays).
 pub fn toml_cell(v: &toml::Value) -> String {
@@ -75,7 +143,7 @@ fn json_cell(v: Option<&serde_json::Value>) -> String {
 }
 
 impl Sweep {
-    /// The header of results.csv: `run`, the swept keys, `seed`, then [`SUMMARY_COLUMNS`] (less any
+    /// The header of results.csv: `run`, the swept keys, `seed`, then [`summary_columns`] (less any
     /// named like a swept key, e.g. `controller`, whose value the swept column already has).
     pub fn columns(&self) -> Vec<String> {
         let swept = self.swept_keys();
@@ -83,7 +151,7 @@ impl Sweep {
         c.extend(swept.iter().cloned());
         c.push("seed".into());
         c.extend(
-            SUMMARY_COLUMNS
+            summary_columns()
                 .iter()
                 .filter(|s| !swept.iter().any(|k| k == *s))
                 .map(|s| s.to_string()),
@@ -98,11 +166,11 @@ impl Sweep {
         let mut row = vec![run.id.clone()];
         row.extend(run.values.iter().map(|(_, v)| toml_cell(v)));
         row.push(run.seed.to_string());
-        for c in SUMMARY_COLUMNS
+        for c in summary_columns()
             .iter()
             .filter(|s| !swept.iter().any(|k| k == *s))
         {
-            row.push(json_cell(summary.get(*c)));
+            row.push(json_cell(summary.get(c.as_str())));
         }
         row
     }
@@ -245,56 +313,52 @@ pub(super) fn shard_of_name(name: &str) -> Option<(usize, usize)> {
 mod tests {
     use super::*;
 
-    /// Every scalar field of summary.json is a column or deliberately left out; a field added to
-    /// `Summary` fails this until it is sorted into one or the other.
+    /// Every field of summary.json is present in the probe summary and sorted into a column or
+    /// not: a field added to `Summary` becomes a column (a scalar) or stays out (a list, an
+    /// object) by its type; an `Option` field must be set in `every_field_present`.
     #[test]
-    fn summary_columns_cover_the_scalar_fields() {
-        let left_out = ["scenario_file", "mcap", "realtime_factor"];
-        // Fields that are null in a blank summary but scalar when set.
-        let optional_scalars = [
-            "settling_time_s",
-            "final_error_norm_position",
-            "observer",
-            "observer_relative_rms_error",
-            "observer_relative_rms_error_lumped",
-            "reason",
-            "mcap",
-        ];
-        // Null in a blank summary and lists or objects when set.
-        let optional_lists = [
-            "gains",
-            "final_error",
-            "observer_rms_error",
-            "observer_rms_error_lumped",
-            "max_abs_sigma",
-            "max_abs_sigma_first_second",
-        ];
-        let v = serde_json::to_value(coop_sim::metrics::Summary::blank()).unwrap();
-        for (k, val) in v.as_object().unwrap() {
-            let scalar = match val {
-                serde_json::Value::Null => {
-                    assert!(
-                        optional_scalars.contains(&k.as_str())
-                            || optional_lists.contains(&k.as_str()),
-                        "new optional summary field `{k}`: scalar or list?"
-                    );
-                    optional_scalars.contains(&k.as_str())
-                }
-                serde_json::Value::Array(_) | serde_json::Value::Object(_) => false,
-                _ => true,
-            };
-            let listed = SUMMARY_COLUMNS.contains(&k.as_str());
-            if scalar {
-                assert!(
-                    listed || left_out.contains(&k.as_str()),
-                    "scalar `{k}` is not a column"
-                );
-            } else {
-                assert!(!listed, "`{k}` is not a scalar");
-            }
+    fn every_summary_field_is_sorted() {
+        let fields = summary_fields();
+        let full = serde_json::to_value(every_field_present()).unwrap();
+        assert_eq!(fields.len(), full.as_object().unwrap().len());
+        for (k, v) in &fields {
+            assert!(
+                !v.is_null(),
+                "optional summary field `{k}`: give it a value in every_field_present"
+            );
         }
-        for c in SUMMARY_COLUMNS {
-            assert!(v.get(*c).is_some(), "column `{c}` is no summary field");
+        // Every field of a blank summary (no optional part) is among them.
+        let blank = serde_json::to_value(Summary::blank()).unwrap();
+        for k in blank.as_object().unwrap().keys() {
+            assert!(fields.iter().any(|(f, _)| f == k), "`{k}` missing");
+        }
+        let cols = summary_columns();
+        assert_eq!(cols[..2], ["ok", "reason"]);
+        for (k, v) in &fields {
+            let scalar = !(v.is_array() || v.is_object());
+            let col = cols.contains(k);
+            assert_eq!(
+                col,
+                scalar && !LEFT_OUT.contains(&k.as_str()),
+                "`{k}` = {v}: column {col}"
+            );
+        }
+        // The fields only some runs have are columns, in field order after the others.
+        for k in [
+            "slip_time",
+            "min_friction_margin",
+            "contact_lost",
+            "max_qp_solve_us",
+            "joint_limit_time",
+            "qp_infeasible_steps",
+        ] {
+            assert!(cols.iter().any(|c| c == k), "`{k}` is no column");
+        }
+        let at = |k: &str| cols.iter().position(|c| c == k).unwrap();
+        assert!(at("scenario") < at("duration_s") && at("duration_s") < at("mcap_messages"));
+        assert!(at("mcap_messages") < at("slip_time"));
+        for k in ["max_slip_distance", "gains", "events", "axes", "rms_error"] {
+            assert!(!cols.iter().any(|c| c == k), "`{k}` is a list or an object");
         }
     }
 }
