@@ -282,3 +282,39 @@ fn no_module_circle_in_the_split_crates() {
     }
     assert!(found.is_empty(), "module circles:\n{}", found.join("\n"));
 }
+
+/// Inside coop-runs' `sweep` (a module tree: parse, plan, results, execute, merge, lock over
+/// error), the parts import each other (`super::NAME`) in one direction only too.
+#[test]
+fn no_circle_among_the_sweep_parts() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/coop-runs/src/sweep");
+    let mut files = Vec::new();
+    rust_files(&dir, &mut files);
+    let part = |f: &Path| f.file_stem().unwrap().to_string_lossy().into_owned();
+    let parts: BTreeSet<String> = files
+        .iter()
+        .map(|f| part(f))
+        .filter(|p| p != "mod")
+        .collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> =
+        parts.iter().map(|p| (p.clone(), BTreeSet::new())).collect();
+    for f in &files {
+        let from = part(f);
+        if from == "mod" {
+            continue;
+        }
+        // `super::` read as `crate::` so that `crate_paths` finds the sibling named.
+        let text = code(&std::fs::read_to_string(f).unwrap()).replace("super::", "crate::");
+        for head in crate_paths(&text) {
+            if parts.contains(&head) && head != from {
+                graph.get_mut(&from).unwrap().insert(head);
+            }
+        }
+    }
+    assert!(
+        graph.len() >= 6 && graph["execute"].contains("plan"),
+        "sweep parts not found: {graph:?}"
+    );
+    let found = circles(&graph);
+    assert!(found.is_empty(), "circles among sweep's parts: {found:?}");
+}
