@@ -523,7 +523,7 @@ impl ConstrainedPlant {
     /// unilateral constraint released when its torque would accelerate the joint), and after an
     /// accepted step [`Self::stop_impact`] takes a joint that ended it faster than its limit back
     /// to it (an impulse, the grasps kept velocity-consistent). A position stop
-    /// ([`Self::set_joint_stops`]) takes precedence. See [`crate::stops`].
+    /// ([`Self::set_joint_stops`]) takes precedence. See the `stops` module (crates/coop-system/src/stops.rs).
     pub fn set_velocity_limits(&mut self, on: bool) {
         self.velocity_limits = on;
     }

@@ -11,14 +11,14 @@
 //!
 //! [`run_sweep`] runs the runs of one shard on a rayon pool, writes `runs/<id>/summary.json` for each
 //! (atomically: a run counts as done, and is skipped by a restarted sweep, once its summary.json
-//! parses) and `results.csv` (or `results.shard-I-of-N.csv`) with one row per run; [`merge`] joins
+//! parses) and `results.csv` (or `results.shard-I-of-N.csv`) with one row per run; [`merge()`] joins
 //! shards. A run that cannot be set up, fails, diverges or panics is a row with `ok = false` and its
 //! reason.
 //!
 //! The parts, each using only those listed before it: [`error`] (what can go wrong), [`parse`]
 //! (the sweep file), [`plan`] (the runs, shards, overrides and the fingerprint), [`results`]
 //! (results.csv and sweep.json), `lock` (the output directory's lock), [`execute`] (running the
-//! runs) and [`merge`] (joining shards).
+//! runs) and [`mod@merge`] (joining shards).
 
 pub mod error;
 pub mod execute;
