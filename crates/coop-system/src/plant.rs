@@ -1286,6 +1286,22 @@ fn contact_schur(
             pa.w[(k, c)] = v;
         }
     }
+    add_schur_block(pa, g, r, kk, kv);
+    true
+}
+
+/// Adds arm i's block of the Schur complement, G_iᵀ W G_i to `kk` and G_iᵀ W rhs_i to `kv`, from
+/// `pa.w` = W G_i and `pa.wv` = W rhs_i, with W = D_i⁻¹ (runtime-sized arms) or a contact's P_i
+/// (`inline(always)`, so that each caller's loop compiles as it did when written out there).
+#[inline(always)]
+fn add_schur_block(
+    pa: &PlantArm,
+    g: &DMatrix<f64>,
+    r: usize,
+    kk: &mut DMatrix<f64>,
+    kv: &mut DVector<f64>,
+) {
+    let (t, d) = pa.w.shape();
     for c in 0..d {
         for k in 0..t {
             let gkc = g[(r + k, c)];
@@ -1295,7 +1311,6 @@ fn contact_schur(
             kv[c] += gkc * pa.wv[k];
         }
     }
-    true
 }
 
 /// [`arm_schur_fixed`] for any sizes (runtime-sized loops; the factor of D_i goes to `pa.ld`, so
@@ -1317,15 +1332,7 @@ fn arm_schur_dynamic(
     linalg::cholesky_solve_columns(&pa.ld, &mut pa.w);
     pa.wv.copy_from(&rhs.rows(r, t));
     linalg::cholesky_solve_vector(&pa.ld, &mut pa.wv);
-    for c in 0..d {
-        for k in 0..t {
-            let gkc = g[(r + k, c)];
-            for j in 0..d {
-                kk[(c, j)] += gkc * pa.w[(k, j)];
-            }
-            kv[c] += gkc * pa.wv[k];
-        }
-    }
+    add_schur_block(pa, g, r, kk, kv);
     true
 }
 
