@@ -1323,7 +1323,7 @@ fn arm_schur_dynamic(
     kk: &mut DMatrix<f64>,
     kv: &mut DVector<f64>,
 ) -> bool {
-    let (t, d) = pa.w.shape();
+    let t = pa.w.nrows();
     pa.ld.copy_from(&pa.tt);
     if !linalg::cholesky_in_place(&mut pa.ld) {
         return false;
