@@ -1,13 +1,13 @@
 //! Foxglove's well-known schemas, as JSON Schemas under Foxglove's exact names, and writers for
 //! them: `foxglove.FrameTransforms` (the 3D panel's transform tree), `foxglove.Log` (the Log
-//! panel) and `foxglove.SceneUpdate` (lines and boxes drawn in the 3D panel).
+//! panel) and `foxglove.SceneUpdate` (lines, boxes and arrows drawn in the 3D panel).
 //!
 //! The schemas follow Foxglove's published JSON Schemas (foxglove-sdk `schemas/jsonschema`):
 //! timestamps are `{sec, nsec}`, translations `{x, y, z}`, rotations quaternions `{x, y, z, w}`.
 //! Their numbers are written at f32 precision (shortest text of the f32 value; relative error
 //! below 6e-8): they are for display, and it halves their size.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use serde_json::{json, Value};
 
@@ -174,10 +174,45 @@ pub fn log_schema() -> Value {
 
 /// JSON Schema of `foxglove.SceneUpdate`, with the primitives this crate writes (lines and
 /// cubes) spelled out; the other primitive arrays are present (always empty here) as arrays of
-/// objects.
+/// objects. The schema of a scene without arrows.
 pub fn scene_update_schema() -> Value {
+    scene_schema(false)
+}
+
+/// [`scene_update_schema`] with `foxglove.ArrowPrimitive` spelled out too: the schema of a scene
+/// with arrow entities ([`SceneLayout::arrow`]).
+pub fn scene_update_schema_with_arrows() -> Value {
+    scene_schema(true)
+}
+
+/// JSON Schema of `foxglove.ArrowPrimitive`: the arrow's tail and orientation (it points along
+/// the pose's +x), shaft and head lengths and diameters, colour.
+fn arrow_schema() -> Value {
+    json!({
+        "title": "foxglove.ArrowPrimitive",
+        "description": "A primitive representing an arrow",
+        "type": "object",
+        "properties": {
+            "pose": pose_schema("Position of the arrow's tail and orientation of the arrow. Identity orientation means the arrow points in the +x direction."),
+            "shaft_length": {"type": "number", "description": "Length of the arrow shaft"},
+            "shaft_diameter": {"type": "number", "description": "Diameter of the arrow shaft"},
+            "head_length": {"type": "number", "description": "Length of the arrow head"},
+            "head_diameter": {"type": "number", "description": "Diameter of the arrow head"},
+            "color": color_schema("Color of the arrow")
+        },
+        "required": ["pose", "shaft_length", "shaft_diameter", "head_length", "head_diameter", "color"]
+    })
+}
+
+fn scene_schema(arrows: bool) -> Value {
     let any_array =
         |d: &str| json!({"type": "array", "items": {"type": "object"}, "description": d});
+    let arrow_array = match arrows {
+        true => {
+            json!({"type": "array", "items": arrow_schema(), "description": "Arrow primitives"})
+        }
+        false => any_array("Arrow primitives"),
+    };
     let line = json!({
         "title": "foxglove.LinePrimitive",
         "description": "A series of points connected by lines",
@@ -226,7 +261,7 @@ pub fn scene_update_schema() -> Value {
             "metadata": {"type": "array", "items": {"title": "foxglove.KeyValuePair", "type": "object",
                 "properties": {"key": {"type": "string"}, "value": {"type": "string"}}, "required": ["key", "value"]},
                 "description": "Additional metadata"},
-            "arrows": any_array("Arrow primitives"),
+            "arrows": arrow_array,
             "cubes": {"type": "array", "items": cube, "description": "Cube primitives"},
             "spheres": any_array("Sphere primitives"),
             "cylinders": any_array("Cylinder primitives"),
@@ -415,7 +450,11 @@ fn write_xyz(buf: &mut Vec<u8>, x: f64, y: f64, z: f64) {
 }
 
 fn write_quaternion(buf: &mut Vec<u8>, iso: &Isometry3<f64>) {
-    let q = iso.rotation.quaternion();
+    write_rotation(buf, &iso.rotation);
+}
+
+fn write_rotation(buf: &mut Vec<u8>, rotation: &UnitQuaternion<f64>) {
+    let q = rotation.quaternion();
     buf.extend_from_slice(b"{\"x\":");
     write_f32(buf, q.i);
     buf.extend_from_slice(b",\"y\":");
@@ -539,23 +578,51 @@ impl Logger {
 }
 
 /// What a scene channel draws: each "chain" as a line strip through the origins of a list of
-/// frames of a [`FrameTree`] (an arm's links), and each "box" as a cube attached to a frame
-/// (the object).
+/// frames of a [`FrameTree`] (an arm's links), each "box" as a cube attached to a frame
+/// (the object), and each "arrow" entity as one arrow given at every update (or none).
 #[derive(Debug, Clone, Default)]
 pub struct SceneLayout {
     chains: Vec<(String, Vec<usize>, [f64; 4])>,
     boxes: Vec<(String, usize, [f64; 3], [f64; 4])>,
+    arrows: Vec<String>,
     /// Line thickness in metres.
     pub line_thickness: f64,
+    /// Diameter of an arrow's shaft, metres (its head is [`ARROW_HEAD_SCALE`] times wider).
+    pub arrow_diameter: f64,
+}
+
+/// An arrow's head: its diameter is this many shaft diameters, and its length the same number
+/// of shaft diameters or a quarter of the arrow's length, whichever is shorter.
+pub const ARROW_HEAD_SCALE: f64 = 2.5;
+
+/// One arrow of an arrow entity ([`SceneLayout::arrow`]) at an update: from `tail` along
+/// `vector` (root frame, metres; the arrow's whole length, head included, is ‖vector‖), in
+/// `rgba` (0..1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneArrow {
+    /// Where the arrow starts.
+    pub tail: [f64; 3],
+    /// From the tail to the head's tip.
+    pub vector: [f64; 3],
+    /// Colour.
+    pub rgba: [f64; 4],
 }
 
 impl SceneLayout {
-    /// An empty scene with 1.5 cm lines.
+    /// An empty scene with 1.5 cm lines and 6 mm arrow shafts.
     pub fn new() -> Self {
         Self {
             line_thickness: 0.015,
+            arrow_diameter: 0.006,
             ..Self::default()
         }
+    }
+
+    /// Draws entity `id` as one arrow in the root frame, given at each update
+    /// ([`Logger::log_scene_with_arrows`]); an update without it clears the entity.
+    pub fn arrow(mut self, id: &str) -> Self {
+        self.arrows.push(id.to_string());
+        self
     }
 
     /// Draws entity `id` as a line strip through the origins of `frames` (indices into the frame
@@ -578,9 +645,10 @@ pub struct SceneChannel {
     id: ChannelId,
     layout: SceneLayout,
     frames: usize,
-    /// `,"frame_id":..,"id":..,` text per chain, then per box.
+    /// `,"frame_id":..,"id":..,` text per chain, then per box, then per arrow.
     chain_ids: Vec<Box<[u8]>>,
     box_ids: Vec<Box<[u8]>>,
+    arrow_ids: Vec<Box<[u8]>>,
 }
 
 impl SceneChannel {
@@ -613,20 +681,26 @@ impl Logger {
                 reason: "the scene is empty or refers to a frame outside the frame tree".into(),
             });
         }
-        let id = self.add_channel(topic, SCENE_UPDATE, &scene_update_schema().to_string())?;
+        let schema = match layout.arrows.is_empty() {
+            true => scene_update_schema(),
+            false => scene_update_schema_with_arrows(),
+        };
+        let id = self.add_channel(topic, SCENE_UPDATE, &schema.to_string())?;
+        let in_root = |name: &String| {
+            format!(
+                ",\"frame_id\":{},\"id\":{},",
+                json_string(root_frame),
+                json_string(name)
+            )
+            .into_bytes()
+            .into_boxed_slice()
+        };
         let chain_ids = layout
             .chains
             .iter()
-            .map(|(name, _, _)| {
-                format!(
-                    ",\"frame_id\":{},\"id\":{},",
-                    json_string(root_frame),
-                    json_string(name)
-                )
-                .into_bytes()
-                .into_boxed_slice()
-            })
+            .map(|(name, _, _)| in_root(name))
             .collect();
+        let arrow_ids = layout.arrows.iter().map(in_root).collect();
         let box_ids = layout
             .boxes
             .iter()
@@ -646,18 +720,35 @@ impl Logger {
             frames: n,
             chain_ids,
             box_ids,
+            arrow_ids,
         })
     }
 
     /// Logs the scene for the frame poses `poses` (in the root frame, as for
-    /// [`Logger::log_transforms`]).
+    /// [`Logger::log_transforms`]), of a layout without arrow entities.
     pub fn log_scene(
         &mut self,
         channel: &SceneChannel,
         log_time_ns: u64,
         poses: &[Isometry3<f64>],
     ) -> Result<(), LogError> {
+        self.log_scene_with_arrows(channel, log_time_ns, poses, &[])
+    }
+
+    /// Logs the scene for the frame poses `poses` and, per arrow entity of the layout (in
+    /// [`SceneLayout::arrow`] order), its arrow or `None` (the entity drawn empty, so an arrow
+    /// of an earlier update disappears). Errors when `arrows` does not have one entry per arrow
+    /// entity.
+    pub fn log_scene_with_arrows(
+        &mut self,
+        channel: &SceneChannel,
+        log_time_ns: u64,
+        poses: &[Isometry3<f64>],
+        arrows: &[Option<SceneArrow>],
+    ) -> Result<(), LogError> {
         self.check_len(channel.id, "frame poses", channel.frames, poses.len())?;
+        let n_arrows = channel.layout.arrows.len();
+        self.check_len(channel.id, "scene arrows", n_arrows, arrows.len())?;
         self.log_encoded(channel.id, log_time_ns, |buf| {
             buf.extend_from_slice(b"{\"deletions\":[],\"entities\":[");
             let mut first = true;
@@ -703,7 +794,48 @@ impl Logger {
                 write_color(buf, *rgba);
                 buf.extend_from_slice(b"}]}");
             }
+            const ARROW_TAIL: &[u8] =
+                b"\"lifetime\":{\"sec\":0,\"nsec\":0},\"metadata\":[],\"spheres\":[],\"cylinders\":[],\"triangles\":[],\"texts\":[],\"models\":[],\"frame_locked\":false,\"cubes\":[],\"lines\":[],\"arrows\":[";
+            for (k, arrow) in arrows.iter().enumerate() {
+                entity_start(buf, &mut first);
+                buf.extend_from_slice(&channel.arrow_ids[k]);
+                buf.extend_from_slice(ARROW_TAIL);
+                if let Some(a) = arrow {
+                    write_arrow(buf, a, channel.layout.arrow_diameter);
+                }
+                buf.extend_from_slice(b"]}");
+            }
             buf.extend_from_slice(b"]}");
         })
     }
+}
+
+/// One `foxglove.ArrowPrimitive` of `arrow` with a shaft of diameter `d`: its pose's +x along
+/// the arrow's vector; nothing for a vector of zero (or not finite) length.
+fn write_arrow(buf: &mut Vec<u8>, arrow: &SceneArrow, d: f64) {
+    let v = Vector3::from(arrow.vector);
+    let length = v.norm();
+    if !(length.is_finite() && length > 0.0) {
+        return;
+    }
+    let rotation = UnitQuaternion::rotation_between(&Vector3::x(), &v).unwrap_or_else(|| {
+        // Antiparallel to +x: a half turn about z.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    });
+    let head = (ARROW_HEAD_SCALE * d).min(0.25 * length);
+    buf.extend_from_slice(b"{\"pose\":{\"position\":");
+    write_xyz(buf, arrow.tail[0], arrow.tail[1], arrow.tail[2]);
+    buf.extend_from_slice(b",\"orientation\":");
+    write_rotation(buf, &rotation);
+    buf.extend_from_slice(b"},\"shaft_length\":");
+    write_f32(buf, length - head);
+    buf.extend_from_slice(b",\"shaft_diameter\":");
+    write_f32(buf, d);
+    buf.extend_from_slice(b",\"head_length\":");
+    write_f32(buf, head);
+    buf.extend_from_slice(b",\"head_diameter\":");
+    write_f32(buf, ARROW_HEAD_SCALE * d);
+    buf.extend_from_slice(b",\"color\":");
+    write_color(buf, arrow.rgba);
+    buf.push(b'}');
 }

@@ -29,15 +29,16 @@ mod writer;
 
 pub use error::LogError;
 pub use export::export_csv;
-pub use foxglove::{FrameTree, LogLevel, SceneLayout, Timestamp};
+pub use foxglove::{FrameTree, LogLevel, SceneArrow, SceneLayout, Timestamp};
 pub use layout::foxglove_layout;
 pub use reader::{
     read, AttachmentRecord, ChannelInfo, JsonMessage, LogFile, MetadataRecord, MAX_CHUNK_BYTES,
 };
 pub use recover::{recover, recovered_path, Recovered};
 pub use run::{
-    frame_prefix, link_frame, planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace,
-    RunLayout, RunLog, ROBOT_DESCRIPTION_SCHEMA,
+    contact_entity, frame_prefix, link_frame, planar_isometry, spatial_pose_fields, topics,
+    ArmSpec, ObjectSpace, RunLayout, RunLog, SceneContact, SceneContactMode, CONTACT_ARROW_SCALE,
+    ROBOT_DESCRIPTION_SCHEMA, SLIP_COLOR, STICK_COLOR,
 };
 pub use signal::{SignalChannel, SignalLayout};
 pub use writer::{

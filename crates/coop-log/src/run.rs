@@ -6,7 +6,9 @@ use std::path::Path;
 
 use nalgebra::Isometry3;
 
-use crate::foxglove::{FrameTree, LogLevel, SceneChannel, SceneLayout, TransformsChannel};
+use crate::foxglove::{
+    FrameTree, LogLevel, SceneArrow, SceneChannel, SceneLayout, TransformsChannel,
+};
 use crate::signal::{SignalChannel, SignalLayout};
 use crate::writer::{ChannelId, Logger, LoggerOptions, WriteStats};
 use crate::LogError;
@@ -175,6 +177,61 @@ pub struct RunLayout {
     pub observer: bool,
     /// Size of the box drawn for the object in the 3D panel (metres, object axes).
     pub object_size: [f64; 3],
+    /// The arms (indices into `arms`, ascending) whose grasps are frictional contacts: `/scene`
+    /// draws each one's contact force as an arrow, entity [`contact_entity`]`(arm)`
+    /// ([`RunLog::frames_with_contacts`]). Empty: `/scene` has no arrow entities (and its
+    /// schema does not spell out `foxglove.ArrowPrimitive`).
+    pub contacts: Vec<usize>,
+}
+
+/// Length of a contact-force arrow in `/scene` per newton of contact force (m/N): 2 cm per N.
+pub const CONTACT_ARROW_SCALE: f64 = 0.02;
+/// Colour of the arrow of a sticking contact (green).
+pub const STICK_COLOR: [f64; 4] = [0.10, 0.80, 0.20, 1.0];
+/// Colour of the arrow of a slipping contact (red).
+pub const SLIP_COLOR: [f64; 4] = [0.90, 0.10, 0.10, 1.0];
+
+/// The `/scene` entity of arm `arm`'s contact-force arrow: `<arm>/contact`.
+pub fn contact_entity(arm: &str) -> String {
+    format!("{}contact", frame_prefix(arm))
+}
+
+/// What a contact does at a sample, for its `/scene` arrow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SceneContactMode {
+    /// The contact point does not move on the object: a green arrow.
+    Stick,
+    /// The contact point slides on the object: a red arrow.
+    Slip,
+    /// No contact: no arrow.
+    Open,
+}
+
+/// One contact at a sample, for [`RunLog::frames_with_contacts`]: where it touches the object
+/// and the force the arm applies to the object there (world frame; m, N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneContact {
+    /// The contact point.
+    pub point: [f64; 3],
+    /// The force on the object.
+    pub force: [f64; 3],
+    /// Stick, slip or open.
+    pub mode: SceneContactMode,
+}
+
+impl SceneContact {
+    /// Its arrow: `force` scaled by [`CONTACT_ARROW_SCALE`], the head's tip at the contact
+    /// point (the arrow pushes on the object), coloured by the mode; `None` when open.
+    pub fn arrow(&self) -> Option<SceneArrow> {
+        let rgba = match self.mode {
+            SceneContactMode::Stick => STICK_COLOR,
+            SceneContactMode::Slip => SLIP_COLOR,
+            SceneContactMode::Open => return None,
+        };
+        let vector = self.force.map(|f| CONTACT_ARROW_SCALE * f);
+        let tail = [0, 1, 2].map(|k| self.point[k] - vector[k]);
+        Some(SceneArrow { tail, vector, rgba })
+    }
 }
 
 const ARM_COLORS: [[f64; 4]; 4] = [
@@ -204,10 +261,13 @@ pub struct RunLog {
     tf: TransformsChannel,
     scene: SceneChannel,
     tree: FrameTree,
+    /// The contact arrows of the sample being logged (one per [`RunLayout::contacts`]).
+    arrows: Vec<Option<SceneArrow>>,
 }
 
 /// What [`RunLog::from_logger`] refuses: no arms, an arm name that is empty, holds '/' (it
-/// prefixes frame names) or appears twice, links whose parents or chain indices do not fit.
+/// prefixes frame names) or appears twice, links whose parents or chain indices do not fit, a
+/// contact arm that is not one of the arms or appears twice.
 fn check_layout(logger: &Logger, layout: &RunLayout) -> Result<(), LogError> {
     let invalid = |topic: &str, reason: String| LogError::InvalidChannel {
         path: logger.path().to_path_buf(),
@@ -232,6 +292,15 @@ fn check_layout(logger: &Logger, layout: &RunLayout) -> Result<(), LogError> {
         }
         check_links(arm)
             .map_err(|reason| invalid(topics::TF, format!("arm {:?}: {reason}", arm.name)))?;
+    }
+    let n = layout.arms.len();
+    for (k, &c) in layout.contacts.iter().enumerate() {
+        if c >= n || layout.contacts[..k].contains(&c) {
+            return Err(invalid(
+                topics::SCENE,
+                format!("contact arm #{c} is not one of the {n} arms or appears twice"),
+            ));
+        }
     }
     Ok(())
 }
@@ -276,6 +345,9 @@ fn frames_and_scene(layout: &RunLayout) -> (FrameTree, SceneLayout) {
         }
     }
     scene = scene.cube("object", object, layout.object_size, [0.6, 0.6, 0.6, 0.8]);
+    for &c in &layout.contacts {
+        scene = scene.arrow(&contact_entity(&layout.arms[c].name));
+    }
     (tree, scene)
 }
 
@@ -449,6 +521,7 @@ impl RunLog {
             tf,
             scene,
             tree,
+            arrows: vec![None; layout.contacts.len()],
         })
     }
 
@@ -604,10 +677,34 @@ impl RunLog {
     }
 
     /// Logs `/tf` and `/scene` from the world poses of every frame, in [`RunLog::frame_names`]
-    /// order: the object, then each arm's links.
+    /// order: the object, then each arm's links. Contact arrows, if the layout has any, are
+    /// drawn empty ([`RunLog::frames_with_contacts`] draws them).
     pub fn frames(&mut self, t_ns: u64, world_poses: &[Isometry3<f64>]) -> Result<(), LogError> {
+        self.arrows.fill(None);
+        self.log_frames(t_ns, world_poses)
+    }
+
+    /// [`RunLog::frames`] with each contact of [`RunLayout::contacts`] (in its order) drawn in
+    /// `/scene` as the arrow of [`SceneContact::arrow`]. Errors when `contacts` does not have one
+    /// entry per contact arm.
+    pub fn frames_with_contacts(
+        &mut self,
+        t_ns: u64,
+        world_poses: &[Isometry3<f64>],
+        contacts: &[SceneContact],
+    ) -> Result<(), LogError> {
+        let n = self.layout.contacts.len();
+        self.check_len(topics::SCENE, "contacts", n, contacts.len())?;
+        for (a, c) in self.arrows.iter_mut().zip(contacts) {
+            *a = c.arrow();
+        }
+        self.log_frames(t_ns, world_poses)
+    }
+
+    fn log_frames(&mut self, t_ns: u64, world_poses: &[Isometry3<f64>]) -> Result<(), LogError> {
         self.logger.log_transforms(&self.tf, t_ns, world_poses)?;
-        self.logger.log_scene(&self.scene, t_ns, world_poses)
+        self.logger
+            .log_scene_with_arrows(&self.scene, t_ns, world_poses, &self.arrows)
     }
 
     /// Attaches a URDF file (media type `application/xml`) under `name`.

@@ -47,3 +47,48 @@ fn logging_a_step_does_not_allocate() {
     );
     let _ = std::fs::remove_file(&path);
 }
+
+/// `/scene` with contact arrows (`RunLayout::contacts`, `RunLog::frames_with_contacts`) allocates
+/// nothing per step either: the arrows go into the log's own buffer.
+#[test]
+fn logging_contact_arrows_does_not_allocate() {
+    use coop_log::{SceneContact, SceneContactMode};
+    let mut layout = common::two_arm_layout();
+    layout.contacts = vec![0, 1];
+    let path =
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-log-noalloc-arrows.mcap");
+    let mut log = RunLog::create(&path, &layout).unwrap();
+    let poses = vec![coop_log::planar_isometry(0.0, 0.0, 0.0); 9];
+    let modes = [
+        SceneContactMode::Stick,
+        SceneContactMode::Slip,
+        SceneContactMode::Open,
+    ];
+    let mut step = |log: &mut RunLog, k: u64| {
+        let s = k as f64 * 1e-3;
+        let contacts = [0, 1].map(|i| SceneContact {
+            point: [s, 0.1 * i as f64, 0.0],
+            force: [2.0 + s.sin(), -1.0, 0.0],
+            mode: modes[(k as usize + i) % 3],
+        });
+        log.frames_with_contacts(k * 1_000_000, &poses, &contacts)
+            .unwrap();
+    };
+    for k in 0..100 {
+        step(&mut log, k);
+    }
+    let ((), allocations) = coop_testkit::alloc::count(|| {
+        for k in 100..5100 {
+            step(&mut log, k);
+        }
+    });
+    // A wrong count of contacts is an error, not a panic.
+    assert!(log.frames_with_contacts(0, &poses, &[]).is_err());
+    log.finish().unwrap();
+    // As above: at most the one-offs inside std's channels.
+    assert!(
+        allocations <= 3,
+        "logging 5000 scenes with arrows allocated {allocations} times"
+    );
+    let _ = std::fs::remove_file(&path);
+}

@@ -471,6 +471,7 @@ fn spatial_run_uses_spatial_field_names() {
         arms: vec![arm],
         observer: false,
         object_size: [0.1, 0.1, 0.1],
+        contacts: Vec::new(),
     };
     let path = tmp("spatial.mcap");
     let mut log = RunLog::create(&path, &layout).unwrap();
@@ -554,6 +555,7 @@ fn robot_description_is_published_once_and_tf_follows_the_link_tree() {
         arms: vec![arm.clone()],
         observer: false,
         object_size: [0.1, 0.1, 0.1],
+        contacts: Vec::new(),
     };
     let path = tmp("description.mcap");
     let mut log = RunLog::create(&path, &layout).unwrap();

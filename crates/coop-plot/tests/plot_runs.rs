@@ -52,6 +52,7 @@ fn write_log_full(path: &Path, scenario: &str, controller: &str, observer: bool,
         arms: vec![arm("left"), arm("right")],
         observer,
         object_size: [0.1, 0.1, 0.1],
+        contacts: Vec::new(),
     };
     let mut log = RunLog::create(path, &layout).unwrap();
     for k in 0..n {
@@ -511,6 +512,7 @@ fn a_controllers_own_signals_are_plotted() {
         arms: vec![arm("left"), arm("right")],
         observer: false,
         object_size: [0.1, 0.1, 0.1],
+        contacts: Vec::new(),
     };
     let mut log = RunLog::create(&a, &layout).unwrap();
     let names = ["spring_x", "spring_y", "spring_theta", "stiffness"];

@@ -73,6 +73,7 @@ impl NodeLog {
             arms,
             observer: false,
             object_size: setup.object_size,
+            contacts: Vec::new(),
         };
         let mut run = RunLog::create(path, &layout).map_err(err)?;
         coop_runs::inputs::attach(&mut run, &setup.scenario).map_err(|e| e.to_string())?;

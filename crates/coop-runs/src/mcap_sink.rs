@@ -4,7 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use coop_dynamics::ChainLinks;
-use coop_log::{ArmSpec as LogArm, LogLevel, ObjectSpace, RunLayout, RunLog, SignalChannel};
+use coop_log::{
+    ArmSpec as LogArm, LogLevel, ObjectSpace, RunLayout, RunLog, SceneContact, SceneContactMode,
+    SignalChannel,
+};
 use coop_system::{CooperativeSystem, GraspKind};
 use nalgebra::Isometry3;
 
@@ -70,11 +73,17 @@ fn layout(sim: &Simulation, space: ObjectSpace) -> Result<(RunLayout, Vec<ChainL
         links.push(l);
     }
     let size = sys.object().size;
+    let contact_names = sim.contact_arm_names();
+    let contacts = (sim.scenario().arms.iter().enumerate())
+        .filter(|(_, a)| contact_names.contains(&a.name))
+        .map(|(i, _)| i)
+        .collect();
     let layout = RunLayout {
         space,
         arms,
         observer: sim.has_observer(),
         object_size: [size.x, size.y, size.z],
+        contacts,
     };
     Ok((layout, links))
 }
@@ -100,6 +109,11 @@ pub struct McapSink {
     /// `/distribution/qp`, with `[distribution] kind = "qp"`.
     qp: Option<SignalChannel>,
     err: [f64; 6],
+    /// Per contact grasp (in arm order): its grasp force's offset in the stacked grasp forces
+    /// and its tip link's index in `poses` (where `/scene` draws its arrow).
+    contact_at: Vec<(usize, usize)>,
+    /// The contacts of the sample, for `/scene`.
+    scene_contacts: Vec<SceneContact>,
 }
 
 impl McapSink {
@@ -136,6 +150,15 @@ impl McapSink {
             coop_sim::distribution::DistributionKind::Qp => Some(qp_channel(&mut log, sim)?),
             coop_sim::distribution::DistributionKind::PseudoInverse => None,
         };
+        let contact_at = contact_offsets(log.layout(), &links);
+        let scene_contacts = vec![
+            SceneContact {
+                point: [0.0; 3],
+                force: [0.0; 3],
+                mode: SceneContactMode::Open,
+            };
+            contact_at.len()
+        ];
         Ok(McapSink {
             log,
             path: path.to_path_buf(),
@@ -150,17 +173,16 @@ impl McapSink {
             signals,
             qp,
             err: [0.0; 6],
+            contact_at,
+            scene_contacts,
         })
     }
 
-    /// The link frames of every arm (its [`ChainLinks`], in order) after the object's.
-    fn write_frames(
-        &mut self,
-        tn: u64,
-        pose: &Isometry3<f64>,
-        sys: &CooperativeSystem,
-    ) -> Result<(), SimError> {
-        self.poses[0] = *pose;
+    /// `/tf` and `/scene`: the object's frame, the link frames of every arm (its [`ChainLinks`],
+    /// in order) after it, and the contact grasps' arrows.
+    fn write_frames(&mut self, tn: u64, s: &StepView<'_>) -> Result<(), SimError> {
+        let sys: &CooperativeSystem = s.system;
+        self.poses[0] = s.pose_isometry;
         let mut idx = 1;
         for (i, (slot, links)) in sys.assembly().arms.iter().zip(&self.links).enumerate() {
             let out = &mut self.poses[idx..idx + links.len()];
@@ -172,7 +194,35 @@ impl McapSink {
                 })?;
             idx += links.len();
         }
-        self.log.frames(tn, &self.poses).map_err(out_err)
+        if self.contact_at.is_empty() {
+            return self.log.frames(tn, &self.poses).map_err(out_err);
+        }
+        self.scene_contacts(s);
+        self.log
+            .frames_with_contacts(tn, &self.poses, &self.scene_contacts)
+            .map_err(out_err)
+    }
+
+    /// The contact grasps of the sample for `/scene`: each one's force from the plant's grasp
+    /// forces (on the object, world axes; planar: z = 0), at its arm's tip (the contact point
+    /// while it touches), its mode from [`StepView::contacts`].
+    fn scene_contacts(&mut self, s: &StepView<'_>) {
+        let width = self.space.grasp_force_names(false).len();
+        for (k, (c, &(offset, tip))) in self
+            .scene_contacts
+            .iter_mut()
+            .zip(&self.contact_at)
+            .enumerate()
+        {
+            let f = &s.grasp_forces[offset..offset + width];
+            c.force = [f[0], f[1], if width == 3 { f[2] } else { 0.0 }];
+            c.point = self.poses[tip].translation.vector.into();
+            c.mode = match s.contacts[4 * k + 3] {
+                m if m == 0.0 => SceneContactMode::Stick,
+                m if m == 1.0 => SceneContactMode::Slip,
+                _ => SceneContactMode::Open,
+            };
+        }
     }
 
     /// The events raised since the previous view, at its time; returns that time in ns.
@@ -246,10 +296,30 @@ impl McapSink {
             l.logger().log_signal(ch, tn, s.contacts).map_err(out_err)?;
         }
         if self.frames {
-            self.write_frames(tn, &s.pose_isometry, s.system)?;
+            self.write_frames(tn, s)?;
         }
         Ok(())
     }
+}
+
+/// Per contact arm of `layout` (its [`RunLayout::contacts`]): the offset of its grasp force in
+/// the stacked grasp forces (each arm's width its grasp-force field count) and the index of its
+/// tip link (its chain's last link) in the sink's poses (the object first, then every arm's links).
+fn contact_offsets(layout: &RunLayout, links: &[ChainLinks]) -> Vec<(usize, usize)> {
+    let mut force = Vec::with_capacity(layout.arms.len());
+    let mut pose = Vec::with_capacity(layout.arms.len());
+    let (mut f, mut p) = (0, 1);
+    for (arm, l) in layout.arms.iter().zip(links) {
+        force.push(f);
+        pose.push(p + arm.chain.last().copied().unwrap_or(0));
+        f += arm.grasp_force.len();
+        p += l.len();
+    }
+    layout
+        .contacts
+        .iter()
+        .map(|&i| (force[i], pose[i]))
+        .collect()
 }
 
 fn lumped_channel(log: &mut RunLog, space: ObjectSpace) -> Result<SignalChannel, SimError> {

@@ -964,3 +964,155 @@ fn check_reports_the_squeeze_the_reference_needs() {
     let json = serde_json::to_value(&p).unwrap();
     assert!(json.get("contacts").is_none() && json.get("squeeze").is_none());
 }
+
+/// examples/friction_grasp (CTC) at squeeze `f` for `seconds`, logged (with `/tf` and `/scene`,
+/// as the example logs) into `dir`.
+fn logged_friction_run(dir: &std::path::Path, f: f64, seconds: f64) -> coop_log::LogFile {
+    let file = repo().join("examples/friction_grasp/ctc.toml");
+    let sets = [coop_scenario::Override::parse(&format!("simulation.squeeze={f:?}")).unwrap()];
+    let options = coop_scenario::LoadOptions {
+        sets: &sets,
+        ..Default::default()
+    };
+    let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+    s.simulation.duration = seconds;
+    assert!(s.logging.frame_transforms);
+    let _ = std::fs::remove_dir_all(dir);
+    let options = coop_runs::RunOptions {
+        out_dir: Some(dir.to_path_buf()),
+        ..Default::default()
+    };
+    coop_runs::run_scenario(&s, options).unwrap();
+    coop_log::read(dir.join("run.mcap")).unwrap()
+}
+
+/// A `foxglove.ArrowPrimitive` as JSON → (tail, vector from the tail to the head's tip, rgba).
+fn arrow_of(a: &serde_json::Value) -> ([f64; 3], [f64; 3], [f64; 4]) {
+    let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    let p = &a["pose"]["position"];
+    let o = &a["pose"]["orientation"];
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        num(o, "w"),
+        num(o, "x"),
+        num(o, "y"),
+        num(o, "z"),
+    ));
+    let length = num(a, "shaft_length") + num(a, "head_length");
+    let v = q * Vector3::x() * length;
+    let c = &a["color"];
+    (
+        [num(p, "x"), num(p, "y"), num(p, "z")],
+        [v.x, v.y, v.z],
+        [num(c, "r"), num(c, "g"), num(c, "b"), num(c, "a")],
+    )
+}
+
+/// `/scene` of a run with contact grasps draws each contact's force as an arrow (entity
+/// `<arm>/contact`): its head's tip at the arm's tip (the last point of the arm's line strip),
+/// its vector the plant's grasp force on the object (`/grasp/forces`) × `CONTACT_ARROW_SCALE`,
+/// green while the contact sticks and red while it slips (`/contacts`' mode), and no arrow once
+/// it is open. At 6 N the contacts stick, at 1 N they slip and open (the object drops). The
+/// channel's schema spells out `foxglove.ArrowPrimitive`; a run without contact grasps keeps
+/// the schema without it and no arrow entity.
+#[test]
+fn scene_draws_each_contacts_force_as_an_arrow() {
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let mut seen = std::collections::BTreeMap::<&str, usize>::new();
+    for (f, name) in [(6.0, "held"), (1.0, "dropped")] {
+        let log = logged_friction_run(&base.join(format!("coop-scene-arrows-{name}")), f, 0.3);
+        let schema = &log.channel(coop_log::topics::SCENE).unwrap().schema;
+        assert_eq!(
+            schema,
+            &coop_log::foxglove::scene_update_schema_with_arrows().to_string()
+        );
+        let scene = log.messages(coop_log::topics::SCENE).unwrap();
+        let forces = log.messages(coop_log::topics::GRASP_FORCES).unwrap();
+        let contacts = log.messages(coop_runs::mcap_sink::CONTACTS_TOPIC).unwrap();
+        assert_eq!(
+            (scene.len(), forces.len()),
+            (contacts.len(), contacts.len())
+        );
+        assert!(scene.len() >= 30, "{}", scene.len());
+        for ((m, fm), cm) in scene.iter().zip(&forces).zip(&contacts) {
+            assert_eq!((m.log_time, fm.log_time), (cm.log_time, cm.log_time));
+            let entities = m.value["entities"].as_array().unwrap();
+            for arm in ["left", "right"] {
+                let id = coop_log::contact_entity(arm);
+                let e = entities.iter().find(|e| e["id"] == id.as_str()).unwrap();
+                assert_eq!(e["frame_id"], "world");
+                let arrows = e["arrows"].as_array().unwrap();
+                let mode = cm.value[arm]["mode"].as_f64().unwrap();
+                if mode == 2.0 {
+                    assert!(arrows.is_empty(), "an open contact has no arrow: {e}");
+                    *seen.entry("open").or_default() += 1;
+                    continue;
+                }
+                assert_eq!(arrows.len(), 1, "{e}");
+                let (tail, v, rgba) = arrow_of(&arrows[0]);
+                let (want, what) = match mode {
+                    0.0 => (coop_log::STICK_COLOR, "stick"),
+                    _ => (coop_log::SLIP_COLOR, "slip"),
+                };
+                *seen.entry(what).or_default() += 1;
+                for k in 0..4 {
+                    assert!((rgba[k] - want[k]).abs() < 1e-6, "{what}: {rgba:?}");
+                }
+                let fv = &fm.value[arm];
+                let force = [fv["fx"].as_f64().unwrap(), fv["fy"].as_f64().unwrap(), 0.0];
+                let strip = entities.iter().find(|e| e["id"] == arm).unwrap();
+                let tip = strip["lines"][0]["points"]
+                    .as_array()
+                    .unwrap()
+                    .last()
+                    .unwrap();
+                let tip =
+                    [tip["x"].as_f64(), tip["y"].as_f64(), tip["z"].as_f64()].map(Option::unwrap);
+                let scale = coop_log::CONTACT_ARROW_SCALE;
+                for k in 0..3 {
+                    // f32 text in /scene: 1e-6 relative, a few mm of arrow.
+                    assert!(
+                        (v[k] - scale * force[k]).abs() < 1e-6,
+                        "{arm}: {v:?} vs {force:?}"
+                    );
+                    assert!(
+                        (tail[k] + v[k] - tip[k]).abs() < 1e-6,
+                        "{arm}: head {:?} vs tip {tip:?}",
+                        tail[k] + v[k]
+                    );
+                }
+            }
+        }
+    }
+    eprintln!("contact arrows: {seen:?}");
+    for what in ["stick", "slip", "open"] {
+        assert!(seen.get(what).copied().unwrap_or(0) > 5, "{what}: {seen:?}");
+    }
+    // Without contact grasps: the schema without arrows, no arrow entity, every arrows list empty.
+    let mut s = coop_scenario::Scenario::load(repo().join("examples/dual_two_link/ctc.toml"), None)
+        .unwrap();
+    s.simulation.duration = 0.05;
+    s.logging.frame_transforms = true;
+    let dir = base.join("coop-scene-arrows-bilateral");
+    let _ = std::fs::remove_dir_all(&dir);
+    let options = coop_runs::RunOptions {
+        out_dir: Some(dir.clone()),
+        ..Default::default()
+    };
+    coop_runs::run_scenario(&s, options).unwrap();
+    let log = coop_log::read(dir.join("run.mcap")).unwrap();
+    let schema = &log.channel(coop_log::topics::SCENE).unwrap().schema;
+    assert_eq!(
+        schema,
+        &coop_log::foxglove::scene_update_schema().to_string()
+    );
+    assert!(!schema.contains("ArrowPrimitive"));
+    let scene = log.messages(coop_log::topics::SCENE).unwrap();
+    assert!(!scene.is_empty());
+    for m in &scene {
+        let entities = m.value["entities"].as_array().unwrap();
+        assert_eq!(entities.len(), 3, "two arms and the object");
+        assert!(entities
+            .iter()
+            .all(|e| e["arrows"].as_array().unwrap().is_empty()));
+    }
+}

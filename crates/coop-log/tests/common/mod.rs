@@ -19,6 +19,7 @@ pub fn two_arm_layout() -> RunLayout {
         arms: vec![arm("left"), arm("right")],
         observer: true,
         object_size: [0.3, 0.05, 0.05],
+        contacts: Vec::new(),
     }
 }
 
