@@ -44,6 +44,14 @@ fn run(s: &Scenario) -> Summary {
     }
 }
 
+/// The time of the run's first `drop` event (every contact open), if any.
+fn first_drop(s: &Summary) -> Option<f64> {
+    s.events
+        .iter()
+        .find(|e| e.kind.name() == "drop")
+        .map(|e| e.t)
+}
+
 fn set(text: &str) -> Override {
     Override::parse(text).expect("a valid override")
 }
@@ -81,10 +89,13 @@ fn main() {
                     .map_or("—".into(), |m| format!("{m:.3}")),
                 c.contact_lost.map_or("never".into(), |t| format!("{t:.3}")),
                 1e3 * s.rms_error_norm_position,
-                if s.ok {
-                    "ok".to_string()
-                } else {
-                    format!("stopped at {:.3} s", s.duration_s)
+                match (s.ok, first_drop(&s)) {
+                    (true, _) => "ok".to_string(),
+                    // A dropped run goes on to its duration, the arms held (ok = false).
+                    (false, Some(t)) if s.duration_s >= s.requested_duration_s - 1e-9 => {
+                        format!("dropped at {t:.3} s, arms held to {:.0} s", s.duration_s)
+                    }
+                    (false, _) => format!("stopped at {:.3} s", s.duration_s),
                 }
             );
         }

@@ -1116,3 +1116,116 @@ fn scene_draws_each_contacts_force_as_an_arrow() {
             .all(|e| e["arrows"].as_array().unwrap().is_empty()));
     }
 }
+
+/// The spatial ring of three UR5 arms around the 4 kg box (coop_runs::ring, `RingKind::Spatial`)
+/// with its rigid grasps made frictional point contacts (μ = 0.5; the default normals, each grasp
+/// frame's z axis, point at the box's centre, horizontal) and `simulation.squeeze = f` in place
+/// of its internal force; `hold = true` keeps the box still at its start (zero reference
+/// amplitudes, no start error).
+fn spatial_contact_ring(dir: &std::path::Path, f: f64, hold: bool) -> coop_scenario::Scenario {
+    let spec = coop_runs::ring::RingSpec {
+        kind: coop_runs::ring::RingKind::Spatial,
+        arms: 3,
+        duration: 2.0,
+        robots_dir: repo().join("robots"),
+    };
+    let path = coop_runs::ring::write_ring(&spec, dir).unwrap();
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    text = text.replace(
+        "grasp_kind = \"rigid\"",
+        &format!("grasp_kind = \"contact\"\nfriction = {MU:?}"),
+    );
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("internal_force = "))
+        .unwrap()
+        .to_string();
+    text = text.replace(&line, &format!("squeeze = {f:?}"));
+    if hold {
+        text = text
+            .replace(
+                "amplitude = [0.05, 0.0, 0.05]",
+                "amplitude = [0.0, 0.0, 0.0]",
+            )
+            .replace("rotation_amplitude = 0.3", "rotation_amplitude = 0.0")
+            // The squeeze pushes along the normals of the start pose (world axes): a start off
+            // the reference would tilt it against the reference's normals.
+            .replace(
+                "initial_pose_error = [0.02, 0.0, -0.02, 0.0, 0.1, 0.0]",
+                "initial_pose_error = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            );
+    }
+    std::fs::write(&path, text).unwrap();
+    coop_scenario::Scenario::load(&path, None).unwrap()
+}
+
+/// `coop check`'s friction margin on a spatial object (`feasibility::check`): three contacts at
+/// 120° around the box's vertical axis, normals horizontal, gravity −z. Held still, each contact
+/// carries m g / 3 tangentially (the pseudo-inverse's split is symmetric), so the squeeze the
+/// reference needs is m g / (3 μ) = 26.16 N and the margin at f is 1 − m g / (3 μ f), for every
+/// contact, to rounding. With the ring's moving reference (±5 cm, ±0.3 rad about y) the need is
+/// above the static one, by less than 10 %; a squeeze below it is a warning with negative margins.
+#[test]
+fn check_reports_the_friction_margin_of_a_spatial_contact_grasp() {
+    use coop_runs::feasibility::Level;
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("coop-check-spatial-contacts");
+    let (m, g) = (4.0, 9.81);
+    let need = m * g / (3.0 * MU);
+    let f = 40.0;
+    let s = spatial_contact_ring(&base.join("held"), f, true);
+    let still = coop_runs::feasibility::check(&s, 50).unwrap();
+    assert_eq!(still.problems, 0, "{:?}", still.findings);
+    let sq = still.squeeze.clone().unwrap();
+    let required = sq.required.unwrap().value;
+    eprintln!("held still: the reference needs {required:.6} N (m g / (3 mu) = {need:.6} N)");
+    assert!(
+        (required - need).abs() < 1e-6 * need,
+        "{required} vs {need}"
+    );
+    assert!(sq.suffices && sq.squeeze == Some(f), "{sq:?}");
+    assert_eq!(still.contacts.len(), 3);
+    for c in &still.contacts {
+        let margin = c.min_friction_margin.unwrap().value;
+        let normal = c.min_normal_force.unwrap().value;
+        eprintln!(
+            "  {}: margin {margin:.6}, normal force {normal:.6} N",
+            c.arm
+        );
+        assert!((margin - (1.0 - need / f)).abs() < 1e-6, "{c:?}");
+        assert!((normal - f).abs() < 1e-6 * f, "{c:?}");
+        assert_eq!(c.friction, MU);
+    }
+    let moving =
+        coop_runs::feasibility::check(&spatial_contact_ring(&base.join("moving"), f, false), 200)
+            .unwrap();
+    assert_eq!(moving.problems, 0, "{:?}", moving.findings);
+    let sq = moving.squeeze.clone().unwrap();
+    let moving_need = sq.required.unwrap().value;
+    eprintln!(
+        "moving: the reference needs {moving_need:.4} N at t = {:.3} s ({:?})",
+        sq.required.unwrap().t,
+        sq.required_by
+    );
+    assert!(
+        moving_need > need * (1.0 + 1e-6) && moving_need < 1.1 * need,
+        "{moving_need}"
+    );
+    assert!(sq.suffices);
+    let low = 0.9 * need;
+    let weak =
+        coop_runs::feasibility::check(&spatial_contact_ring(&base.join("weak"), low, false), 200)
+            .unwrap();
+    let sq = weak.squeeze.clone().unwrap();
+    assert!(!sq.suffices && (sq.required.unwrap().value - moving_need).abs() < 1e-9);
+    assert!(
+        weak.findings
+            .iter()
+            .any(|x| x.level == Level::Warn && x.message.contains("it would slip")),
+        "{:?}",
+        weak.findings
+    );
+    assert!(weak
+        .contacts
+        .iter()
+        .all(|c| c.min_friction_margin.unwrap().value < 0.0));
+}

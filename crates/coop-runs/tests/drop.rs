@@ -1,6 +1,6 @@
 //! A dropped object and the joints' velocity limits: a run whose contacts all open goes on to its
-//! duration with a finite state (the object falls freely, the arms go on under their controller
-//! inside their URDF velocity and position limits, `drop` once), and a joint driven past its URDF
+//! duration with a finite state (the object falls freely, the built-in controller holds the arms
+//! where they were, `drop` once, ok = false for the drop), and a joint driven past its URDF
 //! velocity limit stays at it.
 use std::path::{Path, PathBuf};
 
@@ -40,135 +40,166 @@ fn velocity_limits(sim: &Simulation) -> Vec<Option<f64>> {
         .collect()
 }
 
-/// CTC at a squeeze of 1 N (below the hold threshold) without the disturbance, for 1.5 s: both
-/// contacts slip and open (the drop is logged at t = 0.155 s), the object falls, and the arms, which the controller
-/// drives after it at full speed, go on at their URDF velocity limit (10 rad/s) and into their
-/// position stops. The run reaches its duration; after the drop the object's pose follows free
-/// fall under gravity alone, x(t) = x_d + v_d (t − t_d) + g (t − t_d)²/2, to rounding (1e-9 m;
-/// measured 7.6e-13 m over 1345 steps); `drop` is logged once.
-///
-/// The controller's torques on the unloaded arms reach 3.9e3 N m (39× the URDF effort limit,
-/// which this scenario does not apply), so the joints' locks are met only as well as the
-/// locks' relative compliance (1e-9, `stops.rs`) and one step's change of acceleration allow: no
-/// joint is faster than its limit by more than 1e-6 rad/s (measured 7.8e-8 rad/s) or beyond a
-/// position stop by more than 1e-3 rad (measured 2.0e-4 rad; under moderate torques the stop
-/// holds to 1e-6 rad, `joint_limits::a_joint_pushed_into_its_stop_stays_within_1e_6_rad_of_it`).
-#[test]
-fn a_dropped_run_reaches_its_duration_and_the_object_falls_freely() {
-    let mut s = friction_grasp("ctc", 1.0, &["simulation.duration=1.5"]);
+/// What a dropped run of examples/friction_grasp with `controller` at `squeeze` (below the hold
+/// threshold) without the disturbance does over `seconds`: it returns the first drop time, the
+/// largest deviation of the object's pose from free fall after the last drop (x(t) = x_d + v_d (t − t_d) +
+/// g (t − t_d)²/2), the number of steps after that, the joints' largest distance from the pose
+/// they measured at the first control step after the drop (the hold's) over the last 0.5 s and
+/// their largest speed at the end, the largest speed beyond a URDF velocity limit, and the
+/// summary.
+struct Dropped {
+    t_drop: f64,
+    worst_fall: f64,
+    fall_steps: usize,
+    hold_error: f64,
+    final_speed: f64,
+    beyond_speed: f64,
+    summary: coop_sim::Summary,
+}
+
+fn dropped_run(controller: &str, squeeze: f64, seconds: f64, sets: &[&str]) -> Dropped {
+    let mut all = vec![format!("simulation.duration={seconds:?}")];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    let all: Vec<&str> = all.iter().map(String::as_str).collect();
+    let mut s = friction_grasp(controller, squeeze, &all);
     s.disturbance = Default::default();
     let mut sim = Simulation::new(&s).unwrap();
     let vmax = velocity_limits(&sim);
-    let limits: Vec<(Option<f64>, Option<f64>)> = sim
-        .system()
-        .assembly()
-        .arms
-        .iter()
-        .flat_map(|a| a.chain.joint_limits().iter().map(|l| (l.lower, l.upper)))
-        .collect();
     let g = [0.0, -9.8, 0.0];
-    let dt = sim.control_period();
-    // (t_d, pose, velocity) at the first sample with every contact open.
+    // (t_d, pose, velocity) at the first sample with every contact open after the last `drop`
+    // (the falling object may touch a held tip again and leave it: another `drop`), and the
+    // joints held (those at the first drop).
     let mut dropped: Option<(f64, Vec<f64>, Vec<f64>)> = None;
-    let (mut worst_fall, mut fall_steps) = (0.0f64, 0usize);
-    let (mut worst_speed, mut worst_stop, mut at_speed, mut at_stop) = (0.0f64, 0.0f64, 0, 0);
-    let (mut top_tau, mut stopped_samples) = (0.0f64, 0usize);
+    let mut held: Option<(f64, Vec<f64>)> = None;
+    let mut drops_seen = 0;
+    let (mut worst_fall, mut fall_steps, mut hold_error, mut beyond_speed) =
+        (0.0f64, 0, 0.0f64, 0.0f64);
     while !sim.finished() {
         sim.step().unwrap();
-        top_tau = sim
-            .applied_torques()
-            .iter()
-            .fold(top_tau, |m, t| m.max(t.abs()));
         let t = sim.time();
         let (q, qd) = (sim.joint_positions(), sim.joint_velocities());
-        let mut any_stopped = false;
         assert!(
             q.iter().chain(qd).all(|v| v.is_finite()),
             "t = {t}: {q:?} {qd:?}"
         );
-        for (j, (&v, &(lo, hi))) in qd.iter().zip(&limits).enumerate() {
-            let v_lim = vmax[j].unwrap();
-            worst_speed = worst_speed.max(v.abs() - v_lim);
-            if v.abs() >= v_lim - 1e-6 {
-                at_speed += 1;
-            }
-            let beyond = (q[j] - hi.unwrap()).max(lo.unwrap() - q[j]);
-            worst_stop = worst_stop.max(beyond);
-            if beyond >= -1e-6 {
-                at_stop += 1;
-                any_stopped = true;
+        for (j, &v) in qd.iter().enumerate() {
+            if let Some(v_lim) = vmax[j] {
+                beyond_speed = beyond_speed.max(v.abs() - v_lim);
             }
         }
-        if any_stopped {
-            stopped_samples += 1;
-        }
-        let open = sim
+        let drops = sim
             .summary()
             .events
             .iter()
             .filter(|e| e.kind == EventKind::Drop)
             .count();
-        match &dropped {
-            None if open > 0 => {
-                dropped = Some((
-                    t,
-                    sim.object_pose().to_vec(),
-                    sim.object_velocity().to_vec(),
-                ))
+        if drops > drops_seen {
+            drops_seen = drops;
+            dropped = Some((
+                t,
+                sim.object_pose().to_vec(),
+                sim.object_velocity().to_vec(),
+            ));
+            (worst_fall, fall_steps) = (0.0, 0);
+            held.get_or_insert((t, q.to_vec()));
+            continue;
+        }
+        let Some((td, p, v)) = &dropped else {
+            continue;
+        };
+        let tau = t - td;
+        for k in 0..3 {
+            let free = p[k] + v[k] * tau + 0.5 * g[k] * tau * tau;
+            worst_fall = worst_fall.max((sim.object_pose()[k] - free).abs());
+        }
+        fall_steps += 1;
+        if t > seconds - 0.5 {
+            for (a, b) in q.iter().zip(&held.as_ref().unwrap().1) {
+                hold_error = hold_error.max((a - b).abs());
             }
-            Some((td, p, v)) => {
-                let tau = t - td;
-                for k in 0..3 {
-                    let free = p[k] + v[k] * tau + 0.5 * g[k] * tau * tau;
-                    worst_fall = worst_fall.max((sim.object_pose()[k] - free).abs());
-                }
-                fall_steps += 1;
-            }
-            None => {}
         }
     }
-    let summary = sim.finish().unwrap();
-    let (td, _, _) = dropped.expect("the object dropped");
-    let drops = summary
-        .events
+    let final_speed = sim
+        .joint_velocities()
         .iter()
-        .filter(|e| e.kind == EventKind::Drop)
-        .count();
-    eprintln!(
-        "drop at t = {td:.3} s; free fall to {worst_fall:.3e} over {fall_steps} steps; speed beyond \
-         the limit ≤ {worst_speed:.3e} rad/s ({at_speed} joint-steps at it); beyond a stop ≤ \
-         {worst_stop:.3e} rad ({at_stop} joint-steps at one); largest torque {top_tau:.3e} N m; \
-         run to {:.4} s, ok {} ({:?})",
-        summary.duration_s, summary.ok, summary.reason
-    );
-    assert!(summary.ok, "{:?}", summary.reason);
-    assert!((summary.duration_s - 1.5).abs() < 0.5 * dt);
-    assert_eq!(drops, 1, "{:?}", summary.events);
-    assert!(fall_steps > 1000, "{fall_steps}");
-    assert!(worst_fall < 1e-9, "free fall off by {worst_fall:.3e}");
-    assert!(
-        worst_speed <= 1e-6,
-        "a joint {worst_speed:.3e} rad/s beyond its limit"
-    );
-    assert!(at_speed > 100, "the limit was not reached: {at_speed}");
-    assert!(
-        worst_stop <= 1e-3,
-        "a joint {worst_stop:.3e} rad beyond its stop"
-    );
-    assert!(at_stop > 10, "no joint reached a stop: {at_stop}");
-    let kinds: Vec<&str> = summary.events.iter().map(|e| e.kind.name()).collect();
-    assert!(kinds.contains(&"joint_limit"), "{kinds:?}");
-    // joint_limit_time: the samples with some joint at a stop, one control period each (one
-    // plant step per period here), against the plant's count per step.
-    let stopped_samples = stopped_samples as f64 * dt;
-    let jlt = summary
-        .joint_limit_time
-        .expect("joint_limit_time in the summary");
-    eprintln!("joint_limit_time {jlt:.4} s, samples at a stop {stopped_samples:.4} s");
-    assert!(
-        (jlt - stopped_samples).abs() < 1e-9,
-        "{jlt} vs {stopped_samples}"
-    );
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let summary = sim.finish().unwrap();
+    let (t_drop, _) = held.expect("the object dropped");
+    Dropped {
+        t_drop,
+        worst_fall,
+        fall_steps,
+        hold_error,
+        final_speed,
+        beyond_speed,
+        summary,
+    }
+}
+
+/// After a drop (every contact open) the built-in controllers hold the arms (crate coop-sim's
+/// `hold`: a gravity-compensated joint hold at the pose measured at the first control step
+/// after the drop), the object falls freely, and the run reaches its duration with ok = false
+/// and a reason that says the object was dropped — for FTISMC, CTC and PD+G alike
+/// (examples/friction_grasp at a squeeze of 1 N, no disturbance, 2 s). The object's pose after
+/// the last `drop` is free fall to rounding (1e-9 m) for over 1 s (the falling object may touch
+/// a held tip again on its way down, FTISMC's does: a second `drop`); over the last 0.5 s every
+/// joint is within 1e-3 rad of the held pose and it ends slower than 1e-3 rad/s; no joint
+/// exceeds its URDF velocity limit.
+#[test]
+fn after_a_drop_the_arms_hold_and_the_run_reaches_its_duration() {
+    for controller in ["ftismc_tuned", "ctc", "pd_g"] {
+        let d = dropped_run(controller, 1.0, 2.0, &[]);
+        let s = &d.summary;
+        let drops = s
+            .events
+            .iter()
+            .filter(|e| e.kind == EventKind::Drop)
+            .count();
+        eprintln!(
+            "{controller}: drop at t = {:.3} s; free fall to {:.3e} m over {} steps; held to {:.3e} rad over the last 0.5 s, \
+             final speed {:.3e} rad/s, beyond a velocity limit {:.3e} rad/s; run to {:.4} s, ok {} ({:?})",
+            d.t_drop, d.worst_fall, d.fall_steps, d.hold_error, d.final_speed, d.beyond_speed, s.duration_s, s.ok, s.reason
+        );
+        assert!(
+            (s.duration_s - 2.0).abs() < 1e-9,
+            "{controller}: {:?}",
+            s.reason
+        );
+        assert!(!s.ok);
+        let reason = s.reason.clone().unwrap_or_default();
+        assert!(
+            reason.starts_with(&format!("the object was dropped at t = {:.3} s", d.t_drop))
+                && reason.contains("the arms held their pose"),
+            "{controller}: {reason}"
+        );
+        assert_eq!(s.contact.as_ref().unwrap().contact_lost.is_some(), true);
+        assert!((1..=2).contains(&drops), "{:?}", s.events);
+        assert!(d.fall_steps > 1000, "{}", d.fall_steps);
+        assert!(
+            d.worst_fall < 1e-9,
+            "{controller}: free fall off by {:.3e}",
+            d.worst_fall
+        );
+        assert!(
+            d.hold_error < 1e-3,
+            "{controller}: {:.3e} rad from the hold",
+            d.hold_error
+        );
+        assert!(
+            d.final_speed < 1e-3,
+            "{controller}: {:.3e} rad/s",
+            d.final_speed
+        );
+        assert!(
+            d.beyond_speed <= 1e-6,
+            "{controller}: {:.3e} rad/s",
+            d.beyond_speed
+        );
+        assert!(!s
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::Divergence || e.kind == EventKind::Singularity));
+    }
 }
 
 /// The paper's two-link URDF with every joint's velocity limit set to `v` (rad/s).
@@ -343,22 +374,20 @@ fn velocity_limits_with_the_reduced_plant_are_refused() {
     );
 }
 
-/// Without the velocity limits the same dropped run (examples/friction_grasp's CTC at 1 N) ends
-/// when the unloaded arms' state is no longer finite, and the reason names the key that bounds
-/// them.
+/// Without the velocity limits the same dropped run (examples/friction_grasp's CTC at 1 N) holds
+/// the arms too: it reaches its duration with a finite state, ok = false for the drop.
 #[test]
-fn a_dropped_run_without_velocity_limits_names_the_key() {
-    let s = friction_grasp("ctc", 1.0, &["simulation.velocity_limits=false"]);
-    let summary = coop_runs::run_scenario(&s, coop_runs::RunOptions::default())
-        .unwrap()
-        .summary;
-    let reason = summary.reason.clone().unwrap_or_default();
-    eprintln!("{reason}");
-    assert!(!summary.ok);
+fn a_dropped_run_without_velocity_limits_holds_too() {
+    let d = dropped_run("ctc", 1.0, 2.0, &["simulation.velocity_limits=false"]);
+    let reason = d.summary.reason.clone().unwrap_or_default();
+    eprintln!("{reason}; held to {:.3e} rad", d.hold_error);
+    assert!(!d.summary.ok);
+    assert!((d.summary.duration_s - 2.0).abs() < 1e-9, "{reason}");
+    assert!(reason.contains("the object was dropped"), "{reason}");
     assert!(
-        reason.contains("not finite")
-            && reason.contains("the object was dropped")
-            && reason.contains("simulation.velocity_limits = true"),
-        "{reason}"
+        d.hold_error < 1e-3 && d.final_speed < 1e-3,
+        "{:.3e} {:.3e}",
+        d.hold_error,
+        d.final_speed
     );
 }

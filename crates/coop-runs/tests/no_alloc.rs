@@ -355,9 +355,10 @@ fn steps_with_contact_grasps_allocate_nothing() {
 }
 
 /// Steps of a dropped object (examples/friction_grasp, CTC, squeeze 1 N, no disturbance; the
-/// contacts are open from 0.155 s on) while the controller drives the unloaded arms at their URDF
-/// velocity limit and into their position stops: the velocity locks, their impacts and the
-/// stops allocate nothing.
+/// contacts are open from 0.155 s on): the built-in controller's joint hold after the drop
+/// allocates nothing; nor do the velocity locks, their impacts and the stops when the caller's
+/// torques (±30 N m on the shoulders, the sign flipped every 700 steps; the elbows held) swing
+/// the unloaded arms at their URDF velocity limit into their position stops.
 #[test]
 fn dropped_steps_at_the_velocity_limits_allocate_nothing() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -370,31 +371,72 @@ fn dropped_steps_at_the_velocity_limits_allocate_nothing() {
     let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
     s.disturbance = Default::default();
     let mut sim = coop_sim::Simulation::new(&s).unwrap();
-    for _ in 0..800 {
+    for _ in 0..300 {
         sim.step().unwrap();
     }
     let events = sim.summary().events.len();
-    let mut at_limit = 0usize;
-    let n = allocations(|| {
-        for _ in 0..500 {
+    let held = allocations(|| {
+        for _ in 0..300 {
             sim.step().unwrap();
-            if sim
-                .joint_velocities()
-                .iter()
-                .any(|v| (v.abs() - 10.0).abs() < 1e-6)
-            {
-                at_limit += 1;
-            }
+        }
+    });
+    assert_eq!(
+        sim.summary().events.len(),
+        events,
+        "no event in the held steps"
+    );
+    let nq = sim.joint_positions().len();
+    // Each arm's shoulder swung, its elbow held where it is (crossing the elbow's singularity
+    // would stop the run: the controller's model refuses a singular arm).
+    let elbows: Vec<f64> = sim.joint_positions().to_vec();
+    let mut tau = vec![0.0; nq];
+    let mut sign = -1.0;
+    let mut k = 0usize;
+    let mut swing = |sim: &mut coop_sim::Simulation, tau: &mut Vec<f64>, at_limit: &mut usize| {
+        if k % 700 == 0 {
+            sign = -sign;
+        }
+        k += 1;
+        let (q, qd) = (sim.joint_positions(), sim.joint_velocities());
+        for j in 0..nq {
+            tau[j] = match j % 2 {
+                0 => 30.0 * sign,
+                _ => -50.0 * (q[j] - elbows[j]) - 5.0 * qd[j],
+            };
+        }
+        sim.step_with_torques(tau).unwrap();
+        if sim
+            .joint_velocities()
+            .iter()
+            .any(|v| (v.abs() - 10.0).abs() < 1e-6)
+        {
+            *at_limit += 1;
+        }
+    };
+    let mut at_limit = 0usize;
+    for _ in 0..1400 {
+        swing(&mut sim, &mut tau, &mut at_limit);
+    }
+    let events = sim.summary().events.len();
+    at_limit = 0;
+    let n = allocations(|| {
+        for _ in 0..700 {
+            swing(&mut sim, &mut tau, &mut at_limit);
         }
     });
     let c = sim.summary().contact.unwrap();
-    eprintln!("dropped: 500 steps, {n} allocations, {at_limit} steps with a joint at 10 rad/s");
-    assert!(c.contact_lost.is_some_and(|t| t < 0.8), "{c:?}");
+    eprintln!(
+        "dropped: 300 held steps, {held} allocations; 700 swung steps, {n} allocations, {at_limit} steps with a joint at 10 rad/s"
+    );
+    assert!(c.contact_lost.is_some_and(|t| t < 0.3), "{c:?}");
     assert!(at_limit > 100, "the velocity limits acted: {at_limit}");
+    let kinds: Vec<&str> = sim.summary().events.iter().map(|e| e.kind.name()).collect();
+    assert!(kinds.contains(&"joint_limit"), "the stops acted: {kinds:?}");
     assert_eq!(
         sim.summary().events.len(),
         events,
         "no event in the counted steps"
     );
-    assert_eq!(n, 0, "500 steps of a dropped object");
+    assert_eq!(held, 0, "300 held steps of a dropped object");
+    assert_eq!(n, 0, "700 swung steps of a dropped object");
 }

@@ -266,6 +266,8 @@ fn left_out(state: &SimState, fresh: &SimState, keys: &[&[&str]]) -> SimState {
 const CONTACT_MEMORY: &[&str] = &["plant", "Constrained", "contacts"];
 const CONTACT_STATS: &[&str] = &["plant", "Constrained", "contact_stats"];
 const CONTACT_DROPPED: &[&str] = &["contact_dropped"];
+const DROP_TIME: &[&str] = &["drop_time"];
+const HOLD_TARGET: &[&str] = &["hold_target"];
 
 /// The resumed run from `state` with `keys` left out differs from the straight one.
 fn differs_without(s: &Scenario, state: &SimState, straight: &Summary, keys: &[&[&str]]) {
@@ -284,7 +286,8 @@ fn differs_without(s: &Scenario, state: &SimState, straight: &Summary, keys: &[&
 /// examples/friction_grasp (CTC; the contact plant: stick, slip, open): the cube held
 /// (squeeze 3 N, 2 s), slipping at T/2 (1 N, 0.12 s: the contacts slip from the first step and
 /// open at 0.132 s) and dropped before T/2 (1 N, 0.3 s: both contacts open at 0.141 s, the run
-/// goes on to its end) resume bit for bit; without the contact part of the state they do not.
+/// goes on to its end, the arms held) resume bit for bit; without the contact part of the state
+/// (or the hold's) they do not.
 #[test]
 fn contact_grasps_resume_bit_for_bit() {
     let modes = |st: &SimState| -> Vec<String> {
@@ -332,10 +335,11 @@ fn contact_grasps_resume_bit_for_bit() {
         resume_equals_straight_any("friction_grasp ctc, squeeze 1 N (drops)", || {
             Simulation::new(&drop).unwrap()
         });
+    // ok = false for the drop, but the run reaches its end, the arms held.
+    let reason = straight.reason.clone().unwrap_or_default();
     assert!(
-        straight.ok,
-        "the dropped run reaches its end: {:?}",
-        straight.reason
+        !straight.ok && (straight.duration_s - 0.3).abs() < 1e-9 && reason.contains("held"),
+        "the dropped run reaches its end: {reason}"
     );
     let drops: Vec<f64> = straight
         .events
@@ -350,6 +354,9 @@ fn contact_grasps_resume_bit_for_bit() {
     assert_eq!(modes(&state), ["Open", "Open"]);
     differs_without(&drop, &state, &straight, &[CONTACT_MEMORY]);
     differs_without(&drop, &state, &straight, &[CONTACT_DROPPED]);
+    // The joint hold after the drop: its start time and the pose it holds are in the state.
+    differs_without(&drop, &state, &straight, &[DROP_TIME]);
+    differs_without(&drop, &state, &straight, &[HOLD_TARGET]);
 }
 
 #[test]

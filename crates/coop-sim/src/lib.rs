@@ -28,6 +28,7 @@ pub mod distribution;
 pub mod disturbance;
 mod error;
 pub mod faults;
+pub mod hold;
 pub mod integrator;
 pub mod joint;
 pub mod metrics;

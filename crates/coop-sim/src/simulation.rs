@@ -21,6 +21,7 @@ use crate::controllers::ControllerInfo;
 use crate::cooperative::{ControlCore, ControlFailure};
 use crate::disturbance::Disturbance;
 use crate::faults::{Faults, MeasurementDelay};
+use crate::hold::JointHold;
 use crate::integrator::{DormandPrince, IntegratorKind, OdeSystem, Rk4};
 use crate::joint::{JointController, Measurement};
 use crate::metrics::{Accumulator, Event, EventKind, Summary};
@@ -686,6 +687,11 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     slip_events: Vec<usize>,
     /// Every contact is open (a `drop` event was recorded).
     dropped: bool,
+    /// When the object was first dropped (the first `drop` event), latched for the run.
+    drop_time: Option<f64>,
+    /// The built-in controller's joint hold after a drop (with contact grasps and no user
+    /// controller).
+    hold: Option<JointHold>,
     qp_infeasible_reported: bool,
     k: u64,
     steps: u64,
@@ -745,6 +751,8 @@ where
         let nq = ctl.nominal.total_dof();
         let nb = ctl.nominal.total_task_dim();
         let contact_count = built.contacts.iter().flatten().count();
+        let hold =
+            (contact_count > 0 && user.is_none()).then(|| JointHold::new(&built.nominal_chains));
         let delay = MeasurementDelay::new(delay_periods as u64, [nq, nq, P::FLAT, D]);
         let metrics = Metrics {
             acc: Accumulator::new(
@@ -803,6 +811,8 @@ where
             saturation_reported: false,
             slip_events: vec![0; s.arms.len()],
             dropped: false,
+            drop_time: None,
+            hold,
             qp_infeasible_reported: false,
             k: 0,
             steps,
@@ -892,18 +902,25 @@ where
             object_pose: &meas_pose[..P::FLAT],
             object_velocity: &meas_v[..D],
         };
-        let res = match (src, &mut self.user) {
-            (Source::Controller, None) => JointController::step(&mut self.ctl, &m, cmd),
-            (Source::Controller, Some(c)) => {
+        let holding = self.drop_time.is_some();
+        let res = match (src, &mut self.user, &mut self.hold) {
+            // After a drop: the joint hold (crate::hold) in place of the object-space law.
+            (Source::Controller, None, Some(h)) if holding => {
+                self.ctl.observe(t, meas_q, meas_qd, &meas, &meas_v[..D])?;
+                h.start(meas_q);
+                h.torques(meas_q, meas_qd, cmd).map_err(Into::into)
+            }
+            (Source::Controller, None, _) => JointController::step(&mut self.ctl, &m, cmd),
+            (Source::Controller, Some(c), _) => {
                 self.ctl.observe(t, meas_q, meas_qd, &meas, &meas_v[..D])?;
                 c.step(&m, cmd)
             }
-            (Source::Torques(tau), _) => {
+            (Source::Torques(tau), _, _) => {
                 self.ctl.observe(t, meas_q, meas_qd, &meas, &meas_v[..D])?;
                 cmd.copy_from_slice(tau);
                 Ok(())
             }
-            (Source::Held, _) => self
+            (Source::Held, _, _) => self
                 .ctl
                 .observe(t, meas_q, meas_qd, &meas, &meas_v[..D])
                 .map_err(Into::into),
@@ -1105,6 +1122,7 @@ where
             let all_open = st.modes.iter().all(|&m| m == M::Open);
             if all_open && !self.dropped {
                 self.dropped = true;
+                self.drop_time.get_or_insert(last_t);
                 self.events.push(Event {
                     t: last_t,
                     kind: EventKind::Drop,
@@ -1358,7 +1376,9 @@ where
     /// message), else nothing.
     fn drop_hint(&self) -> &'static str {
         match &self.plant {
-            PlantSim::Constrained(c) if self.dropped && !c.plant().velocity_limits() => {
+            PlantSim::Constrained(c)
+                if self.dropped && self.hold.is_none() && !c.plant().velocity_limits() =>
+            {
                 " (the object was dropped, so the controller drives unloaded arms: \
                  simulation.velocity_limits = true bounds their speeds)"
             }
@@ -1389,7 +1409,9 @@ where
             self.halt(t + self.dt, Some(EventKind::Divergence), msg);
             return Ok(());
         }
-        if enorm.is_nan() || enorm > self.divergence_bound {
+        // After a drop nothing tracks the falling object: its error is no divergence.
+        let tracked = self.drop_time.is_none() || self.hold.is_none();
+        if enorm.is_nan() || (tracked && enorm > self.divergence_bound) {
             let msg = format!(
                 "tracking error norm {enorm:.3e} exceeds the divergence bound {}",
                 self.divergence_bound
@@ -1589,8 +1611,20 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
             summary.max_qp_solve_us = Some(self.metrics.qp_max_us);
             summary.qp_infeasible_steps = Some(self.metrics.qp_infeasible);
         }
-        summary.ok = self.stop_reason.is_none();
-        summary.reason = self.stop_reason.clone();
+        let dropped = self.drop_time.map(|td| {
+            format!(
+                "the object was dropped at t = {td:.3} s (every contact open){}",
+                match self.hold.as_ref().is_some_and(JointHold::active) {
+                    true => "; the arms held their pose from then on",
+                    false => "",
+                }
+            )
+        });
+        summary.ok = self.stop_reason.is_none() && dropped.is_none();
+        summary.reason = match (dropped, &self.stop_reason) {
+            (Some(d), Some(r)) => Some(format!("{d}; then {r}")),
+            (d, r) => d.or_else(|| r.clone()),
+        };
         summary.judge(
             sim.constraint_tolerance,
             self.metrics.acc.non_finite_samples,

@@ -64,6 +64,12 @@ pub struct SimState {
     saturation_reported: bool,
     contact_slip_events: Vec<usize>,
     contact_dropped: bool,
+    /// When the object was first dropped, and the pose of the joint hold that followed (once it
+    /// started).
+    #[serde(default)]
+    drop_time: Option<f64>,
+    #[serde(default)]
+    hold_target: Option<Vec<f64>>,
     /// The distribution program's largest solve time (µs), its infeasible steps, and whether the
     /// `qp_infeasible` event was recorded (`[distribution] kind = "qp"`).
     qp_max_us: f64,
@@ -203,6 +209,11 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             saturation_reported: self.saturation_reported,
             contact_slip_events: self.slip_events.clone(),
             contact_dropped: self.dropped,
+            drop_time: self.drop_time,
+            hold_target: self
+                .hold
+                .as_ref()
+                .and_then(|h| h.target().map(<[f64]>::to_vec)),
             qp_max_us: self.metrics.qp_max_us,
             qp_infeasible_steps: self.metrics.qp_infeasible,
             qp_infeasible_reported: self.qp_infeasible_reported,
@@ -238,6 +249,14 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             s.contact_slip_events.len(),
             self.slip_events.len(),
         )?;
+        if let Some(t) = &s.hold_target {
+            if self.hold.is_none() {
+                return Err(SimError::Config(
+                    "set_state: the state holds the arms after a drop; this simulation has no joint hold (no contact grasps, or a user controller)".into(),
+                ));
+            }
+            check_len("joint hold pose", t.len(), self.q.len())?;
+        }
         if s.k > self.steps || s.k_done > s.k {
             return Err(SimError::Config(format!(
                 "set_state: the state is at step {} (of {} done), the run has {} steps",
@@ -317,6 +336,10 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
         self.saturation_reported = s.saturation_reported;
         self.slip_events.copy_from_slice(&s.contact_slip_events);
         self.dropped = s.contact_dropped;
+        self.drop_time = s.drop_time;
+        if let Some(h) = &mut self.hold {
+            h.restore(s.hold_target.as_deref());
+        }
         self.metrics.qp_max_us = s.qp_max_us;
         self.metrics.qp_infeasible = s.qp_infeasible_steps;
         self.qp_infeasible_reported = s.qp_infeasible_reported;
