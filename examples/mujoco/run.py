@@ -4,6 +4,7 @@
     python examples/mujoco/run.py --case dual_arm_spatial       # the dual UR5 case, 12 s
     python examples/mujoco/run.py --duration 5 --solref 0.02    # shorter, MuJoCo's default stiffness
     python examples/mujoco/run.py --friction                    # examples/friction_grasp's slip threshold
+    python examples/mujoco/run.py --friction-sweep              # what moves FTISMC's threshold on MuJoCo
 
 Needs `pip install ./crates/coop-py mujoco`. Prints one table per case: for each controller the RMS
 and max of ‖e_p‖ (the object position error against the reference) on coop's plant and on MuJoCo's,
@@ -154,6 +155,77 @@ def friction_compare(controllers, duration, opts):
     return "\n".join(out)
 
 
+# The contact settings of `--friction-sweep`: (label, MujocoOptions fields), MuJoCo's default
+# contacts first, then stiffer time constants (solref[0], s) and impedances (solimp), a finer
+# timestep (substeps per 1-ms control period, for time constants below 2 ms: MuJoCo raises a
+# solref[0] below two timesteps to that) and MuJoCo's noslip post-processing (no creep).
+STIFF_IMP = (0.99, 0.999, 0.001, 0.5, 2.0)
+SWEEP_SETTINGS = [
+    ("solref 0.02, solimp 0.9/0.95 (MuJoCo's defaults)", {}),
+    ("solref 0.01, solimp 0.9/0.95", {"contact_solref": (0.01, 1.0)}),
+    ("solref 0.005, solimp 0.9/0.95", {"contact_solref": (0.005, 1.0)}),
+    ("solref 0.002, solimp 0.9/0.95", {"contact_solref": (0.002, 1.0)}),
+    ("solref 0.02, solimp 0.99/0.999", {"contact_solimp": STIFF_IMP}),
+    ("solref 0.005, solimp 0.99/0.999", {"contact_solref": (0.005, 1.0), "contact_solimp": STIFF_IMP}),
+    ("solref 0.002, solimp 0.99/0.999 (--friction's stiff)", {"contact_solref": (0.002, 1.0), "contact_solimp": STIFF_IMP}),
+    ("solref 0.002, solimp 0.99/0.999, 4 substeps", {"contact_solref": (0.002, 1.0), "contact_solimp": STIFF_IMP, "substeps": 4}),
+    ("solref 0.0005, solimp 0.99/0.999, 4 substeps", {"contact_solref": (0.0005, 1.0), "contact_solimp": STIFF_IMP, "substeps": 4}),
+    ("solref 0.002, solimp 0.99/0.999, noslip 10", {"contact_solref": (0.002, 1.0), "contact_solimp": STIFF_IMP, "noslip_iterations": 10}),
+]
+SWEEP_SQUEEZE = [2.8, 2.9, 3.0, 3.1, 3.2, 3.3, 3.4]
+
+
+def friction_sweep(controller, duration, opts):
+    """What moves MuJoCo's squeeze threshold for `controller` (default ftismc_tuned): the
+    threshold under each of SWEEP_SETTINGS beside coop's, then, squeeze by squeeze around it,
+    each plant's largest slip and whether it dropped the cube."""
+    import mujoco
+
+    name = controller or "ftismc_tuned"
+    progress(f"sweep {name}: coop ...")
+    ours = threshold(lambda f: coop_drops(name, f, duration))
+    out = [
+        f"examples/friction_grasp {name} (mu = 0.5) on MuJoCo {mujoco.__version__} (integrator {opts.integrator}, "
+        f"tip spheres of {1e3 * opts.tip_radius:g} mm): the squeeze threshold by contact setting; coop's is {ours:.3f} N",
+        "",
+        "| MuJoCo contacts | threshold (N) | vs coop | max slip at 4 N (mm) |",
+        "|---|---|---|---|",
+    ]
+    for label, keys in SWEEP_SETTINGS:
+        progress(f" [{label}]")
+        o = dataclasses.replace(opts, **keys)
+        theirs = threshold(lambda f: mujoco_run(name, f, duration, o)["dropped"] is not None)
+        creep = max(mujoco_run(name, 4.0, duration, o)["max_slip_distance"])
+        out.append(f"| {label} | {theirs:.3f} | {100 * (theirs / ours - 1):+.1f} % | {1e3 * creep:.3f} |")
+    out += ["", squeeze_table(name, duration, opts)]
+    progress(" done\n")
+    T = duration if duration is not None else coop.Scenario.load(FRICTION / "ctc.toml").duration
+    out += ["", f"{T:g}-s runs; threshold by bisection on [1, 6] N to 0.01 N; MuJoCo drops: every contact open "
+            f"for 20 ms or a tip 45 mm from its start; coop drops: its `drop` event"]
+    return "\n".join(out)
+
+
+def squeeze_table(name, duration, opts):
+    """Squeeze by squeeze around FTISMC's threshold (SWEEP_SQUEEZE): coop's and MuJoCo's (stiff
+    and default contacts) largest slip of each contact and when the cube was dropped."""
+    stiff = dataclasses.replace(opts, contact_solref=(0.002, 1.0), contact_solimp=STIFF_IMP)
+    out = [
+        "| squeeze (N) | coop: max slip left / right (mm), dropped | MuJoCo stiff: max slip left / right (mm), dropped (s) | MuJoCo defaults: the same |",
+        "|---|---|---|---|",
+    ]
+    for f in SWEEP_SQUEEZE:
+        progress(f" {f}")
+        c = coop_run(name, f, duration)
+        cd = next((e["t"] for e in c["events"] if e["kind"] == "drop"), None)
+        cells = [" / ".join(f"{1e3 * d:.1f}" for d in c["max_slip_distance"]) + (f", {cd:.3f}" if cd is not None else ", held")]
+        for o in (stiff, opts):
+            m = mujoco_run(name, f, duration, o)
+            cells.append(" / ".join(f"{1e3 * d:.1f}" for d in m["max_slip_distance"]) +
+                         (f", {m['dropped']:.3f}" if m["dropped"] is not None else ", held"))
+        out.append(f"| {f:.1f} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--case", choices=sorted(CASES), action="append", help="default: dual_two_link")
@@ -172,6 +244,11 @@ def main(argv=None):
         action="store_true",
         help="examples/friction_grasp's contact grasps: the squeeze threshold on coop's plant and on MuJoCo's",
     )
+    p.add_argument(
+        "--friction-sweep",
+        action="store_true",
+        help="what moves MuJoCo's friction-grasp threshold: contact stiffness, timestep, noslip (one controller)",
+    )
     a = p.parse_args(argv)
     if a.substeps < 1:
         p.error("--substeps must be at least 1")
@@ -184,6 +261,11 @@ def main(argv=None):
         )
     if a.friction:
         print(friction_compare(a.controller, a.duration, opts))
+        return
+    if a.friction_sweep:
+        if a.controller and len(a.controller) > 1:
+            p.error("--friction-sweep takes one --controller")
+        print(friction_sweep(a.controller[0] if a.controller else None, a.duration, opts))
         return
     for case in a.case or ["dual_two_link"]:
         rows = compare(case, a.controller, a.duration, opts)
