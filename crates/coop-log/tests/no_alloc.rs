@@ -64,7 +64,7 @@ fn logging_contact_arrows_does_not_allocate() {
         SceneContactMode::Slip,
         SceneContactMode::Open,
     ];
-    let mut step = |log: &mut RunLog, k: u64| {
+    let step = |log: &mut RunLog, k: u64| {
         let s = k as f64 * 1e-3;
         let contacts = [0, 1].map(|i| SceneContact {
             point: [s, 0.1 * i as f64, 0.0],

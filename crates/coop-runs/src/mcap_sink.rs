@@ -218,8 +218,8 @@ impl McapSink {
             c.force = [f[0], f[1], if width == 3 { f[2] } else { 0.0 }];
             c.point = self.poses[tip].translation.vector.into();
             c.mode = match s.contacts[4 * k + 3] {
-                m if m == 0.0 => SceneContactMode::Stick,
-                m if m == 1.0 => SceneContactMode::Slip,
+                0.0 => SceneContactMode::Stick,
+                1.0 => SceneContactMode::Slip,
                 _ => SceneContactMode::Open,
             };
         }

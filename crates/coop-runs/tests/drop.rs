@@ -172,7 +172,7 @@ fn after_a_drop_the_arms_hold_and_the_run_reaches_its_duration() {
                 && reason.contains("the arms held their pose"),
             "{controller}: {reason}"
         );
-        assert_eq!(s.contact.as_ref().unwrap().contact_lost.is_some(), true);
+        assert!(s.contact.as_ref().unwrap().contact_lost.is_some());
         assert!((1..=2).contains(&drops), "{:?}", s.events);
         assert!(d.fall_steps > 1000, "{}", d.fall_steps);
         assert!(
