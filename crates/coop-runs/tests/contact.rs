@@ -964,3 +964,268 @@ fn check_reports_the_squeeze_the_reference_needs() {
     let json = serde_json::to_value(&p).unwrap();
     assert!(json.get("contacts").is_none() && json.get("squeeze").is_none());
 }
+
+/// examples/friction_grasp (CTC) at squeeze `f` for `seconds`, logged (with `/tf` and `/scene`,
+/// as the example logs) into `dir`.
+fn logged_friction_run(dir: &std::path::Path, f: f64, seconds: f64) -> coop_log::LogFile {
+    let file = repo().join("examples/friction_grasp/ctc.toml");
+    let sets = [coop_scenario::Override::parse(&format!("simulation.squeeze={f:?}")).unwrap()];
+    let options = coop_scenario::LoadOptions {
+        sets: &sets,
+        ..Default::default()
+    };
+    let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+    s.simulation.duration = seconds;
+    assert!(s.logging.frame_transforms);
+    let _ = std::fs::remove_dir_all(dir);
+    let options = coop_runs::RunOptions {
+        out_dir: Some(dir.to_path_buf()),
+        ..Default::default()
+    };
+    coop_runs::run_scenario(&s, options).unwrap();
+    coop_log::read(dir.join("run.mcap")).unwrap()
+}
+
+/// A `foxglove.ArrowPrimitive` as JSON → (tail, vector from the tail to the head's tip, rgba).
+fn arrow_of(a: &serde_json::Value) -> ([f64; 3], [f64; 3], [f64; 4]) {
+    let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    let p = &a["pose"]["position"];
+    let o = &a["pose"]["orientation"];
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        num(o, "w"),
+        num(o, "x"),
+        num(o, "y"),
+        num(o, "z"),
+    ));
+    let length = num(a, "shaft_length") + num(a, "head_length");
+    let v = q * Vector3::x() * length;
+    let c = &a["color"];
+    (
+        [num(p, "x"), num(p, "y"), num(p, "z")],
+        [v.x, v.y, v.z],
+        [num(c, "r"), num(c, "g"), num(c, "b"), num(c, "a")],
+    )
+}
+
+/// `/scene` of a run with contact grasps draws each contact's force as an arrow (entity
+/// `<arm>/contact`): its head's tip at the arm's tip (the last point of the arm's line strip),
+/// its vector the plant's grasp force on the object (`/grasp/forces`) × `CONTACT_ARROW_SCALE`,
+/// green while the contact sticks and red while it slips (`/contacts`' mode), and no arrow once
+/// it is open. At 6 N the contacts stick, at 1 N they slip and open (the object drops). The
+/// channel's schema spells out `foxglove.ArrowPrimitive`; a run without contact grasps keeps
+/// the schema without it and no arrow entity.
+#[test]
+fn scene_draws_each_contacts_force_as_an_arrow() {
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let mut seen = std::collections::BTreeMap::<&str, usize>::new();
+    for (f, name) in [(6.0, "held"), (1.0, "dropped")] {
+        let log = logged_friction_run(&base.join(format!("coop-scene-arrows-{name}")), f, 0.3);
+        let schema = &log.channel(coop_log::topics::SCENE).unwrap().schema;
+        assert_eq!(
+            schema,
+            &coop_log::foxglove::scene_update_schema_with_arrows().to_string()
+        );
+        let scene = log.messages(coop_log::topics::SCENE).unwrap();
+        let forces = log.messages(coop_log::topics::GRASP_FORCES).unwrap();
+        let contacts = log.messages(coop_runs::mcap_sink::CONTACTS_TOPIC).unwrap();
+        assert_eq!(
+            (scene.len(), forces.len()),
+            (contacts.len(), contacts.len())
+        );
+        assert!(scene.len() >= 30, "{}", scene.len());
+        for ((m, fm), cm) in scene.iter().zip(&forces).zip(&contacts) {
+            assert_eq!((m.log_time, fm.log_time), (cm.log_time, cm.log_time));
+            let entities = m.value["entities"].as_array().unwrap();
+            for arm in ["left", "right"] {
+                let id = coop_log::contact_entity(arm);
+                let e = entities.iter().find(|e| e["id"] == id.as_str()).unwrap();
+                assert_eq!(e["frame_id"], "world");
+                let arrows = e["arrows"].as_array().unwrap();
+                let mode = cm.value[arm]["mode"].as_f64().unwrap();
+                if mode == 2.0 {
+                    assert!(arrows.is_empty(), "an open contact has no arrow: {e}");
+                    *seen.entry("open").or_default() += 1;
+                    continue;
+                }
+                assert_eq!(arrows.len(), 1, "{e}");
+                let (tail, v, rgba) = arrow_of(&arrows[0]);
+                let (want, what) = match mode {
+                    0.0 => (coop_log::STICK_COLOR, "stick"),
+                    _ => (coop_log::SLIP_COLOR, "slip"),
+                };
+                *seen.entry(what).or_default() += 1;
+                for k in 0..4 {
+                    assert!((rgba[k] - want[k]).abs() < 1e-6, "{what}: {rgba:?}");
+                }
+                let fv = &fm.value[arm];
+                let force = [fv["fx"].as_f64().unwrap(), fv["fy"].as_f64().unwrap(), 0.0];
+                let strip = entities.iter().find(|e| e["id"] == arm).unwrap();
+                let tip = strip["lines"][0]["points"]
+                    .as_array()
+                    .unwrap()
+                    .last()
+                    .unwrap();
+                let tip =
+                    [tip["x"].as_f64(), tip["y"].as_f64(), tip["z"].as_f64()].map(Option::unwrap);
+                let scale = coop_log::CONTACT_ARROW_SCALE;
+                for k in 0..3 {
+                    // f32 text in /scene: 1e-6 relative, a few mm of arrow.
+                    assert!(
+                        (v[k] - scale * force[k]).abs() < 1e-6,
+                        "{arm}: {v:?} vs {force:?}"
+                    );
+                    assert!(
+                        (tail[k] + v[k] - tip[k]).abs() < 1e-6,
+                        "{arm}: head {:?} vs tip {tip:?}",
+                        tail[k] + v[k]
+                    );
+                }
+            }
+        }
+    }
+    eprintln!("contact arrows: {seen:?}");
+    for what in ["stick", "slip", "open"] {
+        assert!(seen.get(what).copied().unwrap_or(0) > 5, "{what}: {seen:?}");
+    }
+    // Without contact grasps: the schema without arrows, no arrow entity, every arrows list empty.
+    let mut s = coop_scenario::Scenario::load(repo().join("examples/dual_two_link/ctc.toml"), None)
+        .unwrap();
+    s.simulation.duration = 0.05;
+    s.logging.frame_transforms = true;
+    let dir = base.join("coop-scene-arrows-bilateral");
+    let _ = std::fs::remove_dir_all(&dir);
+    let options = coop_runs::RunOptions {
+        out_dir: Some(dir.clone()),
+        ..Default::default()
+    };
+    coop_runs::run_scenario(&s, options).unwrap();
+    let log = coop_log::read(dir.join("run.mcap")).unwrap();
+    let schema = &log.channel(coop_log::topics::SCENE).unwrap().schema;
+    assert_eq!(
+        schema,
+        &coop_log::foxglove::scene_update_schema().to_string()
+    );
+    assert!(!schema.contains("ArrowPrimitive"));
+    let scene = log.messages(coop_log::topics::SCENE).unwrap();
+    assert!(!scene.is_empty());
+    for m in &scene {
+        let entities = m.value["entities"].as_array().unwrap();
+        assert_eq!(entities.len(), 3, "two arms and the object");
+        assert!(entities
+            .iter()
+            .all(|e| e["arrows"].as_array().unwrap().is_empty()));
+    }
+}
+
+/// The spatial ring of three UR5 arms around the 4 kg box (coop_runs::ring, `RingKind::Spatial`)
+/// with its rigid grasps made frictional point contacts (μ = 0.5; the default normals, each grasp
+/// frame's z axis, point at the box's centre, horizontal) and `simulation.squeeze = f` in place
+/// of its internal force; `hold = true` keeps the box still at its start (zero reference
+/// amplitudes, no start error).
+fn spatial_contact_ring(dir: &std::path::Path, f: f64, hold: bool) -> coop_scenario::Scenario {
+    let spec = coop_runs::ring::RingSpec {
+        kind: coop_runs::ring::RingKind::Spatial,
+        arms: 3,
+        duration: 2.0,
+        robots_dir: repo().join("robots"),
+    };
+    let path = coop_runs::ring::write_ring(&spec, dir).unwrap();
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    text = text.replace(
+        "grasp_kind = \"rigid\"",
+        &format!("grasp_kind = \"contact\"\nfriction = {MU:?}"),
+    );
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("internal_force = "))
+        .unwrap()
+        .to_string();
+    text = text.replace(&line, &format!("squeeze = {f:?}"));
+    if hold {
+        text = text
+            .replace(
+                "amplitude = [0.05, 0.0, 0.05]",
+                "amplitude = [0.0, 0.0, 0.0]",
+            )
+            .replace("rotation_amplitude = 0.3", "rotation_amplitude = 0.0")
+            // The squeeze pushes along the normals of the start pose (world axes): a start off
+            // the reference would tilt it against the reference's normals.
+            .replace(
+                "initial_pose_error = [0.02, 0.0, -0.02, 0.0, 0.1, 0.0]",
+                "initial_pose_error = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            );
+    }
+    std::fs::write(&path, text).unwrap();
+    coop_scenario::Scenario::load(&path, None).unwrap()
+}
+
+/// `coop check`'s friction margin on a spatial object (`feasibility::check`): three contacts at
+/// 120° around the box's vertical axis, normals horizontal, gravity −z. Held still, each contact
+/// carries m g / 3 tangentially (the pseudo-inverse's split is symmetric), so the squeeze the
+/// reference needs is m g / (3 μ) = 26.16 N and the margin at f is 1 − m g / (3 μ f), for every
+/// contact, to rounding. With the ring's moving reference (±5 cm, ±0.3 rad about y) the need is
+/// above the static one, by less than 10 %; a squeeze below it is a warning with negative margins.
+#[test]
+fn check_reports_the_friction_margin_of_a_spatial_contact_grasp() {
+    use coop_runs::feasibility::Level;
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("coop-check-spatial-contacts");
+    let (m, g) = (4.0, 9.81);
+    let need = m * g / (3.0 * MU);
+    let f = 40.0;
+    let s = spatial_contact_ring(&base.join("held"), f, true);
+    let still = coop_runs::feasibility::check(&s, 50).unwrap();
+    assert_eq!(still.problems, 0, "{:?}", still.findings);
+    let sq = still.squeeze.clone().unwrap();
+    let required = sq.required.unwrap().value;
+    eprintln!("held still: the reference needs {required:.6} N (m g / (3 mu) = {need:.6} N)");
+    assert!(
+        (required - need).abs() < 1e-6 * need,
+        "{required} vs {need}"
+    );
+    assert!(sq.suffices && sq.squeeze == Some(f), "{sq:?}");
+    assert_eq!(still.contacts.len(), 3);
+    for c in &still.contacts {
+        let margin = c.min_friction_margin.unwrap().value;
+        let normal = c.min_normal_force.unwrap().value;
+        eprintln!(
+            "  {}: margin {margin:.6}, normal force {normal:.6} N",
+            c.arm
+        );
+        assert!((margin - (1.0 - need / f)).abs() < 1e-6, "{c:?}");
+        assert!((normal - f).abs() < 1e-6 * f, "{c:?}");
+        assert_eq!(c.friction, MU);
+    }
+    let moving =
+        coop_runs::feasibility::check(&spatial_contact_ring(&base.join("moving"), f, false), 200)
+            .unwrap();
+    assert_eq!(moving.problems, 0, "{:?}", moving.findings);
+    let sq = moving.squeeze.clone().unwrap();
+    let moving_need = sq.required.unwrap().value;
+    eprintln!(
+        "moving: the reference needs {moving_need:.4} N at t = {:.3} s ({:?})",
+        sq.required.unwrap().t,
+        sq.required_by
+    );
+    assert!(
+        moving_need > need * (1.0 + 1e-6) && moving_need < 1.1 * need,
+        "{moving_need}"
+    );
+    assert!(sq.suffices);
+    let low = 0.9 * need;
+    let weak =
+        coop_runs::feasibility::check(&spatial_contact_ring(&base.join("weak"), low, false), 200)
+            .unwrap();
+    let sq = weak.squeeze.clone().unwrap();
+    assert!(!sq.suffices && (sq.required.unwrap().value - moving_need).abs() < 1e-9);
+    assert!(
+        weak.findings
+            .iter()
+            .any(|x| x.level == Level::Warn && x.message.contains("it would slip")),
+        "{:?}",
+        weak.findings
+    );
+    assert!(weak
+        .contacts
+        .iter()
+        .all(|c| c.min_friction_margin.unwrap().value < 0.0));
+}
