@@ -42,9 +42,12 @@ REPO = HERE.parent.parent
 SWEEP = HERE / "monte_carlo.toml"
 SLIP_THRESHOLD = 1e-5  # m
 
-# The QP variants: least squeeze in the friction cones; the first with the least normal force of
-# the contact test (f_min = 3 N, the cones as the plant's), the second with a 20 % friction
-# safety factor on the program's cones and f_min = 1 N, the third with a 40 % one.
+# The QP variants: least squeeze in the friction cones. The first with the least normal force of
+# the contact test (f_min = 3 N) and the cones as the plant's; the second with a 40 % friction
+# safety factor on the program's cones and f_min = 1 N; the third with the cones made robust to
+# the disturbance the program does not know, bounded by what the sweep draws: amplitudes of at
+# most 0.4 N per axis, so ‖F_d‖ = ‖[a sin t, b cos t]‖ ≤ max(a, b) ≤ 0.4 N (docs/system.md,
+# "Robust cones").
 QP_VARIANTS = [
     (
         "qp_fmin3",
@@ -56,16 +59,6 @@ QP_VARIANTS = [
         },
     ),
     (
-        "qp_scale08",
-        "QP, f_min = 1 N, friction_scale = 0.8",
-        {
-            "distribution.kind": '"qp"',
-            "distribution.objective": '"least_squeeze"',
-            "distribution.f_min": "1.0",
-            "distribution.friction_scale": "0.8",
-        },
-    ),
-    (
         "qp_scale06",
         "QP, f_min = 1 N, friction_scale = 0.6",
         {
@@ -73,6 +66,15 @@ QP_VARIANTS = [
             "distribution.objective": '"least_squeeze"',
             "distribution.f_min": "1.0",
             "distribution.friction_scale": "0.6",
+        },
+    ),
+    (
+        "qp_bound04",
+        "QP, disturbance_force_bound = 0.4 N",
+        {
+            "distribution.kind": '"qp"',
+            "distribution.objective": '"least_squeeze"',
+            "distribution.disturbance_force_bound": "0.4",
         },
     ),
 ]

@@ -257,6 +257,21 @@ fn bad_distribution_keys_and_values_are_refused_with_their_key() {
         ),
         ("", vec!["distribution.objectiv=least_squeeze"], "objectiv"),
         ("", vec!["distribution.f_max=-1"], "`distribution.f_max`"),
+        (
+            "",
+            vec!["distribution.disturbance_force_bound=-0.1"],
+            "`distribution.disturbance_force_bound`",
+        ),
+        (
+            "[distribution]\ndisturbance_torque_bound = inf\n",
+            vec![],
+            "`distribution.disturbance_torque_bound`",
+        ),
+        (
+            "[distribution]\nobserver = { kind = \"linear\", phi = -1.0 }\n",
+            vec![],
+            "`distribution.observer`",
+        ),
     ] {
         let e = load("dist-bad", body, &sets).unwrap_err();
         assert!(e.contains(want), "{body} {sets:?}: {e}");
@@ -269,4 +284,61 @@ fn bad_distribution_keys_and_values_are_refused_with_their_key() {
     )
     .unwrap_err();
     assert!(e.contains("dist-bad-line.toml:7:1"), "{e}");
+}
+
+/// examples/friction_grasp's Monte Carlo run that slipped with the program's 40 % friction
+/// safety factor (`g0-s14`: the 0.1-kg payload, μ = 0.643 / 0.273, the disturbance's amplitude
+/// [0.030, 0.320] N, which the CTC controller and its model do not know), first 2 s.
+fn unknown_disturbance_run(extra: &[&str]) -> coop_sim::Summary {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/friction_grasp/ctc.toml");
+    let mut sets = vec![
+        "object.file=\"payloads/cube_0.10.toml\"",
+        "arms.left.friction=0.6433921415600843",
+        "arms.right.friction=0.27280947904593916",
+        "disturbance.sinusoids.0.amplitude=[0.029563684427804705, 0.3199507240685056, 0.0]",
+        "distribution.kind=\"qp\"",
+        "distribution.objective=\"least_squeeze\"",
+    ];
+    sets.extend_from_slice(extra);
+    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let options = LoadOptions {
+        sets: &sets,
+        ..LoadOptions::default()
+    };
+    let mut s = Scenario::load_with(&file, &options).unwrap();
+    s.simulation.duration = 2.0;
+    run_scenario(&s, RunOptions::default()).unwrap().summary
+}
+
+/// The largest slip of the two contacts, m.
+fn max_slip(s: &coop_sim::Summary) -> f64 {
+    let c = s.contact.as_ref().unwrap();
+    c.max_slip_distance.iter().copied().fold(0.0, f64::max)
+}
+
+/// The plant's contact forces differ from the commanded ones by the disturbance the program does
+/// not know: with a friction safety factor of 0.6 the right contact slips (14 mm); with the cones
+/// made robust to a disturbance force of at most 0.4 N (the Monte Carlo's bound; the program's
+/// cones otherwise the plant's) nothing slips, with a bound below the drawn 0.32 N it does; the
+/// distribution's own observer (its Θ̂ in the predicted acceleration) removes the gap once it has
+/// an estimate, and the safety factor's margin then holds.
+#[test]
+fn robust_cones_hold_the_disturbance_the_program_does_not_know() {
+    let scaled =
+        unknown_disturbance_run(&["distribution.f_min=1.0", "distribution.friction_scale=0.6"]);
+    assert!(max_slip(&scaled) > 1e-3, "{:?}", scaled.contact);
+    let robust = unknown_disturbance_run(&["distribution.disturbance_force_bound=0.4"]);
+    assert_eq!(max_slip(&robust), 0.0, "{:?}", robust.contact);
+    let c = robust.contact.as_ref().unwrap();
+    assert!(c.min_friction_margin.unwrap() > 0.05, "{c:?}");
+    assert_eq!(robust.qp_infeasible_steps, Some(0));
+    let short = unknown_disturbance_run(&["distribution.disturbance_force_bound=0.2"]);
+    assert!(max_slip(&short) > 1e-3, "{:?}", short.contact);
+    let observed = unknown_disturbance_run(&[
+        "distribution.f_min=1.0",
+        "distribution.friction_scale=0.6",
+        "distribution.observer={ kind = \"linear\", phi = 50.0 }",
+    ]);
+    assert_eq!(max_slip(&observed), 0.0, "{:?}", observed.contact);
 }

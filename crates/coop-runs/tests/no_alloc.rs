@@ -398,3 +398,42 @@ fn dropped_steps_at_the_velocity_limits_allocate_nothing() {
     );
     assert_eq!(n, 0, "500 steps of a dropped object");
 }
+
+/// The distribution's own disturbance observer and the robust contact cones
+/// (`distribution.observer`, `distribution.disturbance_force_bound`; examples/friction_grasp,
+/// CTC): a step allocates at most the conic program's solver blocks, as without them.
+#[test]
+fn robust_cones_and_the_distribution_observer_allocate_only_the_solvers_blocks() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/friction_grasp/ctc.toml");
+    let sets: Vec<_> = [
+        "distribution.kind=\"qp\"",
+        "distribution.objective=\"least_squeeze\"",
+        "distribution.disturbance_force_bound=0.4",
+        "distribution.disturbance_torque_bound=0.01",
+        "distribution.observer={ kind = \"linear\", phi = 50.0 }",
+    ]
+    .iter()
+    .map(|s| coop_scenario::Override::parse(s).unwrap())
+    .collect();
+    let options = coop_scenario::LoadOptions {
+        sets: &sets,
+        ..Default::default()
+    };
+    let s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+    let mut sim = coop_sim::Simulation::new(&s).unwrap();
+    for _ in 0..100 {
+        sim.step().unwrap();
+    }
+    let mut solves = 0;
+    let n = allocations(|| {
+        for _ in 0..200 {
+            sim.step().unwrap();
+            solves += sim.distribution_report().unwrap().solves;
+        }
+    });
+    assert!(
+        n <= solves as u64,
+        "robust cones + observer: {n} allocations in 200 steps of {solves} clarabel solves"
+    );
+}

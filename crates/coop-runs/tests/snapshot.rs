@@ -565,6 +565,22 @@ fn the_distribution_program_resumes() {
     assert_eq!(held.contact.unwrap().slip_time, 0.0);
     assert_eq!(held.qp_infeasible_steps, Some(0));
 
+    // The distribution's own observer (its state is part of the snapshot) and robust cones.
+    s.distribution.observer = Some(coop_control::ObserverConfig::Linear(
+        coop_control::LinearDobGains { phi: 50.0 },
+    ));
+    s.distribution.disturbance_force_bound = Some(0.4);
+    let (held, state) = builtin(&s, "qp, robust cones, distribution observer");
+    assert_eq!(held.contact.as_ref().unwrap().slip_time, 0.0);
+    let fresh = Simulation::new(&s).unwrap().state().unwrap();
+    differs_without(&s, &state, &held, &[&["distribution_observer"]]);
+    assert_eq!(
+        serde_json::to_value(&fresh).unwrap()["distribution_observer"]
+            .as_array()
+            .map(Vec::len),
+        Some(2 * 3 + 1)
+    );
+
     let body = "[simulation]\nduration = 1.0\n[faults]\ntorque_limit = 6.0\n\
         [distribution]\nkind = \"qp\"\n";
     let s = dual("qp-torque", "ctc", body);

@@ -7,7 +7,10 @@
 //! [`crate::Simulation`] calls it with the plant's object state, [`CooperativeController`] with
 //! the object state it estimates from the arms' forward kinematics (or one measured by the user).
 
-use coop_control::{Controller, ObjectState, ReferenceSample, Signals, Trajectory};
+use coop_control::{
+    Controller, DisturbanceObserver, ObjectState, ObserverState, ReferenceSample, Signals,
+    Trajectory,
+};
 use coop_dynamics::{jacobian, Workspace};
 use coop_system::{
     grasp_error, CooperativeSystem, ObjectKind, QpContact, QpDistributor, SystemError,
@@ -65,6 +68,9 @@ pub(crate) struct ControlCore<P: SimPose<D>, const D: usize> {
     qp: Option<QpDistributor>,
     /// Whether the program ran in the last step (not in one whose torques came from elsewhere).
     qp_ran: bool,
+    /// The distribution's own disturbance observer (`distribution.observer`), None: the
+    /// controller's estimate feeds the distribution.
+    dist_observer: Option<ObserverState<D>>,
 }
 
 /// Per arm, the distribution program's friction cone of its frictional contact on the nominal
@@ -104,13 +110,22 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
                 .distribution
                 .qp_options(&nominal, s.faults.torque_limit.as_ref(), &contacts)
             {
-                Some(options) => Some(
-                    nominal
-                        .qp_distributor(options)
-                        .map_err(|e| SimError::Config(format!("[distribution]: {e}")))?,
-                ),
+                Some(options) => {
+                    let bad = |e: SystemError| SimError::Config(format!("[distribution]: {e}"));
+                    let mut qp = nominal.qp_distributor(options).map_err(bad)?;
+                    let [force, torque] = s.distribution.disturbance_bound();
+                    qp.set_disturbance_bound(force, torque).map_err(bad)?;
+                    Some(qp)
+                }
                 None => None,
             };
+        let dist_observer = match &s.distribution.observer {
+            Some(c) => Some(
+                ObserverState::from_config(c)
+                    .map_err(|e| SimError::Config(format!("distribution.observer: {e}")))?,
+            ),
+            None => None,
+        };
         let core = ControlCore {
             nominal,
             controller,
@@ -124,6 +139,7 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             tau: vec![0.0; nq],
             qp,
             qp_ran: false,
+            dist_observer,
         };
         Ok((core, start))
     }
@@ -230,7 +246,22 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
                 message: format!("controller `{}` failed: {e}", self.info.name),
             })?;
         self.signals = *self.controller.signals();
-        let theta_hat = self.info.observer.map(|_| self.signals.theta_hat);
+        let theta_hat = match &mut self.dist_observer {
+            // The distribution's own observer: Θ̂ at the sample, then its state advances over
+            // the period under this step's u (eq. 17's v̇0 = Ω⁻¹ u + Υ + Θ).
+            Some(obs) => {
+                let fail = |e: coop_control::ControlError| ControlFailure {
+                    event: Some(EventKind::Controller),
+                    message: format!("distribution observer failed: {e}"),
+                };
+                let pm = cm.prepare().map_err(fail)?;
+                Some(
+                    obs.observe(self.dt, &state.velocity, &pm, &self.u)
+                        .map_err(fail)?,
+                )
+            }
+            None => self.info.observer.map(|_| self.signals.theta_hat),
+        };
         let theta = theta_hat.as_ref().map(|v| v.as_slice());
         self.qp_ran = false;
         let res = match &mut self.qp {
@@ -245,6 +276,38 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
         self.tau
             .copy_from_slice(self.nominal.distribution().joint_torques.as_slice());
         Ok(())
+    }
+
+    /// Resets the controller and the distribution's observer.
+    pub fn reset_state(&mut self) {
+        self.controller.reset();
+        if let Some(o) = &mut self.dist_observer {
+            o.reset();
+        }
+    }
+
+    /// Appends the distribution observer's state (nothing without one).
+    pub fn save_distribution_state(&self, out: &mut Vec<f64>) {
+        if let Some(o) = &self.dist_observer {
+            o.save(out);
+        }
+    }
+
+    /// Reads what [`Self::save_distribution_state`] wrote.
+    pub fn load_distribution_state(&mut self, state: &[f64]) -> Result<(), SimError> {
+        let Some(o) = &mut self.dist_observer else {
+            return if state.is_empty() {
+                Ok(())
+            } else {
+                Err(SimError::Config(
+                    "set_state: the state has a distribution observer, the simulation none".into(),
+                ))
+            };
+        };
+        let mut r = coop_control::snapshot::StateReader::new(state, "distribution observer");
+        o.load(&mut r)
+            .and_then(|()| r.finish())
+            .map_err(|e| SimError::Config(format!("set_state: {e}")))
     }
 
     /// The observer's estimate Θ̂ of the last step, when the controller runs an observer.
@@ -269,7 +332,7 @@ impl<P: SimPose<D> + Send, const D: usize> JointController for ControlCore<P, D>
     }
 
     fn reset(&mut self) {
-        self.controller.reset();
+        self.reset_state();
     }
 
     fn signal_names(&self) -> Vec<String> {
@@ -502,7 +565,7 @@ where
     }
 
     fn reset(&mut self) {
-        self.core.controller.reset();
+        self.core.reset_state();
         self.est.pose = self.start;
     }
 }

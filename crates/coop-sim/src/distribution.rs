@@ -7,6 +7,7 @@
 //! their normal-force bounds and the joint-torque bounds, G f = u held exactly where the bounds
 //! allow it and otherwise the nearest split (a slack, reported as an infeasible step).
 
+use coop_control::ObserverConfig;
 use coop_system::{
     CooperativeSystem, QpContact, QpDistributionOptions, QpObjective, WrenchQpSettings,
 };
@@ -94,6 +95,21 @@ pub struct DistributionSpec {
     /// The solver's iteration limit (default 100).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_iter: Option<u32>,
+    /// Bound on the norm of the object disturbance force the distribution does not know (N,
+    /// default 0): the program's contact cones are made robust to any unknown object force up
+    /// to it (coop-system `QpDistributor::set_disturbance_bound`; docs/system.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance_force_bound: Option<f64>,
+    /// The same for the disturbance torque (N m, planar: about z; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance_torque_bound: Option<f64>,
+    /// The distribution's own disturbance observer (read whatever the kind): its estimate Θ̂ of
+    /// `Θ = −Ω⁻¹ F_d` enters the predicted object acceleration `v̇0 = Ω⁻¹ u + Υ + Θ̂` from which
+    /// the arms' own dynamics h, and so the wrench the grasps must carry, are computed (coop-system
+    /// `distribute` / `distribute_qp`). None (default): the controller's observer estimate when it
+    /// runs one (FTISMC), else Θ̂ = 0; `{ kind = "off" }`: Θ̂ = 0 whatever the controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observer: Option<ObserverConfig>,
 }
 
 /// The most interior-point iterations `max_iter` may ask for.
@@ -189,6 +205,19 @@ impl DistributionSpec {
                 ));
             }
         }
+        for (key, v) in [
+            ("disturbance_force_bound", self.disturbance_force_bound),
+            ("disturbance_torque_bound", self.disturbance_torque_bound),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(bad(key, format!("{v} must be a finite number ≥ 0")));
+                }
+            }
+        }
+        if let Some(o) = &self.observer {
+            o.validate().map_err(|e| bad("observer", e.to_string()))?;
+        }
         Ok(())
     }
 
@@ -247,6 +276,16 @@ impl DistributionSpec {
             tau_max,
             settings: self.settings(),
         })
+    }
+}
+
+impl DistributionSpec {
+    /// `[disturbance_force_bound, disturbance_torque_bound]` with the defaults (0).
+    pub fn disturbance_bound(&self) -> [f64; 2] {
+        [
+            self.disturbance_force_bound.unwrap_or(0.0),
+            self.disturbance_torque_bound.unwrap_or(0.0),
+        ]
     }
 }
 

@@ -8,4 +8,5 @@ mod coupled;
 mod errors;
 mod plant;
 mod qp_distribution;
+mod robust_cones;
 mod wrench_qp;

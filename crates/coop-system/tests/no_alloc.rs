@@ -32,6 +32,26 @@ fn sys_posture(case: &Case, qn: &[f64]) -> Vec<Option<Posture>> {
     out
 }
 
+/// Point contacts (μ = 0.5) whose normals point from each grasp towards the other.
+fn robust_contacts(sys: &coop_system::CooperativeSystem) -> Vec<Option<coop_system::QpContact>> {
+    let poses: Vec<_> = sys.assembly().arms.iter().map(|a| a.grasp_frame).collect();
+    let centre = (poses[0].translation.vector + poses[1].translation.vector) / 2.0;
+    poses
+        .iter()
+        .map(|p| {
+            Some(coop_system::QpContact {
+                normal: p.rotation.inverse() * (centre - p.translation.vector).normalize(),
+                cone: coop_system::ContactCone {
+                    mu: 0.5,
+                    torsional_mu: None,
+                    f_min: 0.0,
+                    f_max: f64::INFINITY,
+                },
+            })
+        })
+        .collect()
+}
+
 #[test]
 fn hot_paths_do_not_allocate() {
     for case in [paper_pair(), three_arm(), ur5_pair(), panda_pair()] {
@@ -81,6 +101,31 @@ fn hot_paths_do_not_allocate() {
             "{}: distribute_qp allocated {n} times in {solves} clarabel solve(s)",
             case.name
         );
+        if sys.object_dim() == 3 && sys.arm_count() == 2 {
+            // Robust contact cones (a disturbance bound): the margins' path allocates nothing.
+            let contacts = robust_contacts(&sys);
+            let options = coop_system::QpDistributionOptions {
+                objective: coop_system::QpObjective::LeastSqueeze,
+                contacts,
+                normal_force: [0.0, f64::INFINITY],
+                tau_min: Vec::new(),
+                tau_max: Vec::new(),
+                settings: coop_system::WrenchQpSettings::default(),
+            };
+            let mut qp = sys.qp_distributor(options).unwrap();
+            qp.set_disturbance_bound(0.5, 0.01).unwrap();
+            let hold: Vec<f64> = sys.model().gamma.iter().copied().collect();
+            sys.distribute_qp(&hold, Some(&fd), &mut qp).unwrap();
+            let (r, n) = count(|| sys.distribute_qp(&hold, Some(&fd), &mut qp).map(|_| ()));
+            r.unwrap();
+            assert!(qp.cone_margins().iter().all(|c| *c > 0.0));
+            let solves = qp.program().solution().solves as u64;
+            assert!(
+                n <= solves,
+                "{}: distribute_qp with robust cones allocated {n} times in {solves} solve(s)",
+                case.name
+            );
+        }
         let (r, n) = count(|| {
             plant
                 .constrained_accelerations(&s.q, &s.qd, &s.x0, &s.v0, tau.as_slice(), &fd)

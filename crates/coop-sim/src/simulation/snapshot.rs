@@ -54,6 +54,9 @@ pub struct SimState {
     integrator_step: f64,
     integrator_stats: crate::integrator::IntegratorStats,
     controller: Vec<f64>,
+    /// The distribution's own observer (`distribution.observer`; empty without one).
+    #[serde(default)]
+    distribution_observer: Vec<f64>,
     user: Option<Vec<u8>>,
     faults: FaultState,
     delay: Vec<f64>,
@@ -165,6 +168,8 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
                 None
             }
         };
+        let mut distribution_observer = Vec::new();
+        self.ctl.save_distribution_state(&mut distribution_observer);
         let (integrator_step, integrator_stats) = match &self.integ {
             Integ::Rk4(r, _) => (0.0, r.stats),
             Integ::Dp(d) => (d.step_size(), d.stats),
@@ -193,6 +198,7 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             integrator_step,
             integrator_stats,
             controller,
+            distribution_observer,
             user,
             faults: self.faults.save(),
             delay: self.delay.ring().to_vec(),
@@ -295,6 +301,7 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
                 .load_state(&s.controller)
                 .map_err(|e| SimError::Config(format!("set_state: {e}")))?,
         }
+        self.ctl.load_distribution_state(&s.distribution_observer)?;
         match &mut self.integ {
             Integ::Rk4(r, _) => r.stats = s.integrator_stats,
             Integ::Dp(d) => {

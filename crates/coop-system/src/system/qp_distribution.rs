@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::CooperativeSystem;
 use crate::error::{check_vector, SystemError};
@@ -114,6 +114,14 @@ pub struct QpDistributor {
     /// Per arm, the weight of force and of torque coordinates (least squeeze).
     weights: Vec<(f64, f64, usize)>,
     report: QpStepReport,
+    /// Bounds on the object disturbance the distribution does not know, [force (N), torque
+    /// (N m)] ([`QpDistributor::set_disturbance_bound`]); [0, 0]: none.
+    disturbance_bound: [f64; 2],
+    /// G Ω⁻¹ (n̄×d) and, per arm, K_i = M_i G_i Ω⁻¹ (t_i×d): scratch of the robust cones.
+    g_omega_inv: DMatrix<f64>,
+    sensitivity: Vec<DMatrix<f64>>,
+    /// Per arm, the normal-force margin c_i of the last step (0 without a contact or a bound).
+    margins: Vec<f64>,
 }
 
 impl QpDistributor {
@@ -132,6 +140,44 @@ impl QpDistributor {
     /// Per arm, the contact the program has for its grasp (None: bilateral).
     pub fn contacts(&self) -> &[Option<QpContact>] {
         &self.contacts
+    }
+
+    /// Makes the contact cones robust to an object disturbance the distribution does not know
+    /// (beyond the Θ it is given): any disturbance wrench whose force part has norm ≤ `force` (N)
+    /// and whose torque part has norm ≤ `torque` (N m) keeps every contact's force in its cone.
+    ///
+    /// An unknown object force ΔF changes the object's acceleration by −Ω⁻¹ ΔF (eq. 17) and so
+    /// the arms' own task-space dynamics h by M G (−Ω⁻¹ ΔF): the grasp forces the plant produces
+    /// are the commanded λ plus `Δλ_i = K_i ΔF`, `K_i = M_i G_i Ω⁻¹` (M_i the arm's task-space
+    /// inertia, G_i its rows of the grasp Jacobian). With the contact's normal n and tangential
+    /// projector T = I − n nᵀ, ‖T(λ + Δλ)‖ ≤ μ nᵀ(λ + Δλ) holds for every such ΔF when
+    /// `‖T λ‖ ≤ μ (nᵀλ − c_i)`, `c_i = Σ_(force, torque) D (‖T K‖_F / μ + ‖nᵀ K‖)` (the Frobenius
+    /// norm bounds the induced one; equal in the plane). The program imposes it by shifting the
+    /// contact's cone apex by c_i along n (its variable λ − c_i n keeps the exact cone), so
+    /// `f_min` bounds nᵀλ − c_i. Soft fingers' torsional friction is not made robust.
+    /// Errors: a bound that is negative or not finite.
+    pub fn set_disturbance_bound(&mut self, force: f64, torque: f64) -> Result<(), SystemError> {
+        for (what, v) in [("force", force), ("torque", torque)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(SystemError::InvalidOption {
+                    what: "disturbance bound",
+                    message: format!("the {what} bound {v} must be a finite number ≥ 0"),
+                });
+            }
+        }
+        self.disturbance_bound = [force, torque];
+        Ok(())
+    }
+
+    /// The bounds [`Self::set_disturbance_bound`] set ([0, 0] by default).
+    pub fn disturbance_bound(&self) -> [f64; 2] {
+        self.disturbance_bound
+    }
+
+    /// Per arm, the normal-force margin c_i (N) of the last step's robust cone (0 for an arm
+    /// without a contact, or without a disturbance bound).
+    pub fn cone_margins(&self) -> &[f64] {
+        &self.margins
     }
 }
 
@@ -276,6 +322,14 @@ impl CooperativeSystem {
             h: DVector::zeros(nb),
             lambda: DVector::zeros(nb),
             weights,
+            disturbance_bound: [0.0, 0.0],
+            g_omega_inv: DMatrix::zeros(nb, asm.dim),
+            sensitivity: asm
+                .arms
+                .iter()
+                .map(|a| DMatrix::zeros(a.task_dim, asm.dim))
+                .collect(),
+            margins: vec![0.0; m],
             report: QpStepReport {
                 solve_us: 0.0,
                 iterations: 0,
@@ -311,10 +365,11 @@ impl CooperativeSystem {
         }
         let start = Instant::now();
         self.internal_target(u, theta); // vnb = f_int + h
+        qp.h.copy_from(&self.vnb);
+        qp.h -= &self.dist.internal_force_setpoint;
+        self.robust_cone_offsets(qp); // h += c_i n_i at the contacts (robust cones)
         let md = &self.model;
         let dist = &mut self.dist;
-        qp.h.copy_from(&self.vnb);
-        qp.h -= &dist.internal_force_setpoint;
         let data = &mut qp.qp.data;
         data.grasp_map.tr_copy_from(&md.grasp_jacobian);
         // w = u − G_graspᵀ h
@@ -408,5 +463,57 @@ impl CooperativeSystem {
         }
         qp.report.solve_us = start.elapsed().as_secs_f64() * 1e6;
         Ok(&self.dist)
+    }
+
+    /// The robust cones of [`QpDistributor::set_disturbance_bound`]: per contact, the margin
+    /// c_i into `qp.margins` and `c_i n_i` added to the contact's rows of `qp.h` (the program's
+    /// variable becomes λ − c_i n_i, its exact cone the shifted one). Allocation-free.
+    fn robust_cone_offsets(&self, qp: &mut QpDistributor) {
+        qp.margins.fill(0.0);
+        let [bound_f, bound_t] = qp.disturbance_bound;
+        if bound_f == 0.0 && bound_t == 0.0 {
+            return;
+        }
+        let md = &self.model;
+        let d = self.asm.dim;
+        let fc = if d == 3 { 2 } else { 3 }; // force columns of a wrench
+        qp.g_omega_inv
+            .gemm(1.0, &md.grasp_jacobian, &md.omega_inv, 0.0);
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let Some(c) = &qp.contacts[i] else {
+                continue;
+            };
+            let (r, t) = (a.task_offset, a.task_dim);
+            let k = &mut qp.sensitivity[i];
+            k.gemm(
+                1.0,
+                &self.arm_models[i].mass,
+                &qp.g_omega_inv.rows(r, t),
+                0.0,
+            );
+            let n = self.scratch[i].target.rotation * c.normal;
+            let nf = fc.min(t); // force rows of the grasp
+            let mu = c.cone.mu;
+            let mut margin = 0.0;
+            for (cols, bound) in [(0..fc, bound_f), (fc..d, bound_t)] {
+                if bound == 0.0 {
+                    continue;
+                }
+                let (mut normal2, mut tangential2) = (0.0, 0.0);
+                for col in cols {
+                    let nk: f64 = (0..nf).map(|row| n[row] * k[(row, col)]).sum();
+                    normal2 += nk * nk;
+                    for row in 0..nf {
+                        let tk = k[(row, col)] - n[row] * nk;
+                        tangential2 += tk * tk;
+                    }
+                }
+                margin += bound * (tangential2.sqrt() / mu + normal2.sqrt());
+            }
+            qp.margins[i] = margin;
+            for row in 0..nf {
+                qp.h[r + row] += margin * n[row];
+            }
+        }
     }
 }
