@@ -691,6 +691,15 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
             .collect();
         let mut fd = vec![0.0; D];
         let mut theta = DVector::zeros(D);
+        // `[distribution] kind = "qp"`: the program's split, as a run's control step makes it.
+        let mut qp = match coop_sim::distribution::qp_distributor(s, sys, &sys.assembly().object) {
+            Ok(qp) => qp,
+            Err(e) => {
+                r.fail(format!("distribution program: {e}"));
+                return;
+            }
+        };
+        let mut qp_infeasible: Vec<f64> = Vec::new();
         let mut model_failures: Vec<(f64, String)> = Vec::new();
         let mut singular_samples = 0usize;
         for k in 0..samples {
@@ -777,9 +786,16 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
                 }
                 let _ = sys.disturbance_term(&fd, &mut theta);
             }
-            if let Err(e) = sys.distribute(u.as_slice(), Some(theta.as_slice())) {
+            let split = match qp.as_mut() {
+                Some(qp) => sys.distribute_qp(u.as_slice(), Some(theta.as_slice()), qp),
+                None => sys.distribute(u.as_slice(), Some(theta.as_slice())),
+            };
+            if let Err(e) = split {
                 model_failures.push((t, e.to_string()));
                 continue;
+            }
+            if qp.as_ref().is_some_and(|qp| qp.report().infeasible) {
+                qp_infeasible.push(t);
             }
             let tau = &sys.distribution().joint_torques;
             for (i, &(off, _)) in slots.iter().enumerate() {
@@ -807,6 +823,17 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
         }
         for i in 0..slots.len() {
             self.report_arm(i, sys.assembly().arms[i].chain.joint_limits(), r);
+        }
+        if qp.is_some() {
+            match qp_infeasible.first() {
+                None => r.ok_(
+                    "distribution program (distribution.kind = \"qp\"): feasible at every evaluated sample",
+                ),
+                Some(t) => r.warn(format!(
+                    "distribution program (distribution.kind = \"qp\"): infeasible at {} sample(s), first at t = {t:.3} s (the nearest split there)",
+                    qp_infeasible.len()
+                )),
+            }
         }
         if let Some(fr) = friction {
             fr.report(s, r);

@@ -342,3 +342,66 @@ fn robust_cones_hold_the_disturbance_the_program_does_not_know() {
     ]);
     assert_eq!(max_slip(&observed), 0.0, "{:?}", observed.contact);
 }
+
+/// `coop check` with `[distribution] kind = "qp"` reports the program's split (examples/
+/// friction_grasp, CTC, least squeeze): with the program's cones at 0.6 μ the smallest friction
+/// margin along the path is the program's own 1 − 0.6 (its split sits on its cones, and the check
+/// knows the disturbance, so the contact forces are the commanded ones); with robust cones for a
+/// 0.4 N disturbance it lies between; no squeeze is required of `simulation.squeeze`, and the
+/// program is feasible at every sample. The pseudo-inverse's figures stay as they were.
+#[test]
+fn check_reports_the_programs_friction_margins() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/friction_grasp/ctc.toml");
+    let check = |extra: &[&str]| {
+        let mut sets = vec![
+            "distribution.kind=\"qp\"",
+            "distribution.objective=\"least_squeeze\"",
+        ];
+        sets.extend_from_slice(extra);
+        let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+        let options = LoadOptions {
+            sets: &sets,
+            ..LoadOptions::default()
+        };
+        let s = Scenario::load_with(&file, &options).unwrap();
+        coop_runs::feasibility::check(&s, 200).unwrap()
+    };
+    use coop_runs::feasibility::Level;
+    let has = |f: &coop_runs::feasibility::Feasibility, level, text: &str| {
+        f.findings
+            .iter()
+            .any(|x| x.level == level && x.message.contains(text))
+    };
+    let scaled = check(&["distribution.friction_scale=0.6"]);
+    assert_eq!(scaled.problems, 0, "{:?}", scaled.findings);
+    assert_eq!(scaled.contacts.len(), 2);
+    for c in &scaled.contacts {
+        let m = c.min_friction_margin.unwrap().value;
+        assert!((m - 0.4).abs() < 1e-6, "{c:?}");
+    }
+    assert!(has(
+        &scaled,
+        Level::Ok,
+        "feasible at every evaluated sample"
+    ));
+    assert!(has(
+        &scaled,
+        Level::Info,
+        "the distribution program's split"
+    ));
+    assert!(!has(&scaled, Level::Ok, "squeeze the reference needs"));
+    let sq = scaled.squeeze.clone().unwrap();
+    assert!(sq.suffices && sq.required.is_none(), "{sq:?}");
+    let robust = check(&["distribution.disturbance_force_bound=0.4"]);
+    for c in &robust.contacts {
+        let m = c.min_friction_margin.unwrap().value;
+        assert!(m > 0.1 && m < 0.4, "{c:?}");
+    }
+    // The program's cones as the plant's: the split on their edges.
+    let edge = check(&[]);
+    for c in &edge.contacts {
+        let m = c.min_friction_margin.unwrap().value;
+        assert!(m.abs() < 1e-6, "{c:?}");
+    }
+}

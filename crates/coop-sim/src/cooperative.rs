@@ -12,9 +12,7 @@ use coop_control::{
     Trajectory,
 };
 use coop_dynamics::{jacobian, Workspace};
-use coop_system::{
-    grasp_error, CooperativeSystem, ObjectKind, QpContact, QpDistributor, SystemError,
-};
+use coop_system::{grasp_error, CooperativeSystem, ObjectKind, QpDistributor, SystemError};
 use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::controllers::{build_controller, ControllerInfo};
@@ -73,22 +71,6 @@ pub(crate) struct ControlCore<P: SimPose<D>, const D: usize> {
     dist_observer: Option<ObserverState<D>>,
 }
 
-/// Per arm, the distribution program's friction cone of its frictional contact on the nominal
-/// object (`grasp_kind = "contact"`), or none (bilateral grasps).
-fn qp_contacts(s: &ScenarioSpec, built: &Built) -> Result<Vec<Option<QpContact>>, SimError> {
-    let object = &built.nominal_object;
-    let contacts = crate::setup::contact_grasps(s, object)?;
-    Ok(contacts
-        .iter()
-        .zip(&s.arms)
-        .map(|(c, a)| {
-            let c = c.as_ref()?;
-            let frame = object.grasp(&a.grasp)?;
-            Some(c.qp_contact(&frame.pose))
-        })
-        .collect())
-}
-
 impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
     /// Builds the nominal system and the controller; returns the start state too (which also
     /// installs the posture tasks on the nominal system).
@@ -104,21 +86,7 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             .sample(0.0)
             .map_err(|e| SimError::Control(format!("reference: {e}")))?;
         let nq = nominal.total_dof();
-        let contacts = qp_contacts(s, built)?;
-        let qp =
-            match s
-                .distribution
-                .qp_options(&nominal, s.faults.torque_limit.as_ref(), &contacts)
-            {
-                Some(options) => {
-                    let bad = |e: SystemError| SimError::Config(format!("[distribution]: {e}"));
-                    let mut qp = nominal.qp_distributor(options).map_err(bad)?;
-                    let [force, torque] = s.distribution.disturbance_bound();
-                    qp.set_disturbance_bound(force, torque).map_err(bad)?;
-                    Some(qp)
-                }
-                None => None,
-            };
+        let qp = crate::distribution::qp_distributor(s, &nominal, &built.nominal_object)?;
         let dist_observer = match &s.distribution.observer {
             Some(c) => Some(
                 ObserverState::from_config(c)

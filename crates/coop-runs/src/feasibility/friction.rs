@@ -2,7 +2,10 @@
 //!
 //! At every evaluated sample of the sweep, the nominal model's feed-forward wrench
 //! `u = Ω ẍ0d + Ψ v0 + Γ + F_d` has been distributed as `coop run` distributes it (the weighted
-//! pseudo-inverse plus the internal-force set-point, `f_ee = (Gᵀ)⁺ u + (I − (Gᵀ)⁺ Gᵀ)(f_int + h)`).
+//! pseudo-inverse plus the internal-force set-point, `f_ee = (Gᵀ)⁺ u + (I − (Gᵀ)⁺ Gᵀ)(f_int + h)`;
+//! with `[distribution] kind = "qp"` the distribution program's split `f_ee = λ + h`, with its
+//! robust cones when the scenario bounds the disturbance, and no squeeze line: the program
+//! chooses its own internal force).
 //! The force arm i's contact exerts on the object is then `f_c,i = f_ee,i − h_i`, with
 //! `h_i = M_i (G_i ẍ0d + Ġ_i v0) + C_i ẋ_i + g_i` the arm's own task-space dynamics on the
 //! reference (eq. 16's arm terms). Its normal part `f_n = n · f_c` (n the contact normal in world
@@ -118,6 +121,8 @@ pub(super) struct FrictionSweep {
     unit: Option<Vec<f64>>,
     /// Samples evaluated.
     samples: usize,
+    /// The split is the distribution program's (`kind = "qp"`): no squeeze line.
+    program: bool,
     // scratch (n̄)
     n_unit: Vec<f64>,
     n_set: Vec<f64>,
@@ -165,6 +170,7 @@ impl FrictionSweep {
             contacts,
             unit,
             samples: 0,
+            program: s.distribution.kind == coop_sim::distribution::DistributionKind::Qp,
             n_unit: vec![0.0; nb],
             n_set: vec![0.0; nb],
             xdd: DVector::zeros(nb),
@@ -191,9 +197,10 @@ impl FrictionSweep {
         {
             return;
         }
+        // The squeeze line is the pseudo-inverse's; the program chooses its own internal force.
         let unit_ok = match &self.unit {
-            Some(f1) => sys.internal_part(f1, &mut self.n_unit).is_ok(),
-            None => false,
+            Some(f1) if !self.program => sys.internal_part(f1, &mut self.n_unit).is_ok(),
+            _ => false,
         };
         self.samples += 1;
         let rot = x0.to_isometry().rotation;
@@ -254,12 +261,13 @@ impl FrictionSweep {
             r.info("contact grasps: no sample evaluated, so no friction margin");
             return;
         }
-        if s.distribution.kind == coop_sim::distribution::DistributionKind::Qp {
+        if self.program {
             r.info(
-                "contact grasps: the figures below are for the pseudo-inverse distribution with the squeeze set-point; the distribution program (distribution.kind = \"qp\") chooses its own internal forces",
+                "contact grasps: the figures below are for the distribution program's split (distribution.kind = \"qp\"), against each contact's μ; it chooses its own internal force, so no squeeze is required of simulation.squeeze",
             );
         }
         let setting = match (squeeze, &s.simulation.internal_force) {
+            _ if self.program => "the program's split".to_string(),
             (Some(f), _) => format!("squeeze {f} N"),
             (None, Some(_)) => "simulation.internal_force".to_string(),
             (None, None) => "no squeeze".to_string(),
@@ -316,6 +324,7 @@ impl FrictionSweep {
             .any(|c| c.entry.no_squeeze_holds_at.is_some());
         let method = "per sample the least s ≥ 0 with μ f_n(s) ≥ ‖f_t(s)‖ for the contact force f(s) = f(0) + s N f₁ of the feed-forward wrench, the largest over samples and contacts";
         let required = match (&self.unit, worst, unattainable) {
+            _ if self.program => None,
             (None, _, _) => {
                 r.info("contact grasps: the normals cannot squeeze (pushing along them is not an internal force), so no squeeze is required or possible");
                 None
