@@ -20,19 +20,19 @@ def test_the_monte_carlo_script_runs_and_its_claims_hold_on_a_sample(coop_bin, t
     assert (out / "monte_carlo.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     result = json.loads((tmp_path / "mc.json").read_text())
     rows = {r["variant"]: r for r in result["table"]}
-    assert set(rows) == {"qp_fmin3", "pinv_qp_fmin3", "qp_scale08", "pinv_qp_scale08", "qp_scale06", "pinv_qp_scale06"}
+    assert set(rows) == {"qp_fmin3", "pinv_qp_fmin3", "qp_scale06", "pinv_qp_scale06", "qp_bound04", "pinv_qp_bound04"}
     assert all(r["runs"] == 7 for r in rows.values()), rows
-    for qp in ("qp_fmin3", "qp_scale08", "qp_scale06"):
+    for qp in ("qp_fmin3", "qp_scale06", "qp_bound04"):
         pinv = rows[f"pinv_{qp}"]
         # The pseudo-inverse gets the QP's mean squeeze, and its plant's contacts press with it.
         assert f"squeeze = {round(rows[qp]['squeeze'], 3):.3f} N" in pinv["label"], pinv["label"]
         assert abs(pinv["squeeze"] / rows[qp]["squeeze"] - 1.0) < 0.05, (qp, pinv["squeeze"], rows[qp]["squeeze"])
-    # The 40 % cone margin: no slip or drop in this sample, where the pseudo-inverse with the same
-    # mean squeeze slips.
-    assert rows["qp_scale06"]["feasible"] == 7 and rows["qp_scale06"]["fail"] == 0, rows["qp_scale06"]
-    assert rows["pinv_qp_scale06"]["fail"] >= 1, rows["pinv_qp_scale06"]
+    # The cones robust to the sweep's disturbance bound (0.4 N): no slip or drop in this sample,
+    # where the pseudo-inverse with the same mean squeeze slips.
+    assert rows["qp_bound04"]["feasible"] == 7 and rows["qp_bound04"]["fail"] == 0, rows["qp_bound04"]
+    assert rows["pinv_qp_bound04"]["fail"] >= 1, rows["pinv_qp_bound04"]
     # Tracking where neither slips: within 10 % run by run.
     for name, pname, k, a, b, worst in result["pairs"]:
         if k:
             assert worst < 0.10, (name, worst)
-    assert result["pairs"][2][2] >= 5, result["pairs"]
+    assert result["pairs"][2][2] >= 2, result["pairs"]
