@@ -7,13 +7,17 @@
 //! their normal-force bounds and the joint-torque bounds, G f = u held exactly where the bounds
 //! allow it and otherwise the nearest split (a slack, reported as an infeasible step).
 
+use coop_control::ObserverConfig;
 use coop_system::{
-    CooperativeSystem, QpContact, QpDistributionOptions, QpObjective, WrenchQpSettings,
+    CooperativeSystem, Object, QpContact, QpDistributionOptions, QpDistributor, QpObjective,
+    WrenchQpSettings,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::check::Invalid;
 use crate::faults::TorqueLimit;
+use crate::scenario::ScenarioSpec;
+use crate::SimError;
 
 /// `kind` of `[distribution]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -94,6 +98,21 @@ pub struct DistributionSpec {
     /// The solver's iteration limit (default 100).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_iter: Option<u32>,
+    /// Bound on the norm of the object disturbance force the distribution does not know (N,
+    /// default 0): the program's contact cones are made robust to any unknown object force up
+    /// to it (coop-system `QpDistributor::set_disturbance_bound`; docs/system.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance_force_bound: Option<f64>,
+    /// The same for the disturbance torque (N m, planar: about z; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance_torque_bound: Option<f64>,
+    /// The distribution's own disturbance observer (read whatever the kind): its estimate Θ̂ of
+    /// `Θ = −Ω⁻¹ F_d` enters the predicted object acceleration `v̇0 = Ω⁻¹ u + Υ + Θ̂` from which
+    /// the arms' own dynamics h, and so the wrench the grasps must carry, are computed (coop-system
+    /// `distribute` / `distribute_qp`). None (default): the controller's observer estimate when it
+    /// runs one (FTISMC), else Θ̂ = 0; `{ kind = "off" }`: Θ̂ = 0 whatever the controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observer: Option<ObserverConfig>,
 }
 
 /// The most interior-point iterations `max_iter` may ask for.
@@ -189,6 +208,19 @@ impl DistributionSpec {
                 ));
             }
         }
+        for (key, v) in [
+            ("disturbance_force_bound", self.disturbance_force_bound),
+            ("disturbance_torque_bound", self.disturbance_torque_bound),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(bad(key, format!("{v} must be a finite number ≥ 0")));
+                }
+            }
+        }
+        if let Some(o) = &self.observer {
+            o.validate().map_err(|e| bad("observer", e.to_string()))?;
+        }
         Ok(())
     }
 
@@ -247,6 +279,48 @@ impl DistributionSpec {
             tau_max,
             settings: self.settings(),
         })
+    }
+}
+
+/// The distribution program of scenario `s` for `sys` (None with `kind = "pseudo_inverse"`):
+/// [`DistributionSpec::qp_options`] with the scenario's contact grasps on `object` (the nominal
+/// one) and the robust cones' disturbance bounds. `coop run`'s control step and `coop check`
+/// build it alike.
+pub fn qp_distributor(
+    s: &ScenarioSpec,
+    sys: &CooperativeSystem,
+    object: &Object,
+) -> Result<Option<QpDistributor>, SimError> {
+    let grasps = crate::setup::contact_grasps(s, object)?;
+    let contacts: Vec<Option<QpContact>> = grasps
+        .iter()
+        .zip(&s.arms)
+        .map(|(c, a)| {
+            let c = c.as_ref()?;
+            let frame = object.grasp(&a.grasp)?;
+            Some(c.qp_contact(&frame.pose))
+        })
+        .collect();
+    let Some(options) = s
+        .distribution
+        .qp_options(sys, s.faults.torque_limit.as_ref(), &contacts)
+    else {
+        return Ok(None);
+    };
+    let bad = |e: coop_system::SystemError| SimError::Config(format!("[distribution]: {e}"));
+    let mut qp = sys.qp_distributor(options).map_err(bad)?;
+    let [force, torque] = s.distribution.disturbance_bound();
+    qp.set_disturbance_bound(force, torque).map_err(bad)?;
+    Ok(Some(qp))
+}
+
+impl DistributionSpec {
+    /// `[disturbance_force_bound, disturbance_torque_bound]` with the defaults (0).
+    pub fn disturbance_bound(&self) -> [f64; 2] {
+        [
+            self.disturbance_force_bound.unwrap_or(0.0),
+            self.disturbance_torque_bound.unwrap_or(0.0),
+        ]
     }
 }
 
