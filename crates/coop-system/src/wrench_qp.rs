@@ -58,6 +58,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::error::SystemError;
 
+mod active_set;
 mod reduced;
 use reduced::Reduced;
 
@@ -132,6 +133,10 @@ pub struct WrenchQpSettings {
     /// inequalities' right-hand sides), so that the solver's finite primal accuracy cannot put
     /// the split outside a bound. Default 1e-9.
     pub feasibility_margin: f64,
+    /// Before clarabel, try the reduced program's exact active-set candidate and keep it when it
+    /// satisfies the program's KKT conditions (`wrench_qp/active_set.rs`). Default true; false:
+    /// clarabel solves every step (the comparison in the tests).
+    pub shortcut: bool,
 }
 
 impl Default for WrenchQpSettings {
@@ -143,6 +148,7 @@ impl Default for WrenchQpSettings {
             infeasible_slack: 1e-7,
             active_tolerance: 1e-6,
             feasibility_margin: 1e-9,
+            shortcut: true,
         }
     }
 }
@@ -201,6 +207,9 @@ pub struct WrenchQpSolution {
     /// whose reduced form ran and fell through to the full one (clarabel allocates once per
     /// solve).
     pub solves: u32,
+    /// The split is the reduced program's verified active-set candidate (see
+    /// `wrench_qp/active_set.rs`): no interior-point iteration ran for the program that gave it.
+    pub shortcut: bool,
     /// Per grasp: its friction cone (or a normal-force bound) binds.
     pub cone_active: Vec<bool>,
     /// Per joint (flat, arm by arm): its lower or upper torque bound binds.
@@ -673,9 +682,14 @@ impl Phase {
 
     /// Sets the reduced program up (programs without the slack only: the slack's variables are
     /// free, the equality always holds).
-    fn setup_reduced(&mut self, settings: &DefaultSettings<f64>) -> Result<(), SystemError> {
+    fn setup_reduced(
+        &mut self,
+        settings: &DefaultSettings<f64>,
+        shortcut: bool,
+    ) -> Result<(), SystemError> {
         let nbar = self.q.len();
-        self.reduced = Reduced::new(nbar, self.zero_rows, self.rows, &self.cones[1..], settings)?;
+        let (e, rows, cones) = (self.zero_rows, self.rows, &self.cones[1..]);
+        self.reduced = Reduced::new(nbar, e, rows, cones, settings, shortcut)?;
         Ok(())
     }
 }
@@ -766,10 +780,10 @@ impl WrenchQp {
         // program equilibrates from its first step's values, so it is set up then.
         let (mut exact, mut relaxed) = (exact, relaxed);
         exact.setup(&settings)?;
-        exact.setup_reduced(&settings)?;
+        exact.setup_reduced(&settings, s.shortcut)?;
         if let Some(r) = &mut relaxed {
             r.setup(&settings)?;
-            r.setup_reduced(&settings)?;
+            r.setup_reduced(&settings, s.shortcut)?;
         }
         let m = spec.grasps.len();
         let joints: usize = spec.grasps.iter().map(|g| g.joints()).sum();
@@ -782,6 +796,7 @@ impl WrenchQp {
                 iterations: 0,
                 programs: 0,
                 solves: 0,
+                shortcut: false,
                 cone_active: vec![false; m],
                 torque_active: vec![false; joints],
             },
@@ -871,7 +886,7 @@ impl WrenchQp {
             rel.solve(spec, data, offs, settings)?;
             iterations += rel.iterations();
             programs += 1;
-            solves += 1 + rel.fell_through as u32;
+            solves += rel.clarabel_solves();
             let status = rel.status();
             if solved(status) {
                 let (ok, margin) = torques_hold(rel, spec, data, offs);
@@ -891,7 +906,7 @@ impl WrenchQp {
             self.exact.solve(spec, data, offs, settings)?;
             iterations += self.exact.iterations();
             programs += 1;
-            solves += 1 + self.exact.fell_through as u32;
+            solves += self.exact.clarabel_solves();
             if !solved(self.exact.status()) {
                 next = Last::Slacked;
             }
@@ -912,6 +927,7 @@ impl WrenchQp {
         read_solution(phase, &self.spec, &self.data, self.nbar, iterations, sol);
         sol.programs = programs;
         sol.solves = solves;
+        sol.shortcut = phase.used_reduced && phase.reduced.as_ref().is_some_and(|r| r.shortcut);
         if next == Last::Relaxed {
             torque_activity(
                 phase,
@@ -1088,6 +1104,15 @@ impl Phase {
         self.solver
             .as_ref()
             .map_or(SolverStatus::Unsolved, |s| s.solution.status)
+    }
+
+    /// clarabel solves of the last solve of this program: none when the reduced program's
+    /// candidate held, two when the reduced solve fell through to the full one.
+    fn clarabel_solves(&self) -> u32 {
+        if let (true, Some(r)) = (self.used_reduced, &self.reduced) {
+            return u32::from(!r.shortcut);
+        }
+        1 + self.fell_through as u32
     }
 
     fn iterations(&self) -> u32 {

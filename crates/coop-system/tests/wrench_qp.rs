@@ -193,6 +193,88 @@ fn random_feasible_instances_meet_kkt_bounds_and_wrench() {
     );
 }
 
+/// ½ (f − f_ref)ᵀ W (f − f_ref), W block-diagonal per grasp.
+fn objective(inst: &WrenchQpInstance, f: &[f64]) -> f64 {
+    let mut o = 0;
+    let mut total = 0.0;
+    for g in &inst.grasps {
+        let t = g.force_dim + g.torque_dim;
+        let d: Vec<f64> = (0..t).map(|r| f[o + r] - inst.reference[o + r]).collect();
+        for r in 0..t {
+            for c in 0..t {
+                total += 0.5 * d[r] * g.weight[r][c] * d[c];
+            }
+        }
+        o += t;
+    }
+    total
+}
+
+/// The reduced program's active-set candidate (kept only when it satisfies the program's KKT
+/// conditions) is the minimiser clarabel approximates: on the 10⁴ instances, its KKT residual
+/// far below clarabel's tolerances, every bound kept, an objective not above clarabel's split's.
+#[test]
+fn the_active_set_shortcut_is_clarabels_split() {
+    let mut rng = SplitMix::new(25);
+    let (mut taken, mut apart, mut worst_diff, mut worst_kkt) = (0, 0, 0.0f64, 0.0f64);
+    let plain = WrenchQpSettings {
+        shortcut: false,
+        ..WrenchQpSettings::default()
+    };
+    for k in 0..10_000 {
+        let inst = instance(k, &mut rng);
+        let mut qp = inst.build(WrenchQpSettings::default()).expect("build");
+        let sol = qp.solve().expect("solve").clone();
+        let mut reference = inst.build(plain.clone()).expect("build");
+        let expected = reference.solve().expect("solve").clone();
+        assert!(
+            !expected.shortcut,
+            "instance {k}: shortcut taken with it off"
+        );
+        if !sol.shortcut {
+            continue;
+        }
+        taken += 1;
+        // The candidate solves the KKT equations by Newton's method: far below clarabel's
+        // tolerances (1e-10 on the reduced program).
+        let kkt = qp.kkt_residual().max();
+        assert!(
+            kkt <= 1e-10,
+            "instance {k}: the candidate's KKT residual {kkt:e}"
+        );
+        let f = sol.forces.as_slice();
+        let viol = violation(&inst, f);
+        assert!(viol <= 1e-9, "instance {k}: a bound violated by {viol:e}");
+        let eq = wrench_error(&inst, f);
+        assert!(eq <= 1e-9, "instance {k}: |G f − w| = {eq:e}");
+        // Both splits are feasible: the minimiser's objective is not above clarabel's.
+        let (oc, oe) = (
+            objective(&inst, f),
+            objective(&inst, expected.forces.as_slice()),
+        );
+        assert!(
+            oc <= oe + 1e-10 * (1.0 + oe.abs()),
+            "instance {k}: objective {oc:e} above clarabel's {oe:e}"
+        );
+        // clarabel's split is accurate to its tolerances only: where a constraint is nearly
+        // degenerate, its gap of about 1e-12 moves the split by about the square root.
+        let diff = (&sol.forces - &expected.forces).amax() / (1.0 + expected.forces.amax());
+        if diff > 1e-8 {
+            apart += 1;
+        }
+        worst_diff = worst_diff.max(diff);
+        worst_kkt = worst_kkt.max(kkt);
+    }
+    eprintln!(
+        "10⁴ instances: the candidate held in {taken}; KKT ≤ {worst_kkt:.2e}, ≤ {worst_diff:.2e} \
+         from clarabel's split ({apart} more than 1e-8 apart)"
+    );
+    assert!(
+        taken >= 1000,
+        "the candidate held in only {taken} instances"
+    );
+}
+
 #[test]
 fn solves_are_deterministic_and_independent_of_the_previous_step() {
     let mut rng = SplitMix::new(7);

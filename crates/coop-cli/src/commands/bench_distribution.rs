@@ -183,7 +183,7 @@ fn time(args: &BenchDistributionArgs) -> Result<Vec<(&'static str, Value)>, CliE
     let d = sys.object_dim();
     let (mut t_qp, mut t_pi, mut iters) = (Vec::new(), Vec::new(), Vec::new());
     let (mut c_qp, mut c_pi) = (Vec::new(), Vec::new());
-    let mut infeasible = 0usize;
+    let (mut infeasible, mut shortcut) = (0usize, 0usize);
     let mut u = vec![0.0; d];
     for step in 0..args.steps {
         sim.step().map_err(sim_err)?;
@@ -212,6 +212,7 @@ fn time(args: &BenchDistributionArgs) -> Result<Vec<(&'static str, Value)>, CliE
         c_qp.push(super::thread_cpu_ns() * 1e-3 - cpu);
         iters.push(qp.report().iterations as f64);
         infeasible += qp.report().infeasible as usize;
+        shortcut += qp.program().solution().shortcut as usize;
     }
     for v in [&mut t_qp, &mut t_pi, &mut iters, &mut c_qp, &mut c_pi] {
         v.sort_by(f64::total_cmp);
@@ -227,6 +228,7 @@ fn time(args: &BenchDistributionArgs) -> Result<Vec<(&'static str, Value)>, CliE
         ("cpu_p99_us", json!(quantile(&c_qp, 0.99))),
         ("pseudo_inverse_cpu_p50_us", json!(quantile(&c_pi, 0.5))),
         ("infeasible_steps", json!(infeasible)),
+        ("shortcut_steps", json!(shortcut)),
         ("steps", json!(args.steps)),
         ("arms", json!(args.arms)),
         ("ring", json!(kind.name())),

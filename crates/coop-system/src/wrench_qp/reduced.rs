@@ -25,6 +25,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DMatrixView};
 
+use super::active_set::ActiveSet;
 use crate::error::SystemError;
 
 /// A pivot of the QR below this times the first: the equalities count as rank-deficient (the
@@ -169,6 +170,10 @@ pub(super) struct Reduced {
     pub(super) z: Vec<f64>,
     pub(super) status: SolverStatus,
     pub(super) iterations: u32,
+    /// The exact shortcut tried before clarabel (`active_set.rs`).
+    candidate: Option<ActiveSet>,
+    /// The last solve's answer is the verified candidate's (no clarabel iteration ran).
+    pub(super) shortcut: bool,
 }
 
 /// The reduced program's settings: the full program's, with the gap and feasibility tolerances
@@ -228,6 +233,7 @@ impl Reduced {
         rows: usize,
         cones: &[SupportedConeT<f64>],
         settings: &DefaultSettings<f64>,
+        shortcut: bool,
     ) -> Result<Option<Reduced>, SystemError> {
         let rows_in = rows - e;
         if e >= nbar || rows_in == 0 {
@@ -275,6 +281,8 @@ impl Reduced {
             z: vec![0.0; rows],
             status: SolverStatus::Unsolved,
             iterations: 0,
+            candidate: shortcut.then(|| ActiveSet::new(k, nonneg, rows_in)),
+            shortcut: false,
         }))
     }
 
@@ -358,6 +366,14 @@ impl Reduced {
             let af: f64 = (0..nbar).map(|c| a_in[(r, c)] * self.fp[c]).sum();
             self.bz[r] = b[e + r] - af;
         }
+        self.shortcut = match &mut self.candidate {
+            Some(c) => c.solve(&self.pz, &self.qz, &self.az, &self.bz),
+            None => false,
+        };
+        if self.shortcut {
+            self.read(q, b, slack_tol);
+            return Ok(true);
+        }
         let err = |err: clarabel::solver::DataUpdateError| SystemError::InvalidOption {
             what: "wrench QP data update (reduced program)",
             message: err.to_string(),
@@ -398,25 +414,34 @@ impl Reduced {
     fn read(&mut self, q: &[f64], b: &[f64], slack_tol: f64) {
         let (e, k, nbar) = (self.e, self.k, self.x.len());
         let sol = &self.solver.solution;
-        self.status = sol.status;
-        self.iterations = sol.iterations;
+        let (y, s, z): (&[f64], &[f64], &[f64]) =
+            if let (true, Some(c)) = (self.shortcut, &self.candidate) {
+                self.status = SolverStatus::Solved;
+                self.iterations = 0;
+                (&c.y, &c.s, &c.z)
+            } else {
+                self.status = sol.status;
+                self.iterations = sol.iterations;
+                (&sol.x, &sol.s, &sol.z)
+            };
         let qm = &self.qr.q;
         for r in 0..nbar {
-            self.x[r] = self.fp[r] + (0..k).map(|c| qm[(r, e + c)] * sol.x[c]).sum::<f64>();
+            self.x[r] = self.fp[r] + (0..k).map(|c| qm[(r, e + c)] * y[c]).sum::<f64>();
         }
         self.s[..e].fill(0.0);
-        self.s[e..].copy_from_slice(&sol.s);
-        self.z[e..].copy_from_slice(&sol.z);
+        self.s[e..].copy_from_slice(s);
+        self.z[e..].copy_from_slice(z);
         if self.status == SolverStatus::AlmostSolved && !self.true_slacks_in_cones(b, slack_tol) {
             // Reduced accuracy and the split leaves a (tightened) cone: not accepted.
             self.status = SolverStatus::InsufficientProgress;
         }
-        let sol = &self.solver.solution;
         let qm = &self.qr.q;
         let a_in = self.a.rows(e, self.rows_in);
         for c in 0..nbar {
             let px: f64 = (0..nbar).map(|j| self.p[(c, j)] * self.x[j]).sum();
-            let atz: f64 = (0..self.rows_in).map(|r| a_in[(r, c)] * sol.z[r]).sum();
+            let atz: f64 = (0..self.rows_in)
+                .map(|r| a_in[(r, c)] * self.z[e + r])
+                .sum();
             self.g[c] = px + q[c] + atz;
         }
         // t = −Q₁ᵀ g, then R₁₁ u = t (back substitution), ν[perm[j]] = u[j].
