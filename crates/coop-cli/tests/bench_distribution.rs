@@ -26,7 +26,6 @@ fn distribution_bench_reports_quantiles_beside_the_pseudo_inverse() {
         "p50_us",
         "p99_us",
         "max_us",
-        "iterations_p50",
         "pseudo_inverse_p50_us",
         "cpu_p50_us",
     ] {
@@ -36,6 +35,13 @@ fn distribution_bench_reports_quantiles_beside_the_pseudo_inverse() {
     assert!(v["p99_us"].as_f64() <= v["max_us"].as_f64());
     assert_eq!(v["steps"], 200);
     assert_eq!(v["infeasible_steps"], 0, "{v}");
+    // On this ring the exact active-set candidate holds (no clarabel iteration on those steps).
+    let shortcut = v["shortcut_steps"].as_u64().unwrap_or(0);
+    assert!(shortcut > 0 && shortcut <= 200, "{v}");
+    assert!(
+        v["iterations_p50"].as_f64().is_some_and(|x| x >= 0.0),
+        "{v}"
+    );
 }
 
 #[test]

@@ -38,7 +38,10 @@
 //! (`f = f_p + N y`, N an orthonormal basis of the equalities' null space, per step) when that
 //! leaves few free variables (see `wrench_qp/reduced.rs`: the same program over y, with no
 //! zero cone and a far smaller KKT system); the full program is solved instead when the
-//! equalities are rank-deficient, or after the reduced one when that does not settle.
+//! equalities are rank-deficient, or after the reduced one when that does not settle. The
+//! reduced program is first tried without clarabel: an exact active-set candidate, kept only when
+//! it satisfies the program's KKT conditions (`wrench_qp/active_set.rs`,
+//! [`WrenchQpSettings::shortcut`]).
 //!
 //! The problem's sparsity is fixed by [`WrenchQpSpec`] when the structure is built
 //! ([`WrenchQp::new`]), which also sets clarabel's solvers of the relaxed and the exact program up

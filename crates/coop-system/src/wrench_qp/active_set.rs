@@ -186,8 +186,7 @@ impl ActiveSet {
                 let s = &self.s[r..r + 3];
                 ((s[1] * s[1] + s[2] * s[2]).sqrt() - s[0], r, 3)
             };
-            // Not `violation > 0`: a NaN counts as violated.
-            if !(violation <= 0.0) {
+            if violation > 0.0 || violation.is_nan() {
                 ok = false;
                 self.next.push(c);
                 if order {
@@ -253,7 +252,7 @@ impl ActiveSet {
                         *si = b[r0 + i] - (0..k).map(|q| a[(r0 + i, q)] * self.y[q]).sum::<f64>();
                     }
                     let r = (s[1] * s[1] + s[2] * s[2]).sqrt();
-                    if !(r > 1e-12 * scale_b) {
+                    if r.is_nan() || r <= 1e-12 * scale_b {
                         return false;
                     }
                     self.r[j] = r;
