@@ -38,6 +38,28 @@ impl std::fmt::Display for ControlFailure {
 
 impl std::error::Error for ControlFailure {}
 
+/// The controllers' view of the nominal coupled model at its last update,
+/// `Ω v̇0 + Ψ v0 + Γ = u − F_d` (docs/paper.md eq. 16), as coop-control's fixed-size
+/// [`coop_control::CoupledModel`]; `D` must be the object dimension (3 planar, 6 spatial). Here,
+/// not in coop-system, so that the model crate does not depend on the controllers.
+fn control_model<const D: usize>(
+    sys: &CooperativeSystem,
+) -> Result<coop_control::CoupledModel<D>, SystemError> {
+    let md = sys.model();
+    if md.dim != D {
+        return Err(SystemError::CountMismatch {
+            what: "object dimension of the control model",
+            got: D,
+            expected: md.dim,
+        });
+    }
+    Ok(coop_control::CoupledModel {
+        omega: coop_linalg::fixed::load::<D, D>(md.omega.as_slice()),
+        psi_v0: coop_linalg::fixed::load::<D, 1>(md.psi_v0.as_slice()),
+        gamma: coop_linalg::fixed::load::<D, 1>(md.gamma.as_slice()),
+    })
+}
+
 impl From<ControlFailure> for SimError {
     fn from(f: ControlFailure) -> SimError {
         SimError::Control(f.message)
@@ -207,13 +229,10 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
         velocity: &[f64],
     ) -> Result<(), ControlFailure> {
         self.model_at(q, qd, pose, velocity)?;
-        let cm = self
-            .nominal
-            .control_model::<D>()
-            .map_err(|e| ControlFailure {
-                event: Some(EventKind::Divergence),
-                message: format!("model evaluation failed: {e}"),
-            })?;
+        let cm = control_model::<D>(&self.nominal).map_err(|e| ControlFailure {
+            event: Some(EventKind::Divergence),
+            message: format!("model evaluation failed: {e}"),
+        })?;
         self.reference = self.traj.sample(t).map_err(|e| ControlFailure {
             event: None,
             message: format!("reference: {e}"),

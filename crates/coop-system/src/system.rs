@@ -854,27 +854,6 @@ impl CooperativeSystem {
         Ok(())
     }
 
-    /// The controllers' view of the coupled model at the last update, `Ω v̇0 + Ψ v0 + Γ = u − F_d`
-    /// (docs/paper.md eq. 16), as coop-control's fixed-size [`coop_control::CoupledModel`]; `D` must
-    /// be the object dimension (3 planar, 6 spatial).
-    pub fn control_model<const D: usize>(
-        &self,
-    ) -> Result<coop_control::CoupledModel<D>, SystemError> {
-        let md = &self.model;
-        if md.dim != D {
-            return Err(SystemError::CountMismatch {
-                what: "object dimension of the control model",
-                got: D,
-                expected: md.dim,
-            });
-        }
-        Ok(coop_control::CoupledModel {
-            omega: fixed::load::<D, D>(md.omega.as_slice()),
-            psi_v0: fixed::load::<D, 1>(md.psi_v0.as_slice()),
-            gamma: fixed::load::<D, 1>(md.gamma.as_slice()),
-        })
-    }
-
     /// The lumped disturbance `Θ = v̇0 − (Ω⁻¹ u + Υ)` (eq. 17: what the observer estimates) that
     /// an object acceleration `vd0` under the wrench `u` reveals against this model at the last
     /// update, into `out` (all d).
