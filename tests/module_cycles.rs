@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The crates whose modules must form no circle.
-const CRATES: &[&str] = &["coop-sim", "coop-scenario", "coop-runs"];
+const CRATES: &[&str] = &["coop-sim", "coop-scenario", "coop-runs", "coop-system"];
 
 /// Source text without `//` comments (line and doc comments), so that a doc link
 /// (`[`crate::run_scenario`]`) is not an import.

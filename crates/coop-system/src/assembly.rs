@@ -9,7 +9,8 @@ use crate::grasp::{
     attachment_jacobian_at, grasp_error, grasp_pose_and_offset, grasp_world_pose, task_dimension,
     task_rows, GraspSpec,
 };
-use crate::object::{Object, ObjectPose};
+use crate::object::Object;
+use crate::pose::ObjectPose;
 use coop_linalg::dense as linalg;
 
 /// One arm of an assembly: its chain and where it holds the object.

@@ -31,7 +31,7 @@ use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_vector, SystemError};
-use crate::object::ObjectKind;
+use crate::pose::ObjectKind;
 use crate::system::QpContact;
 use crate::wrench_qp::ContactCone;
 

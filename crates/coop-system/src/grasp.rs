@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
 
-use crate::object::{ObjectKind, ObjectPose};
+use crate::pose::{ObjectKind, ObjectPose};
 
 /// How an arm's tip holds its grasp frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -28,6 +28,7 @@ mod grasp;
 pub mod limits;
 mod object;
 mod plant;
+mod pose;
 mod projection;
 mod stops;
 mod system;
@@ -46,8 +47,9 @@ pub use grasp::{
     attachment_jacobian, grasp_error, grasp_offset, grasp_world_pose, task_dimension, task_rows,
     GraspKind, GraspSpec,
 };
-pub use object::{GraspFrame, Object, ObjectKind, ObjectModel, ObjectPose, ObjectTerms};
+pub use object::{GraspFrame, Object, ObjectModel, ObjectTerms};
 pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions, PlantSolver};
+pub use pose::{ObjectKind, ObjectPose};
 pub use projection::GraspNewton;
 pub use stops::STOP_TOLERANCE;
 pub use system::{

@@ -27,7 +27,8 @@ use crate::contact::{
 };
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
-use crate::object::{Object, ObjectPose, ObjectTerms};
+use crate::object::{Object, ObjectTerms};
+use crate::pose::ObjectPose;
 use crate::projection::DriftProjection;
 use crate::stops::{ArmStops, StopMode};
 use coop_linalg::dense as linalg;

@@ -8,7 +8,8 @@ use crate::arm::ArmTaskModel;
 use crate::assembly::{Assembly, IkOptions, IkReport};
 use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
-use crate::object::{Object, ObjectPose, ObjectTerms};
+use crate::object::{Object, ObjectTerms};
+use crate::pose::ObjectPose;
 use coop_linalg::{dense as linalg, fixed};
 
 mod qp_distribution;
