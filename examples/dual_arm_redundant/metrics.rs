@@ -92,9 +92,9 @@ pub fn run_redundant(
     )?;
     let sm = &out.summary;
     let tr = out.trace.as_ref().ok_or("no trace")?;
-    let chains: &[Chain] = &built.nominal_chains;
-    let dofs: Vec<usize> = chains.iter().map(Chain::dof).collect();
-    let mut ws: Vec<Workspace> = chains.iter().map(Workspace::new).collect();
+    let chains: Vec<&Chain> = built.nominal_chains.iter().map(|c| c.as_ref()).collect();
+    let dofs: Vec<usize> = chains.iter().map(|c| c.dof()).collect();
+    let mut ws: Vec<Workspace> = chains.iter().map(|c| Workspace::new(c)).collect();
     let m = chains.len();
     let (mut max_drift, mut final_drift) = (vec![0.0f64; m], vec![0.0f64; m]);
     let (mut max_sm, mut max_smr) = (vec![0.0f64; m], vec![0.0f64; m]);

@@ -70,7 +70,7 @@ impl<'s> Control<'s> {
             stale: vec![0; inputs],
             longest: vec![0; inputs],
             samples: vec![0; inputs],
-            ws: setup.chains.iter().map(Workspace::new).collect(),
+            ws: setup.chains.iter().map(|c| Workspace::new(c)).collect(),
             stats: LoopStats::default(),
             periods: 0,
             missed: 0,

@@ -239,7 +239,7 @@ pub(crate) struct Setup {
     pub planar: bool,
     pub period: f64,
     pub limits: Vec<f64>,
-    pub chains: Vec<coop_dynamics::Chain>,
+    pub chains: Vec<std::sync::Arc<coop_dynamics::Chain>>,
     pub object_size: [f64; 3],
     /// Per arm: a rigid grasp (else a point grasp).
     pub rigid: Vec<bool>,

@@ -4,6 +4,8 @@
 //! posture tasks). [`crate::Simulation`], [`crate::CooperativeController`] and `coop check` all
 //! build through here, so they accept and refuse the same scenarios.
 
+use std::sync::Arc;
+
 use coop_dynamics::{Chain, UrdfError};
 use coop_system::{
     ContactGrasp, CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel, SystemError,
@@ -18,10 +20,11 @@ use crate::{ScenarioError, SimError};
 
 /// Everything built from a scenario that does not depend on the object's dimension.
 pub struct Built {
-    /// Arms' chains with the nominal parameters (base pose set).
-    pub nominal_chains: Vec<Chain>,
-    /// Arms' chains with the true parameters.
-    pub true_chains: Vec<Chain>,
+    /// Arms' chains with the nominal parameters (base pose and gravity set).
+    pub nominal_chains: Vec<Arc<Chain>>,
+    /// Arms' chains with the true parameters: the nominal chain itself (`Arc::clone`, one copy
+    /// shared by the nominal model and the plant) on an arm without `mismatch.link_mass_scale`.
+    pub true_chains: Vec<Arc<Chain>>,
     /// Nominal object.
     pub nominal_object: Object,
     /// True object.
@@ -49,11 +52,17 @@ pub fn build(s: &ScenarioSpec) -> Result<Built, SimError> {
     let mut true_chains = Vec::new();
     for a in &s.arms {
         let c = arm_chains(s, a)?;
-        nominal_chains.push(c.nominal);
-        true_chains.push(c.truth);
+        let nominal = Arc::new(c.nominal);
+        let truth = if s.mismatch.link_mass_scale.contains_key(&a.name) {
+            Arc::new(c.truth)
+        } else {
+            Arc::clone(&nominal)
+        };
+        nominal_chains.push(nominal);
+        true_chains.push(truth);
     }
     let (nominal_object, true_object) = objects(s)?;
-    let dofs: Vec<usize> = nominal_chains.iter().map(Chain::dof).collect();
+    let dofs: Vec<usize> = nominal_chains.iter().map(|c| c.dof()).collect();
     crate::validate::against_model(s, &dofs, nominal_object.kind)?;
     let contacts = contact_grasps(s, &true_object)?;
     Ok(Built {

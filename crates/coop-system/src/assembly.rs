@@ -1,6 +1,8 @@
 //! Arms + object + grasps, validated; shared by the coupled model and the constrained plant.
 //! Also inverse kinematics and velocity projection onto the grasps.
 
+use std::sync::Arc;
+
 use coop_dynamics::{jacobian, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 
@@ -16,8 +18,10 @@ use coop_linalg::dense as linalg;
 /// One arm of an assembly: its chain and where it holds the object.
 #[derive(Debug, Clone)]
 pub struct ArmSlot {
-    /// The arm's kinematic chain (base pose and gravity set).
-    pub chain: Chain,
+    /// The arm's kinematic chain (base pose and gravity set): immutable and shared, so that a
+    /// nominal model and a plant built from the same chain (`Arc::clone`, no model mismatch on
+    /// this arm) hold one copy of it.
+    pub chain: Arc<Chain>,
     /// Grasp frame name and kind.
     pub grasp: GraspSpec,
     /// `object_T_grasp` of the grasp frame.
@@ -80,9 +84,11 @@ pub struct Assembly {
 }
 
 impl Assembly {
-    /// Checks and assembles; sets every chain's gravity to `gravity` (world).
-    pub fn new(
-        chains: Vec<Chain>,
+    /// Checks and assembles; sets every chain's gravity to `gravity` (world). The chains are
+    /// owned (`Chain`) or shared (`Arc<Chain>`); a shared chain is copied only when its gravity
+    /// differs from `gravity`.
+    pub fn new<C: Into<Arc<Chain>>>(
+        chains: Vec<C>,
         object: Object,
         grasps: Vec<GraspSpec>,
         gravity: Vector3<f64>,
@@ -94,8 +100,8 @@ impl Assembly {
 
     /// [`Self::new`] without the grasp-rank check (a plant whose grasps are contacts: the object's
     /// own inertia keeps its solve well posed, and contacts open anyway).
-    pub(crate) fn assemble(
-        chains: Vec<Chain>,
+    pub(crate) fn assemble<C: Into<Arc<Chain>>>(
+        chains: Vec<C>,
         object: Object,
         grasps: Vec<GraspSpec>,
         gravity: Vector3<f64>,
@@ -118,7 +124,8 @@ impl Assembly {
         coop_linalg::check_finite("gravity", gravity.as_slice())?;
         let mut arms = Vec::with_capacity(chains.len());
         let (mut joff, mut toff) = (0, 0);
-        for (i, (mut chain, grasp)) in chains.into_iter().zip(grasps).enumerate() {
+        for (i, (chain, grasp)) in chains.into_iter().zip(grasps).enumerate() {
+            let mut chain: Arc<Chain> = chain.into();
             let frame = object
                 .grasp(&grasp.frame)
                 .ok_or_else(|| SystemError::UnknownGrasp {
@@ -138,7 +145,9 @@ impl Assembly {
                     dof: n,
                 });
             }
-            chain.set_gravity(gravity);
+            if *chain.gravity() != gravity {
+                Arc::make_mut(&mut chain).set_gravity(gravity);
+            }
             arms.push(ArmSlot {
                 chain,
                 grasp_frame: frame.pose,

@@ -18,6 +18,8 @@
 //! fallback for a singular arm block. The plant owns its chains and object, so it can carry
 //! parameters that differ from the controller's model.
 
+use std::sync::Arc;
+
 use coop_dynamics::{jacobian, plant_terms, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, Vector3};
 
@@ -145,8 +147,10 @@ pub enum PlantSolver {
 
 impl ConstrainedPlant {
     /// Builds the plant from its own ("true") chains and object; `arms[i]` holds `grasps[i]`.
-    pub fn new(
-        arms: Vec<Chain>,
+    /// `arms` are owned chains or shared ones (`Arc<Chain>`: the nominal model's, where the plant
+    /// has no mismatch on that arm).
+    pub fn new<C: Into<Arc<Chain>>>(
+        arms: Vec<C>,
         object: Object,
         grasps: Vec<GraspSpec>,
         options: PlantOptions,
@@ -160,8 +164,8 @@ impl ConstrainedPlant {
     /// With at least one contact the grasps need not determine the object's motion (two point
     /// contacts on a spatial object leave it free about the line through them; its inertia keeps
     /// the solve well posed).
-    pub fn with_contacts(
-        arms: Vec<Chain>,
+    pub fn with_contacts<C: Into<Arc<Chain>>>(
+        arms: Vec<C>,
         object: Object,
         grasps: Vec<GraspSpec>,
         contacts: &[Option<ContactGrasp>],

@@ -304,8 +304,9 @@ impl CooperativeSystem {
     ///
     /// Errors: unknown grasp name, a task space larger than the arm's joint count, grasps that do not
     /// determine the object's motion, option vectors of the wrong length or with impossible values.
-    pub fn new(
-        arms: Vec<Chain>,
+    /// `arms` are owned chains or shared ones (`Arc<Chain>`, e.g. the same chains as a plant's).
+    pub fn new<C: Into<std::sync::Arc<Chain>>>(
+        arms: Vec<C>,
         object: Object,
         grasps: Vec<GraspSpec>,
         options: SystemOptions,
