@@ -74,18 +74,32 @@ pub struct ConstrainedSolution {
     pub velocity_violation: DVector<f64>,
 }
 
+/// Arm i's blocks of a plant evaluation (sizes: n = n_i joints, t = t_i constraint rows, d object
+/// dimension), allocated by the constructor.
 #[derive(Debug, Clone)]
 struct PlantArm {
+    /// J_i, the arm's task rows of the tip Jacobian (t×n).
     j: DMatrix<f64>,
+    /// Cholesky factor of M_i (n×n; runtime-sized path), or the stopped joints' elimination
+    /// scratch ([`ArmStops::eliminate`]).
     l: DMatrix<f64>,
+    /// Y_i = M_i⁻¹ J_iᵀ (n×t).
     y: DMatrix<f64>,
+    /// D_i = J_i M_i⁻¹ J_iᵀ (t×t), the arm's block of the Schur complement (its inverse is the
+    /// arm's task-space inertia).
     tt: DMatrix<f64>,
+    /// q̈_free = M_i⁻¹ (τ_i − h_i) (n), the arm's acceleration without grasp forces.
     qdd_free: DVector<f64>,
+    /// J̇_i q̇_i, the arm's task rows (t).
     jdq: DVector<f64>,
-    /// D_i⁻¹ G_i (t×d) and D_i⁻¹ a_i (t) of the structured solve.
+    /// D_i⁻¹ G_i (t×d) of the structured solve (a contact: P_i G_i).
     w: DMatrix<f64>,
+    /// D_i⁻¹ a_i (t) of the structured solve (a contact: P_i a_i).
     wv: DVector<f64>,
+    /// Cholesky factor of D_i (t×t; runtime-sized path, so that `tt` stays for the stacked
+    /// fallback).
     ld: DMatrix<f64>,
+    /// Grasp constraint violation c_i = tip − grasp (t).
     err: Vec<f64>,
     /// World pose of the arm's grasp frame at the current evaluation.
     target: Isometry3<f64>,
@@ -93,39 +107,73 @@ struct PlantArm {
     stops: ArmStops,
 }
 
-/// Arms + object as one constrained multibody system (see the module documentation).
+/// What a [`ConstrainedPlant`] evaluation writes (Pinocchio's `Data` beside its `Model`), allocated
+/// once by the constructor (sizes: Σ n_i joints, n̄ = Σ t_i constraint rows, d object dimension).
+/// The equations are the module documentation's (the KKT system of arms + object, eq. 12 for the
+/// object); docs/system.md, "Constrained multibody plant", has the elimination.
+#[derive(Debug, Clone)]
+struct PlantData {
+    /// One coop-dynamics workspace per arm: J, J̇ q̇, M, h = C q̇ + g of the evaluation.
+    ws: Vec<Workspace>,
+    /// Per-arm blocks (J_i, M_i⁻¹ Jᵢᵀ, D_i, …), see [`PlantArm`].
+    arms: Vec<PlantArm>,
+    /// The object's M0, C0 v0, g0 at the evaluation (eq. 12).
+    object: ObjectTerms,
+    /// The solution: q̈, v̇0, λ and the constraint violations.
+    sol: ConstrainedSolution,
+    /// G_grasp (n̄×d): ẋ = G v0 at the grasps.
+    grasp_jacobian: DMatrix<f64>,
+    /// Ġ_grasp (n̄×d).
+    grasp_jacobian_dot: DMatrix<f64>,
+    /// LU factors of M0 (d×d; the stacked solve).
+    m0_lu: DMatrix<f64>,
+    /// Row pivots of `m0_lu` (d).
+    m0_piv: Vec<usize>,
+    /// M0⁻¹ Gᵀ (d×n̄; the stacked solve).
+    m0inv_gt: DMatrix<f64>,
+    /// M0⁻¹ f0 (d), the object's acceleration without grasp forces (the stacked solve).
+    vd0_free: DVector<f64>,
+    /// f0 = −C0 v0 − g0 − F_d (d), the object's right-hand side of eq. 12.
+    object_force: DVector<f64>,
+    /// The structured solve's d×d matrix M0 + Σ G_iᵀ D_i⁻¹ G_i (the plant's Ω; runtime-sized
+    /// path), then its LU factors.
+    schur: DMatrix<f64>,
+    /// Row pivots of `schur` (d).
+    schur_piv: Vec<usize>,
+    /// The structured solve's right-hand side f0 + Σ G_iᵀ D_i⁻¹ a_i (d; runtime-sized path).
+    schur_rhs: DVector<f64>,
+    /// The stacked Schur complement S = blkdiag(D_i) + G M0⁻¹ Gᵀ (n̄×n̄), then its LU factors.
+    stacked: DMatrix<f64>,
+    /// Row pivots of `stacked` (n̄).
+    stacked_piv: Vec<usize>,
+    /// The constraints' right-hand side a (n̄): a_i = J q̈_free + J̇ q̇ − Ġ_i v0 + α ċ + β c (an
+    /// impact: J Δq̇_free + ċ).
+    constraint_rhs: DVector<f64>,
+    /// Object velocity v0 of the evaluation (d).
+    v0: DVector<f64>,
+    /// G v0 (n̄), the grasps' velocities the object imposes.
+    g_v0: DVector<f64>,
+    /// Ġ v0 (n̄).
+    gdot_v0: DVector<f64>,
+    /// Zero joint torques (Σ n_i; the impact solve's input).
+    zero_tau: Vec<f64>,
+}
+
+/// Arms + object as one constrained multibody system (see the module documentation). The model
+/// (assembly with its shared chains, options, solver and stop settings) and the data (what an
+/// evaluation writes: `PlantData`) are separate fields; the contacts and the drift projection
+/// keep their own state.
 #[derive(Debug, Clone)]
 pub struct ConstrainedPlant {
     asm: Assembly,
     options: PlantOptions,
-    ws: Vec<Workspace>,
-    arms: Vec<PlantArm>,
-    obj: ObjectTerms,
-    sol: ConstrainedSolution,
-    g: DMatrix<f64>,
-    gdot: DMatrix<f64>,
-    m0_lu: DMatrix<f64>,
-    m0_piv: Vec<usize>,
-    m0inv_gt: DMatrix<f64>,
-    vd0_free: DVector<f64>,
-    f0: DVector<f64>,
-    kk: DMatrix<f64>,
-    kk_piv: Vec<usize>,
-    kv: DVector<f64>,
-    s: DMatrix<f64>,
-    s_piv: Vec<usize>,
-    rhs: DVector<f64>,
-    v0: DVector<f64>,
-    nb: DVector<f64>,
-    gdv: DVector<f64>,
+    data: PlantData,
     solver: PlantSolver,
     projection: DriftProjection,
     /// The URDF position limits act as hard stops ([`ConstrainedPlant::set_joint_stops`]).
     joint_stops: bool,
     /// The URDF velocity limits act as speed governors ([`ConstrainedPlant::set_velocity_limits`]).
     velocity_limits: bool,
-    /// Zero joint torques (the impact solve's input).
-    zero_tau: Vec<f64>,
     /// Per arm, its frictional contact (see [`crate::contact`]), or none (bilateral); empty when
     /// no grasp is a contact (the bilateral plant as it was).
     contacts: Vec<Option<ContactState>>,
@@ -204,37 +252,39 @@ impl ConstrainedPlant {
             .collect();
         ConstrainedPlant {
             options,
-            ws,
-            arms,
-            obj: ObjectTerms::new(d),
-            sol: ConstrainedSolution {
-                qdd: DVector::zeros(nq),
-                vd0: DVector::zeros(d),
-                grasp_forces: DVector::zeros(nb),
-                position_violation: DVector::zeros(nb),
-                velocity_violation: DVector::zeros(nb),
+            data: PlantData {
+                ws,
+                arms,
+                object: ObjectTerms::new(d),
+                sol: ConstrainedSolution {
+                    qdd: DVector::zeros(nq),
+                    vd0: DVector::zeros(d),
+                    grasp_forces: DVector::zeros(nb),
+                    position_violation: DVector::zeros(nb),
+                    velocity_violation: DVector::zeros(nb),
+                },
+                grasp_jacobian: DMatrix::zeros(nb, d),
+                grasp_jacobian_dot: DMatrix::zeros(nb, d),
+                m0_lu: DMatrix::zeros(d, d),
+                m0_piv: vec![0; d],
+                m0inv_gt: DMatrix::zeros(d, nb),
+                vd0_free: DVector::zeros(d),
+                object_force: DVector::zeros(d),
+                schur: DMatrix::zeros(d, d),
+                schur_piv: vec![0; d],
+                schur_rhs: DVector::zeros(d),
+                stacked: DMatrix::zeros(nb, nb),
+                stacked_piv: vec![0; nb],
+                constraint_rhs: DVector::zeros(nb),
+                v0: DVector::zeros(d),
+                g_v0: DVector::zeros(nb),
+                gdot_v0: DVector::zeros(nb),
+                zero_tau: vec![0.0; nq],
             },
-            g: DMatrix::zeros(nb, d),
-            gdot: DMatrix::zeros(nb, d),
-            m0_lu: DMatrix::zeros(d, d),
-            m0_piv: vec![0; d],
-            m0inv_gt: DMatrix::zeros(d, nb),
-            vd0_free: DVector::zeros(d),
-            f0: DVector::zeros(d),
-            kk: DMatrix::zeros(d, d),
-            kk_piv: vec![0; d],
-            kv: DVector::zeros(d),
-            s: DMatrix::zeros(nb, nb),
-            s_piv: vec![0; nb],
-            rhs: DVector::zeros(nb),
-            v0: DVector::zeros(d),
-            nb: DVector::zeros(nb),
-            gdv: DVector::zeros(nb),
             solver: PlantSolver::Structured,
             projection: DriftProjection::new(&asm),
             joint_stops: false,
             velocity_limits: false,
-            zero_tau: vec![0.0; nq],
             contacts: Vec::new(),
             project_mask: Vec::new(),
             asm,
@@ -252,11 +302,11 @@ impl ConstrainedPlant {
     /// Dynamics workspace of arm `i` after the last evaluation (tip kinematics, M, h; not the
     /// per-body poses, which `forward_kinematics` gives).
     pub fn workspace(&self, i: usize) -> &Workspace {
-        &self.ws[i]
+        &self.data.ws[i]
     }
     /// The last solution.
     pub fn solution(&self) -> &ConstrainedSolution {
-        &self.sol
+        &self.data.sol
     }
 
     /// Projects a state (flat `q`, `qd`; object `x0`, `v0`) onto the grasp constraints, in place:
@@ -304,7 +354,7 @@ impl ConstrainedPlant {
         check_vector("tau", tau, self.asm.total_dof)?;
         check_vector("f_d", f_d, self.asm.dim)?;
         self.solve_with_stops(q, qd, x0, v0, tau, f_d, StopMode::Acceleration)?;
-        Ok(&self.sol)
+        Ok(&self.data.sol)
     }
 
     /// Selects the stops (an evaluation; an impact's were selected by [`Self::stop_impact`]),
@@ -323,7 +373,7 @@ impl ConstrainedPlant {
     ) -> Result<(), SystemError> {
         let mut any = mode == StopMode::Impact;
         if mode == StopMode::Acceleration {
-            for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
+            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
                 let o = a.joint_offset;
                 let r = o..o + a.dof;
                 any |= pa.stops.select(
@@ -342,16 +392,16 @@ impl ConstrainedPlant {
             let mut released = false;
             for (i, a) in self.asm.arms.iter().enumerate() {
                 let (o, r) = (a.joint_offset, a.task_offset);
-                let pa = &mut self.arms[i];
+                let pa = &mut self.data.arms[i];
                 let tau_i = match mode {
                     StopMode::Acceleration => Some(&tau[o..o + a.dof]),
                     StopMode::Impact => None,
                 };
                 released |= pa.stops.release_pulling(
-                    &self.ws[i],
+                    &self.data.ws[i],
                     &pa.j,
-                    self.sol.qdd.rows(o, a.dof).as_slice(),
-                    self.sol.grasp_forces.rows(r, a.task_dim).as_slice(),
+                    self.data.sol.qdd.rows(o, a.dof).as_slice(),
+                    self.data.sol.grasp_forces.rows(r, a.task_dim).as_slice(),
                     tau_i,
                 );
             }
@@ -377,20 +427,26 @@ impl ConstrainedPlant {
         f_d: &[f64],
         mode: StopMode,
     ) -> Result<(), SystemError> {
-        self.v0.copy_from_slice(v0);
+        self.data.v0.copy_from_slice(v0);
         // Object: M0, C0 v0 + g0 + F_d, M0⁻¹; grasp matrix G and Ġ.
-        self.asm
-            .object
-            .dynamics(x0, &self.v0, &self.options.gravity, &mut self.obj);
-        let arms = &mut self.arms;
-        self.asm
-            .grasp_kinematics(x0, &self.v0, &mut self.g, &mut self.gdot, |i, pose| {
-                arms[i].target = *pose
-            });
+        self.asm.object.dynamics(
+            x0,
+            &self.data.v0,
+            &self.options.gravity,
+            &mut self.data.object,
+        );
+        let arms = &mut self.data.arms;
+        self.asm.grasp_kinematics(
+            x0,
+            &self.data.v0,
+            &mut self.data.grasp_jacobian,
+            &mut self.data.grasp_jacobian_dot,
+            |i, pose| arms[i].target = *pose,
+        );
         self.object_terms(f_d);
         if mode == StopMode::Impact {
-            self.f0.fill(0.0);
-            self.gdv.fill(0.0);
+            self.data.object_force.fill(0.0);
+            self.data.gdot_v0.fill(0.0);
         }
         for i in 0..self.asm.arms.len() {
             self.arm_rows(i, q, qd, tau, mode)?;
@@ -408,10 +464,10 @@ impl ConstrainedPlant {
         // Accelerations q̈_i = q̈_free,i − M_i⁻¹ J_iᵀ λ_i.
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
-            let pa = &self.arms[i];
-            let mut qdd = self.sol.qdd.rows_mut(o, n);
+            let pa = &self.data.arms[i];
+            let mut qdd = self.data.sol.qdd.rows_mut(o, n);
             qdd.copy_from(&pa.qdd_free);
-            qdd.gemv(-1.0, &pa.y, &self.sol.grasp_forces.rows(r, t), 1.0);
+            qdd.gemv(-1.0, &pa.y, &self.data.sol.grasp_forces.rows(r, t), 1.0);
         }
         Ok(())
     }
@@ -435,8 +491,8 @@ impl ConstrainedPlant {
         let a = &self.asm.arms[i];
         let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
         let (qi, qdi) = (&q[o..o + n], &qd[o..o + n]);
-        let ws = &mut self.ws[i];
-        let pa = &mut self.arms[i];
+        let ws = &mut self.data.ws[i];
+        let pa = &mut self.data.arms[i];
         let e = |source| SystemError::Dynamics { arm: i, source };
         // One kinematics pass: J, J̇ q̇, M and h = C q̇ + G.
         plant_terms(&a.chain, ws, qi, qdi).map_err(e)?;
@@ -497,12 +553,12 @@ impl ConstrainedPlant {
                 jq += pa.j[(k, c)] * qdi[c];
                 jqdd += pa.j[(k, c)] * pa.qdd_free[c];
             }
-            let cdot = jq - self.nb[r + k];
-            self.sol.position_violation[r + k] = pa.err[k];
-            self.sol.velocity_violation[r + k] = cdot;
-            self.rhs[r + k] = match mode {
+            let cdot = jq - self.data.g_v0[r + k];
+            self.data.sol.position_violation[r + k] = pa.err[k];
+            self.data.sol.velocity_violation[r + k] = cdot;
+            self.data.constraint_rhs[r + k] = match mode {
                 StopMode::Acceleration => {
-                    jqdd + pa.jdq[k] - self.gdv[r + k] + alpha * cdot + beta * pa.err[k]
+                    jqdd + pa.jdq[k] - self.data.gdot_v0[r + k] + alpha * cdot + beta * pa.err[k]
                 }
                 StopMode::Impact => jqdd + cdot,
             };
@@ -541,7 +597,8 @@ impl ConstrainedPlant {
     /// The stops locked in the last evaluation, flat per joint: +1 at the upper limit, −1 at the
     /// lower, 0 free.
     pub fn stopped_joints(&self) -> impl Iterator<Item = i8> + '_ {
-        self.arms
+        self.data
+            .arms
             .iter()
             .flat_map(|pa| pa.stops.position_stops().iter().copied())
     }
@@ -568,7 +625,7 @@ impl ConstrainedPlant {
         }
         self.asm.check_state(q, qd, x0, v0)?;
         let mut any = false;
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
+        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
             let o = a.joint_offset;
             let r = o..o + a.dof;
             any |= pa.stops.impacting(
@@ -576,7 +633,7 @@ impl ConstrainedPlant {
                 self.velocity_limits,
                 &q[r.clone()],
                 &qd[r.clone()],
-                &self.sol.qdd.as_slice()[r],
+                &self.data.sol.qdd.as_slice()[r],
                 h,
             );
         }
@@ -604,7 +661,7 @@ impl ConstrainedPlant {
         }
         for _ in 0..self.asm.total_dof {
             let mut more = false;
-            for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
+            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
                 let o = a.joint_offset;
                 more |= pa.stops.exceeding(&qd[o..o + a.dof]);
             }
@@ -625,16 +682,16 @@ impl ConstrainedPlant {
         x0: &ObjectPose,
         v0: &mut [f64],
     ) -> Result<(), SystemError> {
-        let tau = std::mem::take(&mut self.zero_tau);
+        let tau = std::mem::take(&mut self.data.zero_tau);
         let fd = [0.0; 6];
         let d = self.asm.dim;
         let r = self.solve_with_stops(q, qd, x0, v0, &tau, &fd[..d], StopMode::Impact);
-        self.zero_tau = tau;
+        self.data.zero_tau = tau;
         r?;
-        for (v, dv) in qd.iter_mut().zip(self.sol.qdd.iter()) {
+        for (v, dv) in qd.iter_mut().zip(self.data.sol.qdd.iter()) {
             *v += dv;
         }
-        for (v, dv) in v0.iter_mut().zip(self.sol.vd0.iter()) {
+        for (v, dv) in v0.iter_mut().zip(self.data.sol.vd0.iter()) {
             *v += dv;
         }
         Ok(())
@@ -643,10 +700,15 @@ impl ConstrainedPlant {
     /// The object's side: `f0` = −C0 v0 − g0 − F_d, `nb` = G v0 and `gdv` = Ġ v0 (row by row, O(m)).
     fn object_terms(&mut self, f_d: &[f64]) {
         for k in 0..self.asm.dim {
-            self.f0[k] = -self.obj.c0_v0[k] - self.obj.g0[k] - f_d[k];
+            self.data.object_force[k] =
+                -self.data.object.c0_v0[k] - self.data.object.g0[k] - f_d[k];
         }
-        self.g.mul_to(&self.v0, &mut self.nb);
-        self.gdot.mul_to(&self.v0, &mut self.gdv);
+        self.data
+            .grasp_jacobian
+            .mul_to(&self.data.v0, &mut self.data.g_v0);
+        self.data
+            .grasp_jacobian_dot
+            .mul_to(&self.data.v0, &mut self.data.gdot_v0);
     }
 
     /// The O(m) solve (docs/system.md, "Constrained multibody plant"): with the arm blocks
@@ -675,13 +737,13 @@ impl ConstrainedPlant {
         let d = self.asm.dim;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t) = (a.task_offset, a.task_dim);
-            let pa = &self.arms[i];
+            let pa = &self.data.arms[i];
             for k in 0..t {
                 let mut v = pa.wv[k];
                 for c in 0..d {
-                    v -= pa.w[(k, c)] * self.sol.vd0[c];
+                    v -= pa.w[(k, c)] * self.data.sol.vd0[c];
                 }
-                self.sol.grasp_forces[r + k] = v;
+                self.data.sol.grasp_forces[r + k] = v;
             }
         }
         true
@@ -690,11 +752,11 @@ impl ConstrainedPlant {
     /// The d×d system of [`Self::solve_structured`] with D and every task size (2, 3 or 6) known
     /// at compile time; v̇0 into `sol.vd0`.
     fn structured_fixed<const D: usize>(&mut self) -> bool {
-        let mut kk = fixed::load::<D, D>(self.obj.m0.as_slice());
-        let mut kv = fixed::load::<D, 1>(self.f0.as_slice());
+        let mut kk = fixed::load::<D, D>(self.data.object.m0.as_slice());
+        let mut kv = fixed::load::<D, 1>(self.data.object_force.as_slice());
         for (i, a) in self.asm.arms.iter().enumerate() {
-            let (r, pa) = (a.task_offset, &mut self.arms[i]);
-            let (g, rhs) = (&self.g, &self.rhs);
+            let (r, pa) = (a.task_offset, &mut self.data.arms[i]);
+            let (g, rhs) = (&self.data.grasp_jacobian, &self.data.constraint_rhs);
             let ok = match a.task_dim {
                 2 => arm_schur_fixed::<2, D>(pa, g, r, rhs, &mut kk, &mut kv),
                 3 => arm_schur_fixed::<3, D>(pa, g, r, rhs, &mut kk, &mut kv),
@@ -709,31 +771,48 @@ impl ConstrainedPlant {
             return false;
         }
         fixed::lu_solve(&kk, &piv, &mut kv);
-        self.sol.vd0.copy_from(&kv);
+        self.data.sol.vd0.copy_from(&kv);
         true
     }
 
     /// [`Self::structured_fixed`] for any sizes (runtime-sized loops).
     fn structured_dynamic(&mut self) -> bool {
-        self.kk.copy_from(&self.obj.m0);
-        self.kv.copy_from(&self.f0);
+        self.data.schur.copy_from(&self.data.object.m0);
+        self.data.schur_rhs.copy_from(&self.data.object_force);
         for (i, a) in self.asm.arms.iter().enumerate() {
-            let (r, pa) = (a.task_offset, &mut self.arms[i]);
+            let (r, pa) = (a.task_offset, &mut self.data.arms[i]);
             let ok = match self.contacts.get(i).and_then(Option::as_ref) {
-                Some(c) => {
-                    contact_schur(pa, &c.p, &self.g, r, &self.rhs, &mut self.kk, &mut self.kv)
-                }
-                None => arm_schur_dynamic(pa, &self.g, r, &self.rhs, &mut self.kk, &mut self.kv),
+                Some(c) => contact_schur(
+                    pa,
+                    &c.p,
+                    &self.data.grasp_jacobian,
+                    r,
+                    &self.data.constraint_rhs,
+                    &mut self.data.schur,
+                    &mut self.data.schur_rhs,
+                ),
+                None => arm_schur_dynamic(
+                    pa,
+                    &self.data.grasp_jacobian,
+                    r,
+                    &self.data.constraint_rhs,
+                    &mut self.data.schur,
+                    &mut self.data.schur_rhs,
+                ),
             };
             if !ok {
                 return false;
             }
         }
-        if !linalg::lu_in_place(&mut self.kk, &mut self.kk_piv) {
+        if !linalg::lu_in_place(&mut self.data.schur, &mut self.data.schur_piv) {
             return false;
         }
-        self.sol.vd0.copy_from(&self.kv);
-        linalg::lu_solve_vector(&self.kk, &self.kk_piv, &mut self.sol.vd0);
+        self.data.sol.vd0.copy_from(&self.data.schur_rhs);
+        linalg::lu_solve_vector(
+            &self.data.schur,
+            &self.data.schur_piv,
+            &mut self.data.sol.vd0,
+        );
         true
     }
 
@@ -742,50 +821,56 @@ impl ConstrainedPlant {
     /// [`Self::solve_structured`] ([`PlantSolver::Dense`]) and its fallback. `false` when M0 or S is
     /// singular.
     fn solve_dense(&mut self) -> bool {
-        self.m0_lu.copy_from(&self.obj.m0);
-        if !linalg::lu_in_place(&mut self.m0_lu, &mut self.m0_piv) {
+        self.data.m0_lu.copy_from(&self.data.object.m0);
+        if !linalg::lu_in_place(&mut self.data.m0_lu, &mut self.data.m0_piv) {
             return false;
         }
-        self.vd0_free.copy_from(&self.f0);
-        linalg::lu_solve_vector(&self.m0_lu, &self.m0_piv, &mut self.vd0_free);
-        self.m0inv_gt.tr_copy_from(&self.g);
-        linalg::lu_solve_columns(&self.m0_lu, &self.m0_piv, &mut self.m0inv_gt);
-        linalg::mm(&mut self.s, 1.0, &self.g, &self.m0inv_gt, 0.0);
+        self.data.vd0_free.copy_from(&self.data.object_force);
+        linalg::lu_solve_vector(&self.data.m0_lu, &self.data.m0_piv, &mut self.data.vd0_free);
+        self.data.m0inv_gt.tr_copy_from(&self.data.grasp_jacobian);
+        linalg::lu_solve_columns(&self.data.m0_lu, &self.data.m0_piv, &mut self.data.m0inv_gt);
+        linalg::mm(
+            &mut self.data.stacked,
+            1.0,
+            &self.data.grasp_jacobian,
+            &self.data.m0inv_gt,
+            0.0,
+        );
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t) = (a.task_offset, a.task_dim);
-            let tt = &self.arms[i].tt;
+            let tt = &self.data.arms[i].tt;
             for c in 0..t {
                 for k in 0..t {
-                    self.s[(r + k, r + c)] += tt[(k, c)];
+                    self.data.stacked[(r + k, r + c)] += tt[(k, c)];
                 }
             }
         }
-        let lambda = &mut self.sol.grasp_forces;
-        lambda.copy_from(&self.rhs);
-        lambda.gemv(-1.0, &self.g, &self.vd0_free, 1.0);
+        let lambda = &mut self.data.sol.grasp_forces;
+        lambda.copy_from(&self.data.constraint_rhs);
+        lambda.gemv(-1.0, &self.data.grasp_jacobian, &self.data.vd0_free, 1.0);
         // A contact arm's rows: λ_i + P_i G_i M0⁻¹ Gᵀ λ = P_i (a_i − G_i M0⁻¹ f0).
         for (i, a) in self.asm.arms.iter().enumerate() {
             let Some(c) = self.contacts.get(i).and_then(Option::as_ref) else {
                 continue;
             };
             let (r, t) = (a.task_offset, a.task_dim);
-            let tt = &self.arms[i].tt;
+            let tt = &self.data.arms[i].tt;
             let mut tmp = [0.0f64; 3];
-            for col in 0..self.s.ncols() {
+            for col in 0..self.data.stacked.ncols() {
                 for l in 0..t {
                     let own = if (r..r + t).contains(&col) {
                         tt[(l, col - r)]
                     } else {
                         0.0
                     };
-                    tmp[l] = self.s[(r + l, col)] - own;
+                    tmp[l] = self.data.stacked[(r + l, col)] - own;
                 }
                 for k in 0..t {
                     let mut v = if col == r + k { 1.0 } else { 0.0 };
                     for l in 0..t {
                         v += c.p[(k, l)] * tmp[l];
                     }
-                    self.s[(r + k, col)] = v;
+                    self.data.stacked[(r + k, col)] = v;
                 }
             }
             for l in 0..t {
@@ -795,14 +880,15 @@ impl ConstrainedPlant {
                 lambda[r + k] = (0..t).map(|l| c.p[(k, l)] * tmp[l]).sum();
             }
         }
-        if !linalg::lu_in_place(&mut self.s, &mut self.s_piv) {
+        if !linalg::lu_in_place(&mut self.data.stacked, &mut self.data.stacked_piv) {
             return false;
         }
-        linalg::lu_solve_vector(&self.s, &self.s_piv, lambda);
-        self.sol.vd0.copy_from(&self.vd0_free);
-        self.sol
+        linalg::lu_solve_vector(&self.data.stacked, &self.data.stacked_piv, lambda);
+        self.data.sol.vd0.copy_from(&self.data.vd0_free);
+        self.data
+            .sol
             .vd0
-            .gemv(1.0, &self.m0inv_gt, &self.sol.grasp_forces, 1.0);
+            .gemv(1.0, &self.data.m0inv_gt, &self.data.sol.grasp_forces, 1.0);
         true
     }
 
@@ -930,7 +1016,7 @@ impl ConstrainedPlant {
         for _ in 0..=2 * m {
             for (i, a) in self.asm.arms.iter().enumerate() {
                 if let Some(c) = self.contacts[i].as_mut() {
-                    if !c.projector(&self.arms[i].tt, a.task_dim) {
+                    if !c.projector(&self.data.arms[i].tt, a.task_dim) {
                         return Err(SystemError::SingularMatrix {
                             what: "contact rows C D B of a slipping or sticking contact",
                         });
@@ -949,7 +1035,7 @@ impl ConstrainedPlant {
                     let (r, t) = (a.task_offset, a.task_dim);
                     let mut lam = Vector3::zeros();
                     for k in 0..t {
-                        lam[k] = self.sol.grasp_forces[r + k];
+                        lam[k] = self.data.sol.grasp_forces[r + k];
                     }
                     changed |= c.check(&lam);
                 }
@@ -972,8 +1058,8 @@ impl ConstrainedPlant {
             };
             let (r, t) = (a.task_offset, a.task_dim);
             for v in [
-                &mut self.sol.position_violation,
-                &mut self.sol.velocity_violation,
+                &mut self.data.sol.position_violation,
+                &mut self.data.sol.velocity_violation,
             ] {
                 let mut rows = v.rows_mut(r, t);
                 match c.eval {
@@ -1027,7 +1113,7 @@ impl ConstrainedPlant {
                 continue;
             };
             let (o, n) = (a.joint_offset, a.dof);
-            let ws = &mut self.ws[i];
+            let ws = &mut self.data.ws[i];
             jacobian(&a.chain, ws, &q[o..o + n])
                 .map_err(|source| SystemError::Dynamics { arm: i, source })?;
             let tip = ws.tip_pose.translation.vector;
@@ -1093,7 +1179,7 @@ impl ConstrainedPlant {
         if !impulse {
             return Ok(false);
         }
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.arms) {
+        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
             let o = a.joint_offset;
             let r = o..o + a.dof;
             pa.stops.select(
@@ -1173,7 +1259,7 @@ impl ConstrainedPlant {
         q_guess: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
         self.asm
-            .inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
+            .inverse_kinematics(&mut self.data.ws, x0, q_guess, &IkOptions::default())
     }
 
     /// Least-norm joint velocities with J_i q̇_i = G_i v0 at joint angles `q`.
@@ -1183,7 +1269,7 @@ impl ConstrainedPlant {
         x0: &ObjectPose,
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
+        self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
     }
 }
 

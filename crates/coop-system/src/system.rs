@@ -259,44 +259,84 @@ fn arm_block_rigid<const D: usize>(
     add(acc.gsg, 3, 3, &((at * a + Matrix3::identity()) * w));
 }
 
+/// Arm i's scratch of an update and a distribution (sizes t = t_i task rows, n = n_i joints,
+/// d object dimension), allocated by [`CooperativeSystem::new`].
 #[derive(Debug, Clone)]
-struct ArmScratch {
+struct ArmData {
+    /// G_i, the arm's rows of G_grasp (t×d; the runtime-sized eq. 16 path).
     gi: DMatrix<f64>,
+    /// Ġ_i, the arm's rows of Ġ_grasp (t×d; the runtime-sized eq. 16 path).
     gdi: DMatrix<f64>,
+    /// M_i G_i (t×d), the arm's term of Ω in eq. 16.
     td: DMatrix<f64>,
+    /// M_i Ġ_i + C_i G_i (t×d), the arm's term of Ψ in eq. 16.
     td2: DMatrix<f64>,
+    /// A task-space vector (t): M_i Ġ_i v0 + C_i ẋ_i (eq. 16's Ψ v0 term), M_i ẍ_i (the
+    /// compensated internal force), the null-space solve's scratch.
     vt: DVector<f64>,
+    /// The posture torque `kp (q_posture − q) − kd q̇` (n), before its null-space projection.
     vn: DVector<f64>,
+    /// Grasp position error `tip − grasp` (t).
     err: Vec<f64>,
     /// World pose of the arm's grasp frame at the last update.
     target: Isometry3<f64>,
 }
 
+/// What a [`CooperativeSystem`] computes (Pinocchio's `Data` beside its `Model`): every buffer an
+/// update or a distribution writes, allocated once by [`CooperativeSystem::new`] (sizes: m arms,
+/// Σ n_i joints, n̄ = Σ t_i grasp rows, d object dimension). The model part (assembly, options,
+/// load shares) is not written by a step.
+#[derive(Debug, Clone)]
+struct SystemData {
+    /// One coop-dynamics workspace per arm: J, J̇ q̇, M_r, C_r, g_r at the last update.
+    ws: Vec<Workspace>,
+    /// Task-space arm models at the last update (eqs. 9–10 as corrected in docs/paper.md).
+    arm_models: Vec<ArmTaskModel>,
+    /// The coupled model Ω, Ψ, Ψ v0, Γ, Ω⁻¹, Υ (eqs. 16–17) and G_grasp, Ġ_grasp v0.
+    model: CoupledTerms,
+    /// The last wrench distribution ((Gᵀ)⁺, grasp forces, joint torques, f_int).
+    dist: Distribution,
+    /// Per-arm scratch.
+    arms: Vec<ArmData>,
+    /// Joint angles of the last update (Σ n_i).
+    q: DVector<f64>,
+    /// Joint rates of the last update (Σ n_i).
+    qd: DVector<f64>,
+    /// Object velocity v0 of the last update (d).
+    v0: DVector<f64>,
+    /// Object pose x0 of the last update.
+    x0: ObjectPose,
+    /// LU factors of Ω (d×d; eq. 17's Ω⁻¹, runtime-sized path).
+    omega_lu: DMatrix<f64>,
+    /// Row pivots of `omega_lu` (d).
+    omega_piv: Vec<usize>,
+    /// Cholesky factor of Gᵀ S G (d×d; the load-share weighted pseudo-inverse, runtime-sized path).
+    gsg_factor: DMatrix<f64>,
+    /// (Gᵀ S G)⁻¹ Gᵀ (d×n̄), the pseudo-inverse before the load shares (runtime-sized path).
+    gsg_inv_gt: DMatrix<f64>,
+    /// A d-vector: Ψ v0 + Γ (eq. 17), Gᵀ w, Gᵀ f_ee, the predicted v̇0 = Ω⁻¹ u + Υ + Θ.
+    work_d: DVector<f64>,
+    /// The wrench being distributed (d): u, then u − Gᵀ w.
+    wrench_d: DVector<f64>,
+    /// An n̄-vector: G v0 (the velocity residual of an update), f_int + h (a distribution).
+    work_nb: DVector<f64>,
+    /// The grasp accelerations ẍ = G v̇0 + Ġ v0 the model predicts (n̄; the compensated
+    /// internal force).
+    accel_nb: DVector<f64>,
+    /// Whether the last update succeeded (a distribution needs one).
+    updated: bool,
+}
+
 /// m arms holding one object: updates the task-space arm models, G_grasp, Ġ_grasp v0, Ω, Ψ, Ψ v0, Γ,
 /// Υ and distributes object wrenches to joint torques, all into storage allocated by [`Self::new`].
+/// The model (assembly with its shared chains, options, load shares) and the data (what a step
+/// writes: `SystemData`, documented field by field) are separate fields.
 #[derive(Debug, Clone)]
 pub struct CooperativeSystem {
     asm: Assembly,
     options: SystemOptions,
-    ws: Vec<Workspace>,
-    arm_models: Vec<ArmTaskModel>,
-    model: CoupledTerms,
-    dist: Distribution,
     load_share: Vec<f64>,
-    scratch: Vec<ArmScratch>,
-    q: DVector<f64>,
-    qd: DVector<f64>,
-    v0: DVector<f64>,
-    x0: ObjectPose,
-    omega_lu: DMatrix<f64>,
-    piv: Vec<usize>,
-    dd: DMatrix<f64>,
-    gt: DMatrix<f64>,
-    vd: DVector<f64>,
-    vd2: DVector<f64>,
-    vnb: DVector<f64>,
-    vnb2: DVector<f64>,
-    updated: bool,
+    data: SystemData,
 }
 
 impl CooperativeSystem {
@@ -350,7 +390,7 @@ impl CooperativeSystem {
         let scratch = asm
             .arms
             .iter()
-            .map(|a| ArmScratch {
+            .map(|a| ArmData {
                 gi: DMatrix::zeros(a.task_dim, d),
                 gdi: DMatrix::zeros(a.task_dim, d),
                 td: DMatrix::zeros(a.task_dim, d),
@@ -390,25 +430,27 @@ impl CooperativeSystem {
         Ok(CooperativeSystem {
             asm,
             options,
-            ws,
-            arm_models,
-            model,
-            dist,
             load_share,
-            scratch,
-            q: DVector::zeros(nq),
-            qd: DVector::zeros(nq),
-            v0: DVector::zeros(d),
-            x0,
-            omega_lu: DMatrix::zeros(d, d),
-            piv: vec![0; d],
-            dd: DMatrix::zeros(d, d),
-            gt: DMatrix::zeros(d, nb),
-            vd: DVector::zeros(d),
-            vd2: DVector::zeros(d),
-            vnb: DVector::zeros(nb),
-            vnb2: DVector::zeros(nb),
-            updated: false,
+            data: SystemData {
+                ws,
+                arm_models,
+                model,
+                dist,
+                arms: scratch,
+                q: DVector::zeros(nq),
+                qd: DVector::zeros(nq),
+                v0: DVector::zeros(d),
+                x0,
+                omega_lu: DMatrix::zeros(d, d),
+                omega_piv: vec![0; d],
+                gsg_factor: DMatrix::zeros(d, d),
+                gsg_inv_gt: DMatrix::zeros(d, nb),
+                work_d: DVector::zeros(d),
+                wrench_d: DVector::zeros(d),
+                work_nb: DVector::zeros(nb),
+                accel_nb: DVector::zeros(nb),
+                updated: false,
+            },
         })
     }
 
@@ -442,12 +484,12 @@ impl CooperativeSystem {
     }
     /// Task-space model of arm `i` at the last update.
     pub fn arm_model(&self, i: usize) -> &ArmTaskModel {
-        &self.arm_models[i]
+        &self.data.arm_models[i]
     }
     /// Dynamics workspace of arm `i` at the last update (tip pose, joint-space terms; the per-body
     /// poses only after [`Self::update_body_poses`]).
     pub fn workspace(&self, i: usize) -> &Workspace {
-        &self.ws[i]
+        &self.data.ws[i]
     }
 
     /// Forward kinematics of every arm at the last update's joint angles, so that
@@ -455,23 +497,23 @@ impl CooperativeSystem {
     /// poses, which its models do not need). Errors: [`SystemError::NotUpdated`] before a
     /// successful update.
     pub fn update_body_poses(&mut self) -> Result<(), SystemError> {
-        if !self.updated {
+        if !self.data.updated {
             return Err(SystemError::NotUpdated);
         }
         for (i, a) in self.asm.arms.iter().enumerate() {
-            let qi = &self.q.as_slice()[a.joint_offset..a.joint_offset + a.dof];
-            coop_dynamics::forward_kinematics(&a.chain, &mut self.ws[i], qi)
+            let qi = &self.data.q.as_slice()[a.joint_offset..a.joint_offset + a.dof];
+            coop_dynamics::forward_kinematics(&a.chain, &mut self.data.ws[i], qi)
                 .map_err(|source| SystemError::Dynamics { arm: i, source })?;
         }
         Ok(())
     }
     /// The coupled object-space model at the last update.
     pub fn model(&self) -> &CoupledTerms {
-        &self.model
+        &self.data.model
     }
     /// The last wrench distribution.
     pub fn distribution(&self) -> &Distribution {
-        &self.dist
+        &self.data.dist
     }
 
     /// Sets the posture tasks (`SystemOptions::posture`: empty, or one entry per arm), validated as
@@ -485,7 +527,10 @@ impl CooperativeSystem {
     /// Sets the internal-force set-point f_int (n̄).
     pub fn set_internal_force(&mut self, f_int: &[f64]) -> Result<(), SystemError> {
         check_vector("internal_force", f_int, self.asm.total_task)?;
-        self.dist.internal_force_setpoint.copy_from_slice(f_int);
+        self.data
+            .dist
+            .internal_force_setpoint
+            .copy_from_slice(f_int);
         Ok(())
     }
 
@@ -501,12 +546,12 @@ impl CooperativeSystem {
         x0: &ObjectPose,
         v0: &[f64],
     ) -> Result<(), SystemError> {
-        self.updated = false;
+        self.data.updated = false;
         self.asm.check_state(q, qd, x0, v0)?;
-        self.q.copy_from_slice(q);
-        self.qd.copy_from_slice(qd);
-        self.v0.copy_from_slice(v0);
-        self.x0 = *x0;
+        self.data.q.copy_from_slice(q);
+        self.data.qd.copy_from_slice(qd);
+        self.data.v0.copy_from_slice(v0);
+        self.data.x0 = *x0;
         let bound = self.options.singular_value_bound;
         let psi_matrix = self.options.psi_matrix;
         let kind = self.asm.object.kind;
@@ -514,46 +559,51 @@ impl CooperativeSystem {
         for (i, a) in self.asm.arms.iter().enumerate() {
             let qi = &q[a.joint_offset..a.joint_offset + a.dof];
             let qdi = &qd[a.joint_offset..a.joint_offset + a.dof];
-            let ws = &mut self.ws[i];
+            let ws = &mut self.data.ws[i];
             let e = |source| SystemError::Dynamics { arm: i, source };
             // One pass: J, J̇, J̇q̇, M_r, C_r, g_r (forward kinematics once).
             arm_terms(&a.chain, ws, qi, qdi).map_err(e)?;
-            let am = &mut self.arm_models[i];
+            let am = &mut self.data.arm_models[i];
             am.load_jacobian(ws, a.rows, i, bound)?;
             am.compute(ws, qdi, psi_matrix, i, bound)?;
         }
         // Object and grasp kinematics.
-        let md = &mut self.model;
+        let md = &mut self.data.model;
         self.asm
             .object
-            .dynamics(x0, &self.v0, &self.options.gravity, &mut md.object);
-        let scratch = &mut self.scratch;
+            .dynamics(x0, &self.data.v0, &self.options.gravity, &mut md.object);
+        let scratch = &mut self.data.arms;
         self.asm.grasp_kinematics(
             x0,
-            &self.v0,
+            &self.data.v0,
             &mut md.grasp_jacobian,
             &mut md.grasp_jacobian_dot,
             |i, pose| scratch[i].target = *pose,
         );
-        md.grasp_jacobian_dot.mul_to(&self.v0, &mut md.gdot_v0);
+        md.grasp_jacobian_dot.mul_to(&self.data.v0, &mut md.gdot_v0);
         // Consistency residuals.
-        md.grasp_jacobian.mul_to(&self.v0, &mut self.vnb);
+        md.grasp_jacobian
+            .mul_to(&self.data.v0, &mut self.data.work_nb);
         for (i, a) in self.asm.arms.iter().enumerate() {
-            let s = &mut self.scratch[i];
+            let s = &mut self.data.arms[i];
             let target = s.target;
             grasp_error(
                 kind,
                 a.grasp.kind,
-                &self.ws[i].tip_pose,
+                &self.data.ws[i].tip_pose,
                 &target,
                 &mut s.err,
             );
-            let xd = self.arm_models[i].velocity.as_slice();
+            let xd = self.data.arm_models[i].velocity.as_slice();
             let o = a.task_offset;
             let t = a.task_dim;
             md.grasp_position_error.as_mut_slice()[o..o + t].copy_from_slice(&s.err[..t]);
             let ve = &mut md.grasp_velocity_error.as_mut_slice()[o..o + t];
-            for ((e, x), g) in ve.iter_mut().zip(xd).zip(&self.vnb.as_slice()[o..o + t]) {
+            for ((e, x), g) in ve
+                .iter_mut()
+                .zip(xd)
+                .zip(&self.data.work_nb.as_slice()[o..o + t])
+            {
                 *e = x - g;
             }
         }
@@ -569,14 +619,14 @@ impl CooperativeSystem {
             6 if fixed_tasks => self.coupled_fixed::<6>(psi_matrix)?,
             _ => self.coupled_dyn(psi_matrix)?,
         }
-        self.updated = true;
+        self.data.updated = true;
         Ok(())
     }
 
     /// Why Gᵀ S G did not factor: an object position so large that the grasp offsets (computed
     /// from world positions) vanish in rounding — a diverged state — or a singular matrix.
     fn gsg_failure(&self) -> SystemError {
-        let position = self.x0.to_isometry().translation.vector.norm();
+        let position = self.data.x0.to_isometry().translation.vector.norm();
         let offset = self
             .asm
             .arms
@@ -593,7 +643,7 @@ impl CooperativeSystem {
     /// Ω, Ψ, Ψ v0, Γ, Ω⁻¹, Υ and (Gᵀ)⁺ from the arm models and G, Ġ v0, for an object of dimension
     /// D and arms with task sizes 2, 3 or 6 (all known at compile time).
     fn coupled_fixed<const D: usize>(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
-        let md = &mut self.model;
+        let md = &mut self.data.model;
         let ob = &md.object;
         let mut omega = fixed::load::<D, D>(ob.m0.as_slice());
         let mut psi = if psi_matrix {
@@ -612,7 +662,7 @@ impl CooperativeSystem {
             gsg: &mut gsg,
         };
         for (i, a) in self.asm.arms.iter().enumerate() {
-            let am = &self.arm_models[i];
+            let am = &self.data.arm_models[i];
             let w = self.load_share[i];
             let r = a.task_offset;
             match a.task_dim {
@@ -644,7 +694,7 @@ impl CooperativeSystem {
             return Err(self.gsg_failure());
         }
         let gsg_inv = fixed::cholesky_inverse(&gsg);
-        let p = &mut self.dist.pseudo_inverse;
+        let p = &mut self.data.dist.pseudo_inverse;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let w = self.load_share[i];
             if D == 6 && rigid_spatial(self.asm.object.kind, a.grasp.kind) {
@@ -675,7 +725,7 @@ impl CooperativeSystem {
 
     /// [`Self::coupled_fixed`] for any sizes (runtime-sized loops).
     fn coupled_dyn(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
-        let md = &mut self.model;
+        let md = &mut self.data.model;
         // Ω, Ψ, Ψ v0, Γ (eq. 16).
         md.omega.copy_from(&md.object.m0);
         if psi_matrix {
@@ -687,8 +737,8 @@ impl CooperativeSystem {
         md.gamma.copy_from(&md.object.g0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t) = (a.task_offset, a.task_dim);
-            let am = &self.arm_models[i];
-            let s = &mut self.scratch[i];
+            let am = &self.data.arm_models[i];
+            let s = &mut self.data.arms[i];
             s.gi.copy_from(&md.grasp_jacobian.rows(r, t));
             s.gdi.copy_from(&md.grasp_jacobian_dot.rows(r, t));
             linalg::mm(&mut s.td, 1.0, &am.mass, &s.gi, 0.0);
@@ -704,27 +754,33 @@ impl CooperativeSystem {
             md.gamma.gemv_tr(1.0, &s.gi, &am.gravity, 1.0);
         }
         // Ω⁻¹ and Υ = −Ω⁻¹ (Ψ v0 + Γ) (eq. 17). LU: the paper's object model makes Ω non-symmetric.
-        self.omega_lu.copy_from(&md.omega);
-        if !linalg::lu_in_place(&mut self.omega_lu, &mut self.piv) {
+        self.data.omega_lu.copy_from(&md.omega);
+        if !linalg::lu_in_place(&mut self.data.omega_lu, &mut self.data.omega_piv) {
             return Err(SystemError::SingularMatrix { what: "Ω" });
         }
         md.omega_inv.fill_with_identity();
-        linalg::lu_solve_columns(&self.omega_lu, &self.piv, &mut md.omega_inv);
-        self.vd.copy_from(&md.psi_v0);
-        self.vd += &md.gamma;
-        md.upsilon.gemv(-1.0, &md.omega_inv, &self.vd, 0.0);
+        linalg::lu_solve_columns(&self.data.omega_lu, &self.data.omega_piv, &mut md.omega_inv);
+        self.data.work_d.copy_from(&md.psi_v0);
+        self.data.work_d += &md.gamma;
+        md.upsilon.gemv(-1.0, &md.omega_inv, &self.data.work_d, 0.0);
         // Weighted pseudo-inverse (Gᵀ)⁺ = S G (Gᵀ S G)⁻¹ and the internal-force projector.
-        self.dd.fill(0.0);
-        for (i, s) in self.scratch.iter().enumerate() {
-            linalg::mtm(&mut self.dd, self.load_share[i], &s.gi, &s.gi, 1.0);
+        self.data.gsg_factor.fill(0.0);
+        for (i, s) in self.data.arms.iter().enumerate() {
+            linalg::mtm(
+                &mut self.data.gsg_factor,
+                self.load_share[i],
+                &s.gi,
+                &s.gi,
+                1.0,
+            );
         }
-        if !linalg::cholesky_in_place(&mut self.dd) {
+        if !linalg::cholesky_in_place(&mut self.data.gsg_factor) {
             return Err(self.gsg_failure());
         }
-        self.gt.tr_copy_from(&md.grasp_jacobian);
-        linalg::cholesky_solve_columns(&self.dd, &mut self.gt); // (Gᵀ S G)⁻¹ Gᵀ
-        let p = &mut self.dist.pseudo_inverse;
-        p.tr_copy_from(&self.gt);
+        self.data.gsg_inv_gt.tr_copy_from(&md.grasp_jacobian);
+        linalg::cholesky_solve_columns(&self.data.gsg_factor, &mut self.data.gsg_inv_gt); // (Gᵀ S G)⁻¹ Gᵀ
+        let p = &mut self.data.dist.pseudo_inverse;
+        p.tr_copy_from(&self.data.gsg_inv_gt);
         for (i, a) in self.asm.arms.iter().enumerate() {
             for r in a.task_offset..a.task_offset + a.task_dim {
                 for c in 0..p.ncols() {
@@ -750,7 +806,7 @@ impl CooperativeSystem {
         u: &[f64],
         theta: Option<&[f64]>,
     ) -> Result<&Distribution, SystemError> {
-        if !self.updated {
+        if !self.data.updated {
             return Err(SystemError::NotUpdated);
         }
         let d = self.asm.dim;
@@ -759,22 +815,25 @@ impl CooperativeSystem {
             check_vector("theta", th, d)?;
         }
         self.internal_target(u, theta);
-        let md = &self.model;
-        let dist = &mut self.dist;
+        let md = &self.data.model;
+        let dist = &mut self.data.dist;
         // f_ee = P u + N w with N w = w − P (Gᵀ w): no n̄×n̄ matrix is formed.
-        self.vd.gemv_tr(1.0, &md.grasp_jacobian, &self.vnb, 0.0); // Gᵀ w
-        self.vd2 -= &self.vd; // u − Gᵀ w
-        dist.grasp_forces.copy_from(&self.vnb);
+        self.data
+            .work_d
+            .gemv_tr(1.0, &md.grasp_jacobian, &self.data.work_nb, 0.0); // Gᵀ w
+        self.data.wrench_d -= &self.data.work_d; // u − Gᵀ w
+        dist.grasp_forces.copy_from(&self.data.work_nb);
         dist.grasp_forces
-            .gemv(1.0, &dist.pseudo_inverse, &self.vd2, 1.0);
+            .gemv(1.0, &dist.pseudo_inverse, &self.data.wrench_d, 1.0);
         // internal force N f_ee = f_ee − P (Gᵀ f_ee)
-        self.vd
+        self.data
+            .work_d
             .gemv_tr(1.0, &md.grasp_jacobian, &dist.grasp_forces, 0.0);
         dist.internal_force.copy_from(&dist.grasp_forces);
         dist.internal_force
-            .gemv(-1.0, &dist.pseudo_inverse, &self.vd, 1.0);
+            .gemv(-1.0, &dist.pseudo_inverse, &self.data.work_d, 1.0);
         self.arm_torques(None);
-        Ok(&self.dist)
+        Ok(&self.data.dist)
     }
 
     /// The per-arm torque map of the distribution into `joint_torques`:
@@ -786,18 +845,18 @@ impl CooperativeSystem {
             grasp_forces,
             joint_torques,
             ..
-        } = &mut self.dist;
+        } = &mut self.data.dist;
         let force = force.unwrap_or(grasp_forces);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
-            let am = &self.arm_models[i];
+            let am = &self.data.arm_models[i];
             let mut tau = joint_torques.rows_mut(o, n);
             tau.gemv_tr(1.0, &am.jacobian, &force.rows(r, t), 0.0);
             if am.redundant {
                 if let Some(Some(p)) = self.options.posture.get(i) {
-                    let s = &mut self.scratch[i];
+                    let s = &mut self.data.arms[i];
                     for k in 0..n {
-                        s.vn[k] = p.kp * (p.q[k] - self.q[o + k]) - p.kd * self.qd[o + k];
+                        s.vn[k] = p.kp * (p.q[k] - self.data.q[o + k]) - p.kd * self.data.qd[o + k];
                     }
                     am.add_null_space_torque(&s.vn, &mut s.vt, &mut tau);
                 }
@@ -809,32 +868,36 @@ impl CooperativeSystem {
     /// dynamics at the predicted object acceleration, or 0 without `compensate_internal_force`).
     fn internal_target(&mut self, u: &[f64], theta: Option<&[f64]>) {
         let d = self.asm.dim;
-        let md = &self.model;
-        let dist = &self.dist;
+        let md = &self.data.model;
+        let dist = &self.data.dist;
         for k in 0..d {
-            self.vd2[k] = u[k];
+            self.data.wrench_d[k] = u[k];
         }
         // h (or 0) + f_int into vnb.
-        self.vnb.copy_from(&dist.internal_force_setpoint);
+        self.data.work_nb.copy_from(&dist.internal_force_setpoint);
         if self.options.compensate_internal_force {
             // v̇0 = Ω⁻¹ u + Υ + Θ
-            self.vd.copy_from(&md.upsilon);
-            self.vd.gemv(1.0, &md.omega_inv, &self.vd2, 1.0);
+            self.data.work_d.copy_from(&md.upsilon);
+            self.data
+                .work_d
+                .gemv(1.0, &md.omega_inv, &self.data.wrench_d, 1.0);
             if let Some(th) = theta {
                 for k in 0..d {
-                    self.vd[k] += th[k];
+                    self.data.work_d[k] += th[k];
                 }
             }
             // ẍ = G v̇0 + Ġ v0
-            self.vnb2.copy_from(&md.gdot_v0);
-            self.vnb2.gemv(1.0, &md.grasp_jacobian, &self.vd, 1.0);
+            self.data.accel_nb.copy_from(&md.gdot_v0);
+            self.data
+                .accel_nb
+                .gemv(1.0, &md.grasp_jacobian, &self.data.work_d, 1.0);
             for (i, a) in self.asm.arms.iter().enumerate() {
                 let (r, t) = (a.task_offset, a.task_dim);
-                let am = &self.arm_models[i];
-                let s = &mut self.scratch[i];
-                s.vt.gemv(1.0, &am.mass, &self.vnb2.rows(r, t), 0.0);
+                let am = &self.data.arm_models[i];
+                let s = &mut self.data.arms[i];
+                s.vt.gemv(1.0, &am.mass, &self.data.accel_nb.rows(r, t), 0.0);
                 for k in 0..t {
-                    self.vnb[r + k] += s.vt[k] + am.bias[k] + am.gravity[k];
+                    self.data.work_nb[r + k] += s.vt[k] + am.bias[k] + am.gravity[k];
                 }
             }
         }
@@ -845,14 +908,14 @@ impl CooperativeSystem {
     pub fn internal_projector(&self) -> DMatrix<f64> {
         let nb = self.asm.total_task;
         DMatrix::identity(nb, nb)
-            - &self.dist.pseudo_inverse * self.model.grasp_jacobian.transpose()
+            - &self.data.dist.pseudo_inverse * self.data.model.grasp_jacobian.transpose()
     }
 
     /// Θ = −Ω⁻¹ F_d (eq. 17 as corrected) for an environment force `f_d` (d), into `out`.
     pub fn disturbance_term(&self, f_d: &[f64], out: &mut DVector<f64>) -> Result<(), SystemError> {
         check_vector("f_d", f_d, self.asm.dim)?;
         let f = nalgebra::DVectorView::from_slice(f_d, self.asm.dim);
-        out.gemv(-1.0, &self.model.omega_inv, &f, 0.0);
+        out.gemv(-1.0, &self.data.model.omega_inv, &f, 0.0);
         Ok(())
     }
 
@@ -869,7 +932,7 @@ impl CooperativeSystem {
         check_len("vd0", vd0.len(), d)?;
         check_len("u", u.len(), d)?;
         check_len("lumped disturbance output", out.len(), d)?;
-        let md = &self.model;
+        let md = &self.data.model;
         for i in 0..d {
             let mut a = md.upsilon[i];
             for j in 0..d {
@@ -888,7 +951,10 @@ impl CooperativeSystem {
         let (nb, d) = (self.asm.total_task, self.asm.dim);
         check_len("grasp forces", grasp_forces.len(), nb)?;
         check_len("internal force output", out.len(), nb)?;
-        let (pinv, gm) = (&self.dist.pseudo_inverse, &self.model.grasp_jacobian);
+        let (pinv, gm) = (
+            &self.data.dist.pseudo_inverse,
+            &self.data.model.grasp_jacobian,
+        );
         let mut gtl = [0.0; 6];
         for j in 0..d {
             let mut v = 0.0;
@@ -916,7 +982,7 @@ impl CooperativeSystem {
         q_guess: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
         self.asm
-            .inverse_kinematics(&mut self.ws, x0, q_guess, &IkOptions::default())
+            .inverse_kinematics(&mut self.data.ws, x0, q_guess, &IkOptions::default())
     }
 
     /// [`Self::place_arms`] with explicit options.
@@ -926,7 +992,8 @@ impl CooperativeSystem {
         q_guess: &[f64],
         opts: &IkOptions,
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm.inverse_kinematics(&mut self.ws, x0, q_guess, opts)
+        self.asm
+            .inverse_kinematics(&mut self.data.ws, x0, q_guess, opts)
     }
 
     /// Inverse kinematics of arm `i` alone onto its grasp for object pose `x0`
@@ -939,7 +1006,7 @@ impl CooperativeSystem {
         q_arm: &mut [f64],
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
-        let ws = self.ws.get_mut(i).ok_or(SystemError::CountMismatch {
+        let ws = self.data.ws.get_mut(i).ok_or(SystemError::CountMismatch {
             what: "arm index (arms in the system)",
             got: i,
             expected: self.asm.arms.len(),
@@ -957,7 +1024,7 @@ impl CooperativeSystem {
         q_arm: &mut [f64],
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
-        let ws = self.ws.get_mut(i).ok_or(SystemError::CountMismatch {
+        let ws = self.data.ws.get_mut(i).ok_or(SystemError::CountMismatch {
             what: "arm index (arms in the system)",
             got: i,
             expected: self.asm.arms.len(),
@@ -969,7 +1036,7 @@ impl CooperativeSystem {
     /// Exact smallest singular value of arm `i`'s task Jacobian at its joints `q_arm`
     /// ([`Assembly::task_sigma_min`]), the quantity the singularity bound is compared with.
     pub fn task_sigma_min(&mut self, i: usize, q_arm: &[f64]) -> Result<f64, SystemError> {
-        let ws = self.ws.get_mut(i).ok_or(SystemError::CountMismatch {
+        let ws = self.data.ws.get_mut(i).ok_or(SystemError::CountMismatch {
             what: "arm index (arms in the system)",
             got: i,
             expected: self.asm.arms.len(),
@@ -984,7 +1051,7 @@ impl CooperativeSystem {
         x0: &ObjectPose,
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm.consistent_velocities(&mut self.ws, q, x0, v0)
+        self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
     }
 }
 

@@ -301,7 +301,7 @@ impl CooperativeSystem {
         theta: Option<&[f64]>,
         qp: &mut QpDistributor,
     ) -> Result<&Distribution, SystemError> {
-        if !self.updated {
+        if !self.data.updated {
             return Err(SystemError::NotUpdated);
         }
         let d = self.asm.dim;
@@ -311,28 +311,34 @@ impl CooperativeSystem {
         }
         let start = Instant::now();
         self.internal_target(u, theta); // vnb = f_int + h
-        let md = &self.model;
-        let dist = &mut self.dist;
-        qp.h.copy_from(&self.vnb);
+        let md = &self.data.model;
+        let dist = &mut self.data.dist;
+        qp.h.copy_from(&self.data.work_nb);
         qp.h -= &dist.internal_force_setpoint;
         let data = &mut qp.qp.data;
         data.grasp_map.tr_copy_from(&md.grasp_jacobian);
         // w = u − G_graspᵀ h
-        self.vd.gemv_tr(1.0, &md.grasp_jacobian, &qp.h, 0.0);
+        self.data
+            .work_d
+            .gemv_tr(1.0, &md.grasp_jacobian, &qp.h, 0.0);
         for k in 0..d {
-            data.wrench[k] = u[k] - self.vd[k];
+            data.wrench[k] = u[k] - self.data.work_d[k];
         }
         match qp.options.objective {
             QpObjective::TrackInternal => {
                 // λ_ref = P (w − Gᵀ f_int) + f_int, W_i = I / s_i
-                self.vd
-                    .gemv_tr(1.0, &md.grasp_jacobian, &dist.internal_force_setpoint, 0.0);
+                self.data.work_d.gemv_tr(
+                    1.0,
+                    &md.grasp_jacobian,
+                    &dist.internal_force_setpoint,
+                    0.0,
+                );
                 for k in 0..d {
-                    self.vd2[k] = data.wrench[k] - self.vd[k];
+                    self.data.wrench_d[k] = data.wrench[k] - self.data.work_d[k];
                 }
                 data.reference.copy_from(&dist.internal_force_setpoint);
                 data.reference
-                    .gemv(1.0, &dist.pseudo_inverse, &self.vd2, 1.0);
+                    .gemv(1.0, &dist.pseudo_inverse, &self.data.wrench_d, 1.0);
                 for (i, w) in data.weights.iter_mut().enumerate() {
                     w.fill_with_identity();
                     *w /= self.load_share[i];
@@ -351,18 +357,18 @@ impl CooperativeSystem {
         }
         // Torque maps: τ_i = J_iᵀ λ_i + b_i, b_i = J_iᵀ h_i + τ_posture,i (into joint_torques).
         self.arm_torques(Some(&qp.h));
-        let dist = &mut self.dist;
+        let dist = &mut self.data.dist;
         let data = &mut qp.qp.data;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (o, n) = (a.joint_offset, a.dof);
-            let am = &self.arm_models[i];
+            let am = &self.data.arm_models[i];
             data.torque_jacobians[i].copy_from(&am.jacobian);
             data.torque_offsets[i].copy_from(&dist.joint_torques.rows(o, n));
             if let Some(c) = &qp.contacts[i] {
-                data.normals[i] = self.scratch[i].target.rotation * c.normal;
+                data.normals[i] = self.data.arms[i].target.rotation * c.normal;
             }
         }
-        let md = &self.model;
+        let md = &self.data.model;
         let sol = qp.qp.solve()?;
         let solved = matches!(
             sol.status,
@@ -384,29 +390,32 @@ impl CooperativeSystem {
         } else {
             // No split at all: the pseudo-inverse's, λ = P w + N f_int.
             let data = &qp.qp.data;
-            self.vd
+            self.data
+                .work_d
                 .gemv_tr(1.0, &md.grasp_jacobian, &dist.internal_force_setpoint, 0.0);
             for k in 0..d {
-                self.vd2[k] = data.wrench[k] - self.vd[k];
+                self.data.wrench_d[k] = data.wrench[k] - self.data.work_d[k];
             }
             qp.lambda.copy_from(&dist.internal_force_setpoint);
-            qp.lambda.gemv(1.0, &dist.pseudo_inverse, &self.vd2, 1.0);
+            qp.lambda
+                .gemv(1.0, &dist.pseudo_inverse, &self.data.wrench_d, 1.0);
         }
         // f_ee = λ + h; internal force N f_ee; τ_i = J_iᵀ λ_i + b_i.
         dist.grasp_forces.copy_from(&qp.lambda);
         dist.grasp_forces += &qp.h;
-        self.vd
+        self.data
+            .work_d
             .gemv_tr(1.0, &md.grasp_jacobian, &dist.grasp_forces, 0.0);
         dist.internal_force.copy_from(&dist.grasp_forces);
         dist.internal_force
-            .gemv(-1.0, &dist.pseudo_inverse, &self.vd, 1.0);
+            .gemv(-1.0, &dist.pseudo_inverse, &self.data.work_d, 1.0);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
-            let am = &self.arm_models[i];
+            let am = &self.data.arm_models[i];
             let mut tau = dist.joint_torques.rows_mut(o, n);
             tau.gemv_tr(1.0, &am.jacobian, &qp.lambda.rows(r, t), 1.0);
         }
         qp.report.solve_us = start.elapsed().as_secs_f64() * 1e6;
-        Ok(&self.dist)
+        Ok(&self.data.dist)
     }
 }
