@@ -10,7 +10,7 @@ use crate::error::{check_vector, SystemError};
 use crate::grasp::{grasp_error, GraspSpec};
 use crate::object::{Object, ObjectTerms};
 use crate::pose::ObjectPose;
-use coop_linalg::{dense as linalg, fixed};
+use coop_linalg::fixed;
 
 mod qp_distribution;
 pub use qp_distribution::{
@@ -263,16 +263,8 @@ fn arm_block_rigid<const D: usize>(
 /// d object dimension), allocated by [`CooperativeSystem::new`].
 #[derive(Debug, Clone)]
 struct ArmData {
-    /// G_i, the arm's rows of G_grasp (t×d; the runtime-sized eq. 16 path).
-    gi: DMatrix<f64>,
-    /// Ġ_i, the arm's rows of Ġ_grasp (t×d; the runtime-sized eq. 16 path).
-    gdi: DMatrix<f64>,
-    /// M_i G_i (t×d), the arm's term of Ω in eq. 16.
-    td: DMatrix<f64>,
-    /// M_i Ġ_i + C_i G_i (t×d), the arm's term of Ψ in eq. 16.
-    td2: DMatrix<f64>,
-    /// A task-space vector (t): M_i Ġ_i v0 + C_i ẋ_i (eq. 16's Ψ v0 term), M_i ẍ_i (the
-    /// compensated internal force), the null-space solve's scratch.
+    /// A task-space vector (t): M_i ẍ_i (the compensated internal force), the null-space
+    /// solve's scratch.
     vt: DVector<f64>,
     /// The posture torque `kp (q_posture − q) − kd q̇` (n), before its null-space projection.
     vn: DVector<f64>,
@@ -306,15 +298,7 @@ struct SystemData {
     v0: DVector<f64>,
     /// Object pose x0 of the last update.
     x0: ObjectPose,
-    /// LU factors of Ω (d×d; eq. 17's Ω⁻¹, runtime-sized path).
-    omega_lu: DMatrix<f64>,
-    /// Row pivots of `omega_lu` (d).
-    omega_piv: Vec<usize>,
-    /// Cholesky factor of Gᵀ S G (d×d; the load-share weighted pseudo-inverse, runtime-sized path).
-    gsg_factor: DMatrix<f64>,
-    /// (Gᵀ S G)⁻¹ Gᵀ (d×n̄), the pseudo-inverse before the load shares (runtime-sized path).
-    gsg_inv_gt: DMatrix<f64>,
-    /// A d-vector: Ψ v0 + Γ (eq. 17), Gᵀ w, Gᵀ f_ee, the predicted v̇0 = Ω⁻¹ u + Υ + Θ.
+    /// A d-vector: Gᵀ w, Gᵀ f_ee, the predicted v̇0 = Ω⁻¹ u + Υ + Θ.
     work_d: DVector<f64>,
     /// The wrench being distributed (d): u, then u − Gᵀ w.
     wrench_d: DVector<f64>,
@@ -391,10 +375,6 @@ impl CooperativeSystem {
             .arms
             .iter()
             .map(|a| ArmData {
-                gi: DMatrix::zeros(a.task_dim, d),
-                gdi: DMatrix::zeros(a.task_dim, d),
-                td: DMatrix::zeros(a.task_dim, d),
-                td2: DMatrix::zeros(a.task_dim, d),
                 vt: DVector::zeros(a.task_dim),
                 vn: DVector::zeros(a.dof),
                 err: vec![0.0; a.task_dim],
@@ -441,10 +421,6 @@ impl CooperativeSystem {
                 qd: DVector::zeros(nq),
                 v0: DVector::zeros(d),
                 x0,
-                omega_lu: DMatrix::zeros(d, d),
-                omega_piv: vec![0; d],
-                gsg_factor: DMatrix::zeros(d, d),
-                gsg_inv_gt: DMatrix::zeros(d, nb),
                 work_d: DVector::zeros(d),
                 wrench_d: DVector::zeros(d),
                 work_nb: DVector::zeros(nb),
@@ -607,17 +583,12 @@ impl CooperativeSystem {
                 *e = x - g;
             }
         }
-        // Ω, Ψ, Ψ v0, Γ (eq. 16), Ω⁻¹, Υ (eq. 17) and (Gᵀ)⁺: fixed-size code for the object
-        // dimensions and task sizes that occur, runtime-sized loops otherwise.
-        let fixed_tasks = self
-            .asm
-            .arms
-            .iter()
-            .all(|a| matches!(a.task_dim, 2 | 3 | 6));
+        // Ω, Ψ, Ψ v0, Γ (eq. 16), Ω⁻¹, Υ (eq. 17) and (Gᵀ)⁺, with the sizes known at compile
+        // time: the object dimension is 3 or 6 and every task size 2, 3 or 6
+        // (`grasp::task_dimension`), so no runtime-sized path is needed.
         match self.asm.dim {
-            3 if fixed_tasks => self.coupled_fixed::<3>(psi_matrix)?,
-            6 if fixed_tasks => self.coupled_fixed::<6>(psi_matrix)?,
-            _ => self.coupled_dyn(psi_matrix)?,
+            3 => self.coupled_fixed::<3>(psi_matrix)?,
+            _ => self.coupled_fixed::<6>(psi_matrix)?,
         }
         self.data.updated = true;
         Ok(())
@@ -641,7 +612,9 @@ impl CooperativeSystem {
     }
 
     /// Ω, Ψ, Ψ v0, Γ, Ω⁻¹, Υ and (Gᵀ)⁺ from the arm models and G, Ġ v0, for an object of dimension
-    /// D and arms with task sizes 2, 3 or 6 (all known at compile time).
+    /// D and arms with task sizes 2, 3 or 6 (all known at compile time): eq. 16's arm block is
+    /// [`arm_block`], once for every (T, D), and [`arm_block_rigid`] for a rigid grasp of a
+    /// spatial object, the same sums with G_i's block structure used.
     fn coupled_fixed<const D: usize>(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
         let md = &mut self.data.model;
         let ob = &md.object;
@@ -718,74 +691,6 @@ impl CooperativeSystem {
                 2 => pinv_block::<2, D>(&md.grasp_jacobian, p, r, w, &gsg_inv),
                 3 => pinv_block::<3, D>(&md.grasp_jacobian, p, r, w, &gsg_inv),
                 _ => pinv_block::<6, D>(&md.grasp_jacobian, p, r, w, &gsg_inv),
-            }
-        }
-        Ok(())
-    }
-
-    /// [`Self::coupled_fixed`] for any sizes (runtime-sized loops).
-    fn coupled_dyn(&mut self, psi_matrix: bool) -> Result<(), SystemError> {
-        let md = &mut self.data.model;
-        // Ω, Ψ, Ψ v0, Γ (eq. 16).
-        md.omega.copy_from(&md.object.m0);
-        if psi_matrix {
-            md.psi.copy_from(&md.object.c0);
-        } else {
-            md.psi.fill(0.0);
-        }
-        md.psi_v0.copy_from(&md.object.c0_v0);
-        md.gamma.copy_from(&md.object.g0);
-        for (i, a) in self.asm.arms.iter().enumerate() {
-            let (r, t) = (a.task_offset, a.task_dim);
-            let am = &self.data.arm_models[i];
-            let s = &mut self.data.arms[i];
-            s.gi.copy_from(&md.grasp_jacobian.rows(r, t));
-            s.gdi.copy_from(&md.grasp_jacobian_dot.rows(r, t));
-            linalg::mm(&mut s.td, 1.0, &am.mass, &s.gi, 0.0);
-            linalg::mtm(&mut md.omega, 1.0, &s.gi, &s.td, 1.0);
-            if psi_matrix {
-                linalg::mm(&mut s.td2, 1.0, &am.mass, &s.gdi, 0.0);
-                linalg::mm(&mut s.td2, 1.0, &am.coriolis, &s.gi, 1.0);
-                linalg::mtm(&mut md.psi, 1.0, &s.gi, &s.td2, 1.0);
-            }
-            s.vt.gemv(1.0, &am.mass, &md.gdot_v0.rows(r, t), 0.0);
-            s.vt += &am.bias;
-            md.psi_v0.gemv_tr(1.0, &s.gi, &s.vt, 1.0);
-            md.gamma.gemv_tr(1.0, &s.gi, &am.gravity, 1.0);
-        }
-        // Ω⁻¹ and Υ = −Ω⁻¹ (Ψ v0 + Γ) (eq. 17). LU: the paper's object model makes Ω non-symmetric.
-        self.data.omega_lu.copy_from(&md.omega);
-        if !linalg::lu_in_place(&mut self.data.omega_lu, &mut self.data.omega_piv) {
-            return Err(SystemError::SingularMatrix { what: "Ω" });
-        }
-        md.omega_inv.fill_with_identity();
-        linalg::lu_solve_columns(&self.data.omega_lu, &self.data.omega_piv, &mut md.omega_inv);
-        self.data.work_d.copy_from(&md.psi_v0);
-        self.data.work_d += &md.gamma;
-        md.upsilon.gemv(-1.0, &md.omega_inv, &self.data.work_d, 0.0);
-        // Weighted pseudo-inverse (Gᵀ)⁺ = S G (Gᵀ S G)⁻¹ and the internal-force projector.
-        self.data.gsg_factor.fill(0.0);
-        for (i, s) in self.data.arms.iter().enumerate() {
-            linalg::mtm(
-                &mut self.data.gsg_factor,
-                self.load_share[i],
-                &s.gi,
-                &s.gi,
-                1.0,
-            );
-        }
-        if !linalg::cholesky_in_place(&mut self.data.gsg_factor) {
-            return Err(self.gsg_failure());
-        }
-        self.data.gsg_inv_gt.tr_copy_from(&md.grasp_jacobian);
-        linalg::cholesky_solve_columns(&self.data.gsg_factor, &mut self.data.gsg_inv_gt); // (Gᵀ S G)⁻¹ Gᵀ
-        let p = &mut self.data.dist.pseudo_inverse;
-        p.tr_copy_from(&self.data.gsg_inv_gt);
-        for (i, a) in self.asm.arms.iter().enumerate() {
-            for r in a.task_offset..a.task_offset + a.task_dim {
-                for c in 0..p.ncols() {
-                    p[(r, c)] *= self.load_share[i];
-                }
             }
         }
         Ok(())
@@ -1134,10 +1039,49 @@ mod tests {
         DMatrix::from_column_slice(v.len(), 1, v.as_slice())
     }
 
-    /// The fixed-size coupled model (d = 3 with t = 2, d = 6 with t = 6) equals the runtime-sized one.
+    /// Eq. 16–17 from the stacked matrices, the test's own dense formulas (allocating):
+    /// (Ω, Ψ, Ψ v0, Γ, Ω⁻¹, Υ, (Gᵀ)⁺) from the last update's G_grasp, Ġ_grasp v0, arm models and
+    /// object terms.
+    #[allow(clippy::type_complexity)]
+    fn dense_coupled(
+        sys: &CooperativeSystem,
+        w: &[f64],
+    ) -> ([DMatrix<f64>; 3], [DVector<f64>; 3], DMatrix<f64>) {
+        let md = sys.model();
+        let nb = sys.total_task_dim();
+        let (mut m, mut c) = (DMatrix::zeros(nb, nb), DMatrix::zeros(nb, nb));
+        let (mut bias, mut grav, mut s) = (
+            DVector::zeros(nb),
+            DVector::zeros(nb),
+            DMatrix::zeros(nb, nb),
+        );
+        for (i, a) in sys.assembly().arms.iter().enumerate() {
+            let (r, t) = (a.task_offset, a.task_dim);
+            let am = sys.arm_model(i);
+            m.view_mut((r, r), (t, t)).copy_from(&am.mass);
+            c.view_mut((r, r), (t, t)).copy_from(&am.coriolis);
+            bias.rows_mut(r, t).copy_from(&am.bias);
+            grav.rows_mut(r, t).copy_from(&am.gravity);
+            for k in r..r + t {
+                s[(k, k)] = w[i];
+            }
+        }
+        let (g, gd, ob) = (&md.grasp_jacobian, &md.grasp_jacobian_dot, &md.object);
+        let omega = &ob.m0 + g.transpose() * &m * g;
+        let psi = &ob.c0 + g.transpose() * (&m * gd + &c * g);
+        let psi_v0 = &ob.c0_v0 + g.transpose() * (&m * &md.gdot_v0 + &bias);
+        let gamma = &ob.g0 + g.transpose() * &grav;
+        let omega_inv = omega.clone().try_inverse().unwrap();
+        let upsilon = -(&omega_inv * (&psi_v0 + &gamma));
+        let pinv = &s * g * (g.transpose() * &s * g).try_inverse().unwrap();
+        ([omega, psi, omega_inv], [psi_v0, gamma, upsilon], pinv)
+    }
+
+    /// The fixed-size coupled model (d = 3 with t = 2, d = 6 with rigid t = 6 grasps) equals the
+    /// dense formulas of eqs. 16–17.
     #[test]
-    fn fixed_size_coupled_model_matches_the_runtime_sized_one() {
-        for (mut sys, x0, guess) in [paper_pair(), panda_pair()] {
+    fn coupled_model_matches_the_dense_formulas() {
+        for ((mut sys, x0, guess), w) in [(paper_pair(), [1.0, 2.5]), (panda_pair(), [0.7, 1.3])] {
             let q = sys.place_arms(&x0, &guess).unwrap();
             let n = sys.total_dof();
             let qd: Vec<f64> = (0..n).map(|i| 0.3 - 0.11 * i as f64).collect();
@@ -1146,31 +1090,32 @@ mod tests {
             for psi_matrix in [true, false] {
                 sys.options.psi_matrix = psi_matrix;
                 sys.update(&q, &qd, &x0, &v0).unwrap();
-                let fast = sys.model().clone();
-                let fast_p = sys.distribution().pseudo_inverse.clone();
-                sys.coupled_dyn(psi_matrix).unwrap();
-                let slow = sys.model();
-                let slow_p = &sys.distribution().pseudo_inverse;
-                let pairs = [
-                    ("omega", &fast.omega, &slow.omega),
-                    ("omega_inv", &fast.omega_inv, &slow.omega_inv),
-                    ("psi", &fast.psi, &slow.psi),
-                    ("pseudo_inverse", &fast_p, slow_p),
+                let ([omega, psi, omega_inv], [psi_v0, gamma, upsilon], pinv) =
+                    dense_coupled(&sys, &w);
+                let md = sys.model();
+                let mut pairs = vec![
+                    ("omega", &md.omega, &omega),
+                    ("omega_inv", &md.omega_inv, &omega_inv),
+                    ("pseudo_inverse", &sys.distribution().pseudo_inverse, &pinv),
                 ];
+                if psi_matrix {
+                    pairs.push(("psi", &md.psi, &psi));
+                }
                 for (what, a, b) in pairs {
                     let e = max_rel(a, b);
                     assert!(e < 1e-12, "d = {d}: {what} differs by {e:e}");
                 }
                 let vectors = [
-                    ("psi_v0", &fast.psi_v0, &slow.psi_v0),
-                    ("gamma", &fast.gamma, &slow.gamma),
-                    ("upsilon", &fast.upsilon, &slow.upsilon),
+                    ("psi_v0", &md.psi_v0, &psi_v0),
+                    ("gamma", &md.gamma, &gamma),
+                    ("upsilon", &md.upsilon, &upsilon),
                 ];
                 for (what, a, b) in vectors {
                     let e = max_rel(&as_matrix(a), &as_matrix(b));
                     assert!(e < 1e-12, "d = {d}: {what} differs by {e:e}");
                 }
-                assert_eq!(fast.psi.amax() == 0.0, !psi_matrix);
+                assert_eq!(md.psi.amax() == 0.0, !psi_matrix);
+                assert!(psi.amax() > 0.0);
             }
         }
     }
