@@ -1210,16 +1210,7 @@ impl ConstrainedPlant {
     /// Errors: [`SystemError::CountMismatch`] for an arm index out of range,
     /// [`SystemError::Input`] for a non-finite offset.
     pub fn shift_grasp(&mut self, arm: usize, offset: &Vector3<f64>) -> Result<(), SystemError> {
-        let arms = self.asm.arms.len();
-        let slot = self
-            .asm
-            .arms
-            .get_mut(arm)
-            .ok_or(SystemError::CountMismatch {
-                what: "arm index (the number of arms)",
-                got: arm,
-                expected: arms,
-            })?;
+        let slot = grasp_slot(&mut self.asm, arm)?;
         check_vector("grasp offset", offset.as_slice(), 3)?;
         slot.grasp_frame.translation.vector += offset;
         Ok(())
@@ -1232,16 +1223,7 @@ impl ConstrainedPlant {
         arm: usize,
         frame: &Isometry3<f64>,
     ) -> Result<(), SystemError> {
-        let arms = self.asm.arms.len();
-        let slot = self
-            .asm
-            .arms
-            .get_mut(arm)
-            .ok_or(SystemError::CountMismatch {
-                what: "arm index (the number of arms)",
-                got: arm,
-                expected: arms,
-            })?;
+        let slot = grasp_slot(&mut self.asm, arm)?;
         check_vector(
             "grasp frame translation",
             frame.translation.vector.as_slice(),
@@ -1271,6 +1253,17 @@ impl ConstrainedPlant {
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
     }
+}
+
+/// Arm `arm`'s slot (its grasp frame moves), or [`SystemError::CountMismatch`] for an index out of
+/// range.
+fn grasp_slot(asm: &mut Assembly, arm: usize) -> Result<&mut crate::ArmSlot, SystemError> {
+    let arms = asm.arms.len();
+    asm.arms.get_mut(arm).ok_or(SystemError::CountMismatch {
+        what: "arm index (the number of arms)",
+        got: arm,
+        expected: arms,
+    })
 }
 
 /// The Baumgarte gains must be finite and ≥ 0.

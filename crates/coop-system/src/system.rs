@@ -911,11 +911,7 @@ impl CooperativeSystem {
         q_arm: &mut [f64],
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
-        let ws = self.data.ws.get_mut(i).ok_or(SystemError::CountMismatch {
-            what: "arm index (arms in the system)",
-            got: i,
-            expected: self.asm.arms.len(),
-        })?;
+        let ws = arm_workspace(&mut self.data.ws, i)?;
         self.asm.arm_inverse_kinematics(i, ws, x0, q_arm, opts)
     }
 
@@ -929,11 +925,7 @@ impl CooperativeSystem {
         q_arm: &mut [f64],
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
-        let ws = self.data.ws.get_mut(i).ok_or(SystemError::CountMismatch {
-            what: "arm index (arms in the system)",
-            got: i,
-            expected: self.asm.arms.len(),
-        })?;
+        let ws = arm_workspace(&mut self.data.ws, i)?;
         self.asm
             .arm_inverse_kinematics_in_limits(i, ws, x0, q_arm, opts)
     }
@@ -941,11 +933,7 @@ impl CooperativeSystem {
     /// Exact smallest singular value of arm `i`'s task Jacobian at its joints `q_arm`
     /// ([`Assembly::task_sigma_min`]), the quantity the singularity bound is compared with.
     pub fn task_sigma_min(&mut self, i: usize, q_arm: &[f64]) -> Result<f64, SystemError> {
-        let ws = self.data.ws.get_mut(i).ok_or(SystemError::CountMismatch {
-            what: "arm index (arms in the system)",
-            got: i,
-            expected: self.asm.arms.len(),
-        })?;
+        let ws = arm_workspace(&mut self.data.ws, i)?;
         self.asm.task_sigma_min(i, ws, q_arm)
     }
 
@@ -958,6 +946,16 @@ impl CooperativeSystem {
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
     }
+}
+
+/// Arm `i`'s workspace, or [`SystemError::CountMismatch`] for an index out of range.
+fn arm_workspace(ws: &mut [Workspace], i: usize) -> Result<&mut Workspace, SystemError> {
+    let m = ws.len();
+    ws.get_mut(i).ok_or(SystemError::CountMismatch {
+        what: "arm index (arms in the system)",
+        got: i,
+        expected: m,
+    })
 }
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), SystemError> {
