@@ -130,7 +130,7 @@ pub fn run_redundant(
                 beyond = Some(tr.t[k]);
             }
             if q[o..o + n].iter().all(|v| v.is_finite()) {
-                jacobian(&chains[i], &mut ws[i], &q[o..o + n])?;
+                jacobian(chains[i], &mut ws[i], &q[o..o + n])?;
                 let j = &ws[i].jacobian;
                 if let Some(v) = null_part(j, &dq) {
                     max_sm[i] = max_sm[i].max(v);

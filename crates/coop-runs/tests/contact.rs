@@ -120,7 +120,7 @@ const JOINT_DAMPING: f64 = 0.5;
 impl Holder {
     fn new(plant: &ConstrainedPlant, q: &[f64], lambda: Vec<Vector3<f64>>) -> Holder {
         let asm = plant.assembly();
-        let chains: Vec<Chain> = asm.arms.iter().map(|a| a.chain.clone()).collect();
+        let chains: Vec<Chain> = asm.arms.iter().map(|a| Chain::clone(&a.chain)).collect();
         let mut ws: Vec<Workspace> = chains.iter().map(Workspace::new).collect();
         let mut p0 = Vec::new();
         for (i, a) in asm.arms.iter().enumerate() {
