@@ -10,6 +10,8 @@
 //! ω_n = [`HOLD_NATURAL_FREQUENCY`] rad/s: K_p = ω_n², K_d = 2 ω_n. Allocation-free per step:
 //! its workspaces and buffers are made with the simulation.
 
+use std::sync::Arc;
+
 use coop_dynamics::{rnea, Chain, Workspace};
 
 /// Natural frequency ω_n (rad/s) of the joint hold after a drop: K_p = ω_n² (1/s²),
@@ -18,7 +20,7 @@ pub const HOLD_NATURAL_FREQUENCY: f64 = 10.0;
 
 /// The joint hold of every arm after a drop.
 pub(crate) struct JointHold {
-    chains: Vec<Chain>,
+    chains: Vec<Arc<Chain>>,
     ws: Vec<Workspace>,
     /// Joint offset of each arm in the flat q.
     offsets: Vec<usize>,
@@ -33,16 +35,16 @@ pub(crate) struct JointHold {
 impl JointHold {
     /// The hold for the nominal arm models `chains` (their gravity as the controller's model has
     /// it), inactive.
-    pub(crate) fn new(chains: &[Chain]) -> JointHold {
+    pub(crate) fn new(chains: &[Arc<Chain>]) -> JointHold {
         let mut offsets = Vec::with_capacity(chains.len());
         let mut n = 0;
         for c in chains {
             offsets.push(n);
             n += c.dof();
         }
-        let largest = chains.iter().map(Chain::dof).max().unwrap_or(0);
+        let largest = chains.iter().map(|c| c.dof()).max().unwrap_or(0);
         JointHold {
-            ws: chains.iter().map(Workspace::new).collect(),
+            ws: chains.iter().map(|c| Workspace::new(c)).collect(),
             chains: chains.to_vec(),
             offsets,
             target: vec![0.0; n],
