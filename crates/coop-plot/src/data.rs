@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use coop_log::{topics, LogFile};
+use coop_log::{topics, LogFile, ObjectSpace};
 use serde_json::Value;
 
 use crate::PlotError;
@@ -39,8 +39,8 @@ pub struct RunData {
     pub label: String,
     /// The MCAP file.
     pub path: PathBuf,
-    /// Spatial object (d = 6) rather than planar (d = 3).
-    pub spatial: bool,
+    /// Planar (d = 3) or spatial (d = 6) object, from the pose channel's fields.
+    pub space: ObjectSpace,
     /// Controller name from the summary (empty if the log has none).
     pub controller: String,
     /// Object pose fields (planar `x, y, theta`; spatial `x, y, z, qx, qy, qz, qw`).
@@ -278,11 +278,10 @@ impl RunData {
         let pose_channel = log
             .channel(topics::OBJECT_POSE)
             .ok_or_else(|| missing(topics::OBJECT_POSE))?;
-        let spatial = pose_channel.schema.contains("\"qw\"");
-        let space = if spatial {
-            coop_log::ObjectSpace::Spatial
+        let space = if pose_channel.schema.contains("\"qw\"") {
+            ObjectSpace::Spatial
         } else {
-            coop_log::ObjectSpace::Planar
+            ObjectSpace::Planar
         };
         let pose_names = strings(space.pose_names());
         let axes = strings(space.axis_names());
@@ -346,7 +345,7 @@ impl RunData {
         Ok(RunData {
             label,
             path: path.to_path_buf(),
-            spatial,
+            space,
             controller,
             pose,
             reference,

@@ -15,6 +15,7 @@ mod results;
 
 use std::path::{Path, PathBuf};
 
+use coop_log::ObjectSpace;
 pub use data::{RunData, Series, CONTROLLER_SIGNALS_TOPIC};
 use draw::render;
 use figure::{
@@ -494,8 +495,8 @@ pub fn plot_runs_reporting<P: AsRef<Path>>(
         })
         .collect::<Result<Vec<_>, _>>()?;
     if let (Some(p), Some(s)) = (
-        runs.iter().find(|r| !r.spatial),
-        runs.iter().find(|r| r.spatial),
+        runs.iter().find(|r| r.space == ObjectSpace::Planar),
+        runs.iter().find(|r| r.space == ObjectSpace::Spatial),
     ) {
         return Err(PlotError::MixedObjectSpaces {
             planar: p.path.clone(),

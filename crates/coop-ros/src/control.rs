@@ -6,6 +6,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use coop_dynamics::Workspace;
+use coop_log::ObjectSpace;
 use coop_sim::CooperativeController;
 
 use crate::cdr;
@@ -202,9 +203,9 @@ impl<'s> Control<'s> {
         let r = match self.with_object {
             false => self.ctl.step(t, &self.q, &self.qd),
             true => {
-                let (pose, twist) = object_state(self.setup.planar, &self.pose, &self.twist);
-                let np = if self.setup.planar { 3 } else { 7 };
-                let nv = if self.setup.planar { 3 } else { 6 };
+                let (pose, twist) = object_state(self.setup.space, &self.pose, &self.twist);
+                let np = self.setup.space.pose_names().len();
+                let nv = self.setup.space.dim();
                 self.ctl
                     .step_with_object(t, &self.q, &self.qd, &pose[..np], &twist[..nv])
             }
@@ -244,12 +245,12 @@ impl<'s> Control<'s> {
         let mut pose = [0.0; 7];
         let mut vel = [0.0; 6];
         if self.with_object {
-            let (p, _) = object_state(self.setup.planar, &self.pose, &self.twist);
+            let (p, _) = object_state(self.setup.space, &self.pose, &self.twist);
             pose = p;
         } else {
             self.ctl.write_object_estimate(&mut pose, &mut vel);
         }
-        let (p, q) = world_object(self.setup.planar, &pose);
+        let (p, q) = world_object(self.setup.space, &pose);
         cdr::tf_message(&mut out.tf, t, "world", "object", &p, &q);
         out.pose = pose;
         out.tau.copy_from_slice(&self.tau);
@@ -491,8 +492,8 @@ fn wait_published(shared: &Shared) -> f64 {
 
 /// The controller's object state from a PoseStamped ([x, y, z, qx, qy, qz, qw]) and a
 /// TwistStamped ([linear; angular]): planar [x, y, θ] and [ẋ, ẏ, θ̇] (θ the yaw), spatial as is.
-fn object_state(planar: bool, pose: &[f64; 7], twist: &[f64; 6]) -> ([f64; 7], [f64; 6]) {
-    if !planar {
+fn object_state(space: ObjectSpace, pose: &[f64; 7], twist: &[f64; 6]) -> ([f64; 7], [f64; 6]) {
+    if space == ObjectSpace::Spatial {
         return (*pose, *twist);
     }
     let [_, _, _, x, y, z, w] = *pose;
@@ -504,8 +505,8 @@ fn object_state(planar: bool, pose: &[f64; 7], twist: &[f64; 6]) -> ([f64; 7], [
 }
 
 /// world_T_object as translation and quaternion [x, y, z, w] from the controller's flat pose.
-fn world_object(planar: bool, pose: &[f64; 7]) -> ([f64; 3], [f64; 4]) {
-    if planar {
+fn world_object(space: ObjectSpace, pose: &[f64; 7]) -> ([f64; 3], [f64; 4]) {
+    if space == ObjectSpace::Planar {
         let h = pose[2] / 2.0;
         ([pose[0], pose[1], 0.0], [0.0, 0.0, h.sin(), h.cos()])
     } else {

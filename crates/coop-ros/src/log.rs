@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use coop_log::{ArmSpec, ChannelId, LogLevel, ObjectSpace, RunLayout, RunLog};
+use coop_log::{ArmSpec, ChannelId, LogLevel, RunLayout, RunLog};
 use serde_json::json;
 
 use crate::node::Setup;
@@ -54,11 +54,7 @@ pub(crate) fn stamp(t: f64) -> serde_json::Value {
 impl NodeLog {
     /// Creates `path` for the setup, logging every `every`-th period.
     pub fn create(path: &Path, setup: &Setup, diagnostics_topic: &str) -> Result<NodeLog, String> {
-        let space = if setup.planar {
-            ObjectSpace::Planar
-        } else {
-            ObjectSpace::Spatial
-        };
+        let space = setup.space;
         let arms = setup
             .arms
             .iter()
@@ -152,7 +148,7 @@ impl NodeLog {
                 .log(self.commands[i], tn, &cmd)
                 .map_err(err)?;
         }
-        let n = if setup.planar { 3 } else { 7 };
+        let n = setup.space.pose_names().len();
         self.run.object_pose(tn, &pose[..n]).map_err(err)
     }
 

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Condvar, Mutex};
 
+use coop_log::ObjectSpace;
 use coop_scenario::Scenario;
 use coop_sim::CooperativeController;
 
@@ -236,7 +237,7 @@ pub(crate) struct Setup {
     pub scenario: Scenario,
     pub arms: Vec<ArmIo>,
     pub dof: usize,
-    pub planar: bool,
+    pub space: ObjectSpace,
     pub period: f64,
     pub limits: Vec<f64>,
     pub chains: Vec<coop_dynamics::Chain>,
@@ -310,7 +311,11 @@ pub(crate) fn setup(
         scenario: scenario.clone(),
         arms,
         dof: offset,
-        planar: ctl.object_dim() == 3,
+        space: if ctl.object_dim() == 3 {
+            ObjectSpace::Planar
+        } else {
+            ObjectSpace::Spatial
+        },
         period: scenario.simulation.control_period,
         limits,
         object_size: {

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use coop_dynamics::{crba, gravity, jacobian, Chain, Workspace};
 use coop_sim::disturbance::{Disturbance, DisturbanceSpec};
 use coop_sim::integrator::Rk4;
-use coop_sim::plant::ConstrainedSim;
+use coop_sim::plant::ConstrainedPlantOde;
 use coop_sim::pose::SimPose;
 use coop_system::{
     ConstrainedPlant, ContactGrasp, ContactMode, GraspSpec, Object, ObjectKind, ObjectPose,
@@ -201,7 +201,7 @@ fn squeeze<P: SimPose<D>, const D: usize>(s: &Setup, f: f64, seconds: f64, h: f6
     let nq = q.len();
     let pose = P::from_system(&s.x0).unwrap();
     let dist = Disturbance::new(&DisturbanceSpec::default(), D).unwrap();
-    let mut sim = ConstrainedSim::<P, D>::new(plant, dist, true);
+    let mut sim = ConstrainedPlantOde::<P, D>::new(plant, dist, true);
     let mut x = vec![0.0; sim.state_len()];
     sim.init_state(&q, &vec![0.0; nq], &pose, &[0.0; D], &mut x);
     let mut rk = Rk4::new(x.len());
@@ -351,7 +351,7 @@ fn ledger(f: impl Fn(f64) -> f64, seconds: f64, h: f64) -> Ledger {
         ..Default::default()
     };
     let dist = Disturbance::new(&spec, 3).unwrap();
-    let mut sim = ConstrainedSim::<Vector3<f64>, 3>::new(plant, dist, true);
+    let mut sim = ConstrainedPlantOde::<Vector3<f64>, 3>::new(plant, dist, true);
     let mut x = vec![0.0; sim.state_len()];
     sim.init_state(
         &q,
@@ -449,7 +449,7 @@ fn a_dropped_object_falls_freely_with_its_energy_kept() {
     let mut holder = Holder::new(&plant, &q, normals.iter().map(|n| -0.5 * n).collect());
     let nq = q.len();
     let dist = Disturbance::new(&DisturbanceSpec::default(), 3).unwrap();
-    let mut sim = ConstrainedSim::<Vector3<f64>, 3>::new(plant, dist, true);
+    let mut sim = ConstrainedPlantOde::<Vector3<f64>, 3>::new(plant, dist, true);
     let mut x = vec![0.0; sim.state_len()];
     let pose = <Vector3<f64> as SimPose<3>>::from_system(&s.x0).unwrap();
     sim.init_state(&q, &vec![0.0; nq], &pose, &[0.0; 3], &mut x);
@@ -502,7 +502,7 @@ fn sliding_to_rest_converges_at_first_order() {
         let mut holder = Holder::new(&plant, &q, vec![Vector3::zeros(); 2]);
         let nq = q.len();
         let dist = Disturbance::new(&DisturbanceSpec::default(), 3).unwrap();
-        let mut sim = ConstrainedSim::<Vector3<f64>, 3>::new(plant, dist, true);
+        let mut sim = ConstrainedPlantOde::<Vector3<f64>, 3>::new(plant, dist, true);
         let mut x = vec![0.0; sim.state_len()];
         let pose = <Vector3<f64> as SimPose<3>>::from_system(&s.x0).unwrap();
         sim.init_state(&q, &vec![0.0; nq], &pose, &[0.0; 3], &mut x);

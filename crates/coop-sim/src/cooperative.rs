@@ -423,7 +423,9 @@ trait ControlEngine: Send {
     fn reset(&mut self);
 }
 
-struct Engine<P: SimPose<D>, const D: usize> {
+/// The [`ControlEngine`] of one object dimension: the controller core (nominal model, reference,
+/// built-in controller) with the estimator of the object state from the measured joints.
+struct EstimatedControl<P: SimPose<D>, const D: usize> {
     core: ControlCore<P, D>,
     est: Estimator<P, D>,
     start: P,
@@ -445,7 +447,7 @@ fn check_len(what: &str, v: &[f64], n: usize) -> Result<(), SimError> {
     Ok(())
 }
 
-impl<P: SimPose<D>, const D: usize> Engine<P, D> {
+impl<P: SimPose<D>, const D: usize> EstimatedControl<P, D> {
     fn check_joints(&self, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
         let n = self.core.nominal.total_dof();
         check_len("q", q, n)?;
@@ -453,7 +455,7 @@ impl<P: SimPose<D>, const D: usize> Engine<P, D> {
     }
 }
 
-impl<P: SimPose<D>, const D: usize> ControlEngine for Engine<P, D>
+impl<P: SimPose<D>, const D: usize> ControlEngine for EstimatedControl<P, D>
 where
     P: Send,
 {
@@ -587,10 +589,10 @@ impl CooperativeController {
 fn engine<P: SimPose<D> + Send, const D: usize>(
     s: &ScenarioSpec,
     built: &Built,
-) -> Result<Engine<P, D>, SimError> {
+) -> Result<EstimatedControl<P, D>, SimError> {
     let (core, start) = ControlCore::<P, D>::new(s, built)?;
     let est = Estimator::new(&core.nominal, start.pose);
-    Ok(Engine {
+    Ok(EstimatedControl {
         core,
         est,
         start: start.pose,

@@ -1,14 +1,19 @@
 //! The two plants, as ODEs over flat state vectors (see docs/simulation.md):
 //!
-//! * [`ConstrainedSim`]: coop-system's constrained multibody plant (arms + object, grasps as
+//! * [`ConstrainedPlantOde`]: coop-system's constrained multibody plant (arms + object, grasps as
 //!   Baumgarte-stabilised constraints). State `[q (Σn), q̇ (Σn), pose (3 | 7), v0 (d)]`.
-//! * [`ReducedSim`]: the coupled object-space model `Ω v̇0 + Ψ v0 + Γ = u_applied − F_d` (docs/paper.md
+//! * [`ReducedPlantOde`]: the coupled object-space model `Ω v̇0 + Ψ v0 + Γ = u_applied − F_d` (docs/paper.md
 //!   eq. 16) integrated directly. State `[pose, v0]`; the joints follow from inverse kinematics at every
 //!   evaluation (Newton, warm-started), and `u_applied = Σ G_iᵀ J̄_iᵀ τ_i` from the held joint torques,
 //!   so both plants see the same inputs.
 //!
 //! Both hold the joint torques τ constant over a control period (zero-order hold) and evaluate
 //! F_d(t) continuously. Neither allocates per evaluation.
+//!
+//! Names: coop-system's [`ConstrainedPlant`] is the multibody model; a `…PlantOde` here is a plant as
+//! the integrator steps it (with the disturbance, the held torques and what a run records);
+//! [`crate::scenario::PlantKind`] is the scenario's choice between the two, [`PlantState`] what of a
+//! plant a saved simulation state keeps, [`PlantSample`] what it reports per control period.
 
 use std::marker::PhantomData;
 
@@ -52,7 +57,7 @@ impl PlantSample {
 /// What of a plant changes in a run beyond its ODE state (a part of a simulation's state).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum PlantState {
-    /// [`ConstrainedSim`]: the joint-stop impacts so far, the time of the last accepted step's
+    /// [`ConstrainedPlantOde`]: the joint-stop impacts so far, the time of the last accepted step's
     /// end, the joints that reached a stop, every arm's grasp frame (grasp slips and slipping
     /// contacts move them), and the contact grasps' memories and statistics.
     Constrained {
@@ -69,12 +74,12 @@ pub enum PlantState {
         contacts: Vec<Option<ContactMemory>>,
         /// What the contact grasps did so far ([`ContactStats`]); none without contact grasps.
         contact_stats: Option<ContactStatsState>,
-        /// Time at a position stop so far, s ([`ConstrainedSim::stop_time`]; 0 in a state saved
+        /// Time at a position stop so far, s ([`ConstrainedPlantOde::stop_time`]; 0 in a state saved
         /// before it was kept).
         #[serde(default)]
         stop_time: f64,
     },
-    /// [`ReducedSim`]: the joint angles of the last accepted solution (the IK's warm start).
+    /// [`ReducedPlantOde`]: the joint angles of the last accepted solution (the IK's warm start).
     Reduced {
         /// Flat joint angles, rad.
         q: Vec<f64>,
@@ -159,7 +164,7 @@ fn state_mismatch(what: &str, got: usize, expected: usize) -> SimError {
 }
 
 /// The constrained multibody plant as an ODE.
-pub struct ConstrainedSim<P, const D: usize> {
+pub struct ConstrainedPlantOde<P, const D: usize> {
     plant: ConstrainedPlant,
     n: usize,
     /// Held joint torques (flat).
@@ -171,7 +176,7 @@ pub struct ConstrainedSim<P, const D: usize> {
     pub sample: PlantSample,
     projection: bool,
     /// Largest grasp constraint violation found after a step, before the projection, since the
-    /// last [`ConstrainedSim::take_drift`].
+    /// last [`ConstrainedPlantOde::take_drift`].
     drift: f64,
     /// Inelastic impacts at the joint stops.
     impacts: u64,
@@ -183,7 +188,7 @@ pub struct ConstrainedSim<P, const D: usize> {
     reached: Vec<bool>,
     /// Time during which at least one joint was at a stop ([`Self::stop_time`]).
     stop_time: f64,
-    /// Joints that reached a stop for the first time since the last [`ConstrainedSim::take_reached`]
+    /// Joints that reached a stop for the first time since the last [`ConstrainedPlantOde::take_reached`]
     /// (flat index, +1 upper, −1 lower, time).
     pending: Vec<(usize, i8, f64)>,
     /// What the contact grasps did (none without contacts).
@@ -204,7 +209,7 @@ pub struct ContactStats {
     pub contact_lost: Option<f64>,
     /// Each contact's mode after the last step (arm order of `arms`).
     pub modes: Vec<ContactMode>,
-    /// Mode changes since the last [`ConstrainedSim::take_contact_changes`]: (arm, from, to,
+    /// Mode changes since the last [`ConstrainedPlantOde::take_contact_changes`]: (arm, from, to,
     /// time); at most [`CONTACT_CHANGES`] per period (further ones are counted in `dropped`).
     pub changes: Vec<(usize, ContactMode, ContactMode, f64)>,
     /// Mode changes not kept in `changes` (the buffer was full).
@@ -215,7 +220,7 @@ pub struct ContactStats {
 /// The mode changes [`ContactStats::changes`] keeps per period.
 pub const CONTACT_CHANGES: usize = 64;
 
-impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
+impl<P: SimPose<D>, const D: usize> ConstrainedPlantOde<P, D> {
     /// Wraps a plant built with the TRUE parameters. With `projection`, every accepted step ends
     /// with [`ConstrainedPlant::project`] (the joints back onto the grasp constraints), on top of
     /// the plant's Baumgarte stabilisation.
@@ -241,7 +246,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
             dropped: 0,
             last_t: 0.0,
         });
-        ConstrainedSim {
+        ConstrainedPlantOde {
             contacts,
             limits,
             reached: vec![false; n],
@@ -385,7 +390,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     }
 }
 
-impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
+impl<P: SimPose<D>, const D: usize> ConstrainedPlantOde<P, D> {
     /// A state's contact part fits this plant: a memory exactly for the arms whose grasps are
     /// contacts, statistics exactly with contacts.
     fn check_contacts(
@@ -430,7 +435,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     }
 }
 
-impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
+impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedPlantOde<P, D> {
     fn dim(&self) -> usize {
         self.state_len()
     }
@@ -490,7 +495,7 @@ impl<P: SimPose<D>, const D: usize> OdeSystem for ConstrainedSim<P, D> {
     }
 }
 
-impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
+impl<P: SimPose<D>, const D: usize> ConstrainedPlantOde<P, D> {
     /// A grasp slipping (`[[faults.grasp_slip]]`): arm `arm`'s grasp frame moves by `offset` on
     /// the object (object frame, m), and the state `x` is projected onto the moved grasp — the
     /// object's pose and velocity stay as they are, arm `arm`'s joints jump onto the new grasp
@@ -691,8 +696,12 @@ impl<P: SimPose<D>, const D: usize> ConstrainedSim<P, D> {
     }
 }
 
+/// The former name of [`ConstrainedPlantOde`].
+#[deprecated(note = "renamed to ConstrainedPlantOde")]
+pub type ConstrainedSim<P, const D: usize> = ConstrainedPlantOde<P, D>;
+
 /// The reduced (object-space) plant as an ODE.
-pub struct ReducedSim<P, const D: usize> {
+pub struct ReducedPlantOde<P, const D: usize> {
     sys: CooperativeSystem,
     arms: Vec<GraspNewton>,
     q_acc: Vec<f64>,
@@ -718,14 +727,18 @@ pub struct ReducedSim<P, const D: usize> {
     _p: PhantomData<P>,
 }
 
-impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
+/// The former name of [`ReducedPlantOde`].
+#[deprecated(note = "renamed to ReducedPlantOde")]
+pub type ReducedSim<P, const D: usize> = ReducedPlantOde<P, D>;
+
+impl<P: SimPose<D>, const D: usize> ReducedPlantOde<P, D> {
     /// Wraps a cooperative system built with the TRUE parameters; `q0` places the arms on the
     /// grasps at the initial pose (the warm start of the first IK).
     pub fn new(sys: CooperativeSystem, dist: Disturbance, q0: &[f64]) -> Self {
         let asm = sys.assembly();
         let (nq, nb) = (asm.total_dof, asm.total_task);
         let arms = asm.arms.iter().map(GraspNewton::new).collect();
-        ReducedSim {
+        ReducedPlantOde {
             arms,
             q_acc: q0.to_vec(),
             q: q0.to_vec(),
@@ -852,7 +865,7 @@ impl<P: SimPose<D>, const D: usize> ReducedSim<P, D> {
     }
 }
 
-impl<P: SimPose<D>, const D: usize> OdeSystem for ReducedSim<P, D> {
+impl<P: SimPose<D>, const D: usize> OdeSystem for ReducedPlantOde<P, D> {
     fn dim(&self) -> usize {
         self.state_len()
     }

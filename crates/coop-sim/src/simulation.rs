@@ -24,7 +24,7 @@ use crate::faults::{Faults, MeasurementDelay};
 use crate::integrator::{DormandPrince, IntegratorKind, OdeSystem, Rk4};
 use crate::joint::{JointController, Measurement};
 use crate::metrics::{Accumulator, Event, EventKind, Summary};
-use crate::plant::{ConstrainedSim, ReducedSim};
+use crate::plant::{ConstrainedPlantOde, ReducedPlantOde};
 use crate::pose::{svec, SimPose};
 use crate::scenario::{PlantKind, ScenarioSpec};
 use crate::setup::{build, sys_err, Built};
@@ -261,8 +261,8 @@ pub struct SinkId(usize);
 
 type Sinks = Vec<Option<Box<dyn Sink>>>;
 
-/// The stepping engine of one object dimension.
-trait Engine: Send {
+/// The stepping engine of one object dimension (implemented by [`SimCore`] for d = 3 and d = 6).
+trait StepEngine: Send {
     fn step(&mut self, sinks: &mut Sinks, src: Source<'_>) -> Result<(), SimError>;
     fn stop(&mut self, reason: &str);
     fn state(&self) -> EngineState<'_>;
@@ -321,7 +321,7 @@ struct BuiltInfo {
 /// # Ok::<(), coop_sim::SimError>(())
 /// ```
 pub struct Simulation {
-    engine: Box<dyn Engine>,
+    engine: Box<dyn StepEngine>,
     sinks: Sinks,
     scenario: ScenarioSpec,
     info: BuiltInfo,
@@ -358,7 +358,7 @@ impl Simulation {
         let info = BuiltInfo {
             object_model: built.nominal_object.model,
         };
-        let engine: Box<dyn Engine> = match built.nominal_object.kind {
+        let engine: Box<dyn StepEngine> = match built.nominal_object.kind {
             ObjectKind::Planar => Box::new(SimCore::<Vector3<f64>, 3>::new(scenario, built, user)?),
             ObjectKind::Spatial => {
                 Box::new(SimCore::<Isometry3<f64>, 6>::new(scenario, built, user)?)
@@ -626,9 +626,9 @@ impl Integ {
 }
 
 #[allow(clippy::large_enum_variant)] // one per run, never moved in the loop
-enum PlantSim<P, const D: usize> {
-    Constrained(ConstrainedSim<P, D>),
-    Reduced(ReducedSim<P, D>),
+enum PlantOde<P, const D: usize> {
+    Constrained(ConstrainedPlantOde<P, D>),
+    Reduced(ReducedPlantOde<P, D>),
 }
 
 /// Buffers of one step, preallocated.
@@ -669,7 +669,7 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     faults: Faults,
     delay: MeasurementDelay,
     disturbance: Disturbance,
-    plant: PlantSim<P, D>,
+    plant: PlantOde<P, D>,
     integ: Integ,
     x: Vec<f64>,
     q: Vec<f64>,
@@ -819,13 +819,13 @@ where
     /// Reads q, q̇, the object pose and velocity at time `t` out of the plant state.
     fn read_state(&mut self, t: f64) -> Result<(), SimError> {
         let (pf, v) = match &mut self.plant {
-            PlantSim::Constrained(c) => {
+            PlantOde::Constrained(c) => {
                 let (qq, qqd, pf, v) = c.split(&self.x);
                 self.q.copy_from_slice(qq);
                 self.qd.copy_from_slice(qqd);
                 (pf, v)
             }
-            PlantSim::Reduced(r) => {
+            PlantOde::Reduced(r) => {
                 let (qq, qqd) = r.sync(t, &self.x)?;
                 self.q.copy_from_slice(qq);
                 self.qd.copy_from_slice(qqd);
@@ -961,7 +961,7 @@ where
     /// Grasp slips due at `t`: the plant's grasp frame moves and the state is projected onto it
     /// (an event per slip). Returns whether one did.
     fn apply_slips(&mut self, t: f64) -> Result<bool, SimError> {
-        let PlantSim::Constrained(c) = &mut self.plant else {
+        let PlantOde::Constrained(c) = &mut self.plant else {
             return Ok(false);
         };
         let mut slipped = false;
@@ -1020,7 +1020,7 @@ where
     /// A `joint_limit` event for each joint that reached its URDF limit (a stop of the
     /// constrained plant, `simulation.joint_limits`) for the first time in the period.
     fn joint_stop_events(&mut self) {
-        let PlantSim::Constrained(c) = &mut self.plant else {
+        let PlantOde::Constrained(c) = &mut self.plant else {
             return;
         };
         if !c.has_reached() {
@@ -1061,7 +1061,7 @@ where
     /// stops are listed for their first [`CONTACT_SLIP_EVENTS`] occurrences per arm (a contact at
     /// the cone's edge can change every step); `slip_time` and `max_slip_distance` count them all.
     fn contact_events(&mut self) {
-        let PlantSim::Constrained(c) = &mut self.plant else {
+        let PlantOde::Constrained(c) = &mut self.plant else {
             return;
         };
         let Some(changes) = c.take_contact_changes() else {
@@ -1118,7 +1118,7 @@ where
 
     /// The contacts' part of the summary (none without contact grasps).
     fn contact_summary(&self) -> Option<crate::metrics::ContactSummary> {
-        let PlantSim::Constrained(c) = &self.plant else {
+        let PlantOde::Constrained(c) = &self.plant else {
             return None;
         };
         let st = c.contact_stats()?;
@@ -1142,13 +1142,13 @@ where
     /// pre-projection drift.
     fn advance(&mut self, t: f64) -> (Result<(), SimError>, f64) {
         match &mut self.plant {
-            PlantSim::Constrained(c) => {
+            PlantOde::Constrained(c) => {
                 c.tau.copy_from_slice(&self.buf.tau);
                 c.record_next();
                 let res = self.integ.advance(c, t, t + self.dt, &mut self.x);
                 (res, c.take_drift())
             }
-            PlantSim::Reduced(r) => {
+            PlantOde::Reduced(r) => {
                 r.tau.copy_from_slice(&self.buf.tau);
                 r.record_next();
                 (self.integ.advance(r, t, t + self.dt, &mut self.x), 0.0)
@@ -1160,8 +1160,8 @@ where
     /// of the latter.
     fn plant_side_terms(&mut self) -> Result<f64, SimError> {
         let sample = match &self.plant {
-            PlantSim::Constrained(c) => &c.sample,
-            PlantSim::Reduced(r) => &r.sample,
+            PlantOde::Constrained(c) => &c.sample,
+            PlantOde::Reduced(r) => &r.sample,
         };
         // Θ_lumped = v̇0 (true) − (Ω⁻¹ u + Υ), and the internal part of the plant's grasp forces,
         // against the nominal model at the sample.
@@ -1238,12 +1238,12 @@ where
         };
         let b = &mut self.buf;
         match &mut self.plant {
-            PlantSim::Constrained(c) => {
+            PlantOde::Constrained(c) => {
                 c.tau.copy_from_slice(&b.tau);
                 c.record_next();
                 c.derivative(t, &self.x, &mut b.dx)?;
             }
-            PlantSim::Reduced(r) => {
+            PlantOde::Reduced(r) => {
                 r.tau.copy_from_slice(&b.tau);
                 r.record_next();
                 r.derivative(t, &self.x, &mut b.dx)?;
@@ -1276,10 +1276,10 @@ where
                 .map_err(sys_err("link poses for the sinks"))?;
         }
         let sample = match &self.plant {
-            PlantSim::Constrained(c) => &c.sample,
-            PlantSim::Reduced(r) => &r.sample,
+            PlantOde::Constrained(c) => &c.sample,
+            PlantOde::Reduced(r) => &r.sample,
         };
-        if let PlantSim::Constrained(c) = &self.plant {
+        if let PlantOde::Constrained(c) = &self.plant {
             if let Some(st) = c.contact_stats() {
                 for (k, &i) in st.arms.iter().enumerate() {
                     if let Some(cs) = c.plant().contact_status(i) {
@@ -1358,7 +1358,7 @@ where
     /// message), else nothing.
     fn drop_hint(&self) -> &'static str {
         match &self.plant {
-            PlantSim::Constrained(c) if self.dropped && !c.plant().velocity_limits() => {
+            PlantOde::Constrained(c) if self.dropped && !c.plant().velocity_limits() => {
                 " (the object was dropped, so the controller drives unloaded arms: \
                  simulation.velocity_limits = true bounds their speeds)"
             }
@@ -1410,7 +1410,7 @@ fn make_plant<P: SimPose<D>, const D: usize>(
     built: &Built,
     disturbance: &Disturbance,
     start: &crate::setup::StartState<P>,
-) -> Result<(PlantSim<P, D>, Vec<f64>), SimError> {
+) -> Result<(PlantOde<P, D>, Vec<f64>), SimError> {
     let sim = &s.simulation;
     match sim.plant {
         PlantKind::Constrained => {
@@ -1429,10 +1429,10 @@ fn make_plant<P: SimPose<D>, const D: usize>(
             let mut p = p;
             p.set_joint_stops(sim.joint_stops());
             p.set_velocity_limits(sim.joint_speed_limits());
-            let c = ConstrainedSim::new(p, disturbance.clone(), sim.projection);
+            let c = ConstrainedPlantOde::new(p, disturbance.clone(), sim.projection);
             let mut x = vec![0.0; c.state_len()];
             c.init_state(&start.q, &start.qd, &start.pose, &start.velocity, &mut x);
-            Ok((PlantSim::Constrained(c), x))
+            Ok((PlantOde::Constrained(c), x))
         }
         PlantKind::Reduced => {
             let sys = CooperativeSystem::new(
@@ -1447,15 +1447,15 @@ fn make_plant<P: SimPose<D>, const D: usize>(
                 },
             )
             .map_err(sys_err("reduced plant"))?;
-            let r = ReducedSim::new(sys, disturbance.clone(), &start.q);
+            let r = ReducedPlantOde::new(sys, disturbance.clone(), &start.q);
             let mut x = vec![0.0; r.state_len()];
             r.init_state(&start.pose, &start.velocity, &mut x);
-            Ok((PlantSim::Reduced(r), x))
+            Ok((PlantOde::Reduced(r), x))
         }
     }
 }
 
-impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
+impl<P: SimPose<D> + Send, const D: usize> StepEngine for SimCore<P, D> {
     fn save(&self, scenario: &str, fingerprint: &str) -> Result<SimState, SimError> {
         SimCore::save(self, scenario, fingerprint)
     }
@@ -1477,11 +1477,11 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
 
     fn set_plant_solver(&mut self, solver: PlantSolver) -> bool {
         match &mut self.plant {
-            PlantSim::Constrained(c) => {
+            PlantOde::Constrained(c) => {
                 c.set_solver(solver);
                 true
             }
-            PlantSim::Reduced(_) => false,
+            PlantOde::Reduced(_) => false,
         }
     }
 
@@ -1542,7 +1542,7 @@ impl<P: SimPose<D> + Send, const D: usize> Engine for SimCore<P, D> {
             .acc
             .finish(&mut summary, info.observer.is_some(), info.has_sigma);
         summary.contact = self.contact_summary();
-        if let PlantSim::Constrained(c) = &self.plant {
+        if let PlantOde::Constrained(c) = &self.plant {
             summary.joint_limit_time = Some(c.stop_time()).filter(|&t| t > 0.0);
         }
         summary.scenario = s.name.clone();

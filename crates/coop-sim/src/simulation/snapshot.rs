@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Integ, PlantSim, SimCore, Simulation};
+use super::{Integ, PlantOde, SimCore, Simulation};
 use crate::faults::FaultState;
 use crate::metrics::{Accumulator, Event, EventKind};
 use crate::plant::PlantState;
@@ -187,8 +187,8 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             commanded: self.buf.cmd.clone(),
             applied: self.buf.tau.clone(),
             plant: match &self.plant {
-                PlantSim::Constrained(c) => c.save(),
-                PlantSim::Reduced(r) => r.save(),
+                PlantOde::Constrained(c) => c.save(),
+                PlantOde::Reduced(r) => r.save(),
             },
             integrator_step,
             integrator_stats,
@@ -277,8 +277,8 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
 
     fn load_parts(&mut self, s: &SimState) -> Result<(), SimError> {
         match &mut self.plant {
-            PlantSim::Constrained(c) => c.load(&s.plant)?,
-            PlantSim::Reduced(r) => r.load(&s.plant)?,
+            PlantOde::Constrained(c) => c.load(&s.plant)?,
+            PlantOde::Reduced(r) => r.load(&s.plant)?,
         }
         self.faults.load(&s.faults)?;
         match &mut self.user {
