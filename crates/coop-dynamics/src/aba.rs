@@ -1,6 +1,7 @@
 use nalgebra::{Matrix3, Vector3};
 
-use crate::spatial::{check_args, cross_ez, skew, Force, Motion};
+use crate::args::check_args;
+use crate::spatial::{cross_ez, skew, Force, Motion};
 use crate::workspace::ArticulatedInertia;
 use crate::{Chain, DynamicsError, JointKind, Result, Workspace};
 

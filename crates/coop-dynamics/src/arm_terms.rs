@@ -1,8 +1,8 @@
+use crate::args::check_args;
 use crate::coriolis_matrix::fill_coriolis;
 use crate::forward_kinematics::write_tip_pose;
 use crate::jacobian::fill_jacobians_from_axes;
 use crate::passes::{base_axes_and_inertias, tip_frame};
-use crate::spatial::check_args;
 use crate::{Chain, Result, Workspace};
 
 /// Every term of the joint-space model (eq. 8) and of the tip kinematics at (q, q̇) in one pass:

@@ -6,9 +6,9 @@
 //! frames ([`Workspace::body_poses`](crate::Workspace::body_poses)) undo this rotation.
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
-use std::path::Path;
 
-use crate::{DynamicsError, UrdfError};
+use crate::spatial::SpatialInertia;
+use crate::DynamicsError;
 
 /// Joint type of a moving joint on the chain (fixed joints are merged into their parent body).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,37 +34,6 @@ pub struct JointLimits {
     pub effort: Option<f64>,
     /// Velocity limit.
     pub velocity: Option<f64>,
-}
-
-/// Spatial inertia of a rigid body about a frame's origin, in that frame's axes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SpatialInertia {
-    /// Mass m.
-    pub mass: f64,
-    /// First moment of mass h = m c (c: centre of mass).
-    pub first_moment: Vector3<f64>,
-    /// Rotational inertia about the frame origin (not about the centre of mass).
-    pub rotational: Matrix3<f64>,
-}
-
-impl SpatialInertia {
-    /// The zero inertia (a massless body).
-    pub fn zero() -> Self {
-        SpatialInertia {
-            mass: 0.0,
-            first_moment: Vector3::zeros(),
-            rotational: Matrix3::zeros(),
-        }
-    }
-
-    /// Centre of mass (the origin for a massless body).
-    pub fn com(&self) -> Vector3<f64> {
-        if self.mass > 0.0 {
-            self.first_moment / self.mass
-        } else {
-            Vector3::zeros()
-        }
-    }
 }
 
 /// A body's inertia factored for fast rotation: I_com = λ 1 + w₁w₁ᵀ + w₂w₂ᵀ (λ the smallest
@@ -188,20 +157,6 @@ pub struct Chain {
 }
 
 impl Chain {
-    /// Loads the chain `base` → `tip` from a URDF file.
-    pub fn from_urdf_file(
-        path: impl AsRef<Path>,
-        base: &str,
-        tip: &str,
-    ) -> Result<Chain, UrdfError> {
-        crate::urdf::with_urdf_file(path.as_ref(), |xml| Chain::from_urdf_str(xml, base, tip))
-    }
-
-    /// Loads the chain `base` → `tip` from a URDF document held in a string.
-    pub fn from_urdf_str(xml: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
-        crate::urdf::build_chain(xml, base, tip)
-    }
-
     /// Number of moving joints (= degrees of freedom).
     pub fn dof(&self) -> usize {
         self.bodies.len()

@@ -1,9 +1,10 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
+use crate::args::check_args;
 use crate::passes::{
     base_axes_and_inertias, base_velocities, composite_inertias, mass_matrix_column,
 };
-use crate::spatial::{check_args, skew, Motion};
+use crate::spatial::{skew, Motion};
 use crate::workspace::{BodyData, CoriolisBlocks};
 use crate::{Chain, Result, SpatialInertia, Workspace};
 

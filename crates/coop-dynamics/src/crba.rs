@@ -1,5 +1,5 @@
+use crate::args::check_args;
 use crate::passes::{base_axes_and_inertias, composite_inertias, mass_matrix_column};
-use crate::spatial::check_args;
 use crate::{Chain, Result, Workspace};
 
 /// Featherstone's composite rigid-body algorithm (CRBA): full symmetric M(q) into

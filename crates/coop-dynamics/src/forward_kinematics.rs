@@ -1,5 +1,6 @@
+use crate::args::check_args;
 use crate::passes::base_poses;
-use crate::spatial::{check_args, isometry};
+use crate::spatial::isometry;
 use crate::{Chain, Result, Workspace};
 
 /// Forward kinematics: fills `ws.body_poses` and `ws.tip_pose`.

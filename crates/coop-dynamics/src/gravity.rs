@@ -1,6 +1,6 @@
 use nalgebra::Vector3;
 
-use crate::spatial::check_args;
+use crate::args::check_args;
 use crate::{Chain, JointKind, Result, Workspace};
 
 /// Generalised gravity G(q) into `ws.gravity_torque` (the paper's g_r in eq. 8).

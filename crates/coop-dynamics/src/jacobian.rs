@@ -1,8 +1,9 @@
 use nalgebra::Vector3;
 
+use crate::args::check_args;
 use crate::forward_kinematics::write_poses;
 use crate::passes::base_poses;
-use crate::spatial::{check_args, Motion};
+use crate::spatial::Motion;
 use crate::{Chain, JointKind, Result, Workspace};
 
 /// Tip Jacobian (LOCAL_WORLD_ALIGNED, linear rows first); also runs forward kinematics.

@@ -12,6 +12,7 @@
 //! The joint-space model is the paper's eq. (8), `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ` (+ Jᵀ F), with a
 //! Christoffel-consistent C, so that Ṁ − 2C is skew-symmetric (its Property 2).
 
+mod args;
 mod chain;
 mod error;
 pub mod input;
@@ -33,7 +34,7 @@ mod rnea;
 
 pub use aba::aba;
 pub use arm_terms::arm_terms;
-pub use chain::{Chain, JointKind, JointLimits, SpatialInertia};
+pub use chain::{Chain, JointKind, JointLimits};
 /// The input check every layer shares (wrong length, non-finite entry), from coop-linalg.
 pub use coop_linalg::{check_finite, check_len, check_vector, InputError};
 pub use coriolis_matrix::coriolis_matrix;
@@ -46,6 +47,7 @@ pub use jacobian::{jacobian, jacobian_dot};
 pub use links::ChainLinks;
 pub use plant_terms::plant_terms;
 pub use rnea::{nonlinear_effects, rnea};
+pub use spatial::SpatialInertia;
 pub use urdf::check_document as check_urdf_document;
 pub use urdf::joint_type_name as urdf_joint_type_name;
 pub use workspace::Workspace;

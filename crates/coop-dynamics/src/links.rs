@@ -154,7 +154,7 @@ impl ChainLinks {
         ws: &Workspace,
         out: &mut [Isometry3<f64>],
     ) -> Result<(), DynamicsError> {
-        crate::spatial::check_workspace(chain, ws)?;
+        crate::args::check_workspace(chain, ws)?;
         check_len(
             "chain joints (another URDF's chain)",
             chain.dof(),

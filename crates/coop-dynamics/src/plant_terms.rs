@@ -1,9 +1,10 @@
+use crate::args::check_args;
 use crate::forward_kinematics::write_tip_pose;
 use crate::jacobian::fill_jacobians_from_axes;
 use crate::passes::{
     base_axes_and_inertias, base_velocities, composite_inertias, mass_matrix_column, tip_frame,
 };
-use crate::spatial::{check_args, Force, Motion};
+use crate::spatial::{Force, Motion};
 use crate::{Chain, Result, Workspace};
 
 /// What a forward-dynamics plant needs from one arm at (q, q̇), in one kinematics pass: the tip

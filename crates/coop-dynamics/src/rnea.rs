@@ -1,6 +1,7 @@
 use nalgebra::{DVector, Vector3};
 
-use crate::spatial::{check_args, cross_ez, Force};
+use crate::args::check_args;
+use crate::spatial::{cross_ez, Force};
 use crate::workspace::BodyData;
 use crate::{Chain, JointKind, Result, Workspace};
 

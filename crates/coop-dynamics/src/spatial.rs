@@ -1,7 +1,36 @@
 //! Small 3-D helpers shared by the algorithms.
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::{DynamicsError, SpatialInertia};
+/// Spatial inertia of a rigid body about a frame's origin, in that frame's axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpatialInertia {
+    /// Mass m.
+    pub mass: f64,
+    /// First moment of mass h = m c (c: centre of mass).
+    pub first_moment: Vector3<f64>,
+    /// Rotational inertia about the frame origin (not about the centre of mass).
+    pub rotational: Matrix3<f64>,
+}
+
+impl SpatialInertia {
+    /// The zero inertia (a massless body).
+    pub fn zero() -> Self {
+        SpatialInertia {
+            mass: 0.0,
+            first_moment: Vector3::zeros(),
+            rotational: Matrix3::zeros(),
+        }
+    }
+
+    /// Centre of mass (the origin for a massless body).
+    pub fn com(&self) -> Vector3<f64> {
+        if self.mass > 0.0 {
+            self.first_moment / self.mass
+        } else {
+            Vector3::zeros()
+        }
+    }
+}
 
 /// The rigid transform with rotation `r` (assumed orthonormal) and translation `t`.
 pub(crate) fn isometry(r: &Matrix3<f64>, t: &Vector3<f64>) -> Isometry3<f64> {
@@ -21,35 +50,6 @@ pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
 #[inline(always)]
 pub(crate) fn cross_ez(a: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(a.y, -a.x, 0.0)
-}
-
-/// The checks every algorithm makes of its arguments: the workspace was made for this chain, and
-/// each named input (`("q", q)`, …) has one finite entry per joint.
-pub(crate) fn check_args(
-    chain: &crate::Chain,
-    ws: &crate::Workspace,
-    inputs: &[(&'static str, &[f64])],
-) -> Result<(), DynamicsError> {
-    check_workspace(chain, ws)?;
-    for &(what, x) in inputs {
-        coop_linalg::check_vector(what, x, chain.dof())?;
-    }
-    Ok(())
-}
-
-/// Checks that the workspace was made for a chain of this size.
-#[inline]
-pub(crate) fn check_workspace(
-    chain: &crate::Chain,
-    ws: &crate::Workspace,
-) -> Result<(), DynamicsError> {
-    if ws.dof() != chain.dof() || ws.bodies.local_rot.len() != chain.dof() {
-        return Err(DynamicsError::WorkspaceMismatch {
-            workspace: ws.dof(),
-            chain: chain.dof(),
-        });
-    }
-    Ok(())
 }
 
 /// A spatial motion vector (angular part, linear part): a body velocity, a joint's spatial axis

@@ -11,7 +11,8 @@ use std::collections::{HashMap, HashSet};
 
 use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Vector3};
 
-use crate::chain::{Body, Chain, InertiaFactors, JointKind, JointLimits, SpatialInertia};
+use crate::chain::{Body, Chain, InertiaFactors, JointKind, JointLimits};
+use crate::spatial::SpatialInertia;
 use crate::UrdfError;
 
 /// A rigid transform as rotation + translation (exact 3×3 algebra, no quaternion round trip).
@@ -601,4 +602,20 @@ fn moving_body(
         to_urdf_frame: q.map(|q| q.transpose()),
     };
     Ok((body, q))
+}
+
+impl Chain {
+    /// Loads the chain `base` → `tip` from a URDF file.
+    pub fn from_urdf_file(
+        path: impl AsRef<std::path::Path>,
+        base: &str,
+        tip: &str,
+    ) -> Result<Chain, UrdfError> {
+        with_urdf_file(path.as_ref(), |xml| Chain::from_urdf_str(xml, base, tip))
+    }
+
+    /// Loads the chain `base` → `tip` from a URDF document held in a string.
+    pub fn from_urdf_str(xml: &str, base: &str, tip: &str) -> Result<Chain, UrdfError> {
+        build_chain(xml, base, tip)
+    }
 }

@@ -7,7 +7,7 @@
 use serde_json::{json, Value};
 
 use crate::export::number_fields;
-use crate::run::topics;
+use crate::topics;
 
 const COLORS: [&str; 10] = [
     "#4e79a7", "#f28e2c", "#e15759", "#76b7b2", "#59a14f", "#edc949", "#af7aa1", "#ff9da7",
@@ -179,7 +179,7 @@ fn urdf_layers(channels: &[(&str, &Value)]) -> Vec<(String, Value)> {
                 "visible": true, "frameLocked": true, "sourceType": "topic",
                 "topic": topics::robot_description(arm), "url": "", "filePath": "", "parameter": "",
                 "framePrefix": "", "displayMode": "auto",
-                "fallbackColor": crate::run::arm_color_hex(k), "order": 2 + i
+                "fallbackColor": arm_color_hex(k), "order": 2 + i
             });
             (id, layer)
         })
@@ -211,4 +211,19 @@ fn three_d(urdf_layers: &[(String, Value)]) -> Value {
         "topics": {topics::TF: {"visible": true}, topics::SCENE: {"visible": true}},
         "layers": layers
     })
+}
+
+/// The colours of the arms' line strips on `/scene`, arm k the k-th (mod 4), RGBA.
+pub(crate) const ARM_COLORS: [[f64; 4]; 4] = [
+    [0.20, 0.55, 0.95, 1.0],
+    [0.95, 0.45, 0.15, 1.0],
+    [0.25, 0.75, 0.35, 1.0],
+    [0.75, 0.30, 0.80, 1.0],
+];
+
+/// The colour of arm `k`'s line strip, `#rrggbb` (for the layout's URDF layers).
+fn arm_color_hex(k: usize) -> String {
+    let c = ARM_COLORS[k % ARM_COLORS.len()];
+    let byte = |v: f64| (v * 255.0).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", byte(c[0]), byte(c[1]), byte(c[2]))
 }

@@ -25,6 +25,7 @@ mod reader;
 mod recover;
 pub mod run;
 mod signal;
+pub mod topics;
 mod writer;
 
 pub use error::LogError;
@@ -36,7 +37,7 @@ pub use reader::{
 };
 pub use recover::{recover, recovered_path, Recovered};
 pub use run::{
-    frame_prefix, link_frame, planar_isometry, spatial_pose_fields, topics, ArmSpec, ObjectSpace,
+    frame_prefix, link_frame, planar_isometry, spatial_pose_fields, ArmSpec, ObjectSpace,
     RunLayout, RunLog, ROBOT_DESCRIPTION_SCHEMA,
 };
 pub use signal::{SignalChannel, SignalLayout};

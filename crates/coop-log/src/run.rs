@@ -7,47 +7,12 @@ use std::path::Path;
 use nalgebra::Isometry3;
 
 use crate::foxglove::{FrameTree, LogLevel, SceneChannel, SceneLayout, TransformsChannel};
+use crate::layout::ARM_COLORS;
 use crate::signal::{SignalChannel, SignalLayout};
 use crate::writer::{ChannelId, Logger, LoggerOptions, WriteStats};
 use crate::LogError;
 
-/// Topic names of a run log.
-pub mod topics {
-    /// Object pose (`coop.ObjectPose`).
-    pub const OBJECT_POSE: &str = "/object/pose";
-    /// Object velocity v0 (`coop.ObjectVelocity`).
-    pub const OBJECT_VELOCITY: &str = "/object/velocity";
-    /// Reference pose, velocity and acceleration (`coop.Reference`).
-    pub const REFERENCE: &str = "/reference";
-    /// Tracking error (`coop.TrackingError`).
-    pub const TRACKING_ERROR: &str = "/tracking_error";
-    /// Control wrench u and its parts u0, us, ud (`coop.ControlWrench`).
-    pub const CONTROL_WRENCH: &str = "/control/wrench";
-    /// Sliding variable σ (`coop.SlidingSurface`).
-    pub const SIGMA: &str = "/control/sigma";
-    /// Observer estimate Θ̂ beside the true Θ (`coop.DisturbanceEstimate`).
-    pub const OBSERVER: &str = "/observer/theta";
-    /// Stacked grasp forces f_ee (`coop.GraspForces`).
-    pub const GRASP_FORCES: &str = "/grasp/forces";
-    /// Internal (squeeze) part of the grasp forces (`coop.InternalForces`).
-    pub const INTERNAL_FORCES: &str = "/grasp/internal_forces";
-    /// Events: singularities, saturation, faults, divergence (`foxglove.Log`).
-    pub const EVENTS: &str = "/events";
-    /// Transforms of the object and every link (`foxglove.FrameTransforms`).
-    pub const TF: &str = "/tf";
-    /// Arms as line strips and the object as a box (`foxglove.SceneUpdate`).
-    pub const SCENE: &str = "/scene";
-
-    /// Joint-state topic of arm `arm` (schema `coop.JointState.<arm>`).
-    pub fn joint_state(arm: &str) -> String {
-        format!("/arms/{arm}/joint_state")
-    }
-
-    /// Robot-description topic of arm `arm` (schema `std_msgs/msg/String`, `{data: <URDF>}`).
-    pub fn robot_description(arm: &str) -> String {
-        format!("/arms/{arm}/robot_description")
-    }
-}
+pub use crate::topics;
 
 /// Name of the world frame in `/tf`.
 pub const WORLD_FRAME: &str = "world";
@@ -177,13 +142,6 @@ pub struct RunLayout {
     pub object_size: [f64; 3],
 }
 
-const ARM_COLORS: [[f64; 4]; 4] = [
-    [0.20, 0.55, 0.95, 1.0],
-    [0.95, 0.45, 0.15, 1.0],
-    [0.25, 0.75, 0.35, 1.0],
-    [0.75, 0.30, 0.80, 1.0],
-];
-
 /// The log of one simulation run: a [`Logger`] with the run's channels registered.
 /// Finishes on drop like the logger it owns.
 #[derive(Debug)]
@@ -277,13 +235,6 @@ fn frames_and_scene(layout: &RunLayout) -> (FrameTree, SceneLayout) {
     }
     scene = scene.cube("object", object, layout.object_size, [0.6, 0.6, 0.6, 0.8]);
     (tree, scene)
-}
-
-/// The colour of arm `k`'s line strip, `#rrggbb` (for the layout's URDF layers).
-pub(crate) fn arm_color_hex(k: usize) -> String {
-    let c = ARM_COLORS[k % ARM_COLORS.len()];
-    let byte = |v: f64| (v * 255.0).round() as u8;
-    format!("#{:02x}{:02x}{:02x}", byte(c[0]), byte(c[1]), byte(c[2]))
 }
 
 /// JSON Schema of a robot description message, `{data: <URDF text>}`: the shape of ROS's
