@@ -7,6 +7,7 @@ mod beyond_redundant;
 mod beyond_spatial;
 mod beyond_three_arm;
 mod dynamics_two_link;
+mod function_length;
 mod module_cycles;
 mod test_targets;
 mod walkthrough;
