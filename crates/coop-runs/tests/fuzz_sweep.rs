@@ -101,7 +101,7 @@ proptest! {
         let shard = Some(Shard::new(n / 3 % parts, parts).unwrap());
         let runs = sweep.shard_runs(shard);
         prop_assert!(runs.len() <= 5, "{} runs in a shard of {n}", runs.len());
-        let blank = serde_json::json!({ "ok": false, "reason": "fuzz" });
+        let blank = coop_runs::sweep::RunSummary::failed("fuzz".into());
         for r in &runs {
             prop_assert_eq!(sweep.run_by_id(&r.id), Some(r.clone()));
             prop_assert!(!sweep.overrides(r).is_empty() || sweep.set.is_empty());

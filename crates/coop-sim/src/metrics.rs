@@ -88,6 +88,7 @@ impl std::fmt::Display for EventKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     /// Simulation time, s.
+    #[serde(deserialize_with = "null_as_nan")]
     pub t: f64,
     /// What kind of event.
     pub kind: EventKind,
@@ -95,8 +96,9 @@ pub struct Event {
     pub message: String,
 }
 
-/// The summary of a run (`summary.json`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The summary of a run (`summary.json`). It reads back from its JSON (a sweep's rows, a resumed
+/// sweep): a number written as `null` (non-finite, see [`Summary::judge`]) reads as NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
@@ -119,67 +121,90 @@ pub struct Summary {
     /// Names of the object axes (order of every per-axis array).
     pub axes: Vec<String>,
     /// Simulated time actually reached, s.
+    #[serde(deserialize_with = "null_as_nan")]
     pub duration_s: f64,
     /// Duration asked for, s.
+    #[serde(deserialize_with = "null_as_nan")]
     pub requested_duration_s: f64,
     /// Control period, s.
+    #[serde(deserialize_with = "null_as_nan")]
     pub control_period_s: f64,
     /// Control steps taken.
     pub control_steps: u64,
     /// Wall time of the run loop (setup excluded), s.
+    #[serde(deserialize_with = "null_as_nan")]
     pub wall_time_s: f64,
     /// Simulated seconds per wall second.
+    #[serde(deserialize_with = "null_as_nan")]
     pub realtime_factor: f64,
     /// Right-hand-side evaluations of the plant.
     pub plant_evaluations: u64,
     /// RMS of each tracking-error axis e = x0 − x0d over the control samples.
+    #[serde(deserialize_with = "nulls_as_nan")]
     pub rms_error: Vec<f64>,
     /// Largest |e| per axis.
+    #[serde(deserialize_with = "nulls_as_nan")]
     pub max_error: Vec<f64>,
     /// RMS of the position-error norm ‖e_pos‖ (m).
+    #[serde(deserialize_with = "null_as_nan")]
     pub rms_error_norm_position: f64,
     /// Largest position-error norm (m).
+    #[serde(deserialize_with = "null_as_nan")]
     pub max_error_norm_position: f64,
     /// Settling time: the last sample time with ‖e_pos‖ ≥ `settling_tolerance_m`, after which the
     /// error stays below it to the end (null: it is still outside at the last sample).
     pub settling_time_s: Option<f64>,
     /// The tolerance of `settling_time_s`, m.
+    #[serde(deserialize_with = "null_as_nan")]
     pub settling_tolerance_m: f64,
     /// Largest |e| per axis over the last 10 % of the requested duration (null if the run stopped
     /// before reaching it).
+    #[serde(default, deserialize_with = "some_nulls_as_nan")]
     pub final_error: Option<Vec<f64>>,
     /// Largest ‖e_pos‖ over the last 10 % of the requested duration (m; null likewise).
     pub final_error_norm_position: Option<f64>,
     /// Which observer ran (`ftdo`, `linear`) or null.
     pub observer: Option<String>,
     /// RMS per axis of Θ̂ − Θ, Θ = −Ω⁻¹ F_d with the nominal Ω at each sample (null without observer).
+    #[serde(default, deserialize_with = "some_nulls_as_nan")]
     pub observer_rms_error: Option<Vec<f64>>,
     /// RMS per axis of the true Θ.
+    #[serde(deserialize_with = "nulls_as_nan")]
     pub theta_rms: Vec<f64>,
     /// RMS of ‖Θ̂ − Θ‖ divided by the RMS of ‖Θ‖ (null without observer or with Θ ≡ 0).
     pub observer_relative_rms_error: Option<f64>,
     /// RMS per axis of Θ̂ − Θ_lumped, where Θ_lumped = v̇0 − (Ω⁻¹u + Υ) is everything the nominal
     /// model misses at the sample (F_d, plant mismatch, faults): what the observer actually sees.
+    #[serde(default, deserialize_with = "some_nulls_as_nan")]
     pub observer_rms_error_lumped: Option<Vec<f64>>,
     /// RMS per axis of Θ_lumped.
+    #[serde(deserialize_with = "nulls_as_nan")]
     pub theta_lumped_rms: Vec<f64>,
     /// RMS of ‖Θ̂ − Θ_lumped‖ over the RMS of ‖Θ_lumped‖.
     pub observer_relative_rms_error_lumped: Option<f64>,
     /// Largest |σ| per axis (FTISMC; null otherwise).
+    #[serde(default, deserialize_with = "some_nulls_as_nan")]
     pub max_abs_sigma: Option<Vec<f64>>,
     /// Largest |σ| per axis over the first second (FTISMC; null otherwise).
+    #[serde(default, deserialize_with = "some_nulls_as_nan")]
     pub max_abs_sigma_first_second: Option<Vec<f64>>,
     /// Largest |u| per axis.
+    #[serde(deserialize_with = "nulls_as_nan")]
     pub max_abs_u: Vec<f64>,
     /// RMS over control steps of ‖u_k − u_{k−1}‖ / Δt (N/s): how much u jumps between samples.
+    #[serde(deserialize_with = "null_as_nan")]
     pub control_chatter: f64,
     /// Largest |joint torque| applied (after faults and limits), N m.
+    #[serde(deserialize_with = "null_as_nan")]
     pub max_abs_joint_torque: f64,
     /// Largest norm of the internal part of the grasp forces the plant produced, N.
+    #[serde(deserialize_with = "null_as_nan")]
     pub max_internal_force: f64,
     /// Largest grasp constraint violation (constrained plant; reduced: the IK residual), m.
+    #[serde(deserialize_with = "null_as_nan")]
     pub max_constraint_violation: f64,
     /// Largest grasp velocity violation, m/s.
+    #[serde(deserialize_with = "null_as_nan")]
     pub max_velocity_violation: f64,
     /// Control steps in which a torque limit clipped at least one joint.
     pub saturated_steps: u64,
@@ -199,7 +224,7 @@ pub struct Summary {
     pub contact: Option<ContactSummary>,
     /// Largest wall-clock time of one step's wrench-distribution program, µs (only with
     /// `[distribution] kind = "qp"`).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_qp_solve_us: Option<f64>,
     /// Time during which at least one joint was at a position stop of the constrained plant
     /// (within 1e-6 of its URDF limit after a plant step), s; absent when no joint reached one.
@@ -207,23 +232,42 @@ pub struct Summary {
     pub joint_limit_time: Option<f64>,
     /// Control steps whose distribution program could not deliver the controller's wrench (the
     /// nearest split was used; only with `kind = "qp"`).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub qp_infeasible_steps: Option<u64>,
 }
 
 /// The contact grasps' part of a [`Summary`] (flattened into it).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ContactSummary {
     /// Distance each contact point moved on the object by slipping, m (the contact grasps in arm
     /// order).
+    #[serde(deserialize_with = "nulls_as_nan")]
     pub max_slip_distance: Vec<f64>,
     /// Time during which at least one contact slipped, s (counted per plant step).
+    #[serde(deserialize_with = "null_as_nan")]
     pub slip_time: f64,
     /// Smallest (μ f_n − ‖f_t‖) / (μ f_n) over time and the closed contacts (1: no tangential
     /// force, 0: at the cone's edge); null if no contact ever pressed.
     pub min_friction_margin: Option<f64>,
     /// First time a contact opened (s), or null.
     pub contact_lost: Option<f64>,
+}
+
+/// A JSON number, or `null` (how serde_json writes a non-finite `f64`) as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// A JSON array of numbers, `null` entries as NaN.
+fn nulls_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    let v = Vec::<Option<f64>>::deserialize(d)?;
+    Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
+/// [`nulls_as_nan`] of an optional array (`null`: absent).
+fn some_nulls_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+    let v = Option::<Vec<Option<f64>>>::deserialize(d)?;
+    Ok(v.map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
 }
 
 impl Summary {

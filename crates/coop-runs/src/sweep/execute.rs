@@ -15,7 +15,7 @@ use super::error::{SweepError, MAX_JOBS};
 use super::lock;
 use super::plan::{RunSpec, Shard, Sweep};
 use super::results::{
-    io, manifest, read_manifest, results_files, scratch_name, write_atomic, write_csv,
+    io, manifest, read_manifest, results_files, scratch_name, write_atomic, write_csv, RunSummary,
 };
 use crate::{run_scenario, RunOptions};
 use coop_scenario::{LoadOptions, Scenario};
@@ -88,11 +88,9 @@ impl SweepReport {
 }
 
 /// summary.json of a finished run, or None when absent or incomplete.
-fn read_done(path: &Path) -> Option<serde_json::Value> {
+fn read_done(path: &Path) -> Option<RunSummary> {
     let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("ok")?.as_bool()?;
-    Some(v)
+    serde_json::from_str(&text).ok()
 }
 
 /// What differs between the manifest `old` and `sweep`, for the refusal: the input files whose
@@ -305,11 +303,9 @@ pub fn run_entry_with(
     if interrupt.is_some_and(|i| i.load(Ordering::SeqCst)) {
         return Ok(None);
     }
-    let failed = |reason: String| serde_json::json!({ "ok": false, "reason": reason });
+    let failed = RunSummary::failed;
     let summary = match outcome {
-        Ok(Ok(o)) => {
-            serde_json::to_value(&o.summary).unwrap_or_else(|e| failed(format!("summary: {e}")))
-        }
+        Ok(Ok(o)) => RunSummary::Ran(Box::new(o.summary)),
         Ok(Err(e)) => failed(e.to_string()),
         Err(p) => failed(format!(
             "panic: {}",
@@ -319,30 +315,29 @@ pub fn run_entry_with(
                 .unwrap_or("?")
         )),
     };
-    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    // Written through `serde_json::Value` (keys sorted), as sweeps have always written it.
+    let text = serde_json::to_value(&summary)
+        .and_then(|v| serde_json::to_string_pretty(&v))
+        .unwrap_or_default();
     let path = dir.join("summary.json");
     write_atomic(&path, text.as_bytes())?;
     // The row comes from the text as written, exactly as a resumed sweep reads it back.
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or(summary);
+    let summary: RunSummary = serde_json::from_str(&text).unwrap_or(summary);
     let mut rec = record(sweep, run, &summary, false);
     rec.total_s = Some(start.elapsed().as_secs_f64());
     Ok(Some(rec))
 }
 
-fn record(sweep: &Sweep, run: &RunSpec, summary: &serde_json::Value, resumed: bool) -> RunRecord {
+fn record(sweep: &Sweep, run: &RunSpec, summary: &RunSummary, resumed: bool) -> RunRecord {
     RunRecord {
         index: run.index,
         id: run.id.clone(),
         row: sweep.row(run, summary),
-        ok: summary.get("ok").and_then(|v| v.as_bool()).unwrap_or(false),
-        reason: summary
-            .get("reason")
-            .and_then(|v| v.as_str())
-            .unwrap_or("")
-            .to_string(),
+        ok: summary.ok(),
+        reason: summary.reason().to_string(),
         resumed,
         total_s: None,
-        loop_s: summary.get("wall_time_s").and_then(|v| v.as_f64()),
+        loop_s: summary.wall_time_s(),
     }
 }
 

@@ -36,4 +36,4 @@ pub use execute::{
 pub use merge::merge;
 pub use parse::{Dist, GridKey, RandomKey};
 pub use plan::{sample_seed, RunSpec, Shard, Sweep};
-pub use results::{read_csv, summary_columns, toml_cell, write_csv, LEFT_OUT};
+pub use results::{read_csv, summary_columns, toml_cell, write_csv, RunSummary, LEFT_OUT};

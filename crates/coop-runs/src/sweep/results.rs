@@ -8,6 +8,7 @@ use std::sync::atomic::Ordering;
 use std::sync::OnceLock;
 
 use serde::de::{Deserialize, Deserializer, MapAccess, Visitor};
+use serde::Serialize;
 
 use super::error::SweepError;
 use super::plan::{RunSpec, Sweep};
@@ -142,6 +143,63 @@ fn json_cell(v: Option<&serde_json::Value>) -> String {
     }
 }
 
+/// A run's summary.json as a sweep writes and reads it: the run's [`Summary`], or the
+/// `{ok, reason}` of a run that could not be set up or panicked.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum RunSummary {
+    /// The run ran (to its end or not: [`Summary::ok`]).
+    Ran(Box<Summary>),
+    /// The run could not start.
+    Failed {
+        /// Always false.
+        ok: bool,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl RunSummary {
+    /// A run that could not start, and why.
+    pub fn failed(reason: String) -> RunSummary {
+        RunSummary::Failed { ok: false, reason }
+    }
+
+    /// Whether the run reached its end.
+    pub fn ok(&self) -> bool {
+        match self {
+            RunSummary::Ran(s) => s.ok,
+            RunSummary::Failed { ok, .. } => *ok,
+        }
+    }
+
+    /// Why the run stopped early or did not start (empty when ok).
+    pub fn reason(&self) -> &str {
+        match self {
+            RunSummary::Ran(s) => s.reason.as_deref().unwrap_or(""),
+            RunSummary::Failed { reason, .. } => reason,
+        }
+    }
+
+    /// Wall time of the run loop, s (none for a run that did not start).
+    pub fn wall_time_s(&self) -> Option<f64> {
+        match self {
+            RunSummary::Ran(s) => Some(s.wall_time_s),
+            RunSummary::Failed { .. } => None,
+        }
+    }
+
+    /// The cells of [`summary_columns`] (`""` where the summary has no such field or a `null`
+    /// there), formatted from the summary's JSON form (the form summary.json holds).
+    pub fn cells(&self) -> Vec<String> {
+        let json = serde_json::to_value(self).unwrap_or_default();
+        summary_columns()
+            .iter()
+            .map(|c| json_cell(json.get(c.as_str())))
+            .collect()
+    }
+}
+
 impl Sweep {
     /// The header of results.csv: `run`, the swept keys, `seed`, then [`summary_columns`] (less any
     /// named like a swept key, e.g. `controller`, whose value the swept column already has).
@@ -159,19 +217,20 @@ impl Sweep {
         c
     }
 
-    /// The results.csv row of a run from its summary.json text (a summary, or `{ok, reason}` for a
+    /// The results.csv row of a run from its summary.json (a summary, or `{ok, reason}` for a
     /// run that could not be set up).
-    pub fn row(&self, run: &RunSpec, summary: &serde_json::Value) -> Vec<String> {
+    pub fn row(&self, run: &RunSpec, summary: &RunSummary) -> Vec<String> {
         let swept = self.swept_keys();
         let mut row = vec![run.id.clone()];
         row.extend(run.values.iter().map(|(_, v)| toml_cell(v)));
         row.push(run.seed.to_string());
-        for c in summary_columns()
-            .iter()
-            .filter(|s| !swept.iter().any(|k| k == *s))
-        {
-            row.push(json_cell(summary.get(c.as_str())));
-        }
+        row.extend(
+            summary_columns()
+                .iter()
+                .zip(summary.cells())
+                .filter(|(c, _)| !swept.iter().any(|k| k == *c))
+                .map(|(_, cell)| cell),
+        );
         row
     }
 }
@@ -312,6 +371,61 @@ pub(super) fn shard_of_name(name: &str) -> Option<(usize, usize)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The cells results.csv had when rows were read as untyped JSON: each column's value in the
+    /// summary.json text.
+    fn untyped_cells(text: &str) -> Vec<String> {
+        let v: serde_json::Value = serde_json::from_str(text).unwrap();
+        summary_columns()
+            .iter()
+            .map(|c| json_cell(v.get(c.as_str())))
+            .collect()
+    }
+
+    /// A summary.json read as a typed [`RunSummary`] gives the cells its text gives: non-finite
+    /// numbers (written `null`), the optional and the flattened contact fields, integers, a run
+    /// that could not start.
+    #[test]
+    fn typed_rows_have_the_text_cells() {
+        let mut nan = Summary {
+            controller: "ctc".into(),
+            duration_s: 1.0,
+            wall_time_s: 0.123456789,
+            control_steps: 1000,
+            rms_error_norm_position: f64::NAN,
+            max_abs_joint_torque: f64::INFINITY,
+            rms_error: vec![0.5, f64::NAN],
+            final_error_norm_position: Some(f64::NAN),
+            reason: Some("diverged".into()),
+            ok: false,
+            ..Summary::blank()
+        };
+        nan.events.push(coop_sim::Event {
+            t: f64::NAN,
+            kind: coop_sim::EventKind::Stopped,
+            message: "x".into(),
+        });
+        for s in [
+            RunSummary::Ran(Box::new(every_field_present())),
+            RunSummary::Ran(Box::new(Summary::blank())),
+            RunSummary::Ran(Box::new(nan)),
+            RunSummary::failed("no such file".into()),
+        ] {
+            let text = serde_json::to_string_pretty(&serde_json::to_value(&s).unwrap()).unwrap();
+            let typed: RunSummary = serde_json::from_str(&text).unwrap();
+            assert_eq!(
+                std::mem::discriminant(&typed),
+                std::mem::discriminant(&s),
+                "{text}"
+            );
+            assert_eq!(typed.cells(), untyped_cells(&text), "{text}");
+            assert_eq!(typed.ok(), s.ok());
+            assert_eq!(typed.reason(), s.reason());
+        }
+        // Not a summary: no typed row (a resumed sweep runs it again).
+        assert!(serde_json::from_str::<RunSummary>(r#"{"ok": true}"#).is_err());
+        assert!(serde_json::from_str::<RunSummary>(r#"{"reason": "x"}"#).is_err());
+    }
 
     /// Every field of summary.json is present in the probe summary and sorted into a column or
     /// not: a field added to `Summary` becomes a column (a scalar) or stays out (a list, an
