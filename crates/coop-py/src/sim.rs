@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 
 use coop_runs::McapSink;
-use coop_scenario::{Override, Scenario};
+use coop_scenario::{Override, Scenario, ScenarioValue};
 use coop_sim::disturbance::Disturbance;
 use coop_sim::{CooperativeController, SimError, Simulation, SinkId, TraceSink};
 use coop_system::ObjectKind;
@@ -58,11 +58,15 @@ fn scenario_arg<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<PyRef<'py,
 /// (also numpy integers, by `__index__`; outside i64 a ValueError naming the key), floats (also
 /// numpy floats), strings, lists / tuples and dicts, nested at most
 /// `Override::MAX_VALUE_DEPTH` deep (deeper is a ValueError, not a stack overflow).
-fn toml_value(obj: &Bound<'_, PyAny>, origin: &str) -> PyResult<toml::Value> {
-    toml_value_at(obj, origin, 1)
+fn scenario_value(obj: &Bound<'_, PyAny>, origin: &str) -> PyResult<ScenarioValue> {
+    scenario_value_at(obj, origin, 1)
 }
 
-fn toml_value_at(obj: &Bound<'_, PyAny>, origin: &str, depth: usize) -> PyResult<toml::Value> {
+fn scenario_value_at(
+    obj: &Bound<'_, PyAny>,
+    origin: &str,
+    depth: usize,
+) -> PyResult<ScenarioValue> {
     if depth > Override::MAX_VALUE_DEPTH {
         return Err(PyValueError::new_err(format!(
             "{origin}: the value is nested more than {} levels deep",
@@ -70,45 +74,47 @@ fn toml_value_at(obj: &Bound<'_, PyAny>, origin: &str, depth: usize) -> PyResult
         )));
     }
     let integer = |obj: &Bound<'_, PyAny>| {
-        obj.extract::<i64>().map(toml::Value::Integer).map_err(|_| {
-            PyValueError::new_err(format!(
-                "{origin}: the integer is outside the 64-bit range a scenario integer has \
+        obj.extract::<i64>()
+            .map(ScenarioValue::integer)
+            .map_err(|_| {
+                PyValueError::new_err(format!(
+                    "{origin}: the integer is outside the 64-bit range a scenario integer has \
                  (-2**63 .. 2**63-1)"
-            ))
-        })
+                ))
+            })
     };
     if obj.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(obj.extract()?));
+        return Ok(ScenarioValue::boolean(obj.extract()?));
     }
     if obj.is_instance_of::<PyInt>() {
         return integer(obj);
     }
     if obj.is_instance_of::<PyFloat>() {
-        return Ok(toml::Value::Float(obj.extract()?));
+        return Ok(ScenarioValue::float(obj.extract()?));
     }
     if obj.is_instance_of::<PyString>() {
-        return Ok(toml::Value::String(obj.extract()?));
+        return Ok(ScenarioValue::string(obj.extract::<String>()?));
     }
     if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
-        let items: PyResult<Vec<toml::Value>> = obj
+        let items: PyResult<Vec<ScenarioValue>> = obj
             .try_iter()?
-            .map(|x| toml_value_at(&x?, origin, depth + 1))
+            .map(|x| scenario_value_at(&x?, origin, depth + 1))
             .collect();
-        return Ok(toml::Value::Array(items?));
+        return Ok(ScenarioValue::array(items?));
     }
     if let Ok(d) = obj.cast::<PyDict>() {
-        let mut t = toml::Table::new();
+        let mut t = Vec::new();
         for (k, v) in d.iter() {
             let k: String = k.extract().map_err(|_| {
                 PyTypeError::new_err(format!("{origin}: a table's keys must be str"))
             })?;
-            t.insert(k, toml_value_at(&v, origin, depth + 1)?);
+            t.push((k, scenario_value_at(&v, origin, depth + 1)?));
         }
-        return Ok(toml::Value::Table(t));
+        return Ok(ScenarioValue::table(t));
     }
     if let Ok(b) = obj.extract::<bool>() {
         // numpy.bool_.
-        return Ok(toml::Value::Boolean(b));
+        return Ok(ScenarioValue::boolean(b));
     }
     if obj.hasattr("__index__")? {
         // numpy integers (np.int64(2) is the integer 2, not the float 2.0).
@@ -116,7 +122,7 @@ fn toml_value_at(obj: &Bound<'_, PyAny>, origin: &str, depth: usize) -> PyResult
     }
     if let Ok(x) = obj.extract::<f64>() {
         // Other floats.
-        return Ok(toml::Value::Float(x));
+        return Ok(ScenarioValue::float(x));
     }
     Err(PyTypeError::new_err(format!(
         "{origin}: a value must be a bool, int, float, str, list or dict, got {}",
@@ -141,7 +147,7 @@ fn parse_overrides(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Override>> {
             } else {
                 format!("overrides[{key:?}]")
             };
-            out.push(Override::new(key, toml_value(&v, &origin)?, origin));
+            out.push(Override::new(key, scenario_value(&v, &origin)?, origin));
         }
         return Ok(out);
     }

@@ -164,7 +164,7 @@ fn arms_text(spec: &RingSpec, robots_dir: &Path) -> String {
 
 /// A TOML basic string.
 fn toml_string(s: &str) -> String {
-    toml::Value::String(s.to_string()).to_string()
+    coop_scenario::ScenarioValue::string(s).to_string()
 }
 
 /// The scenario file (object file `object` beside it).

@@ -67,7 +67,7 @@ fn the_issue_format_expands_and_runs() {
     assert_ne!(sweep.runs()[0].values[2], sweep.runs()[1].values[2]);
     let m = r.values[2].1.as_float().unwrap();
     assert!((0.8..=1.5).contains(&m), "{m}");
-    assert_eq!(r.values[3].1.as_array().map(Vec::len), Some(3));
+    assert_eq!(r.values[3].1.items().map(|v| v.len()), Some(3));
     assert_eq!(
         sweep.columns()[..6],
         [

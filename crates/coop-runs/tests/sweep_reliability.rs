@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use coop_runs::sweep::{merge, run_entry, run_sweep, Shard, Sweep, SweepError, SweepOptions};
-use coop_scenario::{LoadOptions, Override, Scenario};
+use coop_scenario::{LoadOptions, Override, Scenario, ScenarioValue};
 use coop_sim::ScenarioError;
 
 /// A sweep of 2 × `samples` runs of 0.02 s whose object file is a copy in `dir` (so that a
@@ -241,7 +241,12 @@ fn deep_keys_and_values_are_refused_not_overflowed() {
             "the key is shortened in the message: {}",
             e.len()
         );
-        let e = load(&[Override::new(key.clone(), toml::Value::Integer(1), "test")]).unwrap_err();
+        let e = load(&[Override::new(
+            key.clone(),
+            ScenarioValue::integer(1),
+            "test",
+        )])
+        .unwrap_err();
         assert!(
             matches!(&e, ScenarioError::Override { message, .. } if message.contains("more than the 32")),
             "{e}"
@@ -259,9 +264,9 @@ fn deep_keys_and_values_are_refused_not_overflowed() {
         let e = Sweep::load(&p).unwrap_err().to_string();
         assert!(e.contains("dotted parts"), "{e}");
     }
-    let mut v = toml::Value::Float(1.0);
+    let mut v = ScenarioValue::float(1.0);
     for _ in 0..100 {
-        v = toml::Value::Array(vec![v]);
+        v = ScenarioValue::array([v]);
     }
     let e = load(&[Override::new("gravity", v, "test")])
         .unwrap_err()

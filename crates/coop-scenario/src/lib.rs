@@ -14,6 +14,8 @@
 pub mod file;
 pub mod load;
 pub mod overrides;
+pub mod sweep_file;
+mod value;
 
 use std::ops::{Deref, DerefMut};
 use std::path::Path;
@@ -24,6 +26,8 @@ use coop_sim::ScenarioError;
 pub use file::{normalize, Relocation};
 pub use load::LoadOptions;
 pub use overrides::Override;
+pub use sweep_file::{read_sweep_file, SweepFile, SweepFileError};
+pub use value::ScenarioValue;
 
 /// A scenario read from its files: coop-sim's [`ScenarioSpec`] (it derefs to it, so
 /// `Simulation::new(&scenario)` and `scenario.simulation.duration` work on it), with the loading

@@ -22,6 +22,7 @@ use coop_sim::ScenarioError;
 use crate::file::{
     resolve, ControllerToml, LoggingSpecFile, RawToml, Relocation, ScenarioFile, SimulationSpecFile,
 };
+use crate::value::ScenarioValue;
 
 /// One override: a dotted key, the value it gets, and where it was given (for error messages).
 #[derive(Debug, Clone, PartialEq)]
@@ -29,7 +30,7 @@ pub struct Override {
     /// Dotted key, e.g. `controllers.ctc.kp`.
     pub key: String,
     /// The value, typed as in a TOML file.
-    pub value: toml::Value,
+    pub value: ScenarioValue,
     /// Where it comes from, e.g. `--set controllers.ctc.kp=20` or `sweep.toml:7`.
     pub origin: String,
 }
@@ -61,7 +62,11 @@ impl Override {
     pub const MAX_VALUE_DEPTH: usize = 32;
 
     /// An override of `key` by `value`, given at `origin`.
-    pub fn new(key: impl Into<String>, value: toml::Value, origin: impl Into<String>) -> Override {
+    pub fn new(
+        key: impl Into<String>,
+        value: ScenarioValue,
+        origin: impl Into<String>,
+    ) -> Override {
         Override {
             key: key.into(),
             value,
@@ -74,7 +79,7 @@ impl Override {
     pub fn allow_long() -> Override {
         Override::new(
             "simulation.max_plant_steps",
-            toml::Value::Integer(i64::MAX),
+            ScenarioValue::integer(i64::MAX),
             "--allow-long",
         )
     }
@@ -94,7 +99,7 @@ impl Override {
         let key = key.trim();
         check_key(key).map_err(|m| bad(&short_key(key), &m))?;
         let text = text.trim();
-        let value = parse_value(text).unwrap_or_else(|| toml::Value::String(text.to_string()));
+        let value = parse_value(text).map_or_else(|| ScenarioValue::string(text), ScenarioValue);
         Ok(Override::new(key, value, origin))
     }
 }
@@ -181,7 +186,7 @@ pub(crate) fn apply(merged: &mut Merged, sets: &[Override]) -> Result<(), Scenar
             message,
         };
         check_key(&o.key).map_err(err)?;
-        check_depth(&o.value).map_err(err)?;
+        check_depth(&o.value.0).map_err(err)?;
         apply_one(merged, o).map_err(err)?;
     }
     for (name, entry) in merged.controllers.iter() {
@@ -210,7 +215,7 @@ pub(crate) fn apply(merged: &mut Merged, sets: &[Override]) -> Result<(), Scenar
 fn apply_one(m: &mut Merged, o: &Override) -> Result<(), String> {
     let path: Vec<&str> = o.key.split('.').map(str::trim).collect();
     let (head, rest) = (path[0], &path[1..]);
-    let value = o.value.clone();
+    let value = o.value.0.clone();
     let dir = m.top.parent().unwrap_or(Path::new(""));
     let f = &mut *m.file;
     match head {
@@ -419,17 +424,17 @@ mod tests {
     fn parse_reads_toml_values_and_bare_words() {
         let o = Override::parse("controllers.ctc.kp=20").unwrap();
         assert_eq!(o.key, "controllers.ctc.kp");
-        assert_eq!(o.value, toml::Value::Integer(20));
+        assert_eq!(o.value, ScenarioValue::integer(20));
         assert_eq!(o.origin, "--set controllers.ctc.kp=20");
         let o = Override::parse("object.initial_pose_error = [0.0, 0.1, 0]").unwrap();
-        assert_eq!(o.value.as_array().map(Vec::len), Some(3));
+        assert_eq!(o.value.items().map(|v| v.len()), Some(3));
         assert_eq!(
             Override::parse("controller=ctc").unwrap().value,
-            toml::Value::String("ctc".into())
+            ScenarioValue::string("ctc")
         );
         assert_eq!(
             Override::parse("name=\"a b\"").unwrap().value,
-            toml::Value::String("a b".into())
+            ScenarioValue::string("a b")
         );
         assert!(Override::parse("simulation.duration").is_err());
         assert!(Override::parse("simulation..duration=1").is_err());

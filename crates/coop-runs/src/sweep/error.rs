@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use coop_scenario::SweepFileError;
 use coop_sim::ScenarioError;
 
 /// Most runs a sweep may expand to (guards memory against a typo'd grid).
@@ -80,4 +81,27 @@ pub enum SweepError {
         /// The csv crate's message.
         message: String,
     },
+}
+
+impl From<SweepFileError> for SweepError {
+    fn from(e: SweepFileError) -> SweepError {
+        match e {
+            SweepFileError::Io { path, source } => SweepError::Io {
+                what: "cannot read sweep file",
+                path,
+                source,
+            },
+            SweepFileError::File {
+                file,
+                line,
+                key,
+                message,
+            } => SweepError::File {
+                file,
+                line,
+                key,
+                message,
+            },
+        }
+    }
 }

@@ -24,16 +24,17 @@ pub mod error;
 pub mod execute;
 mod lock;
 pub mod merge;
-pub mod parse;
+/// The sweep file's parsing (coop-scenario's, at the path it had here).
+pub use coop_scenario::sweep_file as parse;
 pub mod plan;
 pub mod results;
 
+pub use coop_scenario::sweep_file::{Dist, GridKey, RandomKey};
 pub use error::{SweepError, MAX_JOBS, MAX_RUNS};
 pub use execute::{
     run_entry, run_entry_interruptible, run_entry_with, run_sweep, ControllerFactory, RunRecord,
     SweepOptions, SweepReport,
 };
 pub use merge::merge;
-pub use parse::{Dist, GridKey, RandomKey};
-pub use plan::{sample_seed, RunSpec, Shard, Sweep};
+pub use plan::{draw, sample_seed, RunSpec, Shard, Sweep};
 pub use results::{read_csv, summary_columns, toml_cell, write_csv, RunSummary, LEFT_OUT};

@@ -6,8 +6,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::error::{SweepError, MAX_RUNS};
-use super::parse::{self, Dist, GridKey, RandomKey};
+use coop_scenario::sweep_file::{read_sweep_file, Dist, GridKey, RandomKey};
 use coop_scenario::Scenario;
+use coop_scenario::ScenarioValue;
 use coop_scenario::{LoadOptions, Override};
 use coop_sim::rng;
 use coop_sim::ScenarioError;
@@ -26,7 +27,7 @@ pub struct RunSpec {
     /// The run's seed (from the sweep seed and the sample number).
     pub seed: u64,
     /// The swept keys' values, in column order (grid keys, then random keys).
-    pub values: Vec<(String, toml::Value)>,
+    pub values: Vec<(String, ScenarioValue)>,
 }
 
 /// `--shard I/N`: the runs whose index is I modulo N.
@@ -153,31 +154,27 @@ pub fn sample_seed(sweep_seed: u64, sample: usize) -> u64 {
     rng::hash3(sweep_seed, sample as u64, 0x5EED) >> 11
 }
 
-impl RandomKey {
-    /// This key's draw for the run seeded `seed`: a pure function of the seed and the key.
-    pub fn draw(&self, seed: u64) -> toml::Value {
-        let channel = fnv1a(self.key.as_bytes());
-        let x: Vec<f64> = match &self.dist {
-            Dist::Uniform { lo, hi } => lo
-                .iter()
-                .zip(hi)
-                .enumerate()
-                .map(|(c, (l, h))| {
-                    l + (h - l) * rng::unit_open(rng::hash3(seed, channel, c as u64))
-                })
-                .collect(),
-            Dist::Normal { mean, std } => mean
-                .iter()
-                .zip(std)
-                .enumerate()
-                .map(|(c, (m, s))| m + s * rng::gaussian(seed, channel, c as u64))
-                .collect(),
-        };
-        if self.scalar {
-            toml::Value::Float(x[0])
-        } else {
-            toml::Value::Array(x.into_iter().map(toml::Value::Float).collect())
-        }
+/// The draw of `key` for the run seeded `seed`: a pure function of the seed and the key.
+pub fn draw(key: &RandomKey, seed: u64) -> ScenarioValue {
+    let channel = fnv1a(key.key.as_bytes());
+    let x: Vec<f64> = match &key.dist {
+        Dist::Uniform { lo, hi } => lo
+            .iter()
+            .zip(hi)
+            .enumerate()
+            .map(|(c, (l, h))| l + (h - l) * rng::unit_open(rng::hash3(seed, channel, c as u64)))
+            .collect(),
+        Dist::Normal { mean, std } => mean
+            .iter()
+            .zip(std)
+            .enumerate()
+            .map(|(c, (m, s))| m + s * rng::gaussian(seed, channel, c as u64))
+            .collect(),
+    };
+    if key.scalar {
+        ScenarioValue::float(x[0])
+    } else {
+        ScenarioValue::floats(x)
     }
 }
 
@@ -218,7 +215,7 @@ impl Sweep {
     /// e.g. a negative mass scale, is left to that run's row).
     pub fn load(path: impl AsRef<Path>) -> Result<Sweep, SweepError> {
         let path = path.as_ref().to_path_buf();
-        let p = parse::read(&path)?;
+        let p = read_sweep_file(&path)?;
         let mut sweep = Sweep {
             path,
             scenario: p.scenario,
@@ -301,7 +298,7 @@ impl Sweep {
         for k in &self.seed_keys {
             v.push(Override::new(
                 k.clone(),
-                toml::Value::Integer(run.seed as i64),
+                ScenarioValue::integer(run.seed as i64),
                 origin("seed_keys"),
             ));
         }
@@ -337,7 +334,7 @@ impl Sweep {
             picks[i] = rest % key.values.len();
             rest /= key.values.len();
         }
-        let mut values: Vec<(String, toml::Value)> = self
+        let mut values: Vec<(String, ScenarioValue)> = self
             .grid
             .iter()
             .zip(&picks)
@@ -345,7 +342,7 @@ impl Sweep {
             .collect();
         let random = self.sampled();
         let seed = sample_seed(self.seed, s);
-        values.extend(self.random.iter().map(|r| (r.key.clone(), r.draw(seed))));
+        values.extend(self.random.iter().map(|r| (r.key.clone(), draw(r, seed))));
         RunSpec {
             index,
             id: format_id(g, s, self.points, self.samples, random),
@@ -428,12 +425,12 @@ impl Sweep {
         first.extend(
             self.random
                 .iter()
-                .map(|r| Override::new(r.key.clone(), r.draw(seed), origin(&r.key))),
+                .map(|r| Override::new(r.key.clone(), draw(r, seed), origin(&r.key))),
         );
         first.extend(self.seed_keys.iter().map(|k| {
             Override::new(
                 k.clone(),
-                toml::Value::Integer(seed as i64),
+                ScenarioValue::integer(seed as i64),
                 origin("seed_keys"),
             )
         }));
@@ -488,12 +485,12 @@ mod tests {
             line: 1,
         };
         let s = sample_seed(7, 3);
-        assert_eq!(k.draw(s), k.draw(s));
-        assert_ne!(k.draw(s), k.draw(sample_seed(7, 4)));
-        assert_ne!(k.draw(s), k.draw(sample_seed(8, 3)));
+        assert_eq!(draw(&k, s), draw(&k, s));
+        assert_ne!(draw(&k, s), draw(&k, sample_seed(7, 4)));
+        assert_ne!(draw(&k, s), draw(&k, sample_seed(8, 3)));
         let mut sum = 0.0;
         for i in 0..2000 {
-            let x = k.draw(sample_seed(1, i)).as_float().unwrap();
+            let x = draw(&k, sample_seed(1, i)).as_float().unwrap();
             assert!((0.5..=1.5).contains(&x));
             sum += x;
         }
@@ -507,8 +504,8 @@ mod tests {
             scalar: false,
             line: 1,
         };
-        let d = n.draw(s);
-        let a = d.as_array().unwrap();
+        let d = draw(&n, s);
+        let a = d.items().unwrap();
         assert_eq!(a[0].as_float(), Some(1.0));
         assert!(a[1].as_float().unwrap().abs() < 20.0);
         assert!(sample_seed(u64::MAX, usize::MAX) < 1 << 53);

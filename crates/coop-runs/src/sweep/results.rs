@@ -12,6 +12,7 @@ use serde::Serialize;
 
 use super::error::SweepError;
 use super::plan::{RunSpec, Sweep};
+use coop_scenario::ScenarioValue;
 use coop_sim::metrics::ContactSummary;
 use coop_sim::Summary;
 
@@ -114,19 +115,9 @@ pub fn summary_columns() -> &'static [String] {
     })
 }
 
-/// A cell of results.csv for a TOML value (`[a, b]` for arrays).
-pub fn toml_cell(v: &toml::Value) -> String {
-    match v {
-        toml::Value::String(s) => s.clone(),
-        toml::Value::Float(f) => format!("{f}"),
-        toml::Value::Integer(i) => i.to_string(),
-        toml::Value::Boolean(b) => b.to_string(),
-        toml::Value::Array(a) => format!(
-            "[{}]",
-            a.iter().map(toml_cell).collect::<Vec<_>>().join(", ")
-        ),
-        other => other.to_string(),
-    }
+/// A cell of results.csv for a swept value (`[a, b]` for arrays): [`ScenarioValue::cell`].
+pub fn toml_cell(v: &ScenarioValue) -> String {
+    v.cell()
 }
 
 fn json_cell(v: Option<&serde_json::Value>) -> String {

@@ -1,13 +1,61 @@
-//! The sweep file: its TOML read, its shape checked and its `[set]`, `[grid]` and `[random]`
-//! tables parsed into keys and distributions, each with its line (nothing is loaded or drawn here).
+//! A sweep file (docs/sweeps.md): its TOML read, its shape checked and its `[set]`, `[grid]` and
+//! `[random]` tables parsed into keys and distributions, each with its line (nothing is loaded or
+//! drawn here; coop-runs plans and runs the sweep).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::error::SweepError;
-use coop_scenario::Override;
+use crate::{Override, ScenarioValue};
+
+/// What is wrong with a sweep file.
+#[derive(Debug)]
+pub enum SweepFileError {
+    /// It could not be read.
+    Io {
+        /// The sweep file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Its TOML or one of its keys is wrong.
+    File {
+        /// The sweep file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// Dotted key (empty for the whole file).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl std::fmt::Display for SweepFileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SweepFileError::Io { path, source } => {
+                write!(f, "cannot read sweep file `{}`: {source}", path.display())
+            }
+            SweepFileError::File {
+                file,
+                line,
+                key,
+                message,
+            } => write!(f, "{}:{line}: `{key}`: {message}", file.display()),
+        }
+    }
+}
+
+impl std::error::Error for SweepFileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SweepFileError::Io { source, .. } => Some(source),
+            SweepFileError::File { .. } => None,
+        }
+    }
+}
 
 /// A distribution of a `[random]` key, per component (a scalar key has one).
 #[derive(Debug, Clone, PartialEq)]
@@ -47,13 +95,14 @@ pub struct GridKey {
     /// Dotted scenario key.
     pub key: String,
     /// Values, in file order.
-    pub values: Vec<toml::Value>,
+    pub values: Vec<ScenarioValue>,
     /// Line in the sweep file.
     pub line: usize,
 }
 
 /// A sweep file as written: its keys, parsed and in file order, nothing loaded or drawn.
-pub(super) struct Parsed {
+#[derive(Debug, Clone)]
+pub struct SweepFile {
     /// The file's text (hashed into the fingerprint).
     pub text: String,
     /// The scenario file, resolved against the sweep file.
@@ -75,20 +124,19 @@ pub(super) struct Parsed {
 }
 
 /// Reads and parses the sweep file `path` (errors name its line and key).
-pub(super) fn read(path: &Path) -> Result<Parsed, SweepError> {
-    let text = coop_dynamics::read_text(path).map_err(|source| SweepError::Io {
-        what: "cannot read sweep file",
+pub fn read_sweep_file(path: &Path) -> Result<SweepFile, SweepFileError> {
+    let text = coop_dynamics::read_text(path).map_err(|source| SweepFileError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let file_err = |line: usize, key: &str, message: String| SweepError::File {
+    let file_err = |line: usize, key: &str, message: String| SweepFileError::File {
         file: path.to_path_buf(),
         line,
         key: key.to_string(),
         message,
     };
     check_shape(&text).map_err(|(line, key, message)| file_err(line, &key, message))?;
-    let f: SweepFile = toml::from_str(&text).map_err(|e| {
+    let f: SweepToml = toml::from_str(&text).map_err(|e| {
         let line = e.span().map_or(1, |s| line_of(&text, s.start));
         file_err(line, "", e.message().trim().to_string())
     })?;
@@ -99,12 +147,12 @@ pub(super) fn read(path: &Path) -> Result<Parsed, SweepError> {
     let mut set = Vec::new();
     for (k, v, line) in in_file_order(&text, f.set) {
         lines.insert(k.clone(), line);
-        set.push(Override::new(k, v, origin(line)));
+        set.push(Override::new(k, ScenarioValue(v), origin(line)));
     }
     let mut grid = Vec::new();
     for (key, v, line) in in_file_order(&text, f.grid) {
         let values = match v {
-            toml::Value::Array(a) if !a.is_empty() => a,
+            toml::Value::Array(a) if !a.is_empty() => a.into_iter().map(ScenarioValue).collect(),
             _ => {
                 return Err(file_err(
                     line,
@@ -120,7 +168,7 @@ pub(super) fn read(path: &Path) -> Result<Parsed, SweepError> {
     for r in &random {
         lines.insert(r.key.clone(), r.line);
     }
-    Ok(Parsed {
+    Ok(SweepFile {
         text,
         scenario,
         set,
@@ -135,7 +183,7 @@ pub(super) fn read(path: &Path) -> Result<Parsed, SweepError> {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct SweepFile {
+struct SweepToml {
     scenario: String,
     #[serde(default)]
     set: BTreeMap<String, toml::Spanned<toml::Value>>,
@@ -255,7 +303,7 @@ fn pair(a: (Vec<f64>, bool), b: (Vec<f64>, bool)) -> Result<(Vec<f64>, Vec<f64>,
 }
 
 /// Parses `{ uniform = [a, b] }` or `{ normal = { mean = m, std = s } }`.
-pub(super) fn parse_dist(v: &toml::Value) -> Result<(Dist, bool), String> {
+fn parse_dist(v: &toml::Value) -> Result<(Dist, bool), String> {
     let shape = "expected `{ uniform = [a, b] }` or `{ normal = { mean = m, std = s } }` (numbers or lists of numbers)";
     let t = v.as_table().filter(|t| t.len() == 1).ok_or(shape)?;
     let (kind, body) = t.iter().next().ok_or(shape)?;
@@ -317,14 +365,14 @@ pub(super) fn parse_dist(v: &toml::Value) -> Result<(Dist, bool), String> {
     }
 }
 
-type FileErr<'a> = dyn Fn(usize, &str, String) -> SweepError + 'a;
+type FileErr<'a> = dyn Fn(usize, &str, String) -> SweepFileError + 'a;
 
 /// `[random]`: `samples`, `seed`, `seed_keys` and the distributions.
 fn parse_random(
     text: &str,
     random: Option<BTreeMap<String, toml::Spanned<toml::Value>>>,
     err: &FileErr,
-) -> Result<(Vec<RandomKey>, usize, u64, Vec<String>), SweepError> {
+) -> Result<(Vec<RandomKey>, usize, u64, Vec<String>), SweepFileError> {
     let Some(table) = random else {
         return Ok((Vec::new(), 1, 0, Vec::new()));
     };
@@ -382,8 +430,6 @@ fn parse_random(
 mod tests {
     use super::*;
 
-    /// Every scalar field of summary.json is a column or deliberately left out; a field added to
-    /// `Summary` fails this until it is sorted into one or the other.
     #[test]
     fn distributions_parse_scalars_vectors_and_broadcast() {
         let v = |s: &str| {
