@@ -1,4 +1,4 @@
-//! No function over 150 lines (README, "Development"): every `fn` with a body in `crates/` and
+//! No function over 150 lines (docs/architecture.md): every `fn` with a body in `crates/` and
 //! `src/` — library code, binaries, tests, examples and benches alike, unit tests included — spans
 //! at most [`MAX_LINES`] lines, from the line of its `fn` to the line of its closing brace. Bodies
 //! are found by brace matching on the source with comments, strings and character literals
