@@ -25,6 +25,7 @@ mod reader;
 mod recover;
 pub mod run;
 mod signal;
+pub mod topics;
 mod writer;
 
 pub use error::LogError;
@@ -36,8 +37,8 @@ pub use reader::{
 };
 pub use recover::{recover, recovered_path, Recovered};
 pub use run::{
-    contact_entity, frame_prefix, link_frame, planar_isometry, spatial_pose_fields, topics,
-    ArmSpec, ObjectSpace, RunLayout, RunLog, SceneContact, SceneContactMode, CONTACT_ARROW_SCALE,
+    contact_entity, frame_prefix, link_frame, planar_isometry, spatial_pose_fields, ArmSpec,
+    ObjectSpace, RunLayout, RunLog, SceneContact, SceneContactMode, CONTACT_ARROW_SCALE,
     ROBOT_DESCRIPTION_SCHEMA, SLIP_COLOR, STICK_COLOR,
 };
 pub use signal::{SignalChannel, SignalLayout};
