@@ -23,6 +23,12 @@
 //! a relative margin of 1e-9 ([`WrenchQpSettings::feasibility_margin`]) so that the solver's finite
 //! accuracy cannot leave a bound violated.
 //!
+//! The program's variables are only the coordinates a grasp can transmit (`ColumnMap`): a hard
+//! finger's torque coordinates are zero and get no variable, a soft finger's torque is `n τ_n`
+//! with one variable τ_n / μ_t (of the forces' magnitude), so no zero-cone row pins a coordinate
+//! to zero; f = S x after the solve (S fixed in structure, its values the step's normals). At
+//! m = 16 spatial soft fingers that is 64 variables instead of 96 and 32 fewer rows.
+//!
 //! clarabel's Ruiz equilibration is off: with it, some well-scaled instances stall (the
 //! duality gap oscillating until the iteration limit); without it, all 10⁴ test instances solve.
 //!
@@ -262,6 +268,10 @@ struct Phase {
     reduced: Option<Reduced>,
     /// The last solve's answer is the reduced program's.
     used_reduced: bool,
+    /// −W f_ref over the coordinates of f (n̄), before Sᵀ.
+    q_full: Vec<f64>,
+    /// The last solve's split over the coordinates of f, S x (n̄).
+    f: Vec<f64>,
     /// Iterations of a reduced solve that failed before the full one ran.
     spent: u32,
     /// A reduced solve ran before the full one (two clarabel solves for this program).
@@ -276,6 +286,8 @@ pub struct WrenchQp {
     solution: WrenchQpSolution,
     settings: DefaultSettings<f64>,
     offsets: Vec<usize>,
+    /// The program's variables (`ColumnMap`).
+    map: ColumnMap,
     nbar: usize,
     exact: Phase,
     slacked: Phase,
@@ -367,6 +379,104 @@ impl Sink for Values<'_> {
     }
 }
 
+/// The program's variables x: only the coordinates a grasp can transmit. A hard finger's torque
+/// coordinates are zero (no variable); a soft finger's torque is `n τ_n` (one variable, the
+/// normal torque τ_n); every other coordinate is its own variable; the slack (if any) follows.
+/// So f = S x with S fixed in structure (per spec) and in value by the normals (per step).
+#[derive(Debug, Clone)]
+struct ColumnMap {
+    /// Per coordinate of [f; e]: its program column, or `None` (always zero).
+    col: Vec<Option<usize>>,
+    /// Per coordinate: `Some((grasp, k, μ_t))` when its coefficient is μ_t times the grasp's
+    /// normal's k-th component (a soft finger's torque: its variable is τ_n / μ_t, of the
+    /// forces' magnitude), `None` when it is 1.
+    normal: Vec<Option<(usize, usize, f64)>>,
+    /// Program variables without the slack.
+    vars: usize,
+}
+
+impl ColumnMap {
+    fn new(spec: &WrenchQpSpec) -> ColumnMap {
+        let (mut col, mut normal, mut next) = (Vec::new(), Vec::new(), 0);
+        for (i, g) in spec.grasps.iter().enumerate() {
+            for _ in 0..g.force_dim {
+                col.push(Some(next));
+                normal.push(None);
+                next += 1;
+            }
+            let torsional = match &g.cone {
+                GraspCone::Contact(c) => Some(c.torsional_mu.filter(|_| g.torque_dim == 3)),
+                GraspCone::Bilateral => None,
+            };
+            match torsional {
+                None => {
+                    for _ in 0..g.torque_dim {
+                        col.push(Some(next));
+                        normal.push(None);
+                        next += 1;
+                    }
+                }
+                Some(Some(mt)) => {
+                    for k in 0..3 {
+                        col.push(Some(next));
+                        normal.push(Some((i, k, mt)));
+                    }
+                    next += 1;
+                }
+                Some(None) => {
+                    for _ in 0..g.torque_dim {
+                        col.push(None);
+                        normal.push(None);
+                    }
+                }
+            }
+        }
+        for k in 0..spec.dim {
+            col.push(Some(next + k));
+            normal.push(None);
+        }
+        ColumnMap {
+            col,
+            normal,
+            vars: next,
+        }
+    }
+
+    /// Coordinate `c`'s program column and coefficient (S's entry), or `None`.
+    fn at(&self, data: &WrenchQpData, c: usize) -> Option<(usize, f64)> {
+        let col = self.col[c]?;
+        Some(match self.normal[c] {
+            Some((i, k, mt)) => (col, mt * data.normals[i][k]),
+            None => (col, 1.0),
+        })
+    }
+
+    /// f = S x (the first n̄ coordinates), into `f`.
+    fn expand(&self, data: &WrenchQpData, x: &[f64], f: &mut [f64]) {
+        for (c, fc) in f.iter_mut().enumerate() {
+            *fc = self.at(data, c).map_or(0.0, |(col, k)| k * x[col]);
+        }
+    }
+}
+
+/// A sink over the coordinates of [f; e] that writes the program's columns (`ColumnMap`).
+struct Mapped<'a, S: Sink> {
+    map: &'a ColumnMap,
+    data: &'a WrenchQpData,
+    sink: &'a mut S,
+}
+
+impl<S: Sink> Sink for Mapped<'_, S> {
+    fn row(&mut self, tag: RowTag, b: f64) -> usize {
+        self.sink.row(tag, b)
+    }
+    fn entry(&mut self, c: usize, v: f64) {
+        if let Some((col, k)) = self.map.at(self.data, c) {
+            self.sink.entry(col, k * v);
+        }
+    }
+}
+
 /// Row `v · f_grasp` (columns `c0 + k`) with a scale `s`, over the first `len` coordinates.
 fn dot_row<S: Sink>(sink: &mut S, c0: usize, v: &[f64], s: f64) {
     for (k, x) in v.iter().enumerate() {
@@ -379,10 +489,11 @@ fn dot_row<S: Sink>(sink: &mut S, c0: usize, v: &[f64], s: f64) {
 fn generate<S: Sink>(
     spec: &WrenchQpSpec,
     data: &WrenchQpData,
-    offs: &[usize],
+    (offs, map): (&[usize], &ColumnMap),
     (slack, torques): (bool, bool),
     sink: &mut S,
 ) {
+    let sink = &mut Mapped { map, data, sink };
     let d = spec.dim;
     let nbar = offs[spec.grasps.len()];
     // G f (+ e⁺ − e⁻) = w
@@ -395,28 +506,8 @@ fn generate<S: Sink>(
             sink.entry(nbar + r, 1.0);
         }
     }
-    // Contact torques that must vanish (hard finger: all; soft finger: the tangential two).
-    for (i, g) in spec.grasps.iter().enumerate() {
-        let GraspCone::Contact(c) = &g.cone else {
-            continue;
-        };
-        let c0 = offs[i] + g.force_dim;
-        match (c.torsional_mu, g.torque_dim) {
-            (Some(_), 3) => {
-                let (t1, t2) = tangents(&data.normals[i]);
-                for t in [t1, t2] {
-                    sink.row(RowTag::Cone(i), 0.0);
-                    dot_row(sink, c0, t.as_slice(), 1.0);
-                }
-            }
-            _ => {
-                for k in 0..g.torque_dim {
-                    sink.row(RowTag::Cone(i), 0.0);
-                    sink.entry(c0 + k, 1.0);
-                }
-            }
-        }
-    }
+    // The contact torques that must vanish (hard finger: all; soft finger: the tangential two)
+    // have no program variable (`ColumnMap`): no rows.
     linear_inequalities(spec, data, offs, torques, sink);
     // Spatial friction cones: s = [μ nᵀ f; t1ᵀ f; t2ᵀ f] ∈ SOC(3).
     for (i, g) in spec.grasps.iter().enumerate() {
@@ -495,50 +586,71 @@ fn linear_inequalities<S: Sink>(
     }
 }
 
-/// Generates the upper triangle of P = blockdiag(W_i (, ρ I_d)) in a fixed order.
+/// Generates the upper triangle of the program's P = Sᵀ blockdiag(W_i (, ρ I_d)) S
+/// (`ColumnMap`) in a fixed order; entries of one program position may repeat (summed).
 fn generate_p(
     spec: &WrenchQpSpec,
     data: &WrenchQpData,
-    offs: &[usize],
+    (offs, map): (&[usize], &ColumnMap),
     rho: Option<f64>,
     out: &mut dyn FnMut(usize, usize, f64),
 ) {
     for (i, g) in spec.grasps.iter().enumerate() {
         let w = &data.weights[i];
         for c in 0..g.dim() {
+            let Some((cc, kc)) = map.at(data, offs[i] + c) else {
+                continue;
+            };
             for r in 0..=c {
-                out(offs[i] + r, offs[i] + c, w[(r, c)]);
+                let Some((cr, kr)) = map.at(data, offs[i] + r) else {
+                    continue;
+                };
+                // Both (r, c) and (c, r) of W land on the diagonal when they share a column.
+                let twice = if r != c && cr == cc { 2.0 } else { 1.0 };
+                out(cr, cc, twice * kr * kc * w[(r, c)]);
             }
         }
     }
     if let Some(rho) = rho {
-        let nbar = offs[spec.grasps.len()];
         for k in 0..spec.dim {
-            out(nbar + k, nbar + k, rho);
+            out(map.vars + k, map.vars + k, rho);
         }
     }
 }
 
-/// CSC matrix of the entries `ij` (row, col) with values `v`, and each entry's CSC slot.
+/// CSC matrix of the entries `ij` (row, col) with values `v`, and each entry's CSC slot;
+/// entries at the same position share one slot (their values summed).
 fn to_csc(m: usize, n: usize, ij: &[(usize, usize)], v: &[f64]) -> (CscMatrix<f64>, Vec<usize>) {
     let mut order: Vec<usize> = (0..ij.len()).collect();
     order.sort_by_key(|&k| (ij[k].1, ij[k].0));
     let mut colptr = vec![0usize; n + 1];
-    for &(_, c) in ij {
-        colptr[c + 1] += 1;
+    let mut slot = vec![0usize; ij.len()];
+    let mut rowval: Vec<usize> = Vec::with_capacity(ij.len());
+    let mut nzval: Vec<f64> = Vec::with_capacity(ij.len());
+    let mut last = None;
+    for &k in &order {
+        if last == Some(ij[k]) {
+            *nzval.last_mut().unwrap_or(&mut 0.0) += v[k];
+        } else {
+            rowval.push(ij[k].0);
+            nzval.push(v[k]);
+            colptr[ij[k].1 + 1] += 1;
+            last = Some(ij[k]);
+        }
+        slot[k] = rowval.len() - 1;
     }
     for c in 0..n {
         colptr[c + 1] += colptr[c];
     }
-    let mut slot = vec![0usize; ij.len()];
-    let mut rowval = Vec::with_capacity(ij.len());
-    let mut nzval = Vec::with_capacity(ij.len());
-    for (s, &k) in order.iter().enumerate() {
-        slot[k] = s;
-        rowval.push(ij[k].0);
-        nzval.push(v[k]);
-    }
     (CscMatrix::new(m, n, colptr, rowval, nzval), slot)
+}
+
+/// `val` = the sum of the generated values `gen` at each CSC slot.
+fn scatter(slots: &[usize], gen: &[f64], val: &mut [f64]) {
+    val.iter_mut().for_each(|v| *v = 0.0);
+    for (&s, g) in slots.iter().zip(gen) {
+        val[s] += g;
+    }
 }
 
 fn bad(what: &'static str, message: String) -> SystemError {
@@ -628,22 +740,22 @@ impl Phase {
     fn new(
         spec: &WrenchQpSpec,
         data: &WrenchQpData,
-        offsets: &[usize],
+        layout: (&[usize], &ColumnMap),
         (slack, torques): (bool, bool),
     ) -> Phase {
         let d = spec.dim;
-        let nbar = offsets[spec.grasps.len()];
+        let nbar = layout.0[spec.grasps.len()];
         let mut pat = Pattern::default();
-        generate(spec, data, offsets, (slack, torques), &mut pat);
-        let nvar = nbar + if slack { d } else { 0 };
+        generate(spec, data, layout, (slack, torques), &mut pat);
+        let nvar = layout.1.vars + if slack { d } else { 0 };
         // Structural values: every entry stored (values 1 so that nothing is dropped).
         let ones = vec![1.0; pat.ij.len()];
         let (a_csc, a_slot) = to_csc(pat.rows, nvar, &pat.ij, &ones);
         let mut pij = Vec::new();
         let rho = slack.then_some(1.0);
-        generate_p(spec, data, offsets, rho, &mut |r, c, _| pij.push((r, c)));
+        generate_p(spec, data, layout, rho, &mut |r, c, _| pij.push((r, c)));
         let (p_csc, p_slot) = to_csc(nvar, nvar, &pij, &vec![1.0; pij.len()]);
-        let zero_rows = d + count_zero_torque_rows(spec);
+        let zero_rows = d;
         let soc = spec
             .grasps
             .iter()
@@ -656,6 +768,7 @@ impl Phase {
         ];
         cones.extend((0..soc).map(|_| SupportedConeT::SecondOrderConeT(3)));
         let (na, np) = (a_slot.len(), p_slot.len());
+        let (ma, mp) = (a_csc.nzval.len(), p_csc.nzval.len());
         Phase {
             slack,
             torques,
@@ -665,10 +778,12 @@ impl Phase {
             a_slot,
             p_slot,
             a_gen: vec![0.0; na],
-            a_val: vec![0.0; na],
+            a_val: vec![0.0; ma],
             p_gen: vec![0.0; np],
-            p_val: vec![0.0; np],
+            p_val: vec![0.0; mp],
             q: vec![0.0; nvar],
+            q_full: vec![0.0; nbar],
+            f: vec![0.0; nbar],
             b_raw: pat.b.clone(),
             b: pat.b,
             tags: pat.tags,
@@ -695,18 +810,6 @@ impl Phase {
         self.reduced = Reduced::new(nbar, e, rows, cones, settings, shortcut)?;
         Ok(())
     }
-}
-
-/// The contact torque coordinates that must vanish (hard finger: all; soft finger: two).
-fn count_zero_torque_rows(spec: &WrenchQpSpec) -> usize {
-    spec.grasps
-        .iter()
-        .map(|g| match &g.cone {
-            GraspCone::Contact(c) if c.torsional_mu.is_some() && g.torque_dim == 3 => 2,
-            GraspCone::Contact(_) => g.torque_dim,
-            GraspCone::Bilateral => 0,
-        })
-        .sum()
 }
 
 impl WrenchQp {
@@ -753,13 +856,15 @@ impl WrenchQp {
                 .map(|g| DVector::zeros(g.joints()))
                 .collect(),
         };
-        let exact = Phase::new(&spec, &data, &offsets, (false, true));
-        let slacked = Phase::new(&spec, &data, &offsets, (true, true));
+        let map = ColumnMap::new(&spec);
+        let layout = (&offsets[..], &map);
+        let exact = Phase::new(&spec, &data, layout, (false, true));
+        let slacked = Phase::new(&spec, &data, layout, (true, true));
         let bounded = spec
             .grasps
             .iter()
             .any(|g| g.tau_min.iter().chain(&g.tau_max).any(|t| t.is_finite()));
-        let relaxed = bounded.then(|| Phase::new(&spec, &data, &offsets, (false, false)));
+        let relaxed = bounded.then(|| Phase::new(&spec, &data, layout, (false, false)));
         let s = &spec.settings;
         let settings = DefaultSettings {
             max_iter: s.max_iter,
@@ -811,6 +916,7 @@ impl WrenchQp {
             relaxed,
             last: Last::Exact,
             offsets,
+            map,
             spec,
         })
     }
@@ -876,7 +982,8 @@ impl WrenchQp {
                 "a non-finite wrench, reference or grasp map".into(),
             ));
         }
-        let (spec, offs, settings) = (&self.spec, &self.offsets, &self.settings);
+        let (spec, settings) = (&self.spec, &self.settings);
+        let (offs, layout) = (&self.offsets[..], (&self.offsets[..], &self.map));
         let solved =
             |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
         let (mut iterations, mut programs, mut solves) = (0, 0, 0);
@@ -886,7 +993,7 @@ impl WrenchQp {
         let mut next = Last::Exact;
         let mut torque_margin = 0.0;
         if let Some(rel) = &mut self.relaxed {
-            rel.solve(spec, data, offs, settings)?;
+            rel.solve(spec, data, layout, settings)?;
             iterations += rel.iterations();
             programs += 1;
             solves += rel.clarabel_solves();
@@ -906,7 +1013,7 @@ impl WrenchQp {
             }
         }
         if next == Last::Exact {
-            self.exact.solve(spec, data, offs, settings)?;
+            self.exact.solve(spec, data, layout, settings)?;
             iterations += self.exact.iterations();
             programs += 1;
             solves += self.exact.clarabel_solves();
@@ -915,7 +1022,7 @@ impl WrenchQp {
             }
         }
         if next == Last::Slacked {
-            self.slacked.solve(spec, data, offs, settings)?;
+            self.slacked.solve(spec, data, layout, settings)?;
             iterations += self.slacked.iterations();
             programs += 1;
             solves += 1;
@@ -984,7 +1091,7 @@ fn torques_hold(
     if rel.solver.is_none() {
         return (false, 0.0);
     }
-    let x = rel.raw().0;
+    let x = &rel.f;
     let lin = rel.zero_rows..rel.zero_rows + rel.nonneg_rows;
     let mut bn = inf_norm(&rel.b_raw[lin]);
     for (i, g) in spec.grasps.iter().enumerate() {
@@ -1023,7 +1130,7 @@ fn torque_activity(
     if rel.solver.is_none() {
         return;
     }
-    let x = rel.raw().0;
+    let x = &rel.f;
     let atol = spec.settings.active_tolerance;
     let mut joint = 0;
     for (i, g) in spec.grasps.iter().enumerate() {
@@ -1051,7 +1158,7 @@ fn read_solution(
     if ph.solver.is_none() {
         return;
     }
-    let (x, s, _) = ph.raw();
+    let s = ph.raw().1;
     out.status = ph.status();
     out.iterations = iterations;
     let solved = matches!(
@@ -1059,7 +1166,7 @@ fn read_solution(
         SolverStatus::Solved | SolverStatus::AlmostSolved
     );
     if solved {
-        out.forces.as_mut_slice().copy_from_slice(&x[..nbar]);
+        out.forces.as_mut_slice().copy_from_slice(&ph.f[..nbar]);
     } else {
         out.forces.copy_from(&data.reference);
     }
@@ -1141,9 +1248,29 @@ impl Phase {
         &mut self,
         spec: &WrenchQpSpec,
         data: &WrenchQpData,
-        offs: &[usize],
+        layout: (&[usize], &ColumnMap),
         settings: &DefaultSettings<f64>,
     ) -> Result<(), SystemError> {
+        self.solve_program(spec, data, layout, settings)?;
+        // (`take` leaves an empty vector: no allocation.)
+        let mut f = std::mem::take(&mut self.f);
+        let x = self.raw().0;
+        if x.len() >= layout.1.vars {
+            layout.1.expand(data, x, &mut f);
+        }
+        self.f = f;
+        Ok(())
+    }
+
+    /// Fills the values and solves the program over its variables x (`ColumnMap`).
+    fn solve_program(
+        &mut self,
+        spec: &WrenchQpSpec,
+        data: &WrenchQpData,
+        layout: (&[usize], &ColumnMap),
+        settings: &DefaultSettings<f64>,
+    ) -> Result<(), SystemError> {
+        let (offs, map) = layout;
         // A, b in generation order, scattered to CSC order.
         let mut vals = Values {
             k: 0,
@@ -1151,11 +1278,10 @@ impl Phase {
             gen: &mut self.a_gen,
             b: &mut self.b_raw,
         };
-        generate(spec, data, offs, (self.slack, self.torques), &mut vals);
-        for (k, &s) in self.a_slot.iter().enumerate() {
-            self.a_val[s] = self.a_gen[k];
-        }
-        // q = −W f_ref (; 0 for the slack); the slack's weight ρ scaled by the largest weight.
+        generate(spec, data, layout, (self.slack, self.torques), &mut vals);
+        scatter(&self.a_slot, &self.a_gen, &mut self.a_val);
+        // q = Sᵀ (−W f_ref) (; 0 for the slack); the slack's weight ρ scaled by the largest
+        // weight.
         let mut wmax = 0.0f64;
         for (i, g) in spec.grasps.iter().enumerate() {
             let (o, w) = (offs[i], &data.weights[i]);
@@ -1166,19 +1292,23 @@ impl Phase {
                     acc += wrc * data.reference[o + c];
                     wmax = wmax.max(wrc.abs());
                 }
-                self.q[o + r] = -acc;
+                self.q_full[o + r] = -acc;
+            }
+        }
+        self.q.iter_mut().for_each(|v| *v = 0.0);
+        for (c, qc) in self.q_full.iter().enumerate() {
+            if let Some((col, k)) = map.at(data, c) {
+                self.q[col] += k * qc;
             }
         }
         let rho = self.slack.then_some(spec.settings.slack_weight * wmax);
         let mut k = 0;
         let pg = &mut self.p_gen;
-        generate_p(spec, data, offs, rho, &mut |_, _, v| {
+        generate_p(spec, data, layout, rho, &mut |_, _, v| {
             pg[k] = v;
             k += 1;
         });
-        for (k, &s) in self.p_slot.iter().enumerate() {
-            self.p_val[s] = self.p_gen[k];
-        }
+        scatter(&self.p_slot, &self.p_gen, &mut self.p_val);
         let delta = self.tighten(spec, inf_norm(data.wrench.as_slice()));
         self.used_reduced = false;
         self.spent = 0;
