@@ -35,8 +35,10 @@
 pub mod dense;
 pub mod fixed;
 pub mod input;
+pub mod space;
 
 pub use input::{check_finite, check_len, check_vector, InputError};
+pub use space::ObjectSpace;
 
 /// The singularity policy shared by every factorisation in this crate: `true` when `pivot` (LU's
 /// |u_kk| or Cholesky's l_kk²) of an `n`×`n` elimination is NaN or at most `n · ε · scale`, with

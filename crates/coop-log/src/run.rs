@@ -24,60 +24,7 @@ pub const OBJECT_FRAME: &str = "object";
 /// names Foxglove's URDF layer lists for a topic source.
 pub const ROBOT_DESCRIPTION_SCHEMA: &str = "std_msgs/msg/String";
 
-/// Whether the object moves in the plane (d = 3) or in space (d = 6); fixes the field names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ObjectSpace {
-    /// x0 = [x, y, θ], v0 = [ẋ, ẏ, θ̇], wrenches [fx, fy, τz].
-    Planar,
-    /// Pose (p, R), v0 = [ṗ; ω] in world axes, wrenches [f; τ].
-    Spatial,
-}
-
-impl ObjectSpace {
-    /// The object-space dimension d.
-    pub fn dim(self) -> usize {
-        match self {
-            ObjectSpace::Planar => 3,
-            ObjectSpace::Spatial => 6,
-        }
-    }
-
-    /// Field names of object-space vectors (velocities, errors, σ, Θ): planar `x, y, theta`;
-    /// spatial `x, y, z` (linear) then `rx, ry, rz` (angular), world axes.
-    pub fn axis_names(self) -> &'static [&'static str] {
-        match self {
-            ObjectSpace::Planar => &["x", "y", "theta"],
-            ObjectSpace::Spatial => &["x", "y", "z", "rx", "ry", "rz"],
-        }
-    }
-
-    /// Field names of a pose: planar `x, y, theta`; spatial position `x, y, z` and unit quaternion
-    /// `qx, qy, qz, qw`.
-    pub fn pose_names(self) -> &'static [&'static str] {
-        match self {
-            ObjectSpace::Planar => &["x", "y", "theta"],
-            ObjectSpace::Spatial => &["x", "y", "z", "qx", "qy", "qz", "qw"],
-        }
-    }
-
-    /// Field names of an object wrench: planar `fx, fy, tz`; spatial `fx, fy, fz, tx, ty, tz`.
-    pub fn wrench_names(self) -> &'static [&'static str] {
-        match self {
-            ObjectSpace::Planar => &["fx", "fy", "tz"],
-            ObjectSpace::Spatial => &["fx", "fy", "fz", "tx", "ty", "tz"],
-        }
-    }
-
-    /// Field names of one arm's grasp force: point grasps carry a force only (planar `fx, fy`;
-    /// spatial `fx, fy, fz`), rigid grasps a full wrench (as [`ObjectSpace::wrench_names`]).
-    pub fn grasp_force_names(self, rigid: bool) -> &'static [&'static str] {
-        match (self, rigid) {
-            (ObjectSpace::Planar, false) => &["fx", "fy"],
-            (ObjectSpace::Spatial, false) => &["fx", "fy", "fz"],
-            (s, true) => s.wrench_names(),
-        }
-    }
-}
+pub use coop_linalg::ObjectSpace;
 
 /// One arm of a run.
 #[derive(Debug, Clone, PartialEq)]

@@ -10,7 +10,7 @@ use coop_runs::McapSink;
 use coop_scenario::{Override, Scenario, ScenarioValue};
 use coop_sim::disturbance::Disturbance;
 use coop_sim::{CooperativeController, SimError, Simulation, SinkId, TraceSink};
-use coop_system::ObjectKind;
+use coop_system::ObjectSpace;
 use nalgebra::DMatrix;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -554,8 +554,8 @@ impl PySimulation {
         let d = PyDict::new(py);
         d.set_item("name", &o.name)?;
         let kind = match o.kind {
-            ObjectKind::Planar => "planar",
-            ObjectKind::Spatial => "spatial",
+            ObjectSpace::Planar => "planar",
+            ObjectSpace::Spatial => "spatial",
         };
         d.set_item("kind", kind)?;
         d.set_item("mass", o.mass)?;

@@ -30,7 +30,7 @@ use std::path::{Component, Path, PathBuf};
 use coop_control::Trajectory;
 use coop_dynamics::{Chain, JointLimits};
 use coop_system::{
-    task_dimension, CooperativeSystem, GraspKind, IkOptions, Object, ObjectKind, ObjectModel,
+    task_dimension, CooperativeSystem, GraspKind, IkOptions, Object, ObjectModel, ObjectSpace,
     SystemError, SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, Vector3};
@@ -263,8 +263,10 @@ pub fn check(s: &ScenarioSpec, samples: usize) -> Result<Feasibility, SimError> 
         return Ok(r);
     };
     match object.kind {
-        ObjectKind::Planar => check_typed::<Vector3<f64>, 3>(s, chains, object, samples, &mut r),
-        ObjectKind::Spatial => check_typed::<Isometry3<f64>, 6>(s, chains, object, samples, &mut r),
+        ObjectSpace::Planar => check_typed::<Vector3<f64>, 3>(s, chains, object, samples, &mut r),
+        ObjectSpace::Spatial => {
+            check_typed::<Isometry3<f64>, 6>(s, chains, object, samples, &mut r)
+        }
     }
     Ok(r)
 }

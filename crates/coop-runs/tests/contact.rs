@@ -15,7 +15,7 @@ use coop_sim::integrator::Rk4;
 use coop_sim::plant::ConstrainedPlantOde;
 use coop_sim::pose::SimPose;
 use coop_system::{
-    ConstrainedPlant, ContactGrasp, ContactMode, GraspSpec, Object, ObjectKind, ObjectPose,
+    ConstrainedPlant, ContactGrasp, ContactMode, GraspSpec, Object, ObjectPose, ObjectSpace,
     PlantOptions,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -132,7 +132,7 @@ impl Holder {
             .unwrap();
             p0.push(ws[i].tip_pose.translation.vector);
         }
-        let rows = if asm.object.kind == ObjectKind::Planar {
+        let rows = if asm.object.kind == ObjectSpace::Planar {
             2
         } else {
             3
@@ -277,17 +277,17 @@ fn contacts_on_a_rigid_grasp_or_with_torsion_are_refused() {
     let grasps = vec![GraspSpec::rigid("left"), GraspSpec::point("right")];
     let mut plant =
         ConstrainedPlant::new(s.chains.clone(), s.object.clone(), grasps, options).unwrap();
-    let c = ContactGrasp::new(ObjectKind::Spatial, 0.5, None, Vector3::x()).unwrap();
+    let c = ContactGrasp::new(ObjectSpace::Spatial, 0.5, None, Vector3::x()).unwrap();
     let e = plant
         .set_contacts(&[Some(c), None])
         .unwrap_err()
         .to_string();
     assert!(e.contains("arm 0") && e.contains("rigid"), "{e}");
-    assert!(ContactGrasp::new(ObjectKind::Spatial, 0.0, None, Vector3::x()).is_err());
-    assert!(ContactGrasp::new(ObjectKind::Spatial, 0.5, None, Vector3::zeros()).is_err());
-    assert!(ContactGrasp::new(ObjectKind::Planar, 0.5, Some(0.01), Vector3::x()).is_err());
+    assert!(ContactGrasp::new(ObjectSpace::Spatial, 0.0, None, Vector3::x()).is_err());
+    assert!(ContactGrasp::new(ObjectSpace::Spatial, 0.5, None, Vector3::zeros()).is_err());
+    assert!(ContactGrasp::new(ObjectSpace::Planar, 0.5, Some(0.01), Vector3::x()).is_err());
     assert_eq!(
-        ContactGrasp::new(ObjectKind::Spatial, 0.5, None, Vector3::x())
+        ContactGrasp::new(ObjectSpace::Spatial, 0.5, None, Vector3::x())
             .unwrap()
             .normal,
         Vector3::x()

@@ -109,7 +109,7 @@ fn object_vectors_are_checked_against_the_object() {
         object("initial_pose_error = [0.01, 0.0, 0.0]")
     );
     let (s, _) = common::scenario("dims", &body, None);
-    let planar = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectKind::Planar)
+    let planar = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectSpace::Planar)
         .unwrap_err()
         .to_string();
     assert!(
@@ -117,7 +117,7 @@ fn object_vectors_are_checked_against_the_object() {
         "{planar}"
     );
     // On a spatial object the 3-value start error is the short one (not the disturbance).
-    let spatial = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectKind::Spatial)
+    let spatial = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectSpace::Spatial)
         .unwrap_err()
         .to_string();
     assert!(
@@ -163,7 +163,7 @@ fn posture_on_a_non_redundant_arm_is_refused_with_the_model() {
         &arms_with("posture = { kp = 1.0, kd = 0.1 }"),
         None,
     );
-    let e = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectKind::Planar)
+    let e = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectSpace::Planar)
         .unwrap_err()
         .to_string();
     assert!(
@@ -183,7 +183,7 @@ fn posture_on_a_non_redundant_arm_is_refused_with_the_model() {
 #[test]
 fn initial_joints_of_the_wrong_length_name_the_chain() {
     let (s, _) = common::scenario("q0len", &arms_with("initial_joints = [0.1]"), None);
-    let e = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectKind::Planar)
+    let e = coop_sim::validate::against_model(&s, &[2, 2], coop_system::ObjectSpace::Planar)
         .unwrap_err()
         .to_string();
     assert!(

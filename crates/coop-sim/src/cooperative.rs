@@ -12,7 +12,7 @@ use coop_control::{
     Trajectory,
 };
 use coop_dynamics::{jacobian, Workspace};
-use coop_system::{grasp_error, CooperativeSystem, ObjectKind, QpDistributor, SystemError};
+use coop_system::{grasp_error, CooperativeSystem, ObjectSpace, QpDistributor, SystemError};
 use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
 use crate::controllers::{build_controller, ControllerInfo};
@@ -575,8 +575,8 @@ impl CooperativeController {
     pub fn new(scenario: &ScenarioSpec) -> Result<CooperativeController, SimError> {
         let built = build(scenario)?;
         let engine: Box<dyn ControlEngine> = match built.nominal_object.kind {
-            ObjectKind::Planar => Box::new(engine::<Vector3<f64>, 3>(scenario, &built)?),
-            ObjectKind::Spatial => Box::new(engine::<Isometry3<f64>, 6>(scenario, &built)?),
+            ObjectSpace::Planar => Box::new(engine::<Vector3<f64>, 3>(scenario, &built)?),
+            ObjectSpace::Spatial => Box::new(engine::<Isometry3<f64>, 6>(scenario, &built)?),
         };
         Ok(CooperativeController { engine })
     }

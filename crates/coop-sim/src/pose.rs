@@ -9,7 +9,7 @@ use coop_control::{
     PlanarTrajectory, PlanarTrajectoryConfig, SpatialTrajectory, SpatialTrajectoryConfig,
     Trajectory,
 };
-use coop_system::{ObjectKind, ObjectPose};
+use coop_system::{ObjectPose, ObjectSpace};
 use nalgebra::{Isometry3, Quaternion, SVector, Translation3, UnitQuaternion, Vector3};
 
 use crate::scenario::RawSection;
@@ -25,7 +25,7 @@ pub trait SimPose<const D: usize>:
     /// Number of position coordinates (2 planar, 3 spatial), the first entries of an error vector.
     const POSITION_DIM: usize;
     /// The coop-system object kind.
-    const KIND: ObjectKind;
+    const KIND: ObjectSpace;
     /// Converts from coop-system's pose (None for the other kind).
     fn from_system(p: &ObjectPose) -> Option<Self>;
     /// Converts to coop-system's pose.
@@ -86,7 +86,7 @@ fn bad_reference(raw: &RawSection, e: impl std::fmt::Display) -> SimError {
 impl SimPose<3> for Vector3<f64> {
     const FLAT: usize = 3;
     const POSITION_DIM: usize = 2;
-    const KIND: ObjectKind = ObjectKind::Planar;
+    const KIND: ObjectSpace = ObjectSpace::Planar;
     fn from_system(p: &ObjectPose) -> Option<Self> {
         match p {
             ObjectPose::Planar(v) => Some(*v),
@@ -123,7 +123,7 @@ impl SimPose<3> for Vector3<f64> {
 impl SimPose<6> for Isometry3<f64> {
     const FLAT: usize = 7;
     const POSITION_DIM: usize = 3;
-    const KIND: ObjectKind = ObjectKind::Spatial;
+    const KIND: ObjectSpace = ObjectSpace::Spatial;
     fn from_system(p: &ObjectPose) -> Option<Self> {
         match p {
             ObjectPose::Spatial(i) => Some(*i),

@@ -12,7 +12,7 @@ use std::any::Any;
 use std::time::{Duration, Instant};
 
 use coop_system::{
-    ConstrainedPlant, CooperativeSystem, ObjectKind, ObjectModel, PlantOptions, PlantSolver,
+    ConstrainedPlant, CooperativeSystem, ObjectModel, ObjectSpace, PlantOptions, PlantSolver,
     SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, Vector3};
@@ -360,8 +360,10 @@ impl Simulation {
             object_model: built.nominal_object.model,
         };
         let engine: Box<dyn StepEngine> = match built.nominal_object.kind {
-            ObjectKind::Planar => Box::new(SimCore::<Vector3<f64>, 3>::new(scenario, built, user)?),
-            ObjectKind::Spatial => {
+            ObjectSpace::Planar => {
+                Box::new(SimCore::<Vector3<f64>, 3>::new(scenario, built, user)?)
+            }
+            ObjectSpace::Spatial => {
                 Box::new(SimCore::<Isometry3<f64>, 6>::new(scenario, built, user)?)
             }
         };

@@ -14,7 +14,7 @@
 //! counts as options: the loader passes what the file decides, [`crate::disturbance::Disturbance`]
 //! and [`crate::faults::Faults`] pass the full model.
 
-use coop_system::{task_dimension, GraspKind, ObjectKind};
+use coop_system::{task_dimension, GraspKind, ObjectSpace};
 
 use crate::check::{finite, ObjectDim};
 use crate::disturbance::DisturbanceSpec;
@@ -439,15 +439,15 @@ fn mismatch(s: &ScenarioSpec) -> Result<(), Invalid> {
 pub fn against_model(
     s: &ScenarioSpec,
     dofs: &[usize],
-    object: ObjectKind,
+    object: ObjectSpace,
 ) -> Result<(), ScenarioError> {
     model_values(s, dofs, object).map_err(|e| e.in_file(s))
 }
 
-fn model_values(s: &ScenarioSpec, dofs: &[usize], object: ObjectKind) -> Result<(), Invalid> {
+fn model_values(s: &ScenarioSpec, dofs: &[usize], object: ObjectSpace) -> Result<(), Invalid> {
     let d = match object {
-        ObjectKind::Planar => 3,
-        ObjectKind::Spatial => 6,
+        ObjectSpace::Planar => 3,
+        ObjectSpace::Spatial => 6,
     };
     for (a, &n) in s.arms.iter().zip(dofs) {
         let key = |k: &str| format!("arms.{}.{k}", a.name);

@@ -179,8 +179,8 @@ impl Assembly {
         let mut g = DMatrix::zeros(nb, d);
         let mut gd = DMatrix::zeros(nb, d);
         let x0 = match self.object.kind {
-            crate::ObjectKind::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
-            crate::ObjectKind::Spatial => ObjectPose::Spatial(Isometry3::identity()),
+            crate::ObjectSpace::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
+            crate::ObjectSpace::Spatial => ObjectPose::Spatial(Isometry3::identity()),
         };
         let v0 = DVector::zeros(d);
         self.grasp_jacobian(&x0, &v0, &mut g, &mut gd);

@@ -31,7 +31,7 @@ use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_vector, SystemError};
-use crate::pose::ObjectKind;
+use crate::pose::ObjectSpace;
 use crate::system::QpContact;
 use crate::wrench_qp::ContactCone;
 
@@ -61,7 +61,7 @@ impl ContactGrasp {
     /// frame, normalised here). Errors: μ not finite and > 0, μ_t not finite and ≥ 0, a normal
     /// that is not finite or (nearly) zero, or (planar) has a z component.
     pub fn new(
-        kind: ObjectKind,
+        kind: ObjectSpace,
         mu: f64,
         torsional_mu: Option<f64>,
         normal: Vector3<f64>,
@@ -79,7 +79,7 @@ impl ContactGrasp {
                     "torsional_friction = {mt} must be finite and ≥ 0"
                 )));
             }
-            if kind == ObjectKind::Planar && mt > 0.0 {
+            if kind == ObjectSpace::Planar && mt > 0.0 {
                 return Err(bad(
                     "torsional_friction needs a spatial object (a planar contact has no torsion)"
                         .into(),
@@ -93,7 +93,7 @@ impl ContactGrasp {
                 normal.x, normal.y, normal.z
             )));
         }
-        if kind == ObjectKind::Planar && normal.z != 0.0 {
+        if kind == ObjectSpace::Planar && normal.z != 0.0 {
             return Err(bad("a planar normal has no z component".into()));
         }
         Ok(ContactGrasp {
@@ -107,12 +107,12 @@ impl ContactGrasp {
     /// spatial, the grasp frame's z axis; planar, the direction from the grasp point to the
     /// object's origin. Errors for a planar grasp at the origin (no direction).
     pub fn default_normal(
-        kind: ObjectKind,
+        kind: ObjectSpace,
         object_t_grasp: &Isometry3<f64>,
     ) -> Result<Vector3<f64>, SystemError> {
         match kind {
-            ObjectKind::Spatial => Ok(object_t_grasp.rotation * Vector3::z()),
-            ObjectKind::Planar => {
+            ObjectSpace::Spatial => Ok(object_t_grasp.rotation * Vector3::z()),
+            ObjectSpace::Planar => {
                 let mut p = -object_t_grasp.translation.vector;
                 p.z = 0.0;
                 if p.norm() < 1e-9 {

@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
 
-use crate::pose::{ObjectKind, ObjectPose};
+use crate::pose::{ObjectPose, ObjectSpace};
 
 /// How an arm's tip holds its grasp frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,22 +52,22 @@ impl GraspSpec {
 }
 
 /// Task-space dimension t_i of a grasp: planar point 2, planar rigid 3, spatial point 3, spatial rigid 6.
-pub fn task_dimension(object: ObjectKind, grasp: GraspKind) -> usize {
+pub fn task_dimension(object: ObjectSpace, grasp: GraspKind) -> usize {
     match (object, grasp) {
-        (ObjectKind::Planar, GraspKind::Point) => 2,
-        (ObjectKind::Planar, GraspKind::Rigid) => 3,
-        (ObjectKind::Spatial, GraspKind::Point) => 3,
-        (ObjectKind::Spatial, GraspKind::Rigid) => 6,
+        (ObjectSpace::Planar, GraspKind::Point) => 2,
+        (ObjectSpace::Planar, GraspKind::Rigid) => 3,
+        (ObjectSpace::Spatial, GraspKind::Point) => 3,
+        (ObjectSpace::Spatial, GraspKind::Rigid) => 6,
     }
 }
 
 /// Rows of the 6×n world-aligned tip Jacobian (linear rows first) that form the task Jacobian.
-pub fn task_rows(object: ObjectKind, grasp: GraspKind) -> &'static [usize] {
+pub fn task_rows(object: ObjectSpace, grasp: GraspKind) -> &'static [usize] {
     match (object, grasp) {
-        (ObjectKind::Planar, GraspKind::Point) => &[0, 1],
-        (ObjectKind::Planar, GraspKind::Rigid) => &[0, 1, 5],
-        (ObjectKind::Spatial, GraspKind::Point) => &[0, 1, 2],
-        (ObjectKind::Spatial, GraspKind::Rigid) => &[0, 1, 2, 3, 4, 5],
+        (ObjectSpace::Planar, GraspKind::Point) => &[0, 1],
+        (ObjectSpace::Planar, GraspKind::Rigid) => &[0, 1, 5],
+        (ObjectSpace::Spatial, GraspKind::Point) => &[0, 1, 2],
+        (ObjectSpace::Spatial, GraspKind::Rigid) => &[0, 1, 2, 3, 4, 5],
     }
 }
 
@@ -83,13 +83,13 @@ pub fn grasp_offset(x0: &ObjectPose, object_t_grasp: &Isometry3<f64>) -> Vector3
 /// The grasp frame's world pose and its offset r from the object origin (planar: z = 0), from the
 /// object's world pose `world_t_object` (evaluated once for several grasps).
 pub(crate) fn grasp_pose_and_offset(
-    kind: ObjectKind,
+    kind: ObjectSpace,
     world_t_object: &Isometry3<f64>,
     object_t_grasp: &Isometry3<f64>,
 ) -> (Isometry3<f64>, Vector3<f64>) {
     let pose = world_t_object * object_t_grasp;
     let mut r = pose.translation.vector - world_t_object.translation.vector;
-    if kind == ObjectKind::Planar {
+    if kind == ObjectSpace::Planar {
         r.z = 0.0;
     }
     (pose, r)
@@ -114,7 +114,7 @@ pub fn grasp_world_pose(x0: &ObjectPose, object_t_grasp: &Isometry3<f64>) -> Iso
 /// [`crate::ConstrainedPlant`] check user data before calling).
 #[allow(clippy::too_many_arguments)]
 pub fn attachment_jacobian(
-    object: ObjectKind,
+    object: ObjectSpace,
     grasp: GraspKind,
     x0: &ObjectPose,
     object_t_grasp: &Isometry3<f64>,
@@ -130,7 +130,7 @@ pub fn attachment_jacobian(
 /// [`attachment_jacobian`] from the grasp's world offset `r` (as [`grasp_offset`] gives it), for
 /// callers that have it already.
 pub(crate) fn attachment_jacobian_at(
-    object: ObjectKind,
+    object: ObjectSpace,
     grasp: GraspKind,
     r: &Vector3<f64>,
     v0: &DVector<f64>,
@@ -140,7 +140,7 @@ pub(crate) fn attachment_jacobian_at(
 ) {
     let r = *r;
     let t = task_dimension(object, grasp);
-    let d = object.dimension();
+    let d = object.dim();
     for i in row..row + t {
         for j in 0..d {
             g[(i, j)] = 0.0;
@@ -148,7 +148,7 @@ pub(crate) fn attachment_jacobian_at(
         }
     }
     match object {
-        ObjectKind::Planar => {
+        ObjectSpace::Planar => {
             let w = v0[2];
             let rd = Vector3::new(-w * r.y, w * r.x, 0.0);
             g[(row, 0)] = 1.0;
@@ -161,7 +161,7 @@ pub(crate) fn attachment_jacobian_at(
                 g[(row + 2, 2)] = 1.0;
             }
         }
-        ObjectKind::Spatial => {
+        ObjectSpace::Spatial => {
             let w = Vector3::new(v0[3], v0[4], v0[5]);
             let rd = w.cross(&r);
             let sr = -skew(&r);
@@ -187,7 +187,7 @@ pub(crate) fn attachment_jacobian_at(
 /// (rigid) the rotation vector of `R_tip R_graspᵀ` (spatial, world axes) or the wrapped angle difference
 /// about z (planar). This is the grasp constraint c_i(q, x0) of the plant and the residual of IK.
 pub fn grasp_error(
-    object: ObjectKind,
+    object: ObjectSpace,
     grasp: GraspKind,
     tip: &Isometry3<f64>,
     grasp_pose: &Isometry3<f64>,
@@ -195,11 +195,11 @@ pub fn grasp_error(
 ) {
     let dp = tip.translation.vector - grasp_pose.translation.vector;
     match (object, grasp) {
-        (ObjectKind::Planar, GraspKind::Point) => {
+        (ObjectSpace::Planar, GraspKind::Point) => {
             out[0] = dp.x;
             out[1] = dp.y;
         }
-        (ObjectKind::Planar, GraspKind::Rigid) => {
+        (ObjectSpace::Planar, GraspKind::Rigid) => {
             out[0] = dp.x;
             out[1] = dp.y;
             let rel = tip.rotation * grasp_pose.rotation.inverse();
@@ -207,12 +207,12 @@ pub fn grasp_error(
             let m = rel.to_rotation_matrix();
             out[2] = m[(1, 0)].atan2(m[(0, 0)]);
         }
-        (ObjectKind::Spatial, GraspKind::Point) => {
+        (ObjectSpace::Spatial, GraspKind::Point) => {
             out[0] = dp.x;
             out[1] = dp.y;
             out[2] = dp.z;
         }
-        (ObjectKind::Spatial, GraspKind::Rigid) => {
+        (ObjectSpace::Spatial, GraspKind::Rigid) => {
             let rel = tip.rotation * grasp_pose.rotation.inverse();
             let e = rel.scaled_axis();
             out[0] = dp.x;
@@ -232,14 +232,14 @@ mod tests {
     use proptest::prelude::*;
 
     fn g_block(
-        kind: ObjectKind,
+        kind: ObjectSpace,
         gk: GraspKind,
         x0: &ObjectPose,
         l: &Isometry3<f64>,
         v0: &DVector<f64>,
     ) -> (DMatrix<f64>, DMatrix<f64>) {
         let t = task_dimension(kind, gk);
-        let d = kind.dimension();
+        let d = kind.dim();
         let mut g = DMatrix::zeros(t, d);
         let mut gd = DMatrix::zeros(t, d);
         attachment_jacobian(kind, gk, x0, l, v0, &mut g, &mut gd, 0);
@@ -263,7 +263,7 @@ mod tests {
             let mut g = DMatrix::zeros(4, 3);
             let mut gd = DMatrix::zeros(4, 3);
             attachment_jacobian(
-                ObjectKind::Planar,
+                ObjectSpace::Planar,
                 GraspKind::Point,
                 &x0,
                 &left,
@@ -273,7 +273,7 @@ mod tests {
                 0,
             );
             attachment_jacobian(
-                ObjectKind::Planar,
+                ObjectSpace::Planar,
                 GraspKind::Point,
                 &x0,
                 &right,
@@ -317,7 +317,7 @@ mod tests {
             let x0 = ObjectPose::planar(p[0], p[1], p[2]);
             let local = Isometry3::from_parts(Translation3::new(l[0], l[1], 0.0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), l[2]));
             let v0 = DVector::from_column_slice(&v);
-            let (g, gd) = g_block(ObjectKind::Planar, gk, &x0, &local, &v0);
+            let (g, gd) = g_block(ObjectSpace::Planar, gk, &x0, &local, &v0);
             let coords = |h: f64| {
                 let xp = x0.integrate(&v, h).unwrap();
                 let pos = grasp_position(&xp, &local);
@@ -330,8 +330,8 @@ mod tests {
             prop_assert!((&g * &v0 - vel_fd).norm() < 1e-8);
             prop_assert!((&gd * &v0 - acc_fd).norm() < 1e-4);
             // Ġ itself against the difference quotient of G along the motion.
-            let (gp, _) = g_block(ObjectKind::Planar, gk, &x0.integrate(&v, h).unwrap(), &local, &v0);
-            let (gm, _) = g_block(ObjectKind::Planar, gk, &x0.integrate(&v, -h).unwrap(), &local, &v0);
+            let (gp, _) = g_block(ObjectSpace::Planar, gk, &x0.integrate(&v, h).unwrap(), &local, &v0);
+            let (gm, _) = g_block(ObjectSpace::Planar, gk, &x0.integrate(&v, -h).unwrap(), &local, &v0);
             prop_assert!(((gp - gm) / (2.0 * h) - gd).norm() < 1e-8);
         }
 
@@ -344,7 +344,7 @@ mod tests {
             let x0 = ObjectPose::Spatial(Isometry3::new(Vector3::new(p[0], p[1], p[2]), Vector3::new(rv[0], rv[1], rv[2])));
             let local = Isometry3::new(Vector3::new(l[0], l[1], l[2]), Vector3::new(l[3], l[4], l[5]));
             let v0 = DVector::from_column_slice(&v);
-            let (g, gd) = g_block(ObjectKind::Spatial, gk, &x0, &local, &v0);
+            let (g, gd) = g_block(ObjectSpace::Spatial, gk, &x0, &local, &v0);
             let h = 1e-5;
             // Linear: position differences. Angular: ω of the grasp from the rotation difference.
             let pose = |hh: f64| grasp_world_pose(&x0.integrate(&v, hh).unwrap(), &local);
@@ -364,8 +364,8 @@ mod tests {
                     prop_assert!(gdv[3 + i].abs() < 1e-15);
                 }
             }
-            let (gp, _) = g_block(ObjectKind::Spatial, gk, &x0.integrate(&v, h).unwrap(), &local, &v0);
-            let (gm, _) = g_block(ObjectKind::Spatial, gk, &x0.integrate(&v, -h).unwrap(), &local, &v0);
+            let (gp, _) = g_block(ObjectSpace::Spatial, gk, &x0.integrate(&v, h).unwrap(), &local, &v0);
+            let (gm, _) = g_block(ObjectSpace::Spatial, gk, &x0.integrate(&v, -h).unwrap(), &local, &v0);
             prop_assert!(((gp - gm) / (2.0 * h) - gd).norm() < 1e-8);
         }
     }
@@ -379,13 +379,13 @@ mod tests {
         let local = Isometry3::new(Vector3::new(0.2, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0));
         let gp = grasp_world_pose(&x0, &local);
         let mut e = [0.0; 6];
-        grasp_error(ObjectKind::Spatial, GraspKind::Rigid, &gp, &gp, &mut e);
+        grasp_error(ObjectSpace::Spatial, GraspKind::Rigid, &gp, &gp, &mut e);
         assert!(e.iter().all(|v| v.abs() < 1e-15));
         let tip = Isometry3::from_parts(
             Translation3::from(gp.translation.vector + Vector3::new(0.0, 0.0, 0.01)),
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.02) * gp.rotation,
         );
-        grasp_error(ObjectKind::Spatial, GraspKind::Rigid, &tip, &gp, &mut e);
+        grasp_error(ObjectSpace::Spatial, GraspKind::Rigid, &tip, &gp, &mut e);
         assert!((e[2] - 0.01).abs() < 1e-12 && (e[3] - 0.02).abs() < 1e-12);
     }
 }

@@ -49,7 +49,9 @@ pub use grasp::{
 };
 pub use object::{GraspFrame, Object, ObjectModel, ObjectTerms};
 pub use plant::{ConstrainedPlant, ConstrainedSolution, PlantOptions, PlantSolver};
-pub use pose::{ObjectKind, ObjectPose};
+#[allow(deprecated)]
+pub use pose::ObjectKind;
+pub use pose::{ObjectPose, ObjectSpace};
 pub use projection::GraspNewton;
 pub use stops::STOP_TOLERANCE;
 pub use system::{

@@ -16,7 +16,7 @@ use serde::Deserialize;
 
 use crate::error::SystemError;
 use crate::grasp::{attachment_jacobian, GraspKind};
-use crate::pose::{ObjectKind, ObjectPose};
+use crate::pose::{ObjectPose, ObjectSpace};
 use coop_linalg::dense as linalg;
 
 /// Which object dynamics to use.
@@ -48,7 +48,7 @@ pub struct Object {
     /// Name (from the file).
     pub name: String,
     /// Planar or spatial.
-    pub kind: ObjectKind,
+    pub kind: ObjectSpace,
     /// Physical or the paper's printed matrices.
     pub model: ObjectModel,
     /// Mass m0 (kg).
@@ -108,7 +108,7 @@ const PAPER_M0: [f64; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0];
 impl Object {
     /// Object-space dimension d.
     pub fn dimension(&self) -> usize {
-        self.kind.dimension()
+        self.kind.dim()
     }
 
     /// The grasp frame called `name`.
@@ -199,8 +199,8 @@ impl Object {
         }
         // C_c: zero for planar objects, ½([ω]× I − I [ω]× − [I ω]×) in the angular block for spatial.
         let (iw, cc) = match self.kind {
-            ObjectKind::Planar => (Matrix3::zeros(), Matrix3::zeros()),
-            ObjectKind::Spatial => {
+            ObjectSpace::Planar => (Matrix3::zeros(), Matrix3::zeros()),
+            ObjectSpace::Spatial => {
                 let rot = x0.to_isometry().rotation.to_rotation_matrix();
                 let iw = rot.matrix() * self.inertia * rot.matrix().transpose();
                 let w = Vector3::new(v0[3], v0[4], v0[5]);
@@ -208,8 +208,8 @@ impl Object {
             }
         };
         let angular = match self.kind {
-            ObjectKind::Planar => 0,
-            ObjectKind::Spatial => 3,
+            ObjectSpace::Planar => 0,
+            ObjectSpace::Spatial => 3,
         };
         if self.com == Vector3::zeros() {
             // X = I: M0 = M_c, C0 = C_c, g0 = [−m g; 0]; C0 v0 from C_c's angular block only.
@@ -268,14 +268,14 @@ impl Object {
         mc.fill(0.0);
         wg.fill(0.0);
         match self.kind {
-            ObjectKind::Planar => {
+            ObjectSpace::Planar => {
                 mc[0] = m;
                 mc[1 + d] = m;
                 mc[2 + 2 * d] = self.inertia[(2, 2)];
                 wg[0] = -m * gravity.x;
                 wg[1] = -m * gravity.y;
             }
-            ObjectKind::Spatial => {
+            ObjectSpace::Spatial => {
                 for i in 0..3 {
                     mc[i + d * i] = m;
                     wg[i] = -m * gravity[i];
@@ -303,7 +303,7 @@ impl Object {
             return Err(bad("com must be finite".into()));
         }
         match self.kind {
-            ObjectKind::Planar => {
+            ObjectSpace::Planar => {
                 let izz = self.inertia[(2, 2)];
                 if !(izz.is_finite() && izz > 0.0) {
                     return Err(bad(format!(
@@ -314,7 +314,7 @@ impl Object {
                     return Err(bad("a planar object's com has no z component".into()));
                 }
             }
-            ObjectKind::Spatial => {
+            ObjectSpace::Spatial => {
                 let i = self.inertia;
                 if i.iter().any(|v| !v.is_finite()) || (i - i.transpose()).norm() > 1e-12 * i.norm()
                 {
@@ -336,7 +336,7 @@ impl Object {
                 }
             }
         }
-        if self.model == ObjectModel::Paper && self.kind != ObjectKind::Planar {
+        if self.model == ObjectModel::Paper && self.kind != ObjectSpace::Planar {
             return Err(bad(
                 "model = \"paper\" exists only for planar objects".into()
             ));
@@ -354,7 +354,7 @@ impl Object {
             {
                 return Err(bad(format!("grasp `{}` pose is not finite", g.name)));
             }
-            if self.kind == ObjectKind::Planar {
+            if self.kind == ObjectSpace::Planar {
                 let axis_ok = g
                     .pose
                     .rotation
@@ -443,16 +443,16 @@ impl ObjectFile {
             what,
         };
         let kind = match self.kind {
-            KindKey::Planar => ObjectKind::Planar,
-            KindKey::Spatial => ObjectKind::Spatial,
+            KindKey::Planar => ObjectSpace::Planar,
+            KindKey::Spatial => ObjectSpace::Spatial,
         };
         let model = match self.model {
             ModelKey::Physical => ObjectModel::Physical,
             ModelKey::Paper => ObjectModel::Paper,
         };
         let n = match kind {
-            ObjectKind::Planar => 2,
-            ObjectKind::Spatial => 3,
+            ObjectSpace::Planar => 2,
+            ObjectSpace::Spatial => 3,
         };
         let vec3 = |key: &str, v: &[f64]| -> Result<Vector3<f64>, SystemError> {
             if v.len() != n {
@@ -475,13 +475,13 @@ impl ObjectFile {
         };
         let i = &self.inertia;
         let inertia = match kind {
-            ObjectKind::Planar => {
+            ObjectSpace::Planar => {
                 if i.ixx != 0.0 || i.iyy != 0.0 || i.ixy != 0.0 || i.ixz != 0.0 || i.iyz != 0.0 {
                     return Err(bad("a planar object takes only inertia.izz".into()));
                 }
                 Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, i.izz)
             }
-            ObjectKind::Spatial => Matrix3::new(
+            ObjectSpace::Spatial => Matrix3::new(
                 i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
             ),
         };
@@ -489,7 +489,7 @@ impl ObjectFile {
         for (gname, g) in &self.grasps {
             let t = vec3(&format!("grasps.{gname}.position"), &g.position)?;
             let rotation = match kind {
-                ObjectKind::Planar => {
+                ObjectSpace::Planar => {
                     if g.rpy.is_some() {
                         return Err(bad(format!(
                             "grasps.{gname}: a planar grasp takes `angle`, not `rpy`"
@@ -497,7 +497,7 @@ impl ObjectFile {
                     }
                     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), g.angle.unwrap_or(0.0))
                 }
-                ObjectKind::Spatial => {
+                ObjectSpace::Spatial => {
                     if g.angle.is_some() {
                         return Err(bad(format!(
                             "grasps.{gname}: a spatial grasp takes `rpy`, not `angle`"
@@ -562,7 +562,7 @@ mod tests {
     #[test]
     fn shipped_objects_load() {
         let bar = Object::from_toml_file(objects_dir().join("paper_bar.toml")).unwrap();
-        assert_eq!(bar.kind, ObjectKind::Planar);
+        assert_eq!(bar.kind, ObjectSpace::Planar);
         assert_eq!(bar.model, ObjectModel::Physical);
         assert_eq!(bar.mass, 0.2);
         assert_eq!(bar.inertia[(2, 2)], 0.2);
@@ -578,7 +578,7 @@ mod tests {
             Object::from_toml_file(objects_dir().join("paper_bar_paper_model.toml")).unwrap();
         assert_eq!(paper.model, ObjectModel::Paper);
         let bx = Object::from_toml_file(objects_dir().join("box.toml")).unwrap();
-        assert_eq!(bx.kind, ObjectKind::Spatial);
+        assert_eq!(bx.kind, ObjectSpace::Spatial);
         // left grasp z axis points into the box (+x of the object)
         let z = bx.grasp("left").unwrap().pose.rotation * Vector3::z();
         assert!((z - Vector3::x()).norm() < 1e-12);
@@ -610,7 +610,7 @@ mod tests {
     fn spatial_object(com: Vector3<f64>) -> Object {
         Object {
             name: "t".into(),
-            kind: ObjectKind::Spatial,
+            kind: ObjectSpace::Spatial,
             model: ObjectModel::Physical,
             mass: 1.7,
             com,

@@ -1097,16 +1097,16 @@ impl ConstrainedPlant {
         self.asm.check_state(q, qd, x0, v0)?;
         let wto = x0.to_isometry();
         let (vl, w) = match self.asm.object.kind {
-            crate::ObjectKind::Planar => (
+            crate::ObjectSpace::Planar => (
                 Vector3::new(v0[0], v0[1], 0.0),
                 Vector3::new(0.0, 0.0, v0[2]),
             ),
-            crate::ObjectKind::Spatial => (
+            crate::ObjectSpace::Spatial => (
                 Vector3::new(v0[0], v0[1], v0[2]),
                 Vector3::new(v0[3], v0[4], v0[5]),
             ),
         };
-        let planar = self.asm.object.kind == crate::ObjectKind::Planar;
+        let planar = self.asm.object.kind == crate::ObjectSpace::Planar;
         let mut impulse = false;
         for (i, a) in self.asm.arms.iter_mut().enumerate() {
             let Some(c) = self.contacts[i].as_mut() else {

@@ -1,5 +1,5 @@
-//! The object's pose types, below everything that uses them: [`ObjectKind`] (planar or spatial,
-//! the object-space dimension d) and [`ObjectPose`] (x0).
+//! The object's pose types, below everything that uses them: [`ObjectSpace`] (planar or spatial,
+//! the object-space dimension d; defined in coop-linalg) and [`ObjectPose`] (x0).
 //!
 //! Coordinates (see docs/system.md): planar x0 = [x, y, θ] in the world x–y plane (θ about world z),
 //! v0 = [ẋ, ẏ, θ̇], d = 3; spatial `world_T_object` as an [`Isometry3`], v0 = [ṗ; ω] in world axes,
@@ -9,31 +9,11 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::error::SystemError;
 
-/// Planar (SE(2) in the world x–y plane) or spatial (SE(3)) object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ObjectKind {
-    /// x0 = [x, y, θ], d = 3.
-    Planar,
-    /// Pose in SE(3), twist v0 = [ṗ; ω] in world axes, d = 6.
-    Spatial,
-}
+pub use coop_linalg::ObjectSpace;
 
-impl ObjectKind {
-    /// Object-space dimension d.
-    pub fn dimension(self) -> usize {
-        match self {
-            ObjectKind::Planar => 3,
-            ObjectKind::Spatial => 6,
-        }
-    }
-    /// "planar" or "spatial".
-    pub fn name(self) -> &'static str {
-        match self {
-            ObjectKind::Planar => "planar",
-            ObjectKind::Spatial => "spatial",
-        }
-    }
-}
+/// The former name of [`ObjectSpace`].
+#[deprecated(note = "renamed `ObjectSpace` (one name across the crates)")]
+pub type ObjectKind = ObjectSpace;
 
 /// Pose of the object: x0.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,10 +30,10 @@ impl ObjectPose {
         ObjectPose::Planar(Vector3::new(x, y, theta))
     }
     /// "planar" or "spatial".
-    pub fn kind(&self) -> ObjectKind {
+    pub fn kind(&self) -> ObjectSpace {
         match self {
-            ObjectPose::Planar(_) => ObjectKind::Planar,
-            ObjectPose::Spatial(_) => ObjectKind::Spatial,
+            ObjectPose::Planar(_) => ObjectSpace::Planar,
+            ObjectPose::Spatial(_) => ObjectSpace::Spatial,
         }
     }
     /// The pose as `world_T_object` (planar: translation (x, y, 0), rotation θ about z).
@@ -70,7 +50,7 @@ impl ObjectPose {
     /// p + ṗ dt, R ← exp([ω dt]×) R with ω in world axes). For integrators. Errors: `v0` not of
     /// length d, or a non-finite entry.
     pub fn integrate(&self, v0: &[f64], dt: f64) -> Result<ObjectPose, SystemError> {
-        crate::error::check_vector("v0", v0, self.kind().dimension())?;
+        crate::error::check_vector("v0", v0, self.kind().dim())?;
         crate::error::check_vector("dt", &[dt], 1)?;
         Ok(match self {
             ObjectPose::Planar(p) => ObjectPose::Planar(p + Vector3::new(v0[0], v0[1], v0[2]) * dt),

@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, DVector, Isometry3};
 use crate::assembly::{ArmSlot, Assembly};
 use crate::error::SystemError;
 use crate::grasp::{grasp_error, grasp_world_pose};
-use crate::pose::{ObjectKind, ObjectPose};
+use crate::pose::{ObjectPose, ObjectSpace};
 
 /// The least-norm Gauss–Newton step of one arm on its grasp constraint: the arm's task Jacobian
 /// J (its grasp rows), a right-hand side e and `dq = Jᵀ (J Jᵀ)⁻¹ e`, the smallest joint change
@@ -44,7 +44,7 @@ impl GraspNewton {
     /// e = tip − `target` (as [`grasp_error`] for an object of `kind`); returns max |e_k|.
     pub fn linearize(
         &mut self,
-        kind: ObjectKind,
+        kind: ObjectSpace,
         slot: &ArmSlot,
         q: &[f64],
         target: &Isometry3<f64>,

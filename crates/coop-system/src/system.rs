@@ -190,8 +190,8 @@ fn pinv_block<const T: usize, const D: usize>(
 
 /// True for a rigid grasp of a spatial object, whose G_i is `[[1, A], [0, 1]]` and Ġ_i
 /// `[[0, Ȧ], [0, 0]]` in 3×3 blocks (A = −[r×], see `grasp::attachment_jacobian`).
-fn rigid_spatial(object: crate::ObjectKind, grasp: crate::GraspKind) -> bool {
-    object == crate::ObjectKind::Spatial && grasp == crate::GraspKind::Rigid
+fn rigid_spatial(object: crate::ObjectSpace, grasp: crate::GraspKind) -> bool {
+    object == crate::ObjectSpace::Spatial && grasp == crate::GraspKind::Rigid
 }
 
 /// [`arm_block`] for a rigid grasp of a spatial object (t = d = 6), using the block structure of
@@ -404,8 +404,8 @@ impl CooperativeSystem {
             internal_force_setpoint: setpoint,
         };
         let x0 = match asm.object.kind {
-            crate::ObjectKind::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
-            crate::ObjectKind::Spatial => ObjectPose::Spatial(nalgebra::Isometry3::identity()),
+            crate::ObjectSpace::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
+            crate::ObjectSpace::Spatial => ObjectPose::Spatial(nalgebra::Isometry3::identity()),
         };
         Ok(CooperativeSystem {
             asm,

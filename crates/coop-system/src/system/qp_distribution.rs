@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::CooperativeSystem;
 use crate::error::{check_vector, SystemError};
 use crate::wrench_qp::{ContactCone, GraspCone, QpGrasp, WrenchQp, WrenchQpSettings, WrenchQpSpec};
-use crate::{Distribution, GraspKind, ObjectKind};
+use crate::{Distribution, GraspKind, ObjectSpace};
 
 /// The objective of the distribution program.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -182,12 +182,12 @@ impl QpDistributor {
 }
 
 /// Force and torque coordinates of a grasp.
-fn layout(object: ObjectKind, grasp: GraspKind) -> (usize, usize) {
+fn layout(object: ObjectSpace, grasp: GraspKind) -> (usize, usize) {
     match (object, grasp) {
-        (ObjectKind::Planar, GraspKind::Point) => (2, 0),
-        (ObjectKind::Planar, GraspKind::Rigid) => (2, 1),
-        (ObjectKind::Spatial, GraspKind::Point) => (3, 0),
-        (ObjectKind::Spatial, GraspKind::Rigid) => (3, 3),
+        (ObjectSpace::Planar, GraspKind::Point) => (2, 0),
+        (ObjectSpace::Planar, GraspKind::Rigid) => (2, 1),
+        (ObjectSpace::Spatial, GraspKind::Point) => (3, 0),
+        (ObjectSpace::Spatial, GraspKind::Rigid) => (3, 3),
     }
 }
 
@@ -251,8 +251,8 @@ impl CooperativeSystem {
         let kind = asm.object.kind;
         let ob = &asm.object;
         let gyration2 = match kind {
-            ObjectKind::Planar => ob.inertia[(2, 2)] / ob.mass,
-            ObjectKind::Spatial => ob.inertia.trace() / (3.0 * ob.mass),
+            ObjectSpace::Planar => ob.inertia[(2, 2)] / ob.mass,
+            ObjectSpace::Spatial => ob.inertia.trace() / (3.0 * ob.mass),
         };
         if !(gyration2.is_finite() && gyration2 > 0.0) {
             return Err(bad(
@@ -271,7 +271,7 @@ impl CooperativeSystem {
                 None => GraspCone::Bilateral,
                 Some(c) => {
                     let n = c.normal;
-                    let planar_ok = kind == ObjectKind::Spatial || n.z == 0.0;
+                    let planar_ok = kind == ObjectSpace::Spatial || n.z == 0.0;
                     if !((n.norm() - 1.0).abs() <= 1e-9 && planar_ok) {
                         return Err(bad(
                             "contact normal",

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use coop_dynamics::{jacobian, Chain, Workspace};
 use coop_system::{
-    ConstrainedPlant, CooperativeSystem, GraspSpec, Object, ObjectKind, ObjectPose, PlantOptions,
+    ConstrainedPlant, CooperativeSystem, GraspSpec, Object, ObjectPose, ObjectSpace, PlantOptions,
     SystemOptions,
 };
 use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -266,7 +266,7 @@ pub fn random_state(
             ObjectPose::Spatial(out)
         }
     };
-    let d = case.object.kind.dimension();
+    let d = case.object.kind.dim();
     let v0 = rng.vec(d, 0.5);
     let q = sys
         .place_arms(&x0, q_nominal)
@@ -293,6 +293,6 @@ pub fn random_state(
             }
         }
     }
-    let _ = ObjectKind::Planar;
+    let _ = ObjectSpace::Planar;
     State { q, qd, x0, v0 }
 }
