@@ -684,7 +684,6 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
     ) {
         let (s, samples) = (self.s, self.samples);
         let sim = &s.simulation;
-        let opts = IkOptions::default();
         let slots: Vec<(usize, usize)> = sys
             .assembly()
             .arms
@@ -694,7 +693,7 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
         let mut fd = vec![0.0; D];
         let mut theta = DVector::zeros(D);
         // `[distribution] kind = "qp"`: the program's split, as a run's control step makes it.
-        let mut qp = match coop_sim::distribution::qp_distributor(s, sys, &sys.assembly().object) {
+        let mut qp = match coop_sim::setup::qp_distributor(s, sys, &sys.assembly().object) {
             Ok(qp) => qp,
             Err(e) => {
                 r.fail(format!("distribution program: {e}"));
@@ -714,56 +713,9 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
                 }
             };
             let x0 = rs.pose.to_system();
-            let mut all = true;
-            let mut singular_here = false;
-            for (i, &(off, n)) in slots.iter().enumerate() {
-                let qi = &mut q[off..off + n];
-                let saved = qi.to_vec();
-                let arm = &mut r.arms[i];
-                match sys.place_arm(i, &x0, qi, &opts) {
-                    Ok(_) => {
-                        // σ_min of the task Jacobian at the solution (the rows the grasp uses).
-                        let sm = sys.task_sigma_min(i, qi).unwrap_or(0.0);
-                        if arm.min_sigma.map_or(true, |m| sm < m.value) {
-                            arm.min_sigma = Some(AtTime { value: sm, t });
-                        }
-                        singular_here |= sm < sim.singularity_threshold;
-                        let lim = sys.assembly().arms[i].chain.joint_limits();
-                        for (j, jf) in arm.joints.iter_mut().enumerate() {
-                            let v = qi[j];
-                            let out = lim[j].lower.is_some_and(|lo| v < lo - 1e-9)
-                                || lim[j].upper.is_some_and(|hi| v > hi + 1e-9);
-                            if out && jf.outside_position_limits.is_none() {
-                                jf.outside_position_limits = Some(AtTime { value: v, t });
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        all = false;
-                        qi.copy_from_slice(&saved);
-                        arm.unreachable_samples += 1;
-                        if arm.first_unreachable.is_none() {
-                            let mut flat = vec![0.0; P::FLAT];
-                            rs.pose.write_flat(&mut flat);
-                            arm.first_unreachable = Some(FirstUnreachable {
-                                t,
-                                residual: match e {
-                                    SystemError::OutOfReach { residual, .. }
-                                        if residual.is_finite() =>
-                                    {
-                                        Some(residual)
-                                    }
-                                    _ => None,
-                                },
-                                reference_pose: flat,
-                            });
-                        }
-                    }
-                }
-            }
-            if !all {
+            let Some(singular_here) = self.place_arms(sys, &mut q, &slots, &rs.pose, t, r) else {
                 continue;
-            }
+            };
             if singular_here {
                 // The task-space model (J⁻¹) and so the torques are undefined there.
                 singular_samples += 1;
@@ -846,6 +798,70 @@ impl<P: SimPose<D>, const D: usize> Sweep<'_, P, D> {
                 model_failures.len()
             ));
         }
+    }
+
+    /// Places every arm on its grasp of the reference pose `pose` at `t` (stage 5's inverse
+    /// kinematics from the previous sample's `q`), recording σ_min, joints outside their limits
+    /// and unreachable samples in `r`. `None` when some arm does not reach (its `q` kept);
+    /// else whether some arm is singular there.
+    fn place_arms(
+        &self,
+        sys: &mut CooperativeSystem,
+        q: &mut [f64],
+        slots: &[(usize, usize)],
+        pose: &P,
+        t: f64,
+        r: &mut Feasibility,
+    ) -> Option<bool> {
+        let x0 = pose.to_system();
+        let mut all = true;
+        let mut singular_here = false;
+        for (i, &(off, n)) in slots.iter().enumerate() {
+            let qi = &mut q[off..off + n];
+            let saved = qi.to_vec();
+            let arm = &mut r.arms[i];
+            match sys.place_arm(i, &x0, qi, &IkOptions::default()) {
+                Ok(_) => {
+                    // σ_min of the task Jacobian at the solution (the rows the grasp uses).
+                    let sm = sys.task_sigma_min(i, qi).unwrap_or(0.0);
+                    if arm.min_sigma.map_or(true, |m| sm < m.value) {
+                        arm.min_sigma = Some(AtTime { value: sm, t });
+                    }
+                    singular_here |= sm < self.s.simulation.singularity_threshold;
+                    let lim = sys.assembly().arms[i].chain.joint_limits();
+                    for (j, jf) in arm.joints.iter_mut().enumerate() {
+                        let v = qi[j];
+                        let out = lim[j].lower.is_some_and(|lo| v < lo - 1e-9)
+                            || lim[j].upper.is_some_and(|hi| v > hi + 1e-9);
+                        if out && jf.outside_position_limits.is_none() {
+                            jf.outside_position_limits = Some(AtTime { value: v, t });
+                        }
+                    }
+                }
+                Err(e) => {
+                    all = false;
+                    qi.copy_from_slice(&saved);
+                    arm.unreachable_samples += 1;
+                    if arm.first_unreachable.is_none() {
+                        let mut flat = vec![0.0; P::FLAT];
+                        pose.write_flat(&mut flat);
+                        arm.first_unreachable = Some(FirstUnreachable {
+                            t,
+                            residual: match e {
+                                SystemError::OutOfReach { residual, .. }
+                                    if residual.is_finite() =>
+                                {
+                                    Some(residual)
+                                }
+                                _ => None,
+                            },
+                            reference_pose: flat,
+                        });
+                    }
+                }
+            }
+        }
+        all.then_some(singular_here)
     }
 
     /// The findings of arm `i` after the sweep.

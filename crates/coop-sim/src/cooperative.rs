@@ -108,7 +108,7 @@ impl<P: SimPose<D>, const D: usize> ControlCore<P, D> {
             .sample(0.0)
             .map_err(|e| SimError::Control(format!("reference: {e}")))?;
         let nq = nominal.total_dof();
-        let qp = crate::distribution::qp_distributor(s, &nominal, &built.nominal_object)?;
+        let qp = crate::setup::qp_distributor(s, &nominal, &built.nominal_object)?;
         let dist_observer = match &s.distribution.observer {
             Some(c) => Some(
                 ObserverState::from_config(c)

@@ -9,15 +9,12 @@
 
 use coop_control::ObserverConfig;
 use coop_system::{
-    CooperativeSystem, Object, QpContact, QpDistributionOptions, QpDistributor, QpObjective,
-    WrenchQpSettings,
+    CooperativeSystem, QpContact, QpDistributionOptions, QpObjective, WrenchQpSettings,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::check::Invalid;
 use crate::faults::TorqueLimit;
-use crate::scenario::ScenarioSpec;
-use crate::SimError;
 
 /// `kind` of `[distribution]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -280,38 +277,6 @@ impl DistributionSpec {
             settings: self.settings(),
         })
     }
-}
-
-/// The distribution program of scenario `s` for `sys` (None with `kind = "pseudo_inverse"`):
-/// [`DistributionSpec::qp_options`] with the scenario's contact grasps on `object` (the nominal
-/// one) and the robust cones' disturbance bounds. `coop run`'s control step and `coop check`
-/// build it alike.
-pub fn qp_distributor(
-    s: &ScenarioSpec,
-    sys: &CooperativeSystem,
-    object: &Object,
-) -> Result<Option<QpDistributor>, SimError> {
-    let grasps = crate::setup::contact_grasps(s, object)?;
-    let contacts: Vec<Option<QpContact>> = grasps
-        .iter()
-        .zip(&s.arms)
-        .map(|(c, a)| {
-            let c = c.as_ref()?;
-            let frame = object.grasp(&a.grasp)?;
-            Some(c.qp_contact(&frame.pose))
-        })
-        .collect();
-    let Some(options) = s
-        .distribution
-        .qp_options(sys, s.faults.torque_limit.as_ref(), &contacts)
-    else {
-        return Ok(None);
-    };
-    let bad = |e: coop_system::SystemError| SimError::Config(format!("[distribution]: {e}"));
-    let mut qp = sys.qp_distributor(options).map_err(bad)?;
-    let [force, torque] = s.distribution.disturbance_bound();
-    qp.set_disturbance_bound(force, torque).map_err(bad)?;
-    Ok(Some(qp))
 }
 
 impl DistributionSpec {

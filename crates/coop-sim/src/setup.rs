@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use coop_dynamics::{Chain, UrdfError};
 use coop_system::{
-    ContactGrasp, CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel, SystemError,
-    SystemOptions,
+    ContactGrasp, CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel, QpContact,
+    QpDistributor, SystemError, SystemOptions,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -442,4 +442,36 @@ pub fn start_state<P: SimPose<D>, const D: usize>(
         qd: qd0,
         events: start_events,
     })
+}
+
+/// The distribution program of scenario `s` for `sys` (None with `kind = "pseudo_inverse"`):
+/// [`crate::distribution::DistributionSpec::qp_options`] with the scenario's contact grasps on `object` (the nominal
+/// one) and the robust cones' disturbance bounds. `coop run`'s control step and `coop check`
+/// build it alike.
+pub fn qp_distributor(
+    s: &ScenarioSpec,
+    sys: &CooperativeSystem,
+    object: &Object,
+) -> Result<Option<QpDistributor>, SimError> {
+    let grasps = contact_grasps(s, object)?;
+    let contacts: Vec<Option<QpContact>> = grasps
+        .iter()
+        .zip(&s.arms)
+        .map(|(c, a)| {
+            let c = c.as_ref()?;
+            let frame = object.grasp(&a.grasp)?;
+            Some(c.qp_contact(&frame.pose))
+        })
+        .collect();
+    let Some(options) = s
+        .distribution
+        .qp_options(sys, s.faults.torque_limit.as_ref(), &contacts)
+    else {
+        return Ok(None);
+    };
+    let bad = |e: coop_system::SystemError| SimError::Config(format!("[distribution]: {e}"));
+    let mut qp = sys.qp_distributor(options).map_err(bad)?;
+    let [force, torque] = s.distribution.disturbance_bound();
+    qp.set_disturbance_bound(force, torque).map_err(bad)?;
+    Ok(Some(qp))
 }
