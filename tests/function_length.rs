@@ -155,8 +155,8 @@ fn functions(text: &str) -> Vec<(String, usize, usize)> {
     found
 }
 
-/// Every `.rs` file under `dir` (`target/` directories left out).
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+/// Every `.rs` file under `dir` (`target/` directories left out); module_cycles reads the same.
+pub(crate) fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };

@@ -5,7 +5,7 @@
 //! submodule (`src/a/b.rs`) counts as its top-level module `a`. The test fails naming every circle
 //! (the modules of each strongly connected component of the import graph).
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The crates whose modules must form no circle.
 const CRATES: &[&str] = &["coop-sim", "coop-scenario", "coop-runs", "coop-system"];
@@ -101,25 +101,10 @@ fn crate_paths(text: &str) -> Vec<String> {
     out
 }
 
-/// Every `.rs` file under `dir`.
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            rust_files(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push(p);
-        }
-    }
-}
-
 /// The top-level module imports of a crate's `src/`: module → modules it names.
 fn import_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
     let mut files = Vec::new();
-    rust_files(src, &mut files);
+    crate::function_length::rust_files(src, &mut files);
     let top = |f: &Path| -> String {
         let rel = f.strip_prefix(src).unwrap();
         let first = rel
@@ -304,7 +289,7 @@ fn no_module_circle_in_the_split_crates() {
 fn no_circle_among_the_sweep_parts() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/coop-runs/src/sweep");
     let mut files = Vec::new();
-    rust_files(&dir, &mut files);
+    crate::function_length::rust_files(&dir, &mut files);
     let part = |f: &Path| f.file_stem().unwrap().to_string_lossy().into_owned();
     let parts: BTreeSet<String> = files
         .iter()
