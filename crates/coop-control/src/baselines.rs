@@ -6,12 +6,13 @@
 
 use nalgebra::SVector;
 
-use crate::controller::{Controller, Signals};
+use crate::controller::Signals;
 use crate::error::{ControlError, GainError};
-use crate::ftismc::{check_output, checked_error_kinematics};
 use crate::gains::PdGains;
+use crate::law::{check_output, ErrorLaw, LawInput};
 use crate::model::CoupledModel;
-use crate::pose::{ErrorKinematics, ErrorSpaceModel, ObjectState, PoseSpace, ReferenceSample};
+use crate::pose::{ErrorKinematics, ErrorSpaceModel};
+use crate::snapshot::StateReader;
 
 /// The wrench of one PD baseline from the gains, the error kinematics and the model.
 pub trait PdLaw: std::fmt::Debug + Clone + PartialEq {
@@ -92,45 +93,32 @@ impl<const D: usize, L: PdLaw> Pd<D, L> {
     }
 }
 
-impl<P: PoseSpace<D>, const D: usize, L: PdLaw> Controller<P, D> for Pd<D, L> {
-    fn name(&self) -> &'static str {
-        L::NAME
+/// The law is static: the saved state is the signals of the last step.
+impl<const D: usize, L: PdLaw> ErrorLaw<D> for Pd<D, L> {
+    const NAME: &'static str = L::NAME;
+
+    fn last_signals(&self) -> &Signals<D> {
+        &self.signals
     }
 
-    fn reset(&mut self) {
-        Pd::reset(self);
-    }
-
-    fn step(
-        &mut self,
-        _t: f64,
-        dt: f64,
-        state: &ObjectState<P, D>,
-        reference: &ReferenceSample<P, D>,
-        model: &CoupledModel<D>,
-    ) -> Result<SVector<f64, D>, ControlError> {
-        let ek = checked_error_kinematics(dt, state, reference, model)?;
-        let u = L::wrench(&self.gains, &ek, model);
+    fn law(&mut self, x: &LawInput<'_, D>) -> Result<SVector<f64, D>, ControlError> {
+        let u = L::wrench(&self.gains, x.ek, x.model);
         check_output(L::NAME, "u", &u)?;
-        self.signals.e = ek.e;
-        self.signals.e_dot = ek.e_dot;
+        self.signals.e = x.ek.e;
+        self.signals.e_dot = x.ek.e_dot;
         self.signals.u = u;
         Ok(u)
     }
 
-    fn signals(&self) -> &Signals<D> {
-        &self.signals
+    fn forget(&mut self) {
+        Pd::reset(self);
     }
 
-    /// The law is static: the state is the signals of the last step.
-    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+    fn save_law(&self, out: &mut Vec<f64>) {
         self.signals.save(out);
-        true
     }
 
-    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
-        let mut r = crate::snapshot::StateReader::new(state, L::NAME);
-        self.signals.load(&mut r)?;
-        r.finish()
+    fn load_law(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.signals.load(r)
     }
 }

@@ -6,16 +6,15 @@
 
 use nalgebra::SVector;
 
-use crate::controller::{Controller, Signals};
+use crate::controller::Signals;
 use crate::differentiator::LevantDifferentiator;
 use crate::error::{ControlError, GainError};
 use crate::gains::{Alpha1Derivative, BacksteppingGains, FtismcGains};
+use crate::law::{check_dt, check_output, ErrorLaw, LawInput};
 use crate::math::Power;
 use crate::model::CoupledModel;
 use crate::observer::{DisturbanceObserver, ObserverState};
-use crate::pose::{
-    check_inputs, ErrorKinematics, ErrorSpaceModel, ObjectState, PoseSpace, ReferenceSample,
-};
+use crate::pose::{ErrorKinematics, ErrorSpaceModel};
 use crate::snapshot::{push, push_flag, StateReader};
 
 /// Result of the nominal law at one sample (nothing stored yet).
@@ -135,58 +134,47 @@ impl<const D: usize> FiniteTimeBackstepping<D> {
     }
 
     fn record(&mut self, ek: &ErrorKinematics<D>, out: &NominalOutput<D>) {
-        let s = &mut self.signals;
-        s.e = ek.e;
-        s.e_dot = ek.e_dot;
-        s.z1 = ek.e;
-        s.z2 = out.z2;
-        s.alpha1 = out.alpha1;
-        s.alpha1_dot = out.alpha1_dot;
-        s.alpha1_dot_analytic = out.alpha1_dot_analytic;
-        s.u0 = out.u0;
-        s.u = out.u0;
+        self.signals = Signals {
+            e: ek.e,
+            e_dot: ek.e_dot,
+            z1: ek.e,
+            z2: out.z2,
+            alpha1: out.alpha1,
+            alpha1_dot: out.alpha1_dot,
+            alpha1_dot_analytic: out.alpha1_dot_analytic,
+            u0: out.u0,
+            u: out.u0,
+            ..self.signals
+        };
     }
 }
 
-impl<P: PoseSpace<D>, const D: usize> Controller<P, D> for FiniteTimeBackstepping<D> {
-    fn name(&self) -> &'static str {
-        "ft_backstepping"
-    }
+impl<const D: usize> ErrorLaw<D> for FiniteTimeBackstepping<D> {
+    const NAME: &'static str = "ft_backstepping";
 
-    fn reset(&mut self) {
-        FiniteTimeBackstepping::reset(self);
-    }
-
-    fn step(
-        &mut self,
-        _t: f64,
-        dt: f64,
-        state: &ObjectState<P, D>,
-        reference: &ReferenceSample<P, D>,
-        model: &CoupledModel<D>,
-    ) -> Result<SVector<f64, D>, ControlError> {
-        let ek = checked_error_kinematics(dt, state, reference, model)?;
-        let em = ErrorSpaceModel::new(model, &ek);
-        let out = self.nominal(&ek, &em);
-        check_output("ft_backstepping", "u0", &out.u0)?;
-        self.advance(dt, &out);
-        self.record(&ek, &out);
-        Ok(out.u0)
-    }
-
-    fn signals(&self) -> &Signals<D> {
+    fn last_signals(&self) -> &Signals<D> {
         &self.signals
     }
 
-    fn save_state(&self, out: &mut Vec<f64>) -> bool {
-        self.save(out);
-        true
+    fn law(&mut self, x: &LawInput<'_, D>) -> Result<SVector<f64, D>, ControlError> {
+        let em = ErrorSpaceModel::new(x.model, x.ek);
+        let out = self.nominal(x.ek, &em);
+        check_output(Self::NAME, "u0", &out.u0)?;
+        self.advance(x.dt, &out);
+        self.record(x.ek, &out);
+        Ok(out.u0)
     }
 
-    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
-        let mut r = StateReader::new(state, "ft_backstepping");
-        self.load(&mut r)?;
-        r.finish()
+    fn forget(&mut self) {
+        FiniteTimeBackstepping::reset(self);
+    }
+
+    fn save_law(&self, out: &mut Vec<f64>) {
+        self.save(out);
+    }
+
+    fn load_law(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.load(r)
     }
 }
 
@@ -324,97 +312,51 @@ impl<const D: usize> Ftismc<D> {
         self.observer.advance(dt, v0, &a);
 
         self.nominal.record(ek, &nom);
-        self.signals = self.nominal.signals;
-        let sg = &mut self.signals;
-        sg.s = s;
-        sg.sigma = sigma;
-        sg.theta_hat = theta_hat;
-        sg.us = us;
-        sg.ud = ud;
-        sg.u = u;
+        self.signals = Signals {
+            s,
+            sigma,
+            theta_hat,
+            us,
+            ud,
+            u,
+            ..self.nominal.signals
+        };
         Ok(u)
     }
 }
 
-impl<P: PoseSpace<D>, const D: usize> Controller<P, D> for Ftismc<D> {
-    fn name(&self) -> &'static str {
-        "ftismc"
-    }
+/// The nominal law's state, the observer's, s(0), the σ integral, the started flag and the
+/// signals make the saved state.
+impl<const D: usize> ErrorLaw<D> for Ftismc<D> {
+    const NAME: &'static str = "ftismc";
 
-    fn reset(&mut self) {
-        Ftismc::reset(self);
-    }
-
-    fn step(
-        &mut self,
-        _t: f64,
-        dt: f64,
-        state: &ObjectState<P, D>,
-        reference: &ReferenceSample<P, D>,
-        model: &CoupledModel<D>,
-    ) -> Result<SVector<f64, D>, ControlError> {
-        let ek = checked_error_kinematics(dt, state, reference, model)?;
-        self.step_checked(dt, &state.velocity, &ek, model)
-    }
-
-    fn signals(&self) -> &Signals<D> {
+    fn last_signals(&self) -> &Signals<D> {
         &self.signals
     }
 
-    /// The nominal law's state, the observer's, s(0), the σ integral, the started flag and the
-    /// signals.
-    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+    fn law(&mut self, x: &LawInput<'_, D>) -> Result<SVector<f64, D>, ControlError> {
+        self.step_checked(x.dt, x.v0, x.ek, x.model)
+    }
+
+    fn forget(&mut self) {
+        Ftismc::reset(self);
+    }
+
+    fn save_law(&self, out: &mut Vec<f64>) {
         self.nominal.save(out);
         self.observer.save(out);
         push(out, &self.s0);
         push(out, &self.sigma_integral);
         push_flag(out, self.started);
         self.signals.save(out);
-        true
     }
 
-    fn load_state(&mut self, state: &[f64]) -> Result<(), ControlError> {
-        let mut r = StateReader::new(state, "ftismc");
-        self.nominal.load(&mut r)?;
-        self.observer.load(&mut r)?;
+    fn load_law(&mut self, r: &mut StateReader<'_>) -> Result<(), ControlError> {
+        self.nominal.load(r)?;
+        self.observer.load(r)?;
         self.s0 = r.vector()?;
         self.sigma_integral = r.vector()?;
         self.started = r.flag()?;
-        self.signals.load(&mut r)?;
-        r.finish()
-    }
-}
-
-/// The prelude of every controller step: checks dt, the state, the reference and the model, then
-/// forms the error kinematics (e, ė, ë_d terms) of the pose error.
-pub(crate) fn checked_error_kinematics<P: PoseSpace<D>, const D: usize>(
-    dt: f64,
-    state: &ObjectState<P, D>,
-    reference: &ReferenceSample<P, D>,
-    model: &CoupledModel<D>,
-) -> Result<ErrorKinematics<D>, ControlError> {
-    check_dt(dt)?;
-    check_inputs(state, reference)?;
-    model.check()?;
-    Ok(state.pose.error_kinematics(&state.velocity, reference))
-}
-
-pub(crate) fn check_dt(dt: f64) -> Result<(), ControlError> {
-    if dt.is_finite() && dt > 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::BadTimeStep { dt })
-    }
-}
-
-pub(crate) fn check_output<const D: usize>(
-    controller: &'static str,
-    signal: &'static str,
-    v: &SVector<f64, D>,
-) -> Result<(), ControlError> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(ControlError::NonFiniteOutput { controller, signal })
+        self.signals.load(r)
     }
 }

@@ -16,6 +16,7 @@ pub mod differentiator;
 pub mod error;
 pub mod ftismc;
 pub mod gains;
+pub mod law;
 pub mod math;
 pub mod model;
 pub mod observer;
@@ -34,6 +35,7 @@ pub use gains::{
     Alpha1Derivative, BacksteppingGains, FtdoGains, FtismcGains, LinearDobGains, ObserverConfig,
     PdGains, SwitchingGains,
 };
+pub use law::{ErrorLaw, LawInput};
 pub use model::{CoupledModel, PreparedModel};
 pub use observer::{DisturbanceObserver, Ftdo, LinearDob, ObserverState};
 pub use pose::{
