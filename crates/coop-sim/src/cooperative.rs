@@ -12,6 +12,7 @@ use coop_control::{
     Trajectory,
 };
 use coop_dynamics::{jacobian, Workspace};
+use coop_linalg::check_vector;
 use coop_system::{grasp_error, CooperativeSystem, ObjectSpace, QpDistributor, SystemError};
 use nalgebra::{DMatrix, DVector, Isometry3, SMatrix, SVector, Vector3};
 
@@ -481,27 +482,11 @@ struct EstimatedControl<P: SimPose<D>, const D: usize> {
     start: P,
 }
 
-fn check_len(what: &str, v: &[f64], n: usize) -> Result<(), SimError> {
-    if v.len() != n {
-        return Err(SimError::Config(format!(
-            "{what} has {} entries, expected {n}",
-            v.len()
-        )));
-    }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(SimError::Config(format!(
-            "{what}[{i}] is not finite ({})",
-            v[i]
-        )));
-    }
-    Ok(())
-}
-
 impl<P: SimPose<D>, const D: usize> EstimatedControl<P, D> {
     fn check_joints(&self, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
         let n = self.core.nominal.total_dof();
-        check_len("q", q, n)?;
-        check_len("qd", qd, n)
+        check_vector("q", q, n)?;
+        Ok(check_vector("qd", qd, n)?)
     }
 }
 
@@ -527,8 +512,8 @@ where
         velocity: &[f64],
     ) -> Result<&[f64], SimError> {
         self.check_joints(q, qd)?;
-        check_len("object pose", pose, P::FLAT)?;
-        check_len("object velocity", velocity, D)?;
+        check_vector("object pose", pose, P::FLAT)?;
+        check_vector("object velocity", velocity, D)?;
         let p = P::read_flat(pose);
         self.core.step(t, q, qd, &p, velocity)?;
         Ok(&self.core.tau)

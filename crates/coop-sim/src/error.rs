@@ -184,4 +184,8 @@ pub enum SimError {
         /// What is missing or refused.
         message: String,
     },
+    /// An input vector handed to a step (joint states, the object state, torques) has the wrong
+    /// length or a non-finite entry: the shared input check's error.
+    #[error(transparent)]
+    Input(#[from] coop_linalg::InputError),
 }

@@ -113,37 +113,42 @@ impl Rk4 {
 }
 
 // Dormand–Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Nørsett & Wanner, Table II.5.2).
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const B1: f64 = 35.0 / 384.0;
-const B3: f64 = 500.0 / 1113.0;
-const B4: f64 = 125.0 / 192.0;
-const B5: f64 = -2187.0 / 6784.0;
-const B6: f64 = 11.0 / 84.0;
-// Error coefficients: b (5th order) − b̂ (4th order).
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
+/// Nodes c2 … c5 (c6 = c7 = 1).
+const C: [f64; 4] = [1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0];
+// Rows of the Runge–Kutta matrix: `As[j]` is a_{s, j+1}, the weight of k_{j+1} in stage s.
+const A2: [f64; 1] = [1.0 / 5.0];
+const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
+const A4: [f64; 3] = [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0];
+const A5: [f64; 4] = [
+    19372.0 / 6561.0,
+    -25360.0 / 2187.0,
+    64448.0 / 6561.0,
+    -212.0 / 729.0,
+];
+const A6: [f64; 5] = [
+    9017.0 / 3168.0,
+    -355.0 / 33.0,
+    46732.0 / 5247.0,
+    49.0 / 176.0,
+    -5103.0 / 18656.0,
+];
+/// Fifth-order weights b1, b3, b4, b5, b6 (b2 = b7 = 0).
+const B: [f64; 5] = [
+    35.0 / 384.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+];
+/// Error coefficients b (5th order) − b̂ (4th order): e1, e3, e4, e5, e6, e7 (e2 = 0).
+const E: [f64; 6] = [
+    71.0 / 57600.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
 
 /// Adaptive Dormand–Prince 5(4) with the standard step-size controller. The first-same-as-last
 /// property is not used: `after_step` may project the accepted state, so f is evaluated anew there.
@@ -215,36 +220,50 @@ impl DormandPrince {
             }
             let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
             for i in 0..n {
-                self.tmp[i] = x[i] + h * A21 * k1[i];
+                self.tmp[i] = x[i] + h * A2[0] * k1[i];
             }
-            sys.derivative(t + C2 * h, &self.tmp, k2)?;
+            sys.derivative(t + C[0] * h, &self.tmp, k2)?;
             for i in 0..n {
-                self.tmp[i] = x[i] + h * (A31 * k1[i] + A32 * k2[i]);
+                self.tmp[i] = x[i] + h * (A3[0] * k1[i] + A3[1] * k2[i]);
             }
-            sys.derivative(t + C3 * h, &self.tmp, k3)?;
+            sys.derivative(t + C[1] * h, &self.tmp, k3)?;
             for i in 0..n {
-                self.tmp[i] = x[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+                self.tmp[i] = x[i] + h * (A4[0] * k1[i] + A4[1] * k2[i] + A4[2] * k3[i]);
             }
-            sys.derivative(t + C4 * h, &self.tmp, k4)?;
+            sys.derivative(t + C[2] * h, &self.tmp, k4)?;
             for i in 0..n {
-                self.tmp[i] = x[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+                self.tmp[i] =
+                    x[i] + h * (A5[0] * k1[i] + A5[1] * k2[i] + A5[2] * k3[i] + A5[3] * k4[i]);
             }
-            sys.derivative(t + C5 * h, &self.tmp, k5)?;
+            sys.derivative(t + C[3] * h, &self.tmp, k5)?;
             for i in 0..n {
                 self.tmp[i] = x[i]
-                    + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+                    + h * (A6[0] * k1[i]
+                        + A6[1] * k2[i]
+                        + A6[2] * k3[i]
+                        + A6[3] * k4[i]
+                        + A6[4] * k5[i]);
             }
             sys.derivative(t + h, &self.tmp, k6)?;
             for i in 0..n {
-                self.y5[i] =
-                    x[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]);
+                self.y5[i] = x[i]
+                    + h * (B[0] * k1[i]
+                        + B[1] * k3[i]
+                        + B[2] * k4[i]
+                        + B[3] * k5[i]
+                        + B[4] * k6[i]);
             }
             sys.derivative(t + h, &self.y5, k7)?;
             self.stats.evaluations += 6;
             let mut err2 = 0.0;
             for i in 0..n {
                 let e = h
-                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                    * (E[0] * k1[i]
+                        + E[1] * k3[i]
+                        + E[2] * k4[i]
+                        + E[3] * k5[i]
+                        + E[4] * k6[i]
+                        + E[5] * k7[i]);
                 let sc = self.atol + self.rtol * x[i].abs().max(self.y5[i].abs());
                 err2 += (e / sc) * (e / sc);
             }

@@ -518,7 +518,7 @@ impl Simulation {
     /// controller's torques, and the metrics and sinks see the step (with a zero control wrench).
     /// Fed the torques a run's controller commanded ([`Simulation::commanded_torques`] after each
     /// step), it reproduces that run's states bit for bit. Errors as [`Simulation::step`], and a
-    /// `SimError::Config` for a `tau` of the wrong length or with a non-finite entry.
+    /// `SimError::Config` for a `tau` of the wrong length, a `SimError::Input` for a non-finite entry.
     pub fn step_with_torques(&mut self, tau: &[f64]) -> Result<(), SimError> {
         let n = self.joint_positions().len();
         if tau.len() != n {
@@ -527,12 +527,7 @@ impl Simulation {
                 tau.len()
             )));
         }
-        if let Some(i) = tau.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::Config(format!(
-                "step_with_torques: tau[{i}] is not finite ({})",
-                tau[i]
-            )));
-        }
+        coop_linalg::check_finite("step_with_torques: tau", tau)?;
         self.check_steppable()?;
         self.engine.step(&mut self.sinks, Source::Torques(tau))
     }
