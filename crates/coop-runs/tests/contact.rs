@@ -798,15 +798,7 @@ fn contact_runs_report_slip_opening_and_drop() {
 fn the_programs_cones_hold_where_the_pseudo_inverse_drops() {
     let file = repo().join("examples/friction_grasp/ctc.toml");
     let load = |sets: &[&str]| {
-        let sets: Vec<_> = sets
-            .iter()
-            .map(|s| coop_scenario::Override::parse(s).unwrap())
-            .collect();
-        let options = coop_scenario::LoadOptions {
-            sets: &sets,
-            ..Default::default()
-        };
-        let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+        let mut s = crate::common::load_with_sets(&file, None, sets).unwrap();
         s.simulation.duration = 2.0;
         s
     };
@@ -847,7 +839,7 @@ fn the_programs_cones_hold_where_the_pseudo_inverse_drops() {
 fn a_friction_safety_factor_holds_where_the_plants_cones_drop() {
     let file = repo().join("examples/friction_grasp/ctc.toml");
     let run = |scale: f64| {
-        let sets: Vec<_> = [
+        let sets = [
             "arms.left.friction=0.2".to_string(),
             "arms.right.friction=0.2".to_string(),
             "object.file=\"payloads/cube_0.40.toml\"".to_string(),
@@ -856,15 +848,8 @@ fn a_friction_safety_factor_holds_where_the_plants_cones_drop() {
             "distribution.objective=\"least_squeeze\"".to_string(),
             "distribution.f_min=1.0".to_string(),
             format!("distribution.friction_scale={scale:?}"),
-        ]
-        .iter()
-        .map(|s| coop_scenario::Override::parse(s).unwrap())
-        .collect();
-        let options = coop_scenario::LoadOptions {
-            sets: &sets,
-            ..Default::default()
-        };
-        let mut s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+        ];
+        let mut s = crate::common::load_with_sets(&file, None, &sets).unwrap();
         s.simulation.duration = 2.0;
         coop_runs::run_scenario(&s, coop_runs::RunOptions::default())
             .unwrap()

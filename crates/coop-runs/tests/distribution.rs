@@ -5,7 +5,6 @@ use crate::common;
 
 use coop_runs::{run_scenario, RunOptions};
 use coop_scenario::Scenario;
-use coop_scenario::{LoadOptions, Override};
 use coop_sim::{Simulation, TraceSink};
 
 /// The example's scenario with `body` after it (controller ctc), loaded with the overrides.
@@ -21,13 +20,7 @@ fn load(name: &str, body: &str, sets: &[&str]) -> Result<Scenario, String> {
         ),
     )
     .unwrap();
-    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-    let options = LoadOptions {
-        controller: Some("ctc"),
-        sets: &sets,
-        ..LoadOptions::default()
-    };
-    Scenario::load_with(&p, &options).map_err(|e| e.to_string())
+    common::load_with_sets(&p, Some("ctc"), sets).map_err(|e| e.to_string())
 }
 
 fn summary_json(s: &Scenario) -> serde_json::Value {
@@ -301,12 +294,7 @@ fn unknown_disturbance_run(extra: &[&str]) -> coop_sim::Summary {
         "distribution.objective=\"least_squeeze\"",
     ];
     sets.extend_from_slice(extra);
-    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-    let options = LoadOptions {
-        sets: &sets,
-        ..LoadOptions::default()
-    };
-    let mut s = Scenario::load_with(&file, &options).unwrap();
+    let mut s = common::load_with_sets(&file, None, &sets).unwrap();
     s.simulation.duration = 2.0;
     run_scenario(&s, RunOptions::default()).unwrap().summary
 }
@@ -359,12 +347,7 @@ fn check_reports_the_programs_friction_margins() {
             "distribution.objective=\"least_squeeze\"",
         ];
         sets.extend_from_slice(extra);
-        let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-        let options = LoadOptions {
-            sets: &sets,
-            ..LoadOptions::default()
-        };
-        let s = Scenario::load_with(&file, &options).unwrap();
+        let s = common::load_with_sets(&file, None, &sets).unwrap();
         coop_runs::feasibility::check(&s, 200).unwrap()
     };
     use coop_runs::feasibility::Level;

@@ -4,7 +4,7 @@
 //! velocity limit stays at it.
 use std::path::{Path, PathBuf};
 
-use coop_scenario::{LoadOptions, Override, Scenario};
+use coop_scenario::Scenario;
 use coop_sim::{EventKind, Simulation};
 
 fn root() -> PathBuf {
@@ -21,13 +21,9 @@ fn tmp(name: &str) -> PathBuf {
 /// examples/friction_grasp with `controller`, the squeeze `squeeze` and `sets`.
 fn friction_grasp(controller: &str, squeeze: f64, sets: &[&str]) -> Scenario {
     let file = root().join(format!("examples/friction_grasp/{controller}.toml"));
-    let mut all = vec![Override::parse(&format!("simulation.squeeze={squeeze:?}")).unwrap()];
-    all.extend(sets.iter().map(|s| Override::parse(s).unwrap()));
-    let options = LoadOptions {
-        sets: &all,
-        ..LoadOptions::default()
-    };
-    Scenario::load_with(&file, &options).unwrap()
+    let mut all = vec![format!("simulation.squeeze={squeeze:?}")];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    crate::common::load_with_sets(&file, None, &all).unwrap()
 }
 
 /// The URDF velocity limits of the scenario's arms, flat.
@@ -358,14 +354,10 @@ fn a_velocity_limited_run_converges_under_step_refinement() {
 fn velocity_limits_with_the_reduced_plant_are_refused() {
     let file = root().join("examples/dual_two_link/ctc.toml");
     let sets = [
-        Override::parse("simulation.plant=\"reduced\"").unwrap(),
-        Override::parse("simulation.velocity_limits=true").unwrap(),
+        "simulation.plant=\"reduced\"",
+        "simulation.velocity_limits=true",
     ];
-    let options = LoadOptions {
-        sets: &sets,
-        ..LoadOptions::default()
-    };
-    let e = Scenario::load_with(&file, &options)
+    let e = crate::common::load_with_sets(&file, None, &sets)
         .unwrap_err()
         .to_string();
     assert!(

@@ -104,7 +104,7 @@ proptest! {
         let blank = coop_runs::sweep::RunSummary::failed("fuzz".into());
         for r in &runs {
             prop_assert_eq!(sweep.run_by_id(&r.id), Some(r.clone()));
-            prop_assert!(!sweep.overrides(r).is_empty() || sweep.set.is_empty());
+            prop_assert!(!sweep.overrides(r).is_empty() || sweep.file.set.is_empty());
             prop_assert_eq!(sweep.row(r, &blank).len(), sweep.columns().len());
         }
     }

@@ -448,21 +448,14 @@ fn dropped_steps_at_the_velocity_limits_allocate_nothing() {
 fn robust_cones_and_the_distribution_observer_allocate_only_the_solvers_blocks() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let file = root.join("examples/friction_grasp/ctc.toml");
-    let sets: Vec<_> = [
+    let sets = [
         "distribution.kind=\"qp\"",
         "distribution.objective=\"least_squeeze\"",
         "distribution.disturbance_force_bound=0.4",
         "distribution.disturbance_torque_bound=0.01",
         "distribution.observer={ kind = \"linear\", phi = 50.0 }",
-    ]
-    .iter()
-    .map(|s| coop_scenario::Override::parse(s).unwrap())
-    .collect();
-    let options = coop_scenario::LoadOptions {
-        sets: &sets,
-        ..Default::default()
-    };
-    let s = coop_scenario::Scenario::load_with(&file, &options).unwrap();
+    ];
+    let s = common::load_with_sets(&file, None, &sets).unwrap();
     let mut sim = coop_sim::Simulation::new(&s).unwrap();
     for _ in 0..100 {
         sim.step().unwrap();

@@ -10,15 +10,7 @@ fn ctc() -> std::path::PathBuf {
 }
 
 fn load(sets: &[&str]) -> Result<Scenario, ScenarioError> {
-    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-    Scenario::load_with(
-        ctc(),
-        &LoadOptions {
-            controller: None,
-            sets: &sets,
-            relocate: None,
-        },
-    )
+    common::load_with_sets(&ctc(), None, sets)
 }
 
 fn message(e: ScenarioError) -> (String, String) {

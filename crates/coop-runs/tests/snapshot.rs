@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use crate::common;
+use crate::common::UserResult;
 
 use coop_scenario::Scenario;
 use coop_sim::{JointController, Measurement, SimState, Simulation, Summary};
@@ -376,11 +377,7 @@ struct Pid {
 }
 
 impl JointController for Pid {
-    fn step(
-        &mut self,
-        m: &Measurement<'_>,
-        tau: &mut [f64],
-    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn step(&mut self, m: &Measurement<'_>, tau: &mut [f64]) -> UserResult {
         for (i, t) in tau.iter_mut().enumerate() {
             let e = self.q_ref[i] - m.q[i];
             self.integral[i] += e * self.dt;
@@ -388,10 +385,10 @@ impl JointController for Pid {
         }
         Ok(())
     }
-    fn save_state(&self) -> Result<Vec<u8>, Box<dyn std::error::Error + Send + Sync>> {
+    fn save_state(&self) -> UserResult<Vec<u8>> {
         Ok(serde_json::to_vec(&self.integral)?)
     }
-    fn load_state(&mut self, state: &[u8]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn load_state(&mut self, state: &[u8]) -> UserResult {
         let v: Vec<f64> = serde_json::from_slice(state)?;
         if v.len() != self.integral.len() {
             return Err(format!("{} integrals, expected {}", v.len(), self.integral.len()).into());
@@ -405,11 +402,7 @@ impl JointController for Pid {
 struct PidNoState(Pid);
 
 impl JointController for PidNoState {
-    fn step(
-        &mut self,
-        m: &Measurement<'_>,
-        tau: &mut [f64],
-    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn step(&mut self, m: &Measurement<'_>, tau: &mut [f64]) -> UserResult {
         self.0.step(m, tau)
     }
 }

@@ -159,7 +159,7 @@ fn controller_refuses_bad_input() {
     let mut ctl = CooperativeController::new(&s).unwrap();
     assert_eq!((ctl.dof(), ctl.object_dim()), (4, 3));
     let e = ctl.step(0.0, &[0.0; 3], &[0.0; 4]).unwrap_err().to_string();
-    assert!(e.contains("q has 3 entries, expected 4"), "{e}");
+    assert!(e.contains("q has length 3, expected 4"), "{e}");
     let e = ctl
         .step(0.0, &[0.1, f64::NAN, 0.0, 0.0], &[0.0; 4])
         .unwrap_err()
@@ -169,7 +169,7 @@ fn controller_refuses_bad_input() {
         .step_with_object(0.0, &[0.0; 4], &[0.0; 4], &[0.0; 2], &[0.0; 3])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("object pose has 2 entries, expected 3"), "{e}");
+    assert!(e.contains("object pose has length 2, expected 3"), "{e}");
 }
 
 #[test]

@@ -9,6 +9,7 @@
 use std::path::Path;
 
 use crate::common;
+use crate::common::UserResult;
 
 use coop_scenario::Scenario;
 use coop_sim::{
@@ -151,11 +152,7 @@ struct Failing {
 }
 
 impl JointController for Failing {
-    fn step(
-        &mut self,
-        m: &Measurement<'_>,
-        tau: &mut [f64],
-    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn step(&mut self, m: &Measurement<'_>, tau: &mut [f64]) -> UserResult {
         assert_eq!((m.q.len(), m.qd.len(), tau.len()), (4, 4, 4));
         assert_eq!((m.object_pose.len(), m.object_velocity.len()), (3, 3));
         if m.t >= self.fail_at {
@@ -187,11 +184,7 @@ fn an_error_from_a_user_controller_ends_the_run_with_its_message() {
 struct Constant(f64);
 
 impl JointController for Constant {
-    fn step(
-        &mut self,
-        _m: &Measurement<'_>,
-        tau: &mut [f64],
-    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn step(&mut self, _m: &Measurement<'_>, tau: &mut [f64]) -> UserResult {
         tau.fill(self.0);
         Ok(())
     }
@@ -274,11 +267,7 @@ struct Logged {
 }
 
 impl JointController for Logged {
-    fn step(
-        &mut self,
-        m: &Measurement<'_>,
-        tau: &mut [f64],
-    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn step(&mut self, m: &Measurement<'_>, tau: &mut [f64]) -> UserResult {
         for (i, t) in tau.iter_mut().enumerate() {
             *t = 50.0 * (self.q0[i] - m.q[i]) - 5.0 * m.qd[i];
         }

@@ -281,7 +281,7 @@ pub fn run_entry_with(
     let sets = sweep.overrides(run);
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let scenario = Scenario::load_with(
-            &sweep.scenario,
+            &sweep.file.scenario,
             &LoadOptions {
                 controller: None,
                 sets: &sets,

@@ -29,7 +29,7 @@ pub use coop_scenario::sweep_file as parse;
 pub mod plan;
 pub mod results;
 
-pub use coop_scenario::sweep_file::{Dist, GridKey, RandomKey};
+pub use coop_scenario::sweep_file::{Dist, GridKey, RandomKey, SweepFile};
 pub use error::{SweepError, MAX_JOBS, MAX_RUNS};
 pub use execute::{
     run_entry, run_entry_interruptible, run_entry_with, run_sweep, ControllerFactory, RunRecord,

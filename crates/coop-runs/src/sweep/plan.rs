@@ -2,11 +2,10 @@
 //! stable ids, each run's draws and overrides, the shards, and the check of every key against the
 //! scenario with the fingerprint of everything the sweep reads.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::error::{SweepError, MAX_RUNS};
-use coop_scenario::sweep_file::{read_sweep_file, Dist, GridKey, RandomKey};
+use coop_scenario::sweep_file::{read_sweep_file, Dist, RandomKey, SweepFile};
 use coop_scenario::Scenario;
 use coop_scenario::ScenarioValue;
 use coop_scenario::{LoadOptions, Override};
@@ -107,25 +106,16 @@ impl Shard {
     }
 }
 
-/// A loaded sweep: the scenario, the shared keys and the expanded runs.
+/// A loaded sweep: the sweep file as written (scenario, shared keys, grid, random keys), the
+/// fingerprint of its inputs and the size of its expansion.
 #[derive(Debug, Clone)]
 pub struct Sweep {
     /// The sweep file.
     pub path: PathBuf,
-    /// The scenario file, resolved against the sweep file.
-    pub scenario: PathBuf,
-    /// `[set]`, applied to every run first.
-    pub set: Vec<Override>,
-    /// `[grid]`.
-    pub grid: Vec<GridKey>,
-    /// `[random]` keys.
-    pub random: Vec<RandomKey>,
-    /// `[random] samples` (1 without `[random]`).
-    pub samples: usize,
-    /// `[random] seed`.
-    pub seed: u64,
-    /// `[random] seed_keys`: scenario keys set to each run's seed (noise seeds).
-    pub seed_keys: Vec<String>,
+    /// The sweep file's keys, parsed: the scenario (resolved against the sweep file), `[set]`
+    /// (applied to every run first), `[grid]`, `[random]` keys, `samples` (1 without `[random]`),
+    /// `seed` and `seed_keys` (scenario keys set to each run's seed), with their lines.
+    pub file: SweepFile,
     /// Fingerprint of everything that determines the results (the content of the sweep file and
     /// of every file the scenario reads, the number of runs), to refuse resuming or merging a
     /// different sweep.
@@ -138,8 +128,6 @@ pub struct Sweep {
     /// Runs in all (`points × samples`, at most [`MAX_RUNS`]); the runs themselves are computed
     /// from their index on demand ([`Sweep::run`]), so a shard holds only its own.
     pub(super) total: usize,
-    /// 1-based lines of the keys in the sweep file (for error messages).
-    lines: BTreeMap<String, usize>,
 }
 
 /// FNV-1a, 64 bits: a stable hash of text (run ids, fingerprints).
@@ -215,25 +203,18 @@ impl Sweep {
     /// e.g. a negative mass scale, is left to that run's row).
     pub fn load(path: impl AsRef<Path>) -> Result<Sweep, SweepError> {
         let path = path.as_ref().to_path_buf();
-        let p = read_sweep_file(&path)?;
+        let file = read_sweep_file(&path)?;
         let mut sweep = Sweep {
             path,
-            scenario: p.scenario,
-            set: p.set,
-            grid: p.grid,
-            random: p.random,
-            samples: p.samples,
-            seed: p.seed,
-            seed_keys: p.seed_keys,
+            file,
             fingerprint: String::new(),
             inputs: Vec::new(),
             points: 0,
             total: 0,
-            lines: p.lines,
         };
         (sweep.points, sweep.total) = sweep.size()?;
         let read = sweep.check_keys()?;
-        sweep.fingerprint_of(&p.text, read)?;
+        sweep.fingerprint_of(read)?;
         Ok(sweep)
     }
 
@@ -249,12 +230,12 @@ impl Sweep {
 
     /// The run named `id` (`g<point>` or `g<point>-s<sample>`, as [`RunSpec::id`]).
     pub fn run_by_id(&self, id: &str) -> Option<RunSpec> {
-        parse_id(id, self.points, self.samples, self.sampled()).map(|i| self.spec(i))
+        parse_id(id, self.points, self.file.samples, self.sampled()).map(|i| self.spec(i))
     }
 
     /// Run ids carry a sample number (`-s<sample>`).
     pub(super) fn sampled(&self) -> bool {
-        !self.random.is_empty() || self.samples > 1
+        !self.file.random.is_empty() || self.file.samples > 1
     }
 
     /// Every run, in expansion order (computed: memory in the number of runs).
@@ -274,10 +255,11 @@ impl Sweep {
 
     /// The swept keys (grid keys, then random keys), as in results.csv.
     pub fn swept_keys(&self) -> Vec<String> {
-        self.grid
+        self.file
+            .grid
             .iter()
             .map(|g| g.key.clone())
-            .chain(self.random.iter().map(|r| r.key.clone()))
+            .chain(self.file.random.iter().map(|r| r.key.clone()))
             .collect()
     }
 
@@ -287,15 +269,15 @@ impl Sweep {
             format!(
                 "{}:{} (run {})",
                 self.path.display(),
-                self.lines.get(k).copied().unwrap_or(1),
+                self.file.lines.get(k).copied().unwrap_or(1),
                 run.id
             )
         };
-        let mut v = self.set.clone();
+        let mut v = self.file.set.clone();
         for (k, val) in &run.values {
             v.push(Override::new(k.clone(), val.clone(), origin(k)));
         }
-        for k in &self.seed_keys {
+        for k in &self.file.seed_keys {
             v.push(Override::new(
                 k.clone(),
                 ScenarioValue::integer(run.seed as i64),
@@ -314,12 +296,13 @@ impl Sweep {
             message: format!("the sweep expands to more than {MAX_RUNS} runs"),
         };
         let points = self
+            .file
             .grid
             .iter()
             .try_fold(1usize, |n, g| n.checked_mul(g.values.len()))
             .ok_or_else(too_many)?;
         let total = points
-            .checked_mul(self.samples)
+            .checked_mul(self.file.samples)
             .filter(|n| *n <= MAX_RUNS)
             .ok_or_else(too_many)?;
         Ok((points, total))
@@ -327,25 +310,31 @@ impl Sweep {
 
     /// Run `index` (< `total`): its grid point (first key slowest), sample, seed, draws and id.
     fn spec(&self, index: usize) -> RunSpec {
-        let (g, s) = (index / self.samples, index % self.samples);
-        let mut picks = vec![0; self.grid.len()];
+        let (g, s) = (index / self.file.samples, index % self.file.samples);
+        let mut picks = vec![0; self.file.grid.len()];
         let mut rest = g;
-        for (i, key) in self.grid.iter().enumerate().rev() {
+        for (i, key) in self.file.grid.iter().enumerate().rev() {
             picks[i] = rest % key.values.len();
             rest /= key.values.len();
         }
         let mut values: Vec<(String, ScenarioValue)> = self
+            .file
             .grid
             .iter()
             .zip(&picks)
             .map(|(key, &p)| (key.key.clone(), key.values[p].clone()))
             .collect();
         let random = self.sampled();
-        let seed = sample_seed(self.seed, s);
-        values.extend(self.random.iter().map(|r| (r.key.clone(), draw(r, seed))));
+        let seed = sample_seed(self.file.seed, s);
+        values.extend(
+            self.file
+                .random
+                .iter()
+                .map(|r| (r.key.clone(), draw(r, seed))),
+        );
         RunSpec {
             index,
-            id: format_id(g, s, self.points, self.samples, random),
+            id: format_id(g, s, self.points, self.file.samples, random),
             grid_point: g,
             sample: random.then_some(s),
             seed,
@@ -361,7 +350,7 @@ impl Sweep {
         let mut read: Vec<PathBuf> = Vec::new();
         let mut load = |sets: &[Override], base: bool| -> Result<(), SweepError> {
             let loaded = Scenario::load_with(
-                &self.scenario,
+                &self.file.scenario,
                 &LoadOptions {
                     controller: None,
                     sets,
@@ -406,28 +395,30 @@ impl Sweep {
             }
             Ok(())
         };
-        load(&self.set, true)?;
+        load(&self.file.set, true)?;
         let origin = |k: &str| {
             format!(
                 "{}:{}",
                 self.path.display(),
-                self.lines.get(k).copied().unwrap_or(1)
+                self.file.lines.get(k).copied().unwrap_or(1)
             )
         };
-        let seed = sample_seed(self.seed, 0);
-        let mut first: Vec<Override> = self.set.clone();
+        let seed = sample_seed(self.file.seed, 0);
+        let mut first: Vec<Override> = self.file.set.clone();
         let grid_at = first.len();
         first.extend(
-            self.grid
+            self.file
+                .grid
                 .iter()
                 .map(|g| Override::new(g.key.clone(), g.values[0].clone(), origin(&g.key))),
         );
         first.extend(
-            self.random
+            self.file
+                .random
                 .iter()
                 .map(|r| Override::new(r.key.clone(), draw(r, seed), origin(&r.key))),
         );
-        first.extend(self.seed_keys.iter().map(|k| {
+        first.extend(self.file.seed_keys.iter().map(|k| {
             Override::new(
                 k.clone(),
                 ScenarioValue::integer(seed as i64),
@@ -435,7 +426,7 @@ impl Sweep {
             )
         }));
         load(&first, false)?;
-        for (i, g) in self.grid.iter().enumerate() {
+        for (i, g) in self.file.grid.iter().enumerate() {
             for v in g.values.iter().skip(1) {
                 let mut sets = first.clone();
                 sets[grid_at + i].value = v.clone();
@@ -447,8 +438,8 @@ impl Sweep {
 
     /// Hashes the sweep file's text and every file in `read` into [`Sweep::inputs`] and
     /// [`Sweep::fingerprint`].
-    fn fingerprint_of(&mut self, text: &str, read: Vec<PathBuf>) -> Result<(), SweepError> {
-        let own = fnv1a(text.as_bytes());
+    fn fingerprint_of(&mut self, read: Vec<PathBuf>) -> Result<(), SweepError> {
+        let own = fnv1a(self.file.text.as_bytes());
         let mut h = own;
         self.inputs = vec![(self.path.clone(), format!("{own:016x}"))];
         for f in read {

@@ -279,7 +279,7 @@ pub(super) fn manifest(sweep: &Sweep) -> serde_json::Value {
         "fingerprint": sweep.fingerprint,
         "runs": sweep.total,
         "grid_points": sweep.points,
-        "samples": sweep.samples,
+        "samples": sweep.file.samples,
         "sampled": sweep.sampled(),
         "inputs": inputs,
         "columns": sweep.columns(),

@@ -3,8 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use coop_runs::{run_scenario, RunOptions, RunOutcome};
-use coop_scenario::Scenario;
-use coop_sim::SimError;
+use coop_scenario::{LoadOptions, Override, Scenario};
+use coop_sim::{ScenarioError, SimError};
+
+/// What a user controller's methods return (`coop_sim::JointController`).
+pub type UserResult<T = ()> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
 /// The example directory.
 pub fn example_dir() -> PathBuf {
@@ -21,6 +24,25 @@ pub fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Loads `file` with the entry `controller` (None: the file's) and the overrides `sets`
+/// (`KEY=VALUE` texts, as `coop run --set` takes them).
+pub fn load_with_sets(
+    file: &Path,
+    controller: Option<&str>,
+    sets: &[impl AsRef<str>],
+) -> Result<Scenario, ScenarioError> {
+    let sets: Vec<Override> = sets
+        .iter()
+        .map(|s| Override::parse(s.as_ref()).unwrap())
+        .collect();
+    let options = LoadOptions {
+        controller,
+        sets: &sets,
+        relocate: None,
+    };
+    Scenario::load_with(file, &options)
 }
 
 /// Writes `body` after an include of the example's common.toml and loads it.
