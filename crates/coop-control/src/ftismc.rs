@@ -271,17 +271,12 @@ impl<const D: usize> Ftismc<D> {
         ek.check()?;
         crate::model::check_finite("state.velocity", v0.as_slice())?;
         model.check()?;
-        self.step_checked(dt, v0, ek, model)
+        self.step_checked(&LawInput { dt, v0, ek, model })
     }
 
     /// The step proper; the inputs have been checked.
-    fn step_checked(
-        &mut self,
-        dt: f64,
-        v0: &SVector<f64, D>,
-        ek: &ErrorKinematics<D>,
-        model: &CoupledModel<D>,
-    ) -> Result<SVector<f64, D>, ControlError> {
+    fn step_checked(&mut self, x: &LawInput<'_, D>) -> Result<SVector<f64, D>, ControlError> {
+        let LawInput { dt, v0, ek, model } = *x;
         let em = ErrorSpaceModel::new(model, ek);
         let theta_hat = self.observer.estimate(v0);
         let nom = self.nominal.nominal(ek, &em);
@@ -335,7 +330,7 @@ impl<const D: usize> ErrorLaw<D> for Ftismc<D> {
     }
 
     fn law(&mut self, x: &LawInput<'_, D>) -> Result<SVector<f64, D>, ControlError> {
-        self.step_checked(x.dt, x.v0, x.ek, x.model)
+        self.step_checked(x)
     }
 
     fn forget(&mut self) {
