@@ -164,6 +164,9 @@ pub fn cholesky_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, 
 
 /// In-place LU factorisation with partial pivoting and the relative singularity test of
 /// [`crate::dense::lu_in_place`]. `false` when singular.
+// Not one kernel with `dense::lu_in_place` (generic over nalgebra's `Dim`): the two round
+// differently — this one multiplies by the pivot's reciprocal, the dense one divides by the pivot
+// and skips zero multipliers — so sharing either loop would change the other path's results.
 #[inline(always)]
 pub fn lu<const N: usize>(a: &mut SMatrix<f64, N, N>, piv: &mut [usize; N]) -> bool {
     let floor = crate::pivot_floor(crate::max_abs(a.iter()), N);
