@@ -711,14 +711,7 @@ impl CooperativeSystem {
         u: &[f64],
         theta: Option<&[f64]>,
     ) -> Result<&Distribution, SystemError> {
-        if !self.data.updated {
-            return Err(SystemError::NotUpdated);
-        }
-        let d = self.asm.dim;
-        check_vector("u", u, d)?;
-        if let Some(th) = theta {
-            check_vector("theta", th, d)?;
-        }
+        self.check_distribution_inputs(u, theta)?;
         self.internal_target(u, theta);
         let md = &self.data.model;
         let dist = &mut self.data.dist;
@@ -730,13 +723,7 @@ impl CooperativeSystem {
         dist.grasp_forces.copy_from(&self.data.work_nb);
         dist.grasp_forces
             .gemv(1.0, &dist.pseudo_inverse, &self.data.wrench_d, 1.0);
-        // internal force N f_ee = f_ee − P (Gᵀ f_ee)
-        self.data
-            .work_d
-            .gemv_tr(1.0, &md.grasp_jacobian, &dist.grasp_forces, 0.0);
-        dist.internal_force.copy_from(&dist.grasp_forces);
-        dist.internal_force
-            .gemv(-1.0, &dist.pseudo_inverse, &self.data.work_d, 1.0);
+        internal_part(dist, &md.grasp_jacobian, &mut self.data.work_d);
         self.arm_torques(None);
         Ok(&self.data.dist)
     }
@@ -767,6 +754,24 @@ impl CooperativeSystem {
                 }
             }
         }
+    }
+
+    /// What [`Self::distribute`] and [`Self::distribute_qp`] check first: the model is updated, `u`
+    /// and `theta` are finite d-vectors.
+    pub(crate) fn check_distribution_inputs(
+        &self,
+        u: &[f64],
+        theta: Option<&[f64]>,
+    ) -> Result<(), SystemError> {
+        if !self.data.updated {
+            return Err(SystemError::NotUpdated);
+        }
+        let d = self.asm.dim;
+        check_vector("u", u, d)?;
+        if let Some(th) = theta {
+            check_vector("theta", th, d)?;
+        }
+        Ok(())
     }
 
     /// `vd2 = u` and `vnb = f_int + h` for [`Self::distribute`] (h: the arms' own task-space
@@ -960,6 +965,19 @@ fn arm_workspace(ws: &mut [Workspace], i: usize) -> Result<&mut Workspace, Syste
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), SystemError> {
     Ok(coop_linalg::check_len(what, got, expected)?)
+}
+
+/// The internal part of the grasp forces, `N f_ee = f_ee − (Gᵀ)⁺ (Gᵀ f_ee)`, into
+/// `dist.internal_force` (`work_d`, d: scratch for Gᵀ f_ee).
+fn internal_part(
+    dist: &mut Distribution,
+    grasp_jacobian: &DMatrix<f64>,
+    work_d: &mut DVector<f64>,
+) {
+    work_d.gemv_tr(1.0, grasp_jacobian, &dist.grasp_forces, 0.0);
+    dist.internal_force.copy_from(&dist.grasp_forces);
+    dist.internal_force
+        .gemv(-1.0, &dist.pseudo_inverse, work_d, 1.0);
 }
 
 #[cfg(test)]

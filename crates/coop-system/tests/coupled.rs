@@ -193,8 +193,7 @@ fn uncompensated_distribution_adds_arm_dynamics_to_internal_force() {
 #[test]
 fn task_space_models_match_definitions() {
     for case in [paper_pair(), three_arm(), ur5_pair(), panda_pair()] {
-        let mut sys = system(&case, SystemOptions::default());
-        let qn = nominal_q(&case, &mut sys);
+        let (mut sys, qn) = at_nominal(&case);
         let mut rng = Lcg(5);
         for _ in 0..4 {
             let s = random_state(&case, &mut sys, &qn, &mut rng);
@@ -288,8 +287,7 @@ fn omega_at(
 #[test]
 fn omega_spd_and_omega_dot_minus_two_psi_skew() {
     for case in [paper_pair(), ur5_pair()] {
-        let mut sys = system(&case, SystemOptions::default());
-        let qn = nominal_q(&case, &mut sys);
+        let (mut sys, qn) = at_nominal(&case);
         let mut rng = Lcg(7);
         for _ in 0..6 {
             let s = random_state(&case, &mut sys, &qn, &mut rng);

@@ -158,8 +158,7 @@ fn grasps_that_leave_the_object_free() {
 #[test]
 fn bad_inputs_are_typed_errors() {
     let case = paper_pair();
-    let mut sys = system(&case, SystemOptions::default());
-    let q = nominal_q(&case, &mut sys);
+    let (mut sys, q) = at_nominal(&case);
     let e = sys
         .update(&q[..3], &[0.0; 4], &case.x0, &[0.0; 3])
         .unwrap_err();

@@ -38,8 +38,7 @@ fn cases() -> Vec<Case> {
 #[test]
 fn track_internal_without_bounds_is_the_pseudo_inverse_split() {
     for case in cases() {
-        let mut sys = system(&case, SystemOptions::default());
-        let qn = nominal_q(&case, &mut sys);
+        let (mut sys, qn) = at_nominal(&case);
         let nb = sys.total_task_dim();
         let mut rng = Lcg(5);
         let f_int = rng.vec(nb, 3.0);
@@ -71,8 +70,7 @@ fn track_internal_without_bounds_is_the_pseudo_inverse_split() {
 fn torque_bounds_hold_and_the_object_wrench_is_kept() {
     let mut held = 0;
     for case in cases() {
-        let mut sys = system(&case, SystemOptions::default());
-        let qn = nominal_q(&case, &mut sys);
+        let (mut sys, qn) = at_nominal(&case);
         let mut rng = Lcg(9);
         let s = random_state(&case, &mut sys, &qn, &mut rng);
         sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
@@ -139,31 +137,18 @@ fn friction_cones_hold_for_contact_grasps() {
     // The UR5 pair's rigid grasps as soft-finger contacts pushing along ±y of the world at the
     // nominal pose: squeeze set-point 0, so every normal force comes from the cone.
     let case = ur5_pair();
-    let mut sys = system(&case, SystemOptions::default());
-    let qn = nominal_q(&case, &mut sys);
+    let (mut sys, qn) = at_nominal(&case);
     let mut rng = Lcg(2);
     let s = random_state(&case, &mut sys, &qn, &mut rng);
     sys.update(&s.q, &s.qd, &s.x0, &s.v0).unwrap();
     let u = sys.model().gamma.iter().copied().collect::<Vec<_>>(); // hold against gravity
-    let asm = sys.assembly();
-    // Normals (grasp frame) that point from each grasp towards the other one, in the world.
-    let poses: Vec<_> = asm.arms.iter().map(|a| a.grasp_frame).collect();
-    let centre = (poses[0].translation.vector + poses[1].translation.vector) / 2.0;
-    let contacts: Vec<Option<QpContact>> = poses
-        .iter()
-        .map(|p| {
-            let dir = (centre - p.translation.vector).normalize();
-            Some(QpContact {
-                normal: p.rotation.inverse() * dir,
-                cone: ContactCone {
-                    mu: 0.5,
-                    torsional_mu: Some(0.02),
-                    f_min: 1.0,
-                    f_max: f64::INFINITY,
-                },
-            })
-        })
-        .collect();
+    let cone = ContactCone {
+        mu: 0.5,
+        torsional_mu: Some(0.02),
+        f_min: 1.0,
+        f_max: f64::INFINITY,
+    };
+    let contacts = facing_contacts(&sys, cone);
     for objective in [QpObjective::TrackInternal, QpObjective::LeastSqueeze] {
         let mut o = options(objective);
         o.contacts = contacts.clone();

@@ -5,7 +5,7 @@
 
 use crate::common::*;
 use coop_system::{
-    ContactCone, CooperativeSystem, QpContact, QpDistributionOptions, QpDistributor, QpObjective,
+    ContactCone, CooperativeSystem, QpDistributionOptions, QpDistributor, QpObjective,
     SystemOptions, WrenchQpSettings,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -14,24 +14,13 @@ const MU: f64 = 0.5;
 
 /// The program with point contacts whose normals point from each grasp towards the other.
 fn distributor(sys: &CooperativeSystem, objective: QpObjective) -> QpDistributor {
-    let asm = sys.assembly();
-    let poses: Vec<_> = asm.arms.iter().map(|a| a.grasp_frame).collect();
-    let centre = (poses[0].translation.vector + poses[1].translation.vector) / 2.0;
-    let contacts = poses
-        .iter()
-        .map(|p| {
-            let dir = (centre - p.translation.vector).normalize();
-            Some(QpContact {
-                normal: p.rotation.inverse() * dir,
-                cone: ContactCone {
-                    mu: MU,
-                    torsional_mu: None,
-                    f_min: 0.0,
-                    f_max: f64::INFINITY,
-                },
-            })
-        })
-        .collect();
+    let cone = ContactCone {
+        mu: MU,
+        torsional_mu: None,
+        f_min: 0.0,
+        f_max: f64::INFINITY,
+    };
+    let contacts = facing_contacts(sys, cone);
     sys.qp_distributor(QpDistributionOptions {
         objective,
         contacts,
@@ -75,8 +64,7 @@ fn worst_violation(sys: &CooperativeSystem, qp: &QpDistributor, d: f64) -> f64 {
 #[test]
 fn robust_cones_hold_every_disturbance_within_the_bound() {
     let case = paper_pair();
-    let mut sys = system(&case, SystemOptions::default());
-    let qn = nominal_q(&case, &mut sys);
+    let (mut sys, qn) = at_nominal(&case);
     let mut rng = Lcg(11);
     const BOUND: f64 = 0.5;
     let mut unbounded_left_the_cone = 0;

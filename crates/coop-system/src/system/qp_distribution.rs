@@ -14,7 +14,7 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::CooperativeSystem;
-use crate::error::{check_vector, SystemError};
+use crate::error::SystemError;
 use crate::wrench_qp::{ContactCone, GraspCone, QpGrasp, WrenchQp, WrenchQpSettings, WrenchQpSpec};
 use crate::{Distribution, GraspKind, ObjectSpace};
 
@@ -355,14 +355,8 @@ impl CooperativeSystem {
         theta: Option<&[f64]>,
         qp: &mut QpDistributor,
     ) -> Result<&Distribution, SystemError> {
-        if !self.data.updated {
-            return Err(SystemError::NotUpdated);
-        }
+        self.check_distribution_inputs(u, theta)?;
         let d = self.asm.dim;
-        check_vector("u", u, d)?;
-        if let Some(th) = theta {
-            check_vector("theta", th, d)?;
-        }
         let start = Instant::now();
         self.internal_target(u, theta); // vnb = f_int + h
         qp.h.copy_from(&self.data.work_nb);
@@ -458,12 +452,7 @@ impl CooperativeSystem {
         // f_ee = λ + h; internal force N f_ee; τ_i = J_iᵀ λ_i + b_i.
         dist.grasp_forces.copy_from(&qp.lambda);
         dist.grasp_forces += &qp.h;
-        self.data
-            .work_d
-            .gemv_tr(1.0, &md.grasp_jacobian, &dist.grasp_forces, 0.0);
-        dist.internal_force.copy_from(&dist.grasp_forces);
-        dist.internal_force
-            .gemv(-1.0, &dist.pseudo_inverse, &self.data.work_d, 1.0);
+        super::internal_part(dist, &md.grasp_jacobian, &mut self.data.work_d);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
             let am = &self.data.arm_models[i];

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use coop_dynamics::{jacobian, Chain, Workspace};
 use coop_system::{
-    ConstrainedPlant, CooperativeSystem, GraspSpec, Object, ObjectPose, ObjectSpace, PlantOptions,
-    SystemOptions,
+    ConstrainedPlant, ContactCone, CooperativeSystem, GraspSpec, Object, ObjectPose, ObjectSpace,
+    PlantOptions, QpContact, SystemOptions,
 };
 use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -212,6 +212,31 @@ impl Lcg {
 }
 
 /// Nominal joint angles for the case's nominal pose (IK from the guess).
+/// A contact at each grasp of a two-arm system, with the cone `cone`, its normal (grasp frame)
+/// pointing from the grasp towards the other one in the world.
+pub fn facing_contacts(sys: &CooperativeSystem, cone: ContactCone) -> Vec<Option<QpContact>> {
+    let poses: Vec<_> = sys.assembly().arms.iter().map(|a| a.grasp_frame).collect();
+    let centre = (poses[0].translation.vector + poses[1].translation.vector) / 2.0;
+    poses
+        .iter()
+        .map(|p| {
+            let dir = (centre - p.translation.vector).normalize();
+            Some(QpContact {
+                normal: p.rotation.inverse() * dir,
+                cone: cone.clone(),
+            })
+        })
+        .collect()
+}
+
+/// The case's system with the default options and its arms placed at the nominal pose (the
+/// joints [`nominal_q`] finds).
+pub fn at_nominal(case: &Case) -> (CooperativeSystem, Vec<f64>) {
+    let mut sys = system(case, SystemOptions::default());
+    let qn = nominal_q(case, &mut sys);
+    (sys, qn)
+}
+
 pub fn nominal_q(case: &Case, sys: &mut CooperativeSystem) -> Vec<f64> {
     sys.place_arms(&case.x0, &case.q_guess)
         .unwrap_or_else(|e| panic!("{}: {e}", case.name))
