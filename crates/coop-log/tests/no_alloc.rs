@@ -9,13 +9,26 @@ mod common;
 #[global_allocator]
 static GLOBAL: coop_testkit::alloc::Counting = coop_testkit::alloc::Counting;
 
+/// The allocations on this thread of 5000 steps (`step(log, k)` logs step k) after 100 to warm up.
+fn steady_allocations(log: &mut RunLog, mut step: impl FnMut(&mut RunLog, u64)) -> u64 {
+    for k in 0..100 {
+        step(log, k);
+    }
+    let ((), allocations) = coop_testkit::alloc::count(|| {
+        for k in 100..5100 {
+            step(log, k);
+        }
+    });
+    allocations
+}
+
 #[test]
 fn logging_a_step_does_not_allocate() {
     let layout = common::two_arm_layout();
     let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-log-noalloc.mcap");
     let mut log = RunLog::create(&path, &layout).unwrap();
     let mut poses = Vec::with_capacity(9);
-    let mut step = |log: &mut RunLog, k: u64| {
+    let step = |log: &mut RunLog, k: u64| {
         common::log_step(log, k, &mut poses);
         let t = k * 1_000_000;
         if k % 500 == 0 {
@@ -23,15 +36,8 @@ fn logging_a_step_does_not_allocate() {
                 .unwrap();
         }
     };
-    for k in 0..100 {
-        step(&mut log, k);
-    }
     // Several thousand steps: many batches go round the pool.
-    let ((), allocations) = coop_testkit::alloc::count(|| {
-        for k in 100..5100 {
-            step(&mut log, k);
-        }
-    });
+    let allocations = steady_allocations(&mut log, step);
     let stats = log.finish().unwrap();
     assert!(
         stats.chunks > 5,
@@ -74,14 +80,7 @@ fn logging_contact_arrows_does_not_allocate() {
         log.frames_with_contacts(k * 1_000_000, &poses, &contacts)
             .unwrap();
     };
-    for k in 0..100 {
-        step(&mut log, k);
-    }
-    let ((), allocations) = coop_testkit::alloc::count(|| {
-        for k in 100..5100 {
-            step(&mut log, k);
-        }
-    });
+    let allocations = steady_allocations(&mut log, step);
     // A wrong count of contacts is an error, not a panic.
     assert!(log.frames_with_contacts(0, &poses, &[]).is_err());
     log.finish().unwrap();
