@@ -43,6 +43,7 @@ fn sim_class(e: &SimError) -> &'static str {
         SimError::Urdf { .. } => "UrdfError",
         SimError::Dynamics { .. } => "DynamicsError",
         SimError::Config(_)
+        | SimError::Input(_)
         | SimError::Unreachable { .. }
         | SimError::OutsideJointLimits { .. } => "ConfigError",
         SimError::Stopped { .. } | SimError::Singular { .. } | SimError::Diverged(_) => {
