@@ -138,6 +138,7 @@ pub(crate) struct ScenarioFile {
     pub(crate) disturbance: Option<DisturbanceSpec>,
     pub(crate) mismatch: Option<MismatchSpec>,
     pub(crate) faults: Option<FaultSpec>,
+    pub(crate) grasp_events: Option<Vec<coop_sim::scenario::GraspEventSpec>>,
     pub(crate) simulation: Option<SimulationSpecFile>,
     pub(crate) logging: Option<LoggingSpecFile>,
     pub(crate) distribution: Option<DistributionSpec>,

@@ -151,7 +151,7 @@ pub(crate) fn load_with(path: &Path, options: &LoadOptions) -> Result<ScenarioSp
     let mut reference: Option<RawToml> = None;
     for l in &loaded {
         let f = &l.file;
-        merge_fields!(m, f; name, description, gravity, object, arms, controller, disturbance, mismatch, faults, distribution);
+        merge_fields!(m, f; name, description, gravity, object, arms, controller, disturbance, mismatch, faults, distribution, grasp_events);
         if let Some(r) = &f.reference {
             let (line, _) = line_col(&l.text, r.span().start);
             reference = Some(RawToml {
@@ -253,6 +253,7 @@ pub(crate) fn load_with(path: &Path, options: &LoadOptions) -> Result<ScenarioSp
         simulation,
         logging,
         distribution: m.distribution.clone().unwrap_or_default(),
+        grasp_events: m.grasp_events.clone().unwrap_or_default(),
         loaded_with: LoadRecord {
             controller: controller_override.map(str::to_string),
             sets: options

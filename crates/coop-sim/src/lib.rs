@@ -28,6 +28,7 @@ pub mod distribution;
 pub mod disturbance;
 mod error;
 pub mod faults;
+pub mod grasp_events;
 pub mod hold;
 pub mod integrator;
 pub mod joint;

@@ -37,12 +37,20 @@ pub enum EventKind {
     /// The wrench-distribution program could not deliver the controller's wrench; the nearest
     /// split was used (first occurrence; `qp_infeasible_steps` counts them all).
     QpInfeasible,
+    /// An arm let go of the object (a `release` grasp event).
+    Release,
+    /// A released arm took hold of the object again (a `grasp` grasp event).
+    Grasp,
+    /// A `grasp` event found the tip farther from the target frame than its tolerance: the arm
+    /// stays free.
+    GraspFailed,
 }
 
 impl EventKind {
     /// The name in summary.json and the `/events` text: `singularity`, `saturation`, `fault`,
     /// `divergence`, `controller`, `redundancy`, `joint_limit`, `stopped`, `slip_start`,
-    /// `slip_stop`, `contact_open`, `contact_close`, `drop`, `qp_infeasible`.
+    /// `slip_stop`, `contact_open`, `contact_close`, `drop`, `qp_infeasible`, `release`, `grasp`,
+    /// `grasp_failed`.
     pub fn name(self) -> &'static str {
         match self {
             EventKind::Singularity => "singularity",
@@ -59,6 +67,9 @@ impl EventKind {
             EventKind::ContactClose => "contact_close",
             EventKind::Drop => "drop",
             EventKind::QpInfeasible => "qp_infeasible",
+            EventKind::Release => "release",
+            EventKind::Grasp => "grasp",
+            EventKind::GraspFailed => "grasp_failed",
         }
     }
 
@@ -74,6 +85,8 @@ impl EventKind {
                 | EventKind::ContactOpen
                 | EventKind::ContactClose
                 | EventKind::QpInfeasible
+                | EventKind::Release
+                | EventKind::Grasp
         )
     }
 }

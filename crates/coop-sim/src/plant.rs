@@ -671,6 +671,12 @@ impl<P: SimPose<D>, const D: usize> ConstrainedPlantOde<P, D> {
         self.impacts
     }
 
+    /// [`ConstrainedPlant::project`] of the state `x` in place (e.g. after a grasp re-formed);
+    /// returns the violation before.
+    pub fn project_state(&mut self, t: f64, x: &mut [f64]) -> Result<f64, SimError> {
+        self.project(t, x)
+    }
+
     /// [`ConstrainedPlant::project`] of the state `x` in place; returns the violation before.
     fn project(&mut self, t: f64, x: &mut [f64]) -> Result<f64, SimError> {
         let n = self.n;

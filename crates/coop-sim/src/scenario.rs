@@ -101,6 +101,54 @@ pub struct ArmSpec {
     pub posture: Option<PostureSpec>,
 }
 
+/// What a grasp event does (`action` of a `[[grasp_events]]` entry).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspAction {
+    /// The arm lets go of the object: it leaves the grasp map, the object-space model and the
+    /// wrench distribution, and its tip follows a retreat path of its own.
+    Release,
+    /// A released arm takes hold again at its tip's pose, if that is within the tolerance of the
+    /// target grasp frame; otherwise a `grasp_failed` event and the arm stays free.
+    Grasp,
+}
+
+/// One grasp event at run time (`[[grasp_events]]`, docs/scenario.md "Grasp events").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspEventSpec {
+    /// Time of the event, s (in [0, simulation.duration]; it happens at the control step nearest
+    /// to it).
+    pub at: f64,
+    /// Name of the arm (an `[[arms]]` entry).
+    pub arm: String,
+    /// `"release"` or `"grasp"`.
+    pub action: GraspAction,
+    /// `grasp` only: the object file's grasp frame to take hold at (default: the arm's own
+    /// `grasp`). The released arm's path ends on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<String>,
+    /// `release` only: how far (m, ≥ 0) the tip retreats from the object, against the grasp's
+    /// contact normal, before it moves on (default [`DEFAULT_APPROACH`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub approach: Option<f64>,
+    /// `grasp` only: the largest distance (m, > 0) of the tip from the target frame at which the
+    /// grasp forms (default [`DEFAULT_GRASP_TOLERANCE`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// `grasp` only, rigid grasps: the largest angle (rad, > 0) between the tip's and the target
+    /// frame's orientation (default [`DEFAULT_ANGLE_TOLERANCE`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_tolerance: Option<f64>,
+}
+
+/// Default `approach` of a release event, m.
+pub const DEFAULT_APPROACH: f64 = 0.03;
+/// Default `tolerance` of a grasp event, m.
+pub const DEFAULT_GRASP_TOLERANCE: f64 = 0.005;
+/// Default `angle_tolerance` of a grasp event, rad.
+pub const DEFAULT_ANGLE_TOLERANCE: f64 = 0.05;
+
 /// `posture = { q, kp, kd }` on an `[[arms]]` entry: the null-space posture task
 /// `τ_posture = kp (q − q_joints) − kd q̇`, applied through `(I − Jᵀ J̄ᵀ)` so that it does not reach
 /// the grasp (coop-system `Posture`; docs/system.md). Only for redundant arms (joints > task
@@ -363,6 +411,8 @@ pub struct ScenarioSpec {
     pub logging: LoggingSpec,
     /// How the object wrench is split over the arms (default: the pseudo-inverse).
     pub distribution: DistributionSpec,
+    /// Grasp events at run time (`[[grasp_events]]`; default none).
+    pub grasp_events: Vec<GraspEventSpec>,
     /// The load options that shaped it.
     pub loaded_with: LoadRecord,
 }

@@ -21,6 +21,7 @@ use crate::controllers::ControllerInfo;
 use crate::cooperative::{ControlCore, ControlFailure};
 use crate::disturbance::Disturbance;
 use crate::faults::{Faults, MeasurementDelay};
+use crate::grasp_events::GraspEvents;
 use crate::hold::JointHold;
 use crate::integrator::{DormandPrince, IntegratorKind, OdeSystem, Rk4};
 use crate::joint::{JointController, Measurement};
@@ -695,6 +696,8 @@ struct SimCore<P: SimPose<D>, const D: usize> {
     /// controller).
     hold: Option<JointHold>,
     qp_infeasible_reported: bool,
+    /// The run's grasp events (`[[grasp_events]]`) and the released arms' law; none without.
+    grasp_events: Option<GraspEvents>,
     k: u64,
     steps: u64,
     dt: f64,
@@ -725,6 +728,14 @@ where
                 has_sigma: false,
                 gains: serde_json::Value::Null,
             };
+        }
+        let grasp_events = GraspEvents::new(s, &ctl.nominal, &built.nominal_object)?;
+        if grasp_events.is_some() && user.is_some() {
+            return Err(SimError::Config(
+                "grasp events ([[grasp_events]]) need the scenario's controller: a user's \
+                 joint-level controller drives every arm itself"
+                    .into(),
+            ));
         }
         let disturbance = Disturbance::new(&s.disturbance, D)?;
         let arm_names: Vec<String> = s.arms.iter().map(|a| a.name.clone()).collect();
@@ -816,6 +827,7 @@ where
             drop_time: None,
             hold,
             qp_infeasible_reported: false,
+            grasp_events,
             k: 0,
             steps,
             dt,
@@ -912,7 +924,20 @@ where
                 h.start(meas_q);
                 h.torques(meas_q, meas_qd, cmd).map_err(Into::into)
             }
-            (Source::Controller, None, _) => JointController::step(&mut self.ctl, &m, cmd),
+            (Source::Controller, None, _) => JointController::step(&mut self.ctl, &m, cmd)
+                .and_then(|()| match &mut self.grasp_events {
+                    // The released arms' own law in place of the distribution's zero torques.
+                    Some(g) => g
+                        .free_arm_torques(
+                            t,
+                            &mut self.ctl.nominal,
+                            &meas.to_system(),
+                            &meas_v[..D],
+                            cmd,
+                        )
+                        .map_err(Into::into),
+                    None => Ok(()),
+                }),
             (Source::Controller, Some(c), _) => {
                 self.ctl.observe(t, meas_q, meas_qd, &meas, &meas_v[..D])?;
                 c.step(&m, cmd)
@@ -998,6 +1023,27 @@ where
             slipped = true;
         }
         Ok(slipped)
+    }
+
+    /// Grasp events due at `t` ([`crate::grasp_events`]): the holding set and grasp frames of
+    /// the nominal model and the plant re-form, an event each; after a grasp the state is
+    /// projected onto the grasps. Returns whether the state changed.
+    fn apply_grasp_events(&mut self, t: f64) -> Result<bool, SimError> {
+        let (Some(g), PlantOde::Constrained(c)) = (&mut self.grasp_events, &mut self.plant) else {
+            return Ok(false);
+        };
+        let mut changed = false;
+        while let Some(k) = g.next_due(t, self.dt) {
+            let pose = P::read_flat(&self.pose).to_system();
+            let (kind, message) =
+                g.apply(k, t, &mut self.ctl.nominal, c.plant_mut(), &self.q, &pose)?;
+            if kind == EventKind::Grasp {
+                c.project_state(t, &mut self.x)?;
+                changed = true;
+            }
+            self.events.push(Event { t, kind, message });
+        }
+        Ok(changed)
     }
 
     /// Faults and limits on the commanded torques → `buf.tau`; returns whether a limit clipped.
@@ -1203,7 +1249,7 @@ where
     fn step_inner(&mut self, sinks: &mut Sinks, src: Source<'_>) -> Result<(), SimError> {
         let k = self.k;
         let t = k as f64 * self.dt;
-        if self.apply_slips(t)? {
+        if self.apply_slips(t)? | self.apply_grasp_events(t)? {
             self.read_state(t)?;
         }
         let Some(saturated) = self.act(t, src)? else {

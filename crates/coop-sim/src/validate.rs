@@ -151,6 +151,7 @@ fn values(s: &ScenarioSpec) -> Result<(), Invalid> {
     mismatch(s)?;
     fault_timing(s)?;
     s.distribution.check()?;
+    crate::grasp_events::check(s)?;
     object_vectors(s, None, ObjectDim::new(None))
 }
 

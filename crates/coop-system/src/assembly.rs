@@ -228,6 +228,52 @@ impl Assembly {
         }
     }
 
+    /// The pose of arm `i`'s tip in the object frame, `object_T_tip = world_T_object⁻¹ ·
+    /// world_T_tip`, at its joints `q_arm` and the object pose `x0` (forward kinematics into `ws`,
+    /// that arm's workspace): where a grasp re-forms at run time (`[[grasp_events]]`). For a
+    /// point grasp only the translation is the tip's; the rotation is `keep_rotation`'s.
+    /// Allocation-free. Errors: an arm index out of range, bad lengths, the chain's errors.
+    pub fn tip_in_object(
+        &self,
+        i: usize,
+        ws: &mut Workspace,
+        q_arm: &[f64],
+        x0: &ObjectPose,
+        keep_rotation: &nalgebra::UnitQuaternion<f64>,
+    ) -> Result<Isometry3<f64>, SystemError> {
+        let a = self.arm(i)?;
+        check_vector("q_arm", q_arm, a.dof)?;
+        self.check_pose(x0)?;
+        coop_dynamics::forward_kinematics(&a.chain, ws, q_arm)
+            .map_err(|source| SystemError::Dynamics { arm: i, source })?;
+        let mut pose = x0.to_isometry().inv_mul(&ws.tip_pose);
+        if a.grasp.kind == crate::GraspKind::Point {
+            pose.rotation = *keep_rotation;
+        }
+        Ok(pose)
+    }
+
+    /// Whether the grasp map of the arms with `holding[i]` true (the others released) has full
+    /// column rank d, as [`Self::check_grasp_rank`] checks it for all arms (allocates).
+    pub fn holding_rank_ok(&self, holding: &[bool]) -> bool {
+        let (nb, d) = (self.total_task, self.dim);
+        let mut g = DMatrix::zeros(nb, d);
+        let mut gd = DMatrix::zeros(nb, d);
+        let x0 = match self.object.kind {
+            crate::ObjectSpace::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
+            crate::ObjectSpace::Spatial => ObjectPose::Spatial(Isometry3::identity()),
+        };
+        self.grasp_jacobian(&x0, &DVector::zeros(d), &mut g, &mut gd);
+        for (a, &h) in self.arms.iter().zip(holding) {
+            if !h {
+                g.rows_mut(a.task_offset, a.task_dim).fill(0.0);
+            }
+        }
+        let sv = g.singular_values();
+        let smax = sv.max().max(1.0);
+        sv.iter().filter(|&&s| s > 1e-9 * smax).count() >= d
+    }
+
     /// Checks lengths, finiteness and pose kind of a state.
     pub fn check_state(
         &self,
@@ -361,7 +407,7 @@ impl Assembly {
         }
     }
 
-    fn arm(&self, i: usize) -> Result<&ArmSlot, SystemError> {
+    pub(crate) fn arm(&self, i: usize) -> Result<&ArmSlot, SystemError> {
         self.arms.get(i).ok_or(SystemError::CountMismatch {
             what: "arm index (arms in the assembly)",
             got: i,

@@ -177,8 +177,12 @@ pub struct ConstrainedPlant {
     /// Per arm, its frictional contact (see [`crate::contact`]), or none (bilateral); empty when
     /// no grasp is a contact (the bilateral plant as it was).
     contacts: Vec<Option<ContactState>>,
-    /// Per arm, whether [`Self::project`] moves it onto its grasp (a contact only while it sticks).
+    /// Per arm, whether [`Self::project`] moves it onto its grasp (a contact only while it sticks,
+    /// a bilateral grasp while it holds).
     project_mask: Vec<bool>,
+    /// Per arm, whether it has let go of the object ([`Self::set_holding`]): its constraint rows
+    /// are out of the solve (λ_i = 0). Empty until an arm is released (the plant as it was).
+    released: Vec<bool>,
 }
 
 /// How [`ConstrainedPlant::constrained_accelerations`] solves for the grasp forces.
@@ -287,6 +291,7 @@ impl ConstrainedPlant {
             velocity_limits: false,
             contacts: Vec::new(),
             project_mask: Vec::new(),
+            released: Vec::new(),
             asm,
         }
     }
@@ -328,6 +333,10 @@ impl ConstrainedPlant {
         if !self.contacts.is_empty() {
             for (m, c) in self.project_mask.iter_mut().zip(&self.contacts) {
                 *m = c.as_ref().map_or(true, |c| c.mode == ContactMode::Stick);
+            }
+        } else if !self.released.is_empty() {
+            for (m, &r) in self.project_mask.iter_mut().zip(&self.released) {
+                *m = !r;
             }
         }
         self.projection
@@ -554,7 +563,11 @@ impl ConstrainedPlant {
                 jqdd += pa.j[(k, c)] * pa.qdd_free[c];
             }
             let cdot = jq - self.data.g_v0[r + k];
-            self.data.sol.position_violation[r + k] = pa.err[k];
+            let (c, cdot) = match self.released.get(i) {
+                Some(true) => (0.0, 0.0), // a released arm holds no grasp
+                _ => (pa.err[k], cdot),
+            };
+            self.data.sol.position_violation[r + k] = c;
             self.data.sol.velocity_violation[r + k] = cdot;
             self.data.constraint_rhs[r + k] = match mode {
                 StopMode::Acceleration => {
@@ -737,6 +750,10 @@ impl ConstrainedPlant {
         let d = self.asm.dim;
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t) = (a.task_offset, a.task_dim);
+            if self.released.get(i) == Some(&true) {
+                self.data.sol.grasp_forces.rows_mut(r, t).fill(0.0);
+                continue;
+            }
             let pa = &self.data.arms[i];
             for k in 0..t {
                 let mut v = pa.wv[k];
@@ -755,6 +772,9 @@ impl ConstrainedPlant {
         let mut kk = fixed::load::<D, D>(self.data.object.m0.as_slice());
         let mut kv = fixed::load::<D, 1>(self.data.object_force.as_slice());
         for (i, a) in self.asm.arms.iter().enumerate() {
+            if self.released.get(i) == Some(&true) {
+                continue; // λ_i = 0: no block
+            }
             let (r, pa) = (a.task_offset, &mut self.data.arms[i]);
             let (g, rhs) = (&self.data.grasp_jacobian, &self.data.constraint_rhs);
             let ok = match a.task_dim {
@@ -780,6 +800,9 @@ impl ConstrainedPlant {
         self.data.schur.copy_from(&self.data.object.m0);
         self.data.schur_rhs.copy_from(&self.data.object_force);
         for (i, a) in self.asm.arms.iter().enumerate() {
+            if self.released.get(i) == Some(&true) {
+                continue; // λ_i = 0: no block
+            }
             let (r, pa) = (a.task_offset, &mut self.data.arms[i]);
             let ok = match self.contacts.get(i).and_then(Option::as_ref) {
                 Some(c) => contact_schur(
@@ -878,6 +901,14 @@ impl ConstrainedPlant {
             }
             for k in 0..t {
                 lambda[r + k] = (0..t).map(|l| c.p[(k, l)] * tmp[l]).sum();
+            }
+        }
+        // A released arm's rows: λ_i = 0.
+        for (a, _) in self.asm.arms.iter().zip(&self.released).filter(|(_, &r)| r) {
+            for k in a.task_offset..a.task_offset + a.task_dim {
+                self.data.stacked.row_mut(k).fill(0.0);
+                self.data.stacked[(k, k)] = 1.0;
+                lambda[k] = 0.0;
             }
         }
         if !linalg::lu_in_place(&mut self.data.stacked, &mut self.data.stacked_piv) {
@@ -1203,6 +1234,66 @@ impl ConstrainedPlant {
     /// Selects the solve of the grasp forces (the dense one is the test oracle).
     pub fn set_solver(&mut self, solver: PlantSolver) {
         self.solver = solver;
+    }
+
+    /// Lets arm `arm` go (`holding = false`) or makes it hold its grasp again (a grasp event at
+    /// run time): a released arm's constraint rows leave the solve (it applies no force on the
+    /// object, λ_i = 0, and moves under its own torques), its violations read 0 and
+    /// [`Self::project`] leaves it alone. Before it holds again, put its grasp frame where its tip
+    /// is ([`Self::set_grasp_frame`], [`Assembly::tip_in_object`]) so that the constraint starts
+    /// without drift. Errors: an index out of range; a plant with contact grasps
+    /// ([`SystemError::InvalidOption`]: a released contact is an open one, which the contact
+    /// solve models itself).
+    pub fn set_holding(&mut self, arm: usize, holding: bool) -> Result<(), SystemError> {
+        let m = self.asm.arms.len();
+        if arm >= m {
+            return Err(SystemError::CountMismatch {
+                what: "arm index (the number of arms)",
+                got: arm,
+                expected: m,
+            });
+        }
+        if !self.contacts.is_empty() {
+            return Err(SystemError::InvalidOption {
+                what: "grasp events",
+                message: "releasing or re-grasping is for bilateral (point, rigid) grasps; \
+                          this plant has contact grasps"
+                    .into(),
+            });
+        }
+        if self.released.is_empty() {
+            self.released = vec![false; m];
+            self.project_mask = vec![true; m];
+        }
+        self.released[arm] = !holding;
+        Ok(())
+    }
+
+    /// Whether arm `arm` holds its grasp (not released by [`Self::set_holding`]).
+    pub fn holds(&self, arm: usize) -> bool {
+        arm < self.asm.arms.len() && self.released.get(arm) != Some(&true)
+    }
+
+    /// The pose of arm `arm`'s tip in the object frame at its joints `q_arm` and the object pose
+    /// `x0` ([`Assembly::tip_in_object`], with this plant's chain and workspace).
+    pub fn tip_in_object(
+        &mut self,
+        arm: usize,
+        q_arm: &[f64],
+        x0: &ObjectPose,
+        keep_rotation: &nalgebra::UnitQuaternion<f64>,
+    ) -> Result<Isometry3<f64>, SystemError> {
+        let m = self.data.ws.len();
+        let ws = self
+            .data
+            .ws
+            .get_mut(arm)
+            .ok_or(SystemError::CountMismatch {
+                what: "arm index (the number of arms)",
+                got: arm,
+                expected: m,
+            })?;
+        self.asm.tip_in_object(arm, ws, q_arm, x0, keep_rotation)
     }
 
     /// Moves arm `arm`'s grasp frame on the object by `offset` (object frame, m): a grasp that

@@ -309,6 +309,12 @@ struct SystemData {
     accel_nb: DVector<f64>,
     /// Whether the last update succeeded (a distribution needs one).
     updated: bool,
+    /// Per arm, whether it has let go of the object (a `release` grasp event): a released arm
+    /// leaves eq. 16's sums, the pseudo-inverse and the distribution. All false (the
+    /// start), [`Self::any_released`] false: the model of every arm, as without grasp events.
+    released: Vec<bool>,
+    /// Whether some arm is released.
+    any_released: bool,
 }
 
 /// m arms holding one object: updates the task-space arm models, G_grasp, Ġ_grasp v0, Ω, Ψ, Ψ v0, Γ,
@@ -426,6 +432,8 @@ impl CooperativeSystem {
                 work_nb: DVector::zeros(nb),
                 accel_nb: DVector::zeros(nb),
                 updated: false,
+                released: vec![false; m],
+                any_released: false,
             },
         })
     }
@@ -510,6 +518,127 @@ impl CooperativeSystem {
         Ok(())
     }
 
+    /// Whether arm `i` holds the object (not released by [`Self::set_holding`]); false for an
+    /// index out of range.
+    pub fn holds(&self, i: usize) -> bool {
+        self.data.released.get(i).is_some_and(|r| !r)
+    }
+
+    /// Lets arm `i` go (`holding = false`) or makes it hold again: a grasp event at run time.
+    /// A released arm leaves the coupled model (eq. 16's sums run over the holding arms), the
+    /// weighted pseudo-inverse and the wrench distribution (its grasp forces, internal force and
+    /// distributed torques are 0; [`Self::free_arm_torques`] drives it); its task-space model is
+    /// still evaluated by [`Self::update`]. Errors: an index out of range; a holding set whose
+    /// grasp map loses rank d (checked by the next update's Gᵀ S G factorisation, which then
+    /// fails, and here up front: [`SystemError::GraspRankDeficient`]). Allocates only for the
+    /// rank check (at the event, not per step).
+    pub fn set_holding(&mut self, i: usize, holding: bool) -> Result<(), SystemError> {
+        let m = self.asm.arms.len();
+        if i >= m {
+            return Err(SystemError::CountMismatch {
+                what: "arm index (arms in the system)",
+                got: i,
+                expected: m,
+            });
+        }
+        let mut mask: Vec<bool> = self.data.released.iter().map(|r| !r).collect();
+        mask[i] = holding;
+        if !self.asm.holding_rank_ok(&mask) {
+            return Err(SystemError::GraspRankDeficient {
+                rows: self.asm.total_task,
+                cols: self.asm.dim,
+                rank: 0,
+            });
+        }
+        self.data.released[i] = !holding;
+        self.data.any_released = self.data.released.iter().any(|&r| r);
+        self.data.updated = false;
+        Ok(())
+    }
+
+    /// Sets arm `arm`'s grasp frame on the object (`object_T_grasp`), e.g. where a grasp re-forms
+    /// at run time ([`Assembly::tip_in_object`]). Errors: an index out of range, a non-finite
+    /// frame.
+    pub fn set_grasp_frame(
+        &mut self,
+        arm: usize,
+        frame: &Isometry3<f64>,
+    ) -> Result<(), SystemError> {
+        let m = self.asm.arms.len();
+        let Some(slot) = self.asm.arms.get_mut(arm) else {
+            return Err(SystemError::CountMismatch {
+                what: "arm index (arms in the system)",
+                got: arm,
+                expected: m,
+            });
+        };
+        check_vector(
+            "grasp frame translation",
+            frame.translation.vector.as_slice(),
+            3,
+        )?;
+        check_vector("grasp frame rotation", frame.rotation.coords.as_slice(), 4)?;
+        slot.grasp_frame = *frame;
+        self.data.updated = false;
+        Ok(())
+    }
+
+    /// The pose of arm `i`'s tip in the object frame at joints `q_arm` and object pose `x0`
+    /// ([`Assembly::tip_in_object`], with this model's chain and workspace).
+    pub fn tip_in_object(
+        &mut self,
+        i: usize,
+        q_arm: &[f64],
+        x0: &ObjectPose,
+        keep_rotation: &nalgebra::UnitQuaternion<f64>,
+    ) -> Result<Isometry3<f64>, SystemError> {
+        let ws = arm_workspace(&mut self.data.ws, i)?;
+        self.asm.tip_in_object(i, ws, q_arm, x0, keep_rotation)
+    }
+
+    /// Operational-space torques of a released arm `i` for the task acceleration `accel` (t_i,
+    /// the arm's task coordinates, e.g. a tracking law's): `τ_i = J_iᵀ (M_i ẍ* + C_i ẋ_i + g_i)`
+    /// (eqs. 9–10's task-space model at the last update), plus the null-space posture torque of a
+    /// redundant arm as [`Self::distribute`] adds it, into `tau` (n_i). Allocation-free.
+    /// Errors: [`SystemError::NotUpdated`], bad lengths or index.
+    pub fn free_arm_torques(
+        &mut self,
+        i: usize,
+        accel: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), SystemError> {
+        if !self.data.updated {
+            return Err(SystemError::NotUpdated);
+        }
+        let a = self.asm.arm(i)?;
+        check_len("free-arm acceleration", accel.len(), a.task_dim)?;
+        check_len("free-arm torques", tau.len(), a.dof)?;
+        let (t, n, o) = (a.task_dim, a.dof, a.joint_offset);
+        let am = &self.data.arm_models[i];
+        let s = &mut self.data.arms[i];
+        for k in 0..t {
+            let mut f = am.bias[k] + am.gravity[k];
+            for c in 0..t {
+                f += am.mass[(k, c)] * accel[c];
+            }
+            s.vt[k] = f;
+        }
+        // τ = Jᵀ f into the arm's rows of the distribution's torques (0 for a released arm
+        // otherwise), then out.
+        let mut rows = self.data.dist.joint_torques.rows_mut(o, n);
+        rows.gemv_tr(1.0, &am.jacobian, &s.vt, 0.0);
+        if am.redundant {
+            if let Some(Some(p)) = self.options.posture.get(i) {
+                for k in 0..n {
+                    s.vn[k] = p.kp * (p.q[k] - self.data.q[o + k]) - p.kd * self.data.qd[o + k];
+                }
+                am.add_null_space_torque(&s.vn, &mut s.vt, &mut rows);
+            }
+        }
+        tau.copy_from_slice(rows.as_slice());
+        Ok(())
+    }
+
     /// Evaluates every model term at the state: flat joint angles `q` and rates `qd` (Σ n_i, arm by
     /// arm), object pose `x0` and velocity `v0` (d). Allocation-free.
     ///
@@ -583,6 +712,16 @@ impl CooperativeSystem {
                 *e = x - g;
             }
         }
+        if self.data.any_released {
+            // A released arm holds no grasp: no residuals.
+            for (a, &r) in self.asm.arms.iter().zip(&self.data.released) {
+                if r {
+                    let (o, t) = (a.task_offset, a.task_dim);
+                    md.grasp_position_error.rows_mut(o, t).fill(0.0);
+                    md.grasp_velocity_error.rows_mut(o, t).fill(0.0);
+                }
+            }
+        }
         // Ω, Ψ, Ψ v0, Γ (eq. 16), Ω⁻¹, Υ (eq. 17) and (Gᵀ)⁺, with the sizes known at compile
         // time: the object dimension is 3 or 6 and every task size 2, 3 or 6
         // (`grasp::task_dimension`), so no runtime-sized path is needed.
@@ -635,6 +774,9 @@ impl CooperativeSystem {
             gsg: &mut gsg,
         };
         for (i, a) in self.asm.arms.iter().enumerate() {
+            if self.data.released[i] {
+                continue; // eq. 16's sums run over the holding arms
+            }
             let am = &self.data.arm_models[i];
             let w = self.load_share[i];
             let r = a.task_offset;
@@ -669,6 +811,10 @@ impl CooperativeSystem {
         let gsg_inv = fixed::cholesky_inverse(&gsg);
         let p = &mut self.data.dist.pseudo_inverse;
         for (i, a) in self.asm.arms.iter().enumerate() {
+            if self.data.released[i] {
+                p.rows_mut(a.task_offset, a.task_dim).fill(0.0);
+                continue;
+            }
             let w = self.load_share[i];
             if D == 6 && rigid_spatial(self.asm.object.kind, a.grasp.kind) {
                 // G_i = [[1, A], [0, 1]]: P_i = w [[X_top + A X_bot], [X_bot]], X = (Gᵀ S G)⁻¹.
@@ -754,6 +900,10 @@ impl CooperativeSystem {
         let force = force.unwrap_or(grasp_forces);
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, t, o, n) = (a.task_offset, a.task_dim, a.joint_offset, a.dof);
+            if self.data.released[i] {
+                joint_torques.rows_mut(o, n).fill(0.0);
+                continue;
+            }
             let am = &self.data.arm_models[i];
             let mut tau = joint_torques.rows_mut(o, n);
             tau.gemv_tr(1.0, &am.jacobian, &force.rows(r, t), 0.0);
@@ -803,6 +953,17 @@ impl CooperativeSystem {
                 s.vt.gemv(1.0, &am.mass, &self.data.accel_nb.rows(r, t), 0.0);
                 for k in 0..t {
                     self.data.work_nb[r + k] += s.vt[k] + am.bias[k] + am.gravity[k];
+                }
+            }
+        }
+        if self.data.any_released {
+            // A released arm takes no share of the wrench and no internal force.
+            for (a, &r) in self.asm.arms.iter().zip(&self.data.released) {
+                if r {
+                    self.data
+                        .work_nb
+                        .rows_mut(a.task_offset, a.task_dim)
+                        .fill(0.0);
                 }
             }
         }

@@ -78,6 +78,10 @@ pub struct SimState {
     qp_max_us: f64,
     qp_infeasible_steps: u64,
     qp_infeasible_reported: bool,
+    /// The grasp events' state (`[[grasp_events]]`: events done, holding set, the released
+    /// arms' paths, the nominal model's grasp frames); none without grasp events.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    grasp_events: Option<crate::grasp_events::GraspEventsState>,
 }
 
 impl SimState {
@@ -124,6 +128,9 @@ pub(super) fn fingerprint(s: &ScenarioSpec) -> String {
         s.faults,
         s.simulation,
     );
+    if !s.grasp_events.is_empty() {
+        let _ = write!(h, "\n{:?}", s.grasp_events);
+    }
     // Sized up front: `format!` would grow the text once or not depending on the hash's leading
     // zeros (a value-dependent allocation in `Simulation::new`).
     let mut text = String::with_capacity(16);
@@ -223,6 +230,7 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             qp_max_us: self.metrics.qp_max_us,
             qp_infeasible_steps: self.metrics.qp_infeasible,
             qp_infeasible_reported: self.qp_infeasible_reported,
+            grasp_events: self.grasp_events.as_ref().map(|g| g.save()),
         })
     }
 
@@ -262,6 +270,11 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
                 ));
             }
             check_len("joint hold pose", t.len(), self.q.len())?;
+        }
+        if s.grasp_events.is_some() != self.grasp_events.is_some() {
+            return Err(SimError::Config(
+                "set_state: the state's grasp events do not fit the simulation's".into(),
+            ));
         }
         if s.k > self.steps || s.k_done > s.k {
             return Err(SimError::Config(format!(
@@ -306,6 +319,11 @@ impl<P: SimPose<D> + Send, const D: usize> SimCore<P, D> {
             PlantOde::Reduced(r) => r.load(&s.plant)?,
         }
         self.faults.load(&s.faults)?;
+        if let (Some(g), Some(saved), PlantOde::Constrained(c)) =
+            (&mut self.grasp_events, &s.grasp_events, &mut self.plant)
+        {
+            g.load(saved, &mut self.ctl.nominal, c.plant_mut())?;
+        }
         match &mut self.user {
             Some(u) => u
                 .load_state(s.user.as_deref().unwrap_or(&[]))
