@@ -11,6 +11,7 @@ mod failures;
 mod foxglove_urdf;
 mod fuzz_scenario;
 mod fuzz_sweep;
+mod grasp_events;
 mod joint_limits;
 mod overrides;
 mod paper_case;
