@@ -479,3 +479,39 @@ fn robust_cones_and_the_distribution_observer_allocate_only_the_solvers_blocks()
         "robust cones + observer: {n} allocations in 200 steps of {solves} clarabel solves"
     );
 }
+
+/// The three-arm handover (examples/three_arm_planar/handover.toml): steps while arm c is released
+/// (its own tracking law, the holding set's distribution) and after it grasped again allocate
+/// nothing; the two event steps allocate only the event (its message, the release's rank check of
+/// the new holding set).
+#[test]
+fn steps_around_grasp_events_allocate_nothing() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let file = root.join("examples/three_arm_planar/handover.toml");
+    let s = coop_scenario::Scenario::load(&file, None).unwrap();
+    let mut sim = coop_sim::Simulation::new(&s).unwrap();
+    let mut at_events = Vec::new();
+    for (from, to) in [
+        (0, 1000),
+        (1000, 1001),
+        (1001, 2500),
+        (2500, 2501),
+        (2501, 3000),
+    ] {
+        // The first step of a range warms nothing up: the ranges follow each other.
+        let n = allocations(|| {
+            for _ in from..to {
+                sim.step().unwrap();
+            }
+        });
+        if to - from == 1 {
+            at_events.push(n);
+        } else if from > 0 {
+            assert_eq!(n, 0, "steps {from}..{to} made {n} allocations");
+        }
+    }
+    eprintln!("allocations at the release step, the grasp step: {at_events:?}");
+    assert!(at_events.iter().all(|&n| n > 0 && n < 100), "{at_events:?}");
+    let kinds: Vec<_> = sim.summary().events.iter().map(|e| e.kind).collect();
+    assert!(kinds.contains(&coop_sim::EventKind::Grasp), "{kinds:?}");
+}

@@ -6,6 +6,7 @@
 mod common;
 mod coupled;
 mod errors;
+mod holding;
 mod plant;
 mod qp_distribution;
 mod robust_cones;
