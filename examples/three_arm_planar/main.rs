@@ -5,7 +5,9 @@
 //! contain is compared with its set-point.
 //!
 //! `cargo run --release --example three_arm_planar [-- NAME...]` writes
-//! `runs/three_arm_planar/<name>/run.mcap` and `summary.json` and prints the tables.
+//! `runs/three_arm_planar/<name>/run.mcap` and `summary.json` and prints the tables; the name
+//! `handover` selects the handover runs (`handover.toml` with FTISMC and stiff CTC: arm c lets go
+//! at 1 s and takes hold again at 2.5 s, `handover.rs`).
 //!
 //! Internal-force error: the sim logs `/grasp/internal_forces`, the internal part
 //! `(I − (Gᵀ)⁺ Gᵀ) λ` of the plant's grasp forces λ. Its target is the internal part of the
@@ -14,6 +16,8 @@
 
 use std::path::{Path, PathBuf};
 
+#[path = "handover.rs"]
+mod handover;
 #[path = "internal_force.rs"]
 mod internal_force;
 
@@ -52,29 +56,34 @@ fn main() {
         .clone()
         .unwrap_or_else(|| vec![0.0; 9]);
     let norm = f_int.iter().map(|v| v * v).sum::<f64>().sqrt();
-    println!("\nInternal force against its set-point (‖f_int‖ = {norm:.3} N; error ‖f_int,plant − (I − (Gᵀ)⁺Gᵀ) f_int‖)\n");
-    println!("| run | RMS error, N | RMS error t ≥ 1 s, N | max error t ≥ 1 s, N | max ‖f_int,plant‖ (summary), N |");
-    println!("|---|---|---|---|---|");
-    for d in &done {
-        let Some(p) = &d.mcap else {
-            println!(
-                "| {} | - (no MCAP: --no-log) | - | - | {:.3} |",
-                d.spec.name, d.summary.max_internal_force
-            );
-            continue;
-        };
-        match internal_force_error(p, &object, &f_int, 1.0) {
-            Ok((a, b, c)) => println!(
-                "| {} | {a:.3e} | {b:.3e} | {c:.3e} | {:.3} |",
-                d.spec.name, d.summary.max_internal_force
-            ),
-            Err(e) => {
-                eprintln!("{}: {e}", d.spec.name);
-                ok = false;
+    if !done.is_empty() {
+        println!("\nInternal force against its set-point (‖f_int‖ = {norm:.3} N; error ‖f_int,plant − (I − (Gᵀ)⁺Gᵀ) f_int‖)\n");
+        println!("| run | RMS error, N | RMS error t ≥ 1 s, N | max error t ≥ 1 s, N | max ‖f_int,plant‖ (summary), N |");
+        println!("|---|---|---|---|---|");
+        for d in &done {
+            let Some(p) = &d.mcap else {
+                println!(
+                    "| {} | - (no MCAP: --no-log) | - | - | {:.3} |",
+                    d.spec.name, d.summary.max_internal_force
+                );
+                continue;
+            };
+            match internal_force_error(p, &object, &f_int, 1.0) {
+                Ok((a, b, c)) => println!(
+                    "| {} | {a:.3e} | {b:.3e} | {c:.3e} | {:.3} |",
+                    d.spec.name, d.summary.max_internal_force
+                ),
+                Err(e) => {
+                    eprintln!("{}: {e}", d.spec.name);
+                    ok = false;
+                }
             }
         }
     }
     println!("\ne_p in m, e_R = e_θ in rad; final: max over the last 10 %; settle: last time ‖e_p‖ ≥ 1 mm; forces read back from the MCAP logs (100 Hz).");
+    if only.is_empty() || only.iter().any(|o| o.as_str() == "handover") {
+        ok &= handover::handover(&here, &out_root, &["ftismc", "ctc_stiff"]);
+    }
     println!("Runs written under {}/", out_root.display());
     if !ok {
         std::process::exit(1);
