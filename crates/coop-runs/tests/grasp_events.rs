@@ -256,3 +256,50 @@ fn a_handover_resumed_from_a_snapshot_stays_bit_for_bit() {
         );
     }
 }
+
+/// A handover to another grasp frame (`frame`): arm c lets go of its vertex and takes hold of a
+/// frame at the middle of the plate's lower edge (an object file with one grasp more), then all
+/// three carry.
+#[test]
+fn a_released_arm_grasps_another_frame() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("coop-grasp-events-frame");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let plate = std::fs::read_to_string(root().join("objects/triangle_plate.toml")).unwrap();
+    // Lower edge's middle, 0.05 m below the centre; x axis up, to the centre.
+    let object = dir.join("plate_c2.toml");
+    std::fs::write(
+        &object,
+        format!("{plate}\n[grasps.c2]\nposition = [0.0, -0.05]\nangle = 1.5707963267948966\n"),
+    )
+    .unwrap();
+    let mut s = handover(&[]);
+    s.object.file = object;
+    s.grasp_events[1].frame = Some("c2".into());
+    let mut sim = Simulation::new(&s).unwrap();
+    let id = sim.add_sink(Box::<Record>::default());
+    sim.run().unwrap();
+    let summary = sim.finish().unwrap();
+    let rec = sim.remove_sink::<Record>(id).unwrap();
+    assert!(summary.ok, "{:?}", summary.reason);
+    let grasp = summary
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Grasp)
+        .unwrap_or_else(|| panic!("{:?}", summary.events));
+    eprintln!("{}", grasp.message);
+    assert!(grasp.message.contains("`c2`"), "{}", grasp.message);
+    // The new grasp frame is where the tip was: 5 cm from the vertex (object frame).
+    let frame = sim.system().assembly().arms[2].grasp_frame;
+    let p = frame.translation.vector;
+    assert!((p.x.powi(2) + (p.y + 0.05).powi(2)).sqrt() < 5e-3, "{p}");
+    let after = max_in(&rec, 2.5, 4.0, |r| r.1);
+    let viol = max_in(&rec, 2.5, 4.0, |r| r.4);
+    eprintln!("after the grasp at c2: max ‖e_p‖ {after:.3e} m, constraint violation {viol:.3e}");
+    assert!(after < 1e-4 && viol < 1e-9, "{after} {viol}");
+    assert!(
+        max_in(&rec, 2.6, 4.0, |r| r.3[1].abs()) > 0.1,
+        "c carries again"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
