@@ -211,7 +211,7 @@ fn bad_grasp_events_are_refused_naming_the_event_and_key() {
     assert!(e.contains("grasp_events[2].action"), "{e}");
     // The reduced plant cannot let go.
     let e = Scenario::load_with(
-        &root().join("examples/three_arm_planar/handover.toml"),
+        root().join("examples/three_arm_planar/handover.toml"),
         &LoadOptions {
             sets: &[Override::parse("simulation.plant=\"reduced\"").unwrap()],
             ..LoadOptions::default()
