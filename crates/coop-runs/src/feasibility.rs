@@ -258,6 +258,14 @@ pub fn check(s: &ScenarioSpec, samples: usize) -> Result<Feasibility, SimError> 
     if let Some(w) = s.log_rate_warning() {
         r.warn(w);
     }
+    if !s.grasp_events.is_empty() {
+        r.info(format!(
+            "{} grasp event(s) ([[grasp_events]]): the checks below take every arm as holding \
+             along the whole path; the released arms' motion and the split over the holding set \
+             are `coop run`'s",
+            s.grasp_events.len()
+        ));
+    }
     let Some((chains, object)) = arms_and_object(s, &mut r) else {
         r.info("(further checks need the arms and the object)");
         return Ok(r);
