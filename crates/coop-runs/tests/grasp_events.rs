@@ -223,7 +223,43 @@ fn bad_grasp_events_are_refused_naming_the_event_and_key() {
         e.contains("grasp_events") && e.contains("constrained"),
         "{e}"
     );
+    // An event after the last control step's start would never happen.
+    let mut s = handover(&[]);
+    s.grasp_events[1].at = 3.9996;
+    let e = coop_sim::validate::scenario_values(&s)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("grasp_events[1].at") && e.contains("3.999"),
+        "{e}"
+    );
+    // The controller alone and a user's joint-level controller cannot release a grasp.
+    let s = handover(&[]);
+    let e = coop_sim::CooperativeController::new(&s)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("grasp_events"), "{e}");
+    let e = Simulation::with_controller(&s, Box::new(Zero))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("grasp_events") && e.contains("user"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A user joint-level controller commanding zero torques.
+struct Zero;
+
+impl coop_sim::JointController for Zero {
+    fn step(
+        &mut self,
+        _m: &coop_sim::Measurement<'_>,
+        tau: &mut [f64],
+    ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        tau.fill(0.0);
+        Ok(())
+    }
 }
 
 #[test]

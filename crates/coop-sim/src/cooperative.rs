@@ -563,7 +563,8 @@ where
 ///
 /// Built from a scenario (its arms, object, grasps, nominal parameters, the selected controller
 /// entry, reference trajectory, internal force and posture tasks); the plant, disturbance, faults
-/// and mismatch sections are not used. Call [`CooperativeController::step`] once per control
+/// and mismatch sections are not used (a scenario with `[[grasp_events]]` is refused). Call
+/// [`CooperativeController::step`] once per control
 /// period (`simulation.control_period`; the controller's internal states advance by that period).
 /// A step allocates nothing.
 pub struct CooperativeController {
@@ -573,6 +574,13 @@ pub struct CooperativeController {
 impl CooperativeController {
     /// Builds the controller of `scenario`'s selected controller entry.
     pub fn new(scenario: &ScenarioSpec) -> Result<CooperativeController, SimError> {
+        if !scenario.grasp_events.is_empty() {
+            return Err(SimError::Config(
+                "grasp events ([[grasp_events]]) are simulated by `Simulation` only: the \
+                 controller alone has no plant to release the grasps of"
+                    .into(),
+            ));
+        }
         let built = build(scenario)?;
         let engine: Box<dyn ControlEngine> = match built.nominal_object.kind {
             ObjectSpace::Planar => Box::new(engine::<Vector3<f64>, 3>(scenario, &built)?),

@@ -80,11 +80,17 @@ pub(crate) fn check(s: &ScenarioSpec) -> Result<(), Invalid> {
     let mut last = vec![f64::NEG_INFINITY; s.arms.len()];
     for (k, e) in s.grasp_events.iter().enumerate() {
         let key = |f: &str| format!("grasp_events[{k}].{f}");
-        if !(e.at.is_finite() && (0.0..=duration).contains(&e.at)) {
+        // The event happens at the nearest control step; the last one starts at T − Δt.
+        let last_step = duration - s.simulation.control_period;
+        if !(e.at.is_finite()
+            && e.at >= 0.0
+            && e.at <= last_step + 0.5 * s.simulation.control_period)
+        {
             return Err(Invalid::new(
                 key("at"),
                 format!(
-                    "must be a time in [0, simulation.duration = {duration}] s, got {}",
+                    "must be a time in [0, {last_step}] s (a control step of the run: the last starts at \
+                     simulation.duration − control_period), got {}",
                     e.at
                 ),
             ));

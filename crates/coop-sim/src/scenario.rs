@@ -117,8 +117,8 @@ pub enum GraspAction {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GraspEventSpec {
-    /// Time of the event, s (in [0, simulation.duration]; it happens at the control step nearest
-    /// to it).
+    /// Time of the event, s (in [0, duration − control_period]; it happens at the start of the
+    /// control step nearest to it).
     pub at: f64,
     /// Name of the arm (an `[[arms]]` entry).
     pub arm: String,
