@@ -20,17 +20,17 @@ use coop_system::{
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-fn repo() -> PathBuf {
+pub(crate) fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// Arms, object, gravity, object pose and a joint guess.
-struct Setup {
-    chains: Vec<Chain>,
-    object: Object,
-    gravity: Vector3<f64>,
-    x0: ObjectPose,
-    q_guess: Vec<f64>,
+pub(crate) struct Setup {
+    pub(crate) chains: Vec<Chain>,
+    pub(crate) object: Object,
+    pub(crate) gravity: Vector3<f64>,
+    pub(crate) x0: ObjectPose,
+    pub(crate) q_guess: Vec<f64>,
 }
 
 /// The paper's planar pair (two-link arms, the 0.2 kg bar, gravity −y).
@@ -51,7 +51,7 @@ fn planar() -> Setup {
 }
 
 /// Two UR5 arms at the end faces of the 2 kg box (gravity −z).
-fn spatial() -> Setup {
+pub(crate) fn spatial() -> Setup {
     let urdf = repo().join("robots/ur5.urdf");
     let mut left = Chain::from_urdf_file(&urdf, "base_link", "tool0").unwrap();
     left.set_base_pose(Isometry3::translation(-0.6, 0.0, 0.0));
@@ -70,11 +70,20 @@ fn spatial() -> Setup {
     }
 }
 
-const MU: f64 = 0.5;
+pub(crate) const MU: f64 = 0.5;
 
 /// The plant with point grasps on `left`/`right` made contacts with friction `mu` (default
 /// normals), the arms placed on the grasps at rest.
 fn contact_plant(s: &Setup, mu: f64) -> (ConstrainedPlant, Vec<f64>) {
+    contact_plant_with(s, mu, None)
+}
+
+/// [`contact_plant`] with torsional friction `mu_t` (soft fingers) or none.
+pub(crate) fn contact_plant_with(
+    s: &Setup,
+    mu: f64,
+    mu_t: Option<f64>,
+) -> (ConstrainedPlant, Vec<f64>) {
     let options = PlantOptions {
         gravity: s.gravity,
         ..PlantOptions::default()
@@ -86,7 +95,7 @@ fn contact_plant(s: &Setup, mu: f64) -> (ConstrainedPlant, Vec<f64>) {
         .map(|g| {
             let pose = s.object.grasp(g).unwrap().pose;
             let n = ContactGrasp::default_normal(kind, &pose).unwrap();
-            Some(ContactGrasp::new(kind, mu, None, n).unwrap())
+            Some(ContactGrasp::new(kind, mu, mu_t, n).unwrap())
         })
         .collect();
     let mut plant = ConstrainedPlant::with_contacts(
@@ -105,20 +114,27 @@ fn contact_plant(s: &Setup, mu: f64) -> (ConstrainedPlant, Vec<f64>) {
 /// applying the forces `lambda[i]` (world, on the object) at rest at the tips' start positions
 /// p_i⁰, with a stiffness that holds the tips (a squeeze with constant forces is unstable: the
 /// compressed object turns away).
-struct Holder {
+pub(crate) struct Holder {
     chains: Vec<Chain>,
     ws: Vec<Workspace>,
-    lambda: Vec<Vector3<f64>>,
+    pub(crate) lambda: Vec<Vector3<f64>>,
     p0: Vec<Vector3<f64>>,
     rows: usize,
+    /// Soft fingers: the torques (world, on the object) the tips apply, and their start
+    /// orientations held with [`ROT_STIFFNESS`] (none: the tips' orientations are free).
+    pub(crate) torque: Option<(Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>)>,
 }
+
+/// The soft-finger holder's orientation stiffness (N m/rad) and damping (N m s/rad).
+const ROT_STIFFNESS: f64 = 50.0;
+const ROT_DAMPING: f64 = 2.0;
 
 const STIFFNESS: f64 = 2000.0;
 const DAMPING: f64 = 60.0;
 const JOINT_DAMPING: f64 = 0.5;
 
 impl Holder {
-    fn new(plant: &ConstrainedPlant, q: &[f64], lambda: Vec<Vector3<f64>>) -> Holder {
+    pub(crate) fn new(plant: &ConstrainedPlant, q: &[f64], lambda: Vec<Vector3<f64>>) -> Holder {
         let asm = plant.assembly();
         let chains: Vec<Chain> = asm.arms.iter().map(|a| Chain::clone(&a.chain)).collect();
         let mut ws: Vec<Workspace> = chains.iter().map(Workspace::new).collect();
@@ -143,10 +159,17 @@ impl Holder {
             lambda,
             p0,
             rows,
+            torque: None,
         }
     }
 
-    fn torques(&mut self, q: &[f64], qd: &[f64], tau: &mut [f64]) {
+    /// Holds the tips' orientations too, applying the torques `torque` (world, on the object).
+    pub(crate) fn hold_orientation(&mut self, torque: Vec<Vector3<f64>>) {
+        let r0 = self.ws.iter().map(|w| w.tip_pose.rotation).collect();
+        self.torque = Some((torque, r0));
+    }
+
+    pub(crate) fn torques(&mut self, q: &[f64], qd: &[f64], tau: &mut [f64]) {
         let mut o = 0;
         for (i, c) in self.chains.iter().enumerate() {
             let n = c.dof();
@@ -169,13 +192,28 @@ impl Holder {
                 }
                 tau[o + j] = t;
             }
+            if let Some((torque, r0)) = &self.torque {
+                let mut w = Vector3::zeros();
+                for k in 0..3 {
+                    for j in 0..n {
+                        w[k] += ws.jacobian[(3 + k, j)] * qd[o + j];
+                    }
+                }
+                let err = (ws.tip_pose.rotation * r0[i].inverse()).scaled_axis();
+                let m = torque[i] - ROT_STIFFNESS * err - ROT_DAMPING * w;
+                for j in 0..n {
+                    for k in 0..3 {
+                        tau[o + j] += ws.jacobian[(3 + k, j)] * m[k];
+                    }
+                }
+            }
             o += n;
         }
     }
 }
 
 /// The tip's position in the object frame (where it touches the object).
-fn tip_on_object(plant: &ConstrainedPlant, i: usize, x0: &ObjectPose) -> Vector3<f64> {
+pub(crate) fn tip_on_object(plant: &ConstrainedPlant, i: usize, x0: &ObjectPose) -> Vector3<f64> {
     let p = plant.workspace(i).tip_pose.translation.vector;
     x0.to_isometry()
         .inverse_transform_point(&nalgebra::Point3::from(p))
@@ -538,18 +576,7 @@ fn sliding_to_rest_converges_at_first_order() {
     // Least-squares slope of log e against log h: the transition is found at the end of the
     // step in which it happens, so the error per h is erratic (the detection delay is anywhere in
     // [0, h)) while its bound falls as h.
-    let pts: Vec<(f64, f64)> = ks
-        .iter()
-        .zip(&e)
-        .map(|(&k, &v)| (-(k as f64).log2(), v.log2()))
-        .collect();
-    let n = pts.len() as f64;
-    let (mx, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / n,
-        pts.iter().map(|p| p.1).sum::<f64>() / n,
-    );
-    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
-        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    let slope = order_of(&ks, &e);
     eprintln!("errors {e:?} at h = 1 ms / {ks:?}: least-squares order {slope:.2}");
     assert!(
         e[0] > 1e-9,
@@ -561,6 +588,23 @@ fn sliding_to_rest_converges_at_first_order() {
         "observed order {slope:.2} (at least first order expected)"
     );
     assert!(e[5] < e[0] / 32.0, "the error falls at least as h: {e:?}");
+}
+
+/// The least-squares slope of log₂ e against log₂ h for the errors `e` at h = h₀ / k: the
+/// observed order of convergence.
+pub(crate) fn order_of(ks: &[usize], e: &[f64]) -> f64 {
+    let pts: Vec<(f64, f64)> = ks
+        .iter()
+        .zip(e)
+        .map(|(&k, &v)| (-(k as f64).log2(), v.log2()))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>()
 }
 
 /// With contacts in every mode, the structured solve equals the stacked (dense) oracle.
@@ -684,7 +728,7 @@ fn contact_keys_are_refused_with_the_key_named() {
         "",
     );
     assert!(
-        e.contains("`arms.left.torsional_friction`") && e.contains("not modelled"),
+        e.contains("`arms.left.torsional_friction`") && e.contains("spatial object"),
         "{e}"
     );
     let e = scenario_error(

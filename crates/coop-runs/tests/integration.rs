@@ -20,6 +20,7 @@ mod registry;
 mod ring;
 mod sensor_faults;
 mod snapshot;
+mod soft_finger;
 mod spatial;
 mod step_api;
 mod sweep;

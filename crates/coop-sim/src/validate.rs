@@ -254,8 +254,8 @@ fn arms(s: &ScenarioSpec) -> Result<(), Invalid> {
 }
 
 /// An arm's contact keys: `friction` (required with `grasp_kind = "contact"`, finite > 0) and
-/// `torsional_friction` (finite ≥ 0; > 0 is not modelled by the plant), both only on a contact
-/// grasp, which needs the constrained plant.
+/// `torsional_friction` (finite ≥ 0; > 0 a soft finger, which needs a spatial object: checked
+/// against the model), both only on a contact grasp, which needs the constrained plant.
 fn contact_keys(s: &ScenarioSpec, a: &crate::scenario::ArmSpec) -> Result<(), Invalid> {
     let key = |k: &str| format!("arms.{}.{k}", a.name);
     let contact = a.grasp_kind == GraspKindSpec::Contact;
@@ -296,12 +296,6 @@ fn contact_keys(s: &ScenarioSpec, a: &crate::scenario::ArmSpec) -> Result<(), In
             return Err(Invalid::new(
                 key("torsional_friction"),
                 format!("must be a finite number >= 0, got {mt}"),
-            ));
-        }
-        if mt > 0.0 {
-            return Err(Invalid::new(
-                key("torsional_friction"),
-                "torsional friction (a soft finger) is not modelled by the constrained plant yet: only 0 (a point contact) is accepted",
             ));
         }
     }
@@ -451,6 +445,12 @@ fn model_values(s: &ScenarioSpec, dofs: &[usize], object: ObjectSpace) -> Result
     };
     for (a, &n) in s.arms.iter().zip(dofs) {
         let key = |k: &str| format!("arms.{}.{k}", a.name);
+        if object == ObjectSpace::Planar && a.torsional_friction.is_some_and(|mt| mt > 0.0) {
+            return Err(Invalid::new(
+                key("torsional_friction"),
+                "torsional friction (a soft finger) needs a spatial object: a planar contact has no torsion (0 is a point contact)",
+            ));
+        }
         let chain = format!(
             "the chain `{}` → `{}` has {n} joints",
             a.base_link, a.tip_link

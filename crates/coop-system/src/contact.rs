@@ -27,7 +27,7 @@
 //! inelastic frictionless normal impulse; a slipping contact's point moves to the tip's
 //! projection on the face.
 
-use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_vector, SystemError};
@@ -37,6 +37,10 @@ use crate::wrench_qp::ContactCone;
 
 /// A slipping contact whose relative tangential speed falls below this (m/s) sticks.
 pub const STICK_SPEED: f64 = 1e-7;
+
+/// A soft finger spinning on the object slower than this (rad/s, relative to the object about the
+/// normal) stops spinning: its torsional friction sticks.
+pub const STICK_SPIN: f64 = 1e-6;
 
 /// A normal force pulling by more than this (N) opens the contact.
 const PULL_TOLERANCE: f64 = 1e-9;
@@ -179,6 +183,23 @@ pub struct ContactStatus {
     pub slip_distance: f64,
     /// Normal (world axes, into the object).
     pub normal: Vector3<f64>,
+    /// A soft finger's torsional friction (none for a point contact).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsion: Option<TorsionStatus>,
+}
+
+/// What a soft finger's torsional friction did at the last accepted step: the friction set is the
+/// wrench program's, |τ_n| ≤ μ_t f_n beside ‖f_t‖ ≤ μ f_n ([`crate::wrench_qp`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TorsionStatus {
+    /// Torsional friction coefficient μ_t (m).
+    pub mu: f64,
+    /// Stick (no spin about the normal) or slip (spinning; |τ_n| = μ_t f_n opposes it).
+    pub mode: ContactMode,
+    /// Torque τ_n (N m) the arm applies on the object about the normal (signed, along `normal`).
+    pub torque: f64,
+    /// Relative spin rate of the tip on the object about the normal (rad/s, signed).
+    pub spin_rate: f64,
 }
 
 /// One contact's state in the plant.
@@ -206,6 +227,60 @@ pub(crate) struct ContactState {
     pub(crate) status: ContactStatus,
     /// P_i = B (Cᵀ D_i B)⁻¹ Cᵀ of the current mode (t×t used).
     pub(crate) p: Matrix3<f64>,
+    /// A soft finger's torsion row (none for a point contact).
+    pub(crate) spin: Option<SpinState>,
+}
+
+/// A soft finger's fourth constraint row: the tip's spin about the normal relative to the
+/// object's, ψ̇ = nᵀ (ω_tip − ω0). Its friction |τ_n| ≤ μ_t f_n sticks or slips on its own (the
+/// wrench program's cone is the product of the two), sharing the normal force with the
+/// tangential friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SpinState {
+    /// μ_t (m).
+    pub(crate) mu: f64,
+    /// Mode of the last accepted step (stick or slip).
+    pub(crate) mode: ContactMode,
+    /// Mode of the current evaluation.
+    pub(crate) eval: ContactMode,
+    /// Spin direction σ = ±1 of the current evaluation (the torque on the object is μ_t f_n σ).
+    pub(crate) dir: f64,
+    /// Spin direction of the last accepted step.
+    pub(crate) step_dir: f64,
+    /// The 4×4 P_i (three force rows, then the torque row).
+    pub(crate) p: Matrix4<f64>,
+    /// The torque row's right-hand side of the evaluation (as a_i's rows).
+    pub(crate) rhs: f64,
+    /// Torque τ_n of the evaluation (N m, on the object, along the normal).
+    pub(crate) torque: f64,
+    /// The spin row's velocity ψ̇ of the evaluation (rad/s).
+    pub(crate) rate: f64,
+}
+
+impl SpinState {
+    fn new(mu: f64) -> SpinState {
+        SpinState {
+            mu,
+            mode: ContactMode::Stick,
+            eval: ContactMode::Stick,
+            dir: 0.0,
+            step_dir: 0.0,
+            p: Matrix4::zeros(),
+            rhs: 0.0,
+            torque: 0.0,
+            rate: 0.0,
+        }
+    }
+
+    /// Its [`TorsionStatus`] with the spin rate `rate`.
+    fn status(&self, rate: f64) -> TorsionStatus {
+        TorsionStatus {
+            mu: self.mu,
+            mode: self.mode,
+            torque: self.torque,
+            spin_rate: rate,
+        }
+    }
 }
 
 impl ContactState {
@@ -227,47 +302,76 @@ impl ContactState {
                 slip_speed: 0.0,
                 slip_distance: 0.0,
                 normal: spec.normal,
+                torsion: spec.torsional_mu.map(|m| SpinState::new(m).status(0.0)),
             },
             p: Matrix3::zeros(),
+            spin: spec.torsional_mu.map(SpinState::new),
         }
     }
 
-    /// P_i = B (Cᵀ D B)⁻¹ Cᵀ of the current mode from the arm block D (`tt`, t×t). `false` when
-    /// Cᵀ D B is singular.
+    /// P_i = B (Cᵀ D B)⁻¹ Cᵀ of the current mode from the arm block D (`tt`, t×t; a soft
+    /// finger's 4×4 with its torque row). `false` when Cᵀ D B is singular.
     pub(crate) fn projector(&mut self, tt: &DMatrix<f64>, t: usize) -> bool {
+        if let Some(sp) = self.spin {
+            let (mut b, mut c) = ([Vector4::zeros(); 4], [Vector4::zeros(); 4]);
+            let k = self.soft_rows(&sp, &mut b, &mut c);
+            return match projector_of(tt, 4, &b, &c, k) {
+                Some(p) => {
+                    self.spin.as_mut().expect("soft finger").p = p;
+                    true
+                }
+                None => false,
+            };
+        }
         let (mut b, mut c) = ([Vector3::zeros(); 3], [Vector3::zeros(); 3]);
         let k = self.rows(t, &mut b, &mut c);
-        self.p = Matrix3::zeros();
-        if k == 0 {
-            return true;
-        }
-        let mut e = Matrix3::identity();
-        for a in 0..k {
-            for bb in 0..k {
-                let mut v = 0.0;
-                for p in 0..t {
-                    for q in 0..t {
-                        v += c[a][p] * tt[(p, q)] * b[bb][q];
-                    }
-                }
-                e[(a, bb)] = v;
+        match projector_of(tt, t, &b, &c, k) {
+            Some(p) => {
+                self.p = p;
+                true
             }
+            None => false,
         }
-        let Some(ei) = e.try_inverse() else {
-            return false;
+    }
+
+    /// A soft finger's columns of B and C (the three force rows in world axes, then the torque
+    /// row) and their count for the current modes: tangential friction sticking (the three force
+    /// rows) or slipping (the normal row, friction μ f_n along ŝ), torsional friction sticking
+    /// (the torque row) or slipping (its torque μ_t f_n σ folded into the normal force's columns).
+    fn soft_rows(
+        &self,
+        sp: &SpinState,
+        b: &mut [Vector4<f64>; 4],
+        c: &mut [Vector4<f64>; 4],
+    ) -> usize {
+        let n4 = Vector4::new(self.n_w.x, self.n_w.y, self.n_w.z, 0.0);
+        let spin_slip = sp.eval == ContactMode::Slip;
+        let tau = if spin_slip { sp.mu * sp.dir } else { 0.0 };
+        let mut k = match self.eval {
+            ContactMode::Open => return 0,
+            ContactMode::Stick => {
+                for r in 0..3 {
+                    c[r] = Vector4::zeros();
+                    c[r][r] = 1.0;
+                    // f_n = nᵀ f: a slipping spin's torque μ_t σ f_n rides on every force row.
+                    b[r] = c[r];
+                    b[r][3] = tau * self.n_w[r];
+                }
+                3
+            }
+            ContactMode::Slip => {
+                let s = self.spec.mu * self.slip_dir;
+                c[0] = n4;
+                b[0] = n4 + Vector4::new(s.x, s.y, s.z, tau);
+                1
+            }
         };
-        for p in 0..t {
-            for q in 0..t {
-                let mut v = 0.0;
-                for a in 0..k {
-                    for bb in 0..k {
-                        v += b[a][p] * ei[(a, bb)] * c[bb][q];
-                    }
-                }
-                self.p[(p, q)] = v;
-            }
+        if !spin_slip {
+            c[k] = Vector4::new(0.0, 0.0, 0.0, 1.0);
+            b[k] = c[k];
+            k += 1;
         }
-        true
+        k
     }
 
     /// The columns of B and C (world axes, t rows used) and their count k for the current mode.
@@ -299,6 +403,24 @@ impl ContactState {
     /// force opens the contact, a sticking force outside the cone slips along its tangential
     /// part. `true` when the mode changed (the caller solves again).
     pub(crate) fn check(&mut self, lambda: &Vector3<f64>) -> bool {
+        let force = self.check_force(lambda);
+        let Some(sp) = self.spin.as_mut() else {
+            return force;
+        };
+        let limit = (1.0 + CONE_SLACK) * sp.mu * self.status.normal_force.max(0.0);
+        if self.eval != ContactMode::Open
+            && sp.eval == ContactMode::Stick
+            && sp.torque.abs() > limit
+        {
+            sp.eval = ContactMode::Slip;
+            sp.dir = sp.torque.signum();
+            return true;
+        }
+        force
+    }
+
+    /// [`Self::check`] of the force rows.
+    fn check_force(&mut self, lambda: &Vector3<f64>) -> bool {
         let fn_ = lambda.dot(&self.n_w);
         let ft = lambda - fn_ * self.n_w;
         self.status.normal_force = fn_;
@@ -317,6 +439,93 @@ impl ContactState {
             _ => false,
         }
     }
+}
+
+impl ContactState {
+    /// A soft finger's torsional transitions after an accepted step (nothing for a point
+    /// contact), its force-level change of the last evaluation carried over where the contact
+    /// was closed (`was_open` false), with the relative spin rate `rate` (rad/s): a contact that
+    /// just closed spins (slips) or not by `rate`; a slipping spin whose rate reversed or fell
+    /// below [`STICK_SPIN`] sticks. Sets the status' torsion, and its mode to slip while the
+    /// torsion slips. `true` when the torsion sticks again (an impulse cancels the spin).
+    pub(crate) fn spin_transition(&mut self, was_open: bool, rate: f64) -> bool {
+        let open = self.mode == ContactMode::Open;
+        let Some(sp) = self.spin.as_mut() else {
+            return false;
+        };
+        let mut stuck = false;
+        if was_open && !open {
+            sp.mode = if rate.abs() < STICK_SPIN {
+                ContactMode::Stick
+            } else {
+                ContactMode::Slip
+            };
+            sp.step_dir = rate.signum();
+        } else if !was_open {
+            if sp.eval != sp.mode {
+                sp.mode = sp.eval;
+                sp.step_dir = sp.dir;
+            }
+            if !open && sp.mode == ContactMode::Slip {
+                if rate.abs() < STICK_SPIN || rate * sp.step_dir <= 0.0 {
+                    sp.mode = ContactMode::Stick;
+                    stuck = true;
+                } else {
+                    sp.step_dir = rate.signum();
+                }
+            }
+        }
+        self.status.torsion = Some(sp.status(rate));
+        if self.mode == ContactMode::Stick && sp.mode == ContactMode::Slip {
+            self.status.mode = ContactMode::Slip;
+        }
+        stuck
+    }
+}
+
+/// uᵀ M v over the first `n` coordinates, summed p-major (the order the plant has always used).
+#[inline(always)]
+fn bilinear(
+    n: usize,
+    u: impl Fn(usize) -> f64,
+    m: impl Fn(usize, usize) -> f64,
+    v: impl Fn(usize) -> f64,
+) -> f64 {
+    let mut s = 0.0;
+    for p in 0..n {
+        for q in 0..n {
+            s += u(p) * m(p, q) * v(q);
+        }
+    }
+    s
+}
+
+/// P = B (Cᵀ D B)⁻¹ Cᵀ (T×T, the first t rows and columns used) from the arm block D (`tt`) and
+/// the first k columns of B and C; `None` when Cᵀ D B is singular. P = 0 for k = 0.
+fn projector_of<const T: usize>(
+    tt: &DMatrix<f64>,
+    t: usize,
+    b: &[SVector<f64, T>; T],
+    c: &[SVector<f64, T>; T],
+    k: usize,
+) -> Option<SMatrix<f64, T, T>> {
+    let mut out = SMatrix::<f64, T, T>::zeros();
+    if k == 0 {
+        return Some(out);
+    }
+    let mut e = SMatrix::<f64, T, T>::identity();
+    for a in 0..k {
+        for bb in 0..k {
+            e[(a, bb)] = bilinear(t, |p| c[a][p], |p, q| tt[(p, q)], |q| b[bb][q]);
+        }
+    }
+    let ei = e.try_inverse()?;
+    for p in 0..t {
+        for q in 0..t {
+            out[(p, q)] = bilinear(k, |a| b[a][p], |a, bb| ei[(a, bb)], |bb| c[bb][q]);
+        }
+    }
+    Some(out)
 }
 
 /// What a contact keeps from one step to the next beyond the grasp frame its point moved to
@@ -342,6 +551,24 @@ pub struct ContactMemory {
     pub projector: Matrix3<f64>,
     /// The status after the last accepted step.
     pub status: ContactStatus,
+    /// A soft finger's torsion row (none for a point contact).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsion: Option<TorsionMemory>,
+}
+
+/// What a soft finger's torsion row keeps between steps ([`ContactMemory::torsion`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TorsionMemory {
+    /// Mode of the last accepted step (stick or slip).
+    pub mode: ContactMode,
+    /// Spin direction σ (±1; 0 before a spin) of the last accepted step.
+    pub step_dir: f64,
+    /// Mode of the last evaluation.
+    pub eval: ContactMode,
+    /// Spin direction of the last evaluation.
+    pub dir: f64,
+    /// The 4×4 P_i of the last evaluation.
+    pub projector: Matrix4<f64>,
 }
 
 impl ContactState {
@@ -355,6 +582,13 @@ impl ContactState {
             normal_world: self.n_w,
             projector: self.p,
             status: self.status,
+            torsion: self.spin.map(|sp| TorsionMemory {
+                mode: sp.mode,
+                step_dir: sp.step_dir,
+                eval: sp.eval,
+                dir: sp.dir,
+                projector: sp.p,
+            }),
         }
     }
 
@@ -376,6 +610,37 @@ impl ContactState {
             4,
         )?;
         check_vector("contact status normal", st.normal.as_slice(), 3)?;
+        if m.torsion.is_some() != self.spin.is_some() || st.torsion.is_some() != self.spin.is_some()
+        {
+            return Err(SystemError::InvalidOption {
+                what: "contact memory",
+                message: format!(
+                    "a {} contact's memory needs {} torsion",
+                    if self.spin.is_some() {
+                        "soft-finger"
+                    } else {
+                        "point"
+                    },
+                    if self.spin.is_some() { "its" } else { "no" }
+                ),
+            });
+        }
+        if let (Some(tm), Some(ts)) = (&m.torsion, &st.torsion) {
+            check_vector(
+                "contact torsion",
+                &[tm.step_dir, tm.dir, ts.torque, ts.spin_rate],
+                4,
+            )?;
+            check_vector("contact torsion projector", tm.projector.as_slice(), 16)?;
+        }
+        if let (Some(sp), Some(tm)) = (self.spin.as_mut(), &m.torsion) {
+            sp.mode = tm.mode;
+            sp.step_dir = tm.step_dir;
+            sp.eval = tm.eval;
+            sp.dir = tm.dir;
+            sp.p = tm.projector;
+            sp.torque = st.torsion.map_or(0.0, |t| t.torque);
+        }
         self.mode = m.mode;
         self.step_dir = m.step_dir;
         self.eval = m.eval;

@@ -39,7 +39,10 @@ pub use arm::ArmTaskModel;
 pub use assembly::{ArmSlot, Assembly, IkOptions, IkReport};
 /// clarabel's solver status, as [`WrenchQpSolution::status`] reports it.
 pub use clarabel::solver::SolverStatus as QpStatus;
-pub use contact::{ContactGrasp, ContactMemory, ContactMode, ContactStatus, STICK_SPEED};
+pub use contact::{
+    ContactGrasp, ContactMemory, ContactMode, ContactStatus, TorsionMemory, TorsionStatus,
+    STICK_SPEED, STICK_SPIN,
+};
 /// The shared input check (wrong length, non-finite entry) that [`SystemError::Input`] wraps.
 pub use coop_linalg::InputError;
 pub use error::{fmt_limit, SystemError};

@@ -397,11 +397,23 @@ impl ConstrainedPlant {
                     StopMode::Acceleration => Some(&tau[o..o + a.dof]),
                     StopMode::Impact => None,
                 };
+                // A soft finger's torque row acts on the joints too.
+                let mut lam = [0.0; 7];
+                let t = a.task_dim;
+                lam[..t].copy_from_slice(self.data.sol.grasp_forces.rows(r, t).as_slice());
+                let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin);
+                let rows = match spin {
+                    Some(sp) => {
+                        lam[t] = sp.torque;
+                        t + 1
+                    }
+                    None => t,
+                };
                 released |= pa.stops.release_pulling(
                     &self.data.ws[i],
                     &pa.j,
                     self.data.sol.qdd.rows(o, a.dof).as_slice(),
-                    self.data.sol.grasp_forces.rows(r, a.task_dim).as_slice(),
+                    &lam[..rows],
                     tau_i,
                 );
             }
@@ -448,6 +460,16 @@ impl ConstrainedPlant {
             self.data.object_force.fill(0.0);
             self.data.gdot_v0.fill(0.0);
         }
+        if !self.contacts.is_empty() {
+            // A soft finger's torque row needs its world normal (the contacts' solve sets the
+            // point contacts' normals, with the same value).
+            let rot = x0.to_isometry().rotation;
+            for c in self.contacts.iter_mut().flatten() {
+                if c.spin.is_some() {
+                    c.n_w = rot * c.spec.normal;
+                }
+            }
+        }
         for i in 0..self.asm.arms.len() {
             self.arm_rows(i, q, qd, tau, mode)?;
         }
@@ -467,7 +489,16 @@ impl ConstrainedPlant {
             let pa = &self.data.arms[i];
             let mut qdd = self.data.sol.qdd.rows_mut(o, n);
             qdd.copy_from(&pa.qdd_free);
-            qdd.gemv(-1.0, &pa.y, &self.data.sol.grasp_forces.rows(r, t), 1.0);
+            let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin);
+            match spin {
+                None => qdd.gemv(-1.0, &pa.y, &self.data.sol.grasp_forces.rows(r, t), 1.0),
+                Some(sp) => {
+                    // A soft finger: its torque τ_n through the Y column of its torque row too.
+                    let y = pa.y.columns(0, t);
+                    qdd.gemv(-1.0, &y, &self.data.sol.grasp_forces.rows(r, t), 1.0);
+                    qdd.axpy(-sp.torque, &pa.y.column(t), 1.0);
+                }
+            }
         }
         Ok(())
     }
@@ -509,8 +540,24 @@ impl ConstrainedPlant {
                 StopMode::Impact => 0.0,
             };
         }
-        // Y = M⁻¹ Jᵀ, q̈_free, and the arm's block D_i = J M⁻¹ Jᵀ; fixed-size for the common sizes.
-        let ok = match (n, t) {
+        // A soft finger's torque row: nᵀ J_ω, its J̇ q̇ term with ṅ = ω0 × n.
+        let soft = self
+            .contacts
+            .get(i)
+            .and_then(|c| c.as_ref())
+            .filter(|c| c.spin.is_some());
+        let omega0 = match kind {
+            crate::ObjectSpace::Spatial => {
+                Vector3::new(self.data.v0[3], self.data.v0[4], self.data.v0[5])
+            }
+            crate::ObjectSpace::Planar => Vector3::zeros(),
+        };
+        if let Some(c) = soft {
+            spin_row(pa, ws, &c.n_w, &omega0, qdi);
+        }
+        // Y = M⁻¹ Jᵀ, q̈_free, and the arm's block D_i = J M⁻¹ Jᵀ; fixed-size for the common sizes
+        // (a soft finger's t + 1 rows: runtime-sized).
+        let ok = match (n, pa.j.nrows()) {
             (2, 2) => arm_block_fixed::<2, 2>(&ws.mass_matrix, pa),
             (3, 2) => arm_block_fixed::<3, 2>(&ws.mass_matrix, pa),
             (3, 3) => arm_block_fixed::<3, 3>(&ws.mass_matrix, pa),
@@ -561,6 +608,21 @@ impl ConstrainedPlant {
                     jqdd + pa.jdq[k] - self.data.gdot_v0[r + k] + alpha * cdot + beta * pa.err[k]
                 }
                 StopMode::Impact => jqdd + cdot,
+            };
+        }
+        // The torque row's residual ψ̇ = nᵀ (ω_tip − ω0) and right-hand side (velocity
+        // stabilisation only: the spin angle has no reference).
+        let contact = self.contacts.get_mut(i).and_then(Option::as_mut);
+        if let Some((n_w, sp)) = contact.and_then(|c| Some((c.n_w, c.spin.as_mut()?))) {
+            let (mut jq, mut jqdd) = (0.0, 0.0);
+            for c in 0..n {
+                jq += pa.j[(t, c)] * qdi[c];
+                jqdd += pa.j[(t, c)] * pa.qdd_free[c];
+            }
+            sp.rate = jq - n_w.dot(&omega0);
+            sp.rhs = match mode {
+                StopMode::Acceleration => jqdd + pa.jdq[t] + alpha * sp.rate,
+                StopMode::Impact => jqdd + sp.rate,
             };
         }
         Ok(())
@@ -782,6 +844,21 @@ impl ConstrainedPlant {
         for (i, a) in self.asm.arms.iter().enumerate() {
             let (r, pa) = (a.task_offset, &mut self.data.arms[i]);
             let ok = match self.contacts.get(i).and_then(Option::as_ref) {
+                Some(c) if c.spin.is_some() => {
+                    let sp = c.spin.as_ref().expect("soft finger");
+                    soft_contact_schur(
+                        pa,
+                        &sp.p,
+                        &c.n_w,
+                        sp.rhs,
+                        &self.data.grasp_jacobian,
+                        r,
+                        &self.data.constraint_rhs,
+                        &mut self.data.schur,
+                        &mut self.data.schur_rhs,
+                    );
+                    true
+                }
                 Some(c) => contact_schur(
                     pa,
                     &c.p,
@@ -895,11 +972,16 @@ impl ConstrainedPlant {
     /// Makes arm grasps frictional contacts ([`ContactGrasp`], solved as docs/simulation.md, "Contact
     /// grasps", describes): `contacts[i]` for arm i, `None`
     /// bilateral. Every contact starts sticking at its grasp point. An empty list (or all `None`)
-    /// is the bilateral plant as it was. Errors: a list whose length is not the arm count, a
-    /// contact on a rigid grasp, torsional friction (not modelled by the plant).
+    /// is the bilateral plant as it was. A contact with torsional friction is a soft finger (a
+    /// fourth row: the tip's spin about the normal). Errors: a list whose length is not the arm
+    /// count, a contact on a rigid grasp, torsional friction on a planar object.
     pub fn set_contacts(&mut self, contacts: &[Option<ContactGrasp>]) -> Result<(), SystemError> {
         if contacts.iter().all(Option::is_none) {
             self.asm.check_grasp_rank()?;
+            let d = self.asm.dim;
+            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
+                size_arm_rows(pa, a.dof, a.task_dim, d);
+            }
             self.contacts.clear();
             self.project_mask.clear();
             return Ok(());
@@ -927,11 +1009,11 @@ impl ConstrainedPlant {
                     ),
                 });
             }
-            if c.torsional_mu.is_some() {
+            if c.torsional_mu.is_some() && self.asm.object.kind != crate::ObjectSpace::Spatial {
                 return Err(SystemError::InvalidOption {
                     what: "contact grasp",
                     message: format!(
-                        "arm {i}: torsional friction is not modelled by the plant (point contacts only)"
+                        "arm {i}: torsional friction (a soft finger) needs a spatial object"
                     ),
                 });
             }
@@ -946,6 +1028,12 @@ impl ConstrainedPlant {
                 a.grasp_frame.translation.vector,
                 reach,
             )));
+        }
+        // A soft finger's arm blocks carry its torque row (t + 1 rows).
+        let d = self.asm.dim;
+        for ((a, pa), c) in self.asm.arms.iter().zip(&mut self.data.arms).zip(&states) {
+            let soft = c.as_ref().is_some_and(|c: &ContactState| c.spin.is_some());
+            size_arm_rows(pa, a.dof, a.task_dim + usize::from(soft), d);
         }
         self.contacts = states;
         self.project_mask = vec![true; m];
@@ -1011,7 +1099,12 @@ impl ConstrainedPlant {
             c.eval = c.mode;
             c.slip_dir = c.step_dir;
             c.n_w = rot * c.spec.normal;
+            if let Some(sp) = c.spin.as_mut() {
+                sp.eval = sp.mode;
+                sp.dir = sp.step_dir;
+            }
         }
+        let soft = self.contacts.iter().flatten().any(|c| c.spin.is_some());
         let m = self.asm.arms.len();
         for _ in 0..=2 * m {
             for (i, a) in self.asm.arms.iter().enumerate() {
@@ -1024,10 +1117,17 @@ impl ConstrainedPlant {
                 }
             }
             let structured = self.solver == PlantSolver::Structured && self.solve_structured();
-            if !structured && !self.solve_dense() {
+            if !structured && (soft || !self.solve_dense()) {
                 return Err(SystemError::SingularMatrix {
-                    what: "constraint system with contacts (singular arm or redundant grasps)",
+                    what: if soft {
+                        "constraint system with soft fingers (singular arm or redundant grasps; the stacked solve does not take soft fingers)"
+                    } else {
+                        "constraint system with contacts (singular arm or redundant grasps)"
+                    },
                 });
+            }
+            if soft {
+                self.soft_torques();
             }
             let mut changed = false;
             for (i, a) in self.asm.arms.iter().enumerate() {
@@ -1046,6 +1146,21 @@ impl ConstrainedPlant {
         }
         self.contact_violations();
         Ok(())
+    }
+
+    /// The soft fingers' torques τ_n = (P_i a_i)_t − (P_i G_i)_t v̇0 of the structured solve.
+    fn soft_torques(&mut self) {
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let Some(sp) = self.contacts[i].as_mut().and_then(|c| c.spin.as_mut()) else {
+                continue;
+            };
+            let (t, pa) = (a.task_dim, &self.data.arms[i]);
+            let mut v = pa.wv[t];
+            for c in 0..self.asm.dim {
+                v -= pa.w[(t, c)] * self.data.sol.vd0[c];
+            }
+            sp.torque = v;
+        }
     }
 
     /// The constraint violations of the contacts as their final modes of the evaluation have
@@ -1139,6 +1254,7 @@ impl ConstrainedPlant {
             if planar {
                 tip_o.z = s.z;
             }
+            let was_open = c.mode == ContactMode::Open;
             // Force-level changes of the last evaluation (stick → slip, → open) carry over.
             if c.mode != ContactMode::Open && c.eval != c.mode {
                 c.mode = c.eval;
@@ -1175,6 +1291,9 @@ impl ConstrainedPlant {
             c.status.mode = c.mode;
             c.status.slip_speed = v_t.norm();
             c.status.normal = n_w;
+            if c.spin.is_some() {
+                impulse |= c.spin_transition(was_open, spin_rate(ws, &qd[o..o + n], &n_w, &w));
+            }
         }
         if !impulse {
             return Ok(false);
@@ -1283,6 +1402,33 @@ fn check_gains(options: &PlantOptions) -> Result<(), SystemError> {
     Ok(())
 }
 
+/// The tip's spin about the world normal `n_w` relative to the object's (angular velocity `w0`):
+/// nᵀ (J_ω q̇ − ω0), from the workspace's Jacobian.
+fn spin_rate(ws: &Workspace, qd: &[f64], n_w: &Vector3<f64>, w0: &Vector3<f64>) -> f64 {
+    let mut w_tip = Vector3::zeros();
+    for (c, &v) in qd.iter().enumerate() {
+        for k in 0..3 {
+            w_tip[k] += ws.jacobian[(3 + k, c)] * v;
+        }
+    }
+    n_w.dot(&(w_tip - w0))
+}
+
+/// Sizes arm `pa`'s row blocks for `t` constraint rows (n joints, object dimension d), where they
+/// have another size (a soft finger's arm has its point rows and a torque row).
+fn size_arm_rows(pa: &mut PlantArm, n: usize, t: usize, d: usize) {
+    if pa.j.nrows() == t {
+        return;
+    }
+    pa.j = DMatrix::zeros(t, n);
+    pa.y = DMatrix::zeros(n, t);
+    pa.tt = DMatrix::zeros(t, t);
+    pa.jdq = DVector::zeros(t);
+    pa.w = DMatrix::zeros(t, d);
+    pa.wv = DVector::zeros(t);
+    pa.ld = DMatrix::zeros(t, t);
+}
+
 /// Runtime-sized arm block: from M (Cholesky) and `pa.j`, sets `pa.qdd_free` ← M⁻¹ `pa.qdd_free`,
 /// `pa.y` = M⁻¹ Jᵀ and `pa.tt` = J M⁻¹ Jᵀ. `false` when M is not positive definite.
 fn arm_block_dynamic(m: &DMatrix<f64>, pa: &mut PlantArm) -> bool {
@@ -1372,6 +1518,73 @@ fn contact_schur(
     }
     add_schur_block(pa, g, r, kk, kv);
     true
+}
+
+/// A soft finger's torque row of arm `pa` (row t of `pa.j`, `pa.jdq`; t = the point rows): the
+/// tip's spin about the world normal `n_w` relative to the object's, nᵀ (ω_tip − ω0), whose time
+/// derivative is nᵀ (J_ω q̈ + J̇_ω q̇ − ω̇0) + (ω0 × n)ᵀ (ω_tip − ω0).
+fn spin_row(
+    pa: &mut PlantArm,
+    ws: &Workspace,
+    n_w: &Vector3<f64>,
+    omega0: &Vector3<f64>,
+    qd: &[f64],
+) {
+    let t = pa.j.nrows() - 1;
+    let mut w_tip = Vector3::zeros();
+    for c in 0..qd.len() {
+        let mut v = 0.0;
+        for k in 0..3 {
+            v += n_w[k] * ws.jacobian[(3 + k, c)];
+            w_tip[k] += ws.jacobian[(3 + k, c)] * qd[c];
+        }
+        pa.j[(t, c)] = v;
+    }
+    let jdq = Vector3::new(ws.jdot_qdot[3], ws.jdot_qdot[4], ws.jdot_qdot[5]);
+    pa.jdq[t] = n_w.dot(&jdq) + omega0.cross(n_w).dot(&(w_tip - omega0));
+}
+
+/// A soft finger's share of the structured solve ([`contact_schur`] with its torque row): G_i
+/// gains the row (0, nᵀ) (the object's spin about n), a_i the row's right-hand side `spin_rhs`,
+/// and P_i is 4×4.
+#[allow(clippy::too_many_arguments)]
+fn soft_contact_schur(
+    pa: &mut PlantArm,
+    p: &nalgebra::Matrix4<f64>,
+    n_w: &Vector3<f64>,
+    spin_rhs: f64,
+    g: &DMatrix<f64>,
+    r: usize,
+    rhs: &DVector<f64>,
+    kk: &mut DMatrix<f64>,
+    kv: &mut DVector<f64>,
+) {
+    let d = pa.w.ncols();
+    let g4 = |l: usize, c: usize| {
+        if l < 3 {
+            g[(r + l, c)]
+        } else if c >= 3 {
+            n_w[c - 3]
+        } else {
+            0.0
+        }
+    };
+    let rhs4 = |l: usize| if l < 3 { rhs[r + l] } else { spin_rhs };
+    for k in 0..4 {
+        pa.wv[k] = (0..4).map(|l| p[(k, l)] * rhs4(l)).sum();
+        for c in 0..d {
+            pa.w[(k, c)] = (0..4).map(|l| p[(k, l)] * g4(l, c)).sum();
+        }
+    }
+    for c in 0..d {
+        for k in 0..4 {
+            let gkc = g4(k, c);
+            for j in 0..d {
+                kk[(c, j)] += gkc * pa.w[(k, j)];
+            }
+            kv[c] += gkc * pa.wv[k];
+        }
+    }
 }
 
 /// Adds arm i's block of the Schur complement, G_iᵀ W G_i to `kk` and G_iᵀ W rhs_i to `kv`, from
