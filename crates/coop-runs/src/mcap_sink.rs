@@ -106,6 +106,8 @@ pub struct McapSink {
     signals: Option<(SignalChannel, usize)>,
     /// `/contacts`, with contact grasps.
     contacts: Option<SignalChannel>,
+    /// `/contacts/torsion`, with soft fingers.
+    torsion: Option<SignalChannel>,
     /// `/distribution/qp`, with `[distribution] kind = "qp"`.
     qp: Option<SignalChannel>,
     err: [f64; 6],
@@ -141,6 +143,11 @@ impl McapSink {
             true => None,
             false => Some(contacts_channel(&mut log, &contact_arms)?),
         };
+        let soft_arms = sim.soft_finger_arm_names();
+        let torsion = match soft_arms.is_empty() {
+            true => None,
+            false => Some(torsion_channel(&mut log, &soft_arms)?),
+        };
         let names = sim.controller_signal_names();
         let signals = match names.is_empty() {
             true => None,
@@ -170,6 +177,7 @@ impl McapSink {
             links,
             lumped,
             contacts,
+            torsion,
             signals,
             qp,
             err: [0.0; 6],
@@ -295,6 +303,9 @@ impl McapSink {
         if let Some(ch) = &self.contacts {
             l.logger().log_signal(ch, tn, s.contacts).map_err(out_err)?;
         }
+        if let Some(ch) = &self.torsion {
+            l.logger().log_signal(ch, tn, s.torsion).map_err(out_err)?;
+        }
         if self.frames {
             self.write_frames(tn, s)?;
         }
@@ -353,6 +364,25 @@ fn contacts_channel(log: &mut RunLog, arms: &[String]) -> Result<SignalChannel, 
             CONTACTS_TOPIC,
             "coop.ContactForces",
             "Each contact grasp at the sample: normal force f_n (N), tangential force |f_t| (N), slip speed of the tip on the face (m/s), mode (0 stick, 1 slip, 2 open).",
+            &layout,
+        )
+        .map_err(out_err)
+}
+
+/// Topic of the soft fingers' torsional friction (`coop.ContactTorsion`), with soft fingers
+/// (`torsional_friction` > 0); `/contacts` stays as it is for every contact.
+pub const TORSION_TOPIC: &str = "/contacts/torsion";
+
+fn torsion_channel(log: &mut RunLog, arms: &[String]) -> Result<SignalChannel, SimError> {
+    let mut layout = coop_log::SignalLayout::new();
+    for a in arms {
+        layout = layout.group(a, &["torsional_torque", "spin_rate", "torsion_mode"]);
+    }
+    log.logger()
+        .add_signal(
+            TORSION_TOPIC,
+            "coop.ContactTorsion",
+            "Each soft finger at the sample: torsional torque τ_n on the object about the contact normal (N m), spin rate of the tip on the object about the normal (rad/s), torsion mode (0 stick, 1 slip).",
             &layout,
         )
         .map_err(out_err)

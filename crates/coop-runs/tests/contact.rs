@@ -1167,6 +1167,17 @@ fn scene_draws_each_contacts_force_as_an_arrow() {
 /// of its internal force; `hold = true` keeps the box still at its start (zero reference
 /// amplitudes, no start error).
 fn spatial_contact_ring(dir: &std::path::Path, f: f64, hold: bool) -> coop_scenario::Scenario {
+    spatial_contact_ring_with(dir, f, hold, "")
+}
+
+/// [`spatial_contact_ring`] with `extra` after each arm's `friction` line (a
+/// `torsional_friction`, say).
+pub(crate) fn spatial_contact_ring_with(
+    dir: &std::path::Path,
+    f: f64,
+    hold: bool,
+    extra: &str,
+) -> coop_scenario::Scenario {
     let spec = coop_runs::ring::RingSpec {
         kind: coop_runs::ring::RingKind::Spatial,
         arms: 3,
@@ -1177,7 +1188,7 @@ fn spatial_contact_ring(dir: &std::path::Path, f: f64, hold: bool) -> coop_scena
     let mut text = std::fs::read_to_string(&path).unwrap();
     text = text.replace(
         "grasp_kind = \"rigid\"",
-        &format!("grasp_kind = \"contact\"\nfriction = {MU:?}"),
+        &format!("grasp_kind = \"contact\"\nfriction = {MU:?}{extra}"),
     );
     let line = text
         .lines()

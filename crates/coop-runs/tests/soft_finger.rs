@@ -321,3 +321,79 @@ fn the_stacked_solve_refuses_soft_fingers() {
     assert!(e.contains("soft fingers"), "{e}");
     let _: &ConstrainedPlant = &plant;
 }
+
+/// A run of the spatial ring (three UR5 arms around the 4 kg box, moving reference, squeeze
+/// 40 N) on soft fingers: `/contacts` keeps its fields, `/contacts/torsion` (only with soft
+/// fingers) carries each finger's torque, spin rate and torsion mode, and the summary's
+/// `min_friction_margin` is the soft-finger cone's, no more than (μ_t f_n − |τ_n|) / (μ_t f_n)
+/// at any logged sample. With a torsional friction too small for the reference's rotation the
+/// fingers spin: slip events and slip time count the torsional slip.
+#[test]
+fn a_soft_finger_run_logs_its_torsion_and_reports_the_cone_margin() {
+    use crate::contact::spatial_contact_ring_with;
+    use coop_runs::mcap_sink::{CONTACTS_TOPIC, TORSION_TOPIC};
+    let base = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("coop-soft-finger-run");
+    let run = |name: &str, mu_t: Option<f64>| {
+        let extra = mu_t.map_or(String::new(), |m| format!("\ntorsional_friction = {m:?}"));
+        let mut s = spatial_contact_ring_with(&base.join(name), 40.0, false, &extra);
+        s.simulation.duration = 1.0;
+        s.logging.rate = 50.0;
+        let out = base.join(name).join("out");
+        let _ = std::fs::remove_dir_all(&out);
+        let options = coop_runs::RunOptions {
+            out_dir: Some(out.clone()),
+            ..Default::default()
+        };
+        let summary = coop_runs::run_scenario(&s, options).unwrap().summary;
+        let arms: Vec<String> = s.arms.iter().map(|a| a.name.clone()).collect();
+        (summary, coop_log::read(out.join("run.mcap")).unwrap(), arms)
+    };
+    let (_, point_log, _) = run("point", None);
+    assert!(point_log.channel(TORSION_TOPIC).is_none());
+    let (soft, log, arms) = run("soft", Some(0.01));
+    assert!(soft.ok, "{:?}", soft.reason);
+    assert_eq!(
+        log.channel(CONTACTS_TOPIC).unwrap().schema,
+        point_log.channel(CONTACTS_TOPIC).unwrap().schema
+    );
+    let torsion = log.messages(TORSION_TOPIC).unwrap();
+    let contacts = log.messages(CONTACTS_TOPIC).unwrap();
+    assert_eq!(torsion.len(), contacts.len());
+    assert!(torsion.len() > 10);
+    let mut margin = f64::INFINITY;
+    let mut torque = 0.0f64;
+    for (tm, cm) in torsion.iter().zip(&contacts) {
+        assert_eq!(tm.log_time, cm.log_time);
+        for a in &arms {
+            let tau = tm.value[a]["torsional_torque"].as_f64().unwrap();
+            let rate = tm.value[a]["spin_rate"].as_f64().unwrap();
+            let mode = tm.value[a]["torsion_mode"].as_f64().unwrap();
+            let f_n = cm.value[a]["normal_force"].as_f64().unwrap();
+            assert!(tau.is_finite() && rate.is_finite() && (mode == 0.0 || mode == 1.0));
+            if f_n > 0.0 {
+                margin = margin.min((MU_T * f_n - tau.abs()) / (MU_T * f_n));
+            }
+            torque = torque.max(tau.abs());
+        }
+    }
+    let c = soft.contact.clone().unwrap();
+    let reported = c.min_friction_margin.unwrap();
+    eprintln!(
+        "soft fingers: largest |τ_n| {torque:.4e} N m, torsional margin at the logged samples \
+         {margin:.4}, summary margin {reported:.4}, slip time {:.3} s",
+        c.slip_time
+    );
+    assert!(torque > 0.0, "the fingers carry torque");
+    assert!(reported <= margin + 1e-12, "{reported} vs {margin}");
+    let (weak, _, _) = run("weak", Some(1e-5));
+    let c = weak.contact.clone().unwrap();
+    let kinds: Vec<&str> = weak.events.iter().map(|e| e.kind.name()).collect();
+    eprintln!(
+        "μ_t = 1e-5 m: slip time {:.3} s, margin {:?}, events {kinds:?}",
+        c.slip_time, c.min_friction_margin
+    );
+    assert!(
+        c.slip_time > 0.0 && kinds.contains(&"slip_start"),
+        "{c:?} {kinds:?}"
+    );
+}

@@ -243,11 +243,13 @@ pub struct ContactSummary {
     /// order).
     #[serde(deserialize_with = "nulls_as_nan")]
     pub max_slip_distance: Vec<f64>,
-    /// Time during which at least one contact slipped, s (counted per plant step).
+    /// Time during which at least one contact slipped (a soft finger: slid or spun), s (counted
+    /// per plant step).
     #[serde(deserialize_with = "null_as_nan")]
     pub slip_time: f64,
     /// Smallest (μ f_n − ‖f_t‖) / (μ f_n) over time and the closed contacts (1: no tangential
-    /// force, 0: at the cone's edge); null if no contact ever pressed.
+    /// force, 0: at the cone's edge; a soft finger: the smaller of that and
+    /// (μ_t f_n − |τ_n|) / (μ_t f_n)); null if no contact ever pressed.
     pub min_friction_margin: Option<f64>,
     /// First time a contact opened (s), or null.
     pub contact_lost: Option<f64>,

@@ -573,8 +573,13 @@ impl<P: SimPose<D>, const D: usize> ConstrainedPlantOde<P, D> {
                 mode => {
                     slipping |= mode == ContactMode::Slip;
                     if c.normal_force > 0.0 && mu > 0.0 {
-                        let margin =
+                        let mut margin =
                             (mu * c.normal_force - c.tangential_force) / (mu * c.normal_force);
+                        // A soft finger's cone: |τ_n| ≤ μ_t f_n beside ‖f_t‖ ≤ μ f_n.
+                        if let Some(tr) = &c.torsion {
+                            let cap = tr.mu * c.normal_force;
+                            margin = margin.min((cap - tr.torque.abs()) / cap);
+                        }
                         st.min_friction_margin = st.min_friction_margin.min(margin);
                     }
                 }

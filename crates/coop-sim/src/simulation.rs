@@ -100,6 +100,11 @@ pub struct StepView<'a> {
     /// tangential force ‖f_t‖ (N), slip speed (m/s), mode (0 stick, 1 slip, 2 open); empty
     /// without contact grasps.
     pub contacts: &'a [f64],
+    /// The soft fingers (contacts with `torsional_friction` > 0) at the sample, three numbers each
+    /// in arm order ([`Simulation::soft_finger_arm_names`]): torsional torque τ_n (N m, on the
+    /// object about the normal), relative spin rate of the tip on the object about the normal
+    /// (rad/s), torsion mode (0 stick, 1 slip); empty without soft fingers.
+    pub torsion: &'a [f64],
     /// Events raised since the previous step (start warnings at step 0, faults, saturation).
     pub events: &'a [Event],
     /// The controller's own signals of the step, in the order of
@@ -480,6 +485,18 @@ impl Simulation {
             .collect()
     }
 
+    /// The arms whose contact grasps are soft fingers (`torsional_friction` > 0), in arm order:
+    /// the order of [`StepView::torsion`].
+    pub fn soft_finger_arm_names(&self) -> Vec<String> {
+        self.scenario
+            .arms
+            .iter()
+            .filter(|a| a.grasp_kind == crate::scenario::GraspKindSpec::Contact)
+            .filter(|a| a.torsional_friction.is_some_and(|m| m > 0.0))
+            .map(|a| a.name.clone())
+            .collect()
+    }
+
     /// The wrench-distribution program's report of the last step (`[distribution] kind = "qp"`;
     /// None with the pseudo-inverse, before the first step, and after a step whose torques did
     /// not come from the built-in controller).
@@ -638,6 +655,8 @@ enum PlantOde<P, const D: usize> {
 struct StepBuffers {
     /// [`StepView::contacts`].
     contacts: Vec<f64>,
+    /// [`StepView::torsion`].
+    torsion: Vec<f64>,
     fd: Vec<f64>,
     theta: DVector<f64>,
     fint: Vec<f64>,
@@ -791,6 +810,15 @@ where
                 theta: DVector::zeros(D),
                 fint: vec![0.0; nb],
                 contacts: vec![0.0; 4 * contact_count],
+                torsion: vec![
+                    0.0;
+                    3 * built
+                        .contacts
+                        .iter()
+                        .flatten()
+                        .filter(|c| c.torsional_mu.is_some())
+                        .count()
+                ],
                 tau_arms: dofs.iter().map(|&n| DVector::zeros(n)).collect(),
                 tau: vec![0.0; nq],
                 cmd: vec![0.0; nq],
@@ -1300,22 +1328,7 @@ where
             PlantOde::Reduced(r) => &r.sample,
         };
         if let PlantOde::Constrained(c) = &self.plant {
-            if let Some(st) = c.contact_stats() {
-                for (k, &i) in st.arms.iter().enumerate() {
-                    if let Some(cs) = c.plant().contact_status(i) {
-                        self.buf.contacts[4 * k..4 * k + 4].copy_from_slice(&[
-                            cs.normal_force,
-                            cs.tangential_force,
-                            cs.slip_speed,
-                            match cs.mode {
-                                coop_system::ContactMode::Stick => 0.0,
-                                coop_system::ContactMode::Slip => 1.0,
-                                coop_system::ContactMode::Open => 2.0,
-                            },
-                        ]);
-                    }
-                }
-            }
+            contact_samples(c, &mut self.buf.contacts, &mut self.buf.torsion);
         }
         let r = &self.ctl.reference;
         r.pose.write_flat(&mut self.buf.ref_pose);
@@ -1352,6 +1365,7 @@ where
             constraint_violation: sample.constraint_violation.max(drift),
             velocity_violation: sample.velocity_violation,
             contacts: &self.buf.contacts,
+            torsion: &self.buf.torsion,
             events: &self.events[self.events_seen..],
             controller_signals: match &self.user {
                 Some(u) => u.signals(),
@@ -1423,6 +1437,42 @@ where
         }
         // The state at the next sample (after the last step: the final state, at T).
         self.read_state(self.k as f64 * self.dt)
+    }
+}
+
+/// The contact grasps' numbers of [`StepView::contacts`] and the soft fingers' of
+/// [`StepView::torsion`] from the plant's contact status.
+fn contact_samples<P: SimPose<D>, const D: usize>(
+    c: &ConstrainedPlantOde<P, D>,
+    contacts: &mut [f64],
+    torsion: &mut [f64],
+) {
+    let Some(st) = c.contact_stats() else {
+        return;
+    };
+    let code = |m: coop_system::ContactMode| match m {
+        coop_system::ContactMode::Stick => 0.0,
+        coop_system::ContactMode::Slip => 1.0,
+        coop_system::ContactMode::Open => 2.0,
+    };
+    let mut soft = 0;
+    for (k, &i) in st.arms.iter().enumerate() {
+        if let Some(cs) = c.plant().contact_status(i) {
+            contacts[4 * k..4 * k + 4].copy_from_slice(&[
+                cs.normal_force,
+                cs.tangential_force,
+                cs.slip_speed,
+                code(cs.mode),
+            ]);
+            if let Some(tr) = &cs.torsion {
+                torsion[3 * soft..3 * soft + 3].copy_from_slice(&[
+                    tr.torque,
+                    tr.spin_rate,
+                    code(tr.mode),
+                ]);
+                soft += 1;
+            }
+        }
     }
 }
 

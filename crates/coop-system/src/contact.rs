@@ -407,6 +407,10 @@ impl ContactState {
         let Some(sp) = self.spin.as_mut() else {
             return force;
         };
+        // The status' torque is of the evaluation its normal force is of.
+        if let Some(ts) = self.status.torsion.as_mut() {
+            ts.torque = sp.torque;
+        }
         let limit = (1.0 + CONE_SLACK) * sp.mu * self.status.normal_force.max(0.0);
         if self.eval != ContactMode::Open
             && sp.eval == ContactMode::Stick
