@@ -479,3 +479,78 @@ fn robust_cones_and_the_distribution_observer_allocate_only_the_solvers_blocks()
         "robust cones + observer: {n} allocations in 200 steps of {solves} clarabel solves"
     );
 }
+
+/// The constrained plant on soft fingers (two UR5 arms on the end faces of the 2 kg box, μ = 0.5,
+/// μ_t = 0.01 m, no gravity), the box spinning at 3 rad/s about the fingers' axis between them
+/// while the arms push with 20 N along the normals: RK4 steps with their contact steps (the
+/// fingers stick, spin-slip and stick again) allocate nothing.
+#[test]
+fn plant_steps_with_soft_fingers_allocate_nothing() {
+    use coop_system::{ContactGrasp, GraspSpec, ObjectPose, ObjectSpace};
+    use nalgebra::{Isometry3, Vector3};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let urdf = root.join("robots/ur5.urdf");
+    let mut chains = Vec::new();
+    for (x, yaw) in [(-0.6, 0.0), (0.6, std::f64::consts::PI)] {
+        let mut c = coop_dynamics::Chain::from_urdf_file(&urdf, "base_link", "tool0").unwrap();
+        c.set_base_pose(Isometry3::new(
+            Vector3::new(x, 0.0, 0.0),
+            Vector3::z() * yaw,
+        ));
+        chains.push(c);
+    }
+    let object = coop_system::Object::from_toml_file(root.join("objects/box.toml")).unwrap();
+    let soft = |g: &str| {
+        let n = ContactGrasp::default_normal(ObjectSpace::Spatial, &object.grasp(g).unwrap().pose);
+        Some(ContactGrasp::new(ObjectSpace::Spatial, 0.5, Some(0.01), n.unwrap()).unwrap())
+    };
+    let contacts = [soft("left"), soft("right")];
+    let options = coop_system::PlantOptions {
+        gravity: Vector3::zeros(),
+        ..Default::default()
+    };
+    let grasps = vec![GraspSpec::point("left"), GraspSpec::point("right")];
+    let mut plant =
+        coop_system::ConstrainedPlant::with_contacts(chains, object, grasps, &contacts, options)
+            .unwrap();
+    let x0 = ObjectPose::Spatial(Isometry3::translation(0.0, 0.0, 0.3));
+    let q1 = [0.0, -1.0, 1.6, -2.2, -1.57, 0.3];
+    let q = plant.place_arms(&x0, &[q1, q1].concat()).unwrap();
+    // τ = J_pᵀ f n at the start: a push of 20 N along each normal.
+    let mut tau = vec![0.0; 12];
+    for i in 0..2 {
+        let n = plant.contact_status(i).unwrap().normal;
+        let ws = plant.workspace(i);
+        for j in 0..6 {
+            tau[6 * i + j] = (0..3).map(|k| ws.jacobian[(k, j)] * 20.0 * n[k]).sum();
+        }
+    }
+    let dist = coop_sim::disturbance::Disturbance::new(&Default::default(), 6).unwrap();
+    let mut sim = coop_sim::plant::ConstrainedPlantOde::<Isometry3<f64>, 6>::new(plant, dist, true);
+    sim.tau.copy_from_slice(&tau);
+    let mut x = vec![0.0; sim.state_len()];
+    let pose = <Isometry3<f64> as coop_sim::pose::SimPose<6>>::from_system(&x0).unwrap();
+    sim.init_state(
+        &q,
+        &[0.0; 12],
+        &pose,
+        &[0.0, 0.0, 0.0, 3.0, 0.0, 0.0],
+        &mut x,
+    );
+    let mut rk = coop_sim::integrator::Rk4::new(x.len());
+    let h = 1e-4;
+    rk.step(&mut sim, 0.0, h, &mut x).unwrap();
+    let mut modes = std::collections::BTreeSet::new();
+    let mut n = 0;
+    for k in 1..2000 {
+        n += allocations(|| rk.step(&mut sim, k as f64 * h, h, &mut x).unwrap());
+        let m = sim.plant().contact_status(0).unwrap().torsion.unwrap().mode;
+        modes.insert(format!("{m:?}"));
+    }
+    eprintln!("soft fingers: 1999 plant steps, {n} allocations, torsion modes {modes:?}");
+    assert!(
+        modes.contains("Slip") && modes.contains("Stick"),
+        "{modes:?}"
+    );
+    assert_eq!(n, 0, "plant steps with soft fingers");
+}
