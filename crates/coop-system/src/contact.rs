@@ -402,16 +402,18 @@ impl ContactState {
     /// Checks the force `lambda` (world, on the object) of the current mode: a pulling normal
     /// force opens the contact, a sticking force outside the cone slips along its tangential
     /// part. `true` when the mode changed (the caller solves again).
-    pub(crate) fn check(&mut self, lambda: &Vector3<f64>) -> bool {
-        let force = self.check_force(lambda);
+    pub(crate) fn check(&mut self, lambda: &Vector3<f64>, impulse: bool) -> bool {
+        // A soft finger's status keeps the forces of the last acceleration-level evaluation (an
+        // impulse's would make its cone margin meaningless); a point contact's takes every one.
+        let record = !(impulse && self.spin.is_some());
+        let (force, fn_) = self.check_force(lambda, record);
         let Some(sp) = self.spin.as_mut() else {
             return force;
         };
-        // The status' torque is of the evaluation its normal force is of.
-        if let Some(ts) = self.status.torsion.as_mut() {
+        if let Some(ts) = self.status.torsion.as_mut().filter(|_| record) {
             ts.torque = sp.torque;
         }
-        let limit = (1.0 + CONE_SLACK) * sp.mu * self.status.normal_force.max(0.0);
+        let limit = (1.0 + CONE_SLACK) * sp.mu * fn_.max(0.0);
         if self.eval != ContactMode::Open
             && sp.eval == ContactMode::Stick
             && sp.torque.abs() > limit
@@ -423,13 +425,16 @@ impl ContactState {
         force
     }
 
-    /// [`Self::check`] of the force rows.
-    fn check_force(&mut self, lambda: &Vector3<f64>) -> bool {
+    /// [`Self::check`] of the force rows (the status' forces set where `record`); also returns
+    /// the normal force.
+    fn check_force(&mut self, lambda: &Vector3<f64>, record: bool) -> (bool, f64) {
         let fn_ = lambda.dot(&self.n_w);
         let ft = lambda - fn_ * self.n_w;
-        self.status.normal_force = fn_;
-        self.status.tangential_force = ft.norm();
-        match self.eval {
+        if record {
+            self.status.normal_force = fn_;
+            self.status.tangential_force = ft.norm();
+        }
+        let changed = match self.eval {
             ContactMode::Open => false,
             _ if fn_ < -PULL_TOLERANCE => {
                 self.eval = ContactMode::Open;
@@ -441,7 +446,8 @@ impl ContactState {
                 true
             }
             _ => false,
-        }
+        };
+        (changed, fn_)
     }
 }
 

@@ -74,6 +74,18 @@ pub struct ConstrainedSolution {
     pub velocity_violation: DVector<f64>,
 }
 
+/// One evaluation's inputs: the state (flat `q`, `qd`; the object's pose `x0` and velocity `v0`),
+/// the joint torques `tau` (flat) and the environment force `f_d` on the object.
+#[derive(Clone, Copy)]
+struct Inputs<'a> {
+    q: &'a [f64],
+    qd: &'a [f64],
+    x0: &'a ObjectPose,
+    v0: &'a [f64],
+    tau: &'a [f64],
+    f_d: &'a [f64],
+}
+
 /// Arm i's blocks of a plant evaluation (sizes: n = n_i joints, t = t_i constraint rows, d object
 /// dimension), allocated by the constructor.
 #[derive(Debug, Clone)]
@@ -353,38 +365,28 @@ impl ConstrainedPlant {
         self.asm.check_state(q, qd, x0, v0)?;
         check_vector("tau", tau, self.asm.total_dof)?;
         check_vector("f_d", f_d, self.asm.dim)?;
-        self.solve_with_stops(q, qd, x0, v0, tau, f_d, StopMode::Acceleration)?;
+        let inputs = Inputs {
+            q,
+            qd,
+            x0,
+            v0,
+            tau,
+            f_d,
+        };
+        self.solve_with_stops(inputs, StopMode::Acceleration)?;
         Ok(&self.data.sol)
     }
 
     /// Selects the stops (an evaluation; an impact's were selected by [`Self::stop_impact`]),
     /// evaluates, and releases stops whose torque (or impulse) pulls until every remaining one
     /// pushes (at most one evaluation per joint more).
-    #[allow(clippy::too_many_arguments)]
-    fn solve_with_stops(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        x0: &ObjectPose,
-        v0: &[f64],
-        tau: &[f64],
-        f_d: &[f64],
-        mode: StopMode,
-    ) -> Result<(), SystemError> {
+    fn solve_with_stops(&mut self, inputs: Inputs<'_>, mode: StopMode) -> Result<(), SystemError> {
+        let (q, qd, tau) = (inputs.q, inputs.qd, inputs.tau);
         let mut any = mode == StopMode::Impact;
         if mode == StopMode::Acceleration {
-            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-                let o = a.joint_offset;
-                let r = o..o + a.dof;
-                any |= pa.stops.select(
-                    self.joint_stops,
-                    self.velocity_limits,
-                    &q[r.clone()],
-                    &qd[r],
-                );
-            }
+            any |= self.select_stops(q, qd);
         }
-        self.evaluate(q, qd, x0, v0, tau, f_d, mode)?;
+        self.evaluate(inputs, mode)?;
         if !any {
             return Ok(());
         }
@@ -420,25 +422,40 @@ impl ConstrainedPlant {
             if !released {
                 return Ok(());
             }
-            self.evaluate(q, qd, x0, v0, tau, f_d, mode)?;
+            self.evaluate(inputs, mode)?;
         }
         Ok(())
+    }
+
+    /// Selects every arm's stops at the state (flat `q`, `qd`; [`ArmStops::select`]); `true` when
+    /// some stop or velocity lock is selected.
+    fn select_stops(&mut self, q: &[f64], qd: &[f64]) -> bool {
+        let mut any = false;
+        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
+            let o = a.joint_offset;
+            let r = o..o + a.dof;
+            any |= pa.stops.select(
+                self.joint_stops,
+                self.velocity_limits,
+                &q[r.clone()],
+                &qd[r],
+            );
+        }
+        any
     }
 
     /// One evaluation with the current stops: the accelerations (`StopMode::Acceleration`) or the
     /// velocity jumps of an inelastic impact (`StopMode::Impact`: no forces, the grasp constraints'
     /// velocity error and the stopped joints' velocities cancelled) into `sol`.
-    #[allow(clippy::too_many_arguments)]
-    fn evaluate(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        x0: &ObjectPose,
-        v0: &[f64],
-        tau: &[f64],
-        f_d: &[f64],
-        mode: StopMode,
-    ) -> Result<(), SystemError> {
+    fn evaluate(&mut self, inputs: Inputs<'_>, mode: StopMode) -> Result<(), SystemError> {
+        let Inputs {
+            q,
+            qd,
+            x0,
+            v0,
+            tau,
+            f_d,
+        } = inputs;
         self.data.v0.copy_from_slice(v0);
         // Object: M0, C0 v0 + g0 + F_d, M0⁻¹; grasp matrix G and Ġ.
         self.asm.object.dynamics(
@@ -474,7 +491,7 @@ impl ConstrainedPlant {
             self.arm_rows(i, q, qd, tau, mode)?;
         }
         if !self.contacts.is_empty() {
-            self.solve_contacts(x0)?;
+            self.solve_contacts(x0, mode == StopMode::Impact)?;
         } else {
             let structured = self.solver == PlantSolver::Structured && self.solve_structured();
             if !structured && !self.solve_dense() {
@@ -747,7 +764,15 @@ impl ConstrainedPlant {
         let tau = std::mem::take(&mut self.data.zero_tau);
         let fd = [0.0; 6];
         let d = self.asm.dim;
-        let r = self.solve_with_stops(q, qd, x0, v0, &tau, &fd[..d], StopMode::Impact);
+        let inputs = Inputs {
+            q,
+            qd,
+            x0,
+            v0,
+            tau: &tau,
+            f_d: &fd[..d],
+        };
+        let r = self.solve_with_stops(inputs, StopMode::Impact);
         self.data.zero_tau = tau;
         r?;
         for (v, dv) in qd.iter_mut().zip(self.data.sol.qdd.iter()) {
@@ -1093,7 +1118,7 @@ impl ConstrainedPlant {
     /// The contacts' solve of an evaluation (module documentation of [`crate::contact`]): starting
     /// from the last accepted modes, solves and changes the modes that the forces contradict until
     /// none does (each contact changes at most twice: stick → slip → open).
-    fn solve_contacts(&mut self, x0: &ObjectPose) -> Result<(), SystemError> {
+    fn solve_contacts(&mut self, x0: &ObjectPose, impulse: bool) -> Result<(), SystemError> {
         let rot = x0.to_isometry().rotation;
         for c in self.contacts.iter_mut().flatten() {
             c.eval = c.mode;
@@ -1137,7 +1162,7 @@ impl ConstrainedPlant {
                     for k in 0..t {
                         lam[k] = self.data.sol.grasp_forces[r + k];
                     }
-                    changed |= c.check(&lam);
+                    changed |= c.check(&lam, impulse);
                 }
             }
             if !changed {
@@ -1298,16 +1323,7 @@ impl ConstrainedPlant {
         if !impulse {
             return Ok(false);
         }
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-            let o = a.joint_offset;
-            let r = o..o + a.dof;
-            pa.stops.select(
-                self.joint_stops,
-                self.velocity_limits,
-                &q[r.clone()],
-                &qd[r],
-            );
-        }
+        self.select_stops(q, qd);
         self.apply_impact(q, qd, x0, v0)?;
         self.hold_velocity_limits(q, qd, x0, v0)?;
         Ok(true)
