@@ -122,8 +122,11 @@ pub(crate) struct Holder {
     rows: usize,
     /// Soft fingers: the torques (world, on the object) the tips apply, and their start
     /// orientations held with [`ROT_STIFFNESS`] (none: the tips' orientations are free).
-    pub(crate) torque: Option<(Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>)>,
+    pub(crate) torque: Option<HeldTorques>,
 }
+
+/// A soft-finger holder's torques on the object and its tips' start orientations.
+type HeldTorques = (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>);
 
 /// The soft-finger holder's orientation stiffness (N m/rad) and damping (N m s/rad).
 const ROT_STIFFNESS: f64 = 50.0;

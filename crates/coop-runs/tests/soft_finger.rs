@@ -5,6 +5,9 @@
 //!
 //! The friction set is the wrench program's: ‖f_t‖ ≤ μ f_n and |τ_n| ≤ μ_t f_n.
 
+// Index loops over the two fingers' arrays at once are the clearest form here.
+#![allow(clippy::needless_range_loop)]
+
 use coop_dynamics::{crba, jacobian, Workspace};
 use coop_sim::disturbance::{Disturbance, DisturbanceSpec};
 use coop_sim::integrator::Rk4;
