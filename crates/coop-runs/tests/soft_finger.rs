@@ -55,13 +55,8 @@ impl Twist {
         let rot0 = s.x0.to_isometry().rotation;
         let mut rel0 = Vec::new();
         for (i, a) in plant.assembly().arms.iter().enumerate() {
-            let mut ws = Workspace::new(&a.chain);
-            jacobian(
-                &a.chain,
-                &mut ws,
-                &q[a.joint_offset..a.joint_offset + a.dof],
-            )
-            .unwrap();
+            let (mut ws, qa) = (Workspace::new(&a.chain), &q[a.joint_offset..][..a.dof]);
+            jacobian(&a.chain, &mut ws, qa).unwrap();
             rel0.push((
                 rot0.inverse() * ws.tip_pose.rotation,
                 rot0.inverse() * normals[i],
@@ -283,16 +278,11 @@ fn spinning_to_rest_converges_at_first_order() {
     // the transition together with some k's would hide that k's error.
     let reference = run(300);
     let ks = [1, 2, 4, 8, 16, 32];
-    let e: Vec<f64> = ks
-        .iter()
-        .map(|&k| {
-            run(k)
-                .iter()
-                .zip(&reference)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
-        })
-        .collect();
+    let largest_difference = |v: Vec<f64>| -> f64 {
+        let d = v.iter().zip(&reference).map(|(a, b)| (a - b).abs());
+        d.fold(0.0, f64::max)
+    };
+    let e: Vec<f64> = ks.iter().map(|&k| largest_difference(run(k))).collect();
     let slope = order_of(&ks, &e);
     eprintln!("errors {e:?} at h = 1 ms / {ks:?}: least-squares order {slope:.2}");
     assert!(e[0] > 1e-9, "an error to measure: {:.3e}", e[0]);

@@ -430,18 +430,10 @@ impl ConstrainedPlant {
     /// Selects every arm's stops at the state (flat `q`, `qd`; [`ArmStops::select`]); `true` when
     /// some stop or velocity lock is selected.
     fn select_stops(&mut self, q: &[f64], qd: &[f64]) -> bool {
-        let mut any = false;
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-            let o = a.joint_offset;
-            let r = o..o + a.dof;
-            any |= pa.stops.select(
-                self.joint_stops,
-                self.velocity_limits,
-                &q[r.clone()],
-                &qd[r],
-            );
-        }
-        any
+        let (on, velocity) = (self.joint_stops, self.velocity_limits);
+        any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
+            stops.select(on, velocity, &q[r.clone()], &qd[r])
+        })
     }
 
     /// One evaluation with the current stops: the accelerations (`StopMode::Acceleration`) or the
@@ -703,19 +695,14 @@ impl ConstrainedPlant {
             return Ok(false);
         }
         self.asm.check_state(q, qd, x0, v0)?;
-        let mut any = false;
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-            let o = a.joint_offset;
-            let r = o..o + a.dof;
-            any |= pa.stops.impacting(
-                self.joint_stops,
-                self.velocity_limits,
-                &q[r.clone()],
-                &qd[r.clone()],
-                &self.data.sol.qdd.as_slice()[r],
-                h,
-            );
-        }
+        let (on, velocity, qdd) = (
+            self.joint_stops,
+            self.velocity_limits,
+            self.data.sol.qdd.as_slice(),
+        );
+        let any = any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
+            stops.impacting(on, velocity, &q[r.clone()], &qd[r.clone()], &qdd[r], h)
+        });
         if !any {
             return Ok(false);
         }
@@ -739,11 +726,9 @@ impl ConstrainedPlant {
             return Ok(());
         }
         for _ in 0..self.asm.total_dof {
-            let mut more = false;
-            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-                let o = a.joint_offset;
-                more |= pa.stops.exceeding(&qd[o..o + a.dof]);
-            }
+            let more = any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
+                stops.exceeding(&qd[r])
+            });
             if !more {
                 break;
             }
@@ -1388,6 +1373,21 @@ impl ConstrainedPlant {
     ) -> Result<Vec<f64>, SystemError> {
         self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
     }
+}
+
+/// `f(stops, joints)` for every arm's stops and its joints' range in the flat joint vectors, in
+/// arm order (every arm's, whatever the others return); `true` when some call returned `true`.
+fn any_arm_stops(
+    asm: &Assembly,
+    arms: &mut [PlantArm],
+    mut f: impl FnMut(&mut ArmStops, std::ops::Range<usize>) -> bool,
+) -> bool {
+    let mut any = false;
+    for (a, pa) in asm.arms.iter().zip(arms) {
+        let o = a.joint_offset;
+        any |= f(&mut pa.stops, o..o + a.dof);
+    }
+    any
 }
 
 /// Arm `arm`'s slot (its grasp frame moves), or [`SystemError::CountMismatch`] for an index out of
