@@ -86,6 +86,15 @@ struct Inputs<'a> {
     f_d: &'a [f64],
 }
 
+/// A state whose velocities an impact changes in place: flat `q` and `qd`, the object's pose `x0`
+/// and velocity `v0`.
+struct Jumping<'a> {
+    q: &'a [f64],
+    qd: &'a mut [f64],
+    x0: &'a ObjectPose,
+    v0: &'a mut [f64],
+}
+
 /// Arm i's blocks of a plant evaluation (sizes: n = n_i joints, t = t_i constraint rows, d object
 /// dimension), allocated by the constructor.
 #[derive(Debug, Clone)]
@@ -706,8 +715,9 @@ impl ConstrainedPlant {
         if !any {
             return Ok(false);
         }
-        self.apply_impact(q, qd, x0, v0)?;
-        self.hold_velocity_limits(q, qd, x0, v0)?;
+        let mut state = Jumping { q, qd, x0, v0 };
+        self.apply_impact(&mut state)?;
+        self.hold_velocity_limits(&mut state)?;
         Ok(true)
     }
 
@@ -715,55 +725,44 @@ impl ConstrainedPlant {
     /// arm's inertia couples its joints) exists, a further impact takes it back to the limit and
     /// holds the joints the last one locked (at most one per joint). Nothing without velocity
     /// limits.
-    fn hold_velocity_limits(
-        &mut self,
-        q: &[f64],
-        qd: &mut [f64],
-        x0: &ObjectPose,
-        v0: &mut [f64],
-    ) -> Result<(), SystemError> {
+    fn hold_velocity_limits(&mut self, state: &mut Jumping<'_>) -> Result<(), SystemError> {
         if !self.velocity_limits {
             return Ok(());
         }
         for _ in 0..self.asm.total_dof {
+            let qd = &*state.qd;
             let more = any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
                 stops.exceeding(&qd[r])
             });
             if !more {
                 break;
             }
-            self.apply_impact(q, qd, x0, v0)?;
+            self.apply_impact(state)?;
         }
         Ok(())
     }
 
     /// The velocity jumps of an inelastic impact with the stops and contacts as selected (no
     /// torques, no disturbance: [`StopMode::Impact`]), added to `qd` and `v0`.
-    fn apply_impact(
-        &mut self,
-        q: &[f64],
-        qd: &mut [f64],
-        x0: &ObjectPose,
-        v0: &mut [f64],
-    ) -> Result<(), SystemError> {
+    fn apply_impact(&mut self, state: &mut Jumping<'_>) -> Result<(), SystemError> {
         let tau = std::mem::take(&mut self.data.zero_tau);
         let fd = [0.0; 6];
         let d = self.asm.dim;
         let inputs = Inputs {
-            q,
-            qd,
-            x0,
-            v0,
+            q: state.q,
+            qd: state.qd,
+            x0: state.x0,
+            v0: state.v0,
             tau: &tau,
             f_d: &fd[..d],
         };
         let r = self.solve_with_stops(inputs, StopMode::Impact);
         self.data.zero_tau = tau;
         r?;
-        for (v, dv) in qd.iter_mut().zip(self.data.sol.qdd.iter()) {
+        for (v, dv) in state.qd.iter_mut().zip(self.data.sol.qdd.iter()) {
             *v += dv;
         }
-        for (v, dv) in v0.iter_mut().zip(self.data.sol.vd0.iter()) {
+        for (v, dv) in state.v0.iter_mut().zip(self.data.sol.vd0.iter()) {
             *v += dv;
         }
         Ok(())
@@ -1309,8 +1308,9 @@ impl ConstrainedPlant {
             return Ok(false);
         }
         self.select_stops(q, qd);
-        self.apply_impact(q, qd, x0, v0)?;
-        self.hold_velocity_limits(q, qd, x0, v0)?;
+        let mut state = Jumping { q, qd, x0, v0 };
+        self.apply_impact(&mut state)?;
+        self.hold_velocity_limits(&mut state)?;
         Ok(true)
     }
 
