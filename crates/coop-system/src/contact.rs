@@ -312,9 +312,9 @@ impl ContactState {
     /// P_i = B (Cᵀ D B)⁻¹ Cᵀ of the current mode from the arm block D (`tt`, t×t; a soft
     /// finger's 4×4 with its torque row). `false` when Cᵀ D B is singular.
     pub(crate) fn projector(&mut self, tt: &DMatrix<f64>, t: usize) -> bool {
-        if let Some(sp) = self.spin {
+        if let Some(sp) = self.spin.as_ref() {
             let (mut b, mut c) = ([Vector4::zeros(); 4], [Vector4::zeros(); 4]);
-            let k = self.soft_rows(&sp, &mut b, &mut c);
+            let k = self.soft_rows(sp, &mut b, &mut c);
             return match projector_of(tt, 4, &b, &c, k) {
                 Some(p) => {
                     self.spin.as_mut().expect("soft finger").p = p;

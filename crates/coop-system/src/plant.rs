@@ -412,7 +412,7 @@ impl ConstrainedPlant {
                 let mut lam = [0.0; 7];
                 let t = a.task_dim;
                 lam[..t].copy_from_slice(self.data.sol.grasp_forces.rows(r, t).as_slice());
-                let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin);
+                let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin.as_ref());
                 let rows = match spin {
                     Some(sp) => {
                         lam[t] = sp.torque;
@@ -478,7 +478,7 @@ impl ConstrainedPlant {
             self.data.object_force.fill(0.0);
             self.data.gdot_v0.fill(0.0);
         }
-        if !self.contacts.is_empty() {
+        if self.contacts.iter().flatten().any(|c| c.spin.is_some()) {
             // A soft finger's torque row needs its world normal (the contacts' solve sets the
             // point contacts' normals, with the same value).
             let rot = x0.to_isometry().rotation;
@@ -507,7 +507,7 @@ impl ConstrainedPlant {
             let pa = &self.data.arms[i];
             let mut qdd = self.data.sol.qdd.rows_mut(o, n);
             qdd.copy_from(&pa.qdd_free);
-            let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin);
+            let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin.as_ref());
             match spin {
                 None => qdd.gemv(-1.0, &pa.y, &self.data.sol.grasp_forces.rows(r, t), 1.0),
                 Some(sp) => {
