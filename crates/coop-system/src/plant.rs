@@ -74,6 +74,27 @@ pub struct ConstrainedSolution {
     pub velocity_violation: DVector<f64>,
 }
 
+/// One evaluation's inputs: the state (flat `q`, `qd`; the object's pose `x0` and velocity `v0`),
+/// the joint torques `tau` (flat) and the environment force `f_d` on the object.
+#[derive(Clone, Copy)]
+struct Inputs<'a> {
+    q: &'a [f64],
+    qd: &'a [f64],
+    x0: &'a ObjectPose,
+    v0: &'a [f64],
+    tau: &'a [f64],
+    f_d: &'a [f64],
+}
+
+/// A state whose velocities an impact changes in place: flat `q` and `qd`, the object's pose `x0`
+/// and velocity `v0`.
+struct Jumping<'a> {
+    q: &'a [f64],
+    qd: &'a mut [f64],
+    x0: &'a ObjectPose,
+    v0: &'a mut [f64],
+}
+
 /// Arm i's blocks of a plant evaluation (sizes: n = n_i joints, t = t_i constraint rows, d object
 /// dimension), allocated by the constructor.
 #[derive(Debug, Clone)]
@@ -362,38 +383,28 @@ impl ConstrainedPlant {
         self.asm.check_state(q, qd, x0, v0)?;
         check_vector("tau", tau, self.asm.total_dof)?;
         check_vector("f_d", f_d, self.asm.dim)?;
-        self.solve_with_stops(q, qd, x0, v0, tau, f_d, StopMode::Acceleration)?;
+        let inputs = Inputs {
+            q,
+            qd,
+            x0,
+            v0,
+            tau,
+            f_d,
+        };
+        self.solve_with_stops(inputs, StopMode::Acceleration)?;
         Ok(&self.data.sol)
     }
 
     /// Selects the stops (an evaluation; an impact's were selected by [`Self::stop_impact`]),
     /// evaluates, and releases stops whose torque (or impulse) pulls until every remaining one
     /// pushes (at most one evaluation per joint more).
-    #[allow(clippy::too_many_arguments)]
-    fn solve_with_stops(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        x0: &ObjectPose,
-        v0: &[f64],
-        tau: &[f64],
-        f_d: &[f64],
-        mode: StopMode,
-    ) -> Result<(), SystemError> {
+    fn solve_with_stops(&mut self, inputs: Inputs<'_>, mode: StopMode) -> Result<(), SystemError> {
+        let (q, qd, tau) = (inputs.q, inputs.qd, inputs.tau);
         let mut any = mode == StopMode::Impact;
         if mode == StopMode::Acceleration {
-            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-                let o = a.joint_offset;
-                let r = o..o + a.dof;
-                any |= pa.stops.select(
-                    self.joint_stops,
-                    self.velocity_limits,
-                    &q[r.clone()],
-                    &qd[r],
-                );
-            }
+            any |= self.select_stops(q, qd);
         }
-        self.evaluate(q, qd, x0, v0, tau, f_d, mode)?;
+        self.evaluate(inputs, mode)?;
         if !any {
             return Ok(());
         }
@@ -406,36 +417,55 @@ impl ConstrainedPlant {
                     StopMode::Acceleration => Some(&tau[o..o + a.dof]),
                     StopMode::Impact => None,
                 };
+                // A soft finger's torque row acts on the joints too.
+                let mut lam = [0.0; 7];
+                let t = a.task_dim;
+                lam[..t].copy_from_slice(self.data.sol.grasp_forces.rows(r, t).as_slice());
+                let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin.as_ref());
+                let rows = match spin {
+                    Some(sp) => {
+                        lam[t] = sp.torque;
+                        t + 1
+                    }
+                    None => t,
+                };
                 released |= pa.stops.release_pulling(
                     &self.data.ws[i],
                     &pa.j,
                     self.data.sol.qdd.rows(o, a.dof).as_slice(),
-                    self.data.sol.grasp_forces.rows(r, a.task_dim).as_slice(),
+                    &lam[..rows],
                     tau_i,
                 );
             }
             if !released {
                 return Ok(());
             }
-            self.evaluate(q, qd, x0, v0, tau, f_d, mode)?;
+            self.evaluate(inputs, mode)?;
         }
         Ok(())
+    }
+
+    /// Selects every arm's stops at the state (flat `q`, `qd`; [`ArmStops::select`]); `true` when
+    /// some stop or velocity lock is selected.
+    fn select_stops(&mut self, q: &[f64], qd: &[f64]) -> bool {
+        let (on, velocity) = (self.joint_stops, self.velocity_limits);
+        any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
+            stops.select(on, velocity, &q[r.clone()], &qd[r])
+        })
     }
 
     /// One evaluation with the current stops: the accelerations (`StopMode::Acceleration`) or the
     /// velocity jumps of an inelastic impact (`StopMode::Impact`: no forces, the grasp constraints'
     /// velocity error and the stopped joints' velocities cancelled) into `sol`.
-    #[allow(clippy::too_many_arguments)]
-    fn evaluate(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        x0: &ObjectPose,
-        v0: &[f64],
-        tau: &[f64],
-        f_d: &[f64],
-        mode: StopMode,
-    ) -> Result<(), SystemError> {
+    fn evaluate(&mut self, inputs: Inputs<'_>, mode: StopMode) -> Result<(), SystemError> {
+        let Inputs {
+            q,
+            qd,
+            x0,
+            v0,
+            tau,
+            f_d,
+        } = inputs;
         self.data.v0.copy_from_slice(v0);
         // Object: M0, C0 v0 + g0 + F_d, M0⁻¹; grasp matrix G and Ġ.
         self.asm.object.dynamics(
@@ -457,11 +487,21 @@ impl ConstrainedPlant {
             self.data.object_force.fill(0.0);
             self.data.gdot_v0.fill(0.0);
         }
+        if self.contacts.iter().flatten().any(|c| c.spin.is_some()) {
+            // A soft finger's torque row needs its world normal (the contacts' solve sets the
+            // point contacts' normals, with the same value).
+            let rot = x0.to_isometry().rotation;
+            for c in self.contacts.iter_mut().flatten() {
+                if c.spin.is_some() {
+                    c.n_w = rot * c.spec.normal;
+                }
+            }
+        }
         for i in 0..self.asm.arms.len() {
             self.arm_rows(i, q, qd, tau, mode)?;
         }
         if !self.contacts.is_empty() {
-            self.solve_contacts(x0)?;
+            self.solve_contacts(x0, mode == StopMode::Impact)?;
         } else {
             let structured = self.solver == PlantSolver::Structured && self.solve_structured();
             if !structured && !self.solve_dense() {
@@ -476,7 +516,16 @@ impl ConstrainedPlant {
             let pa = &self.data.arms[i];
             let mut qdd = self.data.sol.qdd.rows_mut(o, n);
             qdd.copy_from(&pa.qdd_free);
-            qdd.gemv(-1.0, &pa.y, &self.data.sol.grasp_forces.rows(r, t), 1.0);
+            let spin = self.contacts.get(i).and_then(|c| c.as_ref()?.spin.as_ref());
+            match spin {
+                None => qdd.gemv(-1.0, &pa.y, &self.data.sol.grasp_forces.rows(r, t), 1.0),
+                Some(sp) => {
+                    // A soft finger: its torque τ_n through the Y column of its torque row too.
+                    let y = pa.y.columns(0, t);
+                    qdd.gemv(-1.0, &y, &self.data.sol.grasp_forces.rows(r, t), 1.0);
+                    qdd.axpy(-sp.torque, &pa.y.column(t), 1.0);
+                }
+            }
         }
         Ok(())
     }
@@ -518,8 +567,24 @@ impl ConstrainedPlant {
                 StopMode::Impact => 0.0,
             };
         }
-        // Y = M⁻¹ Jᵀ, q̈_free, and the arm's block D_i = J M⁻¹ Jᵀ; fixed-size for the common sizes.
-        let ok = match (n, t) {
+        // A soft finger's torque row: nᵀ J_ω, its J̇ q̇ term with ṅ = ω0 × n.
+        let soft = self
+            .contacts
+            .get(i)
+            .and_then(|c| c.as_ref())
+            .filter(|c| c.spin.is_some());
+        let omega0 = match kind {
+            crate::ObjectSpace::Spatial => {
+                Vector3::new(self.data.v0[3], self.data.v0[4], self.data.v0[5])
+            }
+            crate::ObjectSpace::Planar => Vector3::zeros(),
+        };
+        if let Some(c) = soft {
+            spin_row(pa, ws, &c.n_w, &omega0, qdi);
+        }
+        // Y = M⁻¹ Jᵀ, q̈_free, and the arm's block D_i = J M⁻¹ Jᵀ; fixed-size for the common sizes
+        // (a soft finger's t + 1 rows: runtime-sized).
+        let ok = match (n, pa.j.nrows()) {
             (2, 2) => arm_block_fixed::<2, 2>(&ws.mass_matrix, pa),
             (3, 2) => arm_block_fixed::<3, 2>(&ws.mass_matrix, pa),
             (3, 3) => arm_block_fixed::<3, 3>(&ws.mass_matrix, pa),
@@ -574,6 +639,21 @@ impl ConstrainedPlant {
                     jqdd + pa.jdq[k] - self.data.gdot_v0[r + k] + alpha * cdot + beta * pa.err[k]
                 }
                 StopMode::Impact => jqdd + cdot,
+            };
+        }
+        // The torque row's residual ψ̇ = nᵀ (ω_tip − ω0) and right-hand side (velocity
+        // stabilisation only: the spin angle has no reference).
+        let contact = self.contacts.get_mut(i).and_then(Option::as_mut);
+        if let Some((n_w, sp)) = contact.and_then(|c| Some((c.n_w, c.spin.as_mut()?))) {
+            let (mut jq, mut jqdd) = (0.0, 0.0);
+            for c in 0..n {
+                jq += pa.j[(t, c)] * qdi[c];
+                jqdd += pa.j[(t, c)] * pa.qdd_free[c];
+            }
+            sp.rate = jq - n_w.dot(&omega0);
+            sp.rhs = match mode {
+                StopMode::Acceleration => jqdd + pa.jdq[t] + alpha * sp.rate,
+                StopMode::Impact => jqdd + sp.rate,
             };
         }
         Ok(())
@@ -637,24 +717,20 @@ impl ConstrainedPlant {
             return Ok(false);
         }
         self.asm.check_state(q, qd, x0, v0)?;
-        let mut any = false;
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-            let o = a.joint_offset;
-            let r = o..o + a.dof;
-            any |= pa.stops.impacting(
-                self.joint_stops,
-                self.velocity_limits,
-                &q[r.clone()],
-                &qd[r.clone()],
-                &self.data.sol.qdd.as_slice()[r],
-                h,
-            );
-        }
+        let (on, velocity, qdd) = (
+            self.joint_stops,
+            self.velocity_limits,
+            self.data.sol.qdd.as_slice(),
+        );
+        let any = any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
+            stops.impacting(on, velocity, &q[r.clone()], &qd[r.clone()], &qdd[r], h)
+        });
         if !any {
             return Ok(false);
         }
-        self.apply_impact(q, qd, x0, v0)?;
-        self.hold_velocity_limits(q, qd, x0, v0)?;
+        let mut state = Jumping { q, qd, x0, v0 };
+        self.apply_impact(&mut state)?;
+        self.hold_velocity_limits(&mut state)?;
         Ok(true)
     }
 
@@ -662,49 +738,44 @@ impl ConstrainedPlant {
     /// arm's inertia couples its joints) exists, a further impact takes it back to the limit and
     /// holds the joints the last one locked (at most one per joint). Nothing without velocity
     /// limits.
-    fn hold_velocity_limits(
-        &mut self,
-        q: &[f64],
-        qd: &mut [f64],
-        x0: &ObjectPose,
-        v0: &mut [f64],
-    ) -> Result<(), SystemError> {
+    fn hold_velocity_limits(&mut self, state: &mut Jumping<'_>) -> Result<(), SystemError> {
         if !self.velocity_limits {
             return Ok(());
         }
         for _ in 0..self.asm.total_dof {
-            let mut more = false;
-            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-                let o = a.joint_offset;
-                more |= pa.stops.exceeding(&qd[o..o + a.dof]);
-            }
+            let qd = &*state.qd;
+            let more = any_arm_stops(&self.asm, &mut self.data.arms, |stops, r| {
+                stops.exceeding(&qd[r])
+            });
             if !more {
                 break;
             }
-            self.apply_impact(q, qd, x0, v0)?;
+            self.apply_impact(state)?;
         }
         Ok(())
     }
 
     /// The velocity jumps of an inelastic impact with the stops and contacts as selected (no
     /// torques, no disturbance: [`StopMode::Impact`]), added to `qd` and `v0`.
-    fn apply_impact(
-        &mut self,
-        q: &[f64],
-        qd: &mut [f64],
-        x0: &ObjectPose,
-        v0: &mut [f64],
-    ) -> Result<(), SystemError> {
+    fn apply_impact(&mut self, state: &mut Jumping<'_>) -> Result<(), SystemError> {
         let tau = std::mem::take(&mut self.data.zero_tau);
         let fd = [0.0; 6];
         let d = self.asm.dim;
-        let r = self.solve_with_stops(q, qd, x0, v0, &tau, &fd[..d], StopMode::Impact);
+        let inputs = Inputs {
+            q: state.q,
+            qd: state.qd,
+            x0: state.x0,
+            v0: state.v0,
+            tau: &tau,
+            f_d: &fd[..d],
+        };
+        let r = self.solve_with_stops(inputs, StopMode::Impact);
         self.data.zero_tau = tau;
         r?;
-        for (v, dv) in qd.iter_mut().zip(self.data.sol.qdd.iter()) {
+        for (v, dv) in state.qd.iter_mut().zip(self.data.sol.qdd.iter()) {
             *v += dv;
         }
-        for (v, dv) in v0.iter_mut().zip(self.data.sol.vd0.iter()) {
+        for (v, dv) in state.v0.iter_mut().zip(self.data.sol.vd0.iter()) {
             *v += dv;
         }
         Ok(())
@@ -805,6 +876,21 @@ impl ConstrainedPlant {
             }
             let (r, pa) = (a.task_offset, &mut self.data.arms[i]);
             let ok = match self.contacts.get(i).and_then(Option::as_ref) {
+                Some(c) if c.spin.is_some() => {
+                    let sp = c.spin.as_ref().expect("soft finger");
+                    soft_contact_schur(
+                        pa,
+                        &sp.p,
+                        &c.n_w,
+                        sp.rhs,
+                        &self.data.grasp_jacobian,
+                        r,
+                        &self.data.constraint_rhs,
+                        &mut self.data.schur,
+                        &mut self.data.schur_rhs,
+                    );
+                    true
+                }
                 Some(c) => contact_schur(
                     pa,
                     &c.p,
@@ -926,11 +1012,16 @@ impl ConstrainedPlant {
     /// Makes arm grasps frictional contacts ([`ContactGrasp`], solved as docs/simulation.md, "Contact
     /// grasps", describes): `contacts[i]` for arm i, `None`
     /// bilateral. Every contact starts sticking at its grasp point. An empty list (or all `None`)
-    /// is the bilateral plant as it was. Errors: a list whose length is not the arm count, a
-    /// contact on a rigid grasp, torsional friction (not modelled by the plant).
+    /// is the bilateral plant as it was. A contact with torsional friction is a soft finger (a
+    /// fourth row: the tip's spin about the normal). Errors: a list whose length is not the arm
+    /// count, a contact on a rigid grasp, torsional friction on a planar object.
     pub fn set_contacts(&mut self, contacts: &[Option<ContactGrasp>]) -> Result<(), SystemError> {
         if contacts.iter().all(Option::is_none) {
             self.asm.check_grasp_rank()?;
+            let d = self.asm.dim;
+            for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
+                size_arm_rows(pa, a.dof, a.task_dim, d);
+            }
             self.contacts.clear();
             self.project_mask.clear();
             return Ok(());
@@ -958,11 +1049,11 @@ impl ConstrainedPlant {
                     ),
                 });
             }
-            if c.torsional_mu.is_some() {
+            if c.torsional_mu.is_some() && self.asm.object.kind != crate::ObjectSpace::Spatial {
                 return Err(SystemError::InvalidOption {
                     what: "contact grasp",
                     message: format!(
-                        "arm {i}: torsional friction is not modelled by the plant (point contacts only)"
+                        "arm {i}: torsional friction (a soft finger) needs a spatial object"
                     ),
                 });
             }
@@ -977,6 +1068,12 @@ impl ConstrainedPlant {
                 a.grasp_frame.translation.vector,
                 reach,
             )));
+        }
+        // A soft finger's arm blocks carry its torque row (t + 1 rows).
+        let d = self.asm.dim;
+        for ((a, pa), c) in self.asm.arms.iter().zip(&mut self.data.arms).zip(&states) {
+            let soft = c.as_ref().is_some_and(|c: &ContactState| c.spin.is_some());
+            size_arm_rows(pa, a.dof, a.task_dim + usize::from(soft), d);
         }
         self.contacts = states;
         self.project_mask = vec![true; m];
@@ -1036,13 +1133,18 @@ impl ConstrainedPlant {
     /// The contacts' solve of an evaluation (module documentation of [`crate::contact`]): starting
     /// from the last accepted modes, solves and changes the modes that the forces contradict until
     /// none does (each contact changes at most twice: stick → slip → open).
-    fn solve_contacts(&mut self, x0: &ObjectPose) -> Result<(), SystemError> {
+    fn solve_contacts(&mut self, x0: &ObjectPose, impulse: bool) -> Result<(), SystemError> {
         let rot = x0.to_isometry().rotation;
         for c in self.contacts.iter_mut().flatten() {
             c.eval = c.mode;
             c.slip_dir = c.step_dir;
             c.n_w = rot * c.spec.normal;
+            if let Some(sp) = c.spin.as_mut() {
+                sp.eval = sp.mode;
+                sp.dir = sp.step_dir;
+            }
         }
+        let soft = self.contacts.iter().flatten().any(|c| c.spin.is_some());
         let m = self.asm.arms.len();
         for _ in 0..=2 * m {
             for (i, a) in self.asm.arms.iter().enumerate() {
@@ -1055,10 +1157,17 @@ impl ConstrainedPlant {
                 }
             }
             let structured = self.solver == PlantSolver::Structured && self.solve_structured();
-            if !structured && !self.solve_dense() {
+            if !structured && (soft || !self.solve_dense()) {
                 return Err(SystemError::SingularMatrix {
-                    what: "constraint system with contacts (singular arm or redundant grasps)",
+                    what: if soft {
+                        "constraint system with soft fingers (singular arm or redundant grasps; the stacked solve does not take soft fingers)"
+                    } else {
+                        "constraint system with contacts (singular arm or redundant grasps)"
+                    },
                 });
+            }
+            if soft {
+                self.soft_torques();
             }
             let mut changed = false;
             for (i, a) in self.asm.arms.iter().enumerate() {
@@ -1068,7 +1177,7 @@ impl ConstrainedPlant {
                     for k in 0..t {
                         lam[k] = self.data.sol.grasp_forces[r + k];
                     }
-                    changed |= c.check(&lam);
+                    changed |= c.check(&lam, impulse);
                 }
             }
             if !changed {
@@ -1077,6 +1186,21 @@ impl ConstrainedPlant {
         }
         self.contact_violations();
         Ok(())
+    }
+
+    /// The soft fingers' torques τ_n = (P_i a_i)_t − (P_i G_i)_t v̇0 of the structured solve.
+    fn soft_torques(&mut self) {
+        for (i, a) in self.asm.arms.iter().enumerate() {
+            let Some(sp) = self.contacts[i].as_mut().and_then(|c| c.spin.as_mut()) else {
+                continue;
+            };
+            let (t, pa) = (a.task_dim, &self.data.arms[i]);
+            let mut v = pa.wv[t];
+            for c in 0..self.asm.dim {
+                v -= pa.w[(t, c)] * self.data.sol.vd0[c];
+            }
+            sp.torque = v;
+        }
     }
 
     /// The constraint violations of the contacts as their final modes of the evaluation have
@@ -1170,6 +1294,7 @@ impl ConstrainedPlant {
             if planar {
                 tip_o.z = s.z;
             }
+            let was_open = c.mode == ContactMode::Open;
             // Force-level changes of the last evaluation (stick → slip, → open) carry over.
             if c.mode != ContactMode::Open && c.eval != c.mode {
                 c.mode = c.eval;
@@ -1206,22 +1331,17 @@ impl ConstrainedPlant {
             c.status.mode = c.mode;
             c.status.slip_speed = v_t.norm();
             c.status.normal = n_w;
+            if c.spin.is_some() {
+                impulse |= c.spin_transition(was_open, spin_rate(ws, &qd[o..o + n], &n_w, &w));
+            }
         }
         if !impulse {
             return Ok(false);
         }
-        for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
-            let o = a.joint_offset;
-            let r = o..o + a.dof;
-            pa.stops.select(
-                self.joint_stops,
-                self.velocity_limits,
-                &q[r.clone()],
-                &qd[r],
-            );
-        }
-        self.apply_impact(q, qd, x0, v0)?;
-        self.hold_velocity_limits(q, qd, x0, v0)?;
+        self.select_stops(q, qd);
+        let mut state = Jumping { q, qd, x0, v0 };
+        self.apply_impact(&mut state)?;
+        self.hold_velocity_limits(&mut state)?;
         Ok(true)
     }
 
@@ -1346,6 +1466,21 @@ impl ConstrainedPlant {
     }
 }
 
+/// `f(stops, joints)` for every arm's stops and its joints' range in the flat joint vectors, in
+/// arm order (every arm's, whatever the others return); `true` when some call returned `true`.
+fn any_arm_stops(
+    asm: &Assembly,
+    arms: &mut [PlantArm],
+    mut f: impl FnMut(&mut ArmStops, std::ops::Range<usize>) -> bool,
+) -> bool {
+    let mut any = false;
+    for (a, pa) in asm.arms.iter().zip(arms) {
+        let o = a.joint_offset;
+        any |= f(&mut pa.stops, o..o + a.dof);
+    }
+    any
+}
+
 /// Arm `arm`'s slot (its grasp frame moves), or [`SystemError::CountMismatch`] for an index out of
 /// range.
 fn grasp_slot(asm: &mut Assembly, arm: usize) -> Result<&mut crate::ArmSlot, SystemError> {
@@ -1372,6 +1507,33 @@ fn check_gains(options: &PlantOptions) -> Result<(), SystemError> {
         });
     }
     Ok(())
+}
+
+/// The tip's spin about the world normal `n_w` relative to the object's (angular velocity `w0`):
+/// nᵀ (J_ω q̇ − ω0), from the workspace's Jacobian.
+fn spin_rate(ws: &Workspace, qd: &[f64], n_w: &Vector3<f64>, w0: &Vector3<f64>) -> f64 {
+    let mut w_tip = Vector3::zeros();
+    for (c, &v) in qd.iter().enumerate() {
+        for k in 0..3 {
+            w_tip[k] += ws.jacobian[(3 + k, c)] * v;
+        }
+    }
+    n_w.dot(&(w_tip - w0))
+}
+
+/// Sizes arm `pa`'s row blocks for `t` constraint rows (n joints, object dimension d), where they
+/// have another size (a soft finger's arm has its point rows and a torque row).
+fn size_arm_rows(pa: &mut PlantArm, n: usize, t: usize, d: usize) {
+    if pa.j.nrows() == t {
+        return;
+    }
+    pa.j = DMatrix::zeros(t, n);
+    pa.y = DMatrix::zeros(n, t);
+    pa.tt = DMatrix::zeros(t, t);
+    pa.jdq = DVector::zeros(t);
+    pa.w = DMatrix::zeros(t, d);
+    pa.wv = DVector::zeros(t);
+    pa.ld = DMatrix::zeros(t, t);
 }
 
 /// Runtime-sized arm block: from M (Cholesky) and `pa.j`, sets `pa.qdd_free` ← M⁻¹ `pa.qdd_free`,
@@ -1463,6 +1625,73 @@ fn contact_schur(
     }
     add_schur_block(pa, g, r, kk, kv);
     true
+}
+
+/// A soft finger's torque row of arm `pa` (row t of `pa.j`, `pa.jdq`; t = the point rows): the
+/// tip's spin about the world normal `n_w` relative to the object's, nᵀ (ω_tip − ω0), whose time
+/// derivative is nᵀ (J_ω q̈ + J̇_ω q̇ − ω̇0) + (ω0 × n)ᵀ (ω_tip − ω0).
+fn spin_row(
+    pa: &mut PlantArm,
+    ws: &Workspace,
+    n_w: &Vector3<f64>,
+    omega0: &Vector3<f64>,
+    qd: &[f64],
+) {
+    let t = pa.j.nrows() - 1;
+    let mut w_tip = Vector3::zeros();
+    for c in 0..qd.len() {
+        let mut v = 0.0;
+        for k in 0..3 {
+            v += n_w[k] * ws.jacobian[(3 + k, c)];
+            w_tip[k] += ws.jacobian[(3 + k, c)] * qd[c];
+        }
+        pa.j[(t, c)] = v;
+    }
+    let jdq = Vector3::new(ws.jdot_qdot[3], ws.jdot_qdot[4], ws.jdot_qdot[5]);
+    pa.jdq[t] = n_w.dot(&jdq) + omega0.cross(n_w).dot(&(w_tip - omega0));
+}
+
+/// A soft finger's share of the structured solve ([`contact_schur`] with its torque row): G_i
+/// gains the row (0, nᵀ) (the object's spin about n), a_i the row's right-hand side `spin_rhs`,
+/// and P_i is 4×4.
+#[allow(clippy::too_many_arguments)]
+fn soft_contact_schur(
+    pa: &mut PlantArm,
+    p: &nalgebra::Matrix4<f64>,
+    n_w: &Vector3<f64>,
+    spin_rhs: f64,
+    g: &DMatrix<f64>,
+    r: usize,
+    rhs: &DVector<f64>,
+    kk: &mut DMatrix<f64>,
+    kv: &mut DVector<f64>,
+) {
+    let d = pa.w.ncols();
+    let g4 = |l: usize, c: usize| {
+        if l < 3 {
+            g[(r + l, c)]
+        } else if c >= 3 {
+            n_w[c - 3]
+        } else {
+            0.0
+        }
+    };
+    let rhs4 = |l: usize| if l < 3 { rhs[r + l] } else { spin_rhs };
+    for k in 0..4 {
+        pa.wv[k] = (0..4).map(|l| p[(k, l)] * rhs4(l)).sum();
+        for c in 0..d {
+            pa.w[(k, c)] = (0..4).map(|l| p[(k, l)] * g4(l, c)).sum();
+        }
+    }
+    for c in 0..d {
+        for k in 0..4 {
+            let gkc = g4(k, c);
+            for j in 0..d {
+                kk[(c, j)] += gkc * pa.w[(k, j)];
+            }
+            kv[c] += gkc * pa.wv[k];
+        }
+    }
 }
 
 /// Adds arm i's block of the Schur complement, G_iᵀ W G_i to `kk` and G_iᵀ W rhs_i to `kv`, from
