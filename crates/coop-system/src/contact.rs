@@ -22,7 +22,8 @@
 //! force), a contact whose normal force pulls opens. After an accepted step
 //! ([`crate::ConstrainedPlant::contact_step`]) the velocity-level transitions follow: a slip whose
 //! relative tangential velocity reversed (or fell below [`STICK_SPEED`]) sticks, with an impulse
-//! that cancels it; a contact point that slips off the face (farther from its start than half the
+//! meant to cancel it (checked against the cone with its own normal part, ≈ 0, it slips, so a
+//! remainder is left to the rows' velocity stabilisation; docs/simulation.md); a contact point that slips off the face (farther from its start than half the
 //! object's size) opens; an open contact whose tip reached the face moving into it closes, with an
 //! inelastic frictionless normal impulse; a slipping contact's point moves to the tip's
 //! projection on the face.
