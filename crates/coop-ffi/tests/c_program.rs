@@ -140,7 +140,7 @@ fn c_failure_paths_report_what_went_wrong() {
         "no_such_controller",
         "wrong length: status 2: n = 5, the controller has 4 joints",
         "null q: status 1",
-        "nan: status 3: configuration: q[0] is not finite",
+        "nan: status 3: q[0] is not finite (NaN)",
         "errors ok",
     ] {
         assert!(stdout.contains(want), "missing `{want}` in:\n{stdout}");
