@@ -5,6 +5,7 @@ nesting), 50 000-part keys refused instead of crashing the interpreter."""
 
 import _thread
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -80,6 +81,9 @@ def test_run_from_a_thread_while_others_read():
 
 
 def interrupt_after(seconds):
+    # A process started as a shell's background job inherits SIGINT ignored, and Python then
+    # installs no handler, so interrupt_main() would do nothing: install Python's own.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(seconds, _thread.interrupt_main)
     timer.start()
     return timer
