@@ -326,7 +326,7 @@ fn a_released_arm_grasps_another_frame() {
     eprintln!("{}", grasp.message);
     assert!(grasp.message.contains("`c2`"), "{}", grasp.message);
     // The new grasp frame is where the tip was: 5 cm from the vertex (object frame).
-    let frame = sim.system().assembly().arms[2].grasp_frame;
+    let frame = sim.system().grasp_frames()[2];
     let p = frame.translation.vector;
     assert!((p.x.powi(2) + (p.y + 0.05).powi(2)).sqrt() < 5e-3, "{p}");
     let after = max_in(&rec, 2.5, 4.0, |r| r.1);

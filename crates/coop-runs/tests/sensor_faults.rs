@@ -202,3 +202,57 @@ fn bad_sensor_faults_are_refused_with_their_key() {
         "{e}"
     );
 }
+
+#[test]
+fn the_plant_shares_the_nominal_assembly_and_keeps_its_own_grasp_frames() {
+    use std::sync::Arc;
+    let s = example("shared", "[simulation]\nduration = 0.2\n");
+    let built = coop_sim::setup::build(&s).unwrap();
+    let nominal = coop_sim::setup::nominal_system(&s, &built).unwrap();
+    let asm = coop_sim::setup::shared_assembly(&built, &nominal).expect("no mismatch: shared");
+    assert!(Arc::ptr_eq(&asm, nominal.shared_assembly()));
+    let options = coop_system::PlantOptions {
+        gravity: built.gravity,
+        ..coop_system::PlantOptions::default()
+    };
+    let mut plant = coop_system::ConstrainedPlant::from_assembly(asm, &[], options).unwrap();
+    assert!(Arc::ptr_eq(
+        plant.shared_assembly(),
+        nominal.shared_assembly()
+    ));
+    assert_eq!(plant.grasp_frames(), nominal.grasp_frames());
+    // A slip moves the plant's frame only: the nominal model's stays the object's named one.
+    let named = nominal.assembly().named_frames();
+    plant
+        .shift_grasp(1, &nalgebra::Vector3::new(0.0, 0.005, 0.0))
+        .unwrap();
+    assert_eq!(nominal.grasp_frames(), &named[..]);
+    let moved = plant.grasp_frames()[1].translation.vector - named[1].translation.vector;
+    assert_eq!(moved, nalgebra::Vector3::new(0.0, 0.005, 0.0));
+    assert_eq!(plant.grasp_frames()[0], named[0]);
+    // Another gravity is refused, not silently used.
+    let other = coop_system::PlantOptions {
+        gravity: nalgebra::Vector3::new(0.0, 0.0, -1.0),
+        ..coop_system::PlantOptions::default()
+    };
+    let e = coop_system::ConstrainedPlant::from_assembly(
+        Arc::clone(nominal.shared_assembly()),
+        &[],
+        other,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("gravity"), "{e}");
+    // Mismatch on the object or on an arm's links: the plant builds its own.
+    for body in [
+        "[mismatch]\nobject_mass_scale = 1.2\n",
+        "[mismatch]\nlink_mass_scale = { right = 1.1 }\n",
+    ] {
+        let s = example("own", body);
+        let built = coop_sim::setup::build(&s).unwrap();
+        let nominal = coop_sim::setup::nominal_system(&s, &built).unwrap();
+        assert!(
+            coop_sim::setup::shared_assembly(&built, &nominal).is_none(),
+            "{body}"
+        );
+    }
+}

@@ -396,17 +396,25 @@ impl<P: SimPose<D>, const D: usize> Estimator<P, D> {
         let asm = sys.assembly();
         let x0 = self.pose.to_system();
         let (e, ws) = (&mut self.e, &self.ws);
-        asm.grasp_kinematics(&x0, &self.v0, &mut self.g, &mut self.gdot, |i, target| {
-            let slot = &asm.arms[i];
-            let r = slot.task_offset;
-            grasp_error(
-                asm.object.kind,
-                slot.grasp.kind,
-                &ws[i].tip_pose,
-                target,
-                &mut e[r..r + slot.task_dim],
-            );
-        });
+        let frames = sys.grasp_frames();
+        asm.grasp_kinematics(
+            frames,
+            &x0,
+            &self.v0,
+            &mut self.g,
+            &mut self.gdot,
+            |i, target| {
+                let slot = &asm.arms[i];
+                let r = slot.task_offset;
+                grasp_error(
+                    asm.object.kind,
+                    slot.grasp.kind,
+                    &ws[i].tip_pose,
+                    target,
+                    &mut e[r..r + slot.task_dim],
+                );
+            },
+        );
     }
 
     fn estimate(

@@ -363,7 +363,7 @@ impl GraspEvents {
                     current[arm]
                 }
             };
-            if !sys.assembly().holding_rank_ok(&holding) {
+            if !sys.assembly().holding_rank_ok(sys.grasp_frames(), &holding) {
                 return Err(invalid(
                     k,
                     "action",
@@ -395,7 +395,7 @@ impl GraspEvents {
                 done: vec![false; events.len()],
                 released: vec![false; asm.arms.len()],
                 paths: vec![None; asm.arms.len()],
-                nominal_frames: asm.arms.iter().map(|a| a.grasp_frame).collect(),
+                nominal_frames: sys.grasp_frames().to_vec(),
             },
             events,
             names: s.arms.iter().map(|a| a.name.clone()).collect(),
@@ -439,7 +439,7 @@ impl GraspEvents {
         let qa = &q[o..o + n];
         match e.action {
             GraspAction::Release => {
-                let from = slot.grasp_frame;
+                let from = sys.grasp_frames()[arm];
                 let next = self.events[k + 1..]
                     .iter()
                     .find(|f| f.arm == arm && f.action == GraspAction::Grasp);

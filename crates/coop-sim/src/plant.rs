@@ -310,13 +310,7 @@ impl<P: SimPose<D>, const D: usize> ConstrainedPlantOde<P, D> {
             impacts: self.impacts,
             last_t: self.last_t,
             reached: self.reached.clone(),
-            grasp_frames: self
-                .plant
-                .assembly()
-                .arms
-                .iter()
-                .map(|a| a.grasp_frame)
-                .collect(),
+            grasp_frames: self.plant.grasp_frames().to_vec(),
             contacts: if self.plant.has_contacts() {
                 (0..self.plant.assembly().arms.len())
                     .map(|i| self.plant.contact_memory(i))
@@ -827,14 +821,15 @@ impl<P: SimPose<D>, const D: usize> ReducedPlantOde<P, D> {
         let x0 = pose.to_system();
         self.v0.copy_from_slice(&x[P::FLAT..]);
         let asm = self.sys.assembly();
-        asm.grasp_jacobian(&x0, &self.v0, &mut self.g, &mut self.gdot);
+        let frames = self.sys.grasp_frames();
+        asm.grasp_jacobian(frames, &x0, &self.v0, &mut self.g, &mut self.gdot);
         self.g.mul_to(&self.v0, &mut self.xd);
         let kind = asm.object.kind;
         let mut worst = 0.0f64;
         for (i, slot) in asm.arms.iter().enumerate() {
             let gn = &mut self.arms[i];
             let (o, n, r, tdim) = (slot.joint_offset, slot.dof, slot.task_offset, slot.task_dim);
-            let target = grasp_world_pose(&x0, &slot.grasp_frame);
+            let target = grasp_world_pose(&x0, &frames[i]);
             let qi = &mut self.q[o..o + n];
             let mut norm = f64::INFINITY;
             for _ in 0..40 {

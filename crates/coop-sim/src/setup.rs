@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use coop_dynamics::{Chain, UrdfError};
 use coop_system::{
-    ContactGrasp, CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel, QpContact,
-    QpDistributor, SystemError, SystemOptions,
+    Assembly, ContactGrasp, CooperativeSystem, GraspSpec, IkOptions, Object, ObjectModel,
+    QpContact, QpDistributor, SystemError, SystemOptions,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -256,6 +256,22 @@ pub fn nominal_system(s: &ScenarioSpec, built: &Built) -> Result<CooperativeSyst
         },
     )
     .map_err(sys_err("nominal model"))
+}
+
+/// The nominal model's assembly when the plant's model is the nominal one — every arm's true chain
+/// the nominal chain (no `mismatch.link_mass_scale`) and the true object the nominal one
+/// (`mismatch.object_mass_scale` and `object_inertia_scale` 1) — so that the plant shares it (one
+/// copy of chains, object and grasps; each keeps its own grasp frames in its data); else `None`
+/// (the plant builds its own).
+pub fn shared_assembly(built: &Built, nominal: &CooperativeSystem) -> Option<Arc<Assembly>> {
+    let asm = nominal.shared_assembly();
+    let same_chains = asm.arms.len() == built.true_chains.len()
+        && asm
+            .arms
+            .iter()
+            .zip(&built.true_chains)
+            .all(|(a, c)| Arc::ptr_eq(&a.chain, c));
+    (same_chains && asm.object == built.true_object).then(|| Arc::clone(asm))
 }
 
 /// Where a run starts.

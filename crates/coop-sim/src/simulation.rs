@@ -9,11 +9,12 @@
 //! state at each sample.
 
 use std::any::Any;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use coop_system::{
-    ConstrainedPlant, CooperativeSystem, ObjectModel, ObjectSpace, PlantOptions, PlantSolver,
-    SystemOptions,
+    Assembly, ConstrainedPlant, CooperativeSystem, ObjectModel, ObjectSpace, PlantOptions,
+    PlantSolver, SystemOptions,
 };
 use nalgebra::{DVector, Isometry3, Vector3};
 
@@ -767,7 +768,8 @@ where
                 crate::validate::MAX_DELAY_PERIODS
             )));
         }
-        let (plant, x) = make_plant::<P, D>(s, &built, &disturbance, &start)?;
+        let shared = crate::setup::shared_assembly(&built, &ctl.nominal);
+        let (plant, x) = make_plant::<P, D>(s, &built, shared, &disturbance, &start)?;
         let integ = match sim.integrator {
             IntegratorKind::Rk4 => Integ::Rk4(Rk4::new(x.len()), sim.substeps),
             IntegratorKind::Dopri5 => {
@@ -1520,26 +1522,34 @@ fn contact_samples<P: SimPose<D>, const D: usize>(
 /// Slip start/stop events listed per arm in a summary (further ones are counted in `slip_time`).
 pub const CONTACT_SLIP_EVENTS: usize = 10;
 
+/// The plant of a run: on `shared`, the nominal model's assembly, when
+/// [`crate::setup::shared_assembly`] found the plant's model to be the nominal one, else on its own
+/// (the true chains and object).
 fn make_plant<P: SimPose<D>, const D: usize>(
     s: &ScenarioSpec,
     built: &Built,
+    shared: Option<Arc<Assembly>>,
     disturbance: &Disturbance,
     start: &crate::setup::StartState<P>,
 ) -> Result<(PlantOde<P, D>, Vec<f64>), SimError> {
     let sim = &s.simulation;
     match sim.plant {
         PlantKind::Constrained => {
-            let p = ConstrainedPlant::with_contacts(
-                built.true_chains.clone(),
-                built.true_object.clone(),
-                built.grasps.clone(),
-                &built.contacts,
-                PlantOptions {
-                    gravity: built.gravity,
-                    baumgarte_velocity_gain: sim.baumgarte[0],
-                    baumgarte_position_gain: sim.baumgarte[1],
-                },
-            )
+            let options = PlantOptions {
+                gravity: built.gravity,
+                baumgarte_velocity_gain: sim.baumgarte[0],
+                baumgarte_position_gain: sim.baumgarte[1],
+            };
+            let p = match shared {
+                Some(asm) => ConstrainedPlant::from_assembly(asm, &built.contacts, options),
+                None => ConstrainedPlant::with_contacts(
+                    built.true_chains.clone(),
+                    built.true_object.clone(),
+                    built.grasps.clone(),
+                    &built.contacts,
+                    options,
+                ),
+            }
             .map_err(sys_err("constrained plant"))?;
             let mut p = p;
             p.set_joint_stops(sim.joint_stops());
@@ -1550,17 +1560,21 @@ fn make_plant<P: SimPose<D>, const D: usize>(
             Ok((PlantOde::Constrained(c), x))
         }
         PlantKind::Reduced => {
-            let sys = CooperativeSystem::new(
-                built.true_chains.clone(),
-                built.true_object.clone(),
-                built.grasps.clone(),
-                SystemOptions {
-                    gravity: built.gravity,
-                    singular_value_bound: 0.0,
-                    psi_matrix: false,
-                    ..SystemOptions::default()
-                },
-            )
+            let options = SystemOptions {
+                gravity: built.gravity,
+                singular_value_bound: 0.0,
+                psi_matrix: false,
+                ..SystemOptions::default()
+            };
+            let sys = match shared {
+                Some(asm) => CooperativeSystem::from_assembly(asm, options),
+                None => CooperativeSystem::new(
+                    built.true_chains.clone(),
+                    built.true_object.clone(),
+                    built.grasps.clone(),
+                    options,
+                ),
+            }
             .map_err(sys_err("reduced plant"))?;
             let r = ReducedPlantOde::new(sys, disturbance.clone(), &start.q);
             let mut x = vec![0.0; r.state_len()];

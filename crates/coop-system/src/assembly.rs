@@ -24,8 +24,10 @@ pub struct ArmSlot {
     pub chain: Arc<Chain>,
     /// Grasp frame name and kind.
     pub grasp: GraspSpec,
-    /// `object_T_grasp` of the grasp frame.
-    pub grasp_frame: Isometry3<f64>,
+    /// `object_T_grasp` of the grasp frame as the object names it: where the grasp is at the
+    /// start of a run. The frame a run moves (a contact's slip, the grasp-slip fault, a re-grasp)
+    /// is per instance, in the nominal model's and the plant's data (their `grasp_frames`).
+    pub named_frame: Isometry3<f64>,
     /// Joint count n_i.
     pub dof: usize,
     /// Task dimension t_i.
@@ -68,7 +70,10 @@ impl Default for IkOptions {
     }
 }
 
-/// Validated arms + object + grasps.
+/// Validated arms + object + grasps: the model, what never changes in a run. A nominal model and a
+/// plant with the same chains and object hold one (`Arc<Assembly>`); the grasp frames a run moves
+/// are each instance's own (passed to the methods that read them as `frames`, one
+/// `object_T_grasp` per arm; [`Self::named_frames`] at the start).
 #[derive(Debug, Clone)]
 pub struct Assembly {
     /// The arms, in order.
@@ -94,7 +99,7 @@ impl Assembly {
         gravity: Vector3<f64>,
     ) -> Result<Assembly, SystemError> {
         let asm = Assembly::assemble(chains, object, grasps, gravity)?;
-        asm.check_grasp_rank()?;
+        asm.check_grasp_rank(&asm.named_frames())?;
         Ok(asm)
     }
 
@@ -150,7 +155,7 @@ impl Assembly {
             }
             arms.push(ArmSlot {
                 chain,
-                grasp_frame: frame.pose,
+                named_frame: frame.pose,
                 rows: task_rows(object.kind, grasp.kind),
                 grasp,
                 dof: n,
@@ -172,9 +177,20 @@ impl Assembly {
         Ok(asm)
     }
 
-    /// G_grasp must have full column rank d (checked at the identity pose; the rank does not depend on
-    /// the pose).
-    pub(crate) fn check_grasp_rank(&self) -> Result<(), SystemError> {
+    /// Every arm's grasp frame as the object names it ([`ArmSlot::named_frame`]), in arm order:
+    /// the grasp frames at the start of a run (allocates).
+    pub fn named_frames(&self) -> Vec<Isometry3<f64>> {
+        self.arms.iter().map(|a| a.named_frame).collect()
+    }
+
+    /// Whether every chain's gravity is `gravity` (a model built for other options is not shared).
+    pub(crate) fn has_gravity(&self, gravity: &Vector3<f64>) -> bool {
+        self.arms.iter().all(|a| a.chain.gravity() == gravity)
+    }
+
+    /// G_grasp at the grasp frames `frames` must have full column rank d (checked at the identity
+    /// pose; the rank does not depend on the pose).
+    pub(crate) fn check_grasp_rank(&self, frames: &[Isometry3<f64>]) -> Result<(), SystemError> {
         let (nb, d) = (self.total_task, self.dim);
         let mut g = DMatrix::zeros(nb, d);
         let mut gd = DMatrix::zeros(nb, d);
@@ -183,7 +199,7 @@ impl Assembly {
             crate::ObjectSpace::Spatial => ObjectPose::Spatial(Isometry3::identity()),
         };
         let v0 = DVector::zeros(d);
-        self.grasp_jacobian(&x0, &v0, &mut g, &mut gd);
+        self.grasp_jacobian(frames, &x0, &v0, &mut g, &mut gd);
         let sv = g.singular_values();
         let smax = sv.max().max(1.0);
         let rank = sv.iter().filter(|&&s| s > 1e-9 * smax).count();
@@ -197,15 +213,17 @@ impl Assembly {
         Ok(())
     }
 
-    /// Fills the stacked G_grasp and Ġ_grasp (n̄×d).
+    /// Fills the stacked G_grasp and Ġ_grasp (n̄×d) at the grasp frames `frames` (one
+    /// `object_T_grasp` per arm; panics on fewer).
     pub fn grasp_jacobian(
         &self,
+        frames: &[Isometry3<f64>],
         x0: &ObjectPose,
         v0: &DVector<f64>,
         g: &mut DMatrix<f64>,
         gdot: &mut DMatrix<f64>,
     ) {
-        self.grasp_kinematics(x0, v0, g, gdot, |_, _| {});
+        self.grasp_kinematics(frames, x0, v0, g, gdot, |_, _| {});
     }
 
     /// [`Self::grasp_jacobian`], also handing each arm's grasp-frame world pose to
@@ -213,6 +231,7 @@ impl Assembly {
     /// offset r from the object origin (planar: z = 0) gives its block of G and Ġ.
     pub fn grasp_kinematics(
         &self,
+        frames: &[Isometry3<f64>],
         x0: &ObjectPose,
         v0: &DVector<f64>,
         g: &mut DMatrix<f64>,
@@ -222,7 +241,7 @@ impl Assembly {
         let kind = self.object.kind;
         let world_t_object = x0.to_isometry();
         for (i, a) in self.arms.iter().enumerate() {
-            let (pose, r) = grasp_pose_and_offset(kind, &world_t_object, &a.grasp_frame);
+            let (pose, r) = grasp_pose_and_offset(kind, &world_t_object, &frames[i]);
             attachment_jacobian_at(kind, a.grasp.kind, &r, v0, g, gdot, a.task_offset);
             target(i, &pose);
         }
@@ -254,8 +273,9 @@ impl Assembly {
     }
 
     /// Whether the grasp map of the arms with `holding[i]` true (the others released) has full
-    /// column rank d, as [`Self::check_grasp_rank`] checks it for all arms (allocates).
-    pub fn holding_rank_ok(&self, holding: &[bool]) -> bool {
+    /// column rank d at the grasp frames `frames`, as [`Self::check_grasp_rank`] checks it for all
+    /// arms (allocates).
+    pub fn holding_rank_ok(&self, frames: &[Isometry3<f64>], holding: &[bool]) -> bool {
         let (nb, d) = (self.total_task, self.dim);
         let mut g = DMatrix::zeros(nb, d);
         let mut gd = DMatrix::zeros(nb, d);
@@ -263,7 +283,7 @@ impl Assembly {
             crate::ObjectSpace::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
             crate::ObjectSpace::Spatial => ObjectPose::Spatial(Isometry3::identity()),
         };
-        self.grasp_jacobian(&x0, &DVector::zeros(d), &mut g, &mut gd);
+        self.grasp_jacobian(frames, &x0, &DVector::zeros(d), &mut g, &mut gd);
         for (a, &h) in self.arms.iter().zip(holding) {
             if !h {
                 g.rows_mut(a.task_offset, a.task_dim).fill(0.0);
@@ -288,29 +308,32 @@ impl Assembly {
         self.check_pose(x0)
     }
 
-    /// Inverse kinematics: joint angles (flat, Σ n_i) that put every arm's tip on its grasp frame for
-    /// the object pose `x0` (point grasps: position; rigid: full pose), by damped least squares
+    /// Inverse kinematics: joint angles (flat, Σ n_i) that put every arm's tip on its grasp frame
+    /// (`frames`, one per arm) for the object pose `x0` (point grasps: position; rigid: full pose), by damped least squares
     /// (Levenberg–Marquardt damping) from `q_guess`, arm by arm ([`Self::arm_inverse_kinematics`]).
     /// Joint limits are not enforced (see [`Self::arm_inverse_kinematics_in_limits`]).
     /// Errors: [`SystemError::OutOfReach`] naming the first arm that cannot get there.
     pub fn inverse_kinematics(
         &self,
+        frames: &[Isometry3<f64>],
         ws: &mut [Workspace],
         x0: &ObjectPose,
         q_guess: &[f64],
         opts: &IkOptions,
     ) -> Result<Vec<f64>, SystemError> {
         check_vector("q_guess", q_guess, self.total_dof)?;
+        self.check_frames(frames)?;
         self.check_pose(x0)?;
         let mut q = q_guess.to_vec();
         for (i, a) in self.arms.iter().enumerate() {
             let qi = &mut q[a.joint_offset..a.joint_offset + a.dof];
-            self.arm_ik(i, &mut ws[i], x0, qi, opts)?;
+            self.arm_ik(i, &frames[i], &mut ws[i], x0, qi, opts)?;
         }
         Ok(q)
     }
 
-    /// Inverse kinematics of arm `i` alone onto its grasp for the object pose `x0`: `q_arm` (its
+    /// Inverse kinematics of arm `i` alone onto its grasp frame `frame` (`object_T_grasp`) for the
+    /// object pose `x0`: `q_arm` (its
     /// n_i joints) is the start and holds the best joints found on return, also when the grasp is
     /// out of reach (so that a sweep can warm-start from it or restore it). `ws` is that arm's
     /// workspace. The algorithm of [`Self::inverse_kinematics`], which calls this for each arm.
@@ -319,6 +342,7 @@ impl Assembly {
     pub fn arm_inverse_kinematics(
         &self,
         i: usize,
+        frame: &Isometry3<f64>,
         ws: &mut Workspace,
         x0: &ObjectPose,
         q_arm: &mut [f64],
@@ -326,8 +350,9 @@ impl Assembly {
     ) -> Result<IkReport, SystemError> {
         let a = self.arm(i)?;
         check_vector("q_arm", q_arm, a.dof)?;
+        check_frame(frame)?;
         self.check_pose(x0)?;
-        self.arm_ik(i, ws, x0, q_arm, opts)
+        self.arm_ik(i, frame, ws, x0, q_arm, opts)
     }
 
     /// [`Self::arm_inverse_kinematics`] that ends inside the arm's URDF position limits: the
@@ -344,6 +369,7 @@ impl Assembly {
     pub fn arm_inverse_kinematics_in_limits(
         &self,
         i: usize,
+        frame: &Isometry3<f64>,
         ws: &mut Workspace,
         x0: &ObjectPose,
         q_arm: &mut [f64],
@@ -352,11 +378,12 @@ impl Assembly {
         use crate::limits::{first_violation, start_guess, wrap_into_limits, EXTRA_GUESSES};
         let a = self.arm(i)?;
         check_vector("q_arm", q_arm, a.dof)?;
+        check_frame(frame)?;
         self.check_pose(x0)?;
         let mut violation = None;
         let mut unreachable = None;
         let mut trial = q_arm.to_vec();
-        match self.arm_ik(i, ws, x0, &mut trial, opts) {
+        match self.arm_ik(i, frame, ws, x0, &mut trial, opts) {
             Ok(report) => {
                 wrap_into_limits(&a.chain, &mut trial);
                 q_arm.copy_from_slice(&trial);
@@ -373,7 +400,7 @@ impl Assembly {
         }
         for k in 0..EXTRA_GUESSES {
             start_guess(&a.chain, k, &mut trial);
-            match self.arm_ik(i, ws, x0, &mut trial, opts) {
+            match self.arm_ik(i, frame, ws, x0, &mut trial, opts) {
                 Ok(report) => {
                     wrap_into_limits(&a.chain, &mut trial);
                     match first_violation(&a.chain, &trial) {
@@ -415,6 +442,18 @@ impl Assembly {
         })
     }
 
+    /// One grasp frame per arm, finite.
+    pub(crate) fn check_frames(&self, frames: &[Isometry3<f64>]) -> Result<(), SystemError> {
+        if frames.len() != self.arms.len() {
+            return Err(SystemError::CountMismatch {
+                what: "number of grasp frames (one per arm)",
+                got: frames.len(),
+                expected: self.arms.len(),
+            });
+        }
+        frames.iter().try_for_each(check_frame)
+    }
+
     fn check_pose(&self, x0: &ObjectPose) -> Result<(), SystemError> {
         if x0.kind() != self.object.kind {
             return Err(SystemError::WrongPoseKind {
@@ -430,13 +469,14 @@ impl Assembly {
     fn arm_ik(
         &self,
         i: usize,
+        frame: &Isometry3<f64>,
         ws: &mut Workspace,
         x0: &ObjectPose,
         qi: &mut [f64],
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
         let a = &self.arms[i];
-        let target = grasp_world_pose(x0, &a.grasp_frame);
+        let target = grasp_world_pose(x0, frame);
         let (n, t) = (a.dof, a.task_dim);
         let mut e = vec![0.0; t];
         let mut e_new = vec![0.0; t];
@@ -521,19 +561,21 @@ impl Assembly {
     }
 
     /// Joint velocities consistent with the object velocity: for each arm the least-norm solution of
-    /// `J_i q̇_i = G_i v0` (`q̇_i = J_iᵀ (J_i J_iᵀ)⁻¹ G_i v0`).
+    /// `J_i q̇_i = G_i v0` (`q̇_i = J_iᵀ (J_i J_iᵀ)⁻¹ G_i v0`), G at the grasp frames `frames`.
     pub fn consistent_velocities(
         &self,
+        frames: &[Isometry3<f64>],
         ws: &mut [Workspace],
         q: &[f64],
         x0: &ObjectPose,
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
         self.check_state(q, q, x0, v0)?;
+        self.check_frames(frames)?;
         let v0 = DVector::from_column_slice(v0);
         let mut g = DMatrix::zeros(self.total_task, self.dim);
         let mut gd = g.clone();
-        self.grasp_jacobian(x0, &v0, &mut g, &mut gd);
+        self.grasp_jacobian(frames, x0, &v0, &mut g, &mut gd);
         let xd = &g * &v0;
         let mut qd = vec![0.0; self.total_dof];
         for (i, a) in self.arms.iter().enumerate() {
@@ -556,4 +598,15 @@ impl Assembly {
         }
         Ok(qd)
     }
+}
+
+/// A grasp frame (`object_T_grasp`) with finite numbers.
+pub(crate) fn check_frame(frame: &Isometry3<f64>) -> Result<(), SystemError> {
+    check_vector(
+        "grasp frame translation",
+        frame.translation.vector.as_slice(),
+        3,
+    )?;
+    check_vector("grasp frame rotation", frame.rotation.coords.as_slice(), 4)?;
+    Ok(())
 }

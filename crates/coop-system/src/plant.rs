@@ -178,6 +178,12 @@ struct PlantData {
     gdot_v0: DVector<f64>,
     /// Zero joint torques (Σ n_i; the impact solve's input).
     zero_tau: Vec<f64>,
+    /// Per arm, `object_T_grasp` of its grasp frame: the object's named frame at the start
+    /// ([`crate::ArmSlot::named_frame`]); a contact's slip or re-forming, the grasp-slip fault
+    /// ([`ConstrainedPlant::shift_grasp`]) and a re-grasp ([`ConstrainedPlant::set_grasp_frame`])
+    /// move it. G_grasp, Ġ_grasp, the constraints, the projection and the inverse kinematics use
+    /// these.
+    grasp_frames: Vec<Isometry3<f64>>,
 }
 
 /// Arms + object as one constrained multibody system (see the module documentation). The model
@@ -186,7 +192,7 @@ struct PlantData {
 /// keep their own state.
 #[derive(Debug, Clone)]
 pub struct ConstrainedPlant {
-    asm: Assembly,
+    asm: Arc<Assembly>,
     options: PlantOptions,
     data: PlantData,
     solver: PlantSolver,
@@ -230,7 +236,34 @@ impl ConstrainedPlant {
     ) -> Result<ConstrainedPlant, SystemError> {
         check_gains(&options)?;
         let asm = Assembly::new(arms, object, grasps, options.gravity)?;
-        Ok(ConstrainedPlant::build(asm, options))
+        Ok(ConstrainedPlant::build(Arc::new(asm), options))
+    }
+
+    /// Builds the plant on an assembly that is shared (the nominal model's,
+    /// [`crate::CooperativeSystem::shared_assembly`], when the plant has the same chains and
+    /// object: one copy of the model, each with its own data), with the frictional contacts
+    /// `contacts` as [`Self::with_contacts`] (an empty list or all `None`: bilateral grasps). Every
+    /// chain's gravity must be `options.gravity` ([`Assembly::new`] sets it). Errors as
+    /// [`Self::with_contacts`], and [`SystemError::InvalidOption`] for another gravity.
+    pub fn from_assembly(
+        asm: Arc<Assembly>,
+        contacts: &[Option<ContactGrasp>],
+        options: PlantOptions,
+    ) -> Result<ConstrainedPlant, SystemError> {
+        check_gains(&options)?;
+        if !asm.has_gravity(&options.gravity) {
+            return Err(SystemError::InvalidOption {
+                what: "gravity",
+                message: "differs from the gravity the assembly's chains were built with".into(),
+            });
+        }
+        let mut plant = ConstrainedPlant::build(asm, options);
+        if contacts.iter().all(Option::is_none) {
+            plant.asm.check_grasp_rank(&plant.data.grasp_frames)?;
+        } else {
+            plant.set_contacts(contacts)?;
+        }
+        Ok(plant)
     }
 
     /// [`Self::new`] with frictional contacts ([`Self::set_contacts`]): `contacts[i]` for arm i.
@@ -249,12 +282,12 @@ impl ConstrainedPlant {
         }
         check_gains(&options)?;
         let asm = Assembly::assemble(arms, object, grasps, options.gravity)?;
-        let mut plant = ConstrainedPlant::build(asm, options);
+        let mut plant = ConstrainedPlant::build(Arc::new(asm), options);
         plant.set_contacts(contacts)?;
         Ok(plant)
     }
 
-    fn build(asm: Assembly, options: PlantOptions) -> ConstrainedPlant {
+    fn build(asm: Arc<Assembly>, options: PlantOptions) -> ConstrainedPlant {
         let (nb, d, nq) = (asm.total_task, asm.dim, asm.total_dof);
         let ws = asm.arms.iter().map(|a| Workspace::new(&a.chain)).collect();
         let arms = asm
@@ -305,6 +338,7 @@ impl ConstrainedPlant {
                 g_v0: DVector::zeros(nb),
                 gdot_v0: DVector::zeros(nb),
                 zero_tau: vec![0.0; nq],
+                grasp_frames: asm.named_frames(),
             },
             solver: PlantSolver::Structured,
             projection: DriftProjection::new(&asm),
@@ -320,6 +354,15 @@ impl ConstrainedPlant {
     /// The validated arms, object and grasps.
     pub fn assembly(&self) -> &Assembly {
         &self.asm
+    }
+    /// The assembly as it is shared ([`Self::from_assembly`]).
+    pub fn shared_assembly(&self) -> &Arc<Assembly> {
+        &self.asm
+    }
+    /// Per arm, `object_T_grasp` of its grasp frame now (the object's named frame unless a slip,
+    /// the grasp-slip fault or a re-grasp moved it).
+    pub fn grasp_frames(&self) -> &[Isometry3<f64>] {
+        &self.data.grasp_frames
     }
     /// The plant's options.
     pub fn options(&self) -> &PlantOptions {
@@ -360,8 +403,15 @@ impl ConstrainedPlant {
                 *m = !r;
             }
         }
-        self.projection
-            .project(&self.asm, q, qd, x0, v0, &self.project_mask)
+        self.projection.project(
+            &self.asm,
+            &self.data.grasp_frames,
+            q,
+            qd,
+            x0,
+            v0,
+            &self.project_mask,
+        )
     }
 
     /// Solves the constrained dynamics at the state (flat `q`, `qd`; object `x0`, `v0`) under joint
@@ -476,6 +526,7 @@ impl ConstrainedPlant {
         );
         let arms = &mut self.data.arms;
         self.asm.grasp_kinematics(
+            &self.data.grasp_frames,
             x0,
             &self.data.v0,
             &mut self.data.grasp_jacobian,
@@ -1017,7 +1068,7 @@ impl ConstrainedPlant {
     /// count, a contact on a rigid grasp, torsional friction on a planar object.
     pub fn set_contacts(&mut self, contacts: &[Option<ContactGrasp>]) -> Result<(), SystemError> {
         if contacts.iter().all(Option::is_none) {
-            self.asm.check_grasp_rank()?;
+            self.asm.check_grasp_rank(&self.data.grasp_frames)?;
             let d = self.asm.dim;
             for (a, pa) in self.asm.arms.iter().zip(&mut self.data.arms) {
                 size_arm_rows(pa, a.dof, a.task_dim, d);
@@ -1065,7 +1116,7 @@ impl ConstrainedPlant {
             };
             states.push(Some(ContactState::new(
                 *c,
-                a.grasp_frame.translation.vector,
+                self.data.grasp_frames[i].translation.vector,
                 reach,
             )));
         }
@@ -1098,7 +1149,7 @@ impl ConstrainedPlant {
     /// Arm `i`'s contact point on the object (object frame), where it has moved by slipping.
     pub fn contact_point(&self, i: usize) -> Option<Vector3<f64>> {
         self.contacts.get(i)?.as_ref()?;
-        Some(self.asm.arms[i].grasp_frame.translation.vector)
+        Some(self.data.grasp_frames[i].translation.vector)
     }
 
     /// Arm `i`'s contact's [`ContactMemory`] (what it keeps between steps), or `None` (a
@@ -1263,7 +1314,7 @@ impl ConstrainedPlant {
         };
         let planar = self.asm.object.kind == crate::ObjectSpace::Planar;
         let mut impulse = false;
-        for (i, a) in self.asm.arms.iter_mut().enumerate() {
+        for (i, a) in self.asm.arms.iter().enumerate() {
             let Some(c) = self.contacts[i].as_mut() else {
                 continue;
             };
@@ -1278,7 +1329,7 @@ impl ConstrainedPlant {
                     v_tip[k] += ws.jacobian[(k, j)] * qd[o + j];
                 }
             }
-            let s = a.grasp_frame.translation.vector;
+            let s = self.data.grasp_frames[i].translation.vector;
             let p_c = wto * nalgebra::Point3::from(s);
             let n_w = wto.rotation * c.spec.normal;
             let v_c = vl + w.cross(&(p_c.coords - wto.translation.vector));
@@ -1305,7 +1356,7 @@ impl ConstrainedPlant {
                 ContactMode::Slip if !on_face => c.mode = ContactMode::Open,
                 ContactMode::Slip => {
                     c.status.slip_distance += (tip_o - s).norm();
-                    a.grasp_frame.translation.vector = tip_o;
+                    self.data.grasp_frames[i].translation.vector = tip_o;
                     let speed = v_t.norm();
                     if speed < STICK_SPEED || v_t.dot(&c.step_dir) <= 0.0 {
                         c.mode = ContactMode::Stick;
@@ -1316,7 +1367,7 @@ impl ConstrainedPlant {
                 }
                 ContactMode::Open if on_face && gap <= 0.0 && v_n >= 0.0 => {
                     // The contact re-forms where the tip touches the face (not a slip).
-                    a.grasp_frame.translation.vector = tip_o;
+                    self.data.grasp_frames[i].translation.vector = tip_o;
                     impulse = true;
                     let speed = v_t.norm();
                     if speed < STICK_SPEED {
@@ -1421,9 +1472,9 @@ impl ConstrainedPlant {
     /// Errors: [`SystemError::CountMismatch`] for an arm index out of range,
     /// [`SystemError::Input`] for a non-finite offset.
     pub fn shift_grasp(&mut self, arm: usize, offset: &Vector3<f64>) -> Result<(), SystemError> {
-        let slot = grasp_slot(&mut self.asm, arm)?;
+        let slot = grasp_slot(&mut self.data.grasp_frames, arm)?;
         check_vector("grasp offset", offset.as_slice(), 3)?;
-        slot.grasp_frame.translation.vector += offset;
+        slot.translation.vector += offset;
         Ok(())
     }
 
@@ -1434,14 +1485,9 @@ impl ConstrainedPlant {
         arm: usize,
         frame: &Isometry3<f64>,
     ) -> Result<(), SystemError> {
-        let slot = grasp_slot(&mut self.asm, arm)?;
-        check_vector(
-            "grasp frame translation",
-            frame.translation.vector.as_slice(),
-            3,
-        )?;
-        check_vector("grasp frame rotation", frame.rotation.coords.as_slice(), 4)?;
-        slot.grasp_frame = *frame;
+        let slot = grasp_slot(&mut self.data.grasp_frames, arm)?;
+        crate::assembly::check_frame(frame)?;
+        *slot = *frame;
         Ok(())
     }
 
@@ -1451,8 +1497,14 @@ impl ConstrainedPlant {
         x0: &ObjectPose,
         q_guess: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm
-            .inverse_kinematics(&mut self.data.ws, x0, q_guess, &IkOptions::default())
+        let frames = &self.data.grasp_frames;
+        self.asm.inverse_kinematics(
+            frames,
+            &mut self.data.ws,
+            x0,
+            q_guess,
+            &IkOptions::default(),
+        )
     }
 
     /// Least-norm joint velocities with J_i q̇_i = G_i v0 at joint angles `q`.
@@ -1462,7 +1514,9 @@ impl ConstrainedPlant {
         x0: &ObjectPose,
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
+        let frames = &self.data.grasp_frames;
+        self.asm
+            .consistent_velocities(frames, &mut self.data.ws, q, x0, v0)
     }
 }
 
@@ -1481,11 +1535,14 @@ fn any_arm_stops(
     any
 }
 
-/// Arm `arm`'s slot (its grasp frame moves), or [`SystemError::CountMismatch`] for an index out of
+/// Arm `arm`'s grasp frame (it moves), or [`SystemError::CountMismatch`] for an index out of
 /// range.
-fn grasp_slot(asm: &mut Assembly, arm: usize) -> Result<&mut crate::ArmSlot, SystemError> {
-    let arms = asm.arms.len();
-    asm.arms.get_mut(arm).ok_or(SystemError::CountMismatch {
+fn grasp_slot(
+    frames: &mut [Isometry3<f64>],
+    arm: usize,
+) -> Result<&mut Isometry3<f64>, SystemError> {
+    let arms = frames.len();
+    frames.get_mut(arm).ok_or(SystemError::CountMismatch {
         what: "arm index (the number of arms)",
         got: arm,
         expected: arms,

@@ -140,6 +140,7 @@ impl DriftProjection {
     pub(crate) fn project(
         &mut self,
         asm: &Assembly,
+        frames: &[Isometry3<f64>],
         q: &mut [f64],
         qd: &mut [f64],
         x0: &ObjectPose,
@@ -147,7 +148,7 @@ impl DriftProjection {
         mask: &[bool],
     ) -> Result<f64, SystemError> {
         self.v0.copy_from_slice(v0);
-        asm.grasp_jacobian(x0, &self.v0, &mut self.g, &mut self.gdot);
+        asm.grasp_jacobian(frames, x0, &self.v0, &mut self.g, &mut self.gdot);
         self.g.mul_to(&self.v0, &mut self.xd);
         let mut drift = 0.0f64;
         for (i, slot) in asm.arms.iter().enumerate() {
@@ -157,7 +158,7 @@ impl DriftProjection {
             let gn = &mut self.arms[i];
             let (jo, dof, r) = (slot.joint_offset, slot.dof, slot.task_offset);
             let qi = &mut q[jo..jo + dof];
-            let target = grasp_world_pose(x0, &slot.grasp_frame);
+            let target = grasp_world_pose(x0, &frames[i]);
             for iter in 0..ITERATIONS {
                 let norm = gn
                     .linearize(asm.object.kind, slot, qi, &target)

@@ -1,6 +1,8 @@
 //! The cooperative system: m arms holding one object, its coupled object-space model (eqs. 16–17) and
 //! the wrench distribution to joint torques.
 
+use std::sync::Arc;
+
 use coop_dynamics::{arm_terms, Chain, Workspace};
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, SVector, Vector3};
 
@@ -315,6 +317,10 @@ struct SystemData {
     released: Vec<bool>,
     /// Whether some arm is released.
     any_released: bool,
+    /// Per arm, `object_T_grasp` of its grasp frame: the object's named frame at the start
+    /// ([`crate::ArmSlot::named_frame`]); a re-grasp ([`CooperativeSystem::set_grasp_frame`])
+    /// moves it. G_grasp, Ġ_grasp and the inverse kinematics use these.
+    grasp_frames: Vec<Isometry3<f64>>,
 }
 
 /// m arms holding one object: updates the task-space arm models, G_grasp, Ġ_grasp v0, Ω, Ψ, Ψ v0, Γ,
@@ -323,7 +329,7 @@ struct SystemData {
 /// writes: `SystemData`, documented field by field) are separate fields.
 #[derive(Debug, Clone)]
 pub struct CooperativeSystem {
-    asm: Assembly,
+    asm: Arc<Assembly>,
     options: SystemOptions,
     load_share: Vec<f64>,
     data: SystemData,
@@ -335,13 +341,30 @@ impl CooperativeSystem {
     /// Errors: unknown grasp name, a task space larger than the arm's joint count, grasps that do not
     /// determine the object's motion, option vectors of the wrong length or with impossible values.
     /// `arms` are owned chains or shared ones (`Arc<Chain>`, e.g. the same chains as a plant's).
-    pub fn new<C: Into<std::sync::Arc<Chain>>>(
+    pub fn new<C: Into<Arc<Chain>>>(
         arms: Vec<C>,
         object: Object,
         grasps: Vec<GraspSpec>,
         options: SystemOptions,
     ) -> Result<CooperativeSystem, SystemError> {
         let asm = Assembly::new(arms, object, grasps, options.gravity)?;
+        CooperativeSystem::from_assembly(Arc::new(asm), options)
+    }
+
+    /// Builds the system on an assembly that is shared (e.g. with a plant that has the same
+    /// chains and object: [`crate::ConstrainedPlant::from_assembly`]); every chain's gravity must
+    /// be `options.gravity` ([`Assembly::new`] sets it). Allocates the data; errors as
+    /// [`Self::new`]'s option checks, and [`SystemError::InvalidOption`] for another gravity.
+    pub fn from_assembly(
+        asm: Arc<Assembly>,
+        options: SystemOptions,
+    ) -> Result<CooperativeSystem, SystemError> {
+        if !asm.has_gravity(&options.gravity) {
+            return Err(SystemError::InvalidOption {
+                what: "gravity",
+                message: "differs from the gravity the assembly's chains were built with".into(),
+            });
+        }
         let (m, nb, d, nq) = (asm.arms.len(), asm.total_task, asm.dim, asm.total_dof);
         if !(options.singular_value_bound >= 0.0 && options.singular_value_bound.is_finite()) {
             return Err(SystemError::InvalidOption {
@@ -413,6 +436,7 @@ impl CooperativeSystem {
             crate::ObjectSpace::Planar => ObjectPose::planar(0.0, 0.0, 0.0),
             crate::ObjectSpace::Spatial => ObjectPose::Spatial(nalgebra::Isometry3::identity()),
         };
+        let grasp_frames = asm.named_frames();
         Ok(CooperativeSystem {
             asm,
             options,
@@ -434,6 +458,7 @@ impl CooperativeSystem {
                 updated: false,
                 released: vec![false; m],
                 any_released: false,
+                grasp_frames,
             },
         })
     }
@@ -457,6 +482,15 @@ impl CooperativeSystem {
     /// The validated arms, object and grasps (joint and row offsets per arm).
     pub fn assembly(&self) -> &Assembly {
         &self.asm
+    }
+    /// The assembly as it is shared ([`Self::from_assembly`], e.g. to build a plant on it).
+    pub fn shared_assembly(&self) -> &Arc<Assembly> {
+        &self.asm
+    }
+    /// Per arm, `object_T_grasp` of its grasp frame now (the object's named frame unless a
+    /// re-grasp moved it: [`Self::set_grasp_frame`]).
+    pub fn grasp_frames(&self) -> &[Isometry3<f64>] {
+        &self.data.grasp_frames
     }
     /// The object.
     pub fn object(&self) -> &Object {
@@ -543,7 +577,7 @@ impl CooperativeSystem {
         }
         let mut mask: Vec<bool> = self.data.released.iter().map(|r| !r).collect();
         mask[i] = holding;
-        if !self.asm.holding_rank_ok(&mask) {
+        if !self.asm.holding_rank_ok(&self.data.grasp_frames, &mask) {
             return Err(SystemError::GraspRankDeficient {
                 rows: self.asm.total_task,
                 cols: self.asm.dim,
@@ -565,20 +599,15 @@ impl CooperativeSystem {
         frame: &Isometry3<f64>,
     ) -> Result<(), SystemError> {
         let m = self.asm.arms.len();
-        let Some(slot) = self.asm.arms.get_mut(arm) else {
+        let Some(slot) = self.data.grasp_frames.get_mut(arm) else {
             return Err(SystemError::CountMismatch {
                 what: "arm index (arms in the system)",
                 got: arm,
                 expected: m,
             });
         };
-        check_vector(
-            "grasp frame translation",
-            frame.translation.vector.as_slice(),
-            3,
-        )?;
-        check_vector("grasp frame rotation", frame.rotation.coords.as_slice(), 4)?;
-        slot.grasp_frame = *frame;
+        crate::assembly::check_frame(frame)?;
+        *slot = *frame;
         self.data.updated = false;
         Ok(())
     }
@@ -679,6 +708,7 @@ impl CooperativeSystem {
             .dynamics(x0, &self.data.v0, &self.options.gravity, &mut md.object);
         let scratch = &mut self.data.arms;
         self.asm.grasp_kinematics(
+            &self.data.grasp_frames,
             x0,
             &self.data.v0,
             &mut md.grasp_jacobian,
@@ -738,10 +768,10 @@ impl CooperativeSystem {
     fn gsg_failure(&self) -> SystemError {
         let position = self.data.x0.to_isometry().translation.vector.norm();
         let offset = self
-            .asm
-            .arms
+            .data
+            .grasp_frames
             .iter()
-            .map(|a| a.grasp_frame.translation.vector.norm())
+            .map(|f| f.translation.vector.norm())
             .fold(0.0, f64::max);
         if position * 1e-8 > offset {
             SystemError::PositionOutOfRange { position, offset }
@@ -1052,8 +1082,14 @@ impl CooperativeSystem {
         x0: &ObjectPose,
         q_guess: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm
-            .inverse_kinematics(&mut self.data.ws, x0, q_guess, &IkOptions::default())
+        let frames = &self.data.grasp_frames;
+        self.asm.inverse_kinematics(
+            frames,
+            &mut self.data.ws,
+            x0,
+            q_guess,
+            &IkOptions::default(),
+        )
     }
 
     /// [`Self::place_arms`] with explicit options.
@@ -1063,8 +1099,13 @@ impl CooperativeSystem {
         q_guess: &[f64],
         opts: &IkOptions,
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm
-            .inverse_kinematics(&mut self.data.ws, x0, q_guess, opts)
+        self.asm.inverse_kinematics(
+            &self.data.grasp_frames,
+            &mut self.data.ws,
+            x0,
+            q_guess,
+            opts,
+        )
     }
 
     /// Inverse kinematics of arm `i` alone onto its grasp for object pose `x0`
@@ -1078,7 +1119,9 @@ impl CooperativeSystem {
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
         let ws = arm_workspace(&mut self.data.ws, i)?;
-        self.asm.arm_inverse_kinematics(i, ws, x0, q_arm, opts)
+        let frame = &self.data.grasp_frames[i];
+        self.asm
+            .arm_inverse_kinematics(i, frame, ws, x0, q_arm, opts)
     }
 
     /// [`Self::place_arm`] ending inside the arm's URDF position limits
@@ -1092,8 +1135,9 @@ impl CooperativeSystem {
         opts: &IkOptions,
     ) -> Result<IkReport, SystemError> {
         let ws = arm_workspace(&mut self.data.ws, i)?;
+        let frame = &self.data.grasp_frames[i];
         self.asm
-            .arm_inverse_kinematics_in_limits(i, ws, x0, q_arm, opts)
+            .arm_inverse_kinematics_in_limits(i, frame, ws, x0, q_arm, opts)
     }
 
     /// Exact smallest singular value of arm `i`'s task Jacobian at its joints `q_arm`
@@ -1110,7 +1154,9 @@ impl CooperativeSystem {
         x0: &ObjectPose,
         v0: &[f64],
     ) -> Result<Vec<f64>, SystemError> {
-        self.asm.consistent_velocities(&mut self.data.ws, q, x0, v0)
+        let frames = &self.data.grasp_frames;
+        self.asm
+            .consistent_velocities(frames, &mut self.data.ws, q, x0, v0)
     }
 }
 

@@ -400,7 +400,7 @@ fn residuals_and_body_poses_off_the_manifold() {
             let (o, n, r, t) = (a.joint_offset, a.dof, a.task_offset, a.task_dim);
             let mut ws = Workspace::new(&a.chain);
             forward_kinematics(&a.chain, &mut ws, &q[o..o + n]).unwrap();
-            let target = grasp_world_pose(&s.x0, &a.grasp_frame);
+            let target = grasp_world_pose(&s.x0, &sys.grasp_frames()[i]);
             let mut e = vec![0.0; t];
             grasp_error(
                 case.object.kind,

@@ -34,7 +34,7 @@ fn sys_posture(case: &Case, qn: &[f64]) -> Vec<Option<Posture>> {
 
 /// Point contacts (μ = 0.5) whose normals point from each grasp towards the other.
 fn robust_contacts(sys: &coop_system::CooperativeSystem) -> Vec<Option<coop_system::QpContact>> {
-    let poses: Vec<_> = sys.assembly().arms.iter().map(|a| a.grasp_frame).collect();
+    let poses = sys.grasp_frames();
     let centre = (poses[0].translation.vector + poses[1].translation.vector) / 2.0;
     poses
         .iter()

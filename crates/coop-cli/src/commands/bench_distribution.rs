@@ -115,12 +115,13 @@ fn qp_options(sys: &CooperativeSystem, args: &BenchDistributionArgs) -> QpDistri
     let contacts = if args.contact {
         asm.arms
             .iter()
-            .map(|a| {
-                let p = a.grasp_frame.translation.vector;
+            .zip(sys.grasp_frames())
+            .map(|(a, frame)| {
+                let p = frame.translation.vector;
                 let dir = -Vector3::new(p.x, p.y, p.z).normalize();
                 let spatial = a.task_dim == 6;
                 Some(QpContact {
-                    normal: a.grasp_frame.rotation.inverse() * dir,
+                    normal: frame.rotation.inverse() * dir,
                     cone: ContactCone {
                         mu: 0.5,
                         torsional_mu: spatial.then_some(0.01),

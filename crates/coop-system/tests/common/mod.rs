@@ -215,7 +215,7 @@ impl Lcg {
 /// A contact at each grasp of a two-arm system, with the cone `cone`, its normal (grasp frame)
 /// pointing from the grasp towards the other one in the world.
 pub fn facing_contacts(sys: &CooperativeSystem, cone: ContactCone) -> Vec<Option<QpContact>> {
-    let poses: Vec<_> = sys.assembly().arms.iter().map(|a| a.grasp_frame).collect();
+    let poses = sys.grasp_frames();
     let centre = (poses[0].translation.vector + poses[1].translation.vector) / 2.0;
     poses
         .iter()
