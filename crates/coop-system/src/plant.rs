@@ -404,8 +404,7 @@ impl ConstrainedPlant {
             }
         }
         self.projection.project(
-            &self.asm,
-            &self.data.grasp_frames,
+            (&self.asm, &self.data.grasp_frames),
             q,
             qd,
             x0,

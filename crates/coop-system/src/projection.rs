@@ -136,17 +136,18 @@ impl DriftProjection {
         }
     }
 
-    /// See [`crate::ConstrainedPlant::project`] (inputs checked there).
+    /// See [`crate::ConstrainedPlant::project`] (inputs checked there); `grasps` is the assembly
+    /// and its grasp frames (one per arm).
     pub(crate) fn project(
         &mut self,
-        asm: &Assembly,
-        frames: &[Isometry3<f64>],
+        grasps: (&Assembly, &[Isometry3<f64>]),
         q: &mut [f64],
         qd: &mut [f64],
         x0: &ObjectPose,
         v0: &[f64],
         mask: &[bool],
     ) -> Result<f64, SystemError> {
+        let (asm, frames) = grasps;
         self.v0.copy_from_slice(v0);
         asm.grasp_jacobian(frames, x0, &self.v0, &mut self.g, &mut self.gdot);
         self.g.mul_to(&self.v0, &mut self.xd);
