@@ -2,7 +2,7 @@
 //!
 //! Both are a static PD law on the error kinematics with validated [`PdGains`]; they differ only in
 //! the wrench the law produces ([`PdLaw::wrench`]), so one generic [`Pd`] carries the gains, the
-//! logged signals and the [`Controller`] implementation for both.
+//! logged signals and the [`Controller`](crate::Controller) implementation for both (through [`crate::ErrorLaw`]).
 
 use nalgebra::SVector;
 

@@ -7,7 +7,7 @@
 //!   constrained plant ([`coop_system::ConstrainedPlant::set_holding`]: a released arm's
 //!   constraint rows leave the solve, λ_i = 0). The object-level controller keeps its state.
 //! - A released arm is driven by an operational-space tracking law of its own
-//!   ([`GraspEvents::free_arm_torques`]): `τ = Jᵀ (M ẍ* + C ẋ + g)` with
+//!   (`GraspEvents::free_arm_torques`): `τ = Jᵀ (M ẍ* + C ẋ + g)` with
 //!   `ẍ* = −K_p e − K_d (ẋ − ẋ_d)` (K_p = ω², K_d = 2ω, ω = [`FREE_ARM_NATURAL_FREQUENCY`]), on a
 //!   path that retreats from the grasp by `approach` against the contact normal, moves (object
 //!   frame) to the target grasp frame and arrives on it at the grasp event's time, each of the

@@ -273,7 +273,7 @@ impl Assembly {
     }
 
     /// Whether the grasp map of the arms with `holding[i]` true (the others released) has full
-    /// column rank d at the grasp frames `frames`, as [`Self::check_grasp_rank`] checks it for all
+    /// column rank d at the grasp frames `frames`, as `check_grasp_rank` checks it for all
     /// arms (allocates).
     pub fn holding_rank_ok(&self, frames: &[Isometry3<f64>], holding: &[bool]) -> bool {
         let (nb, d) = (self.total_task, self.dim);

@@ -190,7 +190,7 @@ pub struct ContactStatus {
 }
 
 /// What a soft finger's torsional friction did at the last accepted step: the friction set is the
-/// wrench program's, |τ_n| ≤ μ_t f_n beside ‖f_t‖ ≤ μ f_n ([`crate::wrench_qp`]).
+/// wrench program's, |τ_n| ≤ μ_t f_n beside ‖f_t‖ ≤ μ f_n (`wrench_qp.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TorsionStatus {
     /// Torsional friction coefficient μ_t (m).
